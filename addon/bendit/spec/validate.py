@@ -1,0 +1,440 @@
+"""Every problem of a design spec, one ``"<json path>: <message>"`` line each (docs/spec.md).
+
+Two passes: a walk over the declarative schema (types, required and unknown fields, bounds,
+names and references), then checks that relate fields to each other (geometry, joints, anchor
+boxes, orderings). Neither raises on any input: garbage gives problems, not exceptions.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from itertools import pairwise
+
+from .errors import ROOT, index_path, key_path
+from .schema import (
+    NO_DEFAULT,
+    ROD_ENDS,
+    SERVO,
+    SPEC,
+    STAGES,
+    Array,
+    Const,
+    Either,
+    Map,
+    Name,
+    Node,
+    Number,
+    Object,
+    Ref,
+    String,
+    Vector,
+)
+
+# Consecutive rest points closer than this leave an edge without a tangent.
+DUPLICATE_POINT_TOLERANCE_M = 1e-9
+# Joined ends must meet: the joint transfers force and torque at one shared node.
+JOINT_TOLERANCE_M = 1e-6
+
+Report = Callable[[str, str], None]
+
+
+class JsonObject(dict[str, object]):
+    """A parsed JSON object that remembers the keys it saw more than once (only the last counts)."""
+
+    duplicate_keys: tuple[str, ...] = ()
+
+
+def validate_spec(spec: object) -> list[str]:
+    """All problems of ``spec``; an empty list means it is valid."""
+    walk = _SchemaWalk()
+    walk.node(SPEC, spec, ROOT)
+    walk.check_references()
+    if isinstance(spec, dict):
+        _check_relations(spec, walk.report)
+    return walk.problems
+
+
+@dataclass
+class _SchemaWalk:
+    problems: list[str] = field(default_factory=list)
+    names: dict[str, dict[str, str]] = field(default_factory=dict)  # kind -> name -> path
+    refs: list[tuple[str, str, object]] = field(default_factory=list)  # (path, kind, name)
+
+    def report(self, path: str, message: str) -> None:
+        self.problems.append(f"{path}: {message}")
+
+    def node(self, node: Node, value: object, path: str) -> None:
+        match node:
+            case Number():
+                self._number(node, value, path)
+            case Const():
+                if not _is_integer(value) or value != node.value:
+                    self.report(path, f"must be {node.value}")
+            case String() | Name() | Ref():
+                self._string(node, value, path)
+            case Vector():
+                self._vector(node, value, path)
+            case Array():
+                self._array(node, value, path)
+            case Map():
+                self._map(node, value, path)
+            case Object():
+                self._object(node, value, path)
+            case Either():
+                self._either(node, value, path)
+
+    def check_references(self) -> None:
+        for path, kind, name in self.refs:
+            if name not in self.names.get(kind, {}):
+                self.report(path, f"unknown {kind} {str(name)!r}")
+
+    def _number(self, node: Number, value: object, path: str) -> None:
+        kind = "an integer" if node.integer else "a number"
+        if not _is_number(value):
+            self.report(path, f"must be {kind}, got {_json_type(value)}")
+        elif not _is_finite(value):
+            got = value if isinstance(value, float) else "an integer beyond float range"
+            self.report(path, f"must be finite, got {got}")
+        elif node.integer and not isinstance(value, int):
+            self.report(path, f"must be an integer, got {value!r}")
+        elif not node.accepts(value):
+            self.report(path, f"must be {node.bounds_text()}")
+
+    def _string(self, node: String | Name | Ref, value: object, path: str) -> None:
+        if not isinstance(value, str):
+            self.report(path, f"must be a string, got {_json_type(value)}")
+        elif not value:
+            self.report(path, "must not be empty")
+        elif isinstance(node, String) and node.choices and value not in node.choices:
+            self.report(path, "must be one of " + ", ".join(json.dumps(c) for c in node.choices))
+        elif isinstance(node, Name):
+            seen = self.names.setdefault(node.kind, {})
+            if value in seen:
+                self.report(path, f"duplicate {node.kind} name {value!r} (first at {seen[value]})")
+            else:
+                seen[value] = path
+        elif isinstance(node, Ref):
+            self.refs.append((path, node.kind, value))
+
+    def _vector(self, node: Vector, value: object, path: str) -> None:
+        if not isinstance(value, list):
+            self.report(path, f"must be an array of {node.length} numbers, got {_json_type(value)}")
+        elif len(value) != node.length:
+            self.report(path, f"must be {node.length} numbers, got {len(value)}")
+        else:
+            for i, item in enumerate(value):
+                self._number(Number(), item, index_path(path, i))
+
+    def _array(self, node: Array, value: object, path: str) -> None:
+        if not isinstance(value, list):
+            self.report(path, f"must be an array, got {_json_type(value)}")
+            return
+        if node.max_items == node.min_items and len(value) != node.min_items:
+            self.report(path, f"needs exactly {node.min_items} {node.noun}")
+        elif len(value) < node.min_items:
+            self.report(path, f"needs at least {node.min_items} {node.noun}")
+        elif node.max_items is not None and len(value) > node.max_items:
+            self.report(path, f"needs at most {node.max_items} {node.noun}")
+        for i, item in enumerate(value):
+            self.node(node.item, item, index_path(path, i))
+
+    def _map(self, node: Map, value: object, path: str) -> None:
+        if not isinstance(value, dict):
+            self.report(path, f"must be an object, got {_json_type(value)}")
+            return
+        for key, item in value.items():
+            item_path = key_path(path, key)
+            self.refs.append((item_path, node.key_kind, key))
+            self.node(node.value, item, item_path)
+
+    def _object(self, node: Object, value: object, path: str) -> None:
+        if not isinstance(value, dict):
+            self.report(path, f"must be an object, got {_json_type(value)}")
+            return
+        for key in getattr(value, "duplicate_keys", ()):
+            self.report(key_path(path, key), "duplicate key (JSON keeps only the last value)")
+        for key, member in node.fields.items():
+            if key in value:
+                self.node(member.node, value[key], key_path(path, key))
+            elif member.required:
+                self.report(key_path(path, key), "missing")
+        for key in value:
+            if key not in node.fields:
+                self.report(key_path(path, key), "unknown field" + _did_you_mean(key, node))
+
+    def _either(self, node: Either, value: object, path: str) -> None:
+        for alternative in node.alternatives:
+            if _node_json_type(alternative) == _json_type(value):
+                self.node(alternative, value, path)
+                return
+        wanted = " or ".join(_with_article(_node_json_type(a)) for a in node.alternatives)
+        self.report(path, f"must be {wanted}, got {_json_type(value)}")
+
+
+def _check_relations(spec: dict[str, object], report: Report) -> None:
+    polylines = _check_rods(spec, report)
+    _check_joints(spec, polylines, report)
+    _check_held(spec, report)
+    _check_cables(spec, report)
+    _check_tension_limits(spec, report)
+    _check_servos(spec, report)
+    _check_options(spec, report)
+
+
+def _check_rods(spec: dict[str, object], report: Report) -> dict[str, list[tuple[float, ...]]]:
+    """Zero-length edges and segment lengths; returns the well-formed rest polylines by name."""
+    polylines: dict[str, list[tuple[float, ...]]] = {}
+    for i, rod in _objects(spec, "rods"):
+        raw = rod.get("points")
+        points = [_vector(p) for p in raw] if isinstance(raw, list) and len(raw) >= 2 else []
+        if not points or any(p is None for p in points):
+            continue
+        usable = [p for p in points if p is not None]
+        path = index_path("rods", i)
+        for j, (before, after) in enumerate(pairwise(usable), start=1):
+            if math.dist(before, after) <= DUPLICATE_POINT_TOLERANCE_M:
+                report(
+                    index_path(key_path(path, "points"), j),
+                    f"duplicate of point {j - 1} (zero-length segment)",
+                )
+        half_length = sum(math.dist(a, b) for a, b in pairwise(usable)) / 2
+        segment = rod.get("segment_length")
+        # A rod of one edge has no interior node, so it can neither bend nor twist.
+        if _is_finite(segment) and segment > half_length:
+            report(
+                key_path(path, "segment_length"),
+                f"must be <= half the rod length ({half_length:.6g} m) so the rod can bend",
+            )
+        name = rod.get("name")
+        if isinstance(name, str):
+            polylines.setdefault(name, usable)
+    return polylines
+
+
+def _check_joints(
+    spec: dict[str, object], polylines: dict[str, list[tuple[float, ...]]], report: Report
+) -> None:
+    for i, joint in _objects(spec, "joints"):
+        path = index_path("joints", i)
+        a, b = _rod_end(joint.get("a")), _rod_end(joint.get("b"))
+        if a is None or b is None:
+            continue
+        if a == b:
+            report(path, f"joins the {a[1]} of rod {a[0]!r} to itself")
+            continue
+        if a[0] not in polylines or b[0] not in polylines:
+            continue
+        gap = math.dist(_end_point(polylines[a[0]], a[1]), _end_point(polylines[b[0]], b[1]))
+        if gap > JOINT_TOLERANCE_M:
+            report(
+                path,
+                f"the {a[1]} of rod {a[0]!r} and the {b[1]} of rod {b[0]!r} are "
+                f"{gap:.3g} m apart (must coincide within {JOINT_TOLERANCE_M:g} m)",
+            )
+
+
+def _check_held(spec: dict[str, object], report: Report) -> None:
+    """Every rod needs a support on it or on a rod joined to it, or its equilibrium is singular."""
+    supports = spec.get("supports", [])
+    if not isinstance(supports, list):
+        return
+    if not supports:
+        report(ROOT, "no supports: the wire has no equilibrium")
+        return
+    rods = [(i, r["name"]) for i, r in _objects(spec, "rods") if isinstance(r.get("name"), str)]
+    group = {name: name for _, name in rods}
+
+    def root(name: str) -> str:
+        while group[name] != name:
+            name = group[name]
+        return name
+
+    for _, joint in _objects(spec, "joints"):
+        a, b = _rod_end(joint.get("a")), _rod_end(joint.get("b"))
+        if a is not None and b is not None and a[0] in group and b[0] in group:
+            group[root(a[0])] = root(b[0])
+    held = {
+        root(rod)
+        for _, s in _objects(spec, "supports")
+        if isinstance(rod := s.get("rod"), str) and rod in group
+    }
+    for i, name in rods:
+        if root(name) not in held:
+            report(
+                index_path("rods", i),
+                f"rod {name!r} is not held: no support on it or on a rod joined to it",
+            )
+
+
+def _check_cables(spec: dict[str, object], report: Report) -> None:
+    for i, cable in _objects(spec, "cables"):
+        path = index_path("cables", i)
+        box = cable.get("anchor_box")
+        if not isinstance(box, list) or len(box) != 2:
+            continue
+        lo, hi = _vector(box[0]), _vector(box[1])
+        if lo is None or hi is None:
+            continue
+        inverted = [axis for axis, low, high in zip("xyz", lo, hi, strict=True) if low > high]
+        if inverted:
+            report(key_path(path, "anchor_box"), f"lo must be <= hi (axis {', '.join(inverted)})")
+            continue
+        anchor = _vector(cable.get("anchor"))
+        if anchor is not None and not all(
+            low <= x <= high for low, x, high in zip(lo, anchor, hi, strict=True)
+        ):
+            report(key_path(path, "anchor"), "outside anchor_box")
+
+
+def _check_tension_limits(spec: dict[str, object], report: Report) -> None:
+    limits = {
+        cable["name"]: cable["max_tension"]
+        for _, cable in _objects(spec, "cables")
+        if isinstance(cable.get("name"), str) and _is_finite(cable.get("max_tension"))
+    }
+    for i, pose in _objects(spec, "poses"):
+        tensions = pose.get("tensions")
+        if not isinstance(tensions, dict):
+            continue
+        for name, tension in tensions.items():
+            limit = limits.get(name)
+            if limit is not None and _is_finite(tension) and tension > limit:
+                report(
+                    key_path(key_path(index_path("poses", i), "tensions"), name),
+                    f"exceeds the cable's max_tension ({limit:g} N)",
+                )
+
+
+def _check_servos(spec: dict[str, object], report: Report) -> None:
+    servos = spec.get("servos")
+    if not isinstance(servos, dict):
+        return
+    for name, servo in servos.items():
+        if not isinstance(servo, dict):
+            continue
+        path = key_path("servos", name)
+        low, high, neutral = (_or_default(servo, k) for k in ("min_us", "max_us", "neutral_us"))
+        if not (_is_finite(low) and _is_finite(high)):
+            continue
+        if low >= high:
+            report(key_path(path, "max_us"), f"must be > min_us ({low:g})")
+        elif _is_finite(neutral) and not low <= neutral <= high:
+            report(
+                key_path(path, "neutral_us"), f"must be in [min_us, max_us] ([{low:g}, {high:g}])"
+            )
+
+
+def _check_options(spec: dict[str, object], report: Report) -> None:
+    options = spec.get("options")
+    if not isinstance(options, dict):
+        return
+    stages = options.get("stages")
+    if isinstance(stages, list) and all(s in STAGES for s in stages if isinstance(s, str)):
+        known = [s for s in stages if isinstance(s, str)]
+        if known != sorted(set(known), key=STAGES.index):
+            report(
+                "options.stages",
+                "must name each stage at most once, in the order " + ", ".join(STAGES),
+            )
+    first_pin: dict[tuple[str, int], int] = {}
+    for i, pin in _objects(options, "template_pins"):
+        rod, slot = pin.get("rod"), pin.get("slot")
+        if not (isinstance(rod, str) and _is_integer(slot)):
+            continue
+        if (rod, slot) in first_pin:
+            report(
+                index_path("options.template_pins", i),
+                f"pins the same slot as template_pins[{first_pin[rod, slot]}]",
+            )
+        else:
+            first_pin[rod, slot] = i
+
+
+def _objects(container: object, key: str) -> list[tuple[int, dict[str, object]]]:
+    """The (index, item) pairs of the array ``container[key]`` whose items are objects."""
+    items = container.get(key) if isinstance(container, dict) else None
+    if not isinstance(items, list):
+        return []
+    return [(i, item) for i, item in enumerate(items) if isinstance(item, dict)]
+
+
+def _rod_end(value: object) -> tuple[str, str] | None:
+    if not isinstance(value, dict):
+        return None
+    rod, end = value.get("rod"), value.get("end")
+    return (rod, end) if isinstance(rod, str) and isinstance(end, str) and end in ROD_ENDS else None
+
+
+def _end_point(points: list[tuple[float, ...]], end: str) -> tuple[float, ...]:
+    return points[0] if end == "start" else points[-1]
+
+
+def _or_default(servo: dict[str, object], key: str) -> object:
+    default = SERVO.fields[key].default
+    return servo.get(key, None if default is NO_DEFAULT else default)
+
+
+def _vector(value: object) -> tuple[float, ...] | None:
+    """``value`` as three floats, or None if it is not a well-formed vector."""
+    if isinstance(value, list) and len(value) == 3 and all(_is_finite(x) for x in value):
+        return tuple(float(x) for x in value)
+    return None
+
+
+def _is_number(value: object) -> bool:
+    # bool is an int subclass in Python, but true/false are not numbers in JSON.
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _is_finite(value: object) -> bool:
+    if not _is_number(value):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an int too large for a float: nothing downstream could use it
+        return False
+
+
+def _is_integer(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _json_type(value: object) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "bool"
+    if _is_number(value):
+        return "number"
+    if isinstance(value, str):
+        return "string"
+    if isinstance(value, list):
+        return "array"
+    if isinstance(value, dict):
+        return "object"
+    return type(value).__name__
+
+
+def _node_json_type(node: Node) -> str:
+    match node:
+        case Number() | Const():
+            return "number"
+        case String() | Name() | Ref():
+            return "string"
+        case Vector() | Array():
+            return "array"
+        case _:
+            return "object"
+
+
+def _with_article(json_type: str) -> str:
+    return ("an " if json_type[0] in "aeio" else "a ") + json_type
+
+
+def _did_you_mean(key: object, node: Object) -> str:
+    close = difflib.get_close_matches(str(key), list(node.fields), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
