@@ -1,0 +1,250 @@
+#include "model/model.hpp"
+
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+#include "rod/bend_twist_stencil.hpp"
+#include "rod/frames.hpp"
+#include "model/stencil_config.hpp"
+
+namespace bendit {
+namespace {
+
+int find_root(std::vector<int>& parent, int i) {
+  while (parent[i] != i) i = parent[i] = parent[parent[i]];
+  return i;
+}
+
+// The edge at a rod end, oriented towards (into) or away from (out of) that end node.
+struct EndEdge {
+  EdgeUse use;
+  int other_node;
+};
+
+EndEdge end_edge(const Model& m, const RodEnd& end, bool into_end) {
+  const auto& nodes = m.rod_nodes(end.rod);
+  const auto& edges = m.rod_edges(end.rod);
+  const int last = static_cast<int>(edges.size()) - 1;
+  if (end.at_end) return {{edges[last], into_end ? 1 : -1}, nodes[nodes.size() - 2]};
+  return {{edges[0], into_end ? -1 : 1}, nodes[1]};
+}
+
+}  // namespace
+
+Model::Model(const ModelInput& input) : material_(input.material) {
+  build_topology(input);
+  build_rest_quantities();
+  build_supports(input);
+  build_cables(input);
+}
+
+void Model::build_topology(const ModelInput& input) {
+  std::vector<int> first_local;  // offset of each rod's local nodes
+  int total = 0;
+  for (const auto& rod : input.rods) {
+    if (rod.rows() < 2) throw std::invalid_argument("a rod needs at least 2 points");
+    first_local.push_back(total);
+    total += static_cast<int>(rod.rows());
+  }
+  std::vector<int> parent(total);
+  std::iota(parent.begin(), parent.end(), 0);
+  const auto local_of = [&](const RodEnd& end) {
+    const int n = static_cast<int>(input.rods.at(end.rod).rows());
+    return first_local[end.rod] + (end.at_end ? n - 1 : 0);
+  };
+  for (const auto& joint : input.joints) {
+    const int a = find_root(parent, local_of(joint.a)), b = find_root(parent, local_of(joint.b));
+    if (a == b) throw std::invalid_argument("a joint connects an end to itself");
+    parent[std::max(a, b)] = std::min(a, b);
+  }
+  std::vector<int> global(total, -1);
+  std::vector<Vec3> positions;
+  rod_nodes_.resize(input.rods.size());
+  for (size_t r = 0; r < input.rods.size(); ++r) {
+    for (int j = 0; j < input.rods[r].rows(); ++j) {
+      const int root = find_root(parent, first_local[r] + j);
+      if (global[root] < 0) {
+        global[root] = static_cast<int>(positions.size());
+        positions.push_back(input.rods[r].row(j).transpose());
+      }
+      rod_nodes_[r].push_back(global[root]);
+    }
+  }
+  rest_positions_.resize(static_cast<Eigen::Index>(positions.size()), 3);
+  for (size_t i = 0; i < positions.size(); ++i) rest_positions_.row(i) = positions[i].transpose();
+
+  rod_edges_.resize(input.rods.size());
+  for (size_t r = 0; r < input.rods.size(); ++r) {
+    const auto& nodes = rod_nodes_[r];
+    for (size_t j = 0; j + 1 < nodes.size(); ++j) {
+      rod_edges_[r].push_back(static_cast<int>(edge_nodes_.size()));
+      edge_nodes_.push_back({nodes[j], nodes[j + 1]});
+    }
+    for (size_t j = 1; j + 1 < nodes.size(); ++j) {
+      const int e = rod_edges_[r][j - 1];
+      stencils_.push_back({{nodes[j - 1], nodes[j], nodes[j + 1]}, {e, 1}, {e + 1, 1}});
+    }
+  }
+  for (const auto& joint : input.joints) {
+    const EndEdge in = end_edge(*this, joint.a, true);
+    const EndEdge out = end_edge(*this, joint.b, false);
+    const int shared = node_index(joint.a.rod, joint.a.at_end ? rod_nodes_[joint.a.rod].size() - 1 : 0);
+    stencils_.push_back({{in.other_node, shared, out.other_node}, in.use, out.use});
+  }
+}
+
+void Model::build_rest_quantities() {
+  const int ne = num_edges();
+  State rest;
+  rest.q = Eigen::VectorXd::Zero(num_dofs());
+  for (int i = 0; i < num_nodes(); ++i) rest.q.segment<3>(3 * i) = rest_positions_.row(i);
+  rest.tangent.resize(ne, 3);
+  rest.ref_d1.resize(ne, 3);
+  rest_edge_length_.resize(ne);
+  for (int e = 0; e < ne; ++e) {
+    const Vec3 d = rest_positions_.row(edge_nodes_[e][1]) - rest_positions_.row(edge_nodes_[e][0]);
+    rest_edge_length_[e] = d.norm();
+    if (!(rest_edge_length_[e] > 0)) throw std::invalid_argument("zero-length edge " + std::to_string(e));
+    rest.tangent.row(e) = d.normalized().transpose();
+  }
+  // Space-parallel rest frames along each rod: rest twist vanishes inside a rod.
+  for (const auto& edges : rod_edges_) {
+    Vec3 d1 = any_normal(rest.tangent.row(edges[0]).transpose());
+    for (size_t j = 0; j < edges.size(); ++j) {
+      const Vec3 t = rest.tangent.row(edges[j]).transpose();
+      if (j > 0) {
+        const Vec3 t_prev = rest.tangent.row(edges[j - 1]).transpose();
+        if (t_prev.dot(t) < -1 + 1e-12) throw std::invalid_argument("rest shape folds back on itself");
+        d1 = parallel_transport(d1, t_prev, t);
+        d1 = (d1 - d1.dot(t) * t).normalized();
+      }
+      rest.ref_d1.row(edges[j]) = d1.transpose();
+    }
+  }
+  const int ns = static_cast<int>(stencils_.size());
+  rest.ref_twist = Eigen::VectorXd::Zero(ns);
+  rest_curvature_.resize(ns, 2);
+  rest_twist_.resize(ns);
+  voronoi_length_.resize(ns);
+  for (int k = 0; k < ns; ++k) {
+    rest.ref_twist[k] = reference_twist(*this, rest, k);
+    Eigen::Vector2d kappa;
+    double twist;
+    stencil_strains(stencil_config(*this, rest, k), kappa, twist);
+    rest_curvature_.row(k) = kappa.transpose();
+    rest_twist_[k] = twist;
+    voronoi_length_[k] = 0.5 * (rest_edge_length_[stencils_[k].e.edge] + rest_edge_length_[stencils_[k].f.edge]);
+  }
+  rest_d1_ = rest.ref_d1;
+}
+
+void Model::build_supports(const ModelInput& input) {
+  fixed_.assign(num_dofs(), false);
+  const auto fix_node = [&](int node) { for (int c = 0; c < 3; ++c) fixed_[3 * node + c] = true; };
+  for (const auto& s : input.supports) {
+    const auto& nodes = rod_nodes_.at(s.rod);
+    const int n = static_cast<int>(nodes.size());
+    if (s.node < 0 || s.node >= n) throw std::invalid_argument("support node out of range");
+    fix_node(nodes[s.node]);
+    if (s.type == SupportType::Clamp) {
+      const int local_edge = s.node < n - 1 ? s.node : n - 2;
+      fix_node(nodes[s.node < n - 1 ? s.node + 1 : s.node - 1]);
+      fixed_[theta_dof(rod_edges_[s.rod][local_edge])] = true;
+    }
+  }
+}
+
+void Model::build_cables(const ModelInput& input) {
+  std::vector<bool> theta_used(num_edges(), false);
+  for (const auto& st : stencils_) theta_used[st.e.edge] = theta_used[st.f.edge] = true;
+  for (const auto& cable_in : input.cables) {
+    Cable cable;
+    for (const auto& p : cable_in.points) {
+      const auto& nodes = rod_nodes_.at(p.rod);
+      const int n = static_cast<int>(nodes.size());
+      if (p.node < 0 || p.node >= n) throw std::invalid_argument("cable point node out of range");
+      CablePoint cp;
+      cp.node = nodes[p.node];
+      if (p.offset.norm() > 0) {
+        cp.frame_edge = rod_edges_[p.rod][p.node < n - 1 ? p.node : n - 2];
+        const auto& en = edge_nodes_[cp.frame_edge];
+        const Vec3 t = (rest_positions_.row(en[1]) - rest_positions_.row(en[0])).normalized();
+        const Vec3 m1 = rest_d1_.row(cp.frame_edge).transpose();
+        cp.arm = Vec3(p.offset.dot(t), p.offset.dot(m1), p.offset.dot(t.cross(m1)));
+        theta_used[cp.frame_edge] = true;
+      }
+      cable.points.push_back(cp);
+    }
+    cables_.push_back(cable);
+  }
+  // An angle no energy depends on has no stiffness: hold it.
+  for (int e = 0; e < num_edges(); ++e)
+    if (!theta_used[e]) fixed_[theta_dof(e)] = true;
+}
+
+Eigen::MatrixX4d Model::default_stiffness() const {
+  Eigen::MatrixX4d k(num_edges(), 4);
+  k.col(0).setConstant(material_.stretching_stiffness());
+  k.col(1).setConstant(material_.bending_stiffness());
+  k.col(2).setConstant(material_.bending_stiffness());
+  k.col(3).setConstant(material_.twisting_stiffness());
+  return k;
+}
+
+Eigen::MatrixX3d Model::self_weight(const Eigen::Vector3d& gravity) const {
+  Eigen::MatrixX3d f = Eigen::MatrixX3d::Zero(num_nodes(), 3);
+  const double line_density = material_.density * material_.area();
+  for (int e = 0; e < num_edges(); ++e) {
+    const Vec3 half = 0.5 * line_density * rest_edge_length_[e] * gravity;
+    f.row(edge_nodes_[e][0]) += half.transpose();
+    f.row(edge_nodes_[e][1]) += half.transpose();
+  }
+  return f;
+}
+
+PoseParams Model::default_params() const {
+  PoseParams p;
+  p.node_forces = Eigen::MatrixX3d::Zero(num_nodes(), 3);
+  p.edge_stiffness = default_stiffness();
+  p.tensions = Eigen::VectorXd::Zero(num_cables());
+  p.anchors = Eigen::MatrixX3d::Zero(num_cables(), 3);
+  for (int c = 0; c < num_cables(); ++c)
+    p.anchors.row(c) = rest_positions_.row(cables_[c].points.front().node);
+  return p;
+}
+
+State Model::rest_state() const {
+  State s;
+  s.q = Eigen::VectorXd::Zero(num_dofs());
+  for (int i = 0; i < num_nodes(); ++i) s.q.segment<3>(3 * i) = rest_positions_.row(i);
+  s.tangent.resize(num_edges(), 3);
+  for (int e = 0; e < num_edges(); ++e)
+    s.tangent.row(e) =
+        (rest_positions_.row(edge_nodes_[e][1]) - rest_positions_.row(edge_nodes_[e][0])).normalized();
+  s.ref_d1 = rest_d1_;
+  s.ref_twist.resize(static_cast<Eigen::Index>(stencils_.size()));
+  for (int k = 0; k < s.ref_twist.size(); ++k) s.ref_twist[k] = reference_twist(*this, s, k);
+  return s;
+}
+
+State Model::moved_state(const State& from, const Eigen::VectorXd& q) const {
+  State s;
+  s.q = q;
+  s.tangent.resize(num_edges(), 3);
+  s.ref_d1.resize(num_edges(), 3);
+  for (int e = 0; e < num_edges(); ++e) {
+    const Vec3 t = (q.segment<3>(3 * edge_nodes_[e][1]) - q.segment<3>(3 * edge_nodes_[e][0])).normalized();
+    const Vec3 t_old = from.tangent.row(e).transpose();
+    Vec3 d1 = parallel_transport(Vec3(from.ref_d1.row(e).transpose()), t_old, t);
+    d1 = (d1 - d1.dot(t) * t).normalized();
+    s.tangent.row(e) = t.transpose();
+    s.ref_d1.row(e) = d1.transpose();
+  }
+  s.ref_twist.resize(from.ref_twist.size());
+  for (int k = 0; k < s.ref_twist.size(); ++k)
+    s.ref_twist[k] = unwrap_near(reference_twist(*this, s, k), from.ref_twist[k]);
+  return s;
+}
+
+}  // namespace bendit

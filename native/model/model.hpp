@@ -1,0 +1,111 @@
+// The assembled wire model: global degrees of freedom, rest quantities, energy stencils.
+//
+// Degrees of freedom q = [x_0 .. x_{N-1} (3 each), theta_0 .. theta_{M-1} (1 per edge)].
+// Rod ends joined by a joint share one node (exact elimination of the shared position);
+// a bend-twist stencil across the joint transfers moments with the wire's own stiffness,
+// so a joint behaves like the continuous wire it replaces.
+#pragma once
+#include <Eigen/Core>
+#include <array>
+#include <vector>
+
+#include "model/model_input.hpp"
+
+namespace bendit {
+
+// An edge as seen from a stencil: `sign` = -1 when the stencil traverses it backwards.
+struct EdgeUse {
+  int edge = 0;
+  int sign = 1;
+};
+
+struct BendTwistStencil {
+  std::array<int, 3> nodes{};  // x0 -> x1 -> x2 along the stencil
+  EdgeUse e, f;                // e: x0->x1, f: x1->x2
+};
+
+struct CablePoint {
+  int node = 0;
+  int frame_edge = -1;                                  // -1: on the centreline
+  Eigen::Vector3d arm = Eigen::Vector3d::Zero();        // components in (t, m1, m2) at rest
+};
+
+struct Cable {
+  std::vector<CablePoint> points;  // attachment first, then guides; anchor comes last
+};
+
+// Everything that may change between poses and optimiser iterations.
+struct PoseParams {
+  Eigen::MatrixX3d node_forces;     // dead loads (gravity, masses, point loads), N per node
+  Eigen::MatrixX4d edge_stiffness;  // [k_s, k_b1, k_b2, k_t] per edge
+  Eigen::VectorXd tensions;         // N per cable
+  Eigen::MatrixX3d anchors;         // anchor position per cable
+};
+
+// Configuration plus the time-parallel reference frames it is expressed in.
+struct State {
+  Eigen::VectorXd q;
+  Eigen::MatrixX3d tangent;    // unit tangent per edge (of q)
+  Eigen::MatrixX3d ref_d1;     // reference director per edge, normal to tangent
+  Eigen::VectorXd ref_twist;   // accumulated reference twist per stencil
+};
+
+class Model {
+ public:
+  explicit Model(const ModelInput& input);
+
+  int num_nodes() const { return static_cast<int>(rest_positions_.rows()); }
+  int num_edges() const { return static_cast<int>(edge_nodes_.size()); }
+  int num_dofs() const { return 3 * num_nodes() + num_edges(); }
+  int theta_dof(int edge) const { return 3 * num_nodes() + edge; }
+  int num_rods() const { return static_cast<int>(rod_nodes_.size()); }
+  int num_cables() const { return static_cast<int>(cables_.size()); }
+
+  int node_index(int rod, int local_node) const { return rod_nodes_[rod][local_node]; }
+  int edge_index(int rod, int local_edge) const { return rod_edges_[rod][local_edge]; }
+  const std::vector<int>& rod_nodes(int rod) const { return rod_nodes_[rod]; }
+  const std::vector<int>& rod_edges(int rod) const { return rod_edges_[rod]; }
+
+  const Material& material() const { return material_; }
+  const Eigen::MatrixX3d& rest_positions() const { return rest_positions_; }
+  const std::vector<std::array<int, 2>>& edge_nodes() const { return edge_nodes_; }
+  const std::vector<BendTwistStencil>& stencils() const { return stencils_; }
+  const std::vector<Cable>& cables() const { return cables_; }
+  const Eigen::VectorXd& rest_edge_length() const { return rest_edge_length_; }
+  const Eigen::Matrix<double, Eigen::Dynamic, 2>& rest_curvature() const { return rest_curvature_; }
+  const Eigen::VectorXd& rest_twist() const { return rest_twist_; }
+  const Eigen::VectorXd& voronoi_length() const { return voronoi_length_; }
+  const std::vector<bool>& fixed_dofs() const { return fixed_; }
+
+  // Round-wire stiffness of every edge (method.md Eq. 1).
+  Eigen::MatrixX4d default_stiffness() const;
+  // Self-weight of the wire as dead loads per node (half of each edge's mass to each end).
+  Eigen::MatrixX3d self_weight(const Eigen::Vector3d& gravity) const;
+  // Parameters with default stiffness, no loads, zero tensions, anchors at the first cable point.
+  PoseParams default_params() const;
+
+  State rest_state() const;
+  // `from` moved to configuration q: frames parallel-transported, reference twist updated.
+  State moved_state(const State& from, const Eigen::VectorXd& q) const;
+
+ private:
+  void build_topology(const ModelInput& input);
+  void build_rest_quantities();
+  void build_supports(const ModelInput& input);
+  void build_cables(const ModelInput& input);
+
+  Material material_;
+  Eigen::MatrixX3d rest_positions_;
+  std::vector<std::vector<int>> rod_nodes_, rod_edges_;
+  std::vector<std::array<int, 2>> edge_nodes_;
+  std::vector<BendTwistStencil> stencils_;
+  std::vector<Cable> cables_;
+  Eigen::VectorXd rest_edge_length_;
+  Eigen::Matrix<double, Eigen::Dynamic, 2> rest_curvature_;
+  Eigen::VectorXd rest_twist_;
+  Eigen::VectorXd voronoi_length_;
+  Eigen::MatrixX3d rest_d1_;
+  std::vector<bool> fixed_;
+};
+
+}  // namespace bendit

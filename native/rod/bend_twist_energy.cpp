@@ -1,0 +1,123 @@
+#include "rod/bend_twist_energy.hpp"
+
+#include "model/stencil_config.hpp"
+#include "rod/bend_twist_stencil.hpp"
+
+namespace bendit {
+namespace {
+
+struct StencilStiffness {
+  double b1, b2, t;
+};
+
+StencilStiffness stencil_stiffness(const PoseParams& p, const BendTwistStencil& st) {
+  const auto ke = p.edge_stiffness.row(st.e.edge), kf = p.edge_stiffness.row(st.f.edge);
+  return {0.5 * (ke[1] + kf[1]), 0.5 * (ke[2] + kf[2]), 0.5 * (ke[3] + kf[3])};
+}
+
+std::array<int, 11> stencil_dofs(const Model& m, const BendTwistStencil& st) {
+  std::array<int, 11> d{};
+  for (int n = 0; n < 3; ++n)
+    for (int c = 0; c < 3; ++c) d[3 * n + c] = 3 * st.nodes[n] + c;
+  d[9] = m.theta_dof(st.e.edge);
+  d[10] = m.theta_dof(st.f.edge);
+  return d;
+}
+
+// Local (stencil) angles are sign * global angles.
+void apply_angle_signs(const BendTwistStencil& st, Vec11& g) {
+  g[9] *= st.e.sign;
+  g[10] *= st.f.sign;
+}
+
+void apply_angle_signs(const BendTwistStencil& st, Mat11& h) {
+  h.row(9) *= st.e.sign;
+  h.col(9) *= st.e.sign;
+  h.row(10) *= st.f.sign;
+  h.col(10) *= st.f.sign;
+}
+
+}  // namespace
+
+double bend_twist_energy(const Model& m, const State& s, const PoseParams& p) {
+  double energy = 0;
+  for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
+    Eigen::Vector2d kappa;
+    double twist;
+    stencil_strains(stencil_config(m, s, k), kappa, twist);
+    const StencilStiffness ks = stencil_stiffness(p, m.stencils()[k]);
+    const Eigen::Vector2d dk = kappa - m.rest_curvature().row(k).transpose();
+    const double dm = twist - m.rest_twist()[k];
+    energy += 0.5 / m.voronoi_length()[k] * (ks.b1 * dk[0] * dk[0] + ks.b2 * dk[1] * dk[1] + ks.t * dm * dm);
+  }
+  return energy;
+}
+
+void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g) {
+  for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
+    const BendTwistStencil& st = m.stencils()[k];
+    const StencilKinematics kin = stencil_kinematics(stencil_config(m, s, k), false);
+    const StencilStiffness ks = stencil_stiffness(p, st);
+    const Eigen::Vector2d dk = kin.kappa - m.rest_curvature().row(k).transpose();
+    const double dm = kin.twist - m.rest_twist()[k];
+    Vec11 local = (ks.b1 * dk[0] * kin.dkappa[0] + ks.b2 * dk[1] * kin.dkappa[1] + ks.t * dm * kin.dtwist) /
+                  m.voronoi_length()[k];
+    apply_angle_signs(st, local);
+    const auto dofs = stencil_dofs(m, st);
+    for (int a = 0; a < 11; ++a) g[dofs[a]] += local[a];
+  }
+}
+
+void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h) {
+  for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
+    const BendTwistStencil& st = m.stencils()[k];
+    const StencilKinematics kin = stencil_kinematics(stencil_config(m, s, k), true);
+    const StencilStiffness ks = stencil_stiffness(p, st);
+    const Eigen::Vector2d dk = kin.kappa - m.rest_curvature().row(k).transpose();
+    const double dm = kin.twist - m.rest_twist()[k];
+    Mat11 local = ks.b1 * (kin.dkappa[0] * kin.dkappa[0].transpose() + dk[0] * kin.d2kappa[0]) +
+                  ks.b2 * (kin.dkappa[1] * kin.dkappa[1].transpose() + dk[1] * kin.d2kappa[1]) +
+                  ks.t * (kin.dtwist * kin.dtwist.transpose() + dm * kin.d2twist);
+    local /= m.voronoi_length()[k];
+    apply_angle_signs(st, local);
+    const auto dofs = stencil_dofs(m, st);
+    h.add_block(dofs.data(), 11, local.data(), 11);
+  }
+}
+
+void add_bend_twist_stiffness_jacobian(const Model& m, const State& s,
+                                       std::vector<Eigen::Triplet<double>>& out, int column0) {
+  for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
+    const BendTwistStencil& st = m.stencils()[k];
+    const StencilKinematics kin = stencil_kinematics(stencil_config(m, s, k), false);
+    const Eigen::Vector2d dk = kin.kappa - m.rest_curvature().row(k).transpose();
+    const double dm = kin.twist - m.rest_twist()[k];
+    // Each edge's stiffness enters the stencil average with weight 1/2.
+    const double w = 0.5 / m.voronoi_length()[k];
+    std::array<Vec11, 3> cols = {w * dk[0] * kin.dkappa[0], w * dk[1] * kin.dkappa[1], w * dm * kin.dtwist};
+    const auto dofs = stencil_dofs(m, st);
+    for (int kind = 0; kind < 3; ++kind) {
+      apply_angle_signs(st, cols[kind]);
+      for (const int edge : {st.e.edge, st.f.edge})
+        for (int a = 0; a < 11; ++a) out.emplace_back(dofs[a], column0 + 4 * edge + 1 + kind, cols[kind][a]);
+    }
+  }
+}
+
+Eigen::MatrixX3d stencil_moments(const Model& m, const State& s, const PoseParams& p) {
+  const int ns = static_cast<int>(m.stencils().size());
+  Eigen::MatrixX3d moments(ns, 3);
+  for (int k = 0; k < ns; ++k) {
+    Eigen::Vector2d kappa;
+    double twist;
+    stencil_strains(stencil_config(m, s, k), kappa, twist);
+    const StencilStiffness ks = stencil_stiffness(p, m.stencils()[k]);
+    const double l = m.voronoi_length()[k];
+    moments(k, 0) = ks.b1 * (kappa[0] - m.rest_curvature()(k, 0)) / l;
+    moments(k, 1) = ks.b2 * (kappa[1] - m.rest_curvature()(k, 1)) / l;
+    moments(k, 2) = ks.t * (twist - m.rest_twist()[k]) / l;
+  }
+  return moments;
+}
+
+}  // namespace bendit

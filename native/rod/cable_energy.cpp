@@ -1,0 +1,179 @@
+#include "rod/cable_energy.hpp"
+
+#include <algorithm>
+
+#include "rod/dual2.hpp"
+#include "rod/frames.hpp"
+
+namespace bendit {
+namespace {
+
+using D7 = Dual2<7>;
+
+// Standoff point x_node + R(t, m1, m2) arm, as a function of (x_a, x_b, theta) of its edge.
+RoutePoint arm_point(const Model& m, const State& s, const CablePoint& cp, bool with_hessian) {
+  const auto& en = m.edge_nodes()[cp.frame_edge];
+  const int theta = m.theta_dof(cp.frame_edge);
+  RoutePoint rp;
+  rp.dofs = {3 * en[0], 3 * en[0] + 1, 3 * en[0] + 2, 3 * en[1], 3 * en[1] + 1, 3 * en[1] + 2, theta};
+  Vec3T<D7> xa, xb;
+  for (int c = 0; c < 3; ++c) {
+    xa[c] = D7::variable(s.q[3 * en[0] + c], c);
+    xb[c] = D7::variable(s.q[3 * en[1] + c], 3 + c);
+  }
+  const D7 th = D7::variable(s.q[theta], 6);
+  const Vec3T<D7> d = xb - xa;
+  const Vec3T<D7> t = d / sqrt(d.dot(d));
+  const Vec3T<D7> t0 = s.tangent.row(cp.frame_edge).transpose().cast<D7>();
+  const Vec3T<D7> d1 = parallel_transport(Vec3T<D7>(s.ref_d1.row(cp.frame_edge).transpose().cast<D7>()), t0, t);
+  const Vec3T<D7> d2 = t.cross(d1);
+  Vec3T<D7> m1, m2;
+  material_frame(d1, d2, th, m1, m2);
+  const Vec3T<D7>& base = (cp.node == en[0]) ? xa : xb;
+  const Vec3T<D7> p = base + D7(cp.arm[0]) * t + D7(cp.arm[1]) * m1 + D7(cp.arm[2]) * m2;
+  rp.jacobian.resize(3, 7);
+  for (int c = 0; c < 3; ++c) {
+    rp.position[c] = p[c].v;
+    rp.jacobian.row(c) = p[c].g.transpose();
+    if (with_hessian) rp.hessian[c] = p[c].h;
+  }
+  return rp;
+}
+
+struct Route {
+  std::vector<RoutePoint> points;  // wire points; the anchor is appended as a constant
+  std::vector<Vec3> positions;     // all route points including the anchor
+};
+
+Route build_route(const Model& m, const State& s, const PoseParams& p, int c, bool with_hessian) {
+  Route r;
+  for (const auto& cp : m.cables()[c].points) {
+    r.points.push_back(route_point(m, s, cp, with_hessian));
+    r.positions.push_back(r.points.back().position);
+  }
+  r.positions.push_back(p.anchors.row(c).transpose());
+  return r;
+}
+
+// dL/dp for every route point (including the anchor as the last one).
+std::vector<Vec3> length_gradient(const std::vector<Vec3>& pts) {
+  std::vector<Vec3> g(pts.size(), Vec3::Zero());
+  for (size_t k = 0; k + 1 < pts.size(); ++k) {
+    const Vec3 u = (pts[k + 1] - pts[k]).normalized();
+    g[k] -= u;
+    g[k + 1] += u;
+  }
+  return g;
+}
+
+Mat3 segment_hessian(const Vec3& a, const Vec3& b) {
+  const Vec3 d = b - a;
+  const double len = d.norm();
+  const Vec3 u = d / len;
+  return (Mat3::Identity() - u * u.transpose()) / len;
+}
+
+// dL/dq as a sparse list (dof, value) for cable c.
+void add_length_gradient(const Route& r, double scale, Eigen::VectorXd& g) {
+  const std::vector<Vec3> dl = length_gradient(r.positions);
+  for (size_t j = 0; j < r.points.size(); ++j) {
+    const Eigen::VectorXd local = r.points[j].jacobian.transpose() * dl[j];
+    for (size_t a = 0; a < r.points[j].dofs.size(); ++a) g[r.points[j].dofs[a]] += scale * local[a];
+  }
+}
+
+}  // namespace
+
+RoutePoint route_point(const Model& m, const State& s, const CablePoint& cp, bool with_hessian) {
+  if (cp.frame_edge >= 0) return arm_point(m, s, cp, with_hessian);
+  RoutePoint rp;
+  rp.position = s.q.segment<3>(3 * cp.node);
+  rp.dofs = {3 * cp.node, 3 * cp.node + 1, 3 * cp.node + 2};
+  rp.jacobian = Eigen::Matrix3d::Identity();
+  return rp;
+}
+
+Eigen::VectorXd cable_lengths(const Model& m, const State& s, const PoseParams& p) {
+  Eigen::VectorXd lengths(m.num_cables());
+  for (int c = 0; c < m.num_cables(); ++c) {
+    const Route r = build_route(m, s, p, c, false);
+    double len = 0;
+    for (size_t k = 0; k + 1 < r.positions.size(); ++k) len += (r.positions[k + 1] - r.positions[k]).norm();
+    lengths[c] = len;
+  }
+  return lengths;
+}
+
+double cable_energy(const Model& m, const State& s, const PoseParams& p) {
+  return p.tensions.dot(cable_lengths(m, s, p));
+}
+
+void add_cable_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g) {
+  for (int c = 0; c < m.num_cables(); ++c) add_length_gradient(build_route(m, s, p, c, false), p.tensions[c], g);
+}
+
+void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h) {
+  for (int c = 0; c < m.num_cables(); ++c) {
+    const Route r = build_route(m, s, p, c, true);
+    const std::vector<Vec3> dl = length_gradient(r.positions);
+    const int np = static_cast<int>(r.points.size());
+    std::vector<int> dofs;
+    std::vector<std::vector<int>> where(np);  // local index of each point's dofs
+    for (int j = 0; j < np; ++j)
+      for (const int d : r.points[j].dofs) {
+        auto it = std::find(dofs.begin(), dofs.end(), d);
+        where[j].push_back(static_cast<int>(it - dofs.begin()));
+        if (it == dofs.end()) dofs.push_back(d);
+      }
+    const int n = static_cast<int>(dofs.size());
+    Eigen::MatrixXd local = Eigen::MatrixXd::Zero(n, n);
+    const auto add_pair = [&](int j, int l, const Mat3& k) {
+      const Eigen::MatrixXd block = r.points[j].jacobian.transpose() * k * r.points[l].jacobian;
+      for (int a = 0; a < block.rows(); ++a)
+        for (int b = 0; b < block.cols(); ++b) local(where[j][a], where[l][b]) += block(a, b);
+    };
+    for (int k = 0; k + 1 <= np; ++k) {  // segments k -> k+1 (k+1 == np is the anchor)
+      const Mat3 kseg = segment_hessian(r.positions[k], r.positions[k + 1]);
+      add_pair(k, k, kseg);
+      if (k + 1 < np) {
+        add_pair(k + 1, k + 1, kseg);
+        add_pair(k, k + 1, -kseg);
+        add_pair(k + 1, k, -kseg);
+      }
+    }
+    for (int j = 0; j < np; ++j) {
+      if (r.points[j].hessian[0].size() == 0) continue;
+      for (int cc = 0; cc < 3; ++cc)
+        for (int a = 0; a < static_cast<int>(r.points[j].dofs.size()); ++a)
+          for (int b = 0; b < static_cast<int>(r.points[j].dofs.size()); ++b)
+            local(where[j][a], where[j][b]) += dl[j][cc] * r.points[j].hessian[cc](a, b);
+    }
+    local *= p.tensions[c];
+    h.add_block(dofs.data(), n, local.data(), n);
+  }
+}
+
+void add_cable_tension_jacobian(const Model& m, const State& s, const PoseParams& p,
+                                std::vector<Eigen::Triplet<double>>& out, int column0) {
+  for (int c = 0; c < m.num_cables(); ++c) {
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(m.num_dofs());
+    add_length_gradient(build_route(m, s, p, c, false), 1.0, g);
+    for (int d = 0; d < g.size(); ++d)
+      if (g[d] != 0) out.emplace_back(d, column0 + c, g[d]);
+  }
+}
+
+void add_cable_anchor_jacobian(const Model& m, const State& s, const PoseParams& p,
+                               std::vector<Eigen::Triplet<double>>& out, int column0) {
+  for (int c = 0; c < m.num_cables(); ++c) {
+    const Route r = build_route(m, s, p, c, false);
+    const RoutePoint& last = r.points.back();
+    // d2(tau L)/dq dA = -tau J_last^T K(p_last, A)
+    const Mat3 k = segment_hessian(r.positions[r.points.size() - 1], r.positions.back());
+    const Eigen::MatrixXd block = -p.tensions[c] * last.jacobian.transpose() * k;
+    for (int a = 0; a < block.rows(); ++a)
+      for (int b = 0; b < 3; ++b) out.emplace_back(last.dofs[a], column0 + 3 * c + b, block(a, b));
+  }
+}
+
+}  // namespace bendit

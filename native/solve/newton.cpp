@@ -1,0 +1,171 @@
+#include "solve/newton.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "model/energy.hpp"
+
+namespace bendit {
+namespace {
+
+std::vector<int> free_dof_index(const Model& m, int& num_free) {
+  std::vector<int> index(m.num_dofs(), -1);
+  num_free = 0;
+  for (int d = 0; d < m.num_dofs(); ++d)
+    if (!m.fixed_dofs()[d]) index[d] = num_free++;
+  return index;
+}
+
+HessianAssembler make_assembler(const Model& m) {
+  int num_free = 0;
+  std::vector<int> index = free_dof_index(m, num_free);
+  return HessianAssembler(std::move(index), num_free);
+}
+
+PoseParams scaled_loads(const PoseParams& p, double lambda) {
+  PoseParams s = p;
+  s.node_forces *= lambda;
+  s.tensions *= lambda;
+  return s;
+}
+
+}  // namespace
+
+StaticSolver::StaticSolver(const Model& model) : model_(model), assembler_(make_assembler(model)) {
+  wire_length_ = model.rest_edge_length().sum();
+}
+
+double StaticSolver::force_scale(const PoseParams& p) const {
+  const double elastic = p.edge_stiffness.col(1).minCoeff() / (wire_length_ * wire_length_);
+  return std::max({p.node_forces.rowwise().norm().sum(), p.tensions.sum(), elastic});
+}
+
+double StaticSolver::scaled_residual(const Eigen::VectorXd& g, const PoseParams& p) const {
+  const double f = force_scale(p);
+  double rx = 0, rt = 0;
+  const int nx = 3 * model_.num_nodes();
+  for (int d = 0; d < model_.num_dofs(); ++d) {
+    if (model_.fixed_dofs()[d]) continue;
+    if (d < nx) rx = std::max(rx, std::abs(g[d]));
+    else rt = std::max(rt, std::abs(g[d]));
+  }
+  return std::max(rx / f, rt / (f * wire_length_));
+}
+
+bool StaticSolver::factorize(double shift) {
+  const Eigen::SparseMatrix<double>& h = assembler_.matrix();
+  if (shift > 0) {
+    shifted_ = h;
+    for (int i = 0; i < shifted_.rows(); ++i) shifted_.coeffRef(i, i) += shift;
+  }
+  const Eigen::SparseMatrix<double>& a = shift > 0 ? shifted_ : h;
+  if (!analyzed_) {
+    ldlt_.analyzePattern(a);
+    analyzed_ = true;
+  }
+  ldlt_.factorize(a);
+  if (ldlt_.info() != Eigen::Success) return false;
+  return (ldlt_.vectorD().array() > 0).all();
+}
+
+Eigen::VectorXd StaticSolver::solve_with_hessian(const Eigen::VectorXd& rhs) const {
+  const auto& index = assembler_.free_index();
+  Eigen::VectorXd r(assembler_.num_free());
+  for (size_t d = 0; d < index.size(); ++d)
+    if (index[d] >= 0) r[index[d]] = rhs[static_cast<Eigen::Index>(d)];
+  const Eigen::VectorXd x = ldlt_.solve(r);
+  Eigen::VectorXd full = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(index.size()));
+  for (size_t d = 0; d < index.size(); ++d)
+    if (index[d] >= 0) full[static_cast<Eigen::Index>(d)] = x[index[d]];
+  return full;
+}
+
+bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions& o, SolveReport& report) {
+  const auto& index = assembler_.free_index();
+  Eigen::VectorXd g = total_gradient(model_, state, p);
+  double energy = total_energy(model_, state, p);
+  for (int it = 0; it < o.max_iterations; ++it) {
+    report.residual = scaled_residual(g, p);
+    if (report.residual <= o.tolerance) return true;
+    assemble_hessian(model_, state, p, assembler_);
+    const double diag = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
+    double shift = 0;
+    while (!factorize(shift)) {
+      shift = shift == 0 ? 1e-10 * diag : 10 * shift;
+      if (shift > 1e3 * diag) return false;
+    }
+    Eigen::VectorXd rhs(assembler_.num_free());
+    for (size_t d = 0; d < index.size(); ++d)
+      if (index[d] >= 0) rhs[index[d]] = -g[static_cast<Eigen::Index>(d)];
+    const Eigen::VectorXd step_free = ldlt_.solve(rhs);
+    Eigen::VectorXd step = Eigen::VectorXd::Zero(model_.num_dofs());
+    for (size_t d = 0; d < index.size(); ++d)
+      if (index[d] >= 0) step[static_cast<Eigen::Index>(d)] = step_free[index[d]];
+    const double slope = g.dot(step);
+
+    double alpha = 1;
+    bool accepted = false;
+    for (int ls = 0; ls < 40 && !accepted; ++ls, alpha *= 0.5) {
+      State trial = model_.moved_state(state, state.q + alpha * step);
+      const double e = total_energy(model_, trial, p);
+      if (!std::isfinite(e)) continue;
+      // Armijo, with room for round-off once the energy change is at machine precision.
+      const double allowance = 1e-13 * (std::abs(energy) + std::abs(e));
+      if (e <= energy + 1e-4 * alpha * slope + allowance) {
+        Eigen::VectorXd g_trial = total_gradient(model_, trial, p);
+        if (e > energy && scaled_residual(g_trial, p) > report.residual) continue;
+        state = std::move(trial);
+        g = std::move(g_trial);
+        energy = e;
+        accepted = true;
+      }
+    }
+    ++report.iterations;
+    if (!accepted) {
+      report.residual = scaled_residual(g, p);
+      return report.residual <= o.tolerance;
+    }
+  }
+  report.residual = scaled_residual(g, p);
+  return report.residual <= o.tolerance;
+}
+
+SolveReport StaticSolver::solve(const PoseParams& params, State& state, const SolveOptions& o) {
+  SolveReport report;
+  report.load_steps = 1;
+  State work = state;
+  bool ok = newton(params, work, o, report);
+  if (!ok) {
+    // Load stepping from the rest state: grow the load fraction, halve it on failure.
+    work = model_.rest_state();
+    double lambda = 0, step = 0.25;
+    report.load_steps = 0;
+    while (lambda < 1 && report.load_steps < o.max_load_steps && step > 1.0 / 4096) {
+      const double target = std::min(1.0, lambda + step);
+      State trial = work;
+      ++report.load_steps;
+      if (newton(scaled_loads(params, target), trial, o, report)) {
+        work = std::move(trial);
+        lambda = target;
+        step *= 1.5;
+      } else {
+        step *= 0.5;
+      }
+    }
+    ok = lambda >= 1;
+  }
+  report.converged = ok;
+  if (!ok) {
+    report.message = "Newton did not converge (scaled residual " + std::to_string(report.residual) + ")";
+    return report;
+  }
+  state = std::move(work);
+  assemble_hessian(model_, state, params, assembler_);
+  report.stable = factorize(0);
+  if (!report.stable && ldlt_.info() != Eigen::Success) {
+    report.message = "singular Hessian at the solution (an unsupported rigid motion?)";
+  }
+  return report;
+}
+
+}  // namespace bendit
