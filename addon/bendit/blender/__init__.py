@@ -1,0 +1,52 @@
+"""Blender side of Bend-It: the only part of the package that imports ``bpy``.
+
+Batch scripts call these functions directly; each operator is a thin wrapper over one.
+
+- :func:`wire_from_bones`, :func:`wire_from_curves`: rods from bone chains or splines.
+- :func:`targets_from_keyframes`, :func:`targets_from_trajectory`: target poses.
+- :func:`add_marker`, :func:`add_cable`, :func:`remove_cable`, :func:`add_mass`: design inputs.
+- :func:`scene_to_spec`: the spec-v1 dict (SI units, world space) of a scene.
+- :func:`design`, :func:`simulate`: synchronous calls into the core (scene untouched).
+- :func:`apply_result`: wires, pose shape keys, markers and templates into the scene.
+- :func:`save_spec`, :func:`export_bend_program`, :func:`export_servo`: files.
+- :func:`choose_template_alternative`: the designer's pick of a bending template.
+"""
+
+import bpy
+
+from . import design_op, export_ops, operators, panels, properties, ui_lists
+from .bones import wire_from_bones
+from .cables import add_cable, remove_cable
+from .core import design, simulate
+from .curves import wire_from_curves
+from .exports import export_bend_program, export_servo, save_spec
+from .markers import add_marker
+from .masses import add_mass
+from .results import apply_result
+from .scene_to_spec import SpecError, scene_to_spec
+from .targets import targets_from_keyframes, targets_from_trajectory
+from .templates import choose_template_alternative
+
+__all__ = [
+    "SpecError", "add_cable", "add_marker", "add_mass", "apply_result",
+    "choose_template_alternative", "design", "export_bend_program", "export_servo",
+    "remove_cable", "save_spec", "scene_to_spec", "simulate", "targets_from_keyframes",
+    "targets_from_trajectory", "wire_from_bones", "wire_from_curves",
+]
+
+_CLASSES = (*operators.CLASSES, design_op.BENDIT_OT_design, *ui_lists.CLASSES,
+            *panels.CLASSES)
+
+
+def register() -> None:
+    properties.register()
+    for cls in _CLASSES:
+        bpy.utils.register_class(cls)
+    export_ops.register()
+
+
+def unregister() -> None:
+    export_ops.unregister()
+    for cls in reversed(_CLASSES):
+        bpy.utils.unregister_class(cls)
+    properties.unregister()

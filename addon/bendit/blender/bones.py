@@ -1,0 +1,98 @@
+"""Bone chains: rest polylines for rods, and posed tails for targets."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import bpy
+from mathutils import Vector
+
+from . import polyline, selection
+
+_SAME_POINT = 1e-12
+
+
+def chains(armature: bpy.types.Object, bone_names: Iterable[str] | None = None) -> list[list[str]]:
+    """Split bones into root-to-tip chains: a chain follows a bone's only chosen child.
+
+    ``bone_names`` defaults to every bone. A bone with several chosen children ends its chain
+    and each child starts a new one, so a branching rig gives one rod per branch.
+    """
+    bones = armature.data.bones
+    chosen = set(bone_names) if bone_names is not None else {b.name for b in bones}
+    unknown = chosen - {b.name for b in bones}
+    if unknown:
+        raise ValueError(f"{armature.name} has no bone named {', '.join(sorted(unknown))}")
+
+    def kids(name: str) -> list[str]:
+        return [c.name for c in bones[name].children if c.name in chosen]
+
+    starts = [b.name for b in bones if b.name in chosen
+              and (b.parent is None or b.parent.name not in chosen or len(kids(b.parent.name)) > 1)]
+    result = []
+    for start in starts:
+        chain = [start]
+        while len(kids(chain[-1])) == 1:
+            chain.append(kids(chain[-1])[0])
+        result.append(chain)
+    return result
+
+
+def _chain_points(heads: Sequence[Vector], tails: Sequence[Vector]) -> list[Vector]:
+    # A disconnected child adds its head, so the wire bridges the gap instead of skipping it.
+    points = [heads[0]]
+    for head, tail in zip(heads, tails, strict=True):
+        if (head - points[-1]).length > _SAME_POINT:
+            points.append(head)
+        points.append(tail)
+    return points
+
+
+def rest_points(armature: bpy.types.Object, chain: Sequence[str]) -> list[Vector]:
+    """World-space rest-pose polyline of a chain, in scene units."""
+    mw = armature.matrix_world
+    bones = [armature.data.bones[n] for n in chain]
+    return _chain_points([mw @ b.head_local for b in bones], [mw @ b.tail_local for b in bones])
+
+
+def rest_tail_fraction(armature: bpy.types.Object, chain: Sequence[str], bone: str) -> float:
+    """Arc-length fraction ``s`` of a bone's tail along the chain's rest polyline."""
+    points = rest_points(armature, chain)
+    tail = armature.matrix_world @ armature.data.bones[bone].tail_local
+    return polyline.nearest_fraction([tuple(p) for p in points], tuple(tail))[0]
+
+
+def posed_tail(armature_eval: bpy.types.Object, bone: str) -> Vector:
+    """World-space tail of a posed bone of an *evaluated* armature (constraints, drivers)."""
+    return armature_eval.matrix_world @ armature_eval.pose.bones[bone].tail
+
+
+def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
+                    segment_length_mm: float = 2.0, support: str = "CLAMP",
+                    markers: str = "TIP") -> list[str]:
+    """Add one rod per bone chain of the given armatures; return the rod names.
+
+    ``context_or_objects`` is a context (its selected armatures, and its selected pose bones
+    when in pose mode) or armature objects (all their bones unless ``bones`` is given).
+    ``markers``: ``"TIP"`` puts a marker on the last tail of each chain, ``"JOINTS"`` on every
+    bone tail, ``"NONE"`` adds none; each marker's targets come from its bone's tail.
+    """
+    scene, objects, picked = selection.armatures(context_or_objects)
+    settings = scene.bendit
+    names: list[str] = []
+    for armature in objects:
+        own = bones if bones is not None else picked.get(armature.name)
+        for chain in chains(armature, own):
+            rod = settings.rods.add()
+            rod.name = selection.unique_name(f"{armature.name}.{chain[0]}", settings.rods)
+            rod.source, rod.armature, rod.bones = "BONES", armature, ",".join(chain)
+            rod.segment_length_mm, rod.support = segment_length_mm, support
+            names.append(rod.name)
+            tracked = {"TIP": chain[-1:], "JOINTS": chain, "NONE": []}[markers]
+            for bone in tracked:
+                marker = settings.markers.add()
+                marker.name = selection.unique_name(bone, settings.markers)
+                marker.rod, marker.armature, marker.bone = rod.name, armature, bone
+                marker.s = rest_tail_fraction(armature, chain, bone)
+    return names

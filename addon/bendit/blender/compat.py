@@ -1,0 +1,40 @@
+"""The one place that knows which Blender version is running (3.4 to 5.x).
+
+Everything else calls these helpers instead of testing ``bpy.app.version``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import bpy
+
+VERSION: tuple[int, int, int] = tuple(bpy.app.version)  # type: ignore[assignment]
+
+# 4.4 introduced slotted actions; 5.0 removed the legacy ``Action.fcurves`` proxy.
+HAS_SLOTTED_ACTIONS = VERSION >= (4, 4, 0)
+HAS_LAYOUT_PROGRESS = "progress" in {f.identifier for f in bpy.types.UILayout.bl_rna.functions}
+
+
+def fcurves_of(id_data: Any) -> Iterable[Any]:
+    """F-curves animating ``id_data`` through its assigned action (and slot, on 4.4+)."""
+    anim = getattr(id_data, "animation_data", None)
+    if anim is None or anim.action is None:
+        return ()
+    if not HAS_SLOTTED_ACTIONS:
+        return anim.action.fcurves
+    from bpy_extras import anim_utils
+
+    if anim.action_slot is None:
+        return ()
+    channelbag = anim_utils.action_get_channelbag_for_slot(anim.action, anim.action_slot)
+    return () if channelbag is None else channelbag.fcurves
+
+
+def draw_progress(layout: Any, factor: float, text: str) -> None:
+    """A progress bar where the UI has one (4.0+), a text percentage otherwise."""
+    if HAS_LAYOUT_PROGRESS:
+        layout.progress(factor=factor, type="BAR", text=text)
+    else:
+        layout.label(text=f"{text} ({factor:.0%})")

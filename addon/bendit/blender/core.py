@@ -1,0 +1,48 @@
+"""Calls into the native design core (imported lazily: it may not be built yet)."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from .scene_to_spec import scene_to_spec
+
+Progress = Callable[[dict[str, Any]], None]
+
+
+class CoreMissing(RuntimeError):
+    """The native core is not built or not installed with the add-on."""
+
+
+def pipeline() -> Any:
+    """The ``bendit.pipeline`` module, or :class:`CoreMissing` saying how to get it."""
+    try:
+        from .. import pipeline as module
+    except ImportError as exc:
+        raise CoreMissing(f"The Bend-It core is not available ({exc}); build it with "
+                          "scripts/dev_build.sh or install the packaged extension") from exc
+    return module
+
+
+def design_spec_for(scene: Any, stages: Iterable[str] | None = None) -> dict[str, Any]:
+    """The scene's spec, with ``options.stages`` replaced when ``stages`` is given."""
+    spec = scene_to_spec(scene)
+    if stages is not None:
+        spec["options"]["stages"] = list(stages)
+    return spec
+
+
+def design(scene: Any, stages: Iterable[str] | None = None, progress: Progress | None = None,
+           cancel: threading.Event | None = None) -> dict[str, Any]:
+    """Run the design optimisation on the scene synchronously; return the spec-v1 result.
+
+    The scene is not changed: pass the result to :func:`apply_result` to see it.
+    """
+    spec = design_spec_for(scene, stages)
+    return pipeline().design_spec(spec, progress=progress, cancel=cancel)
+
+
+def simulate(scene: Any) -> dict[str, Any]:
+    """Equilibrium of the scene's rest shape in every pose (no optimisation)."""
+    return pipeline().simulate_spec(scene_to_spec(scene))

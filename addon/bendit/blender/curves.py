@@ -1,0 +1,72 @@
+"""Curve splines: rest polylines for rods, and sampled paths for trajectories."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import bpy
+from mathutils import Vector, geometry
+
+from . import polyline, selection
+
+
+def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
+    """World-space polyline of one spline, in scene units.
+
+    POLY splines give their points exactly; BEZIER segments are sampled at the spline's
+    ``resolution_u`` (what the viewport draws). NURBS are refused: convert them first.
+    """
+    splines = curve.data.splines
+    if index >= len(splines):
+        raise ValueError(f"{curve.name} has no spline {index}")
+    spline, mw = splines[index], curve.matrix_world
+    if spline.type == "POLY":
+        local = [Vector(p.co[:3]) for p in spline.points]
+    elif spline.type == "BEZIER":
+        local = _bezier_points(spline)
+    else:
+        raise ValueError(f"{curve.name}: convert the {spline.type} spline to Poly or Bezier")
+    if len(local) < 2:
+        raise ValueError(f"{curve.name}: spline {index} needs at least 2 points")
+    return [mw @ p for p in local]
+
+
+def _bezier_points(spline: Any) -> list[Vector]:
+    pts = list(spline.bezier_points)
+    if spline.use_cyclic_u:
+        pts.append(pts[0])
+    out: list[Vector] = [pts[0].co.copy()]
+    for a, b in zip(pts, pts[1:], strict=False):
+        seg = geometry.interpolate_bezier(a.co, a.handle_right, b.handle_left, b.co,
+                                          spline.resolution_u + 1)
+        out.extend(seg[1:])
+    return out
+
+
+def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
+                     support: str = "CLAMP") -> list[str]:
+    """Add one rod per spline of the given curve objects (or the selected ones); return names.
+
+    The rod's rest shape is the spline as it is now; its first point gets ``support``.
+    """
+    scene, objects = selection.curves(context_or_objects)
+    rods = scene.bendit.rods
+    names: list[str] = []
+    for ob in objects:
+        for index in range(len(ob.data.splines)):
+            spline_points(ob, index)  # refuse unsupported splines before adding anything
+        for index in range(len(ob.data.splines)):
+            rod = rods.add()
+            base = ob.name if len(ob.data.splines) == 1 else f"{ob.name}.{index}"
+            rod.name = selection.unique_name(base, rods)
+            rod.source, rod.curve, rod.spline_index = "CURVE", ob, index
+            rod.segment_length_mm, rod.support = segment_length_mm, support
+            names.append(rod.name)
+    return names
+
+
+def sample_path(curve: bpy.types.Object, n: int) -> list[Sequence[float]]:
+    """``n`` world points equally spaced by arc length along the curve's first spline."""
+    points = [tuple(p) for p in spline_points(curve, 0)]
+    return polyline.resample(points, n)

@@ -1,0 +1,83 @@
+"""Files for people and machines: the spec, bend programs and servo trajectories.
+
+Bend programs and servo files go through the command line contract (docs/spec-v1.md) run
+in-process, so the add-on needs nothing of the exporters but their documented interface.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from typing import Any
+
+from . import targets
+from .scene_to_spec import scene_to_spec
+
+FORMATS = ("lra", "ybc", "gcode", "svg")
+
+
+def save_spec(scene: Any, filepath: str) -> str:
+    """Write the scene's design spec as JSON; return the path."""
+    spec = scene_to_spec(scene)
+    with open(filepath, "w", encoding="utf-8") as f:
+        json.dump(spec, f, indent=1)
+    return filepath
+
+
+def stored_result(scene: Any) -> dict[str, Any]:
+    if not scene.bendit.result_json:
+        raise ValueError("No design result yet: run Design first")
+    return json.loads(scene.bendit.result_json)
+
+
+def _run_cli(args: list[str]) -> None:
+    from ..cli import main
+
+    try:
+        status = main(args)
+    except SystemExit as exc:  # argparse exits on bad arguments
+        status = exc.code if isinstance(exc.code, int) else 2
+    if status != 0:
+        raise RuntimeError(f"bendit {args[0]} failed with status {status} (see the console)")
+
+
+def export_bend_program(scene: Any, directory: str, format: str = "lra") -> list[str]:
+    """Write the stored result's bend program, one file per rod; return the new files."""
+    if format not in FORMATS:
+        raise ValueError(f"Unknown format {format}; choose one of {', '.join(FORMATS)}")
+    os.makedirs(directory, exist_ok=True)
+    before = set(os.listdir(directory))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "result.json")
+        with open(path, "w", encoding="utf-8") as f:
+            json.dump(stored_result(scene), f)
+        _run_cli(["export", path, "--format", format, "-o", directory])
+    return sorted(os.path.join(directory, n) for n in set(os.listdir(directory)) - before)
+
+
+def servo_frames(scene: Any) -> dict[str, Any]:
+    """FRAMES.json content: every frame of the scene range for rigs, else the pose frames."""
+    rigs = {m.armature for m in scene.bendit.markers if m.armature is not None and m.bone}
+    frames = list(range(scene.frame_start, scene.frame_end + 1))
+    per_frame: dict[int, dict[str, list[float]]] = {}
+    for rig in rigs:
+        for frame, found in targets.sample_bone_markers(scene, rig, frames).items():
+            per_frame.setdefault(frame, {}).update(found)
+    if not rigs:
+        for pose in scene.bendit.poses:
+            per_frame[pose.frame] = {t.name: list(t.position) for t in pose.targets}
+    return {"fps": scene.render.fps / scene.render.fps_base,
+            "frames": [{"frame": f, "targets": t} for f, t in sorted(per_frame.items())]}
+
+
+def export_servo(scene: Any, filepath: str) -> str:
+    """Write the per-frame servo trajectory CSV for the stored result; return the path."""
+    with tempfile.TemporaryDirectory() as tmp:
+        result_path, frames_path = os.path.join(tmp, "result.json"), os.path.join(tmp, "f.json")
+        with open(result_path, "w", encoding="utf-8") as f:
+            json.dump(stored_result(scene), f)
+        with open(frames_path, "w", encoding="utf-8") as f:
+            json.dump(servo_frames(scene), f)
+        _run_cli(["servo", result_path, "--frames", frames_path, "-o", filepath])
+    return filepath

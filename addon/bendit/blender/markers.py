@@ -1,0 +1,29 @@
+"""Markers: named points on a rod (arc-length fraction) whose targets the design matches."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import bpy
+
+from . import selection
+
+
+def add_marker(scene: Any, rod: str, s: float = 1.0, name: str | None = None,
+               armature: bpy.types.Object | None = None, bone: str = "") -> str:
+    """Add a marker at ``s`` on ``rod``; with ``armature`` and ``bone`` it follows the bone's tail.
+
+    Returns the marker's name (``name`` made unique, or ``<rod>.marker``).
+    """
+    settings = scene.bendit
+    if rod not in settings.rods:
+        raise ValueError(f"No rod named {rod}")
+    if not 0.0 <= s <= 1.0:
+        raise ValueError(f"s must be in [0, 1], got {s}")
+    if bone and (armature is None or bone not in armature.data.bones):
+        raise ValueError(f"No bone {bone} in {getattr(armature, 'name', 'no armature')}")
+    marker = settings.markers.add()
+    marker.name = selection.unique_name(name or f"{rod}.marker", settings.markers)
+    marker.rod, marker.s, marker.bone = rod, s, bone
+    marker.armature = armature
+    return marker.name

@@ -1,0 +1,105 @@
+"""Read the scene's Bend-It settings into a spec-v1 dict (SI units, world space)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from . import bones, cables, curves, masses, polyline, units
+
+
+class SpecError(ValueError):
+    """The scene cannot be turned into a valid spec; the message says what to fix."""
+
+
+def rod_points(scene: Any, rod: Any) -> list[list[float]]:
+    """SI world-space rest polyline of one rod."""
+    if rod.source == "BONES":
+        if rod.armature is None:
+            raise SpecError(f"Rod {rod.name}: its armature is gone")
+        points = bones.rest_points(rod.armature, rod.bones.split(","))
+    else:
+        if rod.curve is None:
+            raise SpecError(f"Rod {rod.name}: its curve is gone")
+        points = curves.spline_points(rod.curve, rod.spline_index)
+    return [units.to_si(scene, p) for p in points]
+
+
+def _material(settings: Any) -> dict[str, float]:
+    return {"youngs_modulus": settings.youngs_modulus_gpa * 1e9,
+            "shear_modulus": settings.shear_modulus_gpa * 1e9,
+            "yield_strength": settings.yield_strength_gpa * 1e9,
+            "density": settings.density, "radius": settings.radius_mm * 1e-3}
+
+
+def _machine(settings: Any) -> dict[str, float]:
+    return {"template_length": settings.template_length_mm * 1e-3,
+            "h_max": settings.h_max_mm * 1e-3, "d_min": settings.d_min_mm * 1e-3,
+            "alpha_max_deg": settings.alpha_max_deg}
+
+
+def _masses(scene: Any, rods: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    out = []
+    for ob in masses.mass_objects(scene):
+        where = units.to_si(scene, ob.matrix_world.translation)
+        rod, (s, _) = min(((r["name"], polyline.nearest_fraction(r["points"], where))
+                           for r in rods), key=lambda item: item[1][1])
+        out.append({"rod": rod, "s": s, "mass": ob.bendit.mass})
+    return out
+
+
+def _poses(settings: Any) -> list[dict[str, Any]]:
+    markers = {m.name for m in settings.markers}
+    cable_names = {c.name for c in settings.cables}
+    return [{"name": p.name,
+             "targets": {t.name: list(t.position) for t in p.targets if t.name in markers},
+             "tensions": {t.name: t.value for t in p.tensions if t.name in cable_names}}
+            for p in settings.poses]
+
+
+def _options(settings: Any) -> dict[str, Any]:
+    stages = [name for name in ("material", "generic", "fabricable")
+              if getattr(settings, f"stage_{name}")]
+    return {"max_iterations": settings.max_iterations, "tolerance": settings.tolerance,
+            "cable_weight": settings.cable_weight, "stages": stages}
+
+
+def scene_to_spec(scene: Any) -> dict[str, Any]:
+    """The design spec of ``scene``; raises :class:`SpecError` naming what is missing or wrong.
+
+    When the core's validator is installed its problems are raised too, so a returned spec is
+    one the core accepts.
+    """
+    settings = scene.bendit
+    if not settings.rods:
+        raise SpecError("No wire yet: use Wire from Bones or Wire from Curves")
+    rods = [{"name": r.name, "points": rod_points(scene, r),
+             "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
+    spec: dict[str, Any] = {
+        "bendit_spec": 1,
+        "material": _material(settings),
+        "machine": _machine(settings),
+        "rods": rods,
+        "supports": [{"rod": r.name, "s": 0.0, "type": r.support.lower()}
+                     for r in settings.rods if r.support != "NONE"],
+        "masses": _masses(scene, rods),
+        "cables": [cables.cable_spec(scene, c) for c in settings.cables],
+        "markers": [{"name": m.name, "rod": m.rod, "s": m.s} for m in settings.markers],
+        "poses": _poses(settings),
+        "options": _options(settings),
+    }
+    if settings.use_gravity:
+        spec["gravity"] = list(scene.gravity)
+    if settings.cables:
+        spec["servos"] = {c.name: cables.servo_spec(c) for c in settings.cables}
+    problems = _validate(spec)
+    if problems:
+        raise SpecError("; ".join(problems))
+    return spec
+
+
+def _validate(spec: dict[str, Any]) -> list[str]:
+    try:
+        from ..spec import validate_spec
+    except ImportError:  # the validator ships with the core; without it the core checks later
+        return []
+    return list(validate_spec(spec))

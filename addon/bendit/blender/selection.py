@@ -1,0 +1,52 @@
+"""What the user picked: a context or explicit objects, checked with messages a user can act on."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import bpy
+
+
+def _scene_and_objects(context_or_objects: Any) -> tuple[Any, list[Any], bool]:
+    if isinstance(context_or_objects, bpy.types.Context):
+        return context_or_objects.scene, list(context_or_objects.selected_objects), True
+    if isinstance(context_or_objects, bpy.types.Object):
+        return bpy.context.scene, [context_or_objects], False
+    return bpy.context.scene, list(context_or_objects), False
+
+
+def armatures(context_or_objects: Any) -> tuple[Any, list[Any], dict[str, list[str]]]:
+    """``(scene, armatures, selected bone names per armature)``; raises ValueError if none."""
+    scene, objects, from_context = _scene_and_objects(context_or_objects)
+    arms = [ob for ob in objects if ob.type == "ARMATURE"]
+    if not arms:
+        raise ValueError("Select an armature (its bone chains become wires)")
+    picked: dict[str, list[str]] = {}
+    if from_context:
+        if context_or_objects.mode == "EDIT_ARMATURE":
+            raise ValueError("Leave edit mode first (bones are read from the rest pose)")
+        if context_or_objects.mode == "POSE":
+            for pb in context_or_objects.selected_pose_bones or ():
+                picked.setdefault(pb.id_data.name, []).append(pb.name)
+    return scene, arms, picked
+
+
+def curves(context_or_objects: Any) -> tuple[Any, list[Any]]:
+    """``(scene, curve objects)``; raises ValueError if none was given."""
+    scene, objects, _ = _scene_and_objects(context_or_objects)
+    found = [ob for ob in objects if ob.type == "CURVE"]
+    if not found:
+        raise ValueError("Select a curve object (each spline becomes a wire)")
+    return scene, found
+
+
+def unique_name(base: str, taken: Iterable[Any]) -> str:
+    """``base``, or ``base.001``… like Blender does, avoiding names already in ``taken``."""
+    names = {item.name for item in taken}
+    if base not in names:
+        return base
+    i = 1
+    while f"{base}.{i:03d}" in names:
+        i += 1
+    return f"{base}.{i:03d}"

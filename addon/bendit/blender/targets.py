@@ -1,0 +1,99 @@
+"""Target poses: marker positions from keyframed rigs or from trajectory curves."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import bpy
+
+from . import compat, curves, units
+from .bones import posed_tail
+
+
+def keyed_frames(ob: bpy.types.Object) -> list[int]:
+    """Every frame holding a keyframe of the object's action (its slot on 4.4+), sorted."""
+    frames: set[int] = set()
+    for fc in compat.fcurves_of(ob):
+        frames.update(round(kp.co[0]) for kp in fc.keyframe_points)
+    return sorted(frames)
+
+
+def sample_bone_markers(scene: Any, armature: bpy.types.Object,
+                        frames: Sequence[int]) -> dict[int, dict[str, list[float]]]:
+    """``{frame: {marker: SI world position}}`` of the markers that follow the rig's bones.
+
+    Each frame is evaluated through the depsgraph (constraints, drivers); the scene is put
+    back at the frame it started from, even if evaluation fails.
+    """
+    markers = [m for m in scene.bendit.markers if m.armature == armature and m.bone]
+    if not markers:
+        raise ValueError(f"No marker follows a bone of {armature.name}: run Wire from Bones")
+    start = (scene.frame_current, scene.frame_subframe)
+    out: dict[int, dict[str, list[float]]] = {}
+    try:
+        for frame in frames:
+            scene.frame_set(frame)
+            evaluated = armature.evaluated_get(bpy.context.evaluated_depsgraph_get())
+            out[frame] = {m.name: units.to_si(scene, posed_tail(evaluated, m.bone))
+                          for m in markers}
+    finally:
+        scene.frame_set(start[0], subframe=start[1])
+    return out
+
+
+def _pose(scene: Any, name: str, frame: int) -> Any:
+    """The pose called ``name`` (emptied) or a new one; cables get their initial tensions."""
+    poses = scene.bendit.poses
+    pose = poses.get(name) or poses.add()
+    pose.name, pose.frame = name, frame
+    pose.targets.clear()
+    pose.tensions.clear()
+    for cable in scene.bendit.cables:
+        tension = pose.tensions.add()
+        tension.name, tension.value = cable.name, cable.initial_tension
+    return pose
+
+
+def _set_target(pose: Any, marker: str, position: Iterable[float]) -> None:
+    target = pose.targets.add()
+    target.name, target.position = marker, list(position)
+
+
+def targets_from_keyframes(armature: bpy.types.Object,
+                           frames: Iterable[int] | None = None, scene: Any = None) -> list[str]:
+    """One pose per keyed frame of the rig's action (or per given frame); return pose names.
+
+    A pose's targets are the evaluated tails of the bones its markers follow.
+    """
+    scene = scene or bpy.context.scene
+    chosen = sorted(set(frames)) if frames is not None else keyed_frames(armature)
+    if not chosen:
+        raise ValueError(f"{armature.name} has no keyframes: key some poses or give frames")
+    sampled = sample_bone_markers(scene, armature, chosen)
+    names = []
+    for frame in chosen:
+        pose = _pose(scene, f"{armature.name}.f{frame}", frame)
+        for marker, position in sampled[frame].items():
+            _set_target(pose, marker, position)
+        names.append(pose.name)
+    return names
+
+
+def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
+                            scene: Any = None) -> list[str]:
+    """``n`` poses whose target for ``marker`` walks along ``curve`` at equal arc length.
+
+    Pose ``i`` is placed at frame ``frame_start + i`` so scrubbing shows the sequence.
+    """
+    scene = scene or bpy.context.scene
+    if marker not in scene.bendit.markers:
+        raise ValueError(f"No marker named {marker}: add one first")
+    if n < 1:
+        raise ValueError("A trajectory needs at least one pose")
+    names = []
+    for i, point in enumerate(curves.sample_path(curve, n)):
+        pose = _pose(scene, f"{curve.name}.{i:03d}", scene.frame_start + i)
+        _set_target(pose, marker, units.to_si(scene, point))
+        names.append(pose.name)
+    return names
