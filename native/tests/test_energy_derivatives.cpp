@@ -1,0 +1,143 @@
+
+
+
+// Every energy term's gradient and Hessian against central finite differences of the
+// energy in the time-parallel chart, on a curved, twisted, joined, cable-driven model.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <functional>
+#include <numeric>
+
+#include "model/energy.hpp"
+#include "rod/bend_twist_energy.hpp"
+#include "rod/cable_energy.hpp"
+#include "rod/stretch_energy.hpp"
+#include "test_support.hpp"
+
+namespace bendit {
+namespace {
+
+using EnergyFn = std::function<double(const Model&, const State&, const PoseParams&)>;
+using GradFn = std::function<void(const Model&, const State&, const PoseParams&, Eigen::VectorXd&)>;
+using HessFn = std::function<void(const Model&, const State&, const PoseParams&, HessianAssembler&)>;
+
+struct Fixture {
+  Model model;
+  PoseParams params;
+  State state;
+  Fixture() : model(testing::joined_rods_with_cable()) {
+    params = model.default_params();
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0.3, 3.0);
+    for (int e = 0; e < model.num_edges(); ++e)
+      for (int k = 0; k < 4; ++k) params.edge_stiffness(e, k) *= u(rng);
+    params.tensions << 2.5;
+    params.anchors.row(0) << -0.01, 0.004, -0.006;
+    params.node_forces = model.self_weight(Eigen::Vector3d(0, 0, -9.81));
+    params.node_forces.row(5) += Eigen::RowVector3d(0.1, -0.2, 0.05);
+    state = testing::perturbed(model, model.rest_state(), 0.15, 0.4, 11);
+  }
+  double energy_along(const EnergyFn& fn, const Eigen::VectorXd& d, double h) const {
+    return fn(model, model.moved_state(state, state.q + h * d), params);
+  }
+  Eigen::MatrixXd dense_hessian(const HessFn& fn) const {
+    std::vector<int> all(model.num_dofs());
+    std::iota(all.begin(), all.end(), 0);
+    HessianAssembler h(all, model.num_dofs());
+    h.begin();
+    fn(model, state, params, h);
+    h.finish();
+    const Eigen::MatrixXd lower = Eigen::MatrixXd(h.matrix());
+    Eigen::MatrixXd full = lower + lower.transpose();
+    full.diagonal() = lower.diagonal();
+    return full;
+  }
+};
+
+void check_gradient(const Fixture& f, const EnergyFn& energy, const GradFn& grad) {
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(f.model.num_dofs());
+  grad(f.model, f.state, f.params, g);
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    const Eigen::VectorXd d = testing::random_direction(f.model, seed);
+    const double h = 1e-6;
+    const double fd = (f.energy_along(energy, d, h) - f.energy_along(energy, d, -h)) / (2 * h);
+    const double exact = g.dot(d);
+    EXPECT_LT(std::abs(fd - exact), 1e-6 * std::abs(exact)) << "fd " << fd << " analytic " << exact;
+  }
+}
+
+// Second directional differences of the energy: b^T H a.
+void check_hessian(const Fixture& f, const EnergyFn& energy, const HessFn& hess) {
+  const Eigen::MatrixXd H = f.dense_hessian(hess);
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    const Eigen::VectorXd a = testing::random_direction(f.model, seed);
+    const Eigen::VectorXd b = testing::random_direction(f.model, seed + 100);
+    const auto second_difference = [&](double h) {
+      const auto e = [&](double sa, double sb) { return f.energy_along(energy, sa * a + sb * b, h); };
+      return (e(1, 1) - e(1, -1) - e(-1, 1) + e(-1, -1)) / (4 * h * h);
+    };
+    // Richardson extrapolation of the O(h^2) central difference.
+    const double h = 4e-4;
+    const double fd = (4 * second_difference(h / 2) - second_difference(h)) / 3;
+    const double exact = b.dot(H * a);
+    EXPECT_LT(std::abs(fd - exact), 1e-6 * std::abs(exact)) << "fd " << fd << " analytic " << exact;
+  }
+}
+
+TEST(EnergyDerivatives, StretchGradientAndHessian) {
+  const Fixture f;
+  check_gradient(f, stretch_energy, add_stretch_gradient);
+  check_hessian(f, stretch_energy, add_stretch_hessian);
+}
+
+TEST(EnergyDerivatives, BendTwistGradientAndHessianIncludingJoint) {
+  const Fixture f;
+  check_gradient(f, bend_twist_energy, add_bend_twist_gradient);
+  check_hessian(f, bend_twist_energy, add_bend_twist_hessian);
+}
+
+TEST(EnergyDerivatives, CableWithStandoffArmsGradientAndHessian) {
+  const Fixture f;
+  check_gradient(f, cable_energy, add_cable_gradient);
+  check_hessian(f, cable_energy, add_cable_hessian);
+}
+
+TEST(EnergyDerivatives, TotalGradientIncludesDeadLoads) {
+  const Fixture f;
+  const Eigen::VectorXd g = total_gradient(f.model, f.state, f.params);
+  const EnergyFn energy = total_energy;
+  for (unsigned seed = 1; seed <= 4; ++seed) {
+    const Eigen::VectorXd d = testing::random_direction(f.model, seed);
+    const double h = 1e-6;
+    const double fd = (f.energy_along(energy, d, h) - f.energy_along(energy, d, -h)) / (2 * h);
+    EXPECT_LT(std::abs(fd - g.dot(d)), 1e-6 * std::abs(g.dot(d)));
+  }
+}
+
+TEST(EnergyInvariants, ZeroForceAtRest) {
+  const Model m(testing::joined_rods_with_cable());
+  const PoseParams p = m.default_params();
+  const Eigen::VectorXd g = total_gradient(m, m.rest_state(), p);
+  EXPECT_LT(g.cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_NEAR(total_energy(m, m.rest_state(), p), 0.0, 1e-18);
+}
+
+TEST(EnergyInvariants, RigidMotionLeavesElasticEnergyUnchanged) {
+  const Fixture f;
+  PoseParams p = f.params;
+  p.node_forces.setZero();
+  p.tensions.setZero();
+  const double e0 = total_energy(f.model, f.state, p);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(1.1, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+  const Eigen::Vector3d shift(0.3, -0.1, 2.0);
+  State moved = f.state;
+  for (int i = 0; i < f.model.num_nodes(); ++i) moved.q.segment<3>(3 * i) = R * f.state.q.segment<3>(3 * i) + shift;
+  moved.tangent = f.state.tangent * R.transpose();
+  moved.ref_d1 = f.state.ref_d1 * R.transpose();
+  EXPECT_GT(e0, 1e-6);
+  EXPECT_NEAR(total_energy(f.model, moved, p), e0, 1e-12 * e0);
+}
+
+}  // namespace
+}  // namespace bendit
