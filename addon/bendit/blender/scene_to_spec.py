@@ -70,6 +70,8 @@ def scene_to_spec(scene: Any) -> dict[str, Any]:
     one the core accepts.
     """
     settings = scene.bendit
+    for view_layer in scene.view_layers:  # scripts may have moved objects since the last update
+        view_layer.update()
     if not settings.rods:
         raise SpecError("No wire yet: use Wire from Bones or Wire from Curves")
     rods = [{"name": r.name, "points": rod_points(scene, r),
