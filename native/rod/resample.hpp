@@ -1,6 +1,7 @@
 // Resampling a rest polyline to a target segment length while keeping its corners.
 #pragma once
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace bendit {
 

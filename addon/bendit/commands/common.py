@@ -1,0 +1,47 @@
+"""Shared plumbing of the commands that read a spec and write a result."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from ..io_atomic import write_json_atomic
+from ..spec import SpecError, load_spec
+
+
+def add_job_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("spec", help="design spec (JSON)")
+    parser.add_argument("-o", "--output", required=True, help="result file (JSON)")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    parser.add_argument("--threads", type=int, default=2, help="parallel poses (default 2)")
+
+
+def load_or_report(path: str) -> dict[str, Any] | None:
+    try:
+        return load_spec(path)
+    except SpecError as exc:
+        for problem in exc.problems:
+            print(problem, file=sys.stderr)
+        return None
+
+
+def progress_printer(quiet: bool):
+    if quiet:
+        return None
+
+    def report(p: dict[str, Any]) -> None:
+        print(f"[{p['stage']}] iteration {p['iteration']}: objective {p['objective']:.4g}, "
+              f"max error {1000 * p['error_max']:.2f} mm, stress {p['stress_ratio']:.2f}",
+              file=sys.stderr)
+
+    return report
+
+
+def write_result(result: dict[str, Any], path: str, quiet: bool) -> int:
+    write_json_atomic(path, result)
+    if not quiet:
+        s = result["summary"]
+        print(f"{result['status']}: max error {1000 * s['error_max']:.2f} mm, "
+              f"max stress ratio {s['max_stress_ratio']:.3f} -> {path}", file=sys.stderr)
+    return 0 if result["status"] in ("converged", "max_iterations") else 1

@@ -1,0 +1,1 @@
+"""Blender-free bridge between design specs and the native rod engine."""

@@ -1,0 +1,44 @@
+"""Equilibrium of every pose of a built model, poses in parallel (the solver drops the GIL)."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import _native
+from .model_build import BuiltModel
+
+
+@dataclass
+class PoseSolution:
+    state: Any  # _native.State
+    params: Any  # _native.PoseParams
+    report: Any  # _native.SolveReport
+    positions: np.ndarray  # (num_nodes, 3)
+    stress_ratio: np.ndarray  # per node
+
+    @property
+    def max_stress_ratio(self) -> float:
+        return float(self.stress_ratio.max(initial=0.0))
+
+
+def solve_pose(built: BuiltModel, params: Any, state: Any | None = None,
+               solver: Any | None = None, max_iterations: int = 100,
+               tolerance: float = 1e-9) -> PoseSolution:
+    model = built.model
+    solver = solver or _native.StaticSolver(model)
+    state = state.copy() if state is not None else model.rest_state()
+    report = solver.solve(params, state, max_iterations, tolerance)
+    positions = state.positions(model.num_nodes)
+    return PoseSolution(state=state, params=params, report=report, positions=positions,
+                        stress_ratio=_native.node_stress_ratio(model, state, params))
+
+
+def solve_poses(built: BuiltModel, params: list[Any], threads: int = 2) -> list[PoseSolution]:
+    if threads <= 1 or len(params) <= 1:
+        return [solve_pose(built, p) for p in params]
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        return list(pool.map(lambda p: solve_pose(built, p), params))

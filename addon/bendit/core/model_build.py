@@ -1,0 +1,99 @@
+"""From a normalised design spec to the native model: resampling, locations, loads.
+
+Locations given as an arc-length fraction ``s`` map to the resampled node whose own
+fraction along the input polyline is nearest (ties go to the lower node).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import _native
+
+CORNER_ANGLE_DEG = 15.0
+
+
+@dataclass
+class BuiltModel:
+    spec: dict[str, Any]
+    model: _native.Model
+    rod_names: list[str]
+    rod_points: list[np.ndarray]  # resampled rest points per rod
+    rod_s: list[np.ndarray]  # arc-length fraction of each resampled point
+    cable_names: list[str]
+    marker_nodes: dict[str, int]  # global node index of each marker
+    base_forces: np.ndarray  # dead loads of every pose: self-weight, masses, loads
+
+    def rod_index(self, name: str) -> int:
+        return self.rod_names.index(name)
+
+    def local_node(self, rod: str, s: float) -> int:
+        return int(np.argmin(np.abs(self.rod_s[self.rod_index(rod)] - s)))
+
+    def global_node(self, rod: str, s: float) -> int:
+        return self.model.rod_nodes(self.rod_index(rod))[self.local_node(rod, s)]
+
+    def pose_params(self, pose: dict[str, Any], tensions: dict[str, float] | None = None,
+                    anchors: dict[str, list[float]] | None = None) -> _native.PoseParams:
+        params = self.model.default_params()
+        forces = self.base_forces.copy()
+        for load in pose.get("loads", []):
+            forces[self.global_node(load["rod"], load["s"])] += load["force"]
+        params.node_forces = forces
+        tensions = tensions if tensions is not None else pose.get("tensions", {})
+        params.tensions = np.array([float(tensions.get(n, 0.0)) for n in self.cable_names])
+        anchors = anchors or {}
+        params.anchors = np.array(
+            [anchors.get(c["name"], c["anchor"]) for c in self.spec["cables"]], dtype=float
+        ).reshape(-1, 3)
+        return params
+
+    def rod_positions(self, positions: np.ndarray) -> dict[str, list[list[float]]]:
+        return {name: positions[self.model.rod_nodes(i)].tolist()
+                for i, name in enumerate(self.rod_names)}
+
+
+def build_model(spec: dict[str, Any]) -> BuiltModel:
+    """``spec`` must be normalised (bendit.spec.normalize_spec)."""
+    rods = spec["rods"]
+    names = [r["name"] for r in rods]
+    points, fractions = [], []
+    for rod in rods:
+        corner = math.radians(rod.get("corner_angle_deg", CORNER_ANGLE_DEG))
+        p, s = _native.resample_polyline(np.asarray(rod["points"], float), rod["segment_length"], corner)
+        points.append(p)
+        fractions.append(s)
+
+    def node(rod: str, s: float) -> int:
+        return int(np.argmin(np.abs(fractions[names.index(rod)] - s)))
+
+    joints = [(names.index(j["a"]["rod"]), j["a"]["end"] == "end",
+               names.index(j["b"]["rod"]), j["b"]["end"] == "end") for j in spec["joints"]]
+    supports = [(names.index(s["rod"]), node(s["rod"], s["s"]), s["type"]) for s in spec["supports"]]
+    cables = []
+    for cable in spec["cables"]:
+        route = [cable["attach"], *cable.get("guides", [])]
+        cables.append([(names.index(p["rod"]), node(p["rod"], p["s"]),
+                        np.asarray(p.get("offset", [0, 0, 0]), float)) for p in route])
+    model = _native.Model(spec["material"], points, joints, supports, cables)
+    built = BuiltModel(spec=spec, model=model, rod_names=names, rod_points=points, rod_s=fractions,
+                       cable_names=[c["name"] for c in spec["cables"]], marker_nodes={},
+                       base_forces=np.zeros((model.num_nodes, 3)))
+    built.marker_nodes = {m["name"]: built.global_node(m["rod"], m["s"]) for m in spec["markers"]}
+    built.base_forces = _dead_loads(built)
+    return built
+
+
+def _dead_loads(built: BuiltModel) -> np.ndarray:
+    spec = built.spec
+    gravity = np.asarray(spec.get("gravity", [0, 0, 0]), float)
+    forces = built.model.self_weight(gravity)
+    for mass in spec["masses"]:
+        forces[built.global_node(mass["rod"], mass["s"])] += mass["mass"] * gravity
+    for load in spec["loads"]:
+        forces[built.global_node(load["rod"], load["s"])] += load["force"]
+    return forces

@@ -1,0 +1,42 @@
+"""The two jobs of Bend-It as plain functions on spec dictionaries (no bpy, no files).
+
+``simulate_spec`` solves every pose of the given rest shape; ``design_spec`` runs the
+optimisation stages. Both accept a raw or normalised spec and return a spec-v1 result.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from typing import Any
+
+from .core.equilibrium import solve_poses
+from .core.model_build import build_model
+from .core.result import pose_entry, rods_entry, summary
+from .spec import normalize_spec
+
+Progress = Callable[[dict[str, Any]], None]
+
+
+def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: Any = None,
+                  threads: int = 2) -> dict[str, Any]:
+    spec = normalize_spec(spec)
+    built = build_model(spec)
+    params = [built.pose_params(p) for p in spec["poses"]]
+    if progress:
+        progress({"stage": "simulate", "iteration": 0, "objective": 0.0, "error_max": 0.0,
+                  "stress_ratio": 0.0})
+    solutions = solve_poses(built, params, threads=threads)
+    poses = [pose_entry(built, p, s) for p, s in zip(spec["poses"], solutions, strict=True)]
+    converged = all(p["converged"] for p in poses)
+    result_spec = copy.deepcopy(spec)
+    return {
+        "bendit_result": 1,
+        "status": "converged" if converged else "failed",
+        "rods": rods_entry(built),
+        "poses": poses,
+        "anchors": {c["name"]: list(c["anchor"]) for c in spec["cables"]},
+        "summary": {**summary(poses), "fabricable": False},
+        "stages": [],
+        "spec": result_spec,
+    }

@@ -1,0 +1,36 @@
+// Static solver; solves release the GIL so poses can run on Python threads in parallel.
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include "bindings/bindings.hpp"
+#include "solve/newton.hpp"
+
+namespace py = pybind11;
+
+namespace bendit {
+
+void register_solver_bindings(py::module_& m) {
+  py::class_<SolveReport>(m, "SolveReport")
+      .def_readonly("converged", &SolveReport::converged)
+      .def_readonly("stable", &SolveReport::stable)
+      .def_readonly("iterations", &SolveReport::iterations)
+      .def_readonly("load_steps", &SolveReport::load_steps)
+      .def_readonly("residual", &SolveReport::residual)
+      .def_readonly("message", &SolveReport::message);
+
+  py::class_<StaticSolver>(m, "StaticSolver")
+      .def(py::init<const Model&>(), py::keep_alive<1, 2>())
+      .def("solve",
+           [](StaticSolver& s, const PoseParams& p, State& state, int max_iterations, double tolerance) {
+             SolveOptions o;
+             o.max_iterations = max_iterations;
+             o.tolerance = tolerance;
+             py::gil_scoped_release release;
+             return s.solve(p, state, o);
+           },
+           py::arg("params"), py::arg("state"), py::arg("max_iterations") = 100,
+           py::arg("tolerance") = 1e-9)
+      .def("solve_with_hessian", &StaticSolver::solve_with_hessian);
+}
+
+}  // namespace bendit
