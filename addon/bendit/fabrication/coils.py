@@ -1,0 +1,81 @@
+"""Helical-spring templates (T9–T11): coiled by hand after bending (method.md §5).
+
+The machine leaves the coil's stretch of wire straight: its chord (the template's end points,
+s_start to s_end on the rest polyline) plus the extra wire the helix needs. After bending, that
+straight is wound on a mandrel of the template's radius with its turns and pitch.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import FabricationError
+from .geometry import Points, arc_fractions, point_at_fraction
+
+COIL_TYPES = ("T9", "T10", "T11")
+COIL_PARAMS = ("radius", "turns", "pitch")  # m, count, m per turn
+
+
+@dataclass(frozen=True)
+class Coil:
+    template: str
+    s_start: float
+    s_end: float
+    radius: float  # m, helix (mandrel centreline) radius
+    turns: float
+    pitch: float  # m per turn
+
+    def wire_length(self) -> float:
+        """Wire in the helix (m): turns · √((2πR)² + pitch²)."""
+        return self.turns * math.hypot(2.0 * math.pi * self.radius, self.pitch)
+
+
+def rod_coils(rod: dict[str, Any], rod_index: int) -> list[Coil]:
+    """The coil templates of ``rods[rod_index]`` of a result, ordered along the rod."""
+    coils = []
+    for j, template in enumerate(rod.get("templates", [])):
+        if template.get("type") not in COIL_TYPES:
+            continue
+        path = f"rods[{rod_index}].templates[{j}]"
+        params = template.get("params", {})
+        values = []
+        for name in COIL_PARAMS:
+            value = params.get(name)
+            if not isinstance(value, int | float) or value < 0:
+                raise FabricationError(f"{path}.params.{name}: missing or not a number >= 0")
+            values.append(float(value))
+        s_start, s_end = float(template["s_start"]), float(template["s_end"])
+        if not 0.0 <= s_start < s_end <= 1.0:
+            raise FabricationError(f"{path}: needs 0 <= s_start < s_end <= 1")
+        coils.append(Coil(template["type"], s_start, s_end, *values))
+    coils.sort(key=lambda coil: coil.s_start)
+    for first, second in zip(coils, coils[1:], strict=False):
+        if second.s_start < first.s_end:
+            raise FabricationError(f"rods[{rod_index}].templates: coil templates overlap")
+    return coils
+
+
+def collapse_coils(points: Points, coils: list[Coil]) -> tuple[Points, list[int]]:
+    """Replace each coil's stretch of the polyline by its chord.
+
+    Returns the new points and, per coil, the index of the chord's first vertex.
+    """
+    fractions = arc_fractions(points)
+    entries: list[tuple[float, int, np.ndarray]] = []  # (s, 0 = original / 1 = coil, point)
+    for s, point in zip(fractions, points, strict=True):
+        if not any(coil.s_start < s < coil.s_end for coil in coils):
+            entries.append((float(s), 0, point))
+    starts = []
+    for coil in coils:
+        entries.append((coil.s_start, 1, point_at_fraction(points, coil.s_start)))
+        entries.append((coil.s_end, 1, point_at_fraction(points, coil.s_end)))
+    entries.sort(key=lambda entry: (entry[0], entry[1]))
+    collapsed = np.array([entry[2] for entry in entries])
+    for coil in coils:
+        starts.append(next(i for i, entry in enumerate(entries)
+                           if entry[1] == 1 and entry[0] == coil.s_start))
+    return collapsed, starts

@@ -1,0 +1,94 @@
+"""G-code for a feed/bend(/rotate) wire bender: relative moves (G91), one axis per line.
+
+There is no standard axis mapping for wire benders (notes-fabrication.md §2), so it comes from
+``spec.machine.gcode``: ``feed_axis``, ``bend_axis``, ``rotate_axis`` (letters),
+``units_per_mm`` (feed axis units per mm of wire), ``units_per_deg`` (bend and rotate axis
+units per degree), ``pin_up`` / ``pin_down`` (raw lines that raise and duck the bend pin).
+
+Each row becomes: feed ``feed_mm`` (pin-radius corrected); rotate; bend to ``command_deg``
+(springback compensated) and bring the pin back. Without a ``rotate_axis`` the machine is the
+two-axis kind: a 180° rotation is a bend the other way (duck the pin, raise it on the other
+side, bend with the opposite sign) and any other rotation is an ``M0`` pause for turning the
+wire by hand. Feed rates come from ``machine.feed_speed`` and ``machine.bend_speed_deg_s``.
+Lines stay below GRBL's 80 characters; comments start with ``;``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import FabricationError
+from .lra import ProgramRow
+from .machine import Machine
+
+GCODE_KEYS = ("feed_axis", "bend_axis", "rotate_axis", "units_per_mm", "units_per_deg",
+              "pin_up", "pin_down")
+MAX_LINE = 80
+
+
+@dataclass(frozen=True)
+class AxisMapping:
+    feed_axis: str = "X"
+    bend_axis: str = "Z"
+    rotate_axis: str | None = None  # None: a two-axis bender with a duckable pin
+    units_per_mm: float = 1.0
+    units_per_deg: float = 1.0
+    pin_up: str = "M8"  # GRBL has no general outputs: the coolant pin drives the solenoid
+    pin_down: str = "M9"
+
+    @classmethod
+    def from_machine(cls, gcode: dict[str, Any]) -> AxisMapping:
+        unknown = sorted(set(gcode) - set(GCODE_KEYS))
+        if unknown:
+            raise FabricationError(f"spec.machine.gcode.{unknown[0]}: unknown field")
+        mapping = cls(**gcode)
+        axes = [mapping.feed_axis, mapping.bend_axis, mapping.rotate_axis]
+        used = [axis for axis in axes if axis is not None]
+        if len(set(used)) != len(used):
+            raise FabricationError("spec.machine.gcode: feed, bend and rotate axes must differ")
+        return mapping
+
+
+def _number(value: float) -> str:
+    text = f"{value:.3f}".rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text
+
+
+def _move(axis: str, amount: float, rate: float, comment: str = "") -> str:
+    line = f"G1 {axis}{_number(amount)} F{_number(rate)}"
+    return f"{line} ; {comment}"[:MAX_LINE] if comment else line
+
+
+def gcode_program(rod: str, rows: list[ProgramRow], machine: Machine) -> str:
+    """The G-code text for one rod's rows."""
+    mapping = AxisMapping.from_machine(machine.gcode)
+    feed_rate = machine.feed_speed * 1e3 * 60.0 * mapping.units_per_mm  # units/min
+    turn_rate = math.degrees(machine.bend_speed) * 60.0 * mapping.units_per_deg
+    lines = [f"; Bend-It bend program, rod {rod}"[:MAX_LINE], "G21", "G91"]
+    side = 1.0
+    for number, row in enumerate(rows, start=1):
+        lines.append(f"; row {number}: {row.kind}")
+        if row.kind == "coil":
+            lines.append(_move(mapping.feed_axis, row.feed_mm * mapping.units_per_mm, feed_rate,
+                               "extra wire for a coil wound by hand"))
+            continue
+        lines.append(_move(mapping.feed_axis, row.feed_mm * mapping.units_per_mm, feed_rate))
+        if row.kind == "end":
+            lines.append("; cut the wire here")
+            continue
+        rotation = row.rotation_deg
+        if mapping.rotate_axis is not None and abs(rotation) > 1e-9:
+            lines.append(_move(mapping.rotate_axis, rotation * mapping.units_per_deg, turn_rate))
+        elif row.manual_rotation:
+            lines.append(f"M0 ; turn the wire {rotation:+.2f} deg by hand, then resume")
+        elif abs(rotation) > 90.0:
+            side = -side
+            lines += [mapping.pin_down, "; pin to the other side of the wire", mapping.pin_up]
+        if row.angle_deg > 0.0:
+            command = side * row.command_deg * mapping.units_per_deg
+            lines.append(_move(mapping.bend_axis, command, turn_rate, f"bend {row.angle_deg:.2f}"))
+            lines.append(_move(mapping.bend_axis, -command, turn_rate, "pin back"))
+    lines.append("M2")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,59 @@
+"""Small polyline helpers shared by the fabrication modules (points are (n, 3) arrays in m)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+Points = NDArray[np.float64]
+
+# A piece counts as planar when every point lies within this distance of its best-fit plane.
+PLANAR_TOLERANCE = 1e-5  # m
+
+
+def as_points(points: object) -> Points:
+    array = np.asarray(points, dtype=float)
+    if array.ndim != 2 or array.shape[1] != 3 or len(array) < 2:
+        raise ValueError("a polyline needs at least 2 points of 3 coordinates")
+    return array
+
+
+def edge_lengths(points: Points) -> NDArray[np.float64]:
+    return np.linalg.norm(np.diff(points, axis=0), axis=1)
+
+
+def polyline_length(points: Points) -> float:
+    return float(edge_lengths(points).sum())
+
+
+def turning_angle(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
+    """Angle between two directions, atan2 form: accurate near 0 and near pi."""
+    return float(np.arctan2(np.linalg.norm(np.cross(u, v)), np.dot(u, v)))
+
+
+def point_at_fraction(points: Points, s: float) -> NDArray[np.float64]:
+    """The point at arc-length fraction ``s`` (0 first point, 1 last) of the polyline."""
+    cumulative = np.concatenate([[0.0], np.cumsum(edge_lengths(points))])
+    target = np.clip(s, 0.0, 1.0) * cumulative[-1]
+    return np.array([np.interp(target, cumulative, points[:, k]) for k in range(3)])
+
+
+def arc_fractions(points: Points) -> NDArray[np.float64]:
+    cumulative = np.concatenate([[0.0], np.cumsum(edge_lengths(points))])
+    return cumulative / cumulative[-1]
+
+
+def plane_basis(points: Points) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Best-fit plane: (in-plane axes e1, e2 as a (2, 3) array, unit normal, max distance).
+
+    e1 follows the largest spread of the points; a straight piece gets an arbitrary normal.
+    """
+    centred = points - points.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=True)
+    normal = vt[2]
+    deviation = float(np.abs(centred @ normal).max())
+    return vt[:2], normal, deviation
+
+
+def is_planar(points: Points, tolerance: float = PLANAR_TOLERANCE) -> bool:
+    return plane_basis(points)[2] <= tolerance

@@ -1,0 +1,182 @@
+"""Polyline to bends (method.md §6): merge collinear points, round corners, check limits.
+
+A bend sits at every interior vertex of the polyline; its angle is the turning angle
+θₖ = atan2(|uₖ₋₁×uₖ|, uₖ₋₁·uₖ) between the adjacent edge directions, and the straight
+before bend k is the edge length ℓₖ₋₁ (sharp-corner model: the vertices are the
+intersection points of the straights). Bends are numbered from 1 along the wire.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Collection
+
+import numpy as np
+
+from .errors import FabricationError
+from .geometry import Points, edge_lengths, turning_angle
+from .pin_radius import setback
+
+# Points closer than this to the chord between their kept neighbours are merged away.
+COLLINEAR_TOLERANCE = 1e-5  # m
+# Slack on the limit checks, so a shape optimised exactly onto a limit passes.
+LENGTH_SLACK = 1e-6  # m
+ANGLE_SLACK = 1e-6  # rad
+
+
+def _distances_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each row of ``p`` to the segment from ``a`` to ``b``."""
+    ab = b - a
+    denominator = float(ab @ ab)
+    t = np.zeros(len(p)) if denominator == 0.0 else np.clip((p - a) @ ab / denominator, 0, 1)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+def _drop_repeated(points: Points, tolerance: float, keep: Collection[int]) -> list[int]:
+    """Indices left after dropping points within ``tolerance`` of the previous kept one (the
+    ends and ``keep`` vertices win over the points they repeat)."""
+    kept = [0]
+    for j in range(1, len(points)):
+        if np.linalg.norm(points[j] - points[kept[-1]]) > tolerance:
+            kept.append(j)
+        elif (j == len(points) - 1 or j in keep) and len(kept) > 1 and kept[-1] not in keep:
+            kept[-1] = j
+    if kept[-1] != len(points) - 1:
+        kept.append(len(points) - 1)
+    return kept
+
+
+def merge_collinear(
+    points: Points, tolerance: float = COLLINEAR_TOLERANCE, keep: Collection[int] = ()
+) -> tuple[Points, list[int]]:
+    """Drop repeated points and points lying on the chord of their neighbours.
+
+    Greedy: from each kept point, reach as far along the polyline as every skipped point stays
+    within ``tolerance`` of the chord (so noise does not accumulate into a lost bend). Vertices
+    in ``keep`` are never dropped. Returns the new points and the kept original indices.
+    """
+    candidates = _drop_repeated(points, tolerance, keep)
+    kept = [0]
+    while kept[-1] < len(candidates) - 1:
+        start = kept[-1]
+        reach = start + 1
+        for candidate in range(start + 2, len(candidates)):
+            if candidates[reach] in keep:
+                break
+            between = points[candidates[start + 1 : candidate]]
+            a, b = points[candidates[start]], points[candidates[candidate]]
+            if _distances_to_segment(between, a, b).max() <= tolerance:
+                reach = candidate
+            else:
+                break
+        kept.append(reach)
+    indices = [candidates[k] for k in kept]
+    return points[indices], indices
+
+
+def _corner_chain(
+    previous: np.ndarray, corner: np.ndarray, following: np.ndarray,
+    alpha_max: float, d_min: float,
+) -> tuple[list[np.ndarray], float]:
+    """Points replacing one corner sharper than ``alpha_max``, and how far it cuts each edge.
+
+    k = ⌈θ/α_max⌉ bends of θ/k each, joined by k−1 straights of length d_min, in the corner's
+    plane and symmetric about its bisector, so the chain starts and ends on the original edges
+    at the same distance a from the corner (the legs keep their lines).
+    """
+    u_in = (corner - previous) / np.linalg.norm(corner - previous)
+    u_out = (following - corner) / np.linalg.norm(following - corner)
+    theta = turning_angle(u_in, u_out)
+    axis = np.cross(u_in, u_out)
+    bisector = u_in + u_out
+    if np.linalg.norm(axis) < 1e-9 or np.linalg.norm(bisector) < 1e-9:
+        raise ValueError("a fold-back corner (180°) has no bend plane and cannot be rounded")
+    axis /= np.linalg.norm(axis)
+    count = math.ceil(theta / alpha_max - 1e-12)
+    step = theta / count
+    directions = [
+        u_in * math.cos(j * step) + np.cross(axis, u_in) * math.sin(j * step)
+        for j in range(1, count)
+    ]
+    span = d_min * np.sum(directions, axis=0)
+    cut = float(span @ bisector / (bisector @ bisector))
+    chain = [corner - cut * u_in]
+    for direction in directions:
+        chain.append(chain[-1] + d_min * direction)
+    return chain, cut
+
+
+def round_corners(
+    points: Points, alpha_max: float, d_min: float
+) -> tuple[Points, list[int]]:
+    """Replace every corner sharper than ``alpha_max`` by a chain of bends ≤ α_max joined by
+    straights of d_min (method.md §6). Returns the new points and, per input vertex, the index
+    of the output vertex where its outgoing edge begins.
+
+    Raises FabricationError when two roundings would overlap on one edge or a corner folds back.
+    """
+    chains: dict[int, tuple[list[np.ndarray], float]] = {}
+    for i in range(1, len(points) - 1):
+        u_in = points[i] - points[i - 1]
+        u_out = points[i + 1] - points[i]
+        if turning_angle(u_in, u_out) > alpha_max + ANGLE_SLACK:
+            try:
+                chains[i] = _corner_chain(points[i - 1], points[i], points[i + 1],
+                                          alpha_max, d_min)
+            except ValueError as exc:
+                raise FabricationError(f"bend {i}: {exc}") from None
+    lengths = edge_lengths(points)
+    for e, length in enumerate(lengths):
+        used = chains.get(e, ([], 0.0))[1] + chains.get(e + 1, ([], 0.0))[1]
+        if used > length + LENGTH_SLACK:
+            corner = e if e in chains else e + 1
+            raise FabricationError(
+                f"bend {corner}: rounding needs {used * 1e3:.2f} mm of the straight before "
+                f"bend {e + 1}, which is only {length * 1e3:.2f} mm long"
+            )
+    rounded: list[np.ndarray] = []
+    outgoing: list[int] = []
+    for i, point in enumerate(points):
+        if i in chains:
+            rounded.extend(chains[i][0])
+        else:
+            rounded.append(point)
+        outgoing.append(len(rounded) - 1)
+    return np.array(rounded), outgoing
+
+
+def bend_angles(points: Points) -> list[float]:
+    """Turning angle (rad) at each interior vertex: bend k is element k − 1."""
+    edges = np.diff(points, axis=0)
+    return [turning_angle(edges[k - 1], edges[k]) for k in range(1, len(edges))]
+
+
+def check_fabricable(
+    points: Points, alpha_max: float, d_min: float, pin_radius: float = 0.0
+) -> None:
+    """Raise FabricationError naming the first bend that breaks a limit.
+
+    Every bend ≤ α_max; every straight between two bends ≥ d_min (the sharp-corner length, as
+    the optimiser constrains it); the end straights are not limited. With a pin radius R the
+    straight left between the two arcs, ℓ − R·tan(θ₁/2) − R·tan(θ₂/2), must stay ≥ 0.
+    """
+    angles = [0.0, *bend_angles(points), 0.0]
+    for k, angle in enumerate(angles[1:-1], start=1):
+        if angle > alpha_max + ANGLE_SLACK:
+            raise FabricationError(
+                f"bend {k}: angle {math.degrees(angle):.1f}° exceeds alpha_max "
+                f"{math.degrees(alpha_max):.1f}°"
+            )
+    for e, length in enumerate(edge_lengths(points)):
+        between_bends = 0 < e < len(angles) - 2
+        if between_bends and length < d_min - LENGTH_SLACK:
+            raise FabricationError(
+                f"bend {e + 1}: the straight before it is {length * 1e3:.2f} mm, shorter than "
+                f"d_min {d_min * 1e3:.2f} mm"
+            )
+        left = length - setback(pin_radius, angles[e]) - setback(pin_radius, angles[e + 1])
+        if left < -LENGTH_SLACK:
+            raise FabricationError(
+                f"bend {e + 1}: the straight before it is {length * 1e3:.2f} mm, too short for "
+                f"the arcs of pin radius {pin_radius * 1e3:.2f} mm ({left * 1e3:.2f} mm left)"
+            )

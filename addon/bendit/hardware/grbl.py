@@ -1,0 +1,142 @@
+"""Streaming G-code to GRBL by send-response (gnea/grbl interface notes; notes-fabrication §3).
+
+Open the port (which resets an Arduino), wait for the ``Grbl 1.1x ['$' for help]`` banner
+(sending a soft reset ``0x18`` if a running GRBL stays silent), then send one line at a time
+and wait for its ``ok`` or ``error:N``. While waiting, ``?`` is polled at most 5 times a
+second and the ``<...>`` status kept; after the last ``ok`` the job is done when the status
+reads ``Idle``. An ``error:N`` or ``ALARM:N`` stops the stream and names the program line.
+Every wait has a silence timeout: a live GRBL answers ``?`` within milliseconds even while it
+moves or holds at ``M0``, so only a device that says nothing for ``timeout_s`` times out. A
+serial exception or end of file (device unplugged) becomes a HardwareError.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import serial
+
+from .errors import HardwareError
+
+MAX_LINE = 80  # GRBL rejects longer lines with error:11
+SOFT_RESET = b"\x18"
+STATUS_QUERY = b"?"
+ERROR_MEANINGS = {
+    1: "expected a command letter", 2: "bad number format", 3: "invalid $ statement",
+    9: "G-code locked out during alarm or jog (send $X or $H)", 11: "line too long",
+    15: "travel exceeds soft limits", 20: "unsupported command", 22: "feed rate not set",
+    33: "invalid motion target",
+}
+_COMMENT = re.compile(r"\([^)]*\)|;.*")
+
+
+@dataclass(frozen=True)
+class ProgramLine:
+    number: int  # 1-based line number in the program file
+    text: str  # stripped of comments and whitespace
+
+
+def program_lines(text: str) -> list[ProgramLine]:
+    """The lines to send: comments and blank lines dropped, lengths checked before sending."""
+    lines = []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        stripped = _COMMENT.sub("", raw).strip()
+        if not stripped:
+            continue
+        if len(stripped) >= MAX_LINE:
+            raise HardwareError(f"line {number}: {len(stripped)} characters; GRBL takes < 80")
+        lines.append(ProgramLine(number, stripped))
+    return lines
+
+
+class GrblStreamer:
+    def __init__(self, port: serial.Serial, timeout_s: float = 5.0, poll_interval_s: float = 0.2,
+                 banner_timeout_s: float = 3.0) -> None:
+        self.port = port
+        self.port.timeout = 0.05  # short reads, so every wait checks its own deadline
+        self.timeout_s = timeout_s
+        self.poll_interval_s = poll_interval_s
+        self.banner_timeout_s = banner_timeout_s
+        self.last_status = ""
+        self.banner = ""
+        self._buffer = b""
+
+    def _name(self) -> str:
+        return str(self.port.port)
+
+    def _write(self, data: bytes, during: str) -> None:
+        try:
+            self.port.write(data)
+            self.port.flush()
+        except (serial.SerialException, OSError) as exc:
+            raise HardwareError(f"GRBL on {self._name()} vanished {during}: {exc}") from None
+
+    def _read_line(self, deadline: float, during: str) -> str | None:
+        """One line from the device, or None if nothing complete arrived by ``deadline``."""
+        while b"\n" not in self._buffer:
+            if time.monotonic() >= deadline:
+                return None
+            try:
+                chunk = self.port.read(self.port.in_waiting or 1)
+            except (serial.SerialException, OSError) as exc:
+                raise HardwareError(f"GRBL on {self._name()} vanished {during}: {exc}") from None
+            self._buffer += chunk
+        line, self._buffer = self._buffer.split(b"\n", 1)
+        return line.decode("ascii", errors="replace").strip()
+
+    def connect(self) -> str:
+        """Wait for the banner (soft-resetting once if none comes); returns it."""
+        self._write(b"\r\n\r\n", "while waking it")
+        for attempt in range(2):
+            deadline = time.monotonic() + self.banner_timeout_s
+            while (line := self._read_line(deadline, "while waiting for its banner")) is not None:
+                if line.startswith("Grbl "):
+                    self.banner = line
+                    return line
+            if attempt == 0:
+                self._write(SOFT_RESET, "during a soft reset")
+        raise HardwareError(f"{self._name()}: no 'Grbl ...' banner within "
+                            f"{2 * self.banner_timeout_s:g} s; is it a GRBL controller?")
+
+    def _await(self, until: Callable[[str], bool], during: str, line: ProgramLine | None) -> str:
+        """Poll status and read until ``until(reply)``; errors and alarms raise."""
+        silence_deadline = time.monotonic() + self.timeout_s
+        next_poll = time.monotonic() + self.poll_interval_s
+        while True:
+            now = time.monotonic()
+            if now >= silence_deadline:
+                raise HardwareError(f"GRBL on {self._name()} silent for {self.timeout_s:g} s "
+                                    f"{during}")
+            if now >= next_poll:
+                self._write(STATUS_QUERY, during)
+                next_poll = now + self.poll_interval_s
+            reply = self._read_line(min(next_poll, silence_deadline), during)
+            if reply is None:
+                continue
+            silence_deadline = time.monotonic() + self.timeout_s
+            if reply.startswith("<"):
+                self.last_status = reply
+            where = f"line {line.number} ({line.text!r})" if line else "after the last line"
+            if reply.startswith("error:"):
+                code = int(reply.split(":", 1)[1]) if reply[6:].isdigit() else -1
+                meaning = ERROR_MEANINGS.get(code, "see the GRBL error codes")
+                raise HardwareError(f"GRBL rejected {where}: {reply} ({meaning})")
+            if reply.startswith("ALARM:"):
+                raise HardwareError(f"GRBL raised {reply} at {where}; send $X or $H to unlock")
+            if until(reply):
+                return reply
+
+    def stream(self, lines: list[ProgramLine],
+               progress: Callable[[int, int], None] | None = None) -> None:
+        """Send every line, waiting for its ``ok``; then wait for ``Idle``."""
+        for index, line in enumerate(lines, start=1):
+            self._write(line.text.encode("ascii") + b"\n", f"sending line {line.number}")
+            self._await(lambda reply: reply == "ok", f"waiting for line {line.number}", line)
+            if progress is not None:
+                progress(index, len(lines))
+        self.last_status = ""
+        self._await(lambda reply: reply.startswith("<Idle"), "waiting for the job to finish",
+                    None)

@@ -1,0 +1,1 @@
+"""From per-frame cable lengths to hobby-servo pulses, and the servo trajectory CSV."""
