@@ -1,0 +1,55 @@
+"""``send-gcode PROGRAM --port PORT``: stream a G-code bend program to a GRBL bender."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import serial
+
+from ..hardware.errors import HardwareError
+from ..hardware.grbl import GrblStreamer, program_lines
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser("send-gcode", help="stream G-code to GRBL (send-response)")
+    parser.add_argument("program", help="G-code file, e.g. from `export --format gcode`")
+    parser.add_argument("--port", required=True, help="serial port or pyserial URL")
+    parser.add_argument("--baud", type=int, default=115200, help="baud rate (default 115200)")
+    parser.add_argument("--timeout", type=float, default=5.0,
+                        help="seconds of device silence before giving up (default 5)")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        with open(args.program, encoding="ascii") as handle:
+            lines = program_lines(handle.read())
+    except (OSError, UnicodeDecodeError) as exc:
+        print(f"{args.program}: cannot read ({exc})", file=sys.stderr)
+        return 2
+    except HardwareError as exc:
+        print(f"{args.program}: {exc}", file=sys.stderr)
+        return 2
+    try:
+        port = serial.serial_for_url(args.port, baudrate=args.baud, timeout=0.05,
+                                     write_timeout=args.timeout)
+    except (serial.SerialException, ValueError) as exc:
+        print(f"{args.port}: cannot open ({exc})", file=sys.stderr)
+        return 1
+    with port:
+        streamer = GrblStreamer(port, timeout_s=args.timeout)
+        try:
+            banner = streamer.connect()
+            if not args.quiet:
+                print(f"{args.port}: {banner}", file=sys.stderr)
+            streamer.stream(lines, progress=None if args.quiet else _progress)
+        except HardwareError as exc:
+            print(exc, file=sys.stderr)
+            return 1
+    return 0
+
+
+def _progress(done: int, total: int) -> None:
+    print(f"\rline {done}/{total}", end="\n" if done == total else "", file=sys.stderr)

@@ -1,0 +1,86 @@
+"""``servo RESULT --frames FRAMES -o TRAJ.csv``: servo pulses for every animation frame.
+
+FRAMES.json is ``{"fps": 24, "frames": [{"frame": 1, "targets": {"tip": [x, y, z]}}, ...]}``.
+Each frame's equilibrium comes from ``bendit.tracking.fit_frames``; servo/mapping.py turns its
+cable lengths into pulses. Exit 2 on invalid input, 1 when some frame did not converge (the
+file is still written, those rows flagged ``not_converged``) or the solver is unavailable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from ..io_atomic import write_text_atomic
+from ..servo.mapping import ServoConfigError, map_frames, servos_from_spec
+from ..servo.trajectory_csv import trajectory_csv_text
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser("servo", help="per-frame servo trajectory (CSV)")
+    parser.add_argument("result", help="result file (JSON) from design")
+    parser.add_argument("--frames", required=True, help="FRAMES.json: fps and marker targets")
+    parser.add_argument("-o", "--output", required=True, help="trajectory file (CSV)")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    parser.set_defaults(func=run)
+
+
+def _load_json(path: str) -> Any:
+    try:
+        with open(path, encoding="utf-8") as handle:
+            return json.load(handle)
+    except OSError as exc:
+        raise ValueError(f"{path}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
+
+
+def _frames(document: Any) -> tuple[float, list[dict[str, Any]]]:
+    if not isinstance(document, dict):
+        raise ValueError("(root): FRAMES.json must be an object with fps and frames")
+    fps = document.get("fps")
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or fps <= 0:
+        raise ValueError("fps: must be a number > 0")
+    frames = document.get("frames")
+    if not isinstance(frames, list) or not frames:
+        raise ValueError("frames: needs at least 1 frame")
+    for i, frame in enumerate(frames):
+        if not isinstance(frame, dict) or not isinstance(frame.get("frame"), int):
+            raise ValueError(f"frames[{i}].frame: must be an integer")
+    return float(fps), frames
+
+
+def _printer(quiet: bool):
+    if quiet:
+        return None
+    return lambda *progress: print("fitting frames:", *progress, file=sys.stderr)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        result = _load_json(args.result)
+        fps, frames = _frames(_load_json(args.frames))
+        spec = result.get("spec", {}) if isinstance(result, dict) else {}
+        cables = [cable["name"] for cable in spec.get("cables", [])]
+        if not cables:
+            raise ValueError("spec.cables: the result has no cables to drive")
+        servos = servos_from_spec(spec, cables)
+    except (ValueError, ServoConfigError) as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    try:
+        from ..tracking import fit_frames
+    except ImportError:
+        print("servo: the per-frame solver (bendit.tracking.fit_frames) is not available in "
+              "this build", file=sys.stderr)
+        return 1
+    solutions = fit_frames(result, frames, progress=_printer(args.quiet))
+    samples = map_frames(solutions, servos, fps)
+    write_text_atomic(args.output, trajectory_csv_text(samples))
+    flagged = sorted({flag for sample in samples for flag in sample.flags})
+    if not args.quiet:
+        print(f"{len(solutions)} frames x {len(servos)} cables -> {args.output}"
+              + (f" (flags: {', '.join(flagged)})" if flagged else ""), file=sys.stderr)
+    return 0 if all(solution.converged for solution in solutions) else 1
