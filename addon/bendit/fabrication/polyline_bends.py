@@ -22,6 +22,9 @@ COLLINEAR_TOLERANCE = 1e-5  # m
 # Slack on the limit checks, so a shape optimised exactly onto a limit passes.
 LENGTH_SLACK = 1e-6  # m
 ANGLE_SLACK = 1e-6  # rad
+# Below this a vertex counts as straight (no bend, no plane): merging leaves such vertices only
+# where a coil starts or ends.
+STRAIGHT_ANGLE = 1e-4  # rad
 
 
 def _distances_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -116,6 +119,7 @@ def round_corners(
     Raises FabricationError when two roundings would overlap on one edge or a corner folds back.
     """
     chains: dict[int, tuple[list[np.ndarray], float]] = {}
+    numbers = [None, *bend_numbers(bend_angles(points)), None]
     for i in range(1, len(points) - 1):
         u_in = points[i] - points[i - 1]
         u_out = points[i + 1] - points[i]
@@ -124,15 +128,15 @@ def round_corners(
                 chains[i] = _corner_chain(points[i - 1], points[i], points[i + 1],
                                           alpha_max, d_min)
             except ValueError as exc:
-                raise FabricationError(f"bend {i}: {exc}") from None
+                raise FabricationError(f"bend {numbers[i]}: {exc}") from None
     lengths = edge_lengths(points)
     for e, length in enumerate(lengths):
         used = chains.get(e, ([], 0.0))[1] + chains.get(e + 1, ([], 0.0))[1]
         if used > length + LENGTH_SLACK:
             corner = e if e in chains else e + 1
             raise FabricationError(
-                f"bend {corner}: rounding needs {used * 1e3:.2f} mm of the straight before "
-                f"bend {e + 1}, which is only {length * 1e3:.2f} mm long"
+                f"bend {numbers[corner]}: rounding needs {used * 1e3:.2f} mm of a straight "
+                f"that is only {length * 1e3:.2f} mm long"
             )
     rounded: list[np.ndarray] = []
     outgoing: list[int] = []
@@ -151,32 +155,48 @@ def bend_angles(points: Points) -> list[float]:
     return [turning_angle(edges[k - 1], edges[k]) for k in range(1, len(edges))]
 
 
+def bend_numbers(angles: list[float]) -> list[int | None]:
+    """Number of each vertex's bend along the wire (from 1), None for a straight vertex."""
+    numbers: list[int | None] = []
+    count = 0
+    for angle in angles:
+        count += angle >= STRAIGHT_ANGLE
+        numbers.append(count if angle >= STRAIGHT_ANGLE else None)
+    return numbers
+
+
 def check_fabricable(
     points: Points, alpha_max: float, d_min: float, pin_radius: float = 0.0
 ) -> None:
     """Raise FabricationError naming the first bend that breaks a limit.
 
     Every bend ≤ α_max; every straight between two bends ≥ d_min (the sharp-corner length, as
-    the optimiser constrains it); the end straights are not limited. With a pin radius R the
-    straight left between the two arcs, ℓ − R·tan(θ₁/2) − R·tan(θ₂/2), must stay ≥ 0.
+    the optimiser constrains it; straight vertices such as a coil's ends are not bends); the
+    end straights are not limited. With a pin radius R the straight left between the two arcs,
+    ℓ − R·tan(θ₁/2) − R·tan(θ₂/2), must stay ≥ 0.
     """
-    angles = [0.0, *bend_angles(points), 0.0]
-    for k, angle in enumerate(angles[1:-1], start=1):
+    angles = bend_angles(points)
+    numbers = bend_numbers(angles)
+    for angle, number in zip(angles, numbers, strict=True):
         if angle > alpha_max + ANGLE_SLACK:
             raise FabricationError(
-                f"bend {k}: angle {math.degrees(angle):.1f}° exceeds alpha_max "
+                f"bend {number}: angle {math.degrees(angle):.1f}° exceeds alpha_max "
                 f"{math.degrees(alpha_max):.1f}°"
             )
-    for e, length in enumerate(edge_lengths(points)):
-        between_bends = 0 < e < len(angles) - 2
-        if between_bends and length < d_min - LENGTH_SLACK:
+    lengths = edge_lengths(points)
+    bends = [k for k, number in enumerate(numbers, start=1) if number is not None]
+    for first, second in zip(bends, bends[1:], strict=False):
+        length = float(lengths[first:second].sum())
+        number = numbers[second - 1]
+        if length < d_min - LENGTH_SLACK:
             raise FabricationError(
-                f"bend {e + 1}: the straight before it is {length * 1e3:.2f} mm, shorter than "
+                f"bend {number}: the straight before it is {length * 1e3:.2f} mm, shorter than "
                 f"d_min {d_min * 1e3:.2f} mm"
             )
-        left = length - setback(pin_radius, angles[e]) - setback(pin_radius, angles[e + 1])
-        if left < -LENGTH_SLACK:
+        arcs = setback(pin_radius, angles[first - 1]) + setback(pin_radius, angles[second - 1])
+        if length - arcs < -LENGTH_SLACK:
             raise FabricationError(
-                f"bend {e + 1}: the straight before it is {length * 1e3:.2f} mm, too short for "
-                f"the arcs of pin radius {pin_radius * 1e3:.2f} mm ({left * 1e3:.2f} mm left)"
+                f"bend {number}: the straight before it is {length * 1e3:.2f} mm, too short for "
+                f"the arcs of pin radius {pin_radius * 1e3:.2f} mm ({(length - arcs) * 1e3:.2f}"
+                " mm left)"
             )

@@ -22,11 +22,13 @@ from .coils import Coil, collapse_coils, rod_coils
 from .errors import FabricationError
 from .geometry import Points, as_points, is_planar, plane_basis
 from .machine import Machine
-from .polyline_bends import bend_angles, check_fabricable, merge_collinear, round_corners
-
-# Below this a vertex counts as straight (no bend, no plane): merging leaves such vertices only
-# where a coil starts or ends.
-STRAIGHT_ANGLE = 1e-4  # rad
+from .polyline_bends import (
+    STRAIGHT_ANGLE,
+    bend_angles,
+    check_fabricable,
+    merge_collinear,
+    round_corners,
+)
 
 
 @dataclass(frozen=True)

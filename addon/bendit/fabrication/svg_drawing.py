@@ -59,7 +59,7 @@ def _piece(parent: ET.Element, program: BendProgram, wire_diameter_mm: float,
             _text(parent, middle[0], middle[1] - 2.0, "coil")
             continue
         vertex += 1
-        if step.kind != "bend":
+        if step.kind != "bend" or step.angle == 0.0:
             continue
         bend_number += 1
         inward = (xy[vertex - 1] - xy[vertex]) / np.linalg.norm(xy[vertex - 1] - xy[vertex])
@@ -72,7 +72,7 @@ def _piece(parent: ET.Element, program: BendProgram, wire_diameter_mm: float,
 
 
 def _scale_bar(parent: ET.Element, x: float, y: float) -> None:
-    ET.SubElement(parent, "path", id="scale-bar", d=f"M {x:g} {y:g} h {SCALE_BAR_MM:g}",
+    ET.SubElement(parent, "path", id="scale-bar", d=f"M {x:g} {y:g} L {x + SCALE_BAR_MM:g} {y:g}",
                   stroke="black", attrib={"stroke-width": "0.3"})
     _text(parent, x + SCALE_BAR_MM + 2.0, y + 1.0, f"{SCALE_BAR_MM:g} mm")
 

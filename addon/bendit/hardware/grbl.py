@@ -1,7 +1,8 @@
 """Streaming G-code to GRBL by send-response (gnea/grbl interface notes; notes-fabrication §3).
 
 Open the port (which resets an Arduino), wait for the ``Grbl 1.1x ['$' for help]`` banner
-(sending a soft reset ``0x18`` if a running GRBL stays silent), then send one line at a time
+(sending a soft reset ``0x18`` if a running GRBL stays silent: no blank "wake-up" lines, whose
+``ok`` replies could be taken for a program line's), then send one line at a time
 and wait for its ``ok`` or ``error:N``. While waiting, ``?`` is polled at most 5 times a
 second and the ``<...>`` status kept; after the last ``ok`` the job is done when the status
 reads ``Idle``. An ``error:N`` or ``ALARM:N`` stops the stream and names the program line.
@@ -89,7 +90,6 @@ class GrblStreamer:
 
     def connect(self) -> str:
         """Wait for the banner (soft-resetting once if none comes); returns it."""
-        self._write(b"\r\n\r\n", "while waking it")
         for attempt in range(2):
             deadline = time.monotonic() + self.banner_timeout_s
             while (line := self._read_line(deadline, "while waiting for its banner")) is not None:

@@ -1,0 +1,1 @@
+"""Emulated machines for the fabrication and hardware tests (no real devices needed)."""

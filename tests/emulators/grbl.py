@@ -1,0 +1,66 @@
+"""Emulated GRBL 1.1: banner, ``ok`` per line, ``error:N`` for a chosen bad line, ``?``
+status (``Run`` for a few polls after each motion line, then ``Idle``), optional vanishing
+after a number of lines, or silence."""
+
+from __future__ import annotations
+
+from .pty_device import PtyDevice
+
+BANNER = b"Grbl 1.1h ['$' for help]\r\n"
+
+
+class GrblEmulator(PtyDevice):
+    def __init__(self, bad_line: str | None = None, error_code: int = 20,
+                 vanish_after: int | None = None, banner_on_start: bool = True,
+                 silent: bool = False, busy_polls: int = 2) -> None:
+        super().__init__()
+        self.bad_line = bad_line
+        self.error_code = error_code
+        self.vanish_after = vanish_after
+        self.banner_on_start = banner_on_start
+        self.silent = silent
+        self.busy_polls = busy_polls
+        self.lines: list[str] = []
+        self.status_queries = 0
+        self.soft_resets = 0
+        self._busy = 0
+        self._pending = b""
+
+    def start(self) -> GrblEmulator:
+        if self.banner_on_start and not self.silent:
+            self.reply(BANNER + b"[MSG:'$H'|'$X' to unlock]\r\n")
+        super().start()
+        return self
+
+    def on_bytes(self, data: bytes, t: float) -> None:
+        if self.silent:
+            return
+        for byte in data:
+            if byte == ord("?"):
+                self.status_queries += 1
+                state = "Run" if self._busy > 0 else "Idle"
+                self._busy = max(0, self._busy - 1)
+                self.reply(f"<{state}|MPos:0.000,0.000,0.000|FS:0,0>\r\n".encode())
+            elif byte == 0x18:
+                self.soft_resets += 1
+                self.reply(BANNER)
+            elif byte == ord("\n"):
+                self._line(self._pending.decode("ascii").strip())
+                self._pending = b""
+            elif not self.closed:
+                self._pending += bytes([byte])
+
+    def _line(self, line: str) -> None:
+        if not line:
+            self.reply(b"ok\r\n")
+            return
+        self.lines.append(line)
+        if self.vanish_after is not None and len(self.lines) >= self.vanish_after:
+            self.vanish()
+            return
+        if line == self.bad_line:
+            self.reply(f"error:{self.error_code}\r\n".encode())
+            return
+        if line.startswith("G1"):
+            self._busy = self.busy_polls
+        self.reply(b"ok\r\n")

@@ -1,0 +1,83 @@
+"""``python -m bendit export``: one file per rod, overview sheet, exit 2 on unmakeable pieces."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from bendit.cli import main
+from emulators.bender import kabsch_rms_max, read_rows, rebuild
+from emulators.results import SPATIAL, ZIGZAG, result_with, sampled
+
+
+def _write(tmp_path, result):
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(result))
+    return str(path)
+
+
+def _two_rods():
+    return result_with([{"name": "zig", "rest_points": sampled(ZIGZAG), "templates": []},
+                        {"name": "twist", "rest_points": sampled(SPATIAL), "templates": []}])
+
+
+def test_lra_export_to_a_directory_writes_one_program_per_rod(tmp_path, capsys):
+    out = tmp_path / "programs"
+    assert main(["export", _write(tmp_path, _two_rods()), "--format", "lra",
+                 "-o", f"{out}/"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["twist.csv", "zig.csv"]
+    rebuilt = rebuild(read_rows((out / "twist.csv").read_text()))
+    assert kabsch_rms_max(rebuilt, np.array(SPATIAL)) < 1e-4
+    summary = capsys.readouterr().err
+    assert "zig: cut" in summary and "3 bends" in summary
+
+
+def test_ybc_export_with_a_prefix(tmp_path):
+    prefix = tmp_path / "lamp"
+    assert main(["export", _write(tmp_path, _two_rods()), "--format", "ybc", "-o", str(prefix),
+                 "--quiet"]) == 0
+    text = (tmp_path / "lamp_zig.csv").read_text()
+    assert text.startswith("y_mm,b_deg,c_deg,command_deg,kind")
+    # The shipped spring-steel table applies to r = 0.5 mm: commands exceed the angles.
+    row = text.splitlines()[1].split(",")
+    assert float(row[3]) > float(row[2]) > 0
+
+
+def test_svg_export_draws_planar_pieces_and_the_overview(tmp_path):
+    out = tmp_path / "drawings"
+    out.mkdir()
+    assert main(["export", _write(tmp_path, _two_rods()), "--format", "svg", "-o", str(out),
+                 "--quiet"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["overview.svg", "zig.svg"]
+
+
+def test_gcode_and_diwire_exports(tmp_path):
+    path = _write(tmp_path, _two_rods())
+    assert main(["export", path, "--format", "gcode", "-o", str(tmp_path / "g"), "--quiet"]) == 0
+    assert "G91" in (tmp_path / "g_zig.gcode").read_text()
+    assert main(["export", path, "--format", "diwire", "-o", str(tmp_path / "d"), "--quiet"]) == 0
+    assert (tmp_path / "d_zig.diwire").read_bytes()[-1] == 127
+
+
+def test_unmakeable_piece_exits_2_naming_rod_bend_and_length(tmp_path, capsys):
+    short = [[0, 0, 0], [0.02, 0, 0], [0.025, 0.003, 0], [0.05, 0.003, 0]]
+    result = result_with([{"name": "bad", "rest_points": short}])
+    out = tmp_path / "out"
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", f"{out}/"]) == 2
+    err = capsys.readouterr().err
+    assert "rod 'bad': bend 2: the straight before it is 5.83 mm" in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_machine_limits_default_from_the_wire_radius(tmp_path):
+    result = _two_rods()
+    del result["spec"]["machine"]
+    result["spec"]["machine"] = {"pin_radius": 0.0025, "alpha_max_deg": 100.0}
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o",
+                 str(tmp_path / "p"), "--quiet"]) == 0
+    lines = (tmp_path / "p_zig.csv").read_text().splitlines()[1:]
+    angles = [float(line.split(",")[2]) for line in lines]
+    assert max(angles) <= 100.0 + 1e-6  # the 115° corner was rounded to fit alpha_max
+    assert len(angles) == 5  # 4 bends and the end: the corner became two
+    assert sum(angles) == pytest.approx(56.3099 + 115.3462 + 80.8377, abs=1e-3)

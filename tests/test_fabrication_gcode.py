@@ -1,0 +1,75 @@
+"""G-code bend programs: configurable axes and units, G91, one axis per line."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+from bendit.fabrication.errors import FabricationError
+from bendit.fabrication.gcode import gcode_program
+from bendit.fabrication.lra import program_rows
+from bendit.fabrication.machine import Machine
+from bendit.fabrication.program import bend_program
+from emulators.results import SPATIAL, ZIGZAG, sampled
+
+MOVE = re.compile(r"G1 ([A-Z])(-?[\d.]+) F[\d.]+")
+
+
+def _gcode(corners, **gcode):
+    machine = Machine(d_min=0.007, alpha_max=math.radians(120), wire_radius=0.0005, gcode=gcode,
+                      feed_speed=0.01, bend_speed=math.radians(60))
+    rows = program_rows(bend_program({"name": "p", "rest_points": sampled(corners)}, 0, machine),
+                        None)
+    return rows, gcode_program("p", rows, machine).splitlines()
+
+
+def _moves(lines):
+    return [(m.group(1), float(m.group(2))) for line in lines if (m := MOVE.match(line))]
+
+
+def test_relative_moves_one_axis_per_line_in_configured_units():
+    rows, lines = _gcode(ZIGZAG, feed_axis="Y", bend_axis="X", units_per_mm=2.0,
+                         units_per_deg=0.5)
+    first_move = next(line for line in lines if line.startswith("G1"))
+    assert "G91" in lines and lines.index("G91") < lines.index(first_move)
+    assert lines[-1] == "M2"
+    for line in lines:
+        code = line.split(";")[0]
+        assert len(re.findall(r"\b[XYZABCUVW]-?\d", code)) <= 1
+        assert len(line) < 80
+    moves = _moves(lines)
+    feeds = [amount for axis, amount in moves if axis == "Y"]
+    assert feeds == pytest.approx([2.0 * row.feed_mm for row in rows], abs=1e-3)
+    bends = [amount for axis, amount in moves if axis == "X"]
+    # Bend, then the pin back; sides alternate on the planar zig-zag (pin ducked in between).
+    expected = []
+    for row, side in zip(rows[:3], [1, -1, 1], strict=True):
+        expected += [side * 0.5 * row.command_deg, -side * 0.5 * row.command_deg]
+    assert bends == pytest.approx(expected, abs=1e-3)
+    assert lines.count("M9") == 2 and lines.count("M8") == 2  # two side changes
+    first_feed = next(line for line in lines if line.startswith("G1 Y"))
+    assert first_feed.endswith(" F1200")  # 10 mm/s = 600 mm/min, at 2 units/mm
+    first_bend = next(line for line in lines if line.startswith("G1 X"))
+    assert " F1800 " in first_bend  # 60 °/s = 3600 °/min, at 0.5 units/°
+
+
+def test_two_axis_machine_pauses_for_hand_rotations():
+    rows, lines = _gcode(SPATIAL)
+    pauses = [line for line in lines if line.startswith("M0")]
+    assert len(pauses) == sum(row.manual_rotation for row in rows) > 0
+    assert "turn the wire" in pauses[0]
+
+
+def test_rotate_axis_turns_the_wire_instead_of_pausing():
+    rows, lines = _gcode(SPATIAL, rotate_axis="A", pin_up="M3", pin_down="M5")
+    assert not any(line.startswith("M0") for line in lines)
+    turns = [amount for axis, amount in _moves(lines) if axis == "A"]
+    assert turns == pytest.approx([r.rotation_deg for r in rows if r.rotation_deg != 0], abs=1e-3)
+
+
+def test_unknown_or_clashing_mapping_is_refused():
+    with pytest.raises(FabricationError, match=r"spec\.machine\.gcode\.feed_rate: unknown"):
+        _gcode(ZIGZAG, feed_rate=100)
+    with pytest.raises(FabricationError, match="must differ"):
+        _gcode(ZIGZAG, feed_axis="X", bend_axis="X")
