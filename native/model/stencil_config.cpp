@@ -34,4 +34,26 @@ double reference_twist(const Model& m, const State& s, int k) {
   return signed_angle(Vec3(parallel_transport(d1e, te, tf)), d1f, tf);
 }
 
+std::array<int, 11> stencil_dofs(const Model& m, const BendTwistStencil& st) {
+  std::array<int, 11> d{};
+  for (int n = 0; n < 3; ++n)
+    for (int c = 0; c < 3; ++c) d[3 * n + c] = 3 * st.nodes[n] + c;
+  d[9] = m.theta_dof(st.e.edge);
+  d[10] = m.theta_dof(st.f.edge);
+  return d;
+}
+
+// Local (stencil) angles are sign * global angles.
+void apply_angle_signs(const BendTwistStencil& st, Vec11& g) {
+  g[9] *= st.e.sign;
+  g[10] *= st.f.sign;
+}
+
+void apply_angle_signs(const BendTwistStencil& st, Mat11& h) {
+  h.row(9) *= st.e.sign;
+  h.col(9) *= st.e.sign;
+  h.row(10) *= st.f.sign;
+  h.col(10) *= st.f.sign;
+}
+
 }  // namespace bendit

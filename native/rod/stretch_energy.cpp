@@ -62,8 +62,8 @@ void add_stretch_stiffness_jacobian(const Model& m, const State& s,
     const Vec3 f = es.eps * es.t;
     const auto& n = m.edge_nodes()[e];
     for (int c = 0; c < 3; ++c) {
-      out.emplace_back(3 * n[0] + c, column0 + e, -f[c]);
-      out.emplace_back(3 * n[1] + c, column0 + e, f[c]);
+      out.emplace_back(3 * n[0] + c, column0 + 4 * e, -f[c]);
+      out.emplace_back(3 * n[1] + c, column0 + 4 * e, f[c]);
     }
   }
 }

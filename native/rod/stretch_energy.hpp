@@ -1,6 +1,8 @@
 // Stretching energy E_s = 1/2 sum_i k_s,i eps_i^2 |e_i_rest|, eps_i = |e_i| / |e_i_rest| - 1.
 #pragma once
 #include <Eigen/Core>
+#include <Eigen/Sparse>
+#include <vector>
 
 #include "model/model.hpp"
 #include "rod/frames.hpp"
@@ -11,7 +13,7 @@ namespace bendit {
 double stretch_energy(const Model& m, const State& s, const PoseParams& p);
 void add_stretch_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g);
 void add_stretch_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h);
-// d(gradient)/d(k_s of edge e) for every edge: column e of `out` (num_dofs x num_edges).
+// d(gradient)/d(k_s of edge e): column column0 + 4 e (the stiffness layout of bend_twist).
 void add_stretch_stiffness_jacobian(const Model& m, const State& s,
                                     std::vector<Eigen::Triplet<double>>& out, int column0);
 

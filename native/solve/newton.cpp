@@ -102,6 +102,10 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
     for (size_t d = 0; d < index.size(); ++d)
       if (index[d] >= 0) step[static_cast<Eigen::Index>(d)] = step_free[index[d]];
     const double slope = g.dot(step);
+    // Round-off floor: the Newton step no longer moves the wire measurably.
+    if (step.head(3 * model_.num_nodes()).cwiseAbs().maxCoeff() < 1e-14 * wire_length_ &&
+        report.residual < 1e-6)
+      return true;
 
     double alpha = 1;
     bool accepted = false;

@@ -38,3 +38,11 @@ def draw_progress(layout: Any, factor: float, text: str) -> None:
         layout.progress(factor=factor, type="BAR", text=text)
     else:
         layout.label(text=f"{text} ({factor:.0%})")
+
+
+def set_bone_selected(armature: Any, bone: str, state: bool) -> None:
+    """Select a bone for pose-mode tools: 5.0 moved the flag from Bone to PoseBone."""
+    if VERSION >= (5, 0, 0):
+        armature.pose.bones[bone].select = state
+    else:
+        armature.data.bones[bone].select = state

@@ -63,11 +63,11 @@ def _options(settings: Any) -> dict[str, Any]:
             "cable_weight": settings.cable_weight, "stages": stages}
 
 
-def scene_to_spec(scene: Any) -> dict[str, Any]:
+def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     """The design spec of ``scene``; raises :class:`SpecError` naming what is missing or wrong.
 
-    When the core's validator is installed its problems are raised too, so a returned spec is
-    one the core accepts.
+    With ``validate`` the spec validator's problems are raised too, so a returned spec is one
+    the core accepts; ``validate=False`` reads an unfinished scene (e.g. no poses yet).
     """
     settings = scene.bendit
     for view_layer in scene.view_layers:  # scripts may have moved objects since the last update
@@ -93,7 +93,7 @@ def scene_to_spec(scene: Any) -> dict[str, Any]:
         spec["gravity"] = list(scene.gravity)
     if settings.cables:
         spec["servos"] = {c.name: cables.servo_spec(c) for c in settings.cables}
-    problems = _validate(spec)
+    problems = _validate(spec) if validate else []
     if problems:
         raise SpecError("; ".join(problems))
     return spec

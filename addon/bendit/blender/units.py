@@ -7,7 +7,8 @@ from typing import Any
 
 
 def metres_per_unit(scene: Any) -> float:
-    return float(scene.unit_settings.scale_length)
+    # Stored as float32: 0.001 reads back as 0.0010000000475; 7 digits recover what was typed.
+    return float(f"{scene.unit_settings.scale_length:.7g}")
 
 
 def to_si(scene: Any, vector: Iterable[float]) -> list[float]:

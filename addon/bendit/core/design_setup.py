@@ -1,0 +1,56 @@
+"""A native DesignProblem from a built model and the spec's poses, cables and options."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .. import _native
+from .model_build import BuiltModel
+
+# The optimiser works on normalised variables, so every tension needs an upper bound; a cable
+# without max_tension gets this one (ten times the paper's 10 N motors).
+DEFAULT_MAX_TENSION = 100.0
+
+
+def design_poses(built: BuiltModel, tensions: list[dict[str, float]] | None = None,
+                 anchors: dict[str, list[float]] | None = None) -> list[Any]:
+    poses = []
+    for t, pose in enumerate(built.spec["poses"]):
+        dp = _native.DesignPose()
+        dp.base = built.pose_params(pose, tensions[t] if tensions else None, anchors)
+        names = list(pose.get("targets", {}))
+        dp.marker_nodes = [built.marker_nodes[n] for n in names]
+        dp.targets = np.array([pose["targets"][n] for n in names], float).reshape(-1, 3)
+        poses.append(dp)
+    return poses
+
+
+def design_settings(built: BuiltModel, optimize_stiffness: bool) -> Any:
+    options = built.spec["options"]
+    s = _native.DesignSettings()
+    s.optimize_stiffness = optimize_stiffness
+    s.cable_weight = options["cable_weight"]
+    s.sparsity_weight = options["sparsity_weight"]
+    s.sparsity_alpha = options["sparsity_alpha"]
+    s.stress_limit = options["stress_limit"]
+    cables = built.spec["cables"]
+    s.max_tension = np.array([c.get("max_tension", DEFAULT_MAX_TENSION) for c in cables], float)
+    lo = [c.get("anchor_box", [c["anchor"], c["anchor"]])[0] for c in cables]
+    hi = [c.get("anchor_box", [c["anchor"], c["anchor"]])[1] for c in cables]
+    s.anchor_lo = np.array(lo, float).reshape(-1, 3)
+    s.anchor_hi = np.array(hi, float).reshape(-1, 3)
+    s.set_solver(100, 1e-10)
+    return s
+
+
+def optimizer_options(built: BuiltModel, stage: str, threads: int) -> Any:
+    options = built.spec["options"]
+    o = _native.OptimizerOptions()
+    o.stage = stage
+    o.algorithm = options["algorithm"]
+    o.max_iterations = options["max_iterations"]
+    o.tolerance = options["tolerance"]
+    o.threads = threads
+    return o

@@ -1,0 +1,103 @@
+"""The design stages on a built model: input baseline and Stage 1 (material).
+
+Each stage runs the native optimiser on its own thread of control; the caller's progress
+callback is fed by polling the native monitor, and a cancel event requests a stop.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import _native
+from .design_setup import design_poses, design_settings, optimizer_options
+from .model_build import BuiltModel
+from .regions import Region, grow_regions, labelled_edges
+
+
+@dataclass
+class StageOutcome:
+    name: str
+    status: str
+    seconds: float
+    iterations: int
+    evaluation: Any  # _native.DesignEvaluation at the returned point
+    tensions: list[dict[str, float]]
+    anchors: dict[str, list[float]]
+    regions: list[Region]
+    message: str = ""
+
+    def record(self) -> dict[str, Any]:
+        ev = self.evaluation
+        entry = {"name": self.name, "status": self.status, "seconds": self.seconds,
+                 "iterations": self.iterations, "error_mean": float(ev.error_mean),
+                 "error_max": float(np.max(ev.error_max, initial=0.0)),
+                 "max_stress_ratio": float(np.max(ev.max_stress_ratio, initial=0.0))}
+        if self.message:
+            entry["message"] = self.message
+        return entry
+
+
+def _run_native(problem: Any, z0: np.ndarray, options: Any, progress: Callable | None,
+                cancel: threading.Event | None) -> Any:
+    monitor = _native.DesignMonitor()
+    box: dict[str, Any] = {}
+
+    def work() -> None:
+        box["result"] = _native.optimize_design(problem, z0, options, monitor)
+
+    worker = threading.Thread(target=work, name=f"bendit-{options.stage}")
+    worker.start()
+    last = -1
+    while worker.is_alive():
+        worker.join(0.05)
+        if cancel is not None and cancel.is_set():
+            monitor.request_cancel()
+        snap = monitor.snapshot()
+        if progress and snap.iteration != last:
+            last = snap.iteration
+            progress({"stage": options.stage, "iteration": snap.iteration,
+                      "objective": snap.objective, "error_max": snap.error_max,
+                      "stress_ratio": snap.stress_ratio})
+    return box["result"]
+
+
+def run_stage(built: BuiltModel, name: str, *, tensions: list[dict[str, float]] | None,
+              anchors: dict[str, list[float]] | None, threads: int,
+              progress: Callable | None = None, cancel: threading.Event | None = None) -> StageOutcome:
+    start = time.perf_counter()
+    material = name == "material"
+    problem = _native.DesignProblem(built.model, design_poses(built, tensions, anchors),
+                                    design_settings(built, material))
+    result = _run_native(problem, problem.initial_point(), optimizer_options(built, name, threads),
+                         progress, cancel)
+    if result.status == "failed" and not result.z.size:
+        raise RuntimeError(f"stage {name}: {result.message or 'equilibrium failed'}")
+    params = result.best.params
+    cables = built.cable_names
+    out_tensions = [dict(zip(cables, map(float, p.tensions), strict=True)) for p in params]
+    out_anchors = {c: list(map(float, params[0].anchors[i])) for i, c in enumerate(cables)} if params else {}
+    regions = _regions(built, params) if material else []
+    return StageOutcome(name=name, status=result.status, seconds=time.perf_counter() - start,
+                        iterations=result.iterations, evaluation=result.best,
+                        tensions=out_tensions, anchors=out_anchors, regions=regions,
+                        message=result.message)
+
+
+def _regions(built: BuiltModel, params: list[Any]) -> list[Region]:
+    reference = built.model.default_stiffness()
+    ratio = np.stack([p.edge_stiffness / reference for p in params])  # (poses, edges, 4)
+    threshold = built.spec["options"]["label_threshold"]
+    template_length = built.spec["machine"]["template_length"]
+    regions = []
+    for r, name in enumerate(built.rod_names):
+        edges = built.model.rod_edges(r)
+        lengths = built.model.rest_edge_length[edges]
+        regions += grow_regions(name, lengths, labelled_edges(ratio[:, edges], threshold),
+                                template_length)
+    return regions

@@ -1,0 +1,100 @@
+// Design problems and the optimiser; optimisation runs without the GIL, progress is polled.
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+
+#include "bindings/bindings.hpp"
+#include "design/optimizer.hpp"
+
+namespace py = pybind11;
+
+namespace bendit {
+
+void register_design_bindings(py::module_& m) {
+  py::class_<DesignPose>(m, "DesignPose")
+      .def(py::init<>())
+      .def_readwrite("base", &DesignPose::base)
+      .def_readwrite("marker_nodes", &DesignPose::marker_nodes)
+      .def_readwrite("targets", &DesignPose::targets);
+
+  py::class_<DesignSettings>(m, "DesignSettings")
+      .def(py::init<>())
+      .def_readwrite("optimize_stiffness", &DesignSettings::optimize_stiffness)
+      .def_readwrite("cable_weight", &DesignSettings::cable_weight)
+      .def_readwrite("sparsity_weight", &DesignSettings::sparsity_weight)
+      .def_readwrite("sparsity_alpha", &DesignSettings::sparsity_alpha)
+      .def_readwrite("stiffness_lower", &DesignSettings::stiffness_lower)
+      .def_readwrite("stress_limit", &DesignSettings::stress_limit)
+      .def_readwrite("ks_rho", &DesignSettings::ks_rho)
+      .def_readwrite("max_tension", &DesignSettings::max_tension)
+      .def_readwrite("anchor_lo", &DesignSettings::anchor_lo)
+      .def_readwrite("anchor_hi", &DesignSettings::anchor_hi)
+      .def("set_solver", [](DesignSettings& s, int max_iterations, double tolerance) {
+        s.solve.max_iterations = max_iterations;
+        s.solve.tolerance = tolerance;
+      });
+
+  py::class_<DesignEvaluation>(m, "DesignEvaluation")
+      .def_readonly("ok", &DesignEvaluation::ok)
+      .def_readonly("objective", &DesignEvaluation::objective)
+      .def_readonly("objective_gradient", &DesignEvaluation::objective_gradient)
+      .def_readonly("constraints", &DesignEvaluation::constraints)
+      .def_readonly("constraint_gradients", &DesignEvaluation::constraint_gradients)
+      .def_readonly("max_stress_ratio", &DesignEvaluation::max_stress_ratio)
+      .def_readonly("error_max", &DesignEvaluation::error_max)
+      .def_readonly("error_mean", &DesignEvaluation::error_mean)
+      .def_readonly("states", &DesignEvaluation::states)
+      .def_readonly("params", &DesignEvaluation::params);
+
+  py::class_<DesignProblem>(m, "DesignProblem")
+      .def(py::init<const Model&, std::vector<DesignPose>, DesignSettings>(), py::keep_alive<1, 2>())
+      .def_property_readonly("num_variables", &DesignProblem::num_variables)
+      .def("initial_point", &DesignProblem::initial_point)
+      .def("pose_params", &DesignProblem::pose_params)
+      .def("physical", &DesignProblem::physical)
+      .def("evaluate", [](DesignProblem& p, const Eigen::VectorXd& z, int threads) {
+        py::gil_scoped_release release;
+        return p.evaluate(z, threads);
+      }, py::arg("z"), py::arg("threads") = 1);
+
+  py::class_<DesignProgress>(m, "DesignProgress")
+      .def_readonly("stage", &DesignProgress::stage)
+      .def_readonly("iteration", &DesignProgress::iteration)
+      .def_readonly("objective", &DesignProgress::objective)
+      .def_readonly("error_max", &DesignProgress::error_max)
+      .def_readonly("stress_ratio", &DesignProgress::stress_ratio);
+
+  py::class_<DesignMonitor, std::shared_ptr<DesignMonitor>>(m, "DesignMonitor")
+      .def(py::init<>())
+      .def("request_cancel", &DesignMonitor::request_cancel)
+      .def("cancelled", &DesignMonitor::cancelled)
+      .def("snapshot", &DesignMonitor::snapshot);
+
+  py::class_<OptimizerOptions>(m, "OptimizerOptions")
+      .def(py::init<>())
+      .def_readwrite("stage", &OptimizerOptions::stage)
+      .def_readwrite("algorithm", &OptimizerOptions::algorithm)
+      .def_readwrite("max_iterations", &OptimizerOptions::max_iterations)
+      .def_readwrite("tolerance", &OptimizerOptions::tolerance)
+      .def_readwrite("threads", &OptimizerOptions::threads);
+
+  py::class_<OptimizerResult>(m, "OptimizerResult")
+      .def_readonly("status", &OptimizerResult::status)
+      .def_readonly("z", &OptimizerResult::z)
+      .def_readonly("best", &OptimizerResult::best)
+      .def_readonly("iterations", &OptimizerResult::iterations)
+      .def_readonly("seconds", &OptimizerResult::seconds)
+      .def_readonly("feasible", &OptimizerResult::feasible)
+      .def_readonly("message", &OptimizerResult::message);
+
+  m.def("optimize_design",
+        [](DesignProblem& p, const Eigen::VectorXd& z0, const OptimizerOptions& o,
+           std::shared_ptr<DesignMonitor> monitor) {
+          py::gil_scoped_release release;
+          return optimize_design(p, z0, o, monitor.get());
+        },
+        py::arg("problem"), py::arg("z0"), py::arg("options"), py::arg("monitor") = nullptr);
+}
+
+}  // namespace bendit

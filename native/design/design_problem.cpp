@@ -1,0 +1,216 @@
+#include "design/design_problem.hpp"
+
+#include <Eigen/Sparse>
+#include <cmath>
+#include <thread>
+
+#include "design/stress_sensitivity.hpp"
+#include "rod/bend_twist_energy.hpp"
+#include "rod/cable_energy.hpp"
+#include "rod/stretch_energy.hpp"
+
+namespace bendit {
+
+// Per-pose values and derivatives with respect to the pose's local variable layout
+// [4 stiffness per edge | tension per cable | 3 anchor coordinates per cable] (physical units).
+struct DesignProblem::PoseResult {
+  bool ok = false;
+  double target = 0, ks = 0, max_ratio = 0, error_max = 0, error_sum = 0;
+  Eigen::VectorXd d_target, d_ks;
+  State state;
+};
+
+DesignProblem::DesignProblem(const Model& model, std::vector<DesignPose> poses, DesignSettings settings)
+    : model_(model), poses_(std::move(poses)), settings_(std::move(settings)) {
+  reference_stiffness_ = model_.default_stiffness();
+  layout_variables();
+  warm_.assign(poses_.size(), model_.rest_state());
+}
+
+void DesignProblem::layout_variables() {
+  std::vector<double> lo, hi;
+  const auto add = [&](double l, double h) {
+    lo.push_back(l);
+    hi.push_back(h);
+    return static_cast<int>(lo.size()) - 1;
+  };
+  const int ne = model_.num_edges(), nc = model_.num_cables();
+  for (int t = 0; t < num_poses(); ++t) {
+    stiffness_begin_.push_back(static_cast<int>(lo.size()));
+    if (settings_.optimize_stiffness)
+      for (int i = 0; i < 4 * ne; ++i) add(settings_.stiffness_lower, 1.0);
+    tension_begin_.push_back(static_cast<int>(lo.size()));
+    for (int c = 0; c < nc; ++c) add(0.0, settings_.max_tension[c]);
+  }
+  anchor_index_.assign(nc, {-1, -1, -1});
+  for (int c = 0; c < nc; ++c)
+    for (int k = 0; k < 3; ++k)
+      if (settings_.anchor_hi(c, k) > settings_.anchor_lo(c, k))
+        anchor_index_[c][k] = add(settings_.anchor_lo(c, k), settings_.anchor_hi(c, k));
+  lower_ = Eigen::Map<Eigen::VectorXd>(lo.data(), static_cast<Eigen::Index>(lo.size()));
+  upper_ = Eigen::Map<Eigen::VectorXd>(hi.data(), static_cast<Eigen::Index>(hi.size()));
+}
+
+Eigen::VectorXd DesignProblem::initial_point() const {
+  Eigen::VectorXd y = upper_;  // full stiffness
+  for (int t = 0; t < num_poses(); ++t)
+    for (int c = 0; c < model_.num_cables(); ++c) y[tension_begin_[t] + c] = poses_[t].base.tensions[c];
+  for (int c = 0; c < model_.num_cables(); ++c)
+    for (int k = 0; k < 3; ++k)
+      if (anchor_index_[c][k] >= 0) y[anchor_index_[c][k]] = poses_[0].base.anchors(c, k);
+  Eigen::VectorXd z = (y - lower_).cwiseQuotient(upper_ - lower_);
+  return z.cwiseMax(0.0).cwiseMin(1.0);
+}
+
+std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) const {
+  const Eigen::VectorXd y = physical(z);
+  std::vector<PoseParams> out;
+  for (int t = 0; t < num_poses(); ++t) {
+    PoseParams p = poses_[t].base;
+    if (settings_.optimize_stiffness)
+      for (int e = 0; e < model_.num_edges(); ++e)
+        for (int k = 0; k < 4; ++k)
+          p.edge_stiffness(e, k) = y[stiffness_begin_[t] + 4 * e + k] * reference_stiffness_(e, k);
+    for (int c = 0; c < model_.num_cables(); ++c) {
+      p.tensions[c] = y[tension_begin_[t] + c];
+      for (int k = 0; k < 3; ++k)
+        if (anchor_index_[c][k] >= 0) p.anchors(c, k) = y[anchor_index_[c][k]];
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& params, State state) const {
+  PoseResult r;
+  StaticSolver solver(model_);
+  if (!solver.solve(params, state, settings_.solve).converged) return r;
+  const DesignPose& pose = poses_[t];
+  Eigen::VectorXd df_dq = Eigen::VectorXd::Zero(model_.num_dofs());
+  for (size_t i = 0; i < pose.marker_nodes.size(); ++i) {
+    const int n = pose.marker_nodes[i];
+    const Vec3 d = state.q.segment<3>(3 * n) - pose.targets.row(static_cast<Eigen::Index>(i)).transpose();
+    r.target += 0.5 * d.squaredNorm();
+    df_dq.segment<3>(3 * n) += d;
+    r.error_max = std::max(r.error_max, d.norm());
+    r.error_sum += d.norm();
+  }
+  const StressAggregate stress = stress_aggregate(model_, state, params, settings_.ks_rho);
+  r.ks = stress.ks;
+  r.max_ratio = stress.max_ratio;
+
+  // d(gradient)/d(local variables), one sparse matrix for both adjoints.
+  const int ne = model_.num_edges(), nc = model_.num_cables();
+  const int n_local = 4 * ne + 4 * nc;
+  std::vector<Eigen::Triplet<double>> triplets;
+  add_stretch_stiffness_jacobian(model_, state, triplets, 0);
+  add_bend_twist_stiffness_jacobian(model_, state, triplets, 0);
+  add_cable_tension_jacobian(model_, state, params, triplets, 4 * ne);
+  add_cable_anchor_jacobian(model_, state, params, triplets, 4 * ne + nc);
+  Eigen::SparseMatrix<double> dg_dy(model_.num_dofs(), n_local);
+  dg_dy.setFromTriplets(triplets.begin(), triplets.end());
+
+  const Eigen::VectorXd lambda = solver.solve_with_hessian(df_dq);
+  const Eigen::VectorXd mu = solver.solve_with_hessian(stress.d_q);
+  r.d_target = -(dg_dy.transpose() * lambda);
+  r.d_ks = -(dg_dy.transpose() * mu);
+  for (int e = 0; e < ne; ++e)
+    for (int k = 0; k < 4; ++k) r.d_ks[4 * e + k] += stress.d_stiffness(e, k);
+  r.state = std::move(state);
+  r.ok = true;
+  return r;
+}
+
+double DesignProblem::sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const {
+  if (!settings_.optimize_stiffness || settings_.sparsity_weight == 0) return 0;
+  // R = w sum_e [(sum_t sum_k (1 - u)^2 + eps)^(1/alpha) - eps^(1/alpha)]: smooth approximate L1.
+  constexpr double eps = 1e-8;
+  const double inv_alpha = 1.0 / settings_.sparsity_alpha;
+  const Eigen::VectorXd y = physical(z);
+  double r = 0;
+  for (int e = 0; e < model_.num_edges(); ++e) {
+    double sq = 0;
+    for (int t = 0; t < num_poses(); ++t)
+      for (int k = 0; k < 4; ++k) sq += std::pow(1 - y[stiffness_begin_[t] + 4 * e + k], 2);
+    r += std::pow(sq + eps, inv_alpha) - std::pow(eps, inv_alpha);
+    const double d_sq = settings_.sparsity_weight * inv_alpha * std::pow(sq + eps, inv_alpha - 1);
+    for (int t = 0; t < num_poses(); ++t)
+      for (int k = 0; k < 4; ++k) {
+        const int i = stiffness_begin_[t] + 4 * e + k;
+        grad[i] += d_sq * -2 * (1 - y[i]) * (upper_[i] - lower_[i]);
+      }
+  }
+  return settings_.sparsity_weight * r;
+}
+
+DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) {
+  DesignEvaluation ev;
+  ev.params = pose_params(z);
+  const int np = num_poses();
+  std::vector<PoseResult> results(np);
+  std::vector<std::thread> pool;
+  const int nt = std::max(1, std::min(threads, np));
+  for (int w = 0; w < nt; ++w)
+    pool.emplace_back([&, w] {
+      for (int t = w; t < np; t += nt) results[t] = evaluate_pose(t, ev.params[t], warm_[t]);
+    });
+  for (auto& th : pool) th.join();
+  for (const auto& r : results)
+    if (!r.ok) return ev;
+
+  if (!scale_set_) {
+    double f0 = 0;
+    for (const auto& r : results) f0 += r.target;
+    objective_scale_ = f0 > 0 ? f0 : 1;
+    scale_set_ = true;
+  }
+  const int n = num_variables(), ne = model_.num_edges(), nc = model_.num_cables();
+  const Eigen::VectorXd range = upper_ - lower_;
+  ev.objective_gradient = Eigen::VectorXd::Zero(n);
+  ev.constraints.resize(np);
+  ev.constraint_gradients = Eigen::MatrixXd::Zero(np, n);
+  ev.max_stress_ratio.resize(np);
+  ev.error_max.resize(np);
+  double objective = 0, error_sum = 0;
+  int error_count = 0;
+  const auto scatter = [&](int t, const Eigen::VectorXd& local, double scale, Eigen::Ref<Eigen::VectorXd> out) {
+    if (settings_.optimize_stiffness)
+      for (int e = 0; e < ne; ++e)
+        for (int k = 0; k < 4; ++k) {
+          const int i = stiffness_begin_[t] + 4 * e + k;
+          out[i] += scale * local[4 * e + k] * reference_stiffness_(e, k) * range[i];
+        }
+    for (int c = 0; c < nc; ++c) {
+      out[tension_begin_[t] + c] += scale * local[4 * ne + c] * range[tension_begin_[t] + c];
+      for (int k = 0; k < 3; ++k)
+        if (anchor_index_[c][k] >= 0)
+          out[anchor_index_[c][k]] += scale * local[4 * ne + nc + 3 * c + k] * range[anchor_index_[c][k]];
+    }
+  };
+  for (int t = 0; t < np; ++t) {
+    const PoseResult& r = results[t];
+    const double cable = 0.5 * settings_.cable_weight * ev.params[t].tensions.squaredNorm();
+    objective += (r.target + cable) / objective_scale_;
+    scatter(t, r.d_target, 1.0 / objective_scale_, ev.objective_gradient);
+    for (int c = 0; c < nc; ++c) {
+      const int i = tension_begin_[t] + c;
+      ev.objective_gradient[i] += settings_.cable_weight * ev.params[t].tensions[c] * range[i] / objective_scale_;
+    }
+    Eigen::VectorXd row = Eigen::VectorXd::Zero(n);
+    scatter(t, r.d_ks, 1.0, row);
+    ev.constraint_gradients.row(t) = row.transpose();
+    ev.constraints[t] = r.ks - settings_.stress_limit;
+    ev.max_stress_ratio[t] = r.max_ratio;
+    ev.error_max[t] = r.error_max;
+    error_sum += r.error_sum;
+    error_count += static_cast<int>(poses_[t].marker_nodes.size());
+    ev.states.push_back(r.state);
+  }
+  objective += sparsity(z, ev.objective_gradient);
+  ev.objective = objective;
+  ev.error_mean = error_count > 0 ? error_sum / error_count : 0;
+  ev.ok = true;
+  return ev;
+}
+
+}  // namespace bendit

@@ -1,0 +1,88 @@
+// The design problem of method.md §2 on a fixed rest shape (input baseline and Stage 1):
+//   min  1/2 sum_t |S x_t - x^_t|^2 + w_c/2 sum_t |tau_t|^2 + R(p)
+//   s.t. equilibrium in every pose, KS_rho(sigma_v / sigma_y) <= limit in every pose,
+// over per-pose edge stiffness (Stage 1), per-pose tensions and shared anchor positions.
+// Gradients by the adjoint method: one extra solve per pose and per function with the
+// factorisation of that pose's equilibrium.
+#pragma once
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "model/model.hpp"
+#include "solve/newton.hpp"
+
+namespace bendit {
+
+struct DesignPose {
+  PoseParams base;               // dead loads; initial tensions and anchors
+  std::vector<int> marker_nodes;  // global node index per target
+  Eigen::MatrixX3d targets;       // one row per marker node
+};
+
+struct DesignSettings {
+  bool optimize_stiffness = false;
+  double cable_weight = 1e-4;        // w_c, per N^2 (objective in m^2)
+  double sparsity_weight = 1e-2;     // w_sparse, in m^2 (scaled by the input objective)
+  double sparsity_alpha = 4;
+  double stiffness_lower = 1e-3;     // beta
+  double stress_limit = 1.0;         // on sigma_v / sigma_y
+  double ks_rho = 200;               // KS aggregation sharpness (overestimate <= ln(N)/rho)
+  Eigen::VectorXd max_tension;       // per cable
+  Eigen::MatrixX3d anchor_lo, anchor_hi;  // per cable; equal bounds fix a coordinate
+  SolveOptions solve;
+};
+
+// One evaluation of the design functions at normalised variables z in [0,1]^n.
+struct DesignEvaluation {
+  bool ok = false;
+  double objective = 0;
+  Eigen::VectorXd objective_gradient;
+  Eigen::VectorXd constraints;           // per pose: KS stress ratio - limit
+  Eigen::MatrixXd constraint_gradients;  // poses x n
+  Eigen::VectorXd max_stress_ratio;      // exact max per pose
+  Eigen::VectorXd error_max;             // per pose, m
+  double error_mean = 0;
+  std::vector<State> states;
+  std::vector<PoseParams> params;
+};
+
+class DesignProblem {
+ public:
+  DesignProblem(const Model& model, std::vector<DesignPose> poses, DesignSettings settings);
+
+  int num_variables() const { return static_cast<int>(lower_.size()); }
+  int num_poses() const { return static_cast<int>(poses_.size()); }
+  // Normalised start point from the poses' initial tensions and anchors, full stiffness.
+  Eigen::VectorXd initial_point() const;
+  // Per-pose parameters at normalised z.
+  std::vector<PoseParams> pose_params(const Eigen::VectorXd& z) const;
+  // Solves every pose (warm-started from the last accepted states) and differentiates.
+  DesignEvaluation evaluate(const Eigen::VectorXd& z, int threads);
+  // Makes an evaluation's equilibria the warm start of the next ones.
+  void accept(const DesignEvaluation& e) { warm_ = e.states; }
+  // Physical value of each variable, and which kind it is (0 stiffness, 1 tension, 2 anchor).
+  Eigen::VectorXd physical(const Eigen::VectorXd& z) const { return lower_ + (upper_ - lower_).cwiseProduct(z); }
+  const Model& model() const { return model_; }
+  const DesignSettings& settings() const { return settings_; }
+
+ private:
+  struct PoseResult;
+  void layout_variables();
+  PoseResult evaluate_pose(int t, const PoseParams& params, State state) const;
+  double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;
+
+  const Model& model_;
+  std::vector<DesignPose> poses_;
+  DesignSettings settings_;
+  Eigen::VectorXd lower_, upper_;
+  // Variable indices: stiffness_[t] (4 per edge), tension_[t] (per cable), anchor_ (3 per cable, -1 fixed).
+  std::vector<int> stiffness_begin_, tension_begin_;
+  std::vector<std::array<int, 3>> anchor_index_;
+  Eigen::MatrixX4d reference_stiffness_;
+  double objective_scale_ = 1;
+  bool scale_set_ = false;
+  std::vector<State> warm_;
+};
+
+}  // namespace bendit

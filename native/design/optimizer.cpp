@@ -1,0 +1,154 @@
+#include "design/optimizer.hpp"
+
+#include <chrono>
+#include <limits>
+#include <nlopt.hpp>
+#include <stdexcept>
+
+namespace bendit {
+namespace {
+
+nlopt::algorithm algorithm_of(const std::string& name) {
+  if (name == "mma") return nlopt::LD_MMA;
+  if (name == "ccsaq") return nlopt::LD_CCSAQ;
+  if (name == "slsqp") return nlopt::LD_SLSQP;
+  throw std::invalid_argument("unknown optimisation algorithm '" + name + "'");
+}
+
+double violation(const DesignEvaluation& e) { return e.constraints.cwiseMax(0.0).sum(); }
+
+// Evaluates each new point once for both NLopt callbacks and keeps the best point seen.
+class Session {
+ public:
+  Session(DesignProblem& p, const OptimizerOptions& o, DesignMonitor* m) : problem_(p), options_(o), monitor_(m) {}
+
+  const DesignEvaluation& at(const Eigen::VectorXd& z) {
+    if (has_last_ && z == last_z_) return last_;
+    if (monitor_ && monitor_->cancelled()) throw nlopt::forced_stop();
+    DesignEvaluation e = problem_.evaluate(z, options_.threads);
+    ++evaluations_;
+    last_z_ = z;
+    has_last_ = true;
+    if (e.ok) {
+      problem_.accept(e);
+      record(z, e);
+      last_good_ = e;
+      last_ = std::move(e);
+    } else {
+      // Rejected step: a large finite objective and violated constraints, never NaN.
+      last_ = last_good_;
+      last_.ok = false;
+      last_.objective = 10 * std::abs(last_good_.objective) + 1;
+      last_.constraints = last_good_.constraints.cwiseMax(0.0).array() + 1.0;
+    }
+    publish();
+    return last_;
+  }
+
+  bool have_best() const { return has_best_; }
+  const Eigen::VectorXd& best_z() const { return best_z_; }
+  const DesignEvaluation& best() const { return best_; }
+  bool best_feasible() const { return best_feasible_; }
+  int evaluations() const { return evaluations_; }
+
+ private:
+  void record(const Eigen::VectorXd& z, const DesignEvaluation& e) {
+    const bool feasible = violation(e) <= 0;
+    const bool better = !has_best_ || (feasible && !best_feasible_) ||
+                        (feasible == best_feasible_ &&
+                         (feasible ? e.objective < best_.objective : violation(e) < violation(best_)));
+    if (!better) return;
+    best_ = e;
+    best_z_ = z;
+    best_feasible_ = feasible;
+    has_best_ = true;
+  }
+  void publish() const {
+    if (!monitor_ || !has_best_) return;
+    DesignProgress p;
+    p.stage = options_.stage;
+    p.iteration = evaluations_;
+    p.objective = last_good_.objective;
+    p.error_max = last_good_.error_max.size() ? last_good_.error_max.maxCoeff() : 0;
+    p.stress_ratio = last_good_.max_stress_ratio.size() ? last_good_.max_stress_ratio.maxCoeff() : 0;
+    monitor_->publish(p);
+  }
+
+  DesignProblem& problem_;
+  const OptimizerOptions& options_;
+  DesignMonitor* monitor_;
+  Eigen::VectorXd last_z_, best_z_;
+  DesignEvaluation last_, last_good_, best_;
+  bool has_last_ = false, has_best_ = false, best_feasible_ = false;
+  int evaluations_ = 0;
+};
+
+}  // namespace
+
+OptimizerResult optimize_design(DesignProblem& problem, const Eigen::VectorXd& z0,
+                                const OptimizerOptions& options, DesignMonitor* monitor) {
+  const auto start = std::chrono::steady_clock::now();
+  OptimizerResult result;
+  Session session(problem, options, monitor);
+  const int n = problem.num_variables(), m = problem.num_poses();
+  try {
+    const DesignEvaluation& first = session.at(z0);
+    if (!first.ok) throw std::runtime_error("equilibrium failed at the initial design");
+    if (n == 0) {
+      result.status = "converged";
+    } else {
+      nlopt::opt opt(algorithm_of(options.algorithm), static_cast<unsigned>(n));
+      opt.set_lower_bounds(std::vector<double>(n, 0.0));
+      opt.set_upper_bounds(std::vector<double>(n, 1.0));
+      opt.set_maxeval(options.max_iterations);
+      opt.set_ftol_rel(options.tolerance);
+      using Fn = std::function<double(const std::vector<double>&, std::vector<double>&)>;
+      Fn objective = [&](const std::vector<double>& x, std::vector<double>& g) {
+        const DesignEvaluation& e = session.at(Eigen::Map<const Eigen::VectorXd>(x.data(), n));
+        if (!g.empty()) Eigen::Map<Eigen::VectorXd>(g.data(), n) = e.objective_gradient;
+        return e.objective;
+      };
+      opt.set_min_objective(
+          [](const std::vector<double>& x, std::vector<double>& g, void* data) {
+            return (*static_cast<Fn*>(data))(x, g);
+          },
+          &objective);
+      using Cn = std::function<void(unsigned, double*, unsigned, const double*, double*)>;
+      Cn constraints = [&](unsigned mm, double* out, unsigned nn, const double* x, double* g) {
+        const DesignEvaluation& e = session.at(Eigen::Map<const Eigen::VectorXd>(x, nn));
+        Eigen::Map<Eigen::VectorXd>(out, mm) = e.constraints;
+        if (g) Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(g, mm, nn) =
+            e.constraint_gradients;
+      };
+      opt.add_inequality_mconstraint(
+          [](unsigned mm, double* out, unsigned nn, const double* x, double* g, void* data) {
+            (*static_cast<Cn*>(data))(mm, out, nn, x, g);
+          },
+          &constraints, std::vector<double>(m, 1e-9));
+      std::vector<double> x(z0.data(), z0.data() + n);
+      double value = 0;
+      const nlopt::result r = opt.optimize(x, value);
+      result.status = r == nlopt::MAXEVAL_REACHED ? "max_iterations" : "converged";
+    }
+  } catch (const nlopt::forced_stop&) {
+    result.status = "cancelled";
+  } catch (const nlopt::roundoff_limited&) {
+    result.status = "converged";
+  } catch (const std::exception& ex) {
+    result.status = "failed";
+    result.message = ex.what();
+  }
+  if (monitor && monitor->cancelled()) result.status = "cancelled";
+  if (session.have_best()) {
+    result.z = session.best_z();
+    result.best = session.best();
+    result.feasible = session.best_feasible();
+  } else {
+    result.status = "failed";
+  }
+  result.iterations = session.evaluations();
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace bendit

@@ -1,0 +1,20 @@
+// Kreisselmeier-Steinhauser aggregate of the von Mises stress ratio over all stencils,
+// KS = max_k r_k + ln(sum_k exp(rho (r_k - max))) / rho >= max_k r_k (conservative by at
+// most ln(N) / rho), with its derivatives for the yield constraint's adjoint.
+#pragma once
+#include <Eigen/Core>
+
+#include "model/model.hpp"
+
+namespace bendit {
+
+struct StressAggregate {
+  double ks = 0;
+  double max_ratio = 0;
+  Eigen::VectorXd d_q;          // d KS / d q (all dofs)
+  Eigen::MatrixX4d d_stiffness;  // d KS / d edge_stiffness (physical units)
+};
+
+StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho);
+
+}  // namespace bendit

@@ -1,0 +1,70 @@
+"""Adjoint gradients of the design objective and the yield constraint against central
+finite differences, for every kind of design variable (stiffness, tensions, anchors)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bendit import _native
+from bendit.core.design_setup import design_poses, design_settings
+from bendit.core.model_build import build_model
+from bendit.spec import normalize_spec
+
+from design_cases import variant
+
+
+def problem_for(spec, stiffness: bool):
+    built = build_model(normalize_spec(spec))
+    settings = design_settings(built, stiffness)
+    settings.set_solver(200, 1e-13)
+    return _native.DesignProblem(built.model, design_poses(built), settings)
+
+
+def interior_point(problem, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    z = problem.initial_point()
+    # Away from the bounds, with a softened random stiffness pattern.
+    return np.clip(z + rng.uniform(-0.25, 0.05, z.size), 0.2, 0.9)
+
+
+def central_difference(problem, z, index, h):
+    zp, zm = z.copy(), z.copy()
+    zp[index] += h
+    zm[index] -= h
+    ep, em = problem.evaluate(zp), problem.evaluate(zm)
+    assert ep.ok and em.ok
+    return (ep.objective - em.objective) / (2 * h), (ep.constraints - em.constraints) / (2 * h)
+
+
+CASES = [
+    pytest.param(dict(), id="cable"),
+    pytest.param(dict(gravity=True), id="cable+gravity"),
+    pytest.param(dict(joint=True), id="cable+joint"),
+    pytest.param(dict(cables=False, gravity=True), id="no-cable+gravity"),
+]
+
+
+@pytest.mark.parametrize("options", CASES)
+def test_adjoint_gradients_match_finite_differences(options):
+    problem = problem_for(variant(**options), stiffness=True)
+    z = interior_point(problem, 3)
+    base = problem.evaluate(z)
+    assert base.ok
+    rng = np.random.default_rng(1)
+    n = problem.num_variables
+    # Every tension and anchor variable, and a sample of stiffness variables.
+    picks = sorted(set(range(n - 10, n)) | set(rng.choice(n - 10, 12, replace=False).tolist()))
+    checked = 0
+    for i in picks:
+        h = 1e-5
+        fd_obj, fd_con = central_difference(problem, z, i, h)
+        g = base.objective_gradient[i]
+        if abs(g) > 1e-8 * np.abs(base.objective_gradient).max():
+            assert abs(fd_obj - g) <= 1e-5 * abs(g) + 1e-9 * np.abs(base.objective_gradient).max(), (i, fd_obj, g)
+            checked += 1
+        gc = base.constraint_gradients[:, i]
+        scale = np.abs(base.constraint_gradients).max()
+        # Entries below 1e-6 of the largest are at the finite differences' noise floor.
+        np.testing.assert_allclose(fd_con, gc, rtol=1e-5, atol=1e-6 * scale)
+    assert checked >= 8
