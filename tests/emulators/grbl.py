@@ -4,6 +4,8 @@ after a number of lines, or silence."""
 
 from __future__ import annotations
 
+import threading
+
 from .pty_device import PtyDevice
 
 BANNER = b"Grbl 1.1h ['$' for help]\r\n"
@@ -12,7 +14,7 @@ BANNER = b"Grbl 1.1h ['$' for help]\r\n"
 class GrblEmulator(PtyDevice):
     def __init__(self, bad_line: str | None = None, error_code: int = 20,
                  vanish_after: int | None = None, banner_on_start: bool = True,
-                 silent: bool = False, busy_polls: int = 2) -> None:
+                 silent: bool = False, busy_polls: int = 2, banner_delay_s: float = 0.0) -> None:
         super().__init__()
         self.bad_line = bad_line
         self.error_code = error_code
@@ -20,6 +22,7 @@ class GrblEmulator(PtyDevice):
         self.banner_on_start = banner_on_start
         self.silent = silent
         self.busy_polls = busy_polls
+        self.banner_delay_s = banner_delay_s  # lets a command open the port first
         self.lines: list[str] = []
         self.status_queries = 0
         self.soft_resets = 0
@@ -27,9 +30,10 @@ class GrblEmulator(PtyDevice):
         self._pending = b""
 
     def start(self) -> GrblEmulator:
-        if self.banner_on_start and not self.silent:
-            self.reply(BANNER + b"[MSG:'$H'|'$X' to unlock]\r\n")
         super().start()
+        if self.banner_on_start and not self.silent:
+            threading.Timer(self.banner_delay_s, self.reply,
+                            [BANNER + b"[MSG:'$H'|'$X' to unlock]\r\n"]).start()
         return self
 
     def on_bytes(self, data: bytes, t: float) -> None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import serial
 
-from .errors import HardwareError
+from .errors import SERIAL_FAILURES, HardwareError
 
 MAX_LINE = 80  # GRBL rejects longer lines with error:11
 SOFT_RESET = b"\x18"
@@ -72,7 +72,7 @@ class GrblStreamer:
         try:
             self.port.write(data)
             self.port.flush()
-        except (serial.SerialException, OSError) as exc:
+        except SERIAL_FAILURES as exc:
             raise HardwareError(f"GRBL on {self._name()} vanished {during}: {exc}") from None
 
     def _read_line(self, deadline: float, during: str) -> str | None:
@@ -82,7 +82,7 @@ class GrblStreamer:
                 return None
             try:
                 chunk = self.port.read(self.port.in_waiting or 1)
-            except (serial.SerialException, OSError) as exc:
+            except SERIAL_FAILURES as exc:
                 raise HardwareError(f"GRBL on {self._name()} vanished {during}: {exc}") from None
             self._buffer += chunk
         line, self._buffer = self._buffer.split(b"\n", 1)

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import serial
 
-from .errors import HardwareError
+from .errors import SERIAL_FAILURES, HardwareError
 
 SET_TARGET = 0x84
 SET_SPEED = 0x87
@@ -89,5 +89,5 @@ class MaestroLink:
         try:
             self.port.write(message)
             self.port.flush()
-        except (serial.SerialException, OSError) as exc:
+        except SERIAL_FAILURES as exc:
             raise HardwareError(f"Maestro on {self.port.port}: write failed ({exc})") from None

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import serial
 
-from .errors import HardwareError
+from .errors import SERIAL_FAILURES, HardwareError
 
 MIN_US, MAX_US = 500, 2500
 MAX_TIME_MS = 65535
@@ -42,5 +42,5 @@ class Ssc32Link:
         try:
             self.port.write(group_move(targets, round(duration_s * 1e3)))
             self.port.flush()
-        except (serial.SerialException, OSError) as exc:
+        except SERIAL_FAILURES as exc:
             raise HardwareError(f"SSC-32 on {self.port.port}: write failed ({exc})") from None

@@ -1,0 +1,148 @@
+"""Maestro and SSC-32: exact bytes, and real-time playback decoded by emulators on a pty."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from bendit.hardware.errors import HardwareError
+from bendit.hardware.maestro import (
+    MaestroLink,
+    set_acceleration,
+    set_multiple_targets,
+    set_speed,
+    set_target,
+)
+from bendit.hardware.ssc32 import Ssc32Link, group_move
+from bendit.hardware.trajectory_player import play, player_frames
+from bendit.servo.mapping import ServoSample
+from emulators.servo_controllers import MaestroEmulator, Ssc32Emulator
+
+FPS = 24
+
+
+def _assert_frame_timing(arrivals: list[float]) -> None:
+    """Arrivals on the 24 fps grid within 15 ms. The host's scheduler alone (a plain
+    ``time.sleep`` on this shared machine) now and then overshoots by 30-130 ms, so up to a
+    quarter of the frames may be late here; that lateness must not accumulate (checked
+    exactly with a fake clock below)."""
+    errors = sorted(abs(t - arrivals[0] - k / FPS) for k, t in enumerate(arrivals))
+    assert errors[int(0.75 * len(errors))] < 0.015, errors
+
+
+def test_maestro_bytes_match_the_pololu_examples():
+    assert set_target(2, 1500) == bytes([0x84, 0x02, 0x70, 0x2E])
+    assert set_multiple_targets(3, [0, 1500]) == bytes([0x9F, 0x02, 0x03, 0x00, 0x00, 0x70, 0x2E])
+    assert set_speed(1, 3500) == bytes([0x87, 0x01, 0x0C, 0x01])  # 140 units = 3.5 µs/ms
+    assert set_acceleration(0, 255) == bytes([0x89, 0x00, 0x7F, 0x01])
+    assert set_target(0, 1234.75) == bytes([0x84, 0x00, 4939 & 0x7F, 4939 >> 7])
+    with pytest.raises(ValueError):
+        set_target(24, 1500)
+
+
+def test_ssc32_group_move_text():
+    assert group_move({1: 1600.4, 0: 1500}, 42) == b"#0P1500#1P1600T42\r"
+    with pytest.raises(ValueError, match="not in 500..2500"):
+        group_move({0: 2600})
+
+
+def _samples(frames: int, pulses_us, low=1000.0, high=2000.0) -> list[ServoSample]:
+    samples = []
+    for k in range(frames):
+        for channel, pulse in enumerate(pulses_us(k)):
+            samples.append(ServoSample(k + 1, k / FPS, f"c{channel}", 1.0, 0.1, pulse,
+                                       channel, low, high))
+    return samples
+
+
+def _pulses(k):
+    return [1000.0 + 40.0 * k, 2100.0 if k == 3 else 1500.0]  # frame 3 beyond max_us
+
+
+@pytest.mark.parametrize("multi_target", [False, True])
+def test_maestro_playback_exact_targets_timing_and_clamping(multi_target):
+    device = MaestroEmulator()
+    port = device.open_serial()
+    device.start()
+    try:
+        link = MaestroLink(port, multi_target=multi_target)
+        link.set_limits([0, 1], 1000.0, 20)
+        frames = player_frames(_samples(24, _pulses))
+        play(frames, link)
+        time.sleep(0.1)
+    finally:
+        port.close()
+        device.stop()
+    assert device.speeds == {0: 40, 1: 40} and device.accelerations == {0: 20, 1: 20}
+    by_channel = {ch: [r for r in device.targets if r.channel == ch] for ch in (0, 1)}
+    assert [r.pulse_us for r in by_channel[0]] == [1000.0 + 40.0 * k for k in range(24)]
+    assert by_channel[1][3].pulse_us == 2000.0  # clamped to max_us
+    _assert_frame_timing([r.t for r in by_channel[0]])
+
+
+def test_ssc32_playback_group_moves_last_one_frame():
+    device = Ssc32Emulator()
+    port = device.open_serial()
+    device.start()
+    try:
+        play(player_frames(_samples(16, lambda k: [1200.0 + 10 * k, 900.0], low=1000)),
+             Ssc32Link(port))
+        time.sleep(0.1)
+    finally:
+        port.close()
+        device.stop()
+    channel0 = [r for r in device.targets if r.channel == 0]
+    assert [r.pulse_us for r in channel0] == [1200.0 + 10 * k for k in range(16)]
+    assert {r.pulse_us for r in device.targets if r.channel == 1} == {1000.0}  # min_us clamp
+    assert {r.time_ms for r in device.targets} == {42}  # 1/24 s
+    _assert_frame_timing([r.t for r in channel0])
+
+
+def test_rows_without_channel_limits_cannot_be_played():
+    with pytest.raises(HardwareError, match="no channel/min_us/max_us"):
+        player_frames([ServoSample(1, 0.0, "c", 1.0, 0.1, 1500.0)])
+
+
+class _FakeClock:
+    def __init__(self) -> None:
+        self.now = 100.0
+        self.late_once = 0.03  # the third wait overshoots by 30 ms
+        self.sent: list[tuple[float, dict[int, float], float]] = []
+
+    def clock(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.now += seconds
+        if len(self.sent) == 2:
+            self.now += self.late_once
+
+
+def test_player_times_frames_from_the_first_so_lateness_does_not_accumulate():
+    clock = _FakeClock()
+
+    class Recorder:
+        def send_frame(self, targets, duration_s):
+            clock.sent.append((clock.now, dict(targets), duration_s))
+
+    play(player_frames(_samples(5, lambda k: [1500.0])), Recorder(), clock=clock.clock,
+         sleep=clock.sleep)
+    times = [t - 100.0 for t, _, _ in clock.sent]
+    assert times == pytest.approx([0, 1 / FPS, 2 / FPS + 0.03, 3 / FPS, 4 / FPS])
+    assert all(d == pytest.approx(1 / FPS) for _, _, d in clock.sent)
+
+
+def test_stream_command_plays_a_trajectory_file(tmp_path):
+    from bendit.cli import main
+    from bendit.servo.trajectory_csv import trajectory_csv_text
+
+    path = tmp_path / "traj.csv"
+    path.write_text(trajectory_csv_text(_samples(6, lambda k: [1500.0 + 5 * k])))
+    device = Ssc32Emulator().start()
+    try:
+        assert main(["stream", str(path), "--port", device.path, "--protocol", "ssc32",
+                     "--quiet"]) == 0
+        time.sleep(0.1)
+    finally:
+        device.stop()
+    assert [r.pulse_us for r in device.targets] == [1500.0 + 5 * k for k in range(6)]
