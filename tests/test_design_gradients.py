@@ -5,12 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from bendit import _native
 from bendit.core.design_setup import design_poses, design_settings
 from bendit.core.model_build import build_model
 from bendit.spec import normalize_spec
-
 from design_cases import variant
 
 

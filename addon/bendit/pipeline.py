@@ -11,9 +11,9 @@ from collections.abc import Callable
 from typing import Any
 
 from .core.equilibrium import PoseSolution, solve_poses
-from .core.stages import run_stage
 from .core.model_build import build_model
 from .core.result import pose_entry, rods_entry, summary
+from .core.stages import run_stage
 from .spec import normalize_spec
 
 Progress = Callable[[dict[str, Any]], None]
@@ -59,8 +59,9 @@ def design_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: 
     for name in requested:
         if name not in IMPLEMENTED_STAGES or outcomes[-1].status == "cancelled":
             continue
-        prev = outcomes[-1]
-        outcomes.append(run_stage(built, name, tensions=prev.tensions, anchors=prev.anchors,
+        # Each stage starts from the spec's tensions: started on the baseline's optimum, where
+        # the yield constraint is active, MMA stalls before the stiffness can move.
+        outcomes.append(run_stage(built, name, tensions=None, anchors=None,
                                   threads=threads, progress=progress, cancel=cancel))
     final = outcomes[-1]
     ev = final.evaluation
@@ -74,6 +75,7 @@ def design_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: 
     for rod in rods:
         rod["regions"] = [{"s_start": r.s_start, "s_end": r.s_end, "templates": r.templates}
                           for r in final.regions if r.rod == rod["name"]]
+        rod["labelled_edges"] = final.labelled.get(rod["name"], [])
     result_spec = copy.deepcopy(spec)
     for cable in result_spec["cables"]:
         cable["anchor"] = final.anchors.get(cable["name"], cable["anchor"])

@@ -11,7 +11,7 @@ namespace {
 nlopt::algorithm algorithm_of(const std::string& name) {
   if (name == "mma") return nlopt::LD_MMA;
   if (name == "ccsaq") return nlopt::LD_CCSAQ;
-  if (name == "slsqp") return nlopt::LD_SLSQP;
+  if (name == "slsqp") return nlopt::LD_SLSQP;  // dense: only for small problems (see optimize_design)
   throw std::invalid_argument("unknown optimisation algorithm '" + name + "'");
 }
 
@@ -94,6 +94,8 @@ OptimizerResult optimize_design(DesignProblem& problem, const Eigen::VectorXd& z
   try {
     const DesignEvaluation& first = session.at(z0);
     if (!first.ok) throw std::runtime_error("equilibrium failed at the initial design");
+    if (options.algorithm == "slsqp" && n > 200)
+      throw std::invalid_argument("slsqp is dense and limited to 200 variables; use mma or ccsaq");
     if (n == 0) {
       result.status = "converged";
     } else {

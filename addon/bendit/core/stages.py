@@ -30,6 +30,7 @@ class StageOutcome:
     tensions: list[dict[str, float]]
     anchors: dict[str, list[float]]
     regions: list[Region]
+    labelled: dict[str, list[int]]  # labelled edge indices per rod (Stage 1)
     message: str = ""
 
     def record(self) -> dict[str, Any]:
@@ -82,22 +83,23 @@ def run_stage(built: BuiltModel, name: str, *, tensions: list[dict[str, float]] 
     cables = built.cable_names
     out_tensions = [dict(zip(cables, map(float, p.tensions), strict=True)) for p in params]
     out_anchors = {c: list(map(float, params[0].anchors[i])) for i, c in enumerate(cables)} if params else {}
-    regions = _regions(built, params) if material else []
+    regions, labelled = _regions(built, params) if material else ([], {})
     return StageOutcome(name=name, status=result.status, seconds=time.perf_counter() - start,
                         iterations=result.iterations, evaluation=result.best,
-                        tensions=out_tensions, anchors=out_anchors, regions=regions,
+                        tensions=out_tensions, anchors=out_anchors, regions=regions, labelled=labelled,
                         message=result.message)
 
 
-def _regions(built: BuiltModel, params: list[Any]) -> list[Region]:
+def _regions(built: BuiltModel, params: list[Any]) -> tuple[list[Region], dict[str, list[int]]]:
     reference = built.model.default_stiffness()
     ratio = np.stack([p.edge_stiffness / reference for p in params])  # (poses, edges, 4)
     threshold = built.spec["options"]["label_threshold"]
     template_length = built.spec["machine"]["template_length"]
-    regions = []
+    regions, labelled = [], {}
     for r, name in enumerate(built.rod_names):
         edges = built.model.rod_edges(r)
         lengths = built.model.rest_edge_length[edges]
-        regions += grow_regions(name, lengths, labelled_edges(ratio[:, edges], threshold),
-                                template_length)
-    return regions
+        mask = labelled_edges(ratio[:, edges], threshold)
+        labelled[name] = np.flatnonzero(mask).tolist()
+        regions += grow_regions(name, lengths, mask, template_length)
+    return regions, labelled

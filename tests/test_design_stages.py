@@ -1,0 +1,81 @@
+"""Design stages on cases with known answers: where Stage 1 softens, the yield constraint,
+bounds on tensions and anchors, and cancellation from another thread."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from bendit import _native
+from bendit.core.design_setup import design_poses, design_settings, optimizer_options
+from bendit.core.model_build import build_model
+from bendit.pipeline import design_spec, simulate_spec
+from bendit.spec import normalize_spec
+from design_cases import variant
+
+DATA = Path(__file__).parent / "data"
+
+
+def test_stage1_softens_near_the_clamp_and_stays_sparse():
+    spec = variant(cables=False)
+    spec["loads"] = [{"rod": "beam", "s": 1.0, "force": [0, 0, -0.05]}]
+    stiff = simulate_spec({**spec, "poses": [{"name": "a"}]})
+    tip = np.array(stiff["poses"][0]["markers"]["tip"])
+    # Ask for three times the stiff wire's tip deflection.
+    target = tip + [0, 0, 2 * tip[2]]
+    spec["poses"] = [{"name": "a", "targets": {"tip": target.tolist()}}]
+    spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}]
+    result = design_spec(spec)
+    material = result["stages"][-1]
+    assert material["name"] == "material"
+    assert material["error_max"] < 0.25 * result["stages"][0]["error_max"]
+    regions = result["rods"][0]["regions"]
+    assert regions, "Stage 1 labelled nothing"
+    assert regions[0]["s_start"] == 0.0
+    assert all(r["s_end"] <= 0.5 for r in regions), regions
+    labelled = result["rods"][0]["labelled_edges"]
+    edges = len(result["rods"][0]["rest_points"]) - 1
+    assert 0 < len(labelled) < edges / 3
+    assert max(labelled) < edges / 2
+
+
+def test_tensions_and_anchors_respect_their_bounds():
+    spec = variant()
+    result = design_spec(spec)
+    box = np.array(spec["cables"][0]["anchor_box"])
+    anchor = np.array(result["anchors"]["flexor"])
+    assert np.all(anchor >= box[0] - 1e-12) and np.all(anchor <= box[1] + 1e-12)
+    for pose in result["poses"]:
+        assert 0.0 <= pose["tensions"]["flexor"] <= spec["cables"][0]["max_tension"] + 1e-12
+
+
+def test_yield_constraint_holds_where_the_unconstrained_optimum_would_yield():
+    spec = json.loads((DATA / "finger.json").read_text())
+    spec["options"] = {"stages": []}
+    spec["cables"][0]["max_tension"] = 200.0
+    built = build_model(normalize_spec(spec))
+    settings = design_settings(built, False)
+    settings.stress_limit = 100.0  # beyond what the spec allows: the unconstrained optimum
+    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    free = _native.optimize_design(problem, problem.initial_point(),
+                                   optimizer_options(built, "input", 1))
+    assert max(free.best.max_stress_ratio) > 1.0
+    held = design_spec(spec)
+    assert held["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
+
+
+def test_cancel_from_another_thread_returns_quickly_with_a_feasible_point():
+    spec = json.loads((DATA / "finger.json").read_text())
+    spec["options"] = {"stages": ["material"], "max_iterations": 100000, "tolerance": 1e-15}
+    cancel = threading.Event()
+    timer = threading.Timer(0.3, cancel.set)
+    timer.start()
+    start = time.perf_counter()
+    result = design_spec(spec, cancel=cancel)
+    elapsed = time.perf_counter() - start
+    assert result["status"] == "cancelled"
+    assert elapsed < 0.3 + 1.0
+    assert result["summary"]["max_stress_ratio"] <= 1.0
