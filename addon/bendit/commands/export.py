@@ -1,7 +1,8 @@
 """``export RESULT --format lra|ybc|gcode|svg|diwire -o OUT``: bend programs and drawings.
 
 OUT is a directory (existing, or ending with a path separator) that receives one file per rod
-named after it, or a file prefix (``out/lamp`` gives ``out/lamp_<rod>.csv``). ``svg`` adds an
+named after it, or a file prefix (``out/lamp`` gives ``out/lamp_<rod>.csv``; no ``_`` is
+added after a prefix ending in ``_``, ``-`` or ``.``). ``svg`` adds an
 overview sheet of all pieces (``overview.svg`` / ``<prefix>_overview.svg``) and draws each
 planar piece 1:1; ``diwire`` writes the original DIWire's binary stream. Exit 2 when a piece
 cannot be made (the message names the rod and the bend).
@@ -46,7 +47,8 @@ def output_path(output: str, name: str, extension: str) -> Path:
     if output.endswith(("/", os.sep)) or Path(output).is_dir():
         Path(output).mkdir(parents=True, exist_ok=True)
         return Path(output) / f"{safe}.{extension}"
-    return Path(f"{output}_{safe}.{extension}")
+    separator = "" if output.endswith(("_", "-", ".")) else "_"
+    return Path(f"{output}{separator}{safe}.{extension}")
 
 
 def _load(path: str) -> dict[str, Any]:
