@@ -8,11 +8,15 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from bendit.fabrication.geometry import polyline_length
 from bendit.fabrication.machine import Machine
 from bendit.fabrication.program import bend_program
 from bendit.fabrication.svg_drawing import overview_svg, piece_svg
 from emulators.results import SPATIAL, ZIGZAG, sampled
+
+
+def polyline_length(points: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
 
 NS = {"svg": "http://www.w3.org/2000/svg"}
 MACHINE = Machine(d_min=0.007, alpha_max=math.radians(120), wire_radius=0.0005)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from bendit.fabrication.pin_radius import arc_length, developed_length, feed_lengths, setback
+from bendit.fabrication.pin_radius import arc_length, feed_lengths, setback
 
 
 def test_setback_and_arc_at_90_degrees_and_3_mm():
@@ -23,7 +23,7 @@ def test_feeds_for_two_bends_by_hand():
     assert feeds[0] * 1e3 == pytest.approx(20 - 2 + math.pi, abs=1e-9)
     assert feeds[1] * 1e3 == pytest.approx(30 - 2 - 1.1547005 + 2.0943951, abs=1e-6)
     assert feeds[2] * 1e3 == pytest.approx(25 - 1.1547005, abs=1e-6)
-    developed = developed_length([0.020, 0.030, 0.025], [math.pi / 2, math.pi / 3, 0.0], 0.002)
+    developed = sum(feeds)  # the wire to cut
     assert developed * 1e3 == pytest.approx(75 - (4 - math.pi) - (2.309401 - 2.0943951), abs=1e-5)
 
 

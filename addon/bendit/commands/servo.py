@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from typing import Any
 
 from ..io_atomic import write_text_atomic
@@ -52,7 +53,7 @@ def _frames(document: Any) -> tuple[float, list[dict[str, Any]]]:
     return float(fps), frames
 
 
-def _printer(quiet: bool):
+def _printer(quiet: bool) -> Callable[..., None] | None:
     if quiet:
         return None
     return lambda *progress: print("fitting frames:", *progress, file=sys.stderr)

@@ -22,10 +22,6 @@ def edge_lengths(points: Points) -> NDArray[np.float64]:
     return np.linalg.norm(np.diff(points, axis=0), axis=1)
 
 
-def polyline_length(points: Points) -> float:
-    return float(edge_lengths(points).sum())
-
-
 def turning_angle(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
     """Angle between two directions, atan2 form: accurate near 0 and near pi."""
     return float(np.arctan2(np.linalg.norm(np.cross(u, v)), np.dot(u, v)))

@@ -43,8 +43,3 @@ def feed_lengths(straights: Sequence[float], angles: Sequence[float], radius: fl
         feeds.append(length - setback(radius, before) - setback(radius, after)
                      + arc_length(radius, after))
     return feeds
-
-
-def developed_length(straights: Sequence[float], angles: Sequence[float], radius: float) -> float:
-    """Wire length (m) of the bent piece: Σ sharp lengths − Σ (2·R·tan(θ/2) − R·θ)."""
-    return sum(feed_lengths(straights, angles, radius))

@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from .lra import ProgramRow
 from .machine import Machine
@@ -25,9 +25,6 @@ class PieceSummary:
     manual_rotations: int
     coils: int
     bending_time_s: float
-
-    def as_dict(self) -> dict[str, object]:
-        return asdict(self)
 
     def text(self) -> str:
         return (f"{self.rod}: cut {self.wire_length_m * 1e3:.1f} mm of wire, {self.bends} bends, "
