@@ -1,0 +1,44 @@
+"""In-process Blender tests: ``bpy`` from PyPI (or Blender's own Python) with the add-on."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+if importlib.util.find_spec("bpy") is None:
+    pytest.skip("bpy is not installed (scripts/install_blender_deps.sh)", allow_module_level=True)
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path[:0] = [str(ROOT / "addon"), str(ROOT / "scripts")]
+
+import bendit  # noqa: E402
+import bpy  # noqa: E402
+
+bendit.register()
+
+
+@pytest.fixture
+def scene() -> bpy.types.Scene:
+    """An empty scene (factory settings) with the add-on registered."""
+    import example_scenes
+
+    return example_scenes.empty_scene()
+
+
+def core_available() -> bool:
+    return any((ROOT / "addon" / "bendit").glob("_native*.so"))
+
+
+needs_core = pytest.mark.skipif(not core_available(),
+                                reason="native core addon/bendit/_native*.so not built yet "
+                                       "(scripts/dev_build.sh)")
+
+
+def assert_close(actual: object, expected: object, atol: float) -> None:
+    import numpy as np
+
+    np.testing.assert_allclose(np.asarray(actual, float), np.asarray(expected, float),
+                               rtol=0.0, atol=atol)

@@ -1,0 +1,96 @@
+"""Bone chains become rods whose points are the rest-pose joints in SI world space."""
+
+from __future__ import annotations
+
+import bpy
+import example_scenes as ex
+import pytest
+from bendit import blender as bb
+from bendit.blender import compat
+from conftest import assert_close
+
+# Dyadic coordinates are exact in Blender's float32 storage, so 1e-9 m is a fair tolerance.
+JOINTS = [(0.0, 0.0, 0.0), (0.046875, 0.0, 0.0), (0.078125, 0.0, 0.015625),
+          (0.1015625, 0.0, 0.0)]
+OFFSET = (0.25, -0.5, 0.125)
+
+
+def _rig(scene: bpy.types.Scene) -> bpy.types.Object:
+    rig = ex.chain_rig(scene, "rig", JOINTS, location=OFFSET)
+    rig.scale = (2.0, 2.0, 2.0)
+    return rig
+
+
+def test_chain_points_are_world_joints_in_metres(scene):
+    rig = _rig(scene)
+    (rod,) = bb.wire_from_bones([rig])
+    spec = bb.scene_to_spec(scene, validate=False)
+    (points,) = [r["points"] for r in spec["rods"] if r["name"] == rod]
+    expected = [[o + 2.0 * c for o, c in zip(OFFSET, j, strict=True)] for j in JOINTS]
+    assert_close(points, expected, 1e-9)
+    assert spec["supports"] == [{"rod": rod, "s": 0.0, "type": "clamp"}]
+
+
+def test_unit_scale_converts_scene_units_to_metres(scene):
+    scene.unit_settings.scale_length = 0.001  # the rig is modelled in millimetres
+    rig = ex.chain_rig(scene, "rig", [[1000 * c for c in j] for j in JOINTS])
+    bb.wire_from_bones([rig])
+    points = bb.scene_to_spec(scene, validate=False)["rods"][0]["points"]
+    assert_close(points, [list(j) for j in JOINTS], 1e-9)
+
+
+def test_rotated_rig_is_read_in_world_space(scene):
+    rig = ex.chain_rig(scene, "rig", JOINTS)
+    rig.rotation_euler = (0.0, 0.0, 1.5707963267948966)
+    bb.wire_from_bones([rig])
+    points = bb.scene_to_spec(scene, validate=False)["rods"][0]["points"]
+    # A quarter turn about z maps (x, y, z) to (-y, x, z); float32 rotation limits it to 1e-7.
+    assert_close(points, [[-y, x, z] for x, y, z in JOINTS], 1e-7)
+
+
+def test_branches_become_separate_rods_and_tip_markers(scene):
+    rig = ex.chain_rig(scene, "rig", JOINTS)
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="EDIT")
+    branch = rig.data.edit_bones.new("branch")
+    branch.head, branch.tail = JOINTS[1], (0.046875, 0.03125, 0.0)
+    branch.parent = rig.data.edit_bones["rig.0"]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    rods = bb.wire_from_bones([rig])
+    assert sorted(rods) == ["rig.branch", "rig.rig.0", "rig.rig.1"]
+    markers = {m.name: (m.rod, m.bone, round(m.s, 9)) for m in scene.bendit.markers}
+    assert markers == {"rig.2": ("rig.rig.1", "rig.2", 1.0),
+                       "branch": ("rig.branch", "branch", 1.0),
+                       "rig.0": ("rig.rig.0", "rig.0", 1.0)}
+
+
+def test_joint_markers_sit_at_bone_tails(scene):
+    rig = ex.chain_rig(scene, "rig", JOINTS)
+    bb.wire_from_bones([rig], markers="JOINTS")
+    lengths = [0.046875, 0.046875 + (0.03125**2 + 0.015625**2) ** 0.5]
+    total = lengths[-1] + (0.0234375**2 + 0.015625**2) ** 0.5
+    s = [m.s for m in scene.bendit.markers]
+    assert_close(s, [lengths[0] / total, lengths[1] / total, 1.0], 1e-6)
+
+
+def test_selected_pose_bones_limit_the_chain(scene):
+    rig = ex.chain_rig(scene, "rig", JOINTS)
+    bpy.context.view_layer.objects.active = rig
+    rig.select_set(True)
+    bpy.ops.object.mode_set(mode="POSE")
+    for bone in rig.data.bones:
+        compat.set_bone_selected(rig, bone.name, bone.name in {"rig.0", "rig.1"})
+    assert bpy.ops.bendit.wire_from_bones() == {"FINISHED"}
+    bpy.ops.object.mode_set(mode="OBJECT")
+    assert scene.bendit.rods[0].bones == "rig.0,rig.1"
+
+
+def test_nothing_selected_is_reported_not_raised_as_traceback(scene):
+    with pytest.raises(RuntimeError, match="Select an armature"):
+        bpy.ops.bendit.wire_from_bones()
+    assert len(scene.bendit.rods) == 0
+
+
+def test_scene_without_wire_is_refused(scene):
+    with pytest.raises(bb.SpecError, match="No wire yet"):
+        bb.scene_to_spec(scene)
