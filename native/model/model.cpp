@@ -86,6 +86,7 @@ void Model::build_topology(const ModelInput& input) {
       stencils_.push_back({{nodes[j - 1], nodes[j], nodes[j + 1]}, {e, 1}, {e + 1, 1}});
     }
   }
+  num_joints_ = input.joints.size();
   for (const auto& joint : input.joints) {
     const EndEdge in = end_edge(*this, joint.a, true);
     const EndEdge out = end_edge(*this, joint.b, false);
@@ -108,20 +109,7 @@ void Model::build_rest_quantities() {
     if (!(rest_edge_length_[e] > 0)) throw std::invalid_argument("zero-length edge " + std::to_string(e));
     rest.tangent.row(e) = d.normalized().transpose();
   }
-  // Space-parallel rest frames along each rod: rest twist vanishes inside a rod.
-  for (const auto& edges : rod_edges_) {
-    Vec3 d1 = any_normal(rest.tangent.row(edges[0]).transpose());
-    for (size_t j = 0; j < edges.size(); ++j) {
-      const Vec3 t = rest.tangent.row(edges[j]).transpose();
-      if (j > 0) {
-        const Vec3 t_prev = rest.tangent.row(edges[j - 1]).transpose();
-        if (t_prev.dot(t) < -1 + 1e-12) throw std::invalid_argument("rest shape folds back on itself");
-        d1 = parallel_transport(d1, t_prev, t);
-        d1 = (d1 - d1.dot(t) * t).normalized();
-      }
-      rest.ref_d1.row(edges[j]) = d1.transpose();
-    }
-  }
+  build_rest_frames(rest);
   const int ns = static_cast<int>(stencils_.size());
   rest.ref_twist = Eigen::VectorXd::Zero(ns);
   rest_curvature_.resize(ns, 2);
@@ -137,6 +125,56 @@ void Model::build_rest_quantities() {
     voronoi_length_[k] = 0.5 * (rest_edge_length_[stencils_[k].e.edge] + rest_edge_length_[stencils_[k].f.edge]);
   }
   rest_d1_ = rest.ref_d1;
+}
+
+// Space-parallel rest frames: within a rod, and across joints from the rod already framed, so
+// adjacent frames agree everywhere (the averaged-frame curvature of a joint stencil assumes it).
+void Model::build_rest_frames(State& rest) const {
+  std::vector<int> edge_rod(num_edges()), edge_local(num_edges());
+  for (int r = 0; r < num_rods(); ++r)
+    for (size_t j = 0; j < rod_edges_[r].size(); ++j) {
+      edge_rod[rod_edges_[r][j]] = r;
+      edge_local[rod_edges_[r][j]] = static_cast<int>(j);
+    }
+  const auto tangent = [&](int e) { return Vec3(rest.tangent.row(e).transpose()); };
+  const auto transport = [&](const Vec3& d1, const Vec3& from, const Vec3& to) {
+    if (from.dot(to) < -1 + 1e-12) throw std::invalid_argument("rest shape folds back on itself");
+    const Vec3 d = parallel_transport(d1, from, to);
+    return Vec3((d - d.dot(to) * to).normalized());
+  };
+  std::vector<bool> framed(num_rods(), false);
+  const auto propagate = [&](int rod, int seed, const Vec3& d1) {
+    const auto& edges = rod_edges_[rod];
+    rest.ref_d1.row(edges[seed]) = d1.transpose();
+    for (size_t j = seed + 1; j < edges.size(); ++j)
+      rest.ref_d1.row(edges[j]) =
+          transport(rest.ref_d1.row(edges[j - 1]).transpose(), tangent(edges[j - 1]), tangent(edges[j])).transpose();
+    for (int j = seed - 1; j >= 0; --j)
+      rest.ref_d1.row(edges[j]) =
+          transport(rest.ref_d1.row(edges[j + 1]).transpose(), tangent(edges[j + 1]), tangent(edges[j])).transpose();
+    framed[rod] = true;
+  };
+  const size_t first_joint = stencils_.size() - num_joints_;
+  for (int root = 0; root < num_rods(); ++root) {
+    if (framed[root]) continue;
+    propagate(root, 0, any_normal(tangent(rod_edges_[root][0])));
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (size_t k = first_joint; k < stencils_.size(); ++k) {
+        const EdgeUse& e = stencils_[k].e;
+        const EdgeUse& f = stencils_[k].f;
+        const Vec3 te = e.sign * tangent(e.edge), tf = f.sign * tangent(f.edge);
+        const int re = edge_rod[e.edge], rf = edge_rod[f.edge];
+        if (framed[re] && !framed[rf]) {
+          propagate(rf, edge_local[f.edge], transport(rest.ref_d1.row(e.edge).transpose(), te, tf));
+          changed = true;
+        } else if (framed[rf] && !framed[re]) {
+          propagate(re, edge_local[e.edge], transport(rest.ref_d1.row(f.edge).transpose(), tf, te));
+          changed = true;
+        }
+      }
+    }
+  }
 }
 
 void Model::build_supports(const ModelInput& input) {

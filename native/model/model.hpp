@@ -91,6 +91,7 @@ class Model {
  private:
   void build_topology(const ModelInput& input);
   void build_rest_quantities();
+  void build_rest_frames(State& rest) const;
   void build_supports(const ModelInput& input);
   void build_cables(const ModelInput& input);
 
@@ -106,6 +107,7 @@ class Model {
   Eigen::VectorXd voronoi_length_;
   Eigen::MatrixX3d rest_d1_;
   std::vector<bool> fixed_;
+  size_t num_joints_ = 0;  // joint stencils are the last ones
 };
 
 }  // namespace bendit
