@@ -14,7 +14,6 @@ if [ ${#missing[@]} -gt 0 ]; then
   $sudo_cmd apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${missing[@]}"
 fi
-if [ -x scripts/install_blender_deps.sh ]; then scripts/install_blender_deps.sh; fi
 
 "$py" -m pip install -q --upgrade "scikit-build-core>=0.10" "pybind11>=2.12"
 "$py" -m pip install -q ".[test]"
