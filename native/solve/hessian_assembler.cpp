@@ -24,21 +24,8 @@ void HessianAssembler::begin() {
 }
 
 void HessianAssembler::add_block(const int* dofs, int n, const double* h, int ld) {
-  // Map the block's dofs once (not twice per entry); same entries in the same order as add().
-  constexpr int kSmall = 16;
-  int small[kSmall];
-  std::vector<int> large;
-  int* idx = small;
-  if (n > kSmall) {
-    large.resize(static_cast<size_t>(n));
-    idx = large.data();
-  }
-  for (int a = 0; a < n; ++a) idx[a] = free_index_[dofs[a]];
-  for (int a = 0; a < n; ++a) {
-    if (idx[a] < 0) continue;
-    for (int b = 0; b <= a; ++b)
-      if (idx[b] >= 0) add_free(idx[a], idx[b], h[a + b * ld]);
-  }
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b <= a; ++b) add(dofs[a], dofs[b], h[a + b * ld]);
 }
 
 void HessianAssembler::finish() {

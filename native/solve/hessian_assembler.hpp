@@ -17,7 +17,12 @@ class HessianAssembler {
   void add(int dof_i, int dof_j, double value) {
     const int i = free_index_[dof_i], j = free_index_[dof_j];
     if (i < 0 || j < 0) return;
-    add_free(i, j, value);
+    if (recording_) {
+      pending_.emplace_back(std::max(i, j), std::min(i, j), 0.0);
+      pending_values_.push_back(value);
+    } else {
+      values_[slots_[cursor_++]] += value;
+    }
   }
   // Symmetric pair (i, j) and (j, i), added once to the lower triangle.
   void add_block(const int* dofs, int n, const double* h, int ld);
@@ -28,16 +33,6 @@ class HessianAssembler {
   const std::vector<int>& free_index() const { return free_index_; }
 
  private:
-  // (i, j): rows of the reduced system, both free.
-  void add_free(int i, int j, double value) {
-    if (recording_) {
-      pending_.emplace_back(std::max(i, j), std::min(i, j), 0.0);
-      pending_values_.push_back(value);
-    } else {
-      values_[slots_[cursor_++]] += value;
-    }
-  }
-
   std::vector<int> free_index_;
   int num_free_;
   bool recording_ = true;

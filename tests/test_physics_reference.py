@@ -1,0 +1,444 @@
+"""Physics reference tests of the native rod model against independent solutions.
+
+Every reference is computed here, independently of the native code: closed-form beam and
+spring formulas, and the planar elastica solved with SciPy's ``solve_bvp``.
+
+Material: the paper's spring steel (E = 209 GPa, G = 80 GPa, r = 0.5 mm), 100 mm wires.
+
+Where a discrete clamp sits. A clamp holds the first edge of the rod (both its nodes and
+its twist angle). The rod's tangent there is prescribed, and bending starts at the clamp
+edge's second node, whose Voronoi cell begins at the edge *midpoint*: the discrete model
+is a second-order approximation of a continuum rod clamped at that midpoint. So a
+cantilever of free length L is built with its first node h/2 behind the clamp point
+(h = L / (n_edges - 1/2)), and a rod clamped at both ends has L = (n_edges - 1) h between
+the two clamp-edge midpoints. (Measuring L from the first node instead would make every
+cantilever 3h/(2L) too soft: 1.5 % at 100 edges.)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+_native = pytest.importorskip("bendit._native")
+from scipy.integrate import solve_bvp  # noqa: E402
+
+E_YOUNG = 209e9
+G_SHEAR = 80e9
+RADIUS = 0.5e-3
+DENSITY = 7850.0
+MATERIAL = dict(youngs_modulus=E_YOUNG, shear_modulus=G_SHEAR, yield_strength=1.6e9,
+                density=DENSITY, radius=RADIUS)
+AREA = math.pi * RADIUS**2
+EI = E_YOUNG * AREA * RADIUS**2 / 4
+GJ = G_SHEAR * AREA * RADIUS**2 / 2
+EA = E_YOUNG * AREA
+LENGTH = 0.1
+
+# The solver's scaled-residual tolerance. The default (1e-9) is at the round-off floor of
+# the stretch forces (~ EA * eps * num_nodes / force scale, ~2e-9 at 100 nodes with
+# PL^2/EI = 1e-3): whether it is reached depends on the geometry's rounding.
+TOL = 1e-8
+
+
+# ---------------------------------------------------------------------------------------
+# helpers
+
+
+def straight_points(n_edges: int, length: float, start: float = 0.0) -> np.ndarray:
+    x = start + length * np.arange(n_edges + 1) / n_edges
+    return np.c_[x, np.zeros_like(x), np.zeros_like(x)]
+
+
+def cantilever_model(n_edges: int, free_length: float = LENGTH):
+    """Straight rod along +x, clamped so that the continuum clamp point is x = 0."""
+    h = free_length / (n_edges - 0.5)
+    pts = straight_points(n_edges, n_edges * h, start=-h / 2)
+    return _native.Model(MATERIAL, [pts], [], [(0, 0, "clamp")], []), h
+
+
+def tip_loaded_params(model, force) -> object:
+    params = model.default_params()
+    f = np.zeros((model.num_nodes, 3))
+    f[-1] = force
+    params.node_forces = f
+    return params
+
+
+def solve(model, params, state=None, tol=TOL, max_iterations=100):
+    state = model.rest_state() if state is None else state
+    report = _native.StaticSolver(model).solve(params, state, max_iterations, tol)
+    return report, state, state.positions(model.num_nodes)
+
+
+def solve_converged(model, params, state=None, tol=TOL):
+    report, state, x = solve(model, params, state, tol)
+    assert report.converged, report.message
+    assert report.stable, "equilibrium reported unstable"
+    assert np.all(np.isfinite(x))
+    return state, x
+
+
+def elastica_tip(alpha: float) -> tuple[float, float]:
+    """Cantilever, clamped at s = 0 along +x, dead load P along -y at s = L, alpha = P L^2/EI.
+
+    Moment balance EI theta' = -P (x(L) - x(s)), differentiated: theta'' = alpha cos(theta)
+    (s in units of L), theta(0) = 0, theta'(1) = 0, x(0) = y(0) = 0. Returns (x, y)(1) / L.
+    Solved by continuation in alpha from the linear solution.
+    """
+
+    s = np.linspace(0.0, 1.0, 401)
+
+    def bc(ya, yb):
+        return np.array([ya[0], yb[1], ya[2], ya[3]])
+
+    # linear beam: theta = -a (s - s^2/2), theta' = -a (1 - s)
+    a0 = min(alpha, 0.2)
+    y = np.vstack([-a0 * (s - s**2 / 2), -a0 * (1 - s), s, -a0 * (s**2 / 2 - s**3 / 6)])
+    for a in np.unique(np.r_[np.linspace(a0, alpha, 1 + int(math.ceil(alpha / 0.5))), alpha]):
+        def rhs(_s, v, a=a):
+            return np.vstack([v[1], a * np.cos(v[0]), np.cos(v[0]), np.sin(v[0])])
+
+        sol = solve_bvp(rhs, bc, s, y, tol=1e-10, max_nodes=200000)
+        assert sol.success, sol.message
+        s, y = sol.x, sol.y
+    return float(y[2, -1]), float(y[3, -1])
+
+
+def cantilever_tip_error(n_edges: int, alpha: float, ref: tuple[float, float]) -> np.ndarray:
+    model, _ = cantilever_model(n_edges)
+    params = tip_loaded_params(model, [0.0, -alpha * EI / LENGTH**2, 0.0])
+    _, x = solve_converged(model, params)
+    return np.abs(x[-1, :2] / LENGTH - np.asarray(ref))
+
+
+def clamp_reaction(model, state, params, nodes, theta_edge):
+    """Force and moment (about the first listed node) the clamp applies to the rod, and the
+    torque on the clamped edge angle. The gradient at a fixed dof is minus the rod's internal
+    force there, i.e. the support reaction."""
+    g = _native.gradient(model, state, params)
+    x = state.positions(model.num_nodes)
+    force = sum(g[3 * i:3 * i + 3] for i in nodes)
+    moment = sum(np.cross(x[i] - x[nodes[0]], g[3 * i:3 * i + 3]) for i in nodes)
+    return force, moment, g[3 * model.num_nodes + theta_edge]
+
+
+# ---------------------------------------------------------------------------------------
+# cantilevers
+
+
+def test_small_deflection_cantilever_matches_beam_theory():
+    model, _ = cantilever_model(100)
+    p = 1e-4 * EI / LENGTH**2
+    _, x = solve_converged(model, tip_loaded_params(model, [0.0, -p, 0.0]))
+    reference = p * LENGTH**3 / (3 * EI)
+    error = abs(-x[-1, 1] / reference - 1)
+    assert error < 5e-3, f"tip deflection error {error:.2e}"
+    # out-of-plane load: the round wire is isotropic
+    _, x = solve_converged(model, tip_loaded_params(model, [0.0, 0.0, p]))
+    assert abs(x[-1, 2] / reference - 1) < 5e-3
+
+
+@pytest.mark.parametrize("alpha", [0.5, 1.0, 2.0, 5.0, 10.0])
+def test_large_deflection_cantilever_matches_elastica(alpha):
+    ref = elastica_tip(alpha)
+    error = cantilever_tip_error(100, alpha, ref)
+    assert np.all(error < 1e-2), f"PL^2/EI={alpha}: tip error / L = {error}"
+
+
+def test_elastica_reference_against_known_value():
+    # Guard on the reference itself: the classical elastica table (Bisshopp & Drucker 1945)
+    # gives, for PL^2/EI = 1, a horizontal tip displacement 0.0566 L and vertical 0.3017 L.
+    x, y = elastica_tip(1.0)
+    assert abs((1 - x) - 0.0566) < 5e-4 and abs(-y - 0.3017) < 5e-4
+
+
+def test_mesh_convergence_large_deflection():
+    alpha = 5.0
+    ref = elastica_tip(alpha)
+    n_edges = [10, 20, 40, 80]
+    errors = [float(np.max(cantilever_tip_error(n, alpha, ref))) for n in n_edges]
+    assert all(b < a for a, b in zip(errors[:-1], errors[1:], strict=True)), errors
+    # second order in the segment length (midpoint clamp, Voronoi curvature)
+    orders = [math.log2(a / b) for a, b in zip(errors[:-1], errors[1:], strict=True)]
+    assert min(orders) > 1.5, (errors, orders)
+
+
+def test_self_weight_cantilever():
+    model, _ = cantilever_model(100)
+    params = model.default_params()
+    params.node_forces = model.self_weight(np.array([0.0, 0.0, -9.81]))
+    _, x = solve_converged(model, params)
+    w = DENSITY * AREA * 9.81
+    reference = w * LENGTH**4 / (8 * EI)
+    error = abs(-x[-1, 2] / reference - 1)
+    assert error < 5e-3, f"self-weight tip deflection error {error:.2e}"
+
+
+# ---------------------------------------------------------------------------------------
+# prescribed clamp motion: pure bending and pure torsion
+
+
+def doubly_clamped_model(n_edges: int, free_length: float = LENGTH):
+    """Straight rod clamped at both ends, free_length between the clamp-edge midpoints."""
+    h = free_length / (n_edges - 1)
+    pts = straight_points(n_edges, n_edges * h, start=-h / 2)
+    model = _native.Model(MATERIAL, [pts], [], [(0, 0, "clamp"), (0, n_edges, "clamp")], [])
+    return model, h
+
+
+@pytest.mark.parametrize("phi", [0.3, math.pi / 2, 3.0])
+def test_pure_end_moment_gives_circular_arc(phi):
+    n_edges = 100
+    model, h = doubly_clamped_model(n_edges)
+    n = model.num_nodes
+    # End clamp turned by phi in the xy plane, moved to where a circular arc puts it:
+    # a polygon of equal edges h turning by psi = phi / (n_edges - 1) at each interior node.
+    psi = phi / (n_edges - 1)
+    angles = psi * np.arange(n_edges)
+    arc = np.zeros((n, 3))
+    arc[1:, 0] = np.cumsum(h * np.cos(angles))
+    arc[1:, 1] = np.cumsum(h * np.sin(angles))
+    arc += model.rest_positions[0]
+    rest = model.rest_state()
+    q = rest.q.copy()
+    # initial guess: interior nodes on a circle of 70 % of the curvature; clamp at the arc
+    guess_angles = 0.7 * angles
+    guess = np.zeros((n, 3))
+    guess[1:, 0] = np.cumsum(h * np.cos(guess_angles))
+    guess[1:, 1] = np.cumsum(h * np.sin(guess_angles))
+    guess += model.rest_positions[0]
+    guess[-2:] = arc[-2:]
+    q[: 3 * n] = guess.reshape(-1)
+    state = model.moved_state(rest, q)
+    params = model.default_params()
+    state, x = solve_converged(model, params, state)
+    # the prescribed clamp is held
+    assert np.allclose(x[-2:], arc[-2:], rtol=0, atol=1e-15)
+
+    # nodes on a circle: circumcentre of first, middle and last node
+    a, b, c = x[0, :2], x[n // 2, :2], x[-1, :2]
+    d = 2 * (a[0] * (b[1] - c[1]) + b[0] * (c[1] - a[1]) + c[0] * (a[1] - b[1]))
+    centre = np.array([
+        (a @ a * (b[1] - c[1]) + b @ b * (c[1] - a[1]) + c @ c * (a[1] - b[1])) / d,
+        (a @ a * (c[0] - b[0]) + b @ b * (a[0] - c[0]) + c @ c * (b[0] - a[0])) / d,
+    ])
+    radii = np.linalg.norm(x[:, :2] - centre, axis=1)
+    assert np.max(np.abs(x[:, 2])) < 1e-12
+    assert np.max(np.abs(radii / radii.mean() - 1)) < 1e-7
+    assert abs(radii.mean() / (LENGTH / phi) - 1) < 1e-3
+
+    # reactions: no net force, moment EI phi / L at both clamps
+    m_ref = EI * phi / LENGTH
+    e_last = model.num_edges - 1
+    f_end, m_end, t_end = clamp_reaction(model, state, params, [n - 1, n - 2], e_last)
+    f_start, m_start, t_start = clamp_reaction(model, state, params, [0, 1], 0)
+    assert np.linalg.norm(f_end) < 1e-6 * m_ref / LENGTH
+    assert np.linalg.norm(f_start) < 1e-6 * m_ref / LENGTH
+    assert abs(abs(m_end[2]) / m_ref - 1) < 5e-3, m_end[2] / m_ref
+    assert abs(m_start[2] + m_end[2]) < 1e-6 * m_ref
+    assert np.linalg.norm(m_end[:2]) < 1e-6 * m_ref
+    assert abs(t_end) < 1e-6 * m_ref and abs(t_start) < 1e-6 * m_ref
+
+
+@pytest.mark.parametrize("theta", [0.1, 1.0, -2.0])
+def test_torsion_of_straight_rod(theta):
+    n_edges = 100
+    model, _ = doubly_clamped_model(n_edges)
+    rest = model.rest_state()
+    q = rest.q.copy()
+    e_last = model.num_edges - 1
+    q[3 * model.num_nodes + e_last] = theta
+    state = model.moved_state(rest, q)
+    params = model.default_params()
+    state, x = solve_converged(model, params, state)
+    assert np.allclose(x, model.rest_positions, rtol=0, atol=1e-12)
+    _, _, torque_end = clamp_reaction(model, state, params, [model.num_nodes - 1], e_last)
+    _, _, torque_start = clamp_reaction(model, state, params, [0], 0)
+    reference = GJ * theta / LENGTH
+    assert abs(torque_end / reference - 1) < 5e-3, torque_end / reference
+    assert abs(torque_start / reference + 1) < 5e-3
+    # the twist is uniform along the rod
+    angles = state.q[3 * model.num_nodes:]
+    assert np.allclose(np.diff(angles), theta / (n_edges - 1), rtol=1e-6, atol=0)
+
+
+# ---------------------------------------------------------------------------------------
+# helical coil spring
+
+
+def open_coil_stiffness(coil_radius, pitch_angle, wire_length):
+    """Axial stiffness of an open-coiled helical spring under an axial load W through the
+    coil axis (Wahl, Mechanical Springs, 2nd ed. 1963, ch. 'open-coiled helical springs';
+    also Timoshenko, Strength of Materials I, sec. 'open-coiled helical spring').
+    Each wire section carries the moment W R about the horizontal tangent direction, i.e. a
+    torque T = W R cos(a) and a bending moment M = W R sin(a); with the axial force W sin(a)
+    along the wire, Castigliano gives
+        delta = W R^2 l (cos^2 a / GJ + sin^2 a / EI) + W l sin^2 a / EA,
+    l the wire length (= 2 pi R n / cos a). Transverse shear is neglected (as in the rod model).
+    """
+    ca, sa = math.cos(pitch_angle), math.sin(pitch_angle)
+    compliance = coil_radius**2 * wire_length * (ca**2 / GJ + sa**2 / EI) + wire_length * sa**2 / EA
+    return 1.0 / compliance
+
+
+@pytest.mark.parametrize("pitch_deg", [5.0, 30.0])
+def test_helical_coil_axial_stiffness(pitch_deg):
+    alpha = math.radians(pitch_deg)
+    coil_radius, turns, per_turn = 3e-3, 5, 48
+    t = np.linspace(0.0, 2 * math.pi * turns, turns * per_turn + 1)
+    helix = np.c_[coil_radius * np.cos(t), coil_radius * np.sin(t),
+                  coil_radius * math.tan(alpha) * t]
+    # a stiff radial arm from the last coil point to the axis carries the load onto the axis
+    arm_edges = 4
+    s = np.linspace(0.0, 1.0, arm_edges + 1)[1:, None]
+    arm = (1 - s) * helix[-1] + s * np.array([0.0, 0.0, helix[-1, 2]])
+    pts = np.vstack([helix, arm])
+    model = _native.Model(MATERIAL, [pts], [], [(0, 0, "clamp")], [])
+    params = model.default_params()
+    k = params.edge_stiffness.copy()
+    k[-arm_edges:] *= 1e3
+    params.edge_stiffness = k
+    w = 1e-2  # N, small: linear response (deflection ~ 1e-4 of the coil height)
+    f = np.zeros((model.num_nodes, 3))
+    f[-1, 2] = w
+    params.node_forces = f
+    _, x = solve_converged(model, params)
+    delta = x[-1, 2] - pts[-1, 2]
+    # The clamp holds the first edge: the spring starts at its midpoint (half an edge of wire
+    # less); the stiff arm corner takes another half edge out of the coil.
+    edge = np.linalg.norm(helix[1] - helix[0])
+    wire_length = edge * (len(helix) - 1) - edge
+    reference = open_coil_stiffness(coil_radius, alpha, wire_length)
+    error = abs((w / delta) / reference - 1)
+    assert error < 3e-2, f"pitch {pitch_deg} deg: stiffness error {error:.2e}"
+
+
+# ---------------------------------------------------------------------------------------
+# joints
+
+
+def curved_rod_points(n_edges: int) -> np.ndarray:
+    """A non-planar rest shape, so that bending, twist and rest curvature cross the joint."""
+    t = np.linspace(0.0, 1.0, n_edges + 1)
+    return np.c_[LENGTH * t, 0.02 * np.sin(2.5 * t), 0.015 * t**2]
+
+
+def straight_rod_points(n_edges: int) -> np.ndarray:
+    return straight_points(n_edges, LENGTH)
+
+
+def joint_reference_and_split(points: np.ndarray, reverse: bool, scale: float = 1.0):
+    """Equilibrium of a clamped rod with a 3D tip load, and of the same rod cut into two
+    rods joined end-to-start (or end-to-end, the second rod reversed). Returns both node
+    arrays in the single rod's node order."""
+    cut = 17
+    load = scale * np.array([0.3, -1.2, 0.8]) * EI / LENGTH**2
+
+    single = _native.Model(MATERIAL, [points], [], [(0, 0, "clamp")], [])
+    _, x_single = solve_converged(single, tip_loaded_params(single, load), tol=1e-10)
+
+    a, b = points[: cut + 1], points[cut:]
+    if reverse:
+        rods, joint, tip = [a, b[::-1].copy()], (0, True, 1, True), (1, 0)
+    else:
+        rods, joint, tip = [a, b], (0, True, 1, False), (1, len(b) - 1)
+    split = _native.Model(MATERIAL, rods, [joint], [(0, 0, "clamp")], [])
+    assert split.num_nodes == single.num_nodes
+    params = split.default_params()
+    f = np.zeros((split.num_nodes, 3))
+    f[split.rod_nodes(tip[0])[tip[1]]] = load
+    params.node_forces = f
+    _, x_split = solve_converged(split, params, tol=1e-10)
+    second = list(split.rod_nodes(1))
+    order = list(split.rod_nodes(0)) + (second[1:] if not reverse else second[::-1][1:])
+    return x_single, x_split[order]
+
+
+@pytest.mark.parametrize("reverse", [False, True], ids=["end_to_start", "end_to_end_reversed"])
+def test_joint_matches_continuous_straight_rod(reverse):
+    points = straight_rod_points(40)
+    x_single, x_split = joint_reference_and_split(points, reverse)
+    assert np.max(np.linalg.norm(x_single - points, axis=1)) > 0.2 * LENGTH  # large deflection
+    diff = np.max(np.abs(x_split - x_single)) / LENGTH
+    assert diff < 1e-9, f"joint vs continuous rod: {diff:.2e} L"
+
+
+# Regression: rest frames must be transported across joints. With each rod's frame started
+# at any_normal(t), the rest twist across this joint was 3.09 rad (2.40 reversed) and the
+# averaged-frame curvature kb.(m2e+m2f)/2 shrank the joint's bending stiffness by
+# cos^2(beta/2) = 0.0008 (0.13): a near-hinge, 0.32 L (0.02 L) off the continuous rod.
+@pytest.mark.parametrize("reverse", [False, True], ids=["end_to_start", "end_to_end_reversed"])
+def test_joint_matches_continuous_curved_rod(reverse):
+    points = curved_rod_points(40)
+    x_single, x_split = joint_reference_and_split(points, reverse)
+    assert np.max(np.linalg.norm(x_single - points, axis=1)) > 0.2 * LENGTH  # large deflection
+    diff = np.max(np.abs(x_split - x_single)) / LENGTH
+    assert diff < 1e-9, f"joint vs continuous rod: {diff:.2e} L"
+
+
+# ---------------------------------------------------------------------------------------
+# pinned supports
+
+
+def test_pinned_pinned_beam_solves_or_reports_instability():
+    """Pins fix positions only. A straight rod between two pins still has a zero-energy
+    rigid spin about its axis (all edge angles together), so the Hessian is singular: the
+    solver must either return the correct equilibrium or say it is not stable, never garbage."""
+    n_edges = 100
+    pts = straight_points(n_edges, LENGTH)
+    model = _native.Model(MATERIAL, [pts], [], [(0, 0, "pin"), (0, n_edges, "pin")], [])
+    p = 1e-3 * EI / LENGTH**2
+    params = model.default_params()
+    f = np.zeros((model.num_nodes, 3))
+    f[n_edges // 2, 1] = -p
+    params.node_forces = f
+    report, state, x = solve(model, params)
+    assert np.all(np.isfinite(state.q))
+    if report.converged:
+        reference = p * LENGTH**3 / (48 * EI)
+        assert abs(-x[n_edges // 2, 1] / reference - 1) < 5e-3
+        # pins carry no moment: the end slopes are free, ~ P L^2 / 16 EI
+        slope = (x[1, 1] - x[0, 1]) / (x[1, 0] - x[0, 0])
+        assert abs(-slope / (p * LENGTH**2 / (16 * EI)) - 1) < 2e-2
+    else:
+        assert report.message
+
+
+def test_single_pin_is_a_mechanism():
+    """One pin cannot hold a rod against a transverse load: no stable equilibrium exists at
+    the rest configuration. The solver must not claim a stable solution there."""
+    n_edges = 50
+    pts = straight_points(n_edges, LENGTH)
+    model = _native.Model(MATERIAL, [pts], [], [(0, 0, "pin")], [])
+    params = tip_loaded_params(model, [0.0, -1e-3, 0.0])
+    report, state, x = solve(model, params)
+    assert np.all(np.isfinite(state.q))
+    if report.converged:
+        # the only equilibria hang the rod along the load from the pin
+        direction = (x[-1] - x[0]) / np.linalg.norm(x[-1] - x[0])
+        assert abs(direction[1]) > 1 - 1e-6
+        assert not report.stable or direction[1] < 0
+    else:
+        assert report.message
+
+
+def test_euler_buckling_is_reported_unstable():
+    """Straight rod clamped at one end, axial compressive tip load along the rod axis: the
+    straight configuration is an equilibrium for any load; it is stable below the Euler load
+    pi^2 EI / (4 L^2) and unstable above it."""
+    model, _ = cantilever_model(60)
+    critical = math.pi**2 * EI / (4 * LENGTH**2)
+    below = tip_loaded_params(model, [-0.9 * critical, 0.0, 0.0])
+    report, _, x = solve(model, below)
+    assert report.converged and report.stable
+    assert np.max(np.abs(x[:, 1:])) < 1e-12
+    above = tip_loaded_params(model, [-1.1 * critical, 0.0, 0.0])
+    report, _, x = solve(model, above)
+    assert np.all(np.isfinite(x))
+    if report.converged:
+        # either it found the straight (unstable) branch and said so, or a buckled one
+        straight = np.max(np.abs(x[:, 1:])) < 1e-9
+        assert (straight and not report.stable) or (not straight)
