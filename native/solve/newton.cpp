@@ -84,9 +84,13 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
   const auto& index = assembler_.free_index();
   Eigen::VectorXd g = total_gradient(model_, state, p);
   double energy = total_energy(model_, state, p);
+  double previous = std::numeric_limits<double>::infinity();
   for (int it = 0; it < o.max_iterations; ++it) {
     report.residual = scaled_residual(g, p);
     if (report.residual <= o.tolerance) return true;
+    // Round-off floor: a Newton step no longer halves a residual that is already tiny.
+    if (report.residual < 1e-6 && report.residual > 0.5 * previous) return true;
+    previous = report.residual;
     assemble_hessian(model_, state, p, assembler_);
     const double diag = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
     double shift = 0;
