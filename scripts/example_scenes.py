@@ -10,9 +10,8 @@ import math
 from collections.abc import Sequence
 
 import bpy
-from mathutils import Quaternion, Vector
-
 from bendit import blender as bb
+from mathutils import Quaternion, Vector
 
 MM = 1e-3
 
