@@ -12,7 +12,9 @@ if importlib.util.find_spec("bpy") is None:
     pytest.skip("bpy is not installed (scripts/install_blender_deps.sh)", allow_module_level=True)
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path[:0] = [str(ROOT / "addon"), str(ROOT / "scripts")]
+# The installed package (with its native module) is the one under test; scripts/ holds
+# the example scene builders.
+sys.path.insert(0, str(ROOT / "scripts"))
 
 import bendit  # noqa: E402
 import bpy  # noqa: E402
