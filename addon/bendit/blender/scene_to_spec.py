@@ -11,6 +11,12 @@ class SpecError(ValueError):
     """The scene cannot be turned into a valid spec; the message says what to fix."""
 
 
+def refresh(scene: Any) -> None:
+    """Recompute world matrices: a script may have moved objects since the last update."""
+    for view_layer in scene.view_layers:
+        view_layer.update()
+
+
 def rod_points(scene: Any, rod: Any) -> list[list[float]]:
     """SI world-space rest polyline of one rod."""
     if rod.source == "BONES":
@@ -70,8 +76,7 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     the core accepts; ``validate=False`` reads an unfinished scene (e.g. no poses yet).
     """
     settings = scene.bendit
-    for view_layer in scene.view_layers:  # scripts may have moved objects since the last update
-        view_layer.update()
+    refresh(scene)
     if not settings.rods:
         raise SpecError("No wire yet: use Wire from Bones or Wire from Curves")
     rods = [{"name": r.name, "points": rod_points(scene, r),

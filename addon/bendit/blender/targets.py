@@ -9,6 +9,7 @@ import bpy
 
 from . import compat, curves, units
 from .bones import posed_tail
+from .scene_to_spec import refresh
 
 
 def keyed_frames(ob: bpy.types.Object) -> list[int]:
@@ -91,6 +92,7 @@ def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
         raise ValueError(f"No marker named {marker}: add one first")
     if n < 1:
         raise ValueError("A trajectory needs at least one pose")
+    refresh(scene)
     names = []
     for i, point in enumerate(curves.sample_path(curve, n)):
         pose = _pose(scene, f"{curve.name}.{i:03d}", scene.frame_start + i)

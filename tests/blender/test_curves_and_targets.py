@@ -1,0 +1,135 @@
+"""Curves become rods; keyframes and trajectories become target poses."""
+
+from __future__ import annotations
+
+import bpy
+import example_scenes as ex
+import pytest
+from bendit import blender as bb
+from bendit.blender import compat, targets
+from conftest import assert_close
+from mathutils import Matrix, Vector
+
+POINTS = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0625), (0.03125, 0.0, 0.09375), (0.0625, 0.015625, 0.109375)]
+
+
+def test_poly_curve_points_are_world_points_in_metres(scene):
+    ob = ex.poly_curve(scene, "wire", POINTS)
+    ob.location, ob.scale = (0.5, 0.25, -0.125), (2.0, 2.0, 2.0)
+    (rod,) = bb.wire_from_curves([ob], segment_length_mm=1.5)
+    spec = bb.scene_to_spec(scene, validate=False)
+    assert spec["rods"][0]["name"] == rod
+    assert spec["rods"][0]["segment_length"] == pytest.approx(1.5e-3)
+    expected = [[0.5 + 2 * x, 0.25 + 2 * y, -0.125 + 2 * z] for x, y, z in POINTS]
+    assert_close(spec["rods"][0]["points"], expected, 1e-9)
+
+
+def test_bezier_spline_is_sampled_at_its_resolution(scene):
+    cu = bpy.data.curves.new("bz", "CURVE")
+    spline = cu.splines.new("BEZIER")
+    spline.bezier_points.add(1)
+    spline.resolution_u = 6
+    for bp, co in zip(spline.bezier_points, [(0, 0, 0), (0.125, 0, 0)], strict=True):
+        bp.co, bp.handle_left_type, bp.handle_right_type = co, "VECTOR", "VECTOR"
+    ob = bpy.data.objects.new("bz", cu)
+    scene.collection.objects.link(ob)
+    bb.wire_from_curves([ob])
+    points = bb.scene_to_spec(scene, validate=False)["rods"][0]["points"]
+    assert len(points) == 7
+    assert_close([points[0], points[-1]], [[0, 0, 0], [0.125, 0, 0]], 1e-9)
+    assert_close([p[1:] for p in points], [[0, 0]] * 7, 1e-9)
+
+
+def test_nurbs_and_non_curves_are_refused(scene):
+    cu = bpy.data.curves.new("nu", "CURVE")
+    cu.splines.new("NURBS").points.add(3)
+    ob = bpy.data.objects.new("nu", cu)
+    scene.collection.objects.link(ob)
+    with pytest.raises(ValueError, match="convert the NURBS"):
+        bb.wire_from_curves([ob])
+    with pytest.raises(ValueError, match="Select a curve"):
+        bb.wire_from_curves([bpy.data.objects.new("e", None)])
+    assert len(scene.bendit.rods) == 0
+
+
+def _rigid_tip(rig: bpy.types.Object, angle: float) -> Vector:
+    """Tip of the chain after turning the whole chain rigidly about its root's head by +y."""
+    bones = rig.data.bones
+    head = rig.matrix_world @ bones["finger.0"].head_local
+    tip = rig.matrix_world @ bones["finger.2"].tail_local
+    return head + Matrix.Rotation(angle, 3, "Y") @ (tip - head)
+
+
+def _keyed_finger(scene: bpy.types.Scene) -> bpy.types.Object:
+    rig = ex.chain_rig(scene, "finger", [(0, 0, 0), (0.045, 0, 0), (0.075, 0, 0), (0.1, 0, 0)])
+    for frame, angle in ((1, 0.0), (12, 0.5), (25, 1.0)):
+        ex.key_rotation(rig, "finger.0", frame, (0, 1, 0), angle)
+    bb.wire_from_bones([rig])
+    return rig
+
+
+@pytest.mark.parametrize("slotted", [True, False])
+def test_keyframe_targets_are_evaluated_bone_tails(scene, monkeypatch, slotted):
+    if slotted and not compat.HAS_SLOTTED_ACTIONS:
+        pytest.skip(f"Blender {bpy.app.version_string} has no slotted actions")
+    if not slotted and compat.VERSION >= (5, 0, 0):
+        pytest.skip("Blender 5.0 removed Action.fcurves (the pre-4.4 path)")
+    monkeypatch.setattr(compat, "HAS_SLOTTED_ACTIONS", slotted)
+    rig = _keyed_finger(scene)
+    scene.frame_set(7)
+    names = bb.targets_from_keyframes(rig, scene=scene)
+    assert names == ["finger.f1", "finger.f12", "finger.f25"]
+    assert scene.frame_current == 7
+    for name, angle in zip(names, (0.0, 0.5, 1.0), strict=True):
+        target = scene.bendit.poses[name].targets["finger.2"].position
+        assert_close(target, _rigid_tip(rig, angle), 1e-6)  # float32 pose matrices
+
+
+def test_constraints_are_applied_to_targets(scene):
+    rig = _keyed_finger(scene)
+    limit = rig.pose.bones["finger.0"].constraints.new("LIMIT_ROTATION")
+    axis = rig.data.bones["finger.0"].matrix_local.to_3x3().transposed() @ Vector((0, 1, 0))
+    (i,) = [k for k in range(3) if abs(abs(axis[k]) - 1.0) < 1e-6]  # world +y in bone space
+    name = "xyz"[i]
+    setattr(limit, f"use_limit_{name}", True)
+    setattr(limit, f"min_{name}", -0.3)
+    setattr(limit, f"max_{name}", 0.3)
+    limit.owner_space = "LOCAL"
+    bb.targets_from_keyframes(rig, frames=[25], scene=scene)
+    target = scene.bendit.poses["finger.f25"].targets["finger.2"].position
+    assert_close(target, _rigid_tip(rig, 0.3), 1e-6)
+
+
+def test_chosen_frames_and_missing_inputs(scene):
+    rig = _keyed_finger(scene)
+    assert bb.targets_from_keyframes(rig, frames=[5, 3, 5], scene=scene) == \
+        ["finger.f3", "finger.f5"]
+    bare = ex.chain_rig(scene, "bare", [(0, 0, 0), (0.01, 0, 0)])
+    with pytest.raises(ValueError, match="no keyframes"):
+        bb.targets_from_keyframes(bare, scene=scene)
+    with pytest.raises(ValueError, match="No marker follows"):
+        bb.targets_from_keyframes(bare, frames=[1], scene=scene)
+
+
+def test_keyed_frames_reads_the_assigned_slot_only(scene):
+    rig = _keyed_finger(scene)
+    other = ex.chain_rig(scene, "other", [(0, 0, 0), (0.01, 0, 0)])
+    ex.key_rotation(other, "other.0", 40, (0, 1, 0), 0.2)
+    assert targets.keyed_frames(rig) == [1, 12, 25]
+    assert targets.keyed_frames(other) == [40]
+
+
+def test_trajectory_poses_walk_the_curve_at_equal_spacing(scene):
+    wire = ex.poly_curve(scene, "lamp", POINTS)
+    (rod,) = bb.wire_from_curves([wire])
+    marker = bb.add_marker(scene, rod, 1.0, name="bulb")
+    path = ex.poly_curve(scene, "path", [(0, 0, 0), (0.25, 0, 0), (0.25, 0.25, 0)])
+    path.location = (0.0, 0.0, 0.5)
+    scene.frame_start = 3
+    names = bb.targets_from_trajectory(path, marker, 5, scene=scene)
+    got = [scene.bendit.poses[n].targets["bulb"].position for n in names]
+    assert_close(got, [[0, 0, .5], [.125, 0, .5], [.25, 0, .5], [.25, .125, .5],
+                       [.25, .25, .5]], 1e-9)
+    assert [scene.bendit.poses[n].frame for n in names] == [3, 4, 5, 6, 7]
+    with pytest.raises(ValueError, match="No marker named nope"):
+        bb.targets_from_trajectory(path, "nope", 3, scene=scene)
