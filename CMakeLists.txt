@@ -17,4 +17,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
 find_package(Threads REQUIRED)
 
+if(BENDIT_TESTS)
+  enable_testing()
+endif()
 add_subdirectory(native)

@@ -22,7 +22,6 @@ endif()
 
 if(BENDIT_TESTS)
   find_package(GTest REQUIRED)
-  enable_testing()
   file(GLOB BENDIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.cpp)
   add_executable(bendit_tests ${BENDIT_TEST_SOURCES})
   target_link_libraries(bendit_tests PRIVATE bendit_core GTest::gtest_main)
