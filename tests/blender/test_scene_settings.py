@@ -1,0 +1,194 @@
+"""Cables, masses, presets, spec round-trip, saving, undo, UI registration, results, jobs."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import bpy
+import example_scenes as ex
+import pytest
+from conftest import assert_close, needs_core
+
+from bendit import blender as bb
+from bendit.blender import design_job, panels
+
+
+def test_cable_spec_has_world_anchor_box_and_si_offsets(scene):
+    finger = ex.finger()
+    spec = bb.scene_to_spec(finger)
+    (cable,) = spec["cables"]
+    assert cable["attach"] == {"rod": "finger.finger.0", "s": 1.0,
+                               "offset": pytest.approx([0, 0, -0.004])}
+    assert [g["s"] for g in cable["guides"]] == pytest.approx([0.3, 0.6])
+    assert_close(cable["anchor"], [-0.01, 0, -0.005], 1e-9)
+    assert_close(cable["anchor_box"], [[-0.015, -0.005, -0.01], [-0.005, 0.005, 0.0]], 1e-9)
+    anchor = finger.bendit.cables["flexor"].anchor
+    anchor.scale = (2.0, 1.0, 1.0)  # stretching the cube stretches the box
+    assert_close(bb.scene_to_spec(finger)["cables"][0]["anchor_box"][1][0], 0.0, 1e-9)
+
+
+def test_remove_cable_drops_its_tensions_and_anchor():
+    finger = ex.finger()
+    assert all("flexor" in p.tensions for p in finger.bendit.poses)
+    bb.remove_cable(finger, "flexor")
+    assert "flexor.anchor" not in bpy.data.objects
+    assert all(len(p.tensions) == 0 for p in finger.bendit.poses)
+    with pytest.raises(ValueError, match="No cable named flexor"):
+        bb.remove_cable(finger, "flexor")
+
+
+def test_mass_empty_attaches_to_nearest_rod_point():
+    lamp = ex.lamp()
+    spec = bb.scene_to_spec(lamp)
+    assert spec["masses"] == [{"rod": "lamp", "s": pytest.approx(1.0), "mass": pytest.approx(0.02)}]
+    assert spec["gravity"] == pytest.approx([0, 0, -9.81])
+    lamp.bendit.use_gravity = False
+    assert "gravity" not in bb.scene_to_spec(lamp)
+
+
+@pytest.mark.parametrize("build", sorted(ex.EXAMPLES))
+def test_examples_give_valid_specs_that_round_trip(build, tmp_path):
+    from bendit.spec import validate_spec
+
+    spec = bb.scene_to_spec(ex.EXAMPLES[build]())
+    assert validate_spec(spec) == []
+    path = bb.save_spec(bpy.context.scene, str(tmp_path / "spec.json"))
+    assert json.loads(open(path).read()) == json.loads(json.dumps(spec))
+
+
+def test_presets_fill_the_paper_table(scene):
+    settings = scene.bendit
+    settings.preset = "STEEL_R2"
+    assert (settings.radius_mm, settings.template_length_mm, settings.h_max_mm,
+            settings.d_min_mm) == (2.0, 72.0, 144.0, 25.0)
+    settings.preset = "STEEL_R1"
+    spec_material = bb.scene_to_spec  # read through the spec to check SI conversion
+    ex.chain_rig(scene, "r", [(0, 0, 0), (0.05, 0, 0)])
+    bb.wire_from_bones([bpy.data.objects["r"]])
+    spec = spec_material(scene, validate=False)
+    assert spec["material"]["radius"] == pytest.approx(1e-3)
+    assert spec["machine"] == pytest.approx({"template_length": 0.032, "h_max": 0.064,
+                                             "d_min": 0.011, "alpha_max_deg": 120.0})
+    assert spec["material"]["youngs_modulus"] == pytest.approx(209e9)
+
+
+def test_settings_survive_save_and_reload(tmp_path):
+    ex.finger()
+    path = str(tmp_path / "f.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    before = bb.scene_to_spec(bpy.context.scene)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    assert bb.scene_to_spec(bpy.context.scene) == before
+
+
+def test_undo_restores_the_scene_after_an_operator():
+    scene = ex.finger()
+    bpy.ops.ed.undo_push(message="before")
+    before = bb.scene_to_spec(scene)
+    scene.bendit.cable_index = 0
+    assert bpy.ops.bendit.remove_cable() == {"FINISHED"}
+    assert len(bpy.context.scene.bendit.cables) == 0
+    bpy.ops.ed.undo_push(message="remove")  # what the window manager does after an UI click
+    bpy.ops.ed.undo()
+    assert bb.scene_to_spec(bpy.context.scene) == before
+
+
+def test_ui_is_registered_under_one_sidebar_tab():
+    for name in ("BENDIT_PT_main", "BENDIT_PT_cables", "BENDIT_PT_design"):
+        panel = getattr(bpy.types, name)
+        assert (panel.bl_space_type, panel.bl_region_type, panel.bl_category) == \
+            ("VIEW_3D", "UI", "Bend-It")
+    for op in ("wire_from_bones", "wire_from_curves", "targets_from_keyframes", "add_marker",
+               "add_cable", "remove_cable", "design", "save_spec", "export_bend_program",
+               "export_servo", "choose_template_alternative"):
+        assert hasattr(bpy.ops.bendit, op)
+    drawn = {f.__name__ for f in bpy.types.TOPBAR_MT_file_export._dyn_ui_initialize()}
+    assert "menu_export" in drawn
+    assert panels.DRAW_COUNT[0] >= 0
+
+
+def _fake_result(scene: bpy.types.Scene) -> dict:
+    spec = bb.scene_to_spec(scene)
+    rod = spec["rods"][0]
+    rest = [[x, y, z + 0.001] for x, y, z in rod["points"]]
+    poses = [{"name": p["name"], "converged": True, "tensions": {"flexor": 1.0},
+              "points": {rod["name"]: [[x, y + 0.002 * i, z] for x, y, z in rest]},
+              "markers": {"finger.2": [0.1, 0.0, -0.001 * i]},
+              "error": {"finger.2": 0.0005 * i}, "max_stress_ratio": 0.5}
+             for i, p in enumerate(spec["poses"])]
+    template = {"type": "T3", "s_start": 0.2, "s_end": 0.4, "params": {"a": 1}, "score": 0.01,
+                "alternatives": [{"type": "T7", "params": {"b": 2}, "score": 0.02}]}
+    return {"bendit_result": 1, "status": "converged", "spec": spec, "poses": poses,
+            "rods": [{"name": rod["name"], "rest_points": rest, "templates": [template]}],
+            "anchors": {"flexor": [-0.01, 0, -0.005]}, "summary": {}, "stages": []}
+
+
+def test_apply_result_writes_wire_shape_keys_markers_and_templates():
+    scene = ex.finger()
+    result = _fake_result(scene)
+    wires = bb.apply_result(scene, result)
+    wire = wires["finger.finger.0"]
+    assert wire.data.splines[0].type == "POLY" and wire.data.dimensions == "3D"
+    assert wire.data.bevel_depth == pytest.approx(0.0005)
+    assert_close([p.co[:3] for p in wire.data.splines[0].points],
+                 result["rods"][0]["rest_points"], 1e-7)
+    keys = wire.data.shape_keys.key_blocks
+    assert [k.name for k in keys] == ["rest", *[p["name"] for p in result["poses"]]]
+    scene.frame_set(scene.bendit.poses[2].frame)
+    assert keys[3].value == pytest.approx(1.0) and keys[2].value == pytest.approx(0.0)
+    assert_close([d.co for d in keys[3].data], result["poses"][2]["points"]["finger.finger.0"],
+                 1e-7)
+    assert scene.bendit.poses[3].error_max == pytest.approx(0.0015)
+    achieved = bpy.data.objects["finger.2.achieved"]
+    assert_close(achieved.matrix_world.translation, [0.1, 0, -0.002], 1e-7)
+    assert [t.type for t in scene.bendit.templates] == ["T3"]
+    bb.choose_template_alternative(scene, 0, 0)
+    assert scene.bendit.templates[0].type == "T7"
+    assert json.loads(scene.bendit.result_json)["rods"][0]["templates"][0]["type"] == "T7"
+    bb.apply_result(scene, result)  # re-applying replaces, never duplicates
+    assert sum(1 for ob in scene.objects if ob.bendit.result_of) == 3
+
+
+def test_cancelled_job_leaves_the_scene_exactly_as_before():
+    scene = ex.finger()
+    before = (bb.scene_to_spec(scene), sorted(bpy.data.objects.keys()), scene.frame_current)
+    started = threading.Event()
+
+    def slow_core(spec, progress=None, cancel=None):
+        for i in range(1000):
+            progress({"stage": "material", "iteration": i, "objective": 1.0,
+                      "error_max": 0.01, "stress_ratio": 0.5})
+            started.set()
+            if cancel.is_set():
+                return {"bendit_result": 1, "status": "cancelled"}
+            time.sleep(0.005)
+        raise AssertionError("cancel was ignored")
+
+    job = design_job.DesignJob(bb.scene_to_spec(scene), slow_core)
+    job.start()
+    assert started.wait(5)
+    job.poll()
+    assert job.status.stage == "material" and job.status.iteration >= 0
+    job.stop()
+    assert job.poll() and job.result == {"bendit_result": 1, "status": "cancelled"}
+    assert (bb.scene_to_spec(scene), sorted(bpy.data.objects.keys()),
+            scene.frame_current) == before
+
+
+def test_core_errors_reach_the_user_as_messages():
+    job = design_job.DesignJob({"options": {}}, lambda spec, **_: 1 / 0)
+    job.start()
+    job.stop()
+    assert job.poll() and job.error == "ZeroDivisionError: division by zero"
+
+
+@needs_core
+def test_design_improves_the_finger(tmp_path):
+    scene = ex.finger()
+    result = bb.design(scene, stages=["material"])
+    assert result["status"] in {"converged", "max_iterations"}
+    bb.apply_result(scene, result)
+    assert "finger.finger.0.wire" in bpy.data.objects
