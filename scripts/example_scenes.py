@@ -31,7 +31,9 @@ def chain_rig(scene: bpy.types.Scene, name: str, joints: Sequence[Sequence[float
     ob.location = location
     scene.collection.objects.link(ob)
     bpy.context.view_layer.objects.active = ob
-    bpy.ops.object.mode_set(mode="EDIT")
+    # Explicit context: from a timer in a real window the context has no active object.
+    with bpy.context.temp_override(active_object=ob, object=ob):
+        bpy.ops.object.mode_set(mode="EDIT")
     parent = None
     for i, (head, tail) in enumerate(zip(joints, joints[1:], strict=False)):
         bone = arm.edit_bones.new(f"{name}.{i}")
@@ -39,7 +41,8 @@ def chain_rig(scene: bpy.types.Scene, name: str, joints: Sequence[Sequence[float
         if parent is not None:
             bone.parent, bone.use_connect = parent, True
         parent = bone
-    bpy.ops.object.mode_set(mode="OBJECT")
+    with bpy.context.temp_override(active_object=ob, object=ob):
+        bpy.ops.object.mode_set(mode="OBJECT")
     return ob
 
 
@@ -66,9 +69,13 @@ def poly_curve(scene: bpy.types.Scene, name: str,
     return ob
 
 
-def finger() -> bpy.types.Scene:
-    """3-bone finger, flexor cable on a palmar standoff, 4 keyed poses, r = 0.5 mm."""
-    scene = empty_scene()
+def finger(fresh: bool = True) -> bpy.types.Scene:
+    """3-bone finger, flexor cable on a palmar standoff, 4 keyed poses, r = 0.5 mm.
+
+    ``fresh=False`` builds into the current scene (reloading factory settings from a timer
+    in a running window crashes Blender 3.4).
+    """
+    scene = empty_scene() if fresh else bpy.context.scene
     rig = chain_rig(scene, "finger", [(0, 0, 0), (45 * MM, 0, 0), (75 * MM, 0, 0),
                                       (100 * MM, 0, 0)])
     curl = [(0.0, 0.0, 0.0), (0.3, 0.35, 0.3), (0.6, 0.7, 0.6), (0.9, 1.0, 0.8)]

@@ -9,10 +9,9 @@ import time
 import bpy
 import example_scenes as ex
 import pytest
-from conftest import assert_close, needs_core
-
 from bendit import blender as bb
 from bendit.blender import design_job, panels
+from conftest import assert_close, needs_core
 
 
 def test_cable_spec_has_world_anchor_box_and_si_offsets(scene):

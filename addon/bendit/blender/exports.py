@@ -47,13 +47,19 @@ def export_bend_program(scene: Any, directory: str, format: str = "lra") -> list
     if format not in FORMATS:
         raise ValueError(f"Unknown format {format}; choose one of {', '.join(FORMATS)}")
     os.makedirs(directory, exist_ok=True)
-    before = set(os.listdir(directory))
+    before = _stamps(directory)
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "result.json")
         with open(path, "w", encoding="utf-8") as f:
             json.dump(stored_result(scene), f)
         _run_cli(["export", path, "--format", format, "-o", directory])
-    return sorted(os.path.join(directory, n) for n in set(os.listdir(directory)) - before)
+    after = _stamps(directory)
+    return sorted(os.path.join(directory, n) for n, t in after.items() if before.get(n) != t)
+
+
+def _stamps(directory: str) -> dict[str, int]:
+    """Modification time of each file, to tell which files an export (re)wrote."""
+    return {e.name: e.stat().st_mtime_ns for e in os.scandir(directory) if e.is_file()}
 
 
 def servo_frames(scene: Any) -> dict[str, Any]:
