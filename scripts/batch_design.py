@@ -16,9 +16,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "addon"))
 
-import bpy  # noqa: E402
-
 import bendit  # noqa: E402
+import bpy  # noqa: E402
 from bendit import blender as bb  # noqa: E402
 
 
