@@ -53,6 +53,7 @@ void register_design_bindings(py::module_& m) {
       .def("initial_point", &DesignProblem::initial_point)
       .def("pose_params", &DesignProblem::pose_params)
       .def("physical", &DesignProblem::physical)
+      .def("set_warm_states", &DesignProblem::set_warm_states)
       .def("evaluate", [](DesignProblem& p, const Eigen::VectorXd& z, int threads) {
         py::gil_scoped_release release;
         return p.evaluate(z, threads);

@@ -2,6 +2,7 @@
 
 #include <Eigen/Sparse>
 #include <cmath>
+#include <stdexcept>
 #include <thread>
 
 #include "design/stress_sensitivity.hpp"
@@ -25,6 +26,11 @@ DesignProblem::DesignProblem(const Model& model, std::vector<DesignPose> poses, 
   reference_stiffness_ = model_.default_stiffness();
   layout_variables();
   warm_.assign(poses_.size(), model_.rest_state());
+}
+
+void DesignProblem::set_warm_states(std::vector<State> states) {
+  if (states.size() != poses_.size()) throw std::invalid_argument("one warm state per pose");
+  warm_ = std::move(states);
 }
 
 void DesignProblem::layout_variables() {

@@ -61,6 +61,8 @@ class DesignProblem {
   DesignEvaluation evaluate(const Eigen::VectorXd& z, int threads);
   // Makes an evaluation's equilibria the warm start of the next ones.
   void accept(const DesignEvaluation& e) { warm_ = e.states; }
+  // Warm starts for the next evaluation (one state per pose), e.g. a previous frame's equilibria.
+  void set_warm_states(std::vector<State> states);
   // Physical value of each variable, and which kind it is (0 stiffness, 1 tension, 2 anchor).
   Eigen::VectorXd physical(const Eigen::VectorXd& z) const { return lower_ + (upper_ - lower_).cwiseProduct(z); }
   const Model& model() const { return model_; }
