@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Headless workflow on blend_examples/finger.blend: spec, design, results, exports, checks.
 
-Usage: PYTHONPATH=addon python scripts/batch_design.py [OUT_DIR] [--stages material,...]
-(or ``blender -b --python-use-system-env --python scripts/batch_design.py -- OUT_DIR``).
+Usage: python scripts/batch_design.py [OUT_DIR] [--stages material,...] with bendit installed
+(``pip install .``; ``PYTHONPATH=addon`` runs a dev build instead), or
+``blender -b --python-use-system-env --python scripts/batch_design.py -- OUT_DIR``.
 Exits non-zero when an output is missing or the design did not reach the targets.
 """
 
@@ -13,12 +14,11 @@ import json
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "addon"))
+import bendit
+import bpy
+from bendit import blender as bb
 
-import bendit  # noqa: E402
-import bpy  # noqa: E402
-from bendit import blender as bb  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str]) -> int:

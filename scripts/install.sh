@@ -17,6 +17,7 @@ fi
 
 "$py" -m pip install -q --upgrade "scikit-build-core>=0.10" "pybind11>=2.12"
 "$py" -m pip install -q ".[test]"
+PYTHON="$py" bash scripts/install_blender_deps.sh  # bpy wheel, X/GL libs, Xvfb, Debian blender
 
 # The C++ test suite and benchmarks (same CMake project, without Python).
 cmake -S . -B build/native -G Ninja -DCMAKE_BUILD_TYPE=Release -DBENDIT_PYTHON=OFF >/dev/null

@@ -12,8 +12,9 @@ if importlib.util.find_spec("bpy") is None:
     pytest.skip("bpy is not installed (scripts/install_blender_deps.sh)", allow_module_level=True)
 
 ROOT = Path(__file__).resolve().parents[2]
-# The installed package (with its native module) is the one under test; scripts/ holds
-# the example scene builders.
+# The installed package (``pip install .`` puts bendit and its native module in
+# site-packages) is the one under test, so addon/ is never put on sys.path here; scripts/
+# only holds the example scene builders.
 sys.path.insert(0, str(ROOT / "scripts"))
 
 import bendit  # noqa: E402
@@ -31,12 +32,13 @@ def scene() -> bpy.types.Scene:
 
 
 def core_available() -> bool:
-    return any((ROOT / "addon" / "bendit").glob("_native*.so"))
+    """The imported bendit package has its native module (it is not the bare source tree)."""
+    return importlib.util.find_spec("bendit._native") is not None
 
 
 needs_core = pytest.mark.skipif(not core_available(),
-                                reason="native core addon/bendit/_native*.so not built yet "
-                                       "(scripts/dev_build.sh)")
+                                reason=f"bendit at {Path(bendit.__file__).parent} has no native "
+                                       "module (pip install . or scripts/dev_build.sh)")
 
 
 def assert_close(actual: object, expected: object, atol: float) -> None:

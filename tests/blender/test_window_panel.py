@@ -1,36 +1,70 @@
-"""A real Blender window under Xvfb draws the Bend-It sidebar tab (Debian's Blender 3.4+)."""
+"""A real Blender window under Xvfb draws the Bend-It sidebar tab (Debian's Blender 3.4+).
+
+The window runs the *installed* bendit package (the one pip put in site-packages), linked
+alone into a temporary directory so Blender's own Python keeps its own NumPy.
+"""
 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 from pathlib import Path
 
+import bendit
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
+WINDOW = Path(__file__).resolve().parent / "window"
+
+needs_window = pytest.mark.skipif(
+    not (shutil.which("blender") and shutil.which("Xvfb")),
+    reason="needs Debian's blender and Xvfb on PATH (scripts/install_blender_deps.sh)")
 
 
-@pytest.mark.skipif(not (shutil.which("blender") and shutil.which("Xvfb")),
-                    reason="needs blender and Xvfb (scripts/install_blender_deps.sh)")
-def test_sidebar_tab_is_drawn_in_a_real_window(tmp_path):
-    shot = ROOT / "artifacts" / "blender_panel.png"
-    shot.parent.mkdir(exist_ok=True)
-    xvfb = subprocess.Popen(["Xvfb", ":91", "-screen", "0", "1280x800x24"],
+def installed_package_dir(tmp_path: Path) -> Path:
+    """A directory holding only a link to the imported bendit package."""
+    where = tmp_path / "pkgs"
+    where.mkdir()
+    (where / "bendit").symlink_to(Path(bendit.__file__).resolve().parent, True)
+    return where
+
+
+def run_in_window(script: str, tmp_path: Path, *args: str, timeout: float = 180) -> dict:
+    """Run ``window/<script>`` in Blender on a fresh Xvfb display; return its JSON report."""
+    report = tmp_path / "report.json"
+    read, write = os.pipe()
+    xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0", "1280x800x24",
+                             "-nolisten", "tcp"], pass_fds=(write,),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write)
     try:
+        with os.fdopen(read) as pipe:
+            display = pipe.readline().strip()
+        assert display, "Xvfb did not start"
         run = subprocess.run(
             ["blender", "--factory-startup", "--python-exit-code", "1", "--python",
-             str(ROOT / "tests/blender/window/show_panel.py"), "--", str(ROOT), str(shot)],
-            env={"DISPLAY": ":91", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
-            capture_output=True, text=True, timeout=120)
+             str(WINDOW / script), "--", str(ROOT), str(installed_package_dir(tmp_path)),
+             str(report), *args],
+            env={"DISPLAY": f":{display}", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+            capture_output=True, text=True, timeout=timeout)
     finally:
         xvfb.terminate()
         xvfb.wait()
-    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
-    report = json.loads(Path(f"{shot}.json").read_text())
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    data = json.loads(report.read_text())
+    # The window ran the installed package, not the source tree.
+    assert Path(data["bendit"]).resolve().parent == Path(bendit.__file__).resolve().parent
+    return data
+
+
+@needs_window
+def test_sidebar_tab_is_drawn_in_a_real_window(tmp_path):
+    shot = ROOT / "artifacts" / "blender_panel.png"
+    shot.parent.mkdir(exist_ok=True)
+    report = run_in_window("show_panel.py", tmp_path, str(shot))
     assert report["draw_count"] >= 1  # the sidebar really called BENDIT_PT_main.draw
     assert shot.stat().st_size > 10_000
-    (ROOT / "docs" / "img").mkdir(parents=True, exist_ok=True)
-    shutil.copy(shot, ROOT / "docs" / "img" / "blender_panel.png")
+    if os.environ.get("BENDIT_UPDATE_SCREENSHOT"):  # refresh the one docs/blender.md shows
+        shutil.copy(shot, ROOT / "docs" / "img" / "blender_panel.png")

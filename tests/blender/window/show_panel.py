@@ -1,7 +1,8 @@
 """Run inside a real Blender window: build the finger, open the Bend-It tab, screenshot it.
 
-``blender --factory-startup --python-exit-code 1 --python show_panel.py -- ROOT OUT.png``
-Writes OUT.png and OUT.png.json (how often the panel's draw ran).
+``blender --factory-startup --python-exit-code 1 --python show_panel.py -- ROOT PKGS REPORT OUT``
+PKGS holds the bendit package under test. Writes OUT (PNG) and REPORT (JSON: how often the
+panel's draw ran, which bendit was imported).
 """
 
 import json
@@ -9,8 +10,8 @@ import sys
 
 import bpy
 
-root, out = sys.argv[sys.argv.index("--") + 1:][:2]
-sys.path[:0] = [f"{root}/addon", f"{root}/scripts"]
+root, pkgs, report, out = sys.argv[sys.argv.index("--") + 1:][:4]
+sys.path[:0] = [pkgs, f"{root}/scripts"]
 
 import bendit  # noqa: E402
 
@@ -56,8 +57,9 @@ def _shoot() -> None:
     window = bpy.context.window_manager.windows[0]
     with bpy.context.temp_override(window=window):
         bpy.ops.screen.screenshot(filepath=out)
-    with open(out + ".json", "w") as f:
-        json.dump({"draw_count": panels.DRAW_COUNT[0], "version": bpy.app.version_string}, f)
+    with open(report, "w") as f:
+        json.dump({"draw_count": panels.DRAW_COUNT[0], "version": bpy.app.version_string,
+                   "bendit": bendit.__file__}, f)
     bpy.ops.wm.quit_blender()
 
 
