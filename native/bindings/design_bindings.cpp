@@ -1,5 +1,6 @@
 // Design problems and the optimiser; optimisation runs without the GIL, progress is polled.
 #include <pybind11/eigen.h>
+#include <pybind11/functional.h>
 #include <pybind11/stl.h>
 
 #include <memory>
@@ -30,6 +31,11 @@ void register_design_bindings(py::module_& m) {
       .def_readwrite("max_tension", &DesignSettings::max_tension)
       .def_readwrite("anchor_lo", &DesignSettings::anchor_lo)
       .def_readwrite("anchor_hi", &DesignSettings::anchor_hi)
+      .def_readwrite("shape_lo", &DesignSettings::shape_lo)
+      .def_readwrite("shape_hi", &DesignSettings::shape_hi)
+      .def_readwrite("shape_initial", &DesignSettings::shape_initial)
+      .def_readwrite("shape_step", &DesignSettings::shape_step)
+      .def_readwrite("shape_rods", &DesignSettings::shape_rods)
       .def("set_solver", [](DesignSettings& s, int max_iterations, double tolerance) {
         s.solve.max_iterations = max_iterations;
         s.solve.tolerance = tolerance;
@@ -54,6 +60,8 @@ void register_design_bindings(py::module_& m) {
       .def("pose_params", &DesignProblem::pose_params)
       .def("physical", &DesignProblem::physical)
       .def("set_warm_states", &DesignProblem::set_warm_states)
+      .def("shape_values", &DesignProblem::shape_values)
+      .def_property_readonly("model", &DesignProblem::model, py::return_value_policy::copy)
       .def("evaluate", [](DesignProblem& p, const Eigen::VectorXd& z, int threads) {
         py::gil_scoped_release release;
         return p.evaluate(z, threads);

@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "design/stress_sensitivity.hpp"
+#include "model/energy.hpp"
 #include "rod/bend_twist_energy.hpp"
 #include "rod/cable_energy.hpp"
 #include "rod/stretch_energy.hpp"
@@ -17,15 +18,20 @@ namespace bendit {
 struct DesignProblem::PoseResult {
   bool ok = false;
   double target = 0, ks = 0, max_ratio = 0, error_max = 0, error_sum = 0;
-  Eigen::VectorXd d_target, d_ks;
+  Eigen::VectorXd d_target, d_ks;              // local pose variables
+  Eigen::VectorXd d_target_shape, d_ks_shape;  // physical shape parameters
   State state;
 };
 
 DesignProblem::DesignProblem(const Model& model, std::vector<DesignPose> poses, DesignSettings settings)
-    : model_(model), poses_(std::move(poses)), settings_(std::move(settings)) {
-  reference_stiffness_ = model_.default_stiffness();
+    : model_(std::make_shared<const Model>(model)), poses_(std::move(poses)), settings_(std::move(settings)) {
+  if (settings_.shape_lo.size() > 0) {
+    if (!settings_.shape_rods) throw std::invalid_argument("shape parameters need shape_rods");
+    model_ = model_with_shape(settings_.shape_initial);
+  }
+  reference_stiffness_ = model_->default_stiffness();
   layout_variables();
-  warm_.assign(poses_.size(), model_.rest_state());
+  warm_.assign(poses_.size(), model_->rest_state());
 }
 
 void DesignProblem::set_warm_states(std::vector<State> states) {
@@ -40,7 +46,7 @@ void DesignProblem::layout_variables() {
     hi.push_back(h);
     return static_cast<int>(lo.size()) - 1;
   };
-  const int ne = model_.num_edges(), nc = model_.num_cables();
+  const int ne = model_->num_edges(), nc = model_->num_cables();
   for (int t = 0; t < num_poses(); ++t) {
     stiffness_begin_.push_back(static_cast<int>(lo.size()));
     if (settings_.optimize_stiffness)
@@ -53,6 +59,8 @@ void DesignProblem::layout_variables() {
     for (int k = 0; k < 3; ++k)
       if (settings_.anchor_hi(c, k) > settings_.anchor_lo(c, k))
         anchor_index_[c][k] = add(settings_.anchor_lo(c, k), settings_.anchor_hi(c, k));
+  shape_begin_ = static_cast<int>(lo.size());
+  for (int j = 0; j < settings_.shape_lo.size(); ++j) add(settings_.shape_lo[j], settings_.shape_hi[j]);
   lower_ = Eigen::Map<Eigen::VectorXd>(lo.data(), static_cast<Eigen::Index>(lo.size()));
   upper_ = Eigen::Map<Eigen::VectorXd>(hi.data(), static_cast<Eigen::Index>(hi.size()));
 }
@@ -60,12 +68,48 @@ void DesignProblem::layout_variables() {
 Eigen::VectorXd DesignProblem::initial_point() const {
   Eigen::VectorXd y = upper_;  // full stiffness
   for (int t = 0; t < num_poses(); ++t)
-    for (int c = 0; c < model_.num_cables(); ++c) y[tension_begin_[t] + c] = poses_[t].base.tensions[c];
-  for (int c = 0; c < model_.num_cables(); ++c)
+    for (int c = 0; c < model_->num_cables(); ++c) y[tension_begin_[t] + c] = poses_[t].base.tensions[c];
+  for (int c = 0; c < model_->num_cables(); ++c)
     for (int k = 0; k < 3; ++k)
       if (anchor_index_[c][k] >= 0) y[anchor_index_[c][k]] = poses_[0].base.anchors(c, k);
+  y.tail(settings_.shape_lo.size()) = settings_.shape_initial;
   Eigen::VectorXd z = (y - lower_).cwiseQuotient(upper_ - lower_);
   return z.cwiseMax(0.0).cwiseMin(1.0);
+}
+
+Eigen::VectorXd DesignProblem::shape_values(const Eigen::VectorXd& z) const {
+  return physical(z).tail(settings_.shape_lo.size());
+}
+
+std::shared_ptr<const Model> DesignProblem::model_with_shape(const Eigen::VectorXd& values) const {
+  ModelInput input = model_->input();
+  std::vector<Eigen::MatrixX3d> rods = settings_.shape_rods(values);
+  if (rods.size() != input.rods.size()) throw std::invalid_argument("shape_rods: wrong number of rods");
+  for (size_t r = 0; r < rods.size(); ++r)
+    if (rods[r].rows() != input.rods[r].rows())
+      throw std::invalid_argument("shape_rods: the number of points of a rod changed");
+  input.rods = std::move(rods);
+  return std::make_shared<const Model>(input);
+}
+
+// d(gradient)/d(shape) by central differences of the analytic gradient at the fixed state
+// (no equilibrium solves), combined with the adjoint vectors of the objective and the KS.
+void DesignProblem::shape_sensitivity(const PoseParams& params, const State& state,
+                                      const Eigen::VectorXd& lambda, const Eigen::VectorXd& mu,
+                                      PoseResult& r) const {
+  const int ns = static_cast<int>(shape_models_.size());
+  r.d_target_shape = Eigen::VectorXd::Zero(ns);
+  r.d_ks_shape = Eigen::VectorXd::Zero(ns);
+  for (int j = 0; j < ns; ++j) {
+    const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
+    const Model& plus = *shape_models_[j].first;
+    const Model& minus = *shape_models_[j].second;
+    const Eigen::VectorXd dg = (total_gradient(plus, state, params) - total_gradient(minus, state, params)) / (2 * h);
+    const double dks = (stress_aggregate(plus, state, params, settings_.ks_rho).ks -
+                        stress_aggregate(minus, state, params, settings_.ks_rho).ks) / (2 * h);
+    r.d_target_shape[j] = -lambda.dot(dg);
+    r.d_ks_shape[j] = dks - mu.dot(dg);
+  }
 }
 
 std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) const {
@@ -74,10 +118,10 @@ std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) con
   for (int t = 0; t < num_poses(); ++t) {
     PoseParams p = poses_[t].base;
     if (settings_.optimize_stiffness)
-      for (int e = 0; e < model_.num_edges(); ++e)
+      for (int e = 0; e < model_->num_edges(); ++e)
         for (int k = 0; k < 4; ++k)
           p.edge_stiffness(e, k) = y[stiffness_begin_[t] + 4 * e + k] * reference_stiffness_(e, k);
-    for (int c = 0; c < model_.num_cables(); ++c) {
+    for (int c = 0; c < model_->num_cables(); ++c) {
       p.tensions[c] = y[tension_begin_[t] + c];
       for (int k = 0; k < 3; ++k)
         if (anchor_index_[c][k] >= 0) p.anchors(c, k) = y[anchor_index_[c][k]];
@@ -89,10 +133,10 @@ std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) con
 
 DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& params, State state) const {
   PoseResult r;
-  StaticSolver solver(model_);
+  StaticSolver solver(*model_);
   if (!solver.solve(params, state, settings_.solve).converged) return r;
   const DesignPose& pose = poses_[t];
-  Eigen::VectorXd df_dq = Eigen::VectorXd::Zero(model_.num_dofs());
+  Eigen::VectorXd df_dq = Eigen::VectorXd::Zero(model_->num_dofs());
   for (size_t i = 0; i < pose.marker_nodes.size(); ++i) {
     const int n = pose.marker_nodes[i];
     const Vec3 d = state.q.segment<3>(3 * n) - pose.targets.row(static_cast<Eigen::Index>(i)).transpose();
@@ -101,19 +145,19 @@ DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& 
     r.error_max = std::max(r.error_max, d.norm());
     r.error_sum += d.norm();
   }
-  const StressAggregate stress = stress_aggregate(model_, state, params, settings_.ks_rho);
+  const StressAggregate stress = stress_aggregate(*model_, state, params, settings_.ks_rho);
   r.ks = stress.ks;
   r.max_ratio = stress.max_ratio;
 
   // d(gradient)/d(local variables), one sparse matrix for both adjoints.
-  const int ne = model_.num_edges(), nc = model_.num_cables();
+  const int ne = model_->num_edges(), nc = model_->num_cables();
   const int n_local = 4 * ne + 4 * nc;
   std::vector<Eigen::Triplet<double>> triplets;
-  add_stretch_stiffness_jacobian(model_, state, triplets, 0);
-  add_bend_twist_stiffness_jacobian(model_, state, triplets, 0);
-  add_cable_tension_jacobian(model_, state, params, triplets, 4 * ne);
-  add_cable_anchor_jacobian(model_, state, params, triplets, 4 * ne + nc);
-  Eigen::SparseMatrix<double> dg_dy(model_.num_dofs(), n_local);
+  add_stretch_stiffness_jacobian(*model_, state, triplets, 0);
+  add_bend_twist_stiffness_jacobian(*model_, state, triplets, 0);
+  add_cable_tension_jacobian(*model_, state, params, triplets, 4 * ne);
+  add_cable_anchor_jacobian(*model_, state, params, triplets, 4 * ne + nc);
+  Eigen::SparseMatrix<double> dg_dy(model_->num_dofs(), n_local);
   dg_dy.setFromTriplets(triplets.begin(), triplets.end());
 
   const Eigen::VectorXd lambda = solver.solve_with_hessian(df_dq);
@@ -122,6 +166,7 @@ DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& 
   r.d_ks = -(dg_dy.transpose() * mu);
   for (int e = 0; e < ne; ++e)
     for (int k = 0; k < 4; ++k) r.d_ks[4 * e + k] += stress.d_stiffness(e, k);
+  if (!shape_models_.empty()) shape_sensitivity(params, state, lambda, mu, r);
   r.state = std::move(state);
   r.ok = true;
   return r;
@@ -134,7 +179,7 @@ double DesignProblem::sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) 
   const double inv_alpha = 1.0 / settings_.sparsity_alpha;
   const Eigen::VectorXd y = physical(z);
   double r = 0;
-  for (int e = 0; e < model_.num_edges(); ++e) {
+  for (int e = 0; e < model_->num_edges(); ++e) {
     double sq = 0;
     for (int t = 0; t < num_poses(); ++t)
       for (int k = 0; k < 4; ++k) sq += std::pow(1 - y[stiffness_begin_[t] + 4 * e + k], 2);
@@ -151,6 +196,19 @@ double DesignProblem::sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) 
 
 DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) {
   DesignEvaluation ev;
+  const int n_shape = static_cast<int>(settings_.shape_lo.size());
+  if (n_shape > 0) {
+    const Eigen::VectorXd values = shape_values(z);
+    model_ = model_with_shape(values);
+    shape_models_.clear();
+    for (int j = 0; j < n_shape; ++j) {
+      Eigen::VectorXd plus = values, minus = values;
+      const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
+      plus[j] += h;
+      minus[j] -= h;
+      shape_models_.emplace_back(model_with_shape(plus), model_with_shape(minus));
+    }
+  }
   ev.params = pose_params(z);
   const int np = num_poses();
   std::vector<PoseResult> results(np);
@@ -170,7 +228,7 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
     objective_scale_ = f0 > 0 ? f0 : 1;
     scale_set_ = true;
   }
-  const int n = num_variables(), ne = model_.num_edges(), nc = model_.num_cables();
+  const int n = num_variables(), ne = model_->num_edges(), nc = model_->num_cables();
   const Eigen::VectorXd range = upper_ - lower_;
   ev.objective_gradient = Eigen::VectorXd::Zero(n);
   ev.constraints.resize(np);
@@ -204,6 +262,11 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
     }
     Eigen::VectorXd row = Eigen::VectorXd::Zero(n);
     scatter(t, r.d_ks, 1.0, row);
+    for (int j = 0; j < n_shape; ++j) {
+      const int i = shape_begin_ + j;
+      ev.objective_gradient[i] += r.d_target_shape[j] * range[i] / objective_scale_;
+      row[i] += r.d_ks_shape[j] * range[i];
+    }
     ev.constraint_gradients.row(t) = row.transpose();
     ev.constraints[t] = r.ks - settings_.stress_limit;
     ev.max_stress_ratio[t] = r.max_ratio;

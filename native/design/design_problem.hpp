@@ -6,6 +6,7 @@
 // factorisation of that pose's equilibrium.
 #pragma once
 #include <Eigen/Core>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -31,6 +32,11 @@ struct DesignSettings {
   Eigen::VectorXd max_tension;       // per cable
   Eigen::MatrixX3d anchor_lo, anchor_hi;  // per cable; equal bounds fix a coordinate
   SolveOptions solve;
+  // Stages 2 and 3: rest-shape parameters shared by all poses. shape_rods maps their physical
+  // values to the rest polylines of every rod, with a fixed number of points per rod.
+  Eigen::VectorXd shape_lo, shape_hi, shape_initial;
+  std::function<std::vector<Eigen::MatrixX3d>(const Eigen::VectorXd&)> shape_rods;
+  double shape_step = 1e-6;  // central-difference step for d(gradient)/d(shape), per unit range
 };
 
 // One evaluation of the design functions at normalised variables z in [0,1]^n.
@@ -65,16 +71,23 @@ class DesignProblem {
   void set_warm_states(std::vector<State> states);
   // Physical value of each variable, and which kind it is (0 stiffness, 1 tension, 2 anchor).
   Eigen::VectorXd physical(const Eigen::VectorXd& z) const { return lower_ + (upper_ - lower_).cwiseProduct(z); }
-  const Model& model() const { return model_; }
+  const Model& model() const { return *model_; }
+  // Physical shape parameters at normalised z.
+  Eigen::VectorXd shape_values(const Eigen::VectorXd& z) const;
   const DesignSettings& settings() const { return settings_; }
 
  private:
   struct PoseResult;
   void layout_variables();
   PoseResult evaluate_pose(int t, const PoseParams& params, State state) const;
+  std::shared_ptr<const Model> model_with_shape(const Eigen::VectorXd& values) const;
+  void shape_sensitivity(const PoseParams& params, const State& state, const Eigen::VectorXd& lambda,
+                         const Eigen::VectorXd& mu, PoseResult& r) const;
   double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;
 
-  const Model& model_;
+  std::shared_ptr<const Model> model_;  // at the current shape
+  std::vector<std::pair<std::shared_ptr<const Model>, std::shared_ptr<const Model>>> shape_models_;
+  int shape_begin_ = 0;
   std::vector<DesignPose> poses_;
   DesignSettings settings_;
   Eigen::VectorXd lower_, upper_;

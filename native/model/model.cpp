@@ -32,7 +32,7 @@ EndEdge end_edge(const Model& m, const RodEnd& end, bool into_end) {
 
 }  // namespace
 
-Model::Model(const ModelInput& input) : material_(input.material) {
+Model::Model(const ModelInput& input) : input_(input), material_(input.material) {
   build_topology(input);
   build_rest_quantities();
   build_supports(input);

@@ -67,6 +67,8 @@ class Model {
   const std::vector<int>& rod_edges(int rod) const { return rod_edges_[rod]; }
 
   const Material& material() const { return material_; }
+  // The description this model was assembled from (design stages rebuild it with new rest rods).
+  const ModelInput& input() const { return input_; }
   const Eigen::MatrixX3d& rest_positions() const { return rest_positions_; }
   const std::vector<std::array<int, 2>>& edge_nodes() const { return edge_nodes_; }
   const std::vector<BendTwistStencil>& stencils() const { return stencils_; }
@@ -95,6 +97,7 @@ class Model {
   void build_supports(const ModelInput& input);
   void build_cables(const ModelInput& input);
 
+  ModelInput input_;
   Material material_;
   Eigen::MatrixX3d rest_positions_;
   std::vector<std::vector<int>> rod_nodes_, rod_edges_;

@@ -5,8 +5,8 @@
 
 namespace bendit {
 
-HessianAssembler::HessianAssembler(std::vector<int> free_index, int num_free)
-    : free_index_(std::move(free_index)), num_free_(num_free), matrix_(num_free, num_free) {}
+HessianAssembler::HessianAssembler(std::vector<int> free_index, int num_free, Triangle triangle)
+    : free_index_(std::move(free_index)), num_free_(num_free), triangle_(triangle), matrix_(num_free, num_free) {}
 
 void HessianAssembler::begin() {
   cursor_ = 0;
@@ -24,8 +24,32 @@ void HessianAssembler::begin() {
 }
 
 void HessianAssembler::add_block(const int* dofs, int n, const double* h, int ld) {
-  for (int a = 0; a < n; ++a)
-    for (int b = 0; b <= a; ++b) add(dofs[a], dofs[b], h[a + b * ld]);
+  // Map the block's dofs once (same add order as add() entry by entry).
+  constexpr int kStack = 32;
+  int stack[kStack];
+  std::vector<int> heap;
+  int* rows = stack;
+  if (n > kStack) {
+    heap.resize(n);
+    rows = heap.data();
+  }
+  for (int a = 0; a < n; ++a) rows[a] = free_index_[dofs[a]];
+  if (!recording_) {
+    // Replay: the slots of this block's free entries are consecutive in slots_.
+    const int* slot = slots_.data() + cursor_;
+    for (int a = 0; a < n; ++a) {
+      if (rows[a] < 0) continue;
+      for (int b = 0; b <= a; ++b)
+        if (rows[b] >= 0) values_[*slot++] += h[a + b * ld];
+    }
+    cursor_ = static_cast<size_t>(slot - slots_.data());
+    return;
+  }
+  for (int a = 0; a < n; ++a) {
+    if (rows[a] < 0) continue;
+    for (int b = 0; b <= a; ++b)
+      if (rows[b] >= 0) add_free(rows[a], rows[b], h[a + b * ld]);
+  }
 }
 
 void HessianAssembler::finish() {

@@ -1,4 +1,5 @@
-// Sparse symmetric assembly onto the free degrees of freedom, lower triangle only.
+// Sparse symmetric assembly onto the free degrees of freedom, one triangle only (the lower
+// one by default; the upper one is what Eigen's simplicial factorisations read without a copy).
 //
 // The first pass records the sparsity pattern; later passes must add the same entries in
 // the same order and write straight into the compressed value array (no allocation).
@@ -10,19 +11,15 @@ namespace bendit {
 
 class HessianAssembler {
  public:
+  enum class Triangle { Lower, Upper };
   // free_index[d] = row of global dof d in the reduced system, or -1 if d is fixed.
-  HessianAssembler(std::vector<int> free_index, int num_free);
+  HessianAssembler(std::vector<int> free_index, int num_free, Triangle triangle = Triangle::Lower);
 
   void begin();
   void add(int dof_i, int dof_j, double value) {
     const int i = free_index_[dof_i], j = free_index_[dof_j];
     if (i < 0 || j < 0) return;
-    if (recording_) {
-      pending_.emplace_back(std::max(i, j), std::min(i, j), 0.0);
-      pending_values_.push_back(value);
-    } else {
-      values_[slots_[cursor_++]] += value;
-    }
+    add_free(i, j, value);
   }
   // Symmetric pair (i, j) and (j, i), added once to the lower triangle.
   void add_block(const int* dofs, int n, const double* h, int ld);
@@ -31,10 +28,24 @@ class HessianAssembler {
   const Eigen::SparseMatrix<double>& matrix() const { return matrix_; }
   int num_free() const { return num_free_; }
   const std::vector<int>& free_index() const { return free_index_; }
+  Triangle triangle() const { return triangle_; }
 
  private:
+  // (i, j) already mapped to free rows, both >= 0.
+  void add_free(int i, int j, double value) {
+    if (recording_) {
+      const int hi = std::max(i, j), lo = std::min(i, j);
+      if (triangle_ == Triangle::Lower) pending_.emplace_back(hi, lo, 0.0);
+      else pending_.emplace_back(lo, hi, 0.0);
+      pending_values_.push_back(value);
+    } else {
+      values_[slots_[cursor_++]] += value;
+    }
+  }
+
   std::vector<int> free_index_;
   int num_free_;
+  Triangle triangle_;
   bool recording_ = true;
   std::vector<Eigen::Triplet<double>> pending_;
   std::vector<double> pending_values_;

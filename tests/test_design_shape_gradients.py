@@ -1,0 +1,54 @@
+"""Adjoint gradients with respect to rest-shape parameters (Stages 2 and 3) against central
+finite differences of the full design functions (each side re-solves every equilibrium)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bendit import _native
+from bendit.core.design_setup import design_poses, design_settings
+from bendit.core.model_build import build_model
+from bendit.spec import normalize_spec
+
+from design_cases import variant
+
+
+def bumped_rods(base: np.ndarray):
+    """Two shape parameters: a sideways and a downward bump of the rod's middle third."""
+    s = np.linspace(0.0, 1.0, len(base))
+    bump = np.clip(np.sin(3 * np.pi * (s - 1 / 3)), 0, None) * ((s > 1 / 3) & (s < 2 / 3))
+
+    def rods(values):
+        pts = base.copy()
+        pts[:, 1] += values[0] * bump
+        pts[:, 2] += values[1] * bump
+        return [pts]
+
+    return rods
+
+
+def test_shape_gradients_match_finite_differences():
+    built = build_model(normalize_spec(variant(gravity=True)))
+    settings = design_settings(built, False)
+    settings.set_solver(200, 1e-13)
+    settings.shape_lo = np.array([-0.01, -0.01])
+    settings.shape_hi = np.array([0.01, 0.01])
+    settings.shape_initial = np.array([0.002, -0.003])
+    settings.shape_rods = bumped_rods(built.rod_points[0])
+    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    z = problem.initial_point()
+    base = problem.evaluate(z)
+    assert base.ok
+    n = problem.num_variables
+    for i in (n - 2, n - 1):
+        h = 1e-5
+        zp, zm = z.copy(), z.copy()
+        zp[i] += h
+        zm[i] -= h
+        ep, em = problem.evaluate(zp), problem.evaluate(zm)
+        fd = (ep.objective - em.objective) / (2 * h)
+        assert abs(base.objective_gradient[i]) > 1e-4
+        assert abs(fd - base.objective_gradient[i]) <= 1e-5 * abs(base.objective_gradient[i]), (fd, base.objective_gradient[i])
+        fd_c = (ep.constraints - em.constraints) / (2 * h)
+        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-5,
+                                   atol=1e-6 * np.abs(base.constraint_gradients).max())
