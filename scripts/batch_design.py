@@ -25,6 +25,8 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", nargs="?", default=str(ROOT / "artifacts" / "batch_finger"))
     parser.add_argument("--stages", default="material,generic,fabricable")
+    parser.add_argument("--servo", choices=("require", "skip"), default="require",
+                        help="skip: no servo trajectory (a build without bendit.tracking)")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -37,10 +39,11 @@ def main(argv: list[str]) -> int:
     bb.apply_result(scene, result)
     programs = bb.export_bend_program(scene, str(out / "bend"), "lra")
     problems = []
-    try:
-        programs.append(bb.export_servo(scene, str(out / "servo.csv")))
-    except RuntimeError as exc:
-        problems.append(f"no servo trajectory written: {exc}")
+    if args.servo == "require":
+        try:
+            programs.append(bb.export_servo(scene, str(out / "servo.csv")))
+        except RuntimeError as exc:
+            problems.append(f"no servo trajectory written: {exc}")
     bpy.ops.wm.save_as_mainfile(filepath=str(out / "finger_designed.blend"))
     if not programs:
         problems.append("no bend program written")
