@@ -94,3 +94,81 @@ def test_nothing_selected_is_reported_not_raised_as_traceback(scene):
 def test_scene_without_wire_is_refused(scene):
     with pytest.raises(bb.SpecError, match="No wire yet"):
         bb.scene_to_spec(scene)
+
+
+# A branching rig: a stem, a two-bone chain and a side branch meeting at the stem's tail, and
+# a second root chain starting where the first one does.
+STEM = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.03125)]
+UPPER = [(0.0, 0.0, 0.03125), (0.0234375, 0.0, 0.0546875), (0.046875, 0.0, 0.0625)]
+SIDE = [(0.0, 0.0, 0.03125), (-0.0234375, 0.015625, 0.0546875)]
+TWIN = [(0.0, 0.0, 0.0), (0.0, -0.03125, 0.0)]
+
+
+def _branching_rig(scene: bpy.types.Scene) -> bpy.types.Object:
+    rig = ex.chain_rig(scene, "rig", [*STEM, *UPPER[1:]], location=OFFSET)
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="EDIT")
+    edit = rig.data.edit_bones
+    side = edit.new("side")
+    side.head, side.tail, side.parent = SIDE[0], SIDE[1], edit["rig.0"]
+    twin = edit.new("twin")
+    twin.head, twin.tail = TWIN
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return rig
+
+
+def test_meeting_chains_become_joined_rods(scene):
+    rig = _branching_rig(scene)
+    rods = bb.wire_from_bones([rig])
+    assert sorted(rods) == ["rig.rig.0", "rig.rig.1", "rig.side", "rig.twin"]
+    spec = bb.scene_to_spec(scene, validate=False)
+    points = {r["name"]: r["points"] for r in spec["rods"]}
+    shifted = {name: [[o + c for o, c in zip(OFFSET, p, strict=True)] for p in chain]
+               for name, chain in (("rig.rig.0", STEM), ("rig.rig.1", UPPER),
+                                   ("rig.side", SIDE), ("rig.twin", TWIN))}
+    for name, expected in shifted.items():
+        assert_close(points[name], expected, 1e-9)
+    joints = {(j["a"]["rod"], j["a"]["end"], j["b"]["rod"], j["b"]["end"]) for j in spec["joints"]}
+    assert joints == {("rig.rig.0", "end", "rig.rig.1", "start"),
+                      ("rig.rig.0", "end", "rig.side", "start"),
+                      ("rig.rig.0", "start", "rig.twin", "start")}
+    ends = {"start": 0, "end": -1}
+    for j in spec["joints"]:
+        a, b = (points[j[k]["rod"]][ends[j[k]["end"]]] for k in ("a", "b"))
+        assert_close(a, b, 1e-9)
+    # Branches hang on their joint; the two root chains keep their clamps.
+    assert {(s["rod"], s["type"]) for s in spec["supports"]} == {("rig.rig.0", "clamp"),
+                                                                ("rig.twin", "clamp")}
+
+
+def test_joined_rig_spec_simulates_under_gravity(scene, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from bendit.spec import validate_spec
+
+    scene.bendit.use_gravity = True
+    bb.wire_from_bones([_branching_rig(scene)])
+    pose = scene.bendit.poses.add()
+    pose.name, pose.frame = "rest", 1
+    path = bb.save_spec(scene, str(tmp_path / "rig.json"))
+    spec = json.loads(open(path).read())
+    assert validate_spec(spec) == [] and len(spec["joints"]) == 3
+    out = tmp_path / "result.json"
+    run = subprocess.run([sys.executable, "-m", "bendit", "simulate", path, "-o", str(out),
+                          "--quiet"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    (solved,) = json.loads(out.read_text())["poses"]
+    assert solved["converged"]
+    shape = solved["points"]
+    # Joined ends are one node of the solve: they stay together while the wire sags.
+    for j in spec["joints"]:
+        a, b = (shape[j[k]["rod"]][0 if j[k]["end"] == "start" else -1] for k in ("a", "b"))
+        assert_close(a, b, 1e-9)
+    # The branches hang on the stem: its weight moves their tips and the joint node itself.
+    import math
+
+    rest = {r["name"]: r["points"] for r in spec["rods"]}
+    for rod, end in (("rig.side", -1), ("rig.rig.1", -1), ("rig.rig.0", -1)):
+        assert math.dist(shape[rod][end], rest[rod][end]) > 1e-6

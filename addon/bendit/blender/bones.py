@@ -8,9 +8,11 @@ from typing import Any
 import bpy
 from mathutils import Vector
 
-from . import polyline, selection
+from . import polyline, selection, units
 
 _SAME_POINT = 1e-12
+# Chain ends closer than this (metres) meet in one joint; the spec allows 1e-6 m.
+JOINT_TOLERANCE_M = 5e-7
 
 
 def chains(armature: bpy.types.Object, bone_names: Iterable[str] | None = None) -> list[list[str]]:
@@ -68,6 +70,33 @@ def posed_tail(armature_eval: bpy.types.Object, bone: str) -> Vector:
     return armature_eval.matrix_world @ armature_eval.pose.bones[bone].tail
 
 
+def _end_groups(ends: Sequence[tuple[str, str, Sequence[float]]]) -> list[list[int]]:
+    """Indices of ``(rod, end, SI point)`` entries grouped by where they are (joint clusters)."""
+    groups: list[list[int]] = []
+    for i, (_, _, p) in enumerate(ends):
+        home = next((g for g in groups if any(
+            sum((a - b) ** 2 for a, b in zip(p, ends[j][2], strict=True)) <= JOINT_TOLERANCE_M ** 2
+            for j in g)), None)
+        if home is None:
+            groups.append([i])
+        else:
+            home.append(i)
+    return [g for g in groups if len(g) > 1]
+
+
+def joints_between(ends: Sequence[tuple[str, str, Sequence[float]]]) -> list[tuple[int, int]]:
+    """Joints ``(hub, other)`` among rod ends given as ``(rod, "START"|"END", SI point)``.
+
+    Ends meeting at one point are joined to one hub each (a star, never a cycle): the tail of
+    the chain the others branch from when there is one, else the first end listed.
+    """
+    joints = []
+    for group in _end_groups(ends):
+        hub = next((i for i in group if ends[i][1] == "END"), group[0])
+        joints.extend((hub, i) for i in group if i != hub)
+    return joints
+
+
 def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
                     segment_length_mm: float = 2.0, support: str = "CLAMP",
                     markers: str = "TIP") -> list[str]:
@@ -77,22 +106,42 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
     when in pose mode) or armature objects (all their bones unless ``bones`` is given).
     ``markers``: ``"TIP"`` puts a marker on the last tail of each chain, ``"JOINTS"`` on every
     bone tail, ``"NONE"`` adds none; each marker's targets come from its bone's tail.
+
+    Chains that meet (a branch starting at its parent chain's tail, or chain ends at one
+    point) become separate rods joined in ``scene.bendit.joints`` (spec ``joints``); a branch
+    whose start is joined is held through its joint, so only root chains get ``support``.
     """
     scene, objects, picked = selection.armatures(context_or_objects)
     settings = scene.bendit
     names: list[str] = []
+    ends: list[tuple[str, str, list[float]]] = []
+    branches: set[str] = set()
     for armature in objects:
         own = bones if bones is not None else picked.get(armature.name)
+        chosen = set(own) if own is not None else {b.name for b in armature.data.bones}
         for chain in chains(armature, own):
+            points = rest_points(armature, chain)
             rod = settings.rods.add()
             rod.name = selection.unique_name(f"{armature.name}.{chain[0]}", settings.rods)
             rod.source, rod.armature, rod.bones = "BONES", armature, ",".join(chain)
             rod.segment_length_mm, rod.support = segment_length_mm, support
             names.append(rod.name)
+            ends += [(rod.name, "START", units.to_si(scene, points[0])),
+                     (rod.name, "END", units.to_si(scene, points[-1]))]
+            parent = armature.data.bones[chain[0]].parent
+            if parent is not None and parent.name in chosen:
+                branches.add(rod.name)
             tracked = {"TIP": chain[-1:], "JOINTS": chain, "NONE": []}[markers]
             for bone in tracked:
                 marker = settings.markers.add()
                 marker.name = selection.unique_name(bone, settings.markers)
                 marker.rod, marker.armature, marker.bone = rod.name, armature, bone
                 marker.s = rest_tail_fraction(armature, chain, bone)
+    for hub, other in joints_between(ends):
+        joint = settings.joints.add()
+        (joint.rod_a, joint.end_a, _), (joint.rod_b, joint.end_b, _) = ends[hub], ends[other]
+        joint.name = f"{joint.rod_a}.{joint.end_a.lower()}–{joint.rod_b}.{joint.end_b.lower()}"
+        for rod, end, _ in (ends[hub], ends[other]):
+            if end == "START" and rod in branches:
+                settings.rods[rod].support = "NONE"
     return names

@@ -78,6 +78,18 @@ class BenditRod(PropertyGroup):
     )
 
 
+_ENDS = [("START", "Start", "The rod's first point"), ("END", "End", "The rod's last point")]
+
+
+class BenditJoint(PropertyGroup):
+    """Two rod ends that share one node (spec ``joints``): bone chains meeting at a point."""
+
+    rod_a: StringProperty(name="Rod A")
+    end_a: EnumProperty(name="End A", items=_ENDS, default="END")
+    rod_b: StringProperty(name="Rod B")
+    end_b: EnumProperty(name="End B", items=_ENDS, default="START")
+
+
 class BenditMarker(PropertyGroup):
     rod: StringProperty(name="Rod")
     s: FloatProperty(name="s", default=1.0, min=0.0, max=1.0)
@@ -138,6 +150,7 @@ class BenditSettings(PropertyGroup):
     use_gravity: BoolProperty(name="Gravity", description="Apply the scene's gravity")
     rods: CollectionProperty(type=BenditRod)
     rod_index: IntProperty()
+    joints: CollectionProperty(type=BenditJoint)
     markers: CollectionProperty(type=BenditMarker)
     marker_index: IntProperty()
     cables: CollectionProperty(type=BenditCable)
@@ -162,7 +175,7 @@ class BenditObjectSettings(PropertyGroup):
 
 
 CLASSES = (
-    BenditGuide, BenditCable, BenditRod, BenditMarker, BenditTarget, BenditTension, BenditPose,
+    BenditGuide, BenditCable, BenditRod, BenditJoint, BenditMarker, BenditTarget, BenditTension, BenditPose,
     BenditAlternative, BenditTemplate, BenditSettings, BenditObjectSettings,
 )
 

@@ -86,6 +86,9 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
         "material": _material(settings),
         "machine": _machine(settings),
         "rods": rods,
+        "joints": [{"a": {"rod": j.rod_a, "end": j.end_a.lower()},
+                    "b": {"rod": j.rod_b, "end": j.end_b.lower()}} for j in settings.joints
+                   if j.rod_a in settings.rods and j.rod_b in settings.rods],
         "supports": [{"rod": r.name, "s": 0.0, "type": r.support.lower()}
                      for r in settings.rods if r.support != "NONE"],
         "masses": _masses(scene, rods),
