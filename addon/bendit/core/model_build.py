@@ -7,6 +7,7 @@ fraction along the input polyline is nearest (ties go to the lower node).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,6 +16,9 @@ import numpy as np
 from .. import _native
 
 CORNER_ANGLE_DEG = 15.0
+
+# Maps (rod index, arc-length fraction) to a local node of that rod.
+Locate = Callable[[int, float], int]
 
 
 @dataclass
@@ -27,11 +31,14 @@ class BuiltModel:
     cable_names: list[str]
     marker_nodes: dict[str, int]  # global node index of each marker
     base_forces: np.ndarray  # dead loads of every pose: self-weight, masses, loads
+    locate: Locate | None = None
 
     def rod_index(self, name: str) -> int:
         return self.rod_names.index(name)
 
     def local_node(self, rod: str, s: float) -> int:
+        if self.locate is not None:
+            return self.locate(self.rod_index(rod), s)
         return int(np.argmin(np.abs(self.rod_s[self.rod_index(rod)] - s)))
 
     def global_node(self, rod: str, s: float) -> int:
@@ -57,18 +64,32 @@ class BuiltModel:
                 for i, name in enumerate(self.rod_names)}
 
 
-def build_model(spec: dict[str, Any]) -> BuiltModel:
-    """``spec`` must be normalised (bendit.spec.normalize_spec)."""
+def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
+                locate: Locate | None = None) -> BuiltModel:
+    """``spec`` must be normalised (bendit.spec.normalize_spec).
+
+    By default each rod's points are resampled. Design stages that replace stretches by
+    templates pass the final ``polylines`` and ``locate(rod_index, s) -> local node``, which
+    maps the spec's arc-length fractions onto them.
+    """
     rods = spec["rods"]
     names = [r["name"] for r in rods]
     points, fractions = [], []
-    for rod in rods:
-        corner = math.radians(rod.get("corner_angle_deg", CORNER_ANGLE_DEG))
-        p, s = _native.resample_polyline(np.asarray(rod["points"], float), rod["segment_length"], corner)
+    for i, rod in enumerate(rods):
+        if polylines is not None:
+            p = np.asarray(polylines[i], float)
+            seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+            s = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
+        else:
+            corner = math.radians(rod.get("corner_angle_deg", CORNER_ANGLE_DEG))
+            p, s = _native.resample_polyline(np.asarray(rod["points"], float), rod["segment_length"],
+                                             corner)
         points.append(p)
         fractions.append(s)
 
     def node(rod: str, s: float) -> int:
+        if locate is not None:
+            return locate(names.index(rod), s)
         return int(np.argmin(np.abs(fractions[names.index(rod)] - s)))
 
     joints = [(names.index(j["a"]["rod"]), j["a"]["end"] == "end",
@@ -82,7 +103,7 @@ def build_model(spec: dict[str, Any]) -> BuiltModel:
     model = _native.Model(spec["material"], points, joints, supports, cables)
     built = BuiltModel(spec=spec, model=model, rod_names=names, rod_points=points, rod_s=fractions,
                        cable_names=[c["name"] for c in spec["cables"]], marker_nodes={},
-                       base_forces=np.zeros((model.num_nodes, 3)))
+                       base_forces=np.zeros((model.num_nodes, 3)), locate=locate)
     built.marker_nodes = {m["name"]: built.global_node(m["rod"], m["s"]) for m in spec["markers"]}
     built.base_forces = _dead_loads(built)
     return built

@@ -1,0 +1,145 @@
+"""The design job: baseline and stages in order, then the spec-v1 result (method.md §3–6)."""
+
+from __future__ import annotations
+
+import copy
+import math
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .. import _native
+from .equilibrium import PoseSolution
+from .model_build import BuiltModel, build_model
+from .result import pose_entry, rods_entry, summary
+from .stages import StageOutcome, run_stage
+from .template_stages import ShapeOutcome, run_fabricable, run_generic
+
+
+class _Accepted:
+    """Report of an equilibrium the optimiser accepted (it keeps converged ones only)."""
+
+    converged = True
+    stable = True
+    iterations = 0
+    residual = 0.0
+
+
+def _round_input_corners(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
+    """Corners sharper than alpha_max become chains of d_min segments before design (§6)."""
+    from ..fabrication.errors import FabricationError
+    from ..fabrication.polyline_bends import round_corners
+
+    machine = spec["machine"]
+    out = copy.deepcopy(spec)
+    for rod in out["rods"]:
+        try:
+            pts, _ = round_corners(np.asarray(rod["points"], float),
+                                   math.radians(machine["alpha_max_deg"]), machine["d_min"])
+        except FabricationError as exc:
+            notes.append(f"rod '{rod['name']}': corners left unrounded: {exc}")
+            continue
+        rod["points"] = np.asarray(pts, float).tolist()
+    return out
+
+
+def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, notes: list[str]) -> bool:
+    from ..fabrication.errors import FabricationError
+    from ..fabrication.polyline_bends import check_fabricable, merge_collinear
+    from ..templates import get_template
+
+    if shape is None or shape.stage.name != "fabricable":
+        return False
+    machine = built.spec["machine"]
+    ok = True
+    for slot in shape.slots:
+        problems = get_template(slot.template).check(
+            {k: v for k, v in slot.values.items() if k != "theta"}, machine)
+        for p in problems:
+            notes.append(f"rod '{slot.rod}' template {slot.template} at s={slot.s_start:.3f}: {p}")
+        ok &= not problems
+    for name, pts in zip(built.rod_names, built.rod_points, strict=True):
+        merged, _ = merge_collinear(np.asarray(pts, float))
+        try:
+            check_fabricable(merged, math.radians(machine["alpha_max_deg"]), machine["d_min"])
+        except FabricationError as exc:
+            notes.append(f"rod '{name}': {exc}")
+            ok = False
+    return ok
+
+
+def run_design(spec: dict[str, Any], progress: Callable | None = None,
+               cancel: threading.Event | None = None, threads: int = 2) -> dict[str, Any]:
+    notes: list[str] = []
+    spec = _round_input_corners(spec, notes)
+    built = build_model(spec)
+    requested = spec["options"]["stages"]
+    kwargs = {"threads": threads, "progress": progress, "cancel": cancel}
+    outcomes: list[StageOutcome] = [run_stage(built, "input", tensions=None, anchors=None, **kwargs)]
+    final_built, shape, material = built, None, None
+
+    def go_on() -> bool:
+        return outcomes[-1].status != "cancelled"
+
+    # Each stage starts from the spec's tensions: started on the baseline's optimum, where the
+    # yield constraint is active, MMA stalls before the stiffness can move.
+    if "material" in requested and go_on():
+        material = run_stage(built, "material", tensions=None, anchors=None, **kwargs)
+        outcomes.append(material)
+    if "generic" in requested and go_on():
+        if material is None or not material.regions:
+            notes.append("generic: no Stage-1 regions, so no templates were placed")
+        else:
+            shape = run_generic(built, material.regions, None, **kwargs)
+            outcomes.append(shape.stage)
+            final_built = shape.built
+    if "fabricable" in requested and go_on() and shape is not None:
+        shape = run_fabricable(built, shape, None, **kwargs)
+        outcomes.append(shape.stage)
+        final_built = shape.built
+    return _result(spec, final_built, outcomes, material, shape, notes)
+
+
+def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome],
+            material: StageOutcome | None, shape: ShapeOutcome | None, notes: list[str]) -> dict[str, Any]:
+    final = outcomes[-1]
+    ev = final.evaluation
+    poses = []
+    for t, pose in enumerate(spec["poses"]):
+        state, params = ev.states[t], ev.params[t]
+        sol = PoseSolution(state=state, params=params, report=_Accepted(),
+                           positions=state.positions(built.model.num_nodes),
+                           stress_ratio=_native.node_stress_ratio(built.model, state, params))
+        poses.append(pose_entry(built, pose, sol))
+    rods = rods_entry(built)
+    for rod in rods:
+        regions = material.regions if material else []
+        rod["regions"] = [{"s_start": r.s_start, "s_end": r.s_end, "templates": r.templates}
+                          for r in regions if r.rod == rod["name"]]
+        rod["labelled_edges"] = material.labelled.get(rod["name"], []) if material else []
+        rod["templates"] = [{"type": s.template, "s_start": s.s_start, "s_end": s.s_end,
+                             "params": s.values, "score": s.score, "alternatives": s.alternatives or []}
+                            for s in (shape.slots if shape else []) if s.rod == rod["name"]]
+    result_spec = copy.deepcopy(spec)
+    for rod, pts in zip(result_spec["rods"], built.rod_points, strict=True):
+        # Every vertex of the designed shape is kept when the result is loaded again.
+        rod["points"] = np.asarray(pts, float).tolist()
+        rod["corner_angle_deg"] = 0.0
+        rod["segment_length"] = float(np.max(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    for cable in result_spec["cables"]:
+        cable["anchor"] = final.anchors.get(cable["name"], cable["anchor"])
+    for pose, tensions in zip(result_spec["poses"], final.tensions, strict=True):
+        pose["tensions"] = tensions
+    return {
+        "bendit_result": 1,
+        "status": final.status,
+        "rods": rods,
+        "poses": poses,
+        "anchors": final.anchors,
+        "summary": {**summary(poses), "fabricable": _fabricable(built, shape, notes)},
+        "stages": [o.record() for o in outcomes],
+        "notes": notes,
+        "spec": result_spec,
+    }

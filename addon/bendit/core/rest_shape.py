@@ -1,0 +1,167 @@
+"""Rest shapes with templates in slots, at a fixed discretisation (Stages 2 and 3).
+
+A slot is a stretch [a, a + l] of arc length along a rod's (resampled) rest polyline. Its
+template is embedded along the chord between the two end points (scaled by chord / l when
+the stretch is curved), in the plane spanned by the chord u and n(θ) = cos θ n0 + sin θ (u × n0),
+where n0 lies in the rod's plane (perpendicular to u) for a planar rod, and is the part of
+the world z axis perpendicular to u otherwise. Every template segment is subdivided into a
+number of edges fixed when the shape is set up (from the longest that segment gets over the
+parameter box), so all shapes of one stage share one topology and one model layout.
+Spec locations map to the nearest kept original node, or inside a slot to its nearer end.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+Vertices = Callable[[dict[str, float], float], np.ndarray]  # (values, l) -> (k, 2) or (k, 3)
+
+
+@dataclass
+class Slot:
+    rod: int
+    a: float  # arc length of the slot's start along the rod
+    length: float  # template end-to-end length l
+    template: str
+    vertices: Vertices
+    names: list[str]  # parameters taken from the shape vector, in order
+    held: dict[str, float] = field(default_factory=dict)  # parameters held fixed (θ included)
+    bounds: list[tuple[float, float]] = field(default_factory=list)  # per name, for counts
+
+
+def _plane_normal(points: np.ndarray) -> np.ndarray | None:
+    centred = points - points.mean(axis=0)
+    _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+    if len(sv) < 2 or sv[1] < 1e-9 * max(sv[0], 1e-30):
+        return None  # straight: no plane
+    if len(sv) > 2 and sv[2] > 1e-6 * sv[0]:
+        return None  # spatial
+    return vt[2]
+
+
+def _reference_normal(u: np.ndarray, plane: np.ndarray | None) -> np.ndarray:
+    if plane is not None:
+        n = np.cross(plane, u)
+    else:
+        z = np.array([0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        n = z - z.dot(u) * u
+    return n / np.linalg.norm(n)
+
+
+class TemplatedShape:
+    """Rest polylines of all rods as a function of the slots' shape vector."""
+
+    def __init__(self, rods: Sequence[np.ndarray], slots: list[Slot], segment_length: float,
+                 initial: np.ndarray):
+        self.base = [np.asarray(r, float) for r in rods]
+        self.arc = [np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(r, axis=0), axis=1))])
+                    for r in self.base]
+        self.slots = sorted(slots, key=lambda s: (s.rod, s.a))
+        self.offsets = np.cumsum([0] + [len(s.names) for s in self.slots])
+        planes = [_plane_normal(r) for r in self.base]
+        self.frames = []
+        for s in self.slots:
+            pa, pb = self._at(s.rod, s.a), self._at(s.rod, s.a + s.length)
+            u = (pb - pa) / np.linalg.norm(pb - pa)
+            n0 = _reference_normal(u, planes[s.rod])
+            self.frames.append((pa, u, n0, np.cross(u, n0), np.linalg.norm(pb - pa) / s.length))
+        self.counts = [self._segment_counts(i, initial, segment_length) for i in range(len(self.slots))]
+        self._layout()
+
+    def _at(self, rod: int, arc: float) -> np.ndarray:
+        arcs, pts = self.arc[rod], self.base[rod]
+        arc = min(max(arc, 0.0), arcs[-1])
+        j = min(int(np.searchsorted(arcs, arc, side="right")) - 1, len(pts) - 2)
+        w = (arc - arcs[j]) / (arcs[j + 1] - arcs[j])
+        return (1 - w) * pts[j] + w * pts[j + 1]
+
+    def values_of(self, i: int, shape: np.ndarray) -> dict[str, float]:
+        slot = self.slots[i]
+        own = shape[self.offsets[i]:self.offsets[i + 1]]
+        return {**slot.held, **dict(zip(slot.names, map(float, own), strict=True))}
+
+    def _segment_counts(self, i: int, initial: np.ndarray, segment_length: float) -> list[int]:
+        slot = self.slots[i]
+        trials = [initial.copy()]
+        for corner in (0, 1):
+            v = initial.copy()
+            for k, (lo, hi) in enumerate(slot.bounds):
+                v[self.offsets[i] + k] = (lo, hi)[corner]
+            trials.append(v)
+        longest = None
+        for v in trials:
+            vert = slot.vertices(self.values_of(i, v), slot.length)
+            seg = np.linalg.norm(np.diff(vert, axis=0), axis=1)
+            longest = seg if longest is None else np.maximum(longest, seg)
+        return [max(2, math.ceil(x / segment_length)) for x in longest]
+
+    def _layout(self) -> None:
+        """Which original nodes survive, per rod, and where each slot's points go."""
+        self.kept: list[list[int]] = []
+        for rod, arcs in enumerate(self.arc):
+            spans = [(s.a, s.a + s.length) for s in self.slots if s.rod == rod]
+            margin = 0.25 * float(np.min(np.diff(arcs)))
+            self.kept.append([j for j, x in enumerate(arcs)
+                              if all(not (a - margin < x < b + margin) for a, b in spans)])
+
+    def slot_points(self, i: int, shape: np.ndarray) -> np.ndarray:
+        slot = self.slots[i]
+        values = self.values_of(i, shape)
+        vert = slot.vertices(values, slot.length)
+        pa, u, n0, b0, scale = self.frames[i]
+        theta = values.get("theta", 0.0)
+        normal = math.cos(theta) * n0 + math.sin(theta) * b0
+        pts = [vert[0]]
+        for j, n in enumerate(self.counts[i]):
+            for k in range(1, n + 1):
+                pts.append(vert[j] + (vert[j + 1] - vert[j]) * k / n)
+        local = np.array(pts) * scale
+        out = pa + np.outer(local[:, 0], u) + np.outer(local[:, 1], normal)
+        if local.shape[1] == 3:  # a coil's helix leaves the template plane
+            out += np.outer(local[:, 2], np.cross(u, normal))
+        return out
+
+    def _pieces(self, rod: int) -> list[tuple[str, int, float, float]]:
+        """Ordered pieces of a rod: ("node", j, arc, arc) or ("slot", i, a, b)."""
+        items = [("node", j, self.arc[rod][j], self.arc[rod][j]) for j in self.kept[rod]]
+        items += [("slot", i, s.a, s.a + s.length) for i, s in enumerate(self.slots) if s.rod == rod]
+        return sorted(items, key=lambda it: it[2])
+
+    def rods(self, shape: np.ndarray) -> list[np.ndarray]:
+        out = []
+        for rod in range(len(self.base)):
+            chunks: list[np.ndarray] = []
+            for kind, i, _, _ in self._pieces(rod):
+                pts = self.base[rod][i][None] if kind == "node" else self.slot_points(i, shape)
+                if chunks and np.linalg.norm(pts[0] - chunks[-1][-1]) < 1e-12:
+                    pts = pts[1:]  # consecutive slots share their common end point
+                chunks.append(pts)
+            out.append(np.vstack(chunks))
+        return out
+
+    def _node_ranges(self, rod: int) -> list[tuple[str, float, float, int, int]]:
+        """(kind, arc start, arc end, first node, last node) of each piece, as rods() joins them."""
+        ranges, next_index, previous_end = [], 0, -math.inf
+        for kind, i, a, b in self._pieces(rod):
+            n = 1 if kind == "node" else 1 + sum(self.counts[i])
+            first = next_index - 1 if kind == "slot" and abs(a - previous_end) < 1e-12 else next_index
+            last = first + n - 1
+            ranges.append((kind, a, b, first, last))
+            next_index, previous_end = last + 1, b
+        return ranges
+
+    def locate(self, rod: int, s: float) -> int:
+        """Local node of the location at arc-length fraction s of the original rod."""
+        arc = s * self.arc[rod][-1]
+        best, best_node = math.inf, 0
+        for kind, a, b, first, last in self._node_ranges(rod):
+            if kind == "slot" and a <= arc <= b:
+                return first if arc - a <= b - arc else last
+            for end, node in ((a, first), (b, last)):
+                if abs(arc - end) < best:
+                    best, best_node = abs(arc - end), node
+        return best_node
