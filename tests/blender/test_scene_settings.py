@@ -191,3 +191,26 @@ def test_design_improves_the_finger(tmp_path):
     assert result["status"] in {"converged", "max_iterations"}
     bb.apply_result(scene, result)
     assert "finger.finger.0.wire" in bpy.data.objects
+
+
+def test_user_wire_presets_save_load_and_remove(scene, tmp_path, monkeypatch):
+    monkeypatch.setenv("BLENDER_USER_SCRIPTS", str(tmp_path))  # read by Blender at each call
+    settings = scene.bendit
+    settings.preset = "STEEL_R1"
+    settings.radius_mm, settings.youngs_modulus_gpa, settings.d_min_mm = 0.75, 193.0, 9.5
+    settings.use_gravity = True
+    path = bb.save_user_preset("Stainless 0.75")
+    assert path.startswith(str(tmp_path / "presets" / "bendit" / "wire_machine"))
+    assert "BENDIT_MT_wire_presets" in dir(bpy.types)
+    settings.preset = "STEEL_R2"
+    settings.use_gravity = False
+    bb.load_user_preset("Stainless 0.75")
+    assert settings.preset == "CUSTOM"
+    assert (settings.radius_mm, settings.youngs_modulus_gpa, settings.d_min_mm,
+            settings.template_length_mm, settings.use_gravity) == \
+        (pytest.approx(0.75), pytest.approx(193.0), pytest.approx(9.5), pytest.approx(32.0), True)
+    with pytest.raises(ValueError, match="exist already"):
+        bb.save_user_preset("Stainless 0.75")
+    bb.remove_user_preset("Stainless 0.75")
+    with pytest.raises(ValueError, match="No wire preset"):
+        bb.load_user_preset("Stainless 0.75")

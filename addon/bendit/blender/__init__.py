@@ -10,11 +10,13 @@ Batch scripts call these functions directly; each operator is a thin wrapper ove
 - :func:`apply_result`: wires, pose shape keys, markers and templates into the scene.
 - :func:`save_spec`, :func:`export_bend_program`, :func:`export_servo`: files.
 - :func:`choose_template_alternative`: the designer's pick of a bending template.
+- :func:`save_user_preset`, :func:`load_user_preset`, :func:`remove_user_preset`: the user's
+  own wire and machine presets (Blender preset files).
 """
 
 import bpy
 
-from . import design_op, export_ops, operators, panels, properties, ui_lists
+from . import design_op, export_ops, operators, panels, properties, ui_lists, user_presets
 from .bones import wire_from_bones
 from .cables import add_cable, remove_cable
 from .core import design, simulate
@@ -26,16 +28,18 @@ from .results import apply_result
 from .scene_to_spec import SpecError, scene_to_spec
 from .targets import targets_from_keyframes, targets_from_trajectory
 from .templates import choose_template_alternative
+from .user_presets import load_user_preset, remove_user_preset, save_user_preset
 
 __all__ = [
     "SpecError", "add_cable", "add_marker", "add_mass", "apply_result",
     "choose_template_alternative", "design", "export_bend_program", "export_servo",
-    "remove_cable", "save_spec", "scene_to_spec", "simulate", "targets_from_keyframes",
-    "targets_from_trajectory", "wire_from_bones", "wire_from_curves",
+    "load_user_preset", "remove_cable", "remove_user_preset", "save_spec", "save_user_preset",
+    "scene_to_spec", "simulate", "targets_from_keyframes", "targets_from_trajectory",
+    "wire_from_bones", "wire_from_curves",
 ]
 
 _CLASSES = (*operators.CLASSES, design_op.BENDIT_OT_design, *ui_lists.CLASSES,
-            *panels.CLASSES)
+            *user_presets.CLASSES, *panels.CLASSES)
 
 
 def register() -> None:

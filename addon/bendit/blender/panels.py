@@ -6,7 +6,7 @@ from typing import Any
 
 import bpy
 
-from . import compat, design_job
+from . import compat, design_job, user_presets
 
 # Incremented by every draw of the main panel: tests check the sidebar really drew it.
 DRAW_COUNT = [0]
@@ -45,6 +45,7 @@ class BENDIT_PT_material(_Sidebar, bpy.types.Panel):
 
     def draw(self, context: Any) -> None:
         layout, settings = self.layout, context.scene.bendit
+        user_presets.draw_menu(layout)
         layout.prop(settings, "preset")
         col = layout.column(align=True)
         for name in ("radius_mm", "youngs_modulus_gpa", "shear_modulus_gpa",
