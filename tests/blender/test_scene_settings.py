@@ -147,6 +147,12 @@ def test_apply_result_writes_wire_shape_keys_markers_and_templates():
     bb.choose_template_alternative(scene, 0, 0)
     assert scene.bendit.templates[0].type == "T7"
     assert json.loads(scene.bendit.result_json)["rods"][0]["templates"][0]["type"] == "T7"
+    # The pick is pinned for the next design (no Stage 3 refinement entry point to re-run yet).
+    assert bb.scene_to_spec(scene)["options"]["template_pins"] == \
+        [{"rod": "finger.finger.0", "slot": 0, "type": "T7"}]
+    bb.choose_template_alternative(scene, 0, 0)  # picking back replaces the pin, never adds
+    assert bb.scene_to_spec(scene)["options"]["template_pins"] == \
+        [{"rod": "finger.finger.0", "slot": 0, "type": "T3"}]
     bb.apply_result(scene, result)  # re-applying replaces, never duplicates
     assert sum(1 for ob in scene.objects if ob.bendit.result_of) == 3
 

@@ -135,6 +135,14 @@ class BenditTemplate(PropertyGroup):
     alternative_index: IntProperty()
 
 
+class BenditTemplatePin(PropertyGroup):
+    """A designer's template choice (spec ``options.template_pins``): slot ``slot`` of ``rod``."""
+
+    rod: StringProperty()
+    slot: IntProperty(min=0)
+    type: StringProperty()
+
+
 class BenditSettings(PropertyGroup):
     preset: EnumProperty(name="Preset", items=presets.PRESET_ITEMS, default="STEEL_R05",
                          update=_apply_preset)
@@ -159,6 +167,7 @@ class BenditSettings(PropertyGroup):
     pose_index: IntProperty()
     templates: CollectionProperty(type=BenditTemplate)
     template_index: IntProperty()
+    template_pins: CollectionProperty(type=BenditTemplatePin)
     max_iterations: IntProperty(name="Max iterations", default=500, min=1)
     tolerance: FloatProperty(name="Tolerance", default=1e-6, min=0.0, precision=8)
     cable_weight: FloatProperty(name="Cable weight", default=1e-4, min=0.0, precision=6)
@@ -176,7 +185,7 @@ class BenditObjectSettings(PropertyGroup):
 
 CLASSES = (
     BenditGuide, BenditCable, BenditRod, BenditJoint, BenditMarker, BenditTarget, BenditTension, BenditPose,
-    BenditAlternative, BenditTemplate, BenditSettings, BenditObjectSettings,
+    BenditAlternative, BenditTemplate, BenditTemplatePin, BenditSettings, BenditObjectSettings,
 )
 
 

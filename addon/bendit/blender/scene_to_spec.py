@@ -65,8 +65,14 @@ def _poses(settings: Any) -> list[dict[str, Any]]:
 def _options(settings: Any) -> dict[str, Any]:
     stages = [name for name in ("material", "generic", "fabricable")
               if getattr(settings, f"stage_{name}")]
-    return {"max_iterations": settings.max_iterations, "tolerance": settings.tolerance,
-            "cable_weight": settings.cable_weight, "stages": stages}
+    options = {"max_iterations": settings.max_iterations, "tolerance": settings.tolerance,
+               "cable_weight": settings.cable_weight, "stages": stages}
+    rods = {r.name for r in settings.rods}
+    pins = [{"rod": p.rod, "slot": p.slot, "type": p.type} for p in settings.template_pins
+            if p.rod in rods]
+    if pins:
+        options["template_pins"] = pins
+    return options
 
 
 def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:

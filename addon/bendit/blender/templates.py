@@ -11,6 +11,10 @@ def choose_template_alternative(scene: Any, template: int, alternative: int) -> 
 
     The swap is made in the scene's template list and in the stored result, so saving and
     exporting carry the choice; the former template becomes an alternative (undo-able).
+    The choice is also recorded as a template pin (spec ``options.template_pins``), so the next
+    design, in Blender or headless from the saved spec, keeps it. Re-running the refinement
+    from the pick needs the core's Stage 3 entry point, which ``bendit.pipeline`` does not
+    have yet; until then the pick takes effect at the next Design.
     """
     settings = scene.bendit
     if not 0 <= template < len(settings.templates):
@@ -23,11 +27,16 @@ def choose_template_alternative(scene: Any, template: int, alternative: int) -> 
     item.score, alt.score = alt.score, item.score
     item.params_json, alt.params_json = alt.params_json, item.params_json
     alt.name = alt.type
+    slot = sum(1 for t in settings.templates[:template] if t.rod == item.rod)
+    pin = next((p for p in settings.template_pins if p.rod == item.rod and p.slot == slot), None)
+    if pin is None:
+        pin = settings.template_pins.add()
+        pin.rod, pin.slot = item.rod, slot
+    pin.type = pin.name = item.type
     if settings.result_json:
         result = json.loads(settings.result_json)
-        rank = sum(1 for t in settings.templates[:template] if t.rod == item.rod)
         rod = next(r for r in result["rods"] if r["name"] == item.rod)
-        entry = rod["templates"][rank]
+        entry = rod["templates"][slot]
         chosen = entry["alternatives"][alternative]
         for key in ("type", "params", "score"):
             entry[key], chosen[key] = chosen.get(key), entry.get(key)
