@@ -1,4 +1,4 @@
-"""A real Blender window under Xvfb draws the Bend-It sidebar tab (Debian's Blender 3.4+).
+"""A real Blender window under Xvfb (Debian's Blender 3.4+): the sidebar tab, the modal design.
 
 The window runs the *installed* bendit package (the one pip put in site-packages), linked
 alone into a temporary directory so Blender's own Python keeps its own NumPy.
@@ -31,7 +31,8 @@ def installed_package_dir(tmp_path: Path) -> Path:
     return where
 
 
-def run_in_window(script: str, tmp_path: Path, *args: str, timeout: float = 180) -> dict:
+def run_in_window(script: str, tmp_path: Path, *args: str, timeout: float = 180,
+                  blender_args: tuple[str, ...] = ()) -> dict:
     """Run ``window/<script>`` in Blender on a fresh Xvfb display; return its JSON report."""
     report = tmp_path / "report.json"
     read, write = os.pipe()
@@ -44,7 +45,7 @@ def run_in_window(script: str, tmp_path: Path, *args: str, timeout: float = 180)
             display = pipe.readline().strip()
         assert display, "Xvfb did not start"
         run = subprocess.run(
-            ["blender", "--factory-startup", "--python-exit-code", "1", "--python",
+            ["blender", "--factory-startup", *blender_args, "--python-exit-code", "1", "--python",
              str(WINDOW / script), "--", str(ROOT), str(installed_package_dir(tmp_path)),
              str(report), *args],
             env={"DISPLAY": f":{display}", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
@@ -68,3 +69,20 @@ def test_sidebar_tab_is_drawn_in_a_real_window(tmp_path):
     assert shot.stat().st_size > 10_000
     if os.environ.get("BENDIT_UPDATE_SCREENSHOT"):  # refresh the one docs/blender.md shows
         shutil.copy(shot, ROOT / "docs" / "img" / "blender_panel.png")
+
+
+@needs_window
+def test_modal_design_runs_on_window_events_and_esc_cancels(tmp_path):
+    report = run_in_window("modal_design.py", tmp_path, blender_args=("--enable-event-simulate",))
+    assert "error" not in report, report.get("error")
+    assert report["invoke"] == ["RUNNING_MODAL"] and report["running"]
+    # Timer events reached the modal handler, which drained the worker's progress.
+    assert report["polled_iteration"] > 0
+    assert not report["worker_touched_main"]  # the core ran on the worker thread
+    # Esc, delivered by the window's event loop: the worker saw the cancel, the job ended and
+    # the scene is exactly as before.
+    assert report["cancel_seen"] and report["active_after_cancel"] == 0
+    assert report["after_cancel"] == report["before"]
+    # A second run finishes through timer events and writes its results back.
+    assert report["invoke_again"] == ["RUNNING_MODAL"] and report["active_after_finish"] == 0
+    assert "finger.finger.0.wire" in report["results"]
