@@ -1,0 +1,338 @@
+"""The similarity database: sampled generic and fabricable templates, their responses, all scores.
+
+File format (version ``FORMAT_VERSION``), little endian:
+
+    8 bytes   magic b"BENDITDB"
+    uint32    format version
+    uint32    header length H
+    H bytes   header, UTF-8 JSON: {"settings": ..., "generic": {"names", "params"},
+              "fabricable": [[type, {param: value}, theta], ...], "build_seconds", "created",
+              "solves", "unconverged"}; sample parameters are JSON numbers (exact doubles)
+    float32   generic responses   (nG, 20, 3)   loaded-end displacements, metres
+    float32   fabricable responses (nI, 20, 3)
+    float32   scores               (nG, nI)     s(p_G, p_I)
+    32 bytes  SHA-256 of everything above
+
+The file lives in the per-user cache directory (``cache_dir()``) and is named for the wire
+radius; ``load_database`` rebuilds it when it is missing, damaged (bad magic, version, length or
+checksum) or built for other settings (material, radius, machine, loads, resolution, sample
+counts, or any template definition).
+"""
+
+# ruff: noqa: E741  (l is the paper's template length, method.md §4)
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import os
+import struct
+import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..io_atomic import write_bytes_atomic
+from . import similarity as sim
+from .definition import TemplateDef
+from .library import GENERIC_NAME, fabricable_templates, get_template
+
+MAGIC = b"BENDITDB"
+FORMAT_VERSION = 1
+DEFAULT_MAX_PER_TEMPLATE = 30
+Progress = Callable[[int, int], None]
+
+
+def cache_dir() -> Path:
+    """$BENDIT_CACHE_DIR, else $XDG_CACHE_HOME/bendit, else ~/.cache/bendit."""
+    if os.environ.get("BENDIT_CACHE_DIR"):
+        return Path(os.environ["BENDIT_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "bendit"
+
+
+def database_path(material: dict[str, Any]) -> Path:
+    return cache_dir() / f"templates_r{float(material['radius']) * 1e6:.0f}um.bdb"
+
+
+@dataclass
+class Database:
+    settings: dict[str, Any]
+    generic_names: list[str]
+    generic_params: np.ndarray  # (nG, 3) float64: w, h1, h2 (θ = 0)
+    generic_response: np.ndarray  # (nG, 20, 3)
+    fabricable: list[tuple[str, dict[str, float], float]]  # (type, values, θ)
+    fabricable_response: np.ndarray  # (nI, 20, 3)
+    scores: np.ndarray  # (nG, nI) float32
+    build_seconds: float = 0.0
+    created: str = ""
+    solves: int = 0
+    unconverged: int = 0
+    path: Path | None = None
+    generic_bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    @property
+    def num_generic(self) -> int:
+        return len(self.generic_params)
+
+    @property
+    def num_fabricable(self) -> int:
+        return len(self.fabricable)
+
+    def counts_by_type(self) -> dict[str, int]:
+        counts: dict[str, int] = {}
+        for t, _, _ in self.fabricable:
+            counts[t] = counts.get(t, 0) + 1
+        return counts
+
+
+# ---- settings and samples --------------------------------------------------------------------
+def _machine(machine: dict[str, Any]) -> dict[str, float]:
+    keys = ("template_length", "h_max", "d_min", "alpha_max_deg")
+    return {k: float(machine[k]) for k in keys}
+
+
+def database_settings(material: dict[str, Any], machine: dict[str, Any], generic_levels: tuple[int, ...] | None,
+                      max_per_template: int) -> dict[str, Any]:
+    templates = [get_template(GENERIC_NAME), *fabricable_templates()]
+    definitions = json.dumps([t.definition for t in templates], sort_keys=True)
+    return {
+        "format": FORMAT_VERSION,
+        "material": {"youngs_modulus": float(material["youngs_modulus"]),
+                     "shear_modulus": float(material["shear_modulus"]), "radius": float(material["radius"])},
+        "machine": _machine(machine),
+        "loads": {"deflection": sim.LOAD_DEFLECTION, "directions": sim.LOAD_DIRECTIONS.tolist(),
+                  "magnitude_N": sim.load_magnitude(material, float(machine["template_length"]))},
+        "segments_per_template": sim.SEGMENTS_PER_TEMPLATE,
+        "solver": {"tolerance": sim.SOLVER_TOLERANCE, "iterations": sim.SOLVER_ITERATIONS},
+        "generic_levels": list(generic_levels or [p.levels for p in get_template(GENERIC_NAME).params]),
+        "max_per_template": int(max_per_template),
+        "templates": [t.name for t in templates],
+        "definitions_sha256": hashlib.sha256(definitions.encode()).hexdigest(),
+    }
+
+
+def _grid(template: TemplateDef, machine: dict[str, Any], levels: list[int]) -> list[dict[str, float]]:
+    bounds = template.bounds(machine)
+    axes = [np.linspace(*bounds[p.name], n) if n > 1 else np.array([(bounds[p.name][0] + bounds[p.name][1]) / 2])
+            for p, n in zip(template.params, levels, strict=True)]
+    return [dict(zip(template.param_names, map(float, c), strict=True)) for c in itertools.product(*axes)]
+
+
+def fabricable_samples(machine: dict[str, Any], max_per_template: int) -> list[tuple[str, dict[str, float]]]:
+    """Uniform grid over each template's declared box (its parameters' ``levels``), kept where
+    ``check`` passes, thinned evenly to at most ``max_per_template`` shapes per template."""
+    shapes = []
+    for t in fabricable_templates():
+        ok = [v for v in _grid(t, machine, [p.levels for p in t.params]) if not t.check(v, machine)]
+        if len(ok) > max_per_template:
+            ok = [ok[i] for i in np.linspace(0, len(ok) - 1, max_per_template).round().astype(int)]
+        shapes += [(t.name, v) for v in ok]
+    return shapes
+
+
+# ---- build ---------------------------------------------------------------------------------
+def build_database(material: dict[str, Any], machine: dict[str, Any], progress: Progress | None = None,
+                   generic_levels: tuple[int, ...] | None = None,
+                   max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None) -> Database:
+    """Simulate every sample (native solver on Python threads; it releases the GIL) and score."""
+    start = time.perf_counter()
+    settings = database_settings(material, machine, generic_levels, max_per_template)
+    l = float(machine["template_length"])
+    mat = {"youngs_modulus": float(material["youngs_modulus"]), "shear_modulus": float(material["shear_modulus"]),
+           "yield_strength": float(material.get("yield_strength", 1.6e9)),
+           "density": float(material.get("density", 7850.0)), "radius": float(material["radius"])}
+    tg = get_template(GENERIC_NAME)
+    levels = settings["generic_levels"]
+    generic = _grid(tg, machine, levels)
+    gp = np.array([[v["w"], v["h1"], v["h2"]] for v in generic])
+    index = {_key(p): i for i, p in enumerate(gp)}
+    span = 2 * 0.35 * l  # TG's two bases: the mirror of (w, h1, h2) is (l − 2b − w, h2, h1)
+
+    def partner(p: np.ndarray, kind: str) -> int:
+        q = np.array([p[0], -p[1], -p[2]]) if kind == "R" else np.array([l - span - p[0], p[2], p[1]])
+        return index.get(_key(q), -1)
+
+    canonical = [i for i, p in enumerate(gp) if p[1] > 0 or (p[1] == 0 and p[2] >= 0) or partner(p, "R") < 0]
+    shapes = fabricable_samples(machine, max_per_template)
+    jobs: list[tuple[str, int, str]] = [("G", i, "B") for i in canonical]
+    jobs += [("G", i, "A") for i in range(len(gp)) if partner(gp[i], "P") < 0]
+    jobs += [("F", k, e) for k in range(len(shapes)) for e in ("B", "A")]
+    thetas_needed = []  # (shape k, θ) that are not 0 or π: solved on the rotated polyline
+    for k, (name, _) in enumerate(shapes):
+        for theta in _thetas(get_template(name)):
+            if not (_is_zero(theta) or _is_pi(theta)):
+                thetas_needed.append((k, theta))
+                jobs += [("T", len(thetas_needed) - 1, e) for e in ("B", "A")]
+
+    def polyline(job: tuple[str, int, str]) -> np.ndarray:
+        kind, i, _ = job
+        if kind == "G":
+            return tg.simulation_polyline(generic[i], l)
+        if kind == "F":
+            name, values = shapes[i]
+            return get_template(name).simulation_polyline(values, l)
+        k, theta = thetas_needed[i]
+        name, values = shapes[k]
+        return rotate_about_axis(get_template(name).simulation_polyline(values, l), theta)
+
+    results: dict[tuple[str, int, str], np.ndarray] = {}
+    done = [0, 0, 0]  # jobs, solves, unconverged
+
+    def run(job: tuple[str, int, str]) -> None:
+        pts = polyline(job)
+        response, failures = sim.end_response(pts, l, mat, job[2])
+        results[job] = response
+        done[0] += 1
+        done[2] += failures
+        done[1] += len(sim.PLANAR_SOLVED) if np.abs(pts[:, 2]).max() < 1e-12 else len(sim.LOAD_DIRECTIONS)
+        if progress:
+            progress(done[0], len(jobs))
+
+    # Expensive jobs first, so the threads finish together.
+    order = sorted(jobs, key=lambda j: -len(sim.rod_points(polyline(j), l)))
+    with ThreadPoolExecutor(max_workers=threads or os.cpu_count() or 2) as pool:
+        list(pool.map(run, order))
+
+    half = len(sim.LOAD_DIRECTIONS)
+    g_b = np.full((len(gp), half, 3), np.nan)
+    for i in canonical:
+        g_b[i] = results[("G", i, "B")]
+    for i, p in enumerate(gp):
+        if i not in results and np.isnan(g_b[i]).all():
+            g_b[i] = sim.apply(sim.R_MAT, sim.PERM_R, g_b[partner(p, "R")])
+    g_a = np.full_like(g_b, np.nan)
+    for i, p in enumerate(gp):
+        j = partner(p, "P")
+        g_a[i] = results[("G", i, "A")] if j < 0 else sim.apply(sim.P_MAT, sim.PERM_P, g_b[j])
+    generic_response = np.concatenate([g_b, g_a], axis=1)
+
+    fab, fab_resp = [], []
+    for k, (name, values) in enumerate(shapes):
+        base = np.vstack([results[("F", k, "B")], results[("F", k, "A")]])
+        for theta in _thetas(get_template(name)):
+            if _is_zero(theta):
+                resp = base
+            elif _is_pi(theta):
+                resp = sim.apply(sim.R_MAT, sim.PERM_R, base)
+            else:
+                i = thetas_needed.index((k, theta))
+                resp = np.vstack([results[("T", i, "B")], results[("T", i, "A")]])
+            fab.append((name, values, float(theta)))
+            fab_resp.append(resp)
+    fabricable_response = np.array(fab_resp).reshape(-1, sim.NUM_LOADS, 3)
+    scores = sim.score_matrix(generic_response, fabricable_response)
+    return Database(settings=settings, generic_names=["w", "h1", "h2"], generic_params=gp,
+                    generic_response=generic_response.astype(np.float32), fabricable=fab,
+                    fabricable_response=fabricable_response.astype(np.float32), scores=scores,
+                    build_seconds=time.perf_counter() - start, created=time.strftime("%Y-%m-%dT%H:%M:%S"),
+                    solves=done[1], unconverged=done[2],
+                    generic_bounds={n: b for n, b in tg.bounds(machine).items()})
+
+
+def rotate_about_axis(points: np.ndarray, theta: float) -> np.ndarray:
+    c, s = math.cos(theta), math.sin(theta)
+    rot = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    return np.asarray(points) @ rot.T
+
+
+def _thetas(t: TemplateDef) -> list[float]:
+    return [float(e({})) for e in t.theta_samples]
+
+
+def _is_zero(theta: float) -> bool:
+    return abs(math.remainder(theta, 2 * math.pi)) < 1e-12
+
+
+def _is_pi(theta: float) -> bool:
+    return abs(abs(math.remainder(theta, 2 * math.pi)) - math.pi) < 1e-12
+
+
+def _key(p: np.ndarray) -> tuple[int, ...]:
+    return tuple(int(round(x * 1e9)) for x in p)  # nanometre grid key
+
+
+# ---- file I/O -------------------------------------------------------------------------------
+class DatabaseError(ValueError):
+    """A database file that cannot be read: damaged, truncated, or of another format."""
+
+
+def save_database(db: Database, path: str | Path) -> None:
+    header = {"settings": db.settings,
+              "generic": {"names": db.generic_names, "params": db.generic_params.tolist()},
+              "fabricable": [[t, v, th] for t, v, th in db.fabricable],
+              "build_seconds": db.build_seconds, "created": db.created, "solves": db.solves,
+              "unconverged": db.unconverged, "generic_bounds": db.generic_bounds}
+    head = json.dumps(header, allow_nan=False).encode()
+    body = b"".join([MAGIC, struct.pack("<II", FORMAT_VERSION, len(head)), head,
+                     db.generic_response.astype("<f4").tobytes(), db.fabricable_response.astype("<f4").tobytes(),
+                     db.scores.astype("<f4").tobytes()])
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_bytes_atomic(path, body + hashlib.sha256(body).digest())
+
+
+def read_database(path: str | Path) -> Database:
+    data = Path(path).read_bytes()
+    if len(data) < 16 + 32 or data[:8] != MAGIC:
+        raise DatabaseError(f"{path}: not a Bend-It template database")
+    body, digest = data[:-32], data[-32:]
+    if hashlib.sha256(body).digest() != digest:
+        raise DatabaseError(f"{path}: checksum mismatch (damaged file)")
+    version, head_len = struct.unpack("<II", body[8:16])
+    if version != FORMAT_VERSION:
+        raise DatabaseError(f"{path}: format version {version}, expected {FORMAT_VERSION}")
+    header = json.loads(body[16:16 + head_len])
+    ng, ni = len(header["generic"]["params"]), len(header["fabricable"])
+    arrays = np.frombuffer(body, dtype="<f4", offset=16 + head_len)
+    sizes = [ng * sim.NUM_LOADS * 3, ni * sim.NUM_LOADS * 3, ng * ni]
+    if arrays.size != sum(sizes):
+        raise DatabaseError(f"{path}: array sizes do not match the header")
+    g, f, s = np.split(arrays, np.cumsum(sizes)[:-1])
+    return Database(settings=header["settings"], generic_names=header["generic"]["names"],
+                    generic_params=np.array(header["generic"]["params"], float).reshape(-1, 3),
+                    generic_response=g.reshape(ng, sim.NUM_LOADS, 3).astype(np.float32),
+                    fabricable=[(t, {k: float(x) for k, x in v.items()}, float(th))
+                                for t, v, th in header["fabricable"]],
+                    fabricable_response=f.reshape(ni, sim.NUM_LOADS, 3).astype(np.float32),
+                    scores=s.reshape(ng, ni).astype(np.float32), build_seconds=header["build_seconds"],
+                    created=header["created"], solves=header["solves"], unconverged=header["unconverged"],
+                    path=Path(path), generic_bounds={k: tuple(b) for k, b in header["generic_bounds"].items()})
+
+
+def load_database(material: dict[str, Any], machine: dict[str, Any], progress: Progress | None = None, *,
+                  path: str | Path | None = None, force: bool = False,
+                  generic_levels: tuple[int, ...] | None = None,
+                  max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None) -> Database:
+    """The database for this material and machine: read from the cache, or built and cached when
+    missing, damaged or built for other settings. ``generic_levels`` (w, h1, h2 levels) and
+    ``max_per_template`` set the sample counts (small values for tests)."""
+    path = Path(path) if path is not None else database_path(material)
+    wanted = database_settings(material, machine, generic_levels, max_per_template)
+    if not force and path.exists():
+        try:
+            db = read_database(path)
+        except (DatabaseError, ValueError, KeyError, OSError):
+            db = None
+        if db is not None and json.dumps(db.settings, sort_keys=True) == json.dumps(wanted, sort_keys=True):
+            return db
+    db = build_database(material, machine, progress, generic_levels, max_per_template, threads)
+    save_database(db, path)
+    db.path = path
+    return db
+
+
+def file_info(path: str | Path) -> dict[str, Any]:
+    db = read_database(path)
+    return {"path": str(path), "bytes": Path(path).stat().st_size, "settings": db.settings,
+            "generic_samples": db.num_generic, "fabricable_samples": db.num_fabricable,
+            "fabricable_by_type": db.counts_by_type(), "build_seconds": db.build_seconds,
+            "created": db.created, "solves": db.solves, "unconverged": db.unconverged}
+
+

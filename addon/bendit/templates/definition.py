@@ -1,0 +1,407 @@
+"""Declarative template definitions: parameters, vertices as expressions, coil data, constraints.
+
+Units: lengths in metres, angles in radians. A template is a planar polyline in local 2D
+coordinates from (0, 0) to (l, 0) (x along the wire, y the bulge direction); its vertex count
+is fixed by the definition, independent of the parameter values. Vertex, coil and constraint
+expressions see the parameters, ``l`` and ``pi``; bounds, initial values and constraints also
+see the machine symbols ``h_max``, ``d_min``, ``alpha_max`` (radians) and ``r`` (wire radius,
+``machine["wire_radius"]`` if given, else l/40). The rotation θ of the template plane about the
+wire axis is common to all templates and is not one of ``params``: its bounds are
+``THETA_BOUNDS``. See docs/templates.md for the file format.
+"""
+
+# ruff: noqa: E741  (l is the paper's template length, method.md §4)
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .expressions import Expression, ExpressionError
+
+THETA_BOUNDS = (-math.pi, math.pi)
+KINDS = ("fixed", "tunable")  # red: held during refinement; green: refined
+COIL_POINTS_PER_TURN = 40
+# Hand-tool range for coils (mandrel on a lead screw), in units of the wire radius r and of l:
+COIL_RADIUS_RANGE = ("2*r", "0.3*l")  # mandrel radius + r; below 2r the wire cannot wrap
+COIL_PITCH_RANGE = ("2.5*r", "0.5*l")  # pitch >= 2.5 r keeps a gap between turns
+GEOMETRY_TOL = 1e-9  # relative to l, for "end point at (l, 0)" and collinearity
+BEND_TOL_DEG = 1e-6
+
+
+class TemplateError(ValueError):
+    """A template definition that is malformed or inconsistent."""
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    lower: Expression
+    upper: Expression
+    initial: Expression
+    kind: str  # "fixed" (red) or "tunable" (green)
+    levels: int  # database sampling levels
+    description: str = ""
+
+
+def machine_env(machine: dict[str, float]) -> dict[str, float]:
+    l = float(machine["template_length"])
+    return {"l": l, "h_max": float(machine.get("h_max", 2 * l)), "d_min": float(machine["d_min"]),
+            "alpha_max": math.radians(float(machine.get("alpha_max_deg", 120.0))),
+            "r": float(machine.get("wire_radius", l / 40))}
+
+
+class TemplateDef:
+    """One template type, built from a definition dictionary (the JSON file format)."""
+
+    def __init__(self, definition: dict[str, Any]):
+        try:
+            self._parse(definition)
+        except (KeyError, TypeError, ExpressionError) as exc:
+            name = definition.get("name", "?") if isinstance(definition, dict) else "?"
+            raise TemplateError(f"template {name}: {exc}") from None
+        self._validate()
+
+    # ---- definition -----------------------------------------------------------------------
+    def _parse(self, d: dict[str, Any]) -> None:
+        self.definition = json.loads(json.dumps(d))  # a plain copy, for hashing and saving
+        self.name: str = str(d["name"])
+        self.description: str = str(d.get("description", ""))
+        self.offset_note: str = str(d.get("offset", ""))
+        self.params: list[Param] = []
+        for p in d.get("params", []):
+            kind = p.get("kind", "tunable")
+            if kind not in KINDS:
+                raise TemplateError(f"template {self.name}: parameter {p['name']}: kind must be one of {KINDS}")
+            self.params.append(Param(str(p["name"]), Expression(p["lower"]), Expression(p["upper"]),
+                                     Expression(p["initial"]), kind, int(p.get("levels", 3)),
+                                     str(p.get("description", ""))))
+        self.vertex_exprs = [(Expression(x), Expression(y)) for x, y in d["vertices"]]
+        coil = d.get("coil")
+        self.coil_exprs = None if coil is None else {
+            "segment": int(coil["segment"]), "radius": Expression(coil["radius"]),
+            "turns": Expression(coil["turns"]), "pitch": Expression(coil["pitch"])}
+        self.constraints = [(Expression(c["expr"]), str(c.get("message", c["expr"])))
+                            for c in d.get("constraints", [])]
+        self.theta_samples = [Expression(t) for t in d.get("thetas", ["0", "pi"])]
+        self.generic = bool(d.get("generic", False))
+
+    def _validate(self) -> None:
+        names = [p.name for p in self.params]
+        reserved = {"l", "pi", "h_max", "d_min", "alpha_max", "r"}
+        if len(set(names)) != len(names) or reserved & set(names):
+            raise TemplateError(f"template {self.name}: parameter names must be unique and not {sorted(reserved)}")
+        if len(self.vertex_exprs) < 2:
+            raise TemplateError(f"template {self.name}: needs at least two vertices")
+        if self.coil_exprs and not 0 <= self.coil_exprs["segment"] < len(self.vertex_exprs) - 1:
+            raise TemplateError(f"template {self.name}: coil segment out of range")
+        machine = {"template_length": 1.0, "h_max": 2.0, "d_min": 0.35, "alpha_max_deg": 120.0}
+        v = self.vertices(self.initial_values(machine), 1.0)
+        if np.abs(v[0]).max() > 1e-9 or abs(v[-1, 0] - 1) > 1e-9 or abs(v[-1, 1]) > 1e-9:
+            raise TemplateError(f"template {self.name}: vertices must run from (0, 0) to (l, 0); got "
+                                f"{v[0].tolist()} .. {v[-1].tolist()} at the initial values, l = 1")
+
+    @property
+    def is_coil(self) -> bool:
+        return self.coil_exprs is not None
+
+    @property
+    def param_names(self) -> list[str]:
+        return [p.name for p in self.params]
+
+    @property
+    def tunable_names(self) -> list[str]:
+        return [p.name for p in self.params if p.kind == "tunable"]
+
+    @property
+    def fixed_names(self) -> list[str]:
+        return [p.name for p in self.params if p.kind == "fixed"]
+
+    @property
+    def num_vertices(self) -> int:
+        return len(self.vertex_exprs)
+
+    def __repr__(self) -> str:
+        return f"TemplateDef({self.name!r}, params={self.param_names})"
+
+    # ---- geometry -------------------------------------------------------------------------
+    def _env(self, values: dict[str, float], l: float, extra: dict[str, float] | None = None) -> dict[str, float]:
+        env = {"l": float(l), **(extra or {})}
+        for p in self.params:
+            if p.name not in values:
+                raise KeyError(f"template {self.name}: missing value of parameter {p.name!r}")
+            env[p.name] = float(values[p.name])
+        return env
+
+    def vertices(self, values: dict[str, float], l: float) -> np.ndarray:
+        """(k, 2) planar rest polyline from (0, 0) to (l, 0); k is fixed for the template."""
+        env = self._env(values, l)
+        return np.array([[x(env), y(env)] for x, y in self.vertex_exprs], dtype=float)
+
+    def coil(self, values: dict[str, float], l: float) -> dict[str, float] | None:
+        """Coil data or None: the helix is wound on vertex segment ``segment`` (its chord)."""
+        if self.coil_exprs is None:
+            return None
+        env = self._env(values, l)
+        radius, turns, pitch = (float(self.coil_exprs[k](env)) for k in ("radius", "turns", "pitch"))
+        axial = turns * pitch
+        helix = turns * math.hypot(2 * math.pi * radius, pitch)
+        return {"segment": self.coil_exprs["segment"], "radius": radius, "turns": turns, "pitch": pitch,
+                "axial_length": axial, "wire_length": helix, "extra_wire_length": helix - axial}
+
+    def simulation_polyline(self, values: dict[str, float], l: float) -> np.ndarray:
+        """(K, 3) shape used for mechanics: the planar polyline (z = 0), with a coil's chord
+        replaced by the real helix. The helix axis is the chord (along x); the wire leaves the
+        chord start tangent to the cylinder of radius R at y = 0 and winds towards +y/+z:
+        (x0 + p t / 2π, R (1 − cos t), R sin t), t ∈ [0, 2π N]; N whole turns bring it back to
+        the chord's end. K is fixed for the template (COIL_POINTS_PER_TURN per turn)."""
+        v2 = self.vertices(values, l)
+        pts = np.c_[v2, np.zeros(len(v2))]
+        c = self.coil(values, l)
+        if c is None:
+            return pts
+        i = c["segment"]
+        n = max(1, int(round(c["turns"] * COIL_POINTS_PER_TURN)))
+        t = np.linspace(0.0, 2 * math.pi * c["turns"], n + 1)
+        x0 = pts[i]
+        helix = np.c_[x0[0] + c["pitch"] * t / (2 * math.pi),
+                      x0[1] + c["radius"] * (1 - np.cos(t)), c["radius"] * np.sin(t)]
+        helix[-1] = pts[i + 1]  # exact end: the chord's end vertex
+        return np.vstack([pts[: i + 1], helix[1:-1], pts[i + 1:]])
+
+    def wire_length(self, values: dict[str, float], l: float) -> float:
+        p = self.simulation_polyline(values, l)
+        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+    # ---- bounds ---------------------------------------------------------------------------
+    def bounds(self, machine: dict[str, float]) -> dict[str, tuple[float, float]]:
+        """Declared bounds of every parameter for this machine (the database samples this box)."""
+        env = machine_env(machine)
+        return {p.name: (p.lower(env), p.upper(env)) for p in self.params}
+
+    def initial_values(self, machine: dict[str, float]) -> dict[str, float]:
+        env = machine_env(machine)
+        values: dict[str, float] = {}
+        for p in self.params:  # an initial value may refer to earlier parameters
+            values[p.name] = p.initial({**env, **values})
+        return values
+
+    def tunable_bounds(self, machine: dict[str, float], values: dict[str, float] | None = None,
+                       ) -> dict[str, tuple[float, float]]:
+        """Bounds of the tunable (green) parameters for refinement.
+
+        Without ``values``: the declared bounds. With ``values`` (a fabricable instance; the
+        fixed parameters and w are held at it): the declared box shrunk about ``values`` until
+        every point of a 3^g grid over it (corners, edge midpoints, centre) passes ``check``;
+        the constraints are smooth and mostly monotone in each parameter, so this box is
+        fabricable in practice (refinement should still re-check its result). If ``values``
+        itself fails the check, the declared bounds are returned unchanged.
+        """
+        declared = {n: b for n, b in self.bounds(machine).items() if n in self.tunable_names}
+        if values is None or not declared or self.check(values, machine):
+            return declared
+        hi = np.array([declared[n][1] for n in declared])
+        lo_box = np.array([declared[n][0] for n in declared])
+        v = np.array([values[n] for n in declared])
+        names = list(declared)
+        corners = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * len(names), indexing="ij")).reshape(len(names), -1).T
+
+        def box(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return v - t * (v - lo_box), v + t * (hi - v)
+
+        def fabricable(t: np.ndarray) -> bool:
+            a, b = box(t)
+            for c in corners:
+                point = np.where(c < 0, a, np.where(c > 0, b, v))
+                if self.check({**values, **dict(zip(names, point, strict=True))}, machine):
+                    return False
+            return True
+
+        # Shrink all directions together, then grow each one on its own as far as it stays fabricable.
+        t = np.ones(len(names))
+        if not fabricable(t):
+            lo_t, hi_t = 0.0, 1.0
+            for _ in range(14):
+                mid = (lo_t + hi_t) / 2
+                lo_t, hi_t = (mid, hi_t) if fabricable(np.full(len(names), mid)) else (lo_t, mid)
+            t = np.full(len(names), lo_t)
+            for k in range(len(names)):
+                a, b = t[k], 1.0
+                for _ in range(10):
+                    mid = (a + b) / 2
+                    trial = t.copy()
+                    trial[k] = mid
+                    a, b = (mid, b) if fabricable(trial) else (a, mid)
+                t[k] = a
+        a, b = box(t)
+        return {n: (float(a[k]), float(b[k])) for k, n in enumerate(names)}
+
+    # ---- fabricability --------------------------------------------------------------------
+    def check(self, values: dict[str, float], machine: dict[str, float], strict_ends: bool = False) -> list[str]:
+        """Problems that make this instance unfabricable on ``machine`` (empty: fabricable).
+
+        Checked on the planar rest polyline, with the wire continuing straight along the x axis
+        beyond both ends: every bend (including one at an end point, against the x axis) ≤
+        α_max; every straight between two bends ≥ d_min (collinear runs count as one straight;
+        the straights through the template's end points continue into the neighbouring wire
+        and are checked on the assembled rod, or here with ``strict_ends``: then each must be
+        empty or ≥ d_min/2, so templates in series keep d_min between their bends); |y| ≤ h_max
+        (a coil adds its diameter); no two non-adjacent straights closer than the wire diameter
+        2r (including the neighbouring wire on the x axis); every parameter within its declared
+        bounds; every declared constraint ≥ 0; a coil's radius and pitch within the hand-tool
+        range (COIL_RADIUS_RANGE, COIL_PITCH_RANGE) and its chord equal to turns × pitch.
+        """
+        env = machine_env(machine)
+        l = env["l"]
+        problems: list[str] = []
+        tol = 1e-9 * l
+        for p in self.params:
+            lo, hi = p.lower(env), p.upper(env)
+            x = float(values[p.name])
+            if not (lo - tol <= x <= hi + tol):
+                problems.append(f"parameter bounds: {p.name} = {x:.6g} outside [{lo:.6g}, {hi:.6g}]")
+        full_env = self._env(values, l, {k: v for k, v in env.items() if k != "l"})
+        for expr, message in self.constraints:
+            try:
+                if expr(full_env) < -tol:
+                    problems.append(f"constraint: {message}")
+            except ExpressionError as exc:
+                problems.append(f"constraint: {message} ({exc})")
+        try:
+            v = self.vertices(values, l)
+        except ExpressionError as exc:
+            return [*problems, f"geometry: {exc}"]
+        if not np.all(np.isfinite(v)):
+            return [*problems, "geometry: non-finite vertex"]
+        if np.linalg.norm(v[0]) > 1e-7 * l or np.linalg.norm(v[-1] - [l, 0]) > 1e-7 * l:
+            problems.append(f"end points: the polyline must run from (0, 0) to (l, 0), got {v[0]} .. {v[-1]}")
+        coil = self.coil(values, l)
+        problems += _polyline_problems(v, env, strict_ends, coil)
+        if coil is not None:
+            r_lo, r_hi = (Expression(e)(env) for e in COIL_RADIUS_RANGE)
+            p_lo, p_hi = (Expression(e)(env) for e in COIL_PITCH_RANGE)
+            if not r_lo - tol <= coil["radius"] <= r_hi + tol:
+                problems.append(f"coil radius: {coil['radius'] * 1e3:.3g} mm outside the hand tool's range "
+                                f"[{r_lo * 1e3:.3g}, {r_hi * 1e3:.3g}] mm")
+            if not p_lo - tol <= coil["pitch"] <= p_hi + tol:
+                problems.append(f"coil pitch: {coil['pitch'] * 1e3:.3g} mm outside the hand tool's range "
+                                f"[{p_lo * 1e3:.3g}, {p_hi * 1e3:.3g}] mm")
+            i = coil["segment"]
+            chord = float(np.linalg.norm(v[i + 1] - v[i]))
+            if abs(chord - coil["axial_length"]) > 1e-6 * l:
+                problems.append(f"coil chord: {chord * 1e3:.4g} mm must equal turns × pitch = "
+                                f"{coil['axial_length'] * 1e3:.4g} mm")
+            if abs(coil["turns"] - round(coil["turns"])) > 1e-9:
+                problems.append("coil turns: must be whole so the wire leaves along the chord")
+        return problems
+
+    def is_fabricable(self, values: dict[str, float], machine: dict[str, float]) -> bool:
+        return not self.check(values, machine)
+
+
+def bends_and_straights(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Corners of a planar polyline with straight wire along x beyond both ends.
+
+    Returns (corner points (m, 2), bend angles (m,) in radians, straight lengths (m + 1,)):
+    zero-length segments are dropped and collinear runs merged; straights[0] runs from (0, 0)
+    to the first corner and straights[-1] from the last corner to the end point (the end
+    pieces may be empty if a corner sits on an end point).
+    """
+    pts = [v[0]]
+    for p in v[1:]:
+        if np.linalg.norm(p - pts[-1]) > 1e-12:
+            pts.append(p)
+    pts = np.array(pts)
+    dirs = [np.array([1.0, 0.0])]
+    dirs += [(pts[i + 1] - pts[i]) / np.linalg.norm(pts[i + 1] - pts[i]) for i in range(len(pts) - 1)]
+    dirs.append(np.array([1.0, 0.0]))
+    corners, angles = [], []
+    for i in range(len(pts)):
+        a, b = dirs[i], dirs[i + 1]
+        angle = math.atan2(abs(a[0] * b[1] - a[1] * b[0]), float(a @ b))
+        if math.degrees(angle) > BEND_TOL_DEG:
+            corners.append(pts[i])
+            angles.append(angle)
+    corners_a = np.array(corners).reshape(-1, 2)
+    # Straights between consecutive corners; the first/last run from the template's end points.
+    stops = [v[0], *corners_a, v[-1]]
+    straights = np.array([np.linalg.norm(stops[i + 1] - stops[i]) for i in range(len(stops) - 1)])
+    return corners_a, np.array(angles), straights
+
+
+def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
+                       coil: dict[str, float] | None) -> list[str]:
+    problems = []
+    l, d_min, alpha_max = env["l"], env["d_min"], env["alpha_max"]
+    corners, angles, straights = bends_and_straights(v)
+    for c, a in zip(corners, angles, strict=True):
+        if a > alpha_max + 1e-9:
+            problems.append(f"bend angle: {math.degrees(a):.1f}° at ({c[0] * 1e3:.2f}, {c[1] * 1e3:.2f}) mm "
+                            f"exceeds α_max = {math.degrees(alpha_max):.0f}°")
+    for k, s in enumerate(straights):
+        is_end = k == 0 or k == len(straights) - 1
+        if is_end and len(straights) > 1:
+            if strict_ends and 1e-9 * l < s < d_min / 2 - 1e-9 * l:
+                where = "start" if k == 0 else "end"
+                problems.append(f"end straight: {s * 1e3:.2f} mm at the template's {where} is between 0 and "
+                                f"d_min/2 = {d_min / 2 * 1e3:.2f} mm")
+            continue
+        if len(straights) == 1:
+            continue
+        if s < d_min - 1e-9 * l:
+            problems.append(f"straight length: {s * 1e3:.2f} mm between bends is shorter than "
+                            f"d_min = {d_min * 1e3:.2f} mm")
+    if v[:, 0].min() < -1e-9 * l or v[:, 0].max() > l * (1 + 1e-9):
+        problems.append(f"extent: the shape leaves its stretch 0 ≤ x ≤ l (x from {v[:, 0].min() * 1e3:.2f} "
+                        f"to {v[:, 0].max() * 1e3:.2f} mm), so it would collide with a neighbour in series")
+    height = float(np.abs(v[:, 1]).max())
+    if coil is not None:
+        height = max(height, float(np.abs(v[coil['segment'], 1])) + 2 * coil["radius"])
+    if height > env["h_max"] + 1e-9 * l:
+        problems.append(f"height: {height * 1e3:.2f} mm exceeds h_max = {env['h_max'] * 1e3:.2f} mm")
+    # Self-intersection (with a clearance of one wire diameter), against the neighbouring wire too.
+    pts = np.vstack([[-l, 0.0], v, [2 * l, 0.0]])
+    segs = [(pts[i], pts[i + 1]) for i in range(len(pts) - 1) if np.linalg.norm(pts[i + 1] - pts[i]) > 1e-12]
+    clearance = 2 * env["r"]
+    for i in range(len(segs)):
+        for j in range(i + 2, len(segs)):
+            d = _segment_distance(*segs[i], *segs[j])
+            if d < clearance:
+                problems.append(f"self-intersection: wire pieces {i} and {j} come within {d * 1e3:.2f} mm "
+                                f"(< wire diameter {clearance * 1e3:.2f} mm)")
+                return problems
+    return problems
+
+
+def _segment_distance(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> float:
+    def cross(a: np.ndarray, b: np.ndarray) -> float:
+        return float(a[0] * b[1] - a[1] * b[0])
+
+    d1, d2, r = p2 - p1, q2 - q1, q1 - p1
+    denom = cross(d1, d2)
+    if abs(denom) > 1e-18:
+        t, u = cross(r, d2) / denom, cross(r, d1) / denom
+        if 0 <= t <= 1 and 0 <= u <= 1:
+            return 0.0
+
+    def point_seg(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        ab = b - a
+        t = float(np.clip((p - a) @ ab / (ab @ ab), 0, 1))
+        return float(np.linalg.norm(p - (a + t * ab)))
+    return min(point_seg(p1, q1, q2), point_seg(p2, q1, q2), point_seg(q1, p1, p2), point_seg(q2, p1, p2))
+
+
+def load_template_file(path: str | Path) -> list[TemplateDef]:
+    """Template definitions from a JSON file: one definition object, or a list of them, or
+    ``{"templates": [...]}``."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    if isinstance(data, dict) and "templates" in data:
+        data = data["templates"]
+    if isinstance(data, dict):
+        data = [data]
+    return [TemplateDef(d) for d in data]
