@@ -252,7 +252,8 @@ class TemplateDef:
         and are checked on the assembled rod, or here with ``strict_ends``: then each must be
         empty or ≥ d_min/2, so templates in series keep d_min between their bends); |y| ≤ h_max
         (a coil adds its diameter); no two non-adjacent straights closer than the wire diameter
-        2r (including the neighbouring wire on the x axis); every parameter within its declared
+        2r (including the neighbouring wire on the x axis; two straights joined by a single
+        straight must merely not cross); every parameter within its declared
         bounds; every declared constraint ≥ 0; a coil's radius and pitch within the hand-tool
         range (COIL_RADIUS_RANGE, COIL_PITCH_RANGE) and its chord equal to turns × pitch.
         """
@@ -371,7 +372,8 @@ def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
     for i in range(len(segs)):
         for j in range(i + 2, len(segs)):
             d = _segment_distance(*segs[i], *segs[j])
-            if d < clearance:
+            # Pieces joined by one short piece are kept apart by α_max: only a crossing counts there.
+            if d < (clearance if j > i + 2 else 1e-12 * l):
                 problems.append(f"self-intersection: wire pieces {i} and {j} come within {d * 1e3:.2f} mm "
                                 f"(< wire diameter {clearance * 1e3:.2f} mm)")
                 return problems

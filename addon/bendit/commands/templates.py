@@ -1,0 +1,102 @@
+"""``python -m bendit templates build|info``: the template similarity database (docs/templates.md)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Any
+
+from ..spec import machine_defaults
+
+SPRING_STEEL = {"youngs_modulus": 209e9, "shear_modulus": 80e9, "yield_strength": 1.6e9, "density": 7850.0}
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = subparsers.add_parser("templates", help="build or describe the template similarity database",
+                                   description="Manage the cached template similarity database "
+                                   "(one per wire radius; spring steel, the paper's machine limits).")
+    sub = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
+    build = sub.add_parser("build", help="build the database (skipped if a valid one is cached)")
+    info = sub.add_parser("info", help="print the cached database's path, settings, counts and build time")
+    for p in (build, info):
+        p.add_argument("--radius", type=float, default=0.5, help="wire radius in mm (default 0.5)")
+        p.add_argument("--templates", metavar="JSON", action="append", default=[],
+                       help="also load user templates from this file (repeatable)")
+    build.add_argument("--force", action="store_true", help="rebuild even if a valid database is cached")
+    build.add_argument("--threads", type=int, default=None, help="solver threads (default: all cores)")
+    build.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    info.add_argument("--json", action="store_true", help="print the information as JSON")
+    build.set_defaults(func=run_build)
+    info.set_defaults(func=run_info)
+
+
+def settings_for(radius_mm: float) -> tuple[dict[str, Any], dict[str, float]]:
+    radius = radius_mm / 1000
+    return {**SPRING_STEEL, "radius": radius}, machine_defaults(radius)
+
+
+def _load_user(paths: list[str]) -> None:
+    from ..templates import load_user_templates
+
+    for path in paths:
+        load_user_templates(path, replace=True)
+
+
+def run_build(args: argparse.Namespace) -> int:
+    from ..templates.database import load_database
+
+    _load_user(args.templates)
+    material, machine = settings_for(args.radius)
+    last = [0.0]
+
+    def progress(done: int, total: int) -> None:
+        now = time.monotonic()
+        if not args.quiet and (now - last[0] > 1 or done == total):
+            last[0] = now
+            print(f"\rsimulating templates: {done}/{total}", end="" if done < total else "\n",
+                  file=sys.stderr, flush=True)
+
+    start = time.perf_counter()
+    db = load_database(material, machine, progress=progress, force=args.force, threads=args.threads)
+    took = time.perf_counter() - start
+    print(f"{db.path}: {db.num_generic} generic, {db.num_fabricable} fabricable samples; "
+          f"built in {db.build_seconds:.1f} s ({'cached' if took < 0.5 * db.build_seconds else 'new'})")
+    return 0
+
+
+def run_info(args: argparse.Namespace) -> int:
+    from ..templates.database import DatabaseError, database_path, database_settings, file_info
+
+    _load_user(args.templates)
+    material, machine = settings_for(args.radius)
+    path = database_path(material)
+    if not path.exists():
+        print(f"{path}: no database yet (run: python -m bendit templates build --radius {args.radius})",
+              file=sys.stderr)
+        return 1
+    try:
+        info = file_info(path)
+    except DatabaseError as exc:
+        print(f"{exc} (run: python -m bendit templates build --force)", file=sys.stderr)
+        return 1
+    wanted = database_settings(material, machine, None, info["settings"]["max_per_template"])
+    info["current"] = json.dumps(wanted, sort_keys=True) == json.dumps(info["settings"], sort_keys=True)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    s = info["settings"]
+    print(f"path: {info['path']} ({info['bytes'] / 1e6:.2f} MB)")
+    print(f"wire radius {s['material']['radius'] * 1e3:g} mm, E {s['material']['youngs_modulus'] / 1e9:g} GPa, "
+          f"G {s['material']['shear_modulus'] / 1e9:g} GPa")
+    m = s["machine"]
+    print(f"machine: l {m['template_length'] * 1e3:g} mm, h_max {m['h_max'] * 1e3:g} mm, "
+          f"d_min {m['d_min'] * 1e3:g} mm, alpha_max {m['alpha_max_deg']:g} deg")
+    print(f"loads: {len(s['loads']['directions'])} directions x 2 ends, {s['loads']['magnitude_N']:.3g} N")
+    print(f"samples: {info['generic_samples']} generic, {info['fabricable_samples']} fabricable "
+          + ", ".join(f"{k} {v}" for k, v in info["fabricable_by_type"].items()))
+    print(f"built {info['created']} in {info['build_seconds']:.1f} s; {info['solves']} solves, "
+          f"{info['unconverged']} unconverged")
+    print("settings: " + ("current" if info["current"] else "outdated (build will rebuild)"))
+    return 0

@@ -1,0 +1,161 @@
+"""Template geometry: end points, vertex counts, TG, fabricability checks, user files, expressions."""
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from bendit.templates import (Expression, ExpressionError, TemplateError, get_template, load_template_file,
+                              template_names)
+from bendit.templates.library import polygon_definition
+
+L = 0.020
+MACHINE = {"template_length": L, "h_max": 0.040, "d_min": 0.007, "alpha_max_deg": 120.0, "wire_radius": 0.0005}
+
+
+def grid_values(t, levels=3):
+    b = t.bounds(MACHINE)
+    axes = [np.linspace(*b[p.name], levels) for p in t.params]
+    for combo in itertools.product(*axes):
+        yield dict(zip(t.param_names, combo, strict=True))
+
+
+@pytest.mark.parametrize("name", template_names())
+def test_every_template_runs_from_origin_to_l_with_a_fixed_vertex_count(name):
+    t = get_template(name)
+    counts, sim_counts = set(), set()
+    for values in grid_values(t):
+        if t.check(values, MACHINE) and name != "TG":
+            continue  # only fabricable instances need to close (TG: all of its box)
+        v = t.vertices(values, L)
+        assert np.allclose(v[0], [0, 0], atol=1e-15) and np.allclose(v[-1], [L, 0], atol=1e-12)
+        assert math.isclose(np.linalg.norm(v[-1] - v[0]), L, rel_tol=1e-12)
+        p = t.simulation_polyline(values, L)
+        assert np.allclose(p[0], 0, atol=1e-15) and np.allclose(p[-1], [L, 0, 0], atol=1e-12)
+        counts.add(len(v))
+        sim_counts.add(len(p))
+    assert len(counts) == 1 and len(sim_counts) == 1
+    assert counts == {t.num_vertices}
+    assert t.is_coil == (t.coil(t.initial_values(MACHINE), L) is not None)
+
+
+def test_every_fabricable_template_is_fabricable_at_its_initial_values():
+    for name in template_names(include_generic=False):
+        t = get_template(name)
+        assert t.check(t.initial_values(MACHINE), MACHINE) == [], name
+
+
+def test_generic_template_vertices_bounds_and_initial_values_follow_method_section_4():
+    tg = get_template("TG")
+    b = 7 / 20 * L
+    v = tg.vertices({"w": 0.001, "h1": 0.012, "h2": -0.03}, L)
+    expect = [(0, 0), (0.001, 0), (0.001 + b / 2, 0.012), (0.001 + b, 0), (0.001 + 1.5 * b, -0.03),
+              (0.001 + 2 * b, 0), (L, 0)]
+    assert np.allclose(v, expect, rtol=0, atol=1e-15)
+    assert tg.bounds(MACHINE) == pytest.approx({"w": (0, L - 2 * b), "h1": (-0.04, 0.04), "h2": (-0.04, 0.04)})
+    assert tg.initial_values(MACHINE) == pytest.approx({"w": 3 / 20 * L, "h1": 0, "h2": 0})
+
+
+def test_check_rejects_a_too_sharp_bend_naming_alpha_max():
+    t = get_template("T1")  # triangle: apex turn a
+    problems = t.check({"a": math.radians(150), "s": 0.008, "w": 0.002}, MACHINE)
+    assert any(p.startswith("bend angle") and "α_max" in p for p in problems), problems
+    ok = t.check({"a": math.radians(100), "s": 0.008, "w": 0.002}, MACHINE)
+    assert ok == []
+
+
+def test_check_rejects_a_too_short_straight_naming_d_min():
+    t = get_template("T1")
+    problems = t.check({"a": math.radians(60), "s": 0.005, "w": 0.002}, MACHINE)
+    assert any(p.startswith("straight length") and "d_min" in p for p in problems), problems
+
+
+def test_check_rejects_self_intersection():
+    t = get_template("T3")  # 4 sides: at a = 80° and long sides the feet overhang and cross
+    problems = t.check({"a": math.radians(80), "s": 0.02, "w": 0.01}, MACHINE)
+    assert any(p.startswith("self-intersection") for p in problems), problems
+    bowtie = {"name": "X", "params": [], "vertices": [["0", "0"], ["0.3*l", "0"], ["0.7*l", "0.4*l"],
+                                                       ["0.7*l", "0"], ["0.3*l", "0.4*l"], ["l", "0"]]}
+    from bendit.templates import TemplateDef
+    assert any(p.startswith("self-intersection") for p in TemplateDef(bowtie).check({}, MACHINE))
+
+
+def test_check_rejects_height_coil_range_and_declared_constraints():
+    coil = get_template("T11")
+    v = {**coil.initial_values(MACHINE), "R": 0.009}
+    assert any(p.startswith("coil radius") for p in coil.check(v, MACHINE))
+    v = {**coil.initial_values(MACHINE), "p": 0.0009}
+    assert any(p.startswith("coil pitch") for p in coil.check(v, MACHINE))
+    v = {**coil.initial_values(MACHINE), "w": 0.012, "p": 0.005}
+    assert any("fit" in p for p in coil.check(v, MACHINE))
+    twin = get_template("T6")
+    v = {**twin.initial_values(MACHINE), "h": 0.05}
+    assert any(p.startswith("height") for p in twin.check(v, MACHINE))
+
+
+def test_coil_simulation_polyline_is_a_true_helix_with_the_declared_wire_length():
+    t = get_template("T10")
+    v = t.initial_values(MACHINE)
+    c = t.coil(v, L)
+    p = t.simulation_polyline(v, L)
+    helix = p[2:-2]
+    radial = np.hypot(helix[:, 1] - c["radius"], helix[:, 2])
+    assert np.allclose(radial, c["radius"], rtol=1e-9)
+    assert np.ptp(p[:, 2]) == pytest.approx(2 * c["radius"], rel=1e-2)
+    length = np.linalg.norm(np.diff(p, axis=0), axis=1).sum()
+    assert length == pytest.approx(L + c["extra_wire_length"], rel=2e-3)
+
+
+def test_tunable_bounds_box_is_fabricable_and_contains_the_instance():
+    for name in ("T2", "T6", "T9"):
+        t = get_template(name)
+        values = t.initial_values(MACHINE)
+        box = t.tunable_bounds(MACHINE, values)
+        assert set(box) == set(t.tunable_names)
+        corners = itertools.product(*[box[n] for n in t.tunable_names])
+        for corner in corners:
+            assert t.check({**values, **dict(zip(t.tunable_names, corner, strict=True))}, MACHINE) == [], name
+        for n in t.tunable_names:
+            assert box[n][0] <= values[n] <= box[n][1]
+
+
+def test_a_user_json_template_loads_and_behaves_like_the_builtin(tmp_path):
+    definition = polygon_definition(2, 3)
+    definition["name"] = "U3"
+    path = tmp_path / "mine.json"
+    path.write_text(json.dumps({"templates": [definition]}))
+    (user,) = load_template_file(path)
+    builtin = get_template("T2")
+    values = {"a": math.radians(60), "s": 0.008, "w": 0.003}
+    assert np.array_equal(user.vertices(values, L), builtin.vertices(values, L))
+    assert user.check(values, MACHINE) == builtin.check(values, MACHINE) == []
+    bad = {**values, "s": 0.004}
+    assert user.check(bad, MACHINE) == builtin.check(bad, MACHINE) != []
+    assert user.tunable_bounds(MACHINE, values) == builtin.tunable_bounds(MACHINE, values)
+
+
+def test_a_malformed_user_template_is_rejected_with_its_name(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"name": "B", "params": [], "vertices": [["0", "0"], ["0.9*l", "0"]]}))
+    with pytest.raises(TemplateError, match="B: vertices must run from"):
+        load_template_file(path)
+
+
+@pytest.mark.parametrize("source", [
+    "__import__('os').system('true')", "w.real", "x[0]", "(lambda: 1)()", "'text'", "open('f')",
+    "[1, 2]", "sqrt(x=1)", "1 if w else 2", "w == 1", "sqrt", "exec('1')", "a and b", "f'{w}'"])
+def test_expression_evaluator_rejects_unsafe_or_unknown_forms(source):
+    with pytest.raises(ExpressionError):
+        Expression(source)({"w": 1.0, "x": 1.0, "a": 1.0, "b": 1.0})
+
+
+def test_expression_evaluator_computes_allowed_forms():
+    env = {"l": 2.0, "h": 3.0}
+    assert Expression("sqrt(h**2 + (l/2)**2) - atan2(0, 1) + cos(pi)")(env) == pytest.approx(math.sqrt(10) - 1)
+    assert Expression(0.5)({}) == 0.5
+    with pytest.raises(ExpressionError, match="unknown name"):
+        Expression("q + 1")(env)
+    with pytest.raises(ExpressionError):
+        Expression("10.0**10**10")({})
