@@ -1,6 +1,11 @@
 // Static solver benchmarks on the large-deflection cantilever (PL^2/EI = 5, dead tip load):
-// cold solve from the rest state, warm re-solve after a 1 % load change, and the two
-// per-iteration kernels (Hessian assembly onto the free dofs, sparse LDLT factorisation).
+// cold solve from the rest state, warm re-solves after a 1 % load change, and the
+// per-iteration kernels (Hessian assembly onto the free dofs, sparse LDLT factorisation,
+// gradient + energy, moved state), each as the solver runs them.
+//
+// WarmSolve re-solves from one fixed equilibrium every time (the solver's last factorisation
+// is of another state, so nothing is reused). WarmResolve is the interactive case: each solve
+// starts from the previous solution, the load toggling between two values 1 % apart.
 // Spring steel, r = 0.5 mm, L = 100 mm; the rod is sampled with `nodes` nodes.
 //
 // Tolerance: 1e-8 on the scaled residual. The default 1e-9 is at the stretch-force
@@ -49,13 +54,7 @@ SolveOptions options() {
   return o;
 }
 
-HessianAssembler free_dof_assembler(const Model& m) {
-  std::vector<int> index(m.num_dofs(), -1);
-  int num_free = 0;
-  for (int d = 0; d < m.num_dofs(); ++d)
-    if (!m.fixed_dofs()[d]) index[d] = num_free++;
-  return HessianAssembler(std::move(index), num_free);
-}
+HessianAssembler free_dof_assembler(const Model& m) { return reduced_hessian_assembler(m); }
 
 void report(benchmark::State& st, const SolveReport& r, int64_t total_iterations) {
   st.counters["newton_its"] =
@@ -94,6 +93,23 @@ void BM_WarmSolve(benchmark::State& st) {
     its += r.iterations;
     benchmark::DoNotOptimize(s.q.data());
   }
+  report(st, r, its);
+}
+
+void BM_WarmResolve(benchmark::State& st) {
+  const Model m = cantilever(static_cast<int>(st.range(0)));
+  StaticSolver solver(m);
+  State s = m.rest_state();
+  const PoseParams loads[2] = {tip_load(m, kLoadFactor), tip_load(m, 1.01 * kLoadFactor)};
+  if (!solver.solve(loads[0], s, options()).converged) st.SkipWithError("cold solve did not converge");
+  SolveReport r;
+  int64_t its = 0, k = 0;
+  for (auto _ : st) {
+    r = solver.solve(loads[++k % 2], s, options());
+    its += r.iterations;
+    benchmark::DoNotOptimize(s.q.data());
+  }
+  if (!r.converged) st.SkipWithError("warm solve did not converge");
   report(st, r, its);
 }
 
@@ -143,7 +159,7 @@ void BM_Factorize(benchmark::State& st) {
   const Equilibrium eq(static_cast<int>(st.range(0)));
   HessianAssembler h = free_dof_assembler(eq.model);
   assemble_hessian(eq.model, eq.state, eq.params, h);
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt;
   ldlt.analyzePattern(h.matrix());
   for (auto _ : st) {
     ldlt.factorize(h.matrix());
@@ -159,6 +175,7 @@ void sizes(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_ColdSolve)->Apply(sizes);
 BENCHMARK(BM_WarmSolve)->Apply(sizes);
+BENCHMARK(BM_WarmResolve)->Apply(sizes);
 BENCHMARK(BM_HessianAssembly)->Apply(sizes);
 BENCHMARK(BM_Factorize)->Apply(sizes);
 BENCHMARK(BM_GradientAndEnergy)->Apply(sizes);

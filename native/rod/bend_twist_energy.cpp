@@ -15,6 +15,10 @@ StencilStiffness stencil_stiffness(const PoseParams& p, const BendTwistStencil& 
   return {0.5 * (ke[1] + kf[1]), 0.5 * (ke[2] + kf[2]), 0.5 * (ke[3] + kf[3])};
 }
 
+Eigen::Vector3d stencil_rest(const Model& m, int k) {
+  return Eigen::Vector3d(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
+}
+
 }  // namespace
 
 double bend_twist_energy(const Model& m, const State& s, const PoseParams& p) {
@@ -34,30 +38,26 @@ double bend_twist_energy(const Model& m, const State& s, const PoseParams& p) {
 void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g) {
   for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
     const BendTwistStencil& st = m.stencils()[k];
-    const StencilKinematics kin = stencil_kinematics(stencil_config(m, s, k), false);
     const StencilStiffness ks = stencil_stiffness(p, st);
-    const Eigen::Vector2d dk = kin.kappa - m.rest_curvature().row(k).transpose();
-    const double dm = kin.twist - m.rest_twist()[k];
-    Vec11 local = (ks.b1 * dk[0] * kin.dkappa[0] + ks.b2 * dk[1] * kin.dkappa[1] + ks.t * dm * kin.dtwist) /
-                  m.voronoi_length()[k];
-    apply_angle_signs(st, local);
+    const double inv_l = 1.0 / m.voronoi_length()[k];
+    Vec11 local;
+    stencil_energy_derivatives(stencil_config(m, s, k), Eigen::Vector3d(ks.b1, ks.b2, ks.t) * inv_l,
+                               stencil_rest(m, k), &local, nullptr);
+    if (st.e.sign != 1 || st.f.sign != 1) apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
     for (int a = 0; a < 11; ++a) g[dofs[a]] += local[a];
   }
 }
 
 void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h) {
+  Mat11 local;
   for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
     const BendTwistStencil& st = m.stencils()[k];
-    const StencilKinematics kin = stencil_kinematics(stencil_config(m, s, k), true);
     const StencilStiffness ks = stencil_stiffness(p, st);
-    const Eigen::Vector2d dk = kin.kappa - m.rest_curvature().row(k).transpose();
-    const double dm = kin.twist - m.rest_twist()[k];
-    Mat11 local = ks.b1 * (kin.dkappa[0] * kin.dkappa[0].transpose() + dk[0] * kin.d2kappa[0]) +
-                  ks.b2 * (kin.dkappa[1] * kin.dkappa[1].transpose() + dk[1] * kin.d2kappa[1]) +
-                  ks.t * (kin.dtwist * kin.dtwist.transpose() + dm * kin.d2twist);
-    local /= m.voronoi_length()[k];
-    apply_angle_signs(st, local);
+    const double inv_l = 1.0 / m.voronoi_length()[k];
+    stencil_energy_derivatives(stencil_config(m, s, k), Eigen::Vector3d(ks.b1, ks.b2, ks.t) * inv_l,
+                               stencil_rest(m, k), nullptr, &local);
+    if (st.e.sign != 1 || st.f.sign != 1) apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
     h.add_block(dofs.data(), 11, local.data(), 11);
   }

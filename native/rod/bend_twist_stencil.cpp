@@ -152,4 +152,107 @@ StencilKinematics stencil_kinematics(const StencilConfig& c, bool with_hessian) 
   return k;
 }
 
+namespace {
+
+using Vec8 = Eigen::Matrix<double, 8, 1>;
+using Mat8 = Eigen::Matrix<double, 8, 8>;
+
+inline Mat3 sym_outer(const Vec3& a, const Vec3& b) {
+  const Mat3 m = a * b.transpose();
+  return m + m.transpose();
+}
+
+// Edge-space vector [d/de, d/df, d/dtheta_e, d/dtheta_f] to the 11 local variables.
+inline void scatter_edge_vector(const Vec8& v, Vec11& out) {
+  out.segment<3>(0) = -v.segment<3>(0);
+  out.segment<3>(3) = v.segment<3>(0) - v.segment<3>(3);
+  out.segment<3>(6) = v.segment<3>(3);
+  out.segment<2>(9) = v.segment<2>(6);
+}
+
+}  // namespace
+
+void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Vector3d& w, const Eigen::Vector3d& rest,
+                                Vec11* gradient, Mat11* hessian) {
+  const Geometry g = geometry(c);
+  const double kb_m1e = g.kb.dot(g.m1e), kb_m1f = g.kb.dot(g.m1f);
+  const double kb_m2e = g.kb.dot(g.m2e), kb_m2f = g.kb.dot(g.m2f);
+  const double k1 = 0.5 * (kb_m2e + kb_m2f);
+  const double k2 = -0.5 * (kb_m1e + kb_m1f);
+  const double twist = c.theta_f - c.theta_e + c.ref_twist;
+  const Vec3 tt = (g.te + g.tf) / g.chi;
+  const Vec3 d1t = (g.m1e + g.m1f) / g.chi;
+  const Vec3 d2t = (g.m2e + g.m2f) / g.chi;
+  const double ine = 1.0 / g.ne, inf = 1.0 / g.nf;
+
+  // Edge-space first derivatives of the three strains (columns).
+  Eigen::Matrix<double, 8, 3> G;
+  G.col(0) << (-k1 * tt + g.tf.cross(d2t)) * ine, (-k1 * tt - g.te.cross(d2t)) * inf, -0.5 * kb_m1e, -0.5 * kb_m1f;
+  G.col(1) << (-k2 * tt - g.tf.cross(d1t)) * ine, (-k2 * tt + g.te.cross(d1t)) * inf, -0.5 * kb_m2e, -0.5 * kb_m2f;
+  G.col(2) << 0.5 * ine * g.kb, 0.5 * inf * g.kb, -1.0, 1.0;
+  const Eigen::Vector3d alpha = w.cwiseProduct(Eigen::Vector3d(k1, k2, twist) - rest);  // dE/ds
+
+  if (gradient) scatter_edge_vector(G * alpha, *gradient);
+  if (!hessian) return;
+
+  // Gauss-Newton part sum_c w_c G_c G_c^T, then sum_c alpha_c d2 s_c in closed form.
+  Mat8 h8 = G * w.asDiagonal() * G.transpose();
+  const double K = alpha[0] * k1 + alpha[1] * k2;
+  const double a3 = alpha[2];
+  const Vec3 D = alpha[0] * d2t - alpha[1] * d1t;
+  const Vec3 u = g.tf.cross(D), up = g.te.cross(D);
+  const Vec3 ve = alpha[0] * g.m2e - alpha[1] * g.m1e;
+  const Vec3 vf = alpha[0] * g.m2f - alpha[1] * g.m1f;
+  const Vec3 ae = 0.25 * (ve - a3 * (g.te + tt));
+  const Vec3 af = 0.25 * (vf - a3 * (g.tf + tt));
+  const double kc = K / g.chi;
+  const Mat3 I = Mat3::Identity();
+  const Mat3 ee = (sym_outer(K * tt - u, tt) + sym_outer(g.kb, ae) - kc * (I - g.te * g.te.transpose())) * (ine * ine);
+  const Mat3 ff = (sym_outer(K * tt + up, tt) + sym_outer(g.kb, af) - kc * (I - g.tf * g.tf.transpose())) * (inf * inf);
+  const Mat3 ef = (-kc * (I + g.te * g.tf.transpose()) + (2 * K * tt - u - 0.5 * a3 * g.kb) * tt.transpose() +
+                   tt * up.transpose() + cross_matrix(a3 / g.chi * g.te - D)) * (ine * inf);
+  h8.block<3, 3>(0, 0) += ee;
+  h8.block<3, 3>(0, 3) += ef;
+  h8.block<3, 3>(3, 0) += ef.transpose();
+  h8.block<3, 3>(3, 3) += ff;
+  // Edge-angle terms: the curvatures' mixed derivatives, weighted.
+  const auto edge_angle = [&](const Vec3& m, int col) {
+    const double kb_m = g.kb.dot(m);
+    const Vec3 de = (0.5 * kb_m * tt - g.tf.cross(m) / g.chi) * ine;
+    const Vec3 df = (0.5 * kb_m * tt + g.te.cross(m) / g.chi) * inf;
+    h8.block<3, 1>(0, col) += de;
+    h8.block<3, 1>(3, col) += df;
+    h8.block<1, 3>(col, 0) += de.transpose();
+    h8.block<1, 3>(col, 3) += df.transpose();
+  };
+  edge_angle(alpha[0] * g.m1e + alpha[1] * g.m2e, 6);
+  edge_angle(alpha[0] * g.m1f + alpha[1] * g.m2f, 7);
+  h8(6, 6) += -0.5 * g.kb.dot(ve);
+  h8(7, 7) += -0.5 * g.kb.dot(vf);
+
+  // Node space: H = C^T h8 C with e = x1 - x0, f = x2 - x1.
+  Mat11& h = *hessian;
+  const Mat3 E = h8.block<3, 3>(0, 0), F = h8.block<3, 3>(3, 3), X = h8.block<3, 3>(0, 3);
+  const Mat3 Xt = X.transpose();
+  h.block<3, 3>(0, 0) = E;
+  h.block<3, 3>(0, 3) = X - E;
+  h.block<3, 3>(0, 6) = -X;
+  h.block<3, 3>(3, 0) = Xt - E;
+  h.block<3, 3>(3, 3) = E - X - Xt + F;
+  h.block<3, 3>(3, 6) = X - F;
+  h.block<3, 3>(6, 0) = -Xt;
+  h.block<3, 3>(6, 3) = Xt - F;
+  h.block<3, 3>(6, 6) = F;
+  for (int k = 0; k < 2; ++k) {
+    const Vec3 a = h8.block<3, 1>(0, 6 + k), b = h8.block<3, 1>(3, 6 + k);
+    h.block<3, 1>(0, 9 + k) = -a;
+    h.block<3, 1>(3, 9 + k) = a - b;
+    h.block<3, 1>(6, 9 + k) = b;
+    h.block<1, 3>(9 + k, 0) = -a.transpose();
+    h.block<1, 3>(9 + k, 3) = (a - b).transpose();
+    h.block<1, 3>(9 + k, 6) = b.transpose();
+  }
+  h.block<2, 2>(9, 9) = h8.block<2, 2>(6, 6);
+}
+
 }  // namespace bendit

@@ -5,6 +5,7 @@
 // the same order and write straight into the compressed value array (no allocation).
 #pragma once
 #include <Eigen/Sparse>
+#include <algorithm>
 #include <vector>
 
 namespace bendit {

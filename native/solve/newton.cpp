@@ -1,5 +1,6 @@
 #include "solve/newton.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -16,11 +17,77 @@ std::vector<int> free_dof_index(const Model& m, int& num_free) {
   return index;
 }
 
-HessianAssembler make_assembler(const Model& m) {
+// Structural pattern of the reduced Hessian (lower triangle, natural free numbering) from the
+// model topology: stretch edges, bend-twist stencils, and each cable's route dofs, which the
+// cable energy couples all to all. It only steers the ordering; the assembler records the
+// actual pattern, so a missing entry costs fill-in, never correctness.
+Eigen::SparseMatrix<double> topology_pattern(const Model& m, const std::vector<int>& index, int num_free) {
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < num_free; ++i) t.emplace_back(i, i, 1.0);
+  std::vector<int> rows;
+  const auto couple = [&](const std::vector<int>& dofs) {
+    rows.clear();
+    for (const int d : dofs)
+      if (index[d] >= 0) rows.push_back(index[d]);
+    for (size_t a = 0; a < rows.size(); ++a)
+      for (size_t b = 0; b < a; ++b) t.emplace_back(std::max(rows[a], rows[b]), std::min(rows[a], rows[b]), 1.0);
+  };
+  std::vector<int> dofs;
+  const auto add_node = [&](int n) {
+    for (int c = 0; c < 3; ++c) dofs.push_back(3 * n + c);
+  };
+  for (const auto& en : m.edge_nodes()) {
+    dofs.clear();
+    add_node(en[0]);
+    add_node(en[1]);
+    couple(dofs);
+  }
+  for (const auto& st : m.stencils()) {
+    dofs.clear();
+    for (const int n : st.nodes) add_node(n);
+    dofs.push_back(m.theta_dof(st.e.edge));
+    dofs.push_back(m.theta_dof(st.f.edge));
+    couple(dofs);
+  }
+  for (const auto& cable : m.cables()) {
+    dofs.clear();
+    for (const auto& cp : cable.points) {
+      if (cp.frame_edge < 0) {
+        add_node(cp.node);
+      } else {
+        add_node(m.edge_nodes()[cp.frame_edge][0]);
+        add_node(m.edge_nodes()[cp.frame_edge][1]);
+        dofs.push_back(m.theta_dof(cp.frame_edge));
+      }
+    }
+    std::sort(dofs.begin(), dofs.end());
+    dofs.erase(std::unique(dofs.begin(), dofs.end()), dofs.end());
+    couple(dofs);
+  }
+  Eigen::SparseMatrix<double> pattern(num_free, num_free);
+  pattern.setFromTriplets(t.begin(), t.end());
+  return pattern;
+}
+
+// Free dofs numbered in the AMD order Eigen's SimplicialLDLT would apply to the natural
+// numbering, so the assembled matrix is already the permuted one.
+}  // namespace
+
+HessianAssembler reduced_hessian_assembler(const Model& m) {
   int num_free = 0;
   std::vector<int> index = free_dof_index(m, num_free);
-  return HessianAssembler(std::move(index), num_free);
+  if (num_free > 0) {
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> amd;
+    amd.analyzePattern(topology_pattern(m, index, num_free));
+    const auto& perm = amd.permutationP().indices();
+    if (perm.size() == num_free)
+      for (int& i : index)
+        if (i >= 0) i = perm[i];
+  }
+  return HessianAssembler(std::move(index), num_free, HessianAssembler::Triangle::Upper);
 }
+
+namespace {
 
 PoseParams scaled_loads(const PoseParams& p, double lambda) {
   PoseParams s = p;
@@ -31,7 +98,7 @@ PoseParams scaled_loads(const PoseParams& p, double lambda) {
 
 }  // namespace
 
-StaticSolver::StaticSolver(const Model& model) : model_(model), assembler_(make_assembler(model)) {
+StaticSolver::StaticSolver(const Model& model) : model_(model), assembler_(reduced_hessian_assembler(model)) {
   wire_length_ = model.rest_edge_length().sum();
 }
 
@@ -52,7 +119,33 @@ double StaticSolver::scaled_residual(const Eigen::VectorXd& g, const PoseParams&
   return std::max(rx / f, rt / (f * wire_length_));
 }
 
+void StaticSolver::assemble(const State& state, const PoseParams& params) {
+  cache_valid_ = false;
+  assemble_hessian(model_, state, params, assembler_);
+}
+
+bool StaticSolver::factorization_matches(const State& s, const PoseParams& p) const {
+  if (!cache_valid_) return false;
+  const auto same = [](const auto& a, const auto& b) {
+    return a.rows() == b.rows() && a.cols() == b.cols() && (a.size() == 0 || a == b);
+  };
+  // Dead loads (node_forces) do not enter the Hessian.
+  return same(s.q, cached_state_.q) && same(s.tangent, cached_state_.tangent) &&
+         same(s.ref_d1, cached_state_.ref_d1) && same(s.ref_twist, cached_state_.ref_twist) &&
+         same(p.edge_stiffness, cached_stiffness_) && same(p.tensions, cached_tensions_) &&
+         same(p.anchors, cached_anchors_);
+}
+
+void StaticSolver::remember_factorization(const State& s, const PoseParams& p) {
+  cached_state_ = s;
+  cached_stiffness_ = p.edge_stiffness;
+  cached_tensions_ = p.tensions;
+  cached_anchors_ = p.anchors;
+  cache_valid_ = true;
+}
+
 bool StaticSolver::factorize(double shift) {
+  cache_valid_ = false;
   const Eigen::SparseMatrix<double>& h = assembler_.matrix();
   if (shift > 0) {
     shifted_ = h;
@@ -85,26 +178,32 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
   Eigen::VectorXd g = total_gradient(model_, state, p);
   double energy = total_energy(model_, state, p);
   double previous = std::numeric_limits<double>::infinity();
+  rhs_.resize(assembler_.num_free());
+  step_free_.resize(assembler_.num_free());
+  step_.resize(model_.num_dofs());
   for (int it = 0; it < o.max_iterations; ++it) {
     report.residual = scaled_residual(g, p);
     if (report.residual <= o.tolerance) return true;
     // Round-off floor: a Newton step no longer halves a residual that is already tiny.
     if (report.residual < 1e-6 && report.residual > 0.5 * previous) return true;
     previous = report.residual;
-    assemble_hessian(model_, state, p, assembler_);
-    const double diag = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
-    double shift = 0;
-    while (!factorize(shift)) {
-      shift = shift == 0 ? 1e-10 * diag : 10 * shift;
-      if (shift > 1e3 * diag) return false;
+    // A warm start at the previous solution: its final factorisation is this Hessian's.
+    if (!factorization_matches(state, p)) {
+      assemble(state, p);
+      const double diag = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
+      double shift = 0;
+      while (!factorize(shift)) {
+        shift = shift == 0 ? 1e-10 * diag : 10 * shift;
+        if (shift > 1e3 * diag) return false;
+      }
     }
-    Eigen::VectorXd rhs(assembler_.num_free());
     for (size_t d = 0; d < index.size(); ++d)
-      if (index[d] >= 0) rhs[index[d]] = -g[static_cast<Eigen::Index>(d)];
-    const Eigen::VectorXd step_free = ldlt_.solve(rhs);
-    Eigen::VectorXd step = Eigen::VectorXd::Zero(model_.num_dofs());
+      if (index[d] >= 0) rhs_[index[d]] = -g[static_cast<Eigen::Index>(d)];
+    step_free_ = ldlt_.solve(rhs_);
+    step_.setZero();
     for (size_t d = 0; d < index.size(); ++d)
-      if (index[d] >= 0) step[static_cast<Eigen::Index>(d)] = step_free[index[d]];
+      if (index[d] >= 0) step_[static_cast<Eigen::Index>(d)] = step_free_[index[d]];
+    const Eigen::VectorXd& step = step_;
     const double slope = g.dot(step);
     // Round-off floor: the Newton step no longer moves the wire measurably.
     if (step.head(3 * model_.num_nodes()).cwiseAbs().maxCoeff() < 1e-14 * wire_length_ &&
@@ -168,8 +267,13 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
     return report;
   }
   state = std::move(work);
-  assemble_hessian(model_, state, params, assembler_);
+  if (factorization_matches(state, params)) {
+    report.stable = true;  // only positive definite factorisations are remembered
+    return report;
+  }
+  assemble(state, params);
   report.stable = factorize(0);
+  if (report.stable) remember_factorization(state, params);
   if (!report.stable && ldlt_.info() != Eigen::Success) {
     report.message = "singular Hessian at the solution (an unsupported rigid motion?)";
   }

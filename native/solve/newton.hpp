@@ -1,6 +1,12 @@
 // Static equilibrium: Newton's method on the total energy over the free dofs, with a
 // backtracking line search, diagonal regularisation when the factorisation reports an
 // indefinite Hessian, and load stepping from the rest state when a full step fails.
+//
+// The reduced system is numbered in a fill-reducing (AMD) order computed once from the model's
+// stencil topology, and assembled straight into that order (upper triangle), so every
+// factorisation runs on the assembled matrix without a permuted copy. A solve that starts
+// exactly where the previous one ended, with the same stiffness, tensions and anchors (dead
+// loads do not enter the Hessian), reuses that solve's final factorisation.
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/SparseCholesky>
@@ -26,6 +32,9 @@ struct SolveReport {
   std::string message;
 };
 
+// The assembler StaticSolver uses: free dofs only, AMD-ordered, upper triangle.
+HessianAssembler reduced_hessian_assembler(const Model& model);
+
 class StaticSolver {
  public:
   explicit StaticSolver(const Model& model);
@@ -41,20 +50,34 @@ class StaticSolver {
   double scaled_residual(const Eigen::VectorXd& gradient, const PoseParams& params) const;
 
   const Model& model() const { return model_; }
+  // Upper triangle of the reduced Hessian, rows/columns numbered by free_index().
   const Eigen::SparseMatrix<double>& hessian() const { return assembler_.matrix(); }
+  // free_index()[d] = row of global dof d in the reduced system (fill-reducing order), or -1.
   const std::vector<int>& free_index() const { return assembler_.free_index(); }
 
  private:
   bool newton(const PoseParams& params, State& state, const SolveOptions& options, SolveReport& report);
   bool factorize(double shift);
+  void assemble(const State& state, const PoseParams& params);
+  // The factorisation in ldlt_ is the unshifted, positive definite Hessian at (state, params).
+  bool factorization_matches(const State& state, const PoseParams& params) const;
+  void remember_factorization(const State& state, const PoseParams& params);
   double force_scale(const PoseParams& params) const;
 
   const Model& model_;
   HessianAssembler assembler_;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt_;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt_;
   Eigen::SparseMatrix<double> shifted_;
   bool analyzed_ = false;
   double wire_length_ = 0;
+  // What the current factorisation was computed at (valid only when cache_valid_).
+  bool cache_valid_ = false;
+  State cached_state_;
+  Eigen::MatrixX4d cached_stiffness_;
+  Eigen::VectorXd cached_tensions_;
+  Eigen::MatrixX3d cached_anchors_;
+  // Newton work vectors (reduced and full length).
+  Eigen::VectorXd rhs_, step_free_, step_;
 };
 
 }  // namespace bendit
