@@ -12,9 +12,9 @@ def choose_template_alternative(scene: Any, template: int, alternative: int) -> 
     The swap is made in the scene's template list and in the stored result, so saving and
     exporting carry the choice; the former template becomes an alternative (undo-able).
     The choice is also recorded as a template pin (spec ``options.template_pins``), so the next
-    design, in Blender or headless from the saved spec, keeps it. Re-running the refinement
-    from the pick needs the core's Stage 3 entry point, which ``bendit.pipeline`` does not
-    have yet; until then the pick takes effect at the next Design.
+    design, in Blender or headless from the saved spec, keeps it (Stage 3 fits the pinned
+    type in that slot). ``bendit.pipeline`` has no entry point that re-runs only the
+    refinement from a stored result, so the pick takes effect at the next Design.
     """
     settings = scene.bendit
     if not 0 <= template < len(settings.templates):
