@@ -37,7 +37,7 @@ def batch(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.Co
             "--stages", "material"]
     if not _has_fit_frames():
         args += ["--servo", "skip"]
-    run = subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=out)
+    run = subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=ROOT)
     return out, run
 
 
