@@ -79,3 +79,29 @@ def test_cancel_from_another_thread_returns_quickly_with_a_feasible_point():
     assert result["status"] == "cancelled"
     assert elapsed < 0.3 + 1.0
     assert result["summary"]["max_stress_ratio"] <= 1.0
+
+
+def test_generic_templates_in_the_stage1_regions_reach_the_target():
+    spec = variant(cables=False)
+    spec["loads"] = [{"rod": "beam", "s": 1.0, "force": [0, 0, -0.05]}]
+    stiff = simulate_spec({**spec, "poses": [{"name": "a"}]})
+    tip = np.array(stiff["poses"][0]["markers"]["tip"])
+    spec["poses"] = [{"name": "a", "targets": {"tip": (tip + [0, 0, 2 * tip[2]]).tolist()}}]
+    spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}]
+    spec["options"] = {"stages": ["material", "generic"]}
+    result = design_spec(spec)
+    names = [s["name"] for s in result["stages"]]
+    assert names == ["input", "material", "generic"]
+    generic = result["stages"][-1]
+    assert generic["error_max"] < 0.25 * result["stages"][0]["error_max"]
+    templates = result["rods"][0]["templates"]
+    regions = result["rods"][0]["regions"]
+    assert len(templates) == sum(r["templates"] for r in regions)
+    assert all(t["type"] == "TG" for t in templates)
+    # The rest shape now has the templates' bulges, and the result is a valid spec again.
+    rest = np.array(result["rods"][0]["rest_points"])
+    assert np.abs(rest[:, 1:]).max() > 1e-3
+    again = simulate_spec(result["spec"])
+    assert again["status"] == "converged"
+    np.testing.assert_allclose(again["poses"][0]["markers"]["tip"], result["poses"][0]["markers"]["tip"],
+                               atol=1e-6)

@@ -23,6 +23,20 @@ struct DesignProblem::PoseResult {
   State state;
 };
 
+namespace {
+
+// A warm start for a model whose rest shape changed: supports back at their (new) rest
+// positions and frames, the free dofs where the previous equilibrium left them.
+State rebased(const Model& m, const State& warm) {
+  const State rest = m.rest_state();
+  Eigen::VectorXd q = warm.q;
+  for (int d = 0; d < m.num_dofs(); ++d)
+    if (m.fixed_dofs()[d]) q[d] = rest.q[d];
+  return m.moved_state(rest, q);
+}
+
+}  // namespace
+
 DesignProblem::DesignProblem(const Model& model, std::vector<DesignPose> poses, DesignSettings settings)
     : model_(std::make_shared<const Model>(model)), poses_(std::move(poses)), settings_(std::move(settings)) {
   if (settings_.shape_lo.size() > 0) {
@@ -198,15 +212,22 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
   DesignEvaluation ev;
   const int n_shape = static_cast<int>(settings_.shape_lo.size());
   if (n_shape > 0) {
-    const Eigen::VectorXd values = shape_values(z);
-    model_ = model_with_shape(values);
-    shape_models_.clear();
-    for (int j = 0; j < n_shape; ++j) {
-      Eigen::VectorXd plus = values, minus = values;
-      const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
-      plus[j] += h;
-      minus[j] -= h;
-      shape_models_.emplace_back(model_with_shape(plus), model_with_shape(minus));
+    // A shape the model cannot represent (a zero-length or folded edge) is a rejected step.
+    try {
+      const Eigen::VectorXd values = shape_values(z);
+      auto model = model_with_shape(values);
+      decltype(shape_models_) sensitivity_models;
+      for (int j = 0; j < n_shape; ++j) {
+        Eigen::VectorXd plus = values, minus = values;
+        const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
+        plus[j] += h;
+        minus[j] -= h;
+        sensitivity_models.emplace_back(model_with_shape(plus), model_with_shape(minus));
+      }
+      model_ = std::move(model);
+      shape_models_ = std::move(sensitivity_models);
+    } catch (const std::invalid_argument&) {
+      return ev;
     }
   }
   ev.params = pose_params(z);
@@ -216,7 +237,8 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
   const int nt = std::max(1, std::min(threads, np));
   for (int w = 0; w < nt; ++w)
     pool.emplace_back([&, w] {
-      for (int t = w; t < np; t += nt) results[t] = evaluate_pose(t, ev.params[t], warm_[t]);
+      for (int t = w; t < np; t += nt)
+        results[t] = evaluate_pose(t, ev.params[t], n_shape > 0 ? rebased(*model_, warm_[t]) : warm_[t]);
     });
   for (auto& th : pool) th.join();
   for (const auto& r : results)

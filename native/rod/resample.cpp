@@ -21,7 +21,8 @@ ResampledPolyline resample_polyline(const Eigen::MatrixX3d& points, double segme
   for (int i = 1; i + 1 < n; ++i) {
     const Eigen::Vector3d a = (points.row(i) - points.row(i - 1)).normalized();
     const Eigen::Vector3d b = (points.row(i + 1) - points.row(i)).normalized();
-    if (std::atan2(a.cross(b).norm(), a.dot(b)) > corner_angle) kept.push_back(i);
+    // >= so that corner_angle = 0 keeps every vertex (a designed shape reloads exactly).
+    if (std::atan2(a.cross(b).norm(), a.dot(b)) >= corner_angle) kept.push_back(i);
   }
   kept.push_back(n - 1);
 

@@ -25,6 +25,14 @@ from .stages import StageOutcome, _run_native
 
 GENERIC = "TG"
 THETA = (-np.pi, np.pi)
+# The offset stays this fraction of l away from its bounds: at w = 0 (or l - 2b) a straight of
+# the template vanishes, and the rod would get zero-length edges.
+OFFSET_MARGIN = 0.05
+
+
+def _offset_inside(bounds: tuple[float, float], l: float) -> tuple[float, float]:
+    lo, hi = bounds
+    return min(lo + OFFSET_MARGIN * l, hi), max(hi - OFFSET_MARGIN * l, lo)
 
 
 @dataclass
@@ -106,6 +114,7 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
     l = machine["template_length"]
     names = [*tg.param_names, "theta"]
     box = {**tg.bounds(machine), "theta": THETA}
+    box["w"] = _offset_inside(box["w"], l)
     start_values = {**tg.initial_values(machine), "theta": 0.0}
     slots = [Slot(rod=rod, a=a, length=l, template=GENERIC, vertices=tg.vertices, names=names,
                   bounds=[box[n] for n in names]) for rod, a in slot_starts(built0, regions)]
@@ -146,6 +155,9 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, tensions: list[dic
         theta = g.values["theta"] + (pick.theta if pick else 0.0)
         tunable = template.tunable_names
         bounds = template.tunable_bounds(machine, values)
+        if "w" in values and "w" not in tunable:
+            lo, hi = _offset_inside(template.bounds(machine)["w"], l)
+            values["w"] = min(max(values["w"], lo), hi)
         held = {k: v for k, v in values.items() if k not in tunable}
         held["theta"] = float(np.arctan2(np.sin(theta), np.cos(theta)))
         rod = built0.rod_index(g.rod)

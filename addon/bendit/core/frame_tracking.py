@@ -1,0 +1,243 @@
+"""Per-frame tension fits on a finished design: the solver behind servo trajectories.
+
+Every frame is a one-pose, tensions-only design problem (method.md §2 with the rest shape, the
+stiffness and the anchors fixed): minimise 1/2 Σ|x_m − x̂_m|² + w_c/2 |τ|² over the frame's
+listed markers m, subject to equilibrium and the yield constraint, with 0 ≤ τ ≤ max_tension.
+Markers a frame does not list are unconstrained in it. Frames are solved in order; each starts
+from the previous frame's tensions and equilibrium (``DesignProblem.set_warm_states``), so a
+smooth animation costs a few equilibrium solves per frame. The first frame starts from the
+spec pose whose targets are nearest to it.
+
+Frames are validated up front (``validate_frames``): every problem is reported with its JSON
+path, e.g. ``frames[3].targets.tip: unknown marker``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Collection, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from .. import _native
+from ..spec.errors import index_path, key_path
+from .design_setup import design_settings, optimizer_options
+from .equilibrium import solve_pose
+from .model_build import BuiltModel
+
+FRAME_KEYS = ("frame", "targets")
+# The tracking problem has one variable per cable (never near SLSQP's dense limit of 200), and
+# SLSQP's quasi-Newton steps need about half the equilibrium solves of MMA per frame.
+DEFAULT_ALGORITHM = "slsqp"
+
+
+class TrackingInputError(ValueError):
+    """Frames (or a result) that cannot be tracked; ``problems`` holds ``"<path>: <message>"``."""
+
+    def __init__(self, problems: Sequence[str]) -> None:
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+    def __str__(self) -> str:
+        return "\n".join(self.problems)
+
+
+class CancelLike(Protocol):
+    def is_set(self) -> bool: ...
+
+
+@dataclass
+class FrameSolution:
+    """The fitted equilibrium of one frame (lengths in m, tensions in N)."""
+
+    frame: int
+    tensions: dict[str, float]
+    cable_lengths: dict[str, float]
+    converged: bool
+    error_max: float  # m, over the frame's listed markers
+    iterations: int = 0  # equilibrium evaluations of the optimiser
+    status: str = ""  # the optimiser's: converged | max_iterations | failed
+    errors: dict[str, float] = field(default_factory=dict)  # per listed marker, m
+    markers: dict[str, list[float]] = field(default_factory=dict)  # every marker's position
+    max_stress_ratio: float = 0.0
+    seconds: float = 0.0
+    message: str = ""
+
+
+@dataclass(frozen=True)
+class Frame:
+    frame: int
+    targets: dict[str, np.ndarray]
+
+
+def validate_frames(frames: object, markers: Collection[str], path: str = "frames") -> list[str]:
+    """Problems with a FRAMES.json ``frames`` array, one ``"<path>: <message>"`` each."""
+    if not isinstance(frames, list) or not frames:
+        return [f"{path}: needs at least 1 frame"]
+    problems: list[str] = []
+    known = ", ".join(markers) if markers else "none"
+    previous: int | None = None
+    for i, entry in enumerate(frames):
+        here = index_path(path, i)
+        if not isinstance(entry, dict):
+            problems.append(f"{here}: must be an object with frame and targets")
+            continue
+        for key in entry:
+            if key not in FRAME_KEYS:
+                problems.append(f"{key_path(here, key)}: unknown field (expected frame, targets)")
+        number = entry.get("frame")
+        if "frame" not in entry:
+            problems.append(f"{here}.frame: missing")
+        elif isinstance(number, bool) or not isinstance(number, int):
+            problems.append(f"{here}.frame: must be an integer")
+        else:
+            if previous is not None and number <= previous:
+                problems.append(f"{here}.frame: must be greater than the previous frame ({previous})")
+            previous = number
+        if "targets" not in entry:
+            problems.append(f"{here}.targets: missing (use {{}} for a frame without targets)")
+            continue
+        targets = entry["targets"]
+        if not isinstance(targets, dict):
+            problems.append(f"{here}.targets: must be an object of marker name -> [x, y, z]")
+            continue
+        for name, point in targets.items():
+            where = key_path(f"{here}.targets", name)
+            if name not in markers:
+                problems.append(f"{where}: unknown marker (markers: {known})")
+            elif not _is_point(point):
+                problems.append(f"{where}: must be [x, y, z], three finite numbers (m)")
+    return problems
+
+
+def parse_frames(frames: object, markers: Collection[str]) -> list[Frame]:
+    problems = validate_frames(frames, markers)
+    if problems:
+        raise TrackingInputError(problems)
+    assert isinstance(frames, list)
+    return [Frame(int(f["frame"]), {n: np.asarray(p, float) for n, p in f["targets"].items()})
+            for f in frames]
+
+
+def _is_point(value: object) -> bool:
+    return (isinstance(value, list | tuple) and len(value) == 3
+            and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in value))
+
+
+class FrameTracker:
+    """Solves frames one after the other on a built model whose anchors are fixed.
+
+    ``built.spec`` must give every cable ``anchor_box == [anchor, anchor]`` (bendit.tracking
+    does this), so the design problem's only variables are the frame's tensions.
+    """
+
+    def __init__(self, built: BuiltModel, threads: int = 1, algorithm: str = DEFAULT_ALGORITHM) -> None:
+        self.built = built
+        self.settings = design_settings(built, optimize_stiffness=False)
+        self.options = optimizer_options(built, "servo", max(1, threads))
+        self.options.algorithm = algorithm
+        self.tensions: dict[str, float] | None = None
+        self.state: Any | None = None  # previous frame's equilibrium
+        self.previous: FrameSolution | None = None
+
+    def start_from(self, tensions: dict[str, float], state: Any | None) -> None:
+        """Sets the warm start of the next frame (tensions, and an equilibrium or None)."""
+        self.tensions = dict(tensions)
+        self.state = state
+
+    def start_near(self, frame: Frame) -> None:
+        """Warm start from the spec pose whose targets are nearest to ``frame``'s."""
+        poses = self.built.spec["poses"]
+
+        def distance(pose: dict[str, Any]) -> float:
+            targets = pose.get("targets", {})
+            shared = [n for n in frame.targets if n in targets]
+            if not shared:
+                return math.inf
+            return float(sum(np.sum((frame.targets[n] - np.asarray(targets[n])) ** 2) for n in shared))
+
+        pose = min(poses, key=distance)
+        solution = solve_pose(self.built, self.built.pose_params(pose))
+        self.start_from(pose["tensions"], solution.state if solution.report.converged else None)
+
+    def solve(self, frame: Frame) -> FrameSolution:
+        start = time.perf_counter()
+        if self.tensions is None:
+            self.start_near(frame)
+        assert self.tensions is not None
+        result = self._optimise(frame, self.tensions, self.state)
+        if not result.z.size and self.state is not None:
+            result = self._optimise(frame, self.tensions, None)  # cold retry from the rest state
+        solution = self._solution(frame, result)
+        solution.seconds = time.perf_counter() - start
+        if result.z.size:
+            self.start_from(solution.tensions, result.best.states[0])
+        self.previous = solution
+        return solution
+
+    def _optimise(self, frame: Frame, tensions: dict[str, float], state: Any | None) -> Any:
+        built = self.built
+        pose = _native.DesignPose()
+        pose.base = built.pose_params({}, tensions)
+        names = list(frame.targets)
+        pose.marker_nodes = [built.marker_nodes[n] for n in names]
+        pose.targets = np.array([frame.targets[n] for n in names], float).reshape(-1, 3)
+        problem = _native.DesignProblem(built.model, [pose], self.settings)
+        if state is not None:
+            problem.set_warm_states([state])
+        return _native.optimize_design(problem, problem.initial_point(), self.options, None)
+
+    def _solution(self, frame: Frame, result: Any) -> FrameSolution:
+        built = self.built
+        cables = built.cable_names
+        if not result.z.size:
+            # No equilibrium at all: repeat the previous frame, flagged.
+            before = self.previous
+            tensions = dict(before.tensions) if before else dict(self.tensions or {})
+            lengths = dict(before.cable_lengths) if before else self._rest_lengths(tensions)
+            return FrameSolution(frame=frame.frame, tensions=tensions, cable_lengths=lengths,
+                                 converged=False, error_max=math.inf, iterations=result.iterations,
+                                 status="failed", message=result.message or "equilibrium failed")
+        best = result.best
+        state, params = best.states[0], best.params[0]
+        positions = state.positions(built.model.num_nodes)
+        lengths = _native.cable_lengths(built.model, state, params)
+        errors = {n: float(np.linalg.norm(positions[built.marker_nodes[n]] - t))
+                  for n, t in frame.targets.items()}
+        return FrameSolution(
+            frame=frame.frame,
+            tensions=dict(zip(cables, map(float, params.tensions), strict=True)),
+            cable_lengths=dict(zip(cables, map(float, lengths), strict=True)),
+            converged=result.status == "converged" and bool(result.feasible),
+            error_max=max(errors.values(), default=0.0),
+            iterations=int(result.iterations),
+            status=result.status,
+            errors=errors,
+            markers={n: positions[node].tolist() for n, node in built.marker_nodes.items()},
+            max_stress_ratio=float(np.max(best.max_stress_ratio, initial=0.0)),
+            message=result.message,
+        )
+
+    def _rest_lengths(self, tensions: dict[str, float]) -> dict[str, float]:
+        built = self.built
+        params = built.pose_params({}, tensions)
+        lengths = _native.cable_lengths(built.model, built.model.rest_state(), params)
+        return dict(zip(built.cable_names, map(float, lengths), strict=True))
+
+
+def track(tracker: FrameTracker, frames: Sequence[Frame],
+          progress: Callable[[int, int], None] | None = None,
+          cancel: CancelLike | None = None) -> list[FrameSolution]:
+    """Solves ``frames`` in order; stops early (returning the frames done) when cancelled."""
+    solutions: list[FrameSolution] = []
+    for k, frame in enumerate(frames):
+        if cancel is not None and cancel.is_set():
+            break
+        solutions.append(tracker.solve(frame))
+        if progress is not None:
+            progress(k + 1, len(frames))
+    return solutions
