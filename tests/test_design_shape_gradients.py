@@ -4,12 +4,10 @@ finite differences of the full design functions (each side re-solves every equil
 from __future__ import annotations
 
 import numpy as np
-
 from bendit import _native
 from bendit.core.design_setup import design_poses, design_settings
 from bendit.core.model_build import build_model
 from bendit.spec import normalize_spec
-
 from design_cases import variant
 
 
@@ -48,7 +46,8 @@ def test_shape_gradients_match_finite_differences():
         ep, em = problem.evaluate(zp), problem.evaluate(zm)
         fd = (ep.objective - em.objective) / (2 * h)
         assert abs(base.objective_gradient[i]) > 1e-4
-        assert abs(fd - base.objective_gradient[i]) <= 1e-5 * abs(base.objective_gradient[i]), (fd, base.objective_gradient[i])
+        g = base.objective_gradient[i]
+        assert abs(fd - g) <= 1e-5 * abs(g), (fd, g)
         fd_c = (ep.constraints - em.constraints) / (2 * h)
         np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-5,
                                    atol=1e-6 * np.abs(base.constraint_gradients).max())

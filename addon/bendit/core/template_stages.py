@@ -30,9 +30,9 @@ THETA = (-np.pi, np.pi)
 OFFSET_MARGIN = 0.05
 
 
-def _offset_inside(bounds: tuple[float, float], l: float) -> tuple[float, float]:
+def _offset_inside(bounds: tuple[float, float], length: float) -> tuple[float, float]:
     lo, hi = bounds
-    return min(lo + OFFSET_MARGIN * l, hi), max(hi - OFFSET_MARGIN * l, lo)
+    return min(lo + OFFSET_MARGIN * length, hi), max(hi - OFFSET_MARGIN * length, lo)
 
 
 @dataclass
@@ -56,12 +56,12 @@ class ShapeOutcome:
 
 def slot_starts(built: BuiltModel, regions: list[Region]) -> list[tuple[int, float]]:
     """(rod index, arc-length start) of every template slot of the regions."""
-    l = built.spec["machine"]["template_length"]
+    length = built.spec["machine"]["template_length"]
     starts = []
     for region in regions:
         rod = built.rod_index(region.rod)
         total = float(np.linalg.norm(np.diff(built.rod_points[rod], axis=0), axis=1).sum())
-        starts += [(rod, region.s_start * total + k * l) for k in range(region.templates)]
+        starts += [(rod, region.s_start * total + k * length) for k in range(region.templates)]
     return starts
 
 
@@ -111,12 +111,12 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
 
     tg = get_template(GENERIC)
     machine = built0.spec["machine"]
-    l = machine["template_length"]
+    length = machine["template_length"]
     names = [*tg.param_names, "theta"]
     box = {**tg.bounds(machine), "theta": THETA}
-    box["w"] = _offset_inside(box["w"], l)
+    box["w"] = _offset_inside(box["w"], length)
     start_values = {**tg.initial_values(machine), "theta": 0.0}
-    slots = [Slot(rod=rod, a=a, length=l, template=GENERIC, vertices=tg.vertices, names=names,
+    slots = [Slot(rod=rod, a=a, length=length, template=GENERIC, vertices=tg.vertices, names=names,
                   bounds=[box[n] for n in names]) for rod, a in slot_starts(built0, regions)]
     initial = np.array([start_values[n] for _ in slots for n in names])
     stage, built, shape, values = _run_shape(built0, "generic", slots, initial, tensions, threads,
@@ -139,7 +139,7 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, tensions: list[dic
 
     spec = built0.spec
     machine = spec["machine"]
-    l = machine["template_length"]
+    length = machine["template_length"]
     db = database if database is not None else load_database(spec["material"], machine)
     slots, initial, chosen = [], [], []
     per_rod: dict[str, int] = {}
@@ -156,13 +156,13 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, tensions: list[dic
         tunable = template.tunable_names
         bounds = template.tunable_bounds(machine, values)
         if "w" in values and "w" not in tunable:
-            lo, hi = _offset_inside(template.bounds(machine)["w"], l)
+            lo, hi = _offset_inside(template.bounds(machine)["w"], length)
             values["w"] = min(max(values["w"], lo), hi)
         held = {k: v for k, v in values.items() if k not in tunable}
         held["theta"] = float(np.arctan2(np.sin(theta), np.cos(theta)))
         rod = built0.rod_index(g.rod)
         total = float(np.linalg.norm(np.diff(built0.rod_points[rod], axis=0), axis=1).sum())
-        slots.append(Slot(rod=rod, a=g.s_start * total, length=l, template=template.name,
+        slots.append(Slot(rod=rod, a=g.s_start * total, length=length, template=template.name,
                           vertices=template.simulation_polyline, names=list(tunable), held=held,
                           bounds=[bounds[n] for n in tunable]))
         initial += [values[n] for n in tunable]
