@@ -184,8 +184,8 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
   for (int it = 0; it < o.max_iterations; ++it) {
     report.residual = scaled_residual(g, p);
     if (report.residual <= o.tolerance) return true;
-    // Round-off floor: a Newton step no longer halves a residual that is already tiny.
-    if (report.residual < 1e-6 && report.residual > 0.5 * previous) return true;
+    // Round-off floor: a Newton step no longer reduces a residual that is already tiny.
+    if (report.residual < 1e-7 && report.residual > 0.9 * previous) return true;
     previous = report.residual;
     // A warm start at the previous solution: its final factorisation is this Hessian's.
     if (!factorization_matches(state, p)) {
