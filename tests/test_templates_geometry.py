@@ -6,9 +6,14 @@ import math
 
 import numpy as np
 import pytest
-
-from bendit.templates import (Expression, ExpressionError, TemplateError, get_template, load_template_file,
-                              template_names)
+from bendit.templates import (
+    Expression,
+    ExpressionError,
+    TemplateError,
+    get_template,
+    load_template_file,
+    template_names,
+)
 from bendit.templates.library import polygon_definition
 
 L = 0.020

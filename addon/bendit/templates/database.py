@@ -98,9 +98,13 @@ def _machine(machine: dict[str, Any]) -> dict[str, float]:
     return {k: float(machine[k]) for k in keys}
 
 
+def _fabricable(names: list[str] | None) -> list[TemplateDef]:
+    return fabricable_templates() if names is None else [get_template(n) for n in names if n != GENERIC_NAME]
+
+
 def database_settings(material: dict[str, Any], machine: dict[str, Any], generic_levels: tuple[int, ...] | None,
-                      max_per_template: int) -> dict[str, Any]:
-    templates = [get_template(GENERIC_NAME), *fabricable_templates()]
+                      max_per_template: int, templates: list[str] | None = None) -> dict[str, Any]:
+    templates = [get_template(GENERIC_NAME), *_fabricable(templates)]
     definitions = json.dumps([t.definition for t in templates], sort_keys=True)
     return {
         "format": FORMAT_VERSION,
@@ -125,11 +129,12 @@ def _grid(template: TemplateDef, machine: dict[str, Any], levels: list[int]) -> 
     return [dict(zip(template.param_names, map(float, c), strict=True)) for c in itertools.product(*axes)]
 
 
-def fabricable_samples(machine: dict[str, Any], max_per_template: int) -> list[tuple[str, dict[str, float]]]:
+def fabricable_samples(machine: dict[str, Any], max_per_template: int, templates: list[str] | None = None,
+                       ) -> list[tuple[str, dict[str, float]]]:
     """Uniform grid over each template's declared box (its parameters' ``levels``), kept where
     ``check`` passes, thinned evenly to at most ``max_per_template`` shapes per template."""
     shapes = []
-    for t in fabricable_templates():
+    for t in _fabricable(templates):
         ok = [v for v in _grid(t, machine, [p.levels for p in t.params]) if not t.check(v, machine)]
         if len(ok) > max_per_template:
             ok = [ok[i] for i in np.linspace(0, len(ok) - 1, max_per_template).round().astype(int)]
@@ -140,10 +145,11 @@ def fabricable_samples(machine: dict[str, Any], max_per_template: int) -> list[t
 # ---- build ---------------------------------------------------------------------------------
 def build_database(material: dict[str, Any], machine: dict[str, Any], progress: Progress | None = None,
                    generic_levels: tuple[int, ...] | None = None,
-                   max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None) -> Database:
+                   max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None,
+                   templates: list[str] | None = None) -> Database:
     """Simulate every sample (native solver on Python threads; it releases the GIL) and score."""
     start = time.perf_counter()
-    settings = database_settings(material, machine, generic_levels, max_per_template)
+    settings = database_settings(material, machine, generic_levels, max_per_template, templates)
     l = float(machine["template_length"])
     mat = {"youngs_modulus": float(material["youngs_modulus"]), "shear_modulus": float(material["shear_modulus"]),
            "yield_strength": float(material.get("yield_strength", 1.6e9)),
@@ -160,7 +166,7 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
         return index.get(_key(q), -1)
 
     canonical = [i for i, p in enumerate(gp) if p[1] > 0 or (p[1] == 0 and p[2] >= 0) or partner(p, "R") < 0]
-    shapes = fabricable_samples(machine, max_per_template)
+    shapes = fabricable_samples(machine, max_per_template, settings["templates"][1:])
     jobs: list[tuple[str, int, str]] = [("G", i, "B") for i in canonical]
     jobs += [("G", i, "A") for i in range(len(gp)) if partner(gp[i], "P") < 0]
     jobs += [("F", k, e) for k in range(len(shapes)) for e in ("B", "A")]
@@ -309,12 +315,14 @@ def read_database(path: str | Path) -> Database:
 def load_database(material: dict[str, Any], machine: dict[str, Any], progress: Progress | None = None, *,
                   path: str | Path | None = None, force: bool = False,
                   generic_levels: tuple[int, ...] | None = None,
-                  max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None) -> Database:
+                  max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None,
+                  templates: list[str] | None = None) -> Database:
     """The database for this material and machine: read from the cache, or built and cached when
     missing, damaged or built for other settings. ``generic_levels`` (w, h1, h2 levels) and
-    ``max_per_template`` set the sample counts (small values for tests)."""
+    ``max_per_template`` set the sample counts, ``templates`` the fabricable types (default: all
+    registered; small values for tests)."""
     path = Path(path) if path is not None else database_path(material)
-    wanted = database_settings(material, machine, generic_levels, max_per_template)
+    wanted = database_settings(material, machine, generic_levels, max_per_template, templates)
     if not force and path.exists():
         try:
             db = read_database(path)
@@ -322,7 +330,7 @@ def load_database(material: dict[str, Any], machine: dict[str, Any], progress: P
             db = None
         if db is not None and json.dumps(db.settings, sort_keys=True) == json.dumps(wanted, sort_keys=True):
             return db
-    db = build_database(material, machine, progress, generic_levels, max_per_template, threads)
+    db = build_database(material, machine, progress, generic_levels, max_per_template, threads, templates)
     save_database(db, path)
     db.path = path
     return db

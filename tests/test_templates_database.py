@@ -1,0 +1,110 @@
+"""Template database: build, round trip, cache, rebuild on damage or changed settings; retrieval."""
+
+import math
+
+import numpy as np
+import pytest
+from bendit.templates import best_matches, database
+from bendit.templates.retrieval import estimated_scores, interpolation_weights
+
+MATERIAL = {"youngs_modulus": 209e9, "shear_modulus": 80e9, "yield_strength": 1.6e9, "density": 7850.0,
+            "radius": 0.0005}
+# A small database: low h_max keeps the generic spikes short, few samples keep the build fast.
+MACHINE = {"template_length": 0.020, "h_max": 0.010, "d_min": 0.007, "alpha_max_deg": 120.0}
+SMALL = {"generic_levels": (3, 3, 3), "max_per_template": 1, "templates": ["T0", "T1", "T6", "T11"]}
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("BENDIT_CACHE_DIR", str(path))
+    yield path
+    mp.undo()
+
+
+@pytest.fixture(scope="module")
+def db(cache):
+    calls = []
+    built = database.load_database(MATERIAL, MACHINE, progress=lambda d, t: calls.append((d, t)), **SMALL)
+    assert calls and calls[-1][0] == calls[-1][1]
+    return built
+
+
+def test_database_is_built_in_the_cache_dir_with_all_samples_and_scores(db, cache):
+    assert db.path == cache / "templates_r500um.bdb" and db.path.exists()
+    assert db.num_generic == 27 and db.generic_response.shape == (27, 20, 3)
+    types = db.counts_by_type()
+    assert types["T0"] == 1 and types["T1"] == 2 and types["T6"] == 1  # θ ∈ {0, π}; T0, T6 only θ = 0
+    assert db.scores.shape == (27, db.num_fabricable) and db.scores.dtype == np.float32
+    assert np.all(np.isfinite(db.scores)) and db.unconverged == 0
+    straight = [i for i, p in enumerate(db.generic_params) if p[1] == 0 and p[2] == 0]
+    t0 = [i for i, f in enumerate(db.fabricable) if f[0] == "T0"][0]
+    assert db.scores[straight, t0].max() < 1e-3
+
+
+def test_round_trip_reads_back_identical_arrays_and_samples(db):
+    again = database.read_database(db.path)
+    assert again.settings == db.settings and again.fabricable == db.fabricable
+    assert np.array_equal(again.scores, db.scores)
+    assert np.array_equal(again.generic_response, db.generic_response)
+    assert np.array_equal(again.generic_params, db.generic_params)
+
+
+def test_cached_database_is_reused_without_building(db, monkeypatch):
+    monkeypatch.setattr(database, "build_database", lambda *a, **k: pytest.fail("rebuilt a valid cache"))
+    again = database.load_database(MATERIAL, MACHINE, **SMALL)
+    assert np.array_equal(again.scores, db.scores)
+
+
+def test_damaged_file_fails_its_checksum_and_is_rebuilt(db):
+    data = bytearray(db.path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    db.path.write_bytes(bytes(data))
+    with pytest.raises(database.DatabaseError, match="checksum"):
+        database.read_database(db.path)
+    rebuilt = database.load_database(MATERIAL, MACHINE, **SMALL)
+    assert np.allclose(rebuilt.scores, db.scores, rtol=1e-5, atol=1e-6)
+    database.read_database(db.path)  # valid again
+    truncated = db.path.read_bytes()[:100]
+    db.path.write_bytes(truncated)
+    with pytest.raises(database.DatabaseError):
+        database.read_database(db.path)
+
+
+def test_changed_settings_rebuild_the_database(db):
+    stiffer = {**MATERIAL, "youngs_modulus": 2 * MATERIAL["youngs_modulus"],
+               "shear_modulus": 2 * MATERIAL["shear_modulus"]}
+    other = database.load_database(stiffer, MACHINE, **SMALL)
+    assert other.settings["material"]["youngs_modulus"] == 2 * MATERIAL["youngs_modulus"]
+    assert database.read_database(db.path).settings == other.settings
+    # Scores are dimensionless and the loads scale with E I: scaling E and G scores the same.
+    assert np.allclose(other.scores, db.scores, rtol=1e-3, atol=1e-5)
+
+
+def test_interpolation_weights_follow_the_k2_formula():
+    d = np.array([0.1, 0.3])
+    w = interpolation_weights(d)
+    assert w == pytest.approx([(0.4 - 0.1) / 0.4, (0.4 - 0.3) / 0.4])
+    assert interpolation_weights(np.array([0.0, 0.2])) == pytest.approx([1, 0])
+    w3 = interpolation_weights(np.array([1.0, 2.0, 3.0]))
+    assert w3 == pytest.approx([5 / 12, 4 / 12, 3 / 12]) and w3.sum() == pytest.approx(1)
+
+
+def test_best_matches_returns_L_sorted_matches_with_the_rotation_added(db):
+    p = db.generic_params[5]
+    values = {"w": p[0] + 1e-4, "h1": p[1], "h2": p[2], "theta": 0.5}
+    matches = best_matches(db, values, L=5)
+    assert len(matches) == 5
+    assert [m.score for m in matches] == sorted(m.score for m in matches)
+    est, nearest, w = estimated_scores(db, values)
+    assert nearest[0] == 5 and w.sum() == pytest.approx(1) and w[0] > w[1]
+    assert matches[0].score == pytest.approx(est.min(), rel=1e-6)
+    for m in matches:
+        sample = next(f for f in db.fabricable if f[0] == m.type and f[1] == m.values
+                      and abs(math.remainder(f[2] + 0.5 - m.theta, 2 * math.pi)) < 1e-12)
+        assert sample
+    only = best_matches(db, values, L=3, types=["T11", "T1"])
+    assert {m.type for m in only} <= {"T11", "T1"} and len(only) == 3
+    distinct = best_matches(db, values, L=6, distinct_types=True)
+    assert len({m.type for m in distinct}) == len(distinct) == 4  # every type once
