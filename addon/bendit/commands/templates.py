@@ -96,7 +96,8 @@ def run_info(args: argparse.Namespace) -> int:
     print(f"loads: {len(s['loads']['directions'])} directions x 2 ends, {s['loads']['magnitude_N']:.3g} N")
     print(f"samples: {info['generic_samples']} generic, {info['fabricable_samples']} fabricable "
           + ", ".join(f"{k} {v}" for k, v in info["fabricable_by_type"].items()))
-    print(f"built {info['created']} in {info['build_seconds']:.1f} s; {info['solves']} solves, "
+    print(f"built {info['created']} in {info['build_seconds']:.1f} s ({info['cpu_seconds']:.0f} CPU s); "
+          f"{info['solves']} solves, "
           f"{info['unconverged']} unconverged")
     print("settings: " + ("current" if info["current"] else "outdated (build will rebuild)"))
     return 0

@@ -29,6 +29,7 @@ import json
 import math
 import os
 import struct
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -74,6 +75,7 @@ class Database:
     created: str = ""
     solves: int = 0
     unconverged: int = 0
+    cpu_seconds: float = 0.0  # process CPU time of the build (all threads)
     path: Path | None = None
     generic_bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
 
@@ -148,7 +150,7 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
                    max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None,
                    templates: list[str] | None = None) -> Database:
     """Simulate every sample (native solver on Python threads; it releases the GIL) and score."""
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     settings = database_settings(material, machine, generic_levels, max_per_template, templates)
     l = float(machine["template_length"])
     mat = {"youngs_modulus": float(material["youngs_modulus"]), "shear_modulus": float(material["shear_modulus"]),
@@ -190,16 +192,20 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
 
     results: dict[tuple[str, int, str], np.ndarray] = {}
     done = [0, 0, 0]  # jobs, solves, unconverged
+    lock = threading.Lock()
 
     def run(job: tuple[str, int, str]) -> None:
         pts = polyline(job)
         response, failures = sim.end_response(pts, l, mat, job[2])
-        results[job] = response
-        done[0] += 1
-        done[2] += failures
-        done[1] += len(sim.PLANAR_SOLVED) if np.abs(pts[:, 2]).max() < 1e-12 else len(sim.LOAD_DIRECTIONS)
+        solves = len(sim.PLANAR_SOLVED) if np.abs(pts[:, 2]).max() < 1e-12 else len(sim.LOAD_DIRECTIONS)
+        with lock:
+            results[job] = response
+            done[0] += 1
+            done[1] += solves
+            done[2] += failures
+            count = done[0]
         if progress:
-            progress(done[0], len(jobs))
+            progress(count, len(jobs))
 
     # Expensive jobs first, so the threads finish together.
     order = sorted(jobs, key=lambda j: -len(sim.rod_points(polyline(j), l)))
@@ -238,7 +244,7 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
                     generic_response=generic_response.astype(np.float32), fabricable=fab,
                     fabricable_response=fabricable_response.astype(np.float32), scores=scores,
                     build_seconds=time.perf_counter() - start, created=time.strftime("%Y-%m-%dT%H:%M:%S"),
-                    solves=done[1], unconverged=done[2],
+                    solves=done[1], unconverged=done[2], cpu_seconds=time.process_time() - cpu_start,
                     generic_bounds={n: b for n, b in tg.bounds(machine).items()})
 
 
@@ -274,7 +280,8 @@ def save_database(db: Database, path: str | Path) -> None:
               "generic": {"names": db.generic_names, "params": db.generic_params.tolist()},
               "fabricable": [[t, v, th] for t, v, th in db.fabricable],
               "build_seconds": db.build_seconds, "created": db.created, "solves": db.solves,
-              "unconverged": db.unconverged, "generic_bounds": db.generic_bounds}
+              "unconverged": db.unconverged, "generic_bounds": db.generic_bounds,
+              "cpu_seconds": db.cpu_seconds}
     head = json.dumps(header, allow_nan=False).encode()
     body = b"".join([MAGIC, struct.pack("<II", FORMAT_VERSION, len(head)), head,
                      db.generic_response.astype("<f4").tobytes(), db.fabricable_response.astype("<f4").tobytes(),
@@ -309,7 +316,8 @@ def read_database(path: str | Path) -> Database:
                     fabricable_response=f.reshape(ni, sim.NUM_LOADS, 3).astype(np.float32),
                     scores=s.reshape(ng, ni).astype(np.float32), build_seconds=header["build_seconds"],
                     created=header["created"], solves=header["solves"], unconverged=header["unconverged"],
-                    path=Path(path), generic_bounds={k: tuple(b) for k, b in header["generic_bounds"].items()})
+                    cpu_seconds=header.get("cpu_seconds", 0.0), path=Path(path),
+                    generic_bounds={k: tuple(b) for k, b in header["generic_bounds"].items()})
 
 
 def load_database(material: dict[str, Any], machine: dict[str, Any], progress: Progress | None = None, *,
@@ -341,6 +349,7 @@ def file_info(path: str | Path) -> dict[str, Any]:
     return {"path": str(path), "bytes": Path(path).stat().st_size, "settings": db.settings,
             "generic_samples": db.num_generic, "fabricable_samples": db.num_fabricable,
             "fabricable_by_type": db.counts_by_type(), "build_seconds": db.build_seconds,
+            "cpu_seconds": db.cpu_seconds,
             "created": db.created, "solves": db.solves, "unconverged": db.unconverged}
 
 

@@ -56,8 +56,9 @@ def estimated_scores(db: Database, generic_values: dict[str, float], K: int = K_
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(estimated score per fabricable sample, indices of the K nearest generic samples, weights)."""
     x = normalised_generic(db, generic_values)
-    samples = np.array([normalised_generic(db, dict(zip(db.generic_names, p, strict=True)))
-                        for p in db.generic_params])
+    lo = np.array([db.generic_bounds[n][0] for n in db.generic_names])
+    hi = np.array([db.generic_bounds[n][1] for n in db.generic_names])
+    samples = (db.generic_params - lo) / np.where(hi > lo, hi - lo, 1.0)
     d = np.linalg.norm(samples - x, axis=1)
     nearest = np.argsort(d, kind="stable")[:K]
     w = interpolation_weights(d[nearest])
@@ -90,7 +91,8 @@ def best_matches(db: Database, generic_values: dict[str, float], L: int = L_BEST
         if distinct_types and name in seen:
             continue
         seen.add(name)
-        out.append(Match(name, dict(values), wrap_angle(theta + theta_g), float(est[i])))
+        rotation = wrap_angle(theta + theta_g) if values else 0.0  # T0 (no parameters) has no rotation
+        out.append(Match(name, dict(values), rotation, float(est[i])))
         if len(out) == L:
             break
     return out
