@@ -105,3 +105,39 @@ def test_generic_templates_in_the_stage1_regions_reach_the_target():
     assert again["status"] == "converged"
     np.testing.assert_allclose(again["poses"][0]["markers"]["tip"], result["poses"][0]["markers"]["tip"],
                                atol=1e-6)
+
+
+def _deeper_tip_cantilever(stages):
+    spec = variant(cables=False)
+    spec["loads"] = [{"rod": "beam", "s": 1.0, "force": [0, 0, -0.05]}]
+    stiff = simulate_spec({**spec, "poses": [{"name": "a"}]})
+    tip = np.array(stiff["poses"][0]["markers"]["tip"])
+    spec["poses"] = [{"name": "a", "targets": {"tip": (tip + [0, 0, 2 * tip[2]]).tolist()}}]
+    spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}]
+    spec["options"] = {"stages": stages}
+    return spec
+
+
+def test_fabricable_templates_are_fabricable_and_keep_the_gain():
+    from bendit.templates import get_template
+
+    spec = _deeper_tip_cantilever(["material", "generic", "fabricable"])
+    result = design_spec(spec)
+    assert [s["name"] for s in result["stages"]] == ["input", "material", "generic", "fabricable"]
+    assert result["summary"]["fabricable"], result["notes"]
+    assert result["stages"][-1]["error_max"] < 0.25 * result["stages"][0]["error_max"]
+    assert result["summary"]["max_stress_ratio"] <= 1 + 1e-3
+    machine = normalize_spec(spec)["machine"]
+    for t in result["rods"][0]["templates"]:
+        assert t["type"] != "TG"
+        values = {k: v for k, v in t["params"].items() if k != "theta"}
+        assert get_template(t["type"]).check(values, machine) == []
+        scores = [a["score"] for a in t["alternatives"]]
+        assert 1 <= len(scores) <= 6 and scores == sorted(scores)
+
+
+def test_a_pinned_slot_gets_the_pinned_type():
+    spec = _deeper_tip_cantilever(["material", "generic", "fabricable"])
+    spec["options"]["template_pins"] = [{"rod": "beam", "slot": 0, "type": "T3"}]
+    result = design_spec(spec)
+    assert result["rods"][0]["templates"][0]["type"] == "T3"
