@@ -147,7 +147,7 @@ std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) con
 
 DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& params, State state) const {
   PoseResult r;
-  StaticSolver solver(*model_);
+  StaticSolver& solver = *solvers_[t];
   if (!solver.solve(params, state, settings_.solve).converged) return r;
   const DesignPose& pose = poses_[t];
   Eigen::VectorXd df_dq = Eigen::VectorXd::Zero(model_->num_dofs());
@@ -232,6 +232,12 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
   }
   ev.params = pose_params(z);
   const int np = num_poses();
+  // One solver per pose (its ordering and symbolic factorisation are reused), rebuilt with the model.
+  if (solvers_.empty() || solvers_model_ != model_) {
+    solvers_.clear();
+    solvers_model_ = model_;
+    for (int t = 0; t < np; ++t) solvers_.push_back(std::make_unique<StaticSolver>(*model_));
+  }
   std::vector<PoseResult> results(np);
   std::vector<std::thread> pool;
   const int nt = std::max(1, std::min(threads, np));

@@ -98,6 +98,8 @@ class DesignProblem {
   double objective_scale_ = 1;
   bool scale_set_ = false;
   std::vector<State> warm_;
+  std::vector<std::unique_ptr<StaticSolver>> solvers_;  // per pose, for solvers_model_
+  std::shared_ptr<const Model> solvers_model_;          // keeps the solvers' model alive
 };
 
 }  // namespace bendit

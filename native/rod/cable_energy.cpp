@@ -11,7 +11,32 @@ namespace {
 using D7 = Dual2<7>;
 
 // Standoff point x_node + R(t, m1, m2) arm, as a function of (x_a, x_b, theta) of its edge.
+// Position and Jacobian only, in closed form at the chart origin: dt/de = (I - t t^T)/|e|,
+// dm_i/de = -t m_i^T / |e| (parallel transport), dm1/dtheta = m2, dm2/dtheta = -m1.
+RoutePoint arm_point_first_order(const Model& m, const State& s, const CablePoint& cp) {
+  const auto& en = m.edge_nodes()[cp.frame_edge];
+  const int theta = m.theta_dof(cp.frame_edge);
+  RoutePoint rp;
+  rp.dofs = {3 * en[0], 3 * en[0] + 1, 3 * en[0] + 2, 3 * en[1], 3 * en[1] + 1, 3 * en[1] + 2, theta};
+  const Vec3 xa = s.q.segment<3>(3 * en[0]), xb = s.q.segment<3>(3 * en[1]);
+  const double len = (xb - xa).norm();
+  const Vec3 t = s.tangent.row(cp.frame_edge).transpose();
+  const Vec3 d1 = s.ref_d1.row(cp.frame_edge).transpose();
+  Vec3 m1, m2;
+  material_frame(d1, Vec3(t.cross(d1)), s.q[theta], m1, m2);
+  rp.position = (cp.node == en[0] ? xa : xb) + cp.arm[0] * t + cp.arm[1] * m1 + cp.arm[2] * m2;
+  const Mat3 d_de = (cp.arm[0] * (Mat3::Identity() - t * t.transpose()) - cp.arm[1] * t * m1.transpose() -
+                     cp.arm[2] * t * m2.transpose()) / len;
+  rp.jacobian.resize(3, 7);
+  rp.jacobian.block<3, 3>(0, 0) = -d_de;
+  rp.jacobian.block<3, 3>(0, 3) = d_de;
+  rp.jacobian.block<3, 3>(0, cp.node == en[0] ? 0 : 3) += Mat3::Identity();
+  rp.jacobian.col(6) = cp.arm[1] * m2 - cp.arm[2] * m1;
+  return rp;
+}
+
 RoutePoint arm_point(const Model& m, const State& s, const CablePoint& cp, bool with_hessian) {
+  if (!with_hessian) return arm_point_first_order(m, s, cp);
   const auto& en = m.edge_nodes()[cp.frame_edge];
   const int theta = m.theta_dof(cp.frame_edge);
   RoutePoint rp;
