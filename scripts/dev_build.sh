@@ -8,4 +8,8 @@ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DBENDIT_PYTHON
   -DBENDIT_TESTS=ON -DBENDIT_BENCH=ON -DPython_EXECUTABLE="$(command -v python3)" \
   -Dpybind11_DIR="$(python3 -m pybind11 --cmakedir)" >/dev/null
 cmake --build "$build" -j2
-cp -f "$build"/native/_native*.so "$root/addon/bendit/"
+# Replace atomically: overwriting a loaded module in place crashes the processes using it.
+for so in "$build"/native/_native*.so; do
+  cp -f "$so" "$root/addon/bendit/.$(basename "$so").tmp"
+  mv -f "$root/addon/bendit/.$(basename "$so").tmp" "$root/addon/bendit/$(basename "$so")"
+done
