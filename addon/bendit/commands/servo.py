@@ -2,7 +2,8 @@
 
 FRAMES.json is ``{"fps": 24, "frames": [{"frame": 1, "targets": {"tip": [x, y, z]}}, ...]}``.
 Each frame's equilibrium comes from ``bendit.tracking.fit_frames``; servo/mapping.py turns its
-cable lengths into pulses. Exit 2 on invalid input, 1 when some frame did not converge (the
+cable lengths into pulses. Exit 2 on invalid input (every problem of the frames file on its own
+line, with its JSON path: ``frames[3].targets.tip: unknown marker``), 1 when some frame did not converge (the
 file is still written, those rows flagged ``not_converged``) or the solver is unavailable.
 """
 
@@ -53,10 +54,15 @@ def _frames(document: Any) -> tuple[float, list[dict[str, Any]]]:
     return float(fps), frames
 
 
-def _printer(quiet: bool) -> Callable[..., None] | None:
+def _printer(quiet: bool) -> Callable[[int, int], None] | None:
     if quiet:
         return None
-    return lambda *progress: print("fitting frames:", *progress, file=sys.stderr)
+
+    def report(done: int, total: int) -> None:
+        if done == total or done % 24 == 0:
+            print(f"fitting frames: {done}/{total}", file=sys.stderr)
+
+    return report
 
 
 def run(args: argparse.Namespace) -> int:
@@ -72,12 +78,18 @@ def run(args: argparse.Namespace) -> int:
         print(exc, file=sys.stderr)
         return 2
     try:
+        from ..core.frame_tracking import TrackingInputError
         from ..tracking import fit_frames
     except ImportError:
         print("servo: the per-frame solver (bendit.tracking.fit_frames) is not available in "
               "this build", file=sys.stderr)
         return 1
-    solutions = fit_frames(result, frames, progress=_printer(args.quiet))
+    try:
+        solutions = fit_frames(result, frames, progress=_printer(args.quiet))
+    except TrackingInputError as exc:
+        for problem in exc.problems:
+            print(problem, file=sys.stderr)
+        return 2
     samples = map_frames(solutions, servos, fps)
     write_text_atomic(args.output, trajectory_csv_text(samples))
     flagged = sorted({flag for sample in samples for flag in sample.flags})

@@ -32,6 +32,12 @@ FRAME_KEYS = ("frame", "targets")
 # The tracking problem has one variable per cable (never near SLSQP's dense limit of 200), and
 # SLSQP's quasi-Newton steps need about half the equilibrium solves of MMA per frame.
 DEFAULT_ALGORITHM = "slsqp"
+# Each frame first searches tensions in [0, min(max_tension, GROWTH·τ_prev + MARGIN·max_tension)]:
+# the optimiser works on variables normalised to their bounds, and a range fitted to the motion
+# keeps its trial steps near the previous equilibrium (fewer, cheaper Newton solves). A tension
+# that ends on this window, below its real limit, is solved again with the full range.
+WINDOW_GROWTH = 1.5
+WINDOW_MARGIN = 0.05
 
 
 class TrackingInputError(ValueError):
@@ -135,22 +141,26 @@ class FrameTracker:
     does this), so the design problem's only variables are the frame's tensions.
     """
 
-    def __init__(self, built: BuiltModel, threads: int = 1, algorithm: str = DEFAULT_ALGORITHM) -> None:
+    def __init__(self, built: BuiltModel, threads: int = 1, algorithm: str = DEFAULT_ALGORITHM,
+                 warm_start: bool = True) -> None:
         self.built = built
+        self.warm_start = warm_start
         self.settings = design_settings(built, optimize_stiffness=False)
         self.options = optimizer_options(built, "servo", max(1, threads))
         self.options.algorithm = algorithm
         self.tensions: dict[str, float] | None = None
         self.state: Any | None = None  # previous frame's equilibrium
         self.previous: FrameSolution | None = None
+        self.max_tension = np.array(self.settings.max_tension, float)
 
     def start_from(self, tensions: dict[str, float], state: Any | None) -> None:
         """Sets the warm start of the next frame (tensions, and an equilibrium or None)."""
         self.tensions = dict(tensions)
         self.state = state
 
-    def start_near(self, frame: Frame) -> None:
-        """Warm start from the spec pose whose targets are nearest to ``frame``'s."""
+    def start_near(self, frame: Frame, solve: bool = True) -> None:
+        """Start from the spec pose whose targets are nearest to ``frame``'s: its tensions and,
+        with ``solve``, its equilibrium (else the rest state)."""
         poses = self.built.spec["poses"]
 
         def distance(pose: dict[str, Any]) -> float:
@@ -161,31 +171,55 @@ class FrameTracker:
             return float(sum(np.sum((frame.targets[n] - np.asarray(targets[n])) ** 2) for n in shared))
 
         pose = min(poses, key=distance)
-        solution = solve_pose(self.built, self.built.pose_params(pose))
-        self.start_from(pose["tensions"], solution.state if solution.report.converged else None)
+        state = None
+        if solve:
+            solution = solve_pose(self.built, self.built.pose_params(pose))
+            state = solution.state if solution.report.converged else None
+        self.start_from(pose["tensions"], state)
 
     def solve(self, frame: Frame) -> FrameSolution:
         start = time.perf_counter()
-        if self.tensions is None:
+        if not self.warm_start:
+            self.start_from({}, None)  # cold: no tension, the rest state
+        elif self.tensions is None:
             self.start_near(frame)
         assert self.tensions is not None
-        result = self._optimise(frame, self.tensions, self.state)
-        if not result.z.size and self.state is not None:
-            result = self._optimise(frame, self.tensions, None)  # cold retry from the rest state
+        tensions = self.tensions
+        window = np.minimum(self.max_tension, WINDOW_GROWTH * self._vector(tensions)
+                            + WINDOW_MARGIN * self.max_tension)
+        result = self._optimise(frame, tensions, self.state, window)
+        iterations = int(result.iterations)
+        if _usable(result) and np.any(_on_window(result, window, self.max_tension)):
+            # A tension ended on the window, below its real limit: widen, start from there.
+            result = self._optimise(frame, self._tensions_of(result), result.best.states[0],
+                                    self.max_tension)
+            iterations += int(result.iterations)
+        if not _usable(result) and self.state is not None:
+            result = self._optimise(frame, tensions, None, self.max_tension)  # cold, from rest
+            iterations += int(result.iterations)
         solution = self._solution(frame, result)
+        solution.iterations = iterations
         solution.seconds = time.perf_counter() - start
-        if result.z.size:
+        if _usable(result):
             self.start_from(solution.tensions, result.best.states[0])
         self.previous = solution
         return solution
 
-    def _optimise(self, frame: Frame, tensions: dict[str, float], state: Any | None) -> Any:
+    def _vector(self, tensions: dict[str, float]) -> np.ndarray:
+        return np.array([float(tensions.get(c, 0.0)) for c in self.built.cable_names])
+
+    def _tensions_of(self, result: Any) -> dict[str, float]:
+        return dict(zip(self.built.cable_names, map(float, result.best.params[0].tensions), strict=True))
+
+    def _optimise(self, frame: Frame, tensions: dict[str, float], state: Any | None,
+                  upper: np.ndarray) -> Any:
         built = self.built
         pose = _native.DesignPose()
         pose.base = built.pose_params({}, tensions)
         names = list(frame.targets)
         pose.marker_nodes = [built.marker_nodes[n] for n in names]
         pose.targets = np.array([frame.targets[n] for n in names], float).reshape(-1, 3)
+        self.settings.max_tension = upper  # DesignProblem keeps its own copy of the settings
         problem = _native.DesignProblem(built.model, [pose], self.settings)
         if state is not None:
             problem.set_warm_states([state])
@@ -194,7 +228,7 @@ class FrameTracker:
     def _solution(self, frame: Frame, result: Any) -> FrameSolution:
         built = self.built
         cables = built.cable_names
-        if not result.z.size:
+        if not _usable(result):
             # No equilibrium at all: repeat the previous frame, flagged.
             before = self.previous
             tensions = dict(before.tensions) if before else dict(self.tensions or {})
@@ -227,6 +261,19 @@ class FrameTracker:
         params = built.pose_params({}, tensions)
         lengths = _native.cable_lengths(built.model, built.model.rest_state(), params)
         return dict(zip(built.cable_names, map(float, lengths), strict=True))
+
+
+def _usable(result: Any) -> bool:
+    """The optimiser returned an equilibrium with finite tensions."""
+    if not result.z.size or not result.best.params:
+        return False
+    return bool(np.all(np.isfinite(result.best.params[0].tensions)))
+
+
+def _on_window(result: Any, window: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """Cables whose tension sits on a window bound that is below the cable's real limit."""
+    tensions = np.asarray(result.best.params[0].tensions, float)
+    return (tensions >= window * (1 - 1e-6)) & (window < limit)
 
 
 def track(tracker: FrameTracker, frames: Sequence[Frame],
