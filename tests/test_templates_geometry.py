@@ -78,8 +78,8 @@ def test_check_rejects_a_too_short_straight_naming_d_min():
 
 
 def test_check_rejects_self_intersection():
-    t = get_template("T3")  # 4 sides: at a = 80° and long sides the feet overhang and cross
-    problems = t.check({"a": math.radians(80), "s": 0.02, "w": 0.01}, MACHINE)
+    t = get_template("T2")  # legs leaning outwards by 20°, longer than the top: they cross
+    problems = t.check({"a": math.radians(110), "s": 0.007, "e": 0.02, "w": 0.01}, MACHINE)
     assert any(p.startswith("self-intersection") for p in problems), problems
     bowtie = {"name": "X", "params": [], "vertices": [["0", "0"], ["0.3*l", "0"], ["0.7*l", "0.4*l"],
                                                        ["0.7*l", "0"], ["0.3*l", "0.4*l"], ["l", "0"]]}
@@ -133,7 +133,7 @@ def test_a_user_json_template_loads_and_behaves_like_the_builtin(tmp_path):
     path.write_text(json.dumps({"templates": [definition]}))
     (user,) = load_template_file(path)
     builtin = get_template("T2")
-    values = {"a": math.radians(60), "s": 0.008, "w": 0.003}
+    values = {"a": math.radians(60), "s": 0.008, "e": 0.008, "w": 0.003}
     assert np.array_equal(user.vertices(values, L), builtin.vertices(values, L))
     assert user.check(values, MACHINE) == builtin.check(values, MACHINE) == []
     bad = {**values, "s": 0.004}

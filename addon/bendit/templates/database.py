@@ -46,7 +46,7 @@ from .library import GENERIC_NAME, fabricable_templates, get_template
 
 MAGIC = b"BENDITDB"
 FORMAT_VERSION = 1
-DEFAULT_MAX_PER_TEMPLATE = 30
+DEFAULT_MAX_PER_TEMPLATE = 60
 Progress = Callable[[int, int], None]
 
 

@@ -381,21 +381,24 @@ def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
 
 
 def _segment_distance(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> float:
-    def cross(a: np.ndarray, b: np.ndarray) -> float:
-        return float(a[0] * b[1] - a[1] * b[0])
-
-    d1, d2, r = p2 - p1, q2 - q1, q1 - p1
-    denom = cross(d1, d2)
+    """Distance between two 2D segments (0 if they cross); plain floats, it runs O(k²) per check."""
+    ax, ay, bx, by = float(p1[0]), float(p1[1]), float(p2[0]), float(p2[1])
+    cx, cy, dx, dy = float(q1[0]), float(q1[1]), float(q2[0]), float(q2[1])
+    d1x, d1y, d2x, d2y = bx - ax, by - ay, dx - cx, dy - cy
+    denom = d1x * d2y - d1y * d2x
     if abs(denom) > 1e-18:
-        t, u = cross(r, d2) / denom, cross(r, d1) / denom
+        rx, ry = cx - ax, cy - ay
+        t, u = (rx * d2y - ry * d2x) / denom, (rx * d1y - ry * d1x) / denom
         if 0 <= t <= 1 and 0 <= u <= 1:
             return 0.0
 
-    def point_seg(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-        ab = b - a
-        t = float(np.clip((p - a) @ ab / (ab @ ab), 0, 1))
-        return float(np.linalg.norm(p - (a + t * ab)))
-    return min(point_seg(p1, q1, q2), point_seg(p2, q1, q2), point_seg(q1, p1, p2), point_seg(q2, p1, p2))
+    def point_seg(px: float, py: float, sx: float, sy: float, ex: float, ey: float) -> float:
+        vx, vy = ex - sx, ey - sy
+        vv = vx * vx + vy * vy
+        t = 0.0 if vv == 0 else min(1.0, max(0.0, ((px - sx) * vx + (py - sy) * vy) / vv))
+        return math.hypot(px - (sx + t * vx), py - (sy + t * vy))
+    return min(point_seg(ax, ay, cx, cy, dx, dy), point_seg(bx, by, cx, cy, dx, dy),
+               point_seg(cx, cy, ax, ay, bx, by), point_seg(dx, dy, ax, ay, bx, by))
 
 
 def load_template_file(path: str | Path) -> list[TemplateDef]:

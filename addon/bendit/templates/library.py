@@ -57,36 +57,51 @@ POLYGON_TURNS = {  # n sides -> (a_min, a_max) in degrees; a_max keeps the feet'
     2: (20.0, 120.0), 3: (25.0, 110.0), 4: (45.0, 80.0), 5: (42.0, 60.0), 6: (38.0, 48.0)}
 POLYGON_SIDE_MAX = {2: "l", 3: "1.2*l", 4: "1.2*l", 5: "0.8*l", 6: "0.45*l"}
 POLYGON_OFFSET_MAX = {2: "0.65*l", 3: "0.6*l", 4: "0.5*l", 5: "0.4*l", 6: "0.3*l"}
-POLYGON_LEVELS = {2: 6, 3: 6, 4: 7, 5: 8, 6: 8}
+POLYGON_LEVELS = {2: 8, 3: 7, 4: 7, 5: 8, 6: 8}
 
 
 def polygon_definition(index: int, sides: int) -> dict[str, Any]:
+    """n sides turning by a at every inner corner and by (n-1)a/2 at both feet (mirror symmetric).
+
+    n = 2: an isosceles triangle of sides s. n ≥ 3: the two legs have their own length e, the
+    n − 2 top sides length s (e = s puts the corners on a circular arc); tall legs reach the
+    narrow, tall shapes of the generic template's spikes.
+    """
     a_lo, a_hi = POLYGON_TURNS[sides]
     phi0 = f"({sides - 1}*a/2)"
-    span = " + ".join(f"cos({phi0} - {i}*a)" for i in range(sides))
+    legs = sides >= 3
+    lengths = ["e" if legs and i in (0, sides - 1) else "s" for i in range(sides)]
+    span = " + ".join(f"{n}*cos({phi0} - {i}*a)" for i, n in enumerate(lengths))
     verts = [["0", "0"], ["w", "0"]]
     x, y = "w", "0"
-    for i in range(sides):
+    for i, n in enumerate(lengths):
         direction = f"({phi0} - {i}*a)"
-        x, y = f"{x} + s*cos{direction}", f"{y} + s*sin{direction}"
+        x, y = f"{x} + {n}*cos{direction}", f"{y} + {n}*sin{direction}"
         verts.append([x, "0" if i == sides - 1 else y])  # the last corner is on the axis by symmetry
     verts.append(["l", "0"])
+    levels = POLYGON_LEVELS[sides]
+    params = [
+        {"name": "a", "lower": _deg(a_lo), "upper": _deg(a_hi),
+         "initial": _deg((a_lo + a_hi) / 2), "kind": "fixed", "levels": levels,
+         "description": "turn at each inner corner (feet turn by (n-1)a/2)"},
+        {"name": "s", "lower": "d_min", "upper": POLYGON_SIDE_MAX[sides], "initial": "d_min",
+         "kind": "tunable", "levels": levels if not legs else 5,
+         "description": "side length" if not legs else "length of the top sides"},
+    ]
+    if legs:
+        params.append({"name": "e", "lower": "d_min", "upper": "h_max", "initial": "d_min", "kind": "tunable",
+                       "levels": 7, "description": "length of the two legs"})
+    params.append({"name": "w", "lower": "0", "upper": POLYGON_OFFSET_MAX[sides], "initial": f"(l - ({span}))/2",
+                   "kind": "fixed", "levels": levels + 1 if not legs else 6,
+                   "description": "offset (initially centred)"})
+    shape = f"{sides} equal sides" if not legs else f"{sides} sides (two legs e, {sides - 2} top sides s)"
     return {
         "name": f"T{index}",
-        "description": f"Polygon with {sides} equal sides bulging to +y (corners on a circular arc).",
+        "description": f"Polygon with {shape} bulging to +y.",
         "offset": "w is the straight lead from (0, 0) to the polygon's first foot; the tail is the rest.",
-        "params": [
-            {"name": "a", "lower": _deg(a_lo), "upper": _deg(a_hi),
-             "initial": _deg((a_lo + a_hi) / 2), "kind": "fixed", "levels": POLYGON_LEVELS[sides],
-             "description": "turn at each inner corner (feet turn by (n-1)a/2)"},
-            {"name": "s", "lower": "d_min", "upper": POLYGON_SIDE_MAX[sides], "initial": "d_min",
-             "kind": "tunable", "levels": POLYGON_LEVELS[sides], "description": "side length"},
-            {"name": "w", "lower": "0", "upper": POLYGON_OFFSET_MAX[sides], "initial": f"(l - s*({span}))/2",
-             "kind": "fixed", "levels": POLYGON_LEVELS[sides] + 1, "description": "offset (initially centred)"},
-        ],
+        "params": params,
         "vertices": verts,
-        "constraints": [{"expr": f"l - w - s*({span})",
-                         "message": "fit: offset + polygon span must not exceed l"}],
+        "constraints": [{"expr": f"l - w - ({span})", "message": "fit: offset + polygon span must not exceed l"}],
     }
 
 
@@ -149,13 +164,13 @@ def coil_definition(index: int) -> dict[str, Any]:
                        "mandrel after bending; the planar shape is its chord (turns × p).",
         "offset": "w is the straight lead before the coil's chord; the tail is l − w − turns·p.",
         "params": [
-            {"name": "w", "lower": "0", "upper": "0.6*l", "initial": "0.1*l", "kind": "fixed", "levels": 4,
+            {"name": "w", "lower": "0", "upper": "0.6*l", "initial": "0.1*l", "kind": "fixed", "levels": 6,
              "description": "offset"},
             {"name": "R", "lower": f"max({r_lo}*l, 2*r)", "upper": f"{r_hi}*l",
-             "initial": f"max({(r_lo + r_hi) / 2}*l, 2*r)", "kind": "fixed", "levels": 3,
+             "initial": f"max({(r_lo + r_hi) / 2}*l, 2*r)", "kind": "fixed", "levels": 4,
              "description": "coil (mandrel) radius"},
             {"name": "p", "lower": "2.5*r", "upper": f"l/{turns}", "initial": "2.5*r", "kind": "tunable",
-             "levels": 4, "description": "pitch"},
+             "levels": 6, "description": "pitch"},
         ],
         "vertices": [["0", "0"], ["w", "0"], [f"w + {turns}*p", "0"], ["l", "0"]],
         "coil": {"segment": 1, "radius": "R", "turns": str(turns), "pitch": "p"},

@@ -30,13 +30,11 @@ from typing import Any
 
 import numpy as np
 
-S2 = 1 / math.sqrt(2)
-# In-plane (xy): transverse ±y and the four diagonals; out-of-plane: (±x ± z)/√2.
-LOAD_DIRECTIONS = np.array([
-    [0, 1, 0], [0, -1, 0],
-    [S2, S2, 0], [S2, -S2, 0], [-S2, S2, 0], [-S2, -S2, 0],
-    [S2, 0, S2], [S2, 0, -S2], [-S2, 0, S2], [-S2, 0, -S2],
-], dtype=float)
+# Transverse forces at 36° steps around the wire axis: ±y in the template plane, the other eight
+# out of it (closed under R, P and Z). Axial components are left out: on a near-straight generic
+# instance they barely move the end, and the per-case normalisation would let them dominate.
+_ANGLES = np.arange(10) * (2 * math.pi / 10)
+LOAD_DIRECTIONS = np.round(np.c_[np.zeros(10), np.cos(_ANGLES), np.sin(_ANGLES)], 15) + 0.0
 NUM_LOADS = 2 * len(LOAD_DIRECTIONS)  # |F| = 20
 LOAD_DEFLECTION = 0.15
 SEGMENTS_PER_TEMPLATE = 20  # rod resolution: edges of at most l/20
