@@ -7,7 +7,6 @@ every file it writes is read back and checked against the spec it saved.
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import math
 import subprocess
@@ -16,14 +15,6 @@ from pathlib import Path
 
 import pytest
 from conftest import ROOT, needs_core
-
-
-def _has_fit_frames() -> bool:
-    if importlib.util.find_spec("bendit.tracking") is None:
-        return False
-    import bendit.tracking
-
-    return hasattr(bendit.tracking, "fit_frames")
 
 
 def _rod_length(points: list[list[float]]) -> float:
@@ -35,8 +26,6 @@ def batch(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.Co
     out = tmp_path_factory.mktemp("batch_finger")
     args = [sys.executable, str(ROOT / "scripts" / "batch_design.py"), str(out),
             "--stages", "material"]
-    if not _has_fit_frames():
-        args += ["--servo", "skip"]
     run = subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=ROOT)
     return out, run
 
@@ -93,8 +82,6 @@ def test_batch_designed_blend_has_the_wire(batch):
 
 
 @needs_core
-@pytest.mark.skipif(not _has_fit_frames(),
-                    reason="bendit.tracking.fit_frames (per-frame servo solver) not in this build")
 def test_batch_servo_trajectory_covers_every_frame(batch):
     from bendit.servo.trajectory_csv import read_trajectory_csv
 
