@@ -10,10 +10,9 @@ import copy
 from collections.abc import Callable
 from typing import Any
 
-from .core.equilibrium import PoseSolution, solve_poses
+from .core.equilibrium import solve_poses
 from .core.model_build import build_model
 from .core.result import pose_entry, rods_entry, summary
-from .core.stages import run_stage
 from .spec import normalize_spec
 
 Progress = Callable[[dict[str, Any]], None]

@@ -92,14 +92,26 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
         if material is None or not material.regions:
             notes.append("generic: no Stage-1 regions, so no templates were placed")
         else:
-            shape = run_generic(built, material.regions, None, **kwargs)
+            shape = _shape_stage(lambda: run_generic(built, material.regions, None, **kwargs), notes)
+            if shape is not None:
+                outcomes.append(shape.stage)
+                final_built = shape.built
+    if "fabricable" in requested and go_on() and shape is not None:
+        fabricable = _shape_stage(lambda: run_fabricable(built, shape, **kwargs), notes)
+        if fabricable is not None:
+            shape = fabricable
             outcomes.append(shape.stage)
             final_built = shape.built
-    if "fabricable" in requested and go_on() and shape is not None:
-        shape = run_fabricable(built, shape, None, **kwargs)
-        outcomes.append(shape.stage)
-        final_built = shape.built
     return _result(spec, final_built, outcomes, material, shape, notes)
+
+
+def _shape_stage(run: Callable[[], ShapeOutcome], notes: list[str]) -> ShapeOutcome | None:
+    """A template stage whose equilibrium fails at its start ends the design at the stage before."""
+    try:
+        return run()
+    except RuntimeError as exc:
+        notes.append(f"{exc}; the result is the previous stage's")
+        return None
 
 
 def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome],

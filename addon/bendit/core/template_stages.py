@@ -3,7 +3,8 @@
 Stage 2 places one generic template T_G per slot of the Stage-1 regions and optimises its
 (w, h1, h2, θ) with tensions and anchors. Stage 3 retrieves, per slot, the L best fabricable
 matches from the similarity database (or the type the spec pins), then refines their tunable
-parameters (fixed ones, w and θ held) inside fabricable bounds.
+parameters (fixed ones, w and θ held) inside fabricable bounds, starting from the generic
+stage's tensions and anchors (the retrieved shape behaves like the generic one).
 """
 
 from __future__ import annotations
@@ -66,7 +67,8 @@ def slot_starts(built: BuiltModel, regions: list[Region]) -> list[tuple[int, flo
 
 
 def _run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndarray,
-               tensions: list[dict[str, float]] | None, threads: int, progress: Callable | None,
+               tensions: list[dict[str, float]] | None, anchors: dict[str, list[float]] | None,
+               threads: int, progress: Callable | None,
                cancel: threading.Event | None) -> tuple[StageOutcome, BuiltModel, TemplatedShape, np.ndarray]:
     start = time.perf_counter()
     spec = built0.spec
@@ -79,7 +81,7 @@ def _run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.nda
     settings.shape_hi = np.array([b[1] for b in bounds])
     settings.shape_initial = np.clip(initial, settings.shape_lo, settings.shape_hi)
     settings.shape_rods = shape.rods
-    problem = _native.DesignProblem(built.model, design_poses(built, tensions), settings)
+    problem = _native.DesignProblem(built.model, design_poses(built, tensions, anchors), settings)
     result = _run_native(problem, problem.initial_point(), optimizer_options(built, name, threads),
                          progress, cancel)
     if not result.z.size:
@@ -119,7 +121,7 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
     slots = [Slot(rod=rod, a=a, length=length, template=GENERIC, vertices=tg.vertices, names=names,
                   bounds=[box[n] for n in names]) for rod, a in slot_starts(built0, regions)]
     initial = np.array([start_values[n] for _ in slots for n in names])
-    stage, built, shape, values = _run_shape(built0, "generic", slots, initial, tensions, threads,
+    stage, built, shape, values = _run_shape(built0, "generic", slots, initial, tensions, None, threads,
                                              progress, cancel)
     return ShapeOutcome(stage, built, shape,
                         [_slot_result(built, shape, i, values) for i in range(len(slots))])
@@ -132,8 +134,7 @@ def _pinned(spec: dict[str, Any], rod: str, slot_index: int) -> str | None:
     return None
 
 
-def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, tensions: list[dict[str, float]] | None,
-                   threads: int, progress: Callable | None = None,
+def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, progress: Callable | None = None,
                    cancel: threading.Event | None = None, database: Any = None) -> ShapeOutcome:
     from ..templates import best_matches, get_template, load_database
 
@@ -168,7 +169,8 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, tensions: list[dic
         initial += [values[n] for n in tunable]
         chosen.append((pick, matches))
     stage, built, shape, values = _run_shape(built0, "fabricable", slots, np.array(initial, float),
-                                             tensions, threads, progress, cancel)
+                                             generic.stage.tensions, generic.stage.anchors,
+                                             threads, progress, cancel)
     results = []
     for i, (pick, matches) in enumerate(chosen):
         r = _slot_result(built, shape, i, values)
