@@ -51,3 +51,47 @@ def test_shape_gradients_match_finite_differences():
         fd_c = (ep.constraints - em.constraints) / (2 * h)
         np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-5,
                                    atol=1e-6 * np.abs(base.constraint_gradients).max())
+
+
+def test_generic_template_gradients_with_the_shape_jacobian():
+    """The Stage-2 path: T_G in two slots, rest-point Jacobian from the templated shape."""
+    from bendit.core.rest_shape import Slot, TemplatedShape
+    from bendit.templates import get_template
+
+    spec = normalize_spec(variant(gravity=True))
+    built = build_model(spec)
+    tg = get_template("TG")
+    machine = spec["machine"]
+    length = machine["template_length"]
+    names = [*tg.param_names, "theta"]
+    box = {**tg.bounds(machine), "theta": (-np.pi, np.pi)}
+    slots = [Slot(rod=0, a=a, length=length, template="TG", vertices=tg.vertices, names=names,
+                  bounds=[box[n] for n in names]) for a in (0.0, length)]
+    initial = np.array([0.004, 0.006, -0.003, 0.3, 0.003, -0.004, 0.002, -0.2])
+    shape = TemplatedShape(built.rod_points, slots, 0.005, initial)
+    built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
+    settings = design_settings(built, False)
+    settings.set_solver(200, 1e-13)
+    settings.shape_lo = np.array([b[0] for s in slots for b in s.bounds])
+    settings.shape_hi = np.array([b[1] for s in slots for b in s.bounds])
+    settings.shape_initial = initial
+    settings.shape_rods = shape.rods
+    settings.shape_jacobian = shape.jacobian
+    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    z = problem.initial_point()
+    base = problem.evaluate(z)
+    assert base.ok
+    n = problem.num_variables
+    checked = 0
+    for i in range(n - len(initial), n):
+        h = 1e-5
+        zp, zm = z.copy(), z.copy()
+        zp[i] += h
+        zm[i] -= h
+        ep, em = problem.evaluate(zp), problem.evaluate(zm)
+        fd = (ep.objective - em.objective) / (2 * h)
+        g = base.objective_gradient[i]
+        scale = np.abs(base.objective_gradient[n - len(initial):]).max()
+        assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)
+        checked += abs(g) > 1e-3 * scale
+    assert checked >= 6

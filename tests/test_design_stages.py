@@ -20,26 +20,24 @@ DATA = Path(__file__).parent / "data"
 
 
 def test_stage1_softens_near_the_clamp_and_stays_sparse():
-    spec = variant(cables=False)
-    spec["loads"] = [{"rod": "beam", "s": 1.0, "force": [0, 0, -0.05]}]
-    stiff = simulate_spec({**spec, "poses": [{"name": "a"}]})
-    tip = np.array(stiff["poses"][0]["markers"]["tip"])
-    # Ask for three times the stiff wire's tip deflection.
-    target = tip + [0, 0, 2 * tip[2]]
-    spec["poses"] = [{"name": "a", "targets": {"tip": target.tolist()}}]
-    spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}]
-    result = design_spec(spec)
-    material = result["stages"][-1]
-    assert material["name"] == "material"
-    assert material["error_max"] < 0.25 * result["stages"][0]["error_max"]
-    regions = result["rods"][0]["regions"]
-    assert regions, "Stage 1 labelled nothing"
-    assert regions[0]["s_start"] == 0.0
-    assert all(r["s_end"] <= 0.5 for r in regions), regions
-    labelled = result["rods"][0]["labelled_edges"]
-    edges = len(result["rods"][0]["rest_points"]) - 1
-    assert 0 < len(labelled) < edges / 3
-    assert max(labelled) < edges / 2
+    spec = _deeper_tip_cantilever(["material"])
+    labelled = {}
+    for weight in (1e-3, 4e-3):
+        spec["options"]["sparsity_weight"] = weight
+        result = design_spec(spec)
+        material = result["stages"][-1]
+        assert material["name"] == "material"
+        assert material["error_max"] < 0.25 * result["stages"][0]["error_max"]
+        regions = result["rods"][0]["regions"]
+        assert regions, "Stage 1 labelled nothing"
+        assert regions[0]["s_start"] == 0.0
+        assert all(r["s_end"] <= 0.5 for r in regions), regions
+        edges = len(result["rods"][0]["rest_points"]) - 1
+        labelled[weight] = result["rods"][0]["labelled_edges"]
+        assert labelled[weight] and max(labelled[weight]) < edges / 2
+    # A heavier sparsity prior labels fewer edges, and at alpha = 4 under a third of them.
+    assert len(labelled[4e-3]) <= len(labelled[1e-3])
+    assert len(labelled[4e-3]) < edges / 3
 
 
 def test_tensions_and_anchors_respect_their_bounds():

@@ -36,6 +36,7 @@ void register_design_bindings(py::module_& m) {
       .def_readwrite("shape_initial", &DesignSettings::shape_initial)
       .def_readwrite("shape_step", &DesignSettings::shape_step)
       .def_readwrite("shape_rods", &DesignSettings::shape_rods)
+      .def_readwrite("shape_jacobian", &DesignSettings::shape_jacobian)
       .def("set_solver", [](DesignSettings& s, int max_iterations, double tolerance) {
         s.solve.max_iterations = max_iterations;
         s.solve.tolerance = tolerance;

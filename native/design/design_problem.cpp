@@ -7,6 +7,7 @@
 
 #include "design/stress_sensitivity.hpp"
 #include "model/energy.hpp"
+#include "rod/frames.hpp"
 #include "rod/bend_twist_energy.hpp"
 #include "rod/cable_energy.hpp"
 #include "rod/stretch_energy.hpp"
@@ -25,14 +26,24 @@ struct DesignProblem::PoseResult {
 
 namespace {
 
-// A warm start for a model whose rest shape changed: supports back at their (new) rest
-// positions and frames, the free dofs where the previous equilibrium left them.
-State rebased(const Model& m, const State& warm) {
+// State `s` with its supports moved to where model `m` holds them: fixed positions at m's rest
+// positions, a clamped edge's material frame at m's rest frame; the free dofs keep their values
+// and their frames are transported (the same chart), so a shape change acts on the supports
+// as the prescribed displacement it is.
+State with_supports_of(const Model& m, const State& s) {
   const State rest = m.rest_state();
-  Eigen::VectorXd q = warm.q;
-  for (int d = 0; d < m.num_dofs(); ++d)
+  Eigen::VectorXd q = s.q;
+  const int nx = 3 * m.num_nodes();
+  for (int d = 0; d < nx; ++d)
     if (m.fixed_dofs()[d]) q[d] = rest.q[d];
-  return m.moved_state(rest, q);
+  State out = m.moved_state(s, q);
+  for (int e = 0; e < m.num_edges(); ++e) {
+    const int d = m.theta_dof(e);
+    if (!m.fixed_dofs()[d]) continue;
+    const Vec3 t = out.tangent.row(e).transpose();
+    out.q[d] = signed_angle(Vec3(out.ref_d1.row(e).transpose()), Vec3(rest.ref_d1.row(e).transpose()), t);
+  }
+  return m.moved_state(out, out.q);
 }
 
 }  // namespace
@@ -96,8 +107,11 @@ Eigen::VectorXd DesignProblem::shape_values(const Eigen::VectorXd& z) const {
 }
 
 std::shared_ptr<const Model> DesignProblem::model_with_shape(const Eigen::VectorXd& values) const {
+  return model_with_rods(settings_.shape_rods(values));
+}
+
+std::shared_ptr<const Model> DesignProblem::model_with_rods(std::vector<Eigen::MatrixX3d> rods) const {
   ModelInput input = model_->input();
-  std::vector<Eigen::MatrixX3d> rods = settings_.shape_rods(values);
   if (rods.size() != input.rods.size()) throw std::invalid_argument("shape_rods: wrong number of rods");
   for (size_t r = 0; r < rods.size(); ++r)
     if (rods[r].rows() != input.rods[r].rows())
@@ -118,9 +132,12 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
     const Model& plus = *shape_models_[j].first;
     const Model& minus = *shape_models_[j].second;
-    const Eigen::VectorXd dg = (total_gradient(plus, state, params) - total_gradient(minus, state, params)) / (2 * h);
-    const double dks = (stress_aggregate(plus, state, params, settings_.ks_rho).ks -
-                        stress_aggregate(minus, state, params, settings_.ks_rho).ks) / (2 * h);
+    const State sp = with_supports_of(plus, state), sm = with_supports_of(minus, state);
+    Eigen::VectorXd dg = (total_gradient(plus, sp, params) - total_gradient(minus, sm, params)) / (2 * h);
+    for (int d = 0; d < dg.size(); ++d)
+      if (model_->fixed_dofs()[d]) dg[d] = 0;  // reactions: no equation to differentiate
+    const double dks = (stress_aggregate(plus, sp, params, settings_.ks_rho).ks -
+                        stress_aggregate(minus, sm, params, settings_.ks_rho).ks) / (2 * h);
     r.d_target_shape[j] = -lambda.dot(dg);
     r.d_ks_shape[j] = dks - mu.dot(dg);
   }
@@ -215,14 +232,33 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
     // A shape the model cannot represent (a zero-length or folded edge) is a rejected step.
     try {
       const Eigen::VectorXd values = shape_values(z);
-      auto model = model_with_shape(values);
+      const std::vector<Eigen::MatrixX3d> rods = settings_.shape_rods(values);
+      auto model = model_with_rods(rods);
+      std::vector<Eigen::MatrixXd> jacobian;
+      if (settings_.shape_jacobian) jacobian = settings_.shape_jacobian(values);
+      for (size_t r = 0; r < jacobian.size(); ++r)  // a wrong size is a caller's bug, not a bad step
+        if (jacobian.size() != rods.size() || jacobian[r].rows() != 3 * rods[r].rows() ||
+            jacobian[r].cols() != n_shape)
+          throw std::logic_error("shape_jacobian: expected one (3 points) x shapes matrix per rod");
       decltype(shape_models_) sensitivity_models;
       for (int j = 0; j < n_shape; ++j) {
-        Eigen::VectorXd plus = values, minus = values;
         const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
-        plus[j] += h;
-        minus[j] -= h;
-        sensitivity_models.emplace_back(model_with_shape(plus), model_with_shape(minus));
+        if (jacobian.empty()) {
+          Eigen::VectorXd plus = values, minus = values;
+          plus[j] += h;
+          minus[j] -= h;
+          sensitivity_models.emplace_back(model_with_shape(plus), model_with_shape(minus));
+          continue;
+        }
+        // Rest points moved along d(points)/d(shape_j): the same first-order perturbation.
+        std::vector<Eigen::MatrixX3d> plus = rods, minus = rods;
+        for (size_t r = 0; r < rods.size(); ++r) {
+          const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> d(
+              jacobian[r].col(j).data(), rods[r].rows(), 3);
+          plus[r] += h * d;
+          minus[r] -= h * d;
+        }
+        sensitivity_models.emplace_back(model_with_rods(std::move(plus)), model_with_rods(std::move(minus)));
       }
       model_ = std::move(model);
       shape_models_ = std::move(sensitivity_models);
@@ -244,7 +280,7 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
   for (int w = 0; w < nt; ++w)
     pool.emplace_back([&, w] {
       for (int t = w; t < np; t += nt)
-        results[t] = evaluate_pose(t, ev.params[t], n_shape > 0 ? rebased(*model_, warm_[t]) : warm_[t]);
+        results[t] = evaluate_pose(t, ev.params[t], n_shape > 0 ? with_supports_of(*model_, warm_[t]) : warm_[t]);
     });
   for (auto& th : pool) th.join();
   for (const auto& r : results)

@@ -36,6 +36,9 @@ struct DesignSettings {
   // values to the rest polylines of every rod, with a fixed number of points per rod.
   Eigen::VectorXd shape_lo, shape_hi, shape_initial;
   std::function<std::vector<Eigen::MatrixX3d>(const Eigen::VectorXd&)> shape_rods;
+  // Optional: d(rest points)/d(shape) per rod, (3 * points) x shapes with rows x0, y0, z0, x1, ...
+  // With it the sensitivity models come from one shape_rods call instead of 2 per parameter.
+  std::function<std::vector<Eigen::MatrixXd>(const Eigen::VectorXd&)> shape_jacobian;
   double shape_step = 1e-6;  // central-difference step for d(gradient)/d(shape), per unit range
 };
 
@@ -81,6 +84,7 @@ class DesignProblem {
   void layout_variables();
   PoseResult evaluate_pose(int t, const PoseParams& params, State state) const;
   std::shared_ptr<const Model> model_with_shape(const Eigen::VectorXd& values) const;
+  std::shared_ptr<const Model> model_with_rods(std::vector<Eigen::MatrixX3d> rods) const;
   void shape_sensitivity(const PoseParams& params, const State& state, const Eigen::VectorXd& lambda,
                          const Eigen::VectorXd& mu, PoseResult& r) const;
   double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;

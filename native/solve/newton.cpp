@@ -191,11 +191,14 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
     if (!factorization_matches(state, p)) {
       assemble(state, p);
       const double diag = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
+      // Shift schedule: start near the shift that worked last time (indefiniteness persists
+      // over a few iterations), so a regularised step costs few factorisations.
       double shift = 0;
       while (!factorize(shift)) {
-        shift = shift == 0 ? 1e-10 * diag : 10 * shift;
+        shift = shift == 0 ? std::max(1e-10 * diag, 0.1 * last_shift_) : 10 * shift;
         if (shift > 1e3 * diag) return false;
       }
+      last_shift_ = shift;
     }
     for (size_t d = 0; d < index.size(); ++d)
       if (index[d] >= 0) rhs_[index[d]] = -g[static_cast<Eigen::Index>(d)];

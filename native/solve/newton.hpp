@@ -70,6 +70,7 @@ class StaticSolver {
   Eigen::SparseMatrix<double> shifted_;
   bool analyzed_ = false;
   double wire_length_ = 0;
+  double last_shift_ = 0;  // regularisation of the last indefinite factorisation
   // What the current factorisation was computed at (valid only when cache_valid_).
   bool cache_valid_ = false;
   State cached_state_;

@@ -6,7 +6,8 @@ the stretch is curved), in the plane spanned by the chord u and n(θ) = cos θ n
 where n0 lies in the rod's plane (perpendicular to u) for a planar rod, and is the part of
 the world z axis perpendicular to u otherwise. Every template segment is subdivided into a
 number of edges fixed when the shape is set up (from the longest that segment gets over the
-parameter box), so all shapes of one stage share one topology and one model layout.
+parameter box, at edges up to TEMPLATE_EDGE_FACTOR times the rod's segment length), so all
+shapes of one stage share one topology and one model layout.
 Spec locations map to the nearest kept original node, or inside a slot to its nearer end.
 """
 
@@ -17,6 +18,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+
+TEMPLATE_EDGE_FACTOR = 2.0
 
 Vertices = Callable[[dict[str, float], float], np.ndarray]  # (values, l) -> (k, 2) or (k, 3)
 
@@ -97,7 +100,9 @@ class TemplatedShape:
             vert = slot.vertices(self.values_of(i, v), slot.length)
             seg = np.linalg.norm(np.diff(vert, axis=0), axis=1)
             longest = seg if longest is None else np.maximum(longest, seg)
-        return [max(2, math.ceil(x / segment_length)) for x in longest]
+        # Half the density of the rest of the wire at the box's longest: a template's straight
+        # legs bend little between their corners, and nodes cost every evaluation.
+        return [max(2, math.ceil(x / (TEMPLATE_EDGE_FACTOR * segment_length))) for x in longest]
 
     def _layout(self) -> None:
         """Which original nodes survive, per rod, and where each slot's points go."""
@@ -123,6 +128,26 @@ class TemplatedShape:
         out = pa + np.outer(local[:, 0], u) + np.outer(local[:, 1], normal)
         if local.shape[1] == 3:  # a coil's helix leaves the template plane
             out += np.outer(local[:, 2], np.cross(u, normal))
+        return out
+
+    def jacobian(self, shape: np.ndarray, step: float = 1e-7) -> list[np.ndarray]:
+        """d(rest points)/d(shape) per rod as (3 points) x shapes, rows x0, y0, z0, x1, ...
+
+        Central differences of each slot's own points (a parameter moves only its slot).
+        """
+        sizes = [len(r) for r in self.rods(shape)]
+        out = [np.zeros((3 * n, len(shape))) for n in sizes]
+        for i, slot in enumerate(self.slots):
+            ranges = [r for r in self._node_ranges(slot.rod) if r[0] == "slot"]
+            first = next(r[3] for r in ranges if abs(r[1] - slot.a) < 1e-15)
+            for k, (lo, hi) in enumerate(slot.bounds):
+                j = self.offsets[i] + k
+                h = step * (hi - lo)
+                plus, minus = shape.copy(), shape.copy()
+                plus[j] += h
+                minus[j] -= h
+                d = (self.slot_points(i, plus) - self.slot_points(i, minus)) / (2 * h)
+                out[slot.rod][3 * first:3 * (first + len(d)), j] = d.reshape(-1)
         return out
 
     def _pieces(self, rod: int) -> list[tuple[str, int, float, float]]:

@@ -81,6 +81,7 @@ def _run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.nda
     settings.shape_hi = np.array([b[1] for b in bounds])
     settings.shape_initial = np.clip(initial, settings.shape_lo, settings.shape_hi)
     settings.shape_rods = shape.rods
+    settings.shape_jacobian = shape.jacobian
     problem = _native.DesignProblem(built.model, design_poses(built, tensions, anchors), settings)
     result = _run_native(problem, problem.initial_point(), optimizer_options(built, name, threads),
                          progress, cancel)
