@@ -101,9 +101,9 @@ def test_best_matches_returns_L_sorted_matches_with_the_rotation_added(db):
     assert nearest[0] == 5 and w.sum() == pytest.approx(1) and w[0] > w[1]
     assert matches[0].score == pytest.approx(est.min(), rel=1e-6)
     for m in matches:
-        sample = next(f for f in db.fabricable if f[0] == m.type and f[1] == m.values
-                      and abs(math.remainder(f[2] + 0.5 - m.theta, 2 * math.pi)) < 1e-12)
-        assert sample
+        rotation = (lambda f: f[2] + 0.5) if m.values else (lambda f: 0.0)  # T0 has no rotation
+        assert any(f[0] == m.type and f[1] == m.values
+                   and abs(math.remainder(rotation(f) - m.theta, 2 * math.pi)) < 1e-12 for f in db.fabricable)
     only = best_matches(db, values, L=3, types=["T11", "T1"])
     assert {m.type for m in only} <= {"T11", "T1"} and len(only) == 3
     distinct = best_matches(db, values, L=6, distinct_types=True)

@@ -134,12 +134,14 @@ def _grid(template: TemplateDef, machine: dict[str, Any], levels: list[int]) -> 
 def fabricable_samples(machine: dict[str, Any], max_per_template: int, templates: list[str] | None = None,
                        ) -> list[tuple[str, dict[str, float]]]:
     """Uniform grid over each template's declared box (its parameters' ``levels``), kept where
-    ``check`` passes, thinned evenly to at most ``max_per_template`` shapes per template."""
+    ``check`` passes, thinned evenly to at most ``max_per_template`` shapes per template (or the
+    definition's own ``max_samples``, if smaller)."""
     shapes = []
     for t in _fabricable(templates):
         ok = [v for v in _grid(t, machine, [p.levels for p in t.params]) if not t.check(v, machine)]
-        if len(ok) > max_per_template:
-            ok = [ok[i] for i in np.linspace(0, len(ok) - 1, max_per_template).round().astype(int)]
+        cap = min(max_per_template, t.max_samples or max_per_template)
+        if len(ok) > cap:
+            ok = [ok[i] for i in np.linspace(0, len(ok) - 1, cap).round().astype(int)]
         shapes += [(t.name, v) for v in ok]
     return shapes
 

@@ -90,6 +90,7 @@ class TemplateDef:
                             for c in d.get("constraints", [])]
         self.theta_samples = [Expression(t) for t in d.get("thetas", ["0", "pi"])]
         self.generic = bool(d.get("generic", False))
+        self.max_samples = None if d.get("max_samples") is None else int(d["max_samples"])
 
     def _validate(self) -> None:
         names = [p.name for p in self.params]
