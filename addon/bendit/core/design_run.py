@@ -15,7 +15,7 @@ from .equilibrium import PoseSolution
 from .model_build import BuiltModel, build_model
 from .result import pose_entry, rods_entry, summary
 from .stages import StageOutcome, run_stage
-from .template_stages import ShapeOutcome, run_fabricable, run_generic
+from .template_stages import ShapeOutcome, run_fabricable, run_generic, template_machine
 
 
 class _Accepted:
@@ -52,7 +52,7 @@ def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, notes: list[str])
 
     if shape is None or shape.stage.name != "fabricable":
         return False
-    machine = built.spec["machine"]
+    machine = template_machine(built.spec)
     ok = True
     for slot in shape.slots:
         problems = get_template(slot.template).check(

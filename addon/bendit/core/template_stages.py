@@ -55,6 +55,11 @@ class ShapeOutcome:
     slots: list[SlotResult]
 
 
+def template_machine(spec: dict[str, Any]) -> dict[str, Any]:
+    """The machine settings as the template library reads them (with the wire radius)."""
+    return {**spec["machine"], "wire_radius": spec["material"]["radius"]}
+
+
 def slot_starts(built: BuiltModel, regions: list[Region]) -> list[tuple[int, float]]:
     """(rod index, arc-length start) of every template slot of the regions."""
     length = built.spec["machine"]["template_length"]
@@ -113,7 +118,7 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
     from ..templates import get_template
 
     tg = get_template(GENERIC)
-    machine = built0.spec["machine"]
+    machine = template_machine(built0.spec)
     length = machine["template_length"]
     names = [*tg.param_names, "theta"]
     box = {**tg.bounds(machine), "theta": THETA}
@@ -140,7 +145,7 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
     from ..templates import best_matches, get_template, load_database
 
     spec = built0.spec
-    machine = spec["machine"]
+    machine = template_machine(spec)
     length = machine["template_length"]
     db = database if database is not None else load_database(spec["material"], machine)
     slots, initial, chosen = [], [], []
