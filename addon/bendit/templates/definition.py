@@ -197,11 +197,13 @@ class TemplateDef:
         """Bounds of the tunable (green) parameters for refinement.
 
         Without ``values``: the declared bounds. With ``values`` (a fabricable instance; the
-        fixed parameters and w are held at it): the declared box shrunk about ``values`` until
-        every point of a 3^g grid over it (corners, edge midpoints, centre) passes ``check``;
-        the constraints are smooth and mostly monotone in each parameter, so this box is
-        fabricable in practice (refinement should still re-check its result). If ``values``
-        itself fails the check, the declared bounds are returned unchanged.
+        fixed parameters and w are held at it): a box about ``values`` inside the declared one on
+        which every point of a 3^g grid (corners, edge midpoints, centre) passes ``check``: all
+        2g half-sides grow together by bisection, then each alone (greedily, in parameter
+        order: a side that trades against another, e.g. two tops sharing the fit constraint,
+        goes to the first). The constraints are smooth and mostly monotone in each parameter,
+        so the box is fabricable in practice (refinement should still re-check its result). If
+        ``values`` itself fails the check, the declared bounds are returned unchanged.
         """
         declared = {n: b for n, b in self.bounds(machine).items() if n in self.tunable_names}
         if values is None or not declared or self.check(values, machine):
@@ -210,10 +212,11 @@ class TemplateDef:
         lo_box = np.array([declared[n][0] for n in declared])
         v = np.array([values[n] for n in declared])
         names = list(declared)
-        corners = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * len(names), indexing="ij")).reshape(len(names), -1).T
+        g = len(names)
+        corners = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * g, indexing="ij")).reshape(g, -1).T
 
-        def box(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return v - t * (v - lo_box), v + t * (hi - v)
+        def box(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # t[:g] lower sides, t[g:] upper
+            return v - t[:g] * (v - lo_box), v + t[g:] * (hi - v)
 
         def fabricable(t: np.ndarray) -> bool:
             a, b = box(t)
@@ -223,19 +226,23 @@ class TemplateDef:
                     return False
             return True
 
-        # Shrink all directions together, then grow each one on its own as far as it stays fabricable.
-        t = np.ones(len(names))
+        # Grow all 2g half-directions together, then each one alone as far as it stays fabricable.
+        t = np.ones(2 * g)
         if not fabricable(t):
             lo_t, hi_t = 0.0, 1.0
-            for _ in range(14):
+            for _ in range(12):
                 mid = (lo_t + hi_t) / 2
-                lo_t, hi_t = (mid, hi_t) if fabricable(np.full(len(names), mid)) else (lo_t, mid)
-            t = np.full(len(names), lo_t)
-            for k in range(len(names)):
+                lo_t, hi_t = (mid, hi_t) if fabricable(np.full(2 * g, mid)) else (lo_t, mid)
+            t = np.full(2 * g, lo_t)
+            for k in range(2 * g):
+                trial = t.copy()
+                trial[k] = 1.0
+                if fabricable(trial):
+                    t = trial
+                    continue
                 a, b = t[k], 1.0
                 for _ in range(10):
                     mid = (a + b) / 2
-                    trial = t.copy()
                     trial[k] = mid
                     a, b = (mid, b) if fabricable(trial) else (a, mid)
                 t[k] = a
