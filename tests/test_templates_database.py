@@ -108,3 +108,21 @@ def test_best_matches_returns_L_sorted_matches_with_the_rotation_added(db):
     assert {m.type for m in only} <= {"T11", "T1"} and len(only) == 3
     distinct = best_matches(db, values, L=6, distinct_types=True)
     assert len({m.type for m in distinct}) == len(distinct) == 4  # every type once
+
+
+def test_cli_info_reports_the_cached_database_and_a_missing_one(tmp_path, monkeypatch, capsys):
+    import json
+
+    from bendit.cli import main
+    from bendit.commands.templates import settings_for
+
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path))
+    assert main(["templates", "info", "--radius", "0.5"]) == 1
+    assert "no database yet" in capsys.readouterr().err
+    material, machine = settings_for(0.5)
+    db = database.load_database(material, machine, **SMALL)
+    assert main(["templates", "info", "--radius", "0.5", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["path"] == str(db.path) and info["generic_samples"] == 27
+    assert info["fabricable_by_type"] == db.counts_by_type()
+    assert info["current"] is False  # built with test sample counts, not the defaults
