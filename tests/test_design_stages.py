@@ -67,7 +67,8 @@ def test_yield_constraint_holds_where_the_unconstrained_optimum_would_yield():
 
 def test_cancel_from_another_thread_returns_quickly_with_a_feasible_point():
     spec = json.loads((DATA / "finger.json").read_text())
-    spec["options"] = {"stages": ["material"], "max_iterations": 100000, "tolerance": 1e-15}
+    spec["options"] = {"stages": ["material"], "max_iterations": 100000, "tolerance": 1e-15,
+                       "stall_evaluations": 0}
     cancel = threading.Event()
     timer = threading.Timer(0.3, cancel.set)
     timer.start()

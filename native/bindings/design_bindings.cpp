@@ -87,7 +87,9 @@ void register_design_bindings(py::module_& m) {
       .def_readwrite("algorithm", &OptimizerOptions::algorithm)
       .def_readwrite("max_iterations", &OptimizerOptions::max_iterations)
       .def_readwrite("tolerance", &OptimizerOptions::tolerance)
-      .def_readwrite("threads", &OptimizerOptions::threads);
+      .def_readwrite("threads", &OptimizerOptions::threads)
+      .def_readwrite("stall_evaluations", &OptimizerOptions::stall_evaluations)
+      .def_readwrite("stall_tolerance", &OptimizerOptions::stall_tolerance);
 
   py::class_<OptimizerResult>(m, "OptimizerResult")
       .def_readonly("status", &OptimizerResult::status)

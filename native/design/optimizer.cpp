@@ -25,6 +25,10 @@ class Session {
   const DesignEvaluation& at(const Eigen::VectorXd& z) {
     if (has_last_ && z == last_z_) return last_;
     if (monitor_ && monitor_->cancelled()) throw nlopt::forced_stop();
+    if (stalled()) {
+      stalled_ = true;
+      throw nlopt::forced_stop();
+    }
     DesignEvaluation e = problem_.evaluate(z, options_.threads);
     ++evaluations_;
     last_z_ = z;
@@ -46,6 +50,7 @@ class Session {
   }
 
   bool have_best() const { return has_best_; }
+  bool was_stalled() const { return stalled_; }
   const Eigen::VectorXd& best_z() const { return best_z_; }
   const DesignEvaluation& best() const { return best_; }
   bool best_feasible() const { return best_feasible_; }
@@ -58,10 +63,19 @@ class Session {
                         (feasible == best_feasible_ &&
                          (feasible ? e.objective < best_.objective : violation(e) < violation(best_)));
     if (!better) return;
+    const bool significant = !has_best_ || feasible != best_feasible_ ||
+                             (feasible ? best_.objective - e.objective : violation(best_) - violation(e)) >
+                                 options_.stall_tolerance * std::abs(best_.objective);
+    if (significant) last_significant_ = evaluations_;
     best_ = e;
     best_z_ = z;
     best_feasible_ = feasible;
     has_best_ = true;
+  }
+  // MMA's tail: many evaluations that no longer improve the best feasible point measurably.
+  bool stalled() const {
+    return options_.stall_evaluations > 0 && best_feasible_ &&
+           evaluations_ - last_significant_ >= options_.stall_evaluations;
   }
   void publish() const {
     if (!monitor_ || !has_best_) return;
@@ -79,8 +93,8 @@ class Session {
   DesignMonitor* monitor_;
   Eigen::VectorXd last_z_, best_z_;
   DesignEvaluation last_, last_good_, best_;
-  bool has_last_ = false, has_best_ = false, best_feasible_ = false;
-  int evaluations_ = 0;
+  bool has_last_ = false, has_best_ = false, best_feasible_ = false, stalled_ = false;
+  int evaluations_ = 0, last_significant_ = 0;
 };
 
 }  // namespace
@@ -133,7 +147,8 @@ OptimizerResult optimize_design(DesignProblem& problem, const Eigen::VectorXd& z
       result.status = r == nlopt::MAXEVAL_REACHED ? "max_iterations" : "converged";
     }
   } catch (const nlopt::forced_stop&) {
-    result.status = "cancelled";
+    result.status = session.was_stalled() ? "converged" : "cancelled";
+    if (session.was_stalled()) result.message = "stopped: the best point stopped improving";
   } catch (const nlopt::roundoff_limited&) {
     result.status = "converged";
   } catch (const std::exception& ex) {

@@ -43,6 +43,10 @@ struct OptimizerOptions {
   int max_iterations = 500;
   double tolerance = 1e-6;        // relative objective change
   int threads = 2;
+  // Stop when `stall_evaluations` evaluations in a row improve the best feasible objective by
+  // less than stall_tolerance (relative); 0 disables.
+  int stall_evaluations = 60;
+  double stall_tolerance = 1e-4;
 };
 
 struct OptimizerResult {

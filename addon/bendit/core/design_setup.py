@@ -53,4 +53,5 @@ def optimizer_options(built: BuiltModel, stage: str, threads: int) -> Any:
     o.max_iterations = options["max_iterations"]
     o.tolerance = options["tolerance"]
     o.threads = threads
+    o.stall_evaluations = options["stall_evaluations"]
     return o
