@@ -63,10 +63,13 @@ class Session {
                         (feasible == best_feasible_ &&
                          (feasible ? e.objective < best_.objective : violation(e) < violation(best_)));
     if (!better) return;
-    const bool significant = !has_best_ || feasible != best_feasible_ ||
-                             (feasible ? best_.objective - e.objective : violation(best_) - violation(e)) >
-                                 options_.stall_tolerance * std::abs(best_.objective);
-    if (significant) last_significant_ = evaluations_;
+    // Gains add up from the last significant point, so a slow steady descent is not a stall.
+    const bool significant = !has_best_ || feasible != best_feasible_ || !feasible ||
+                             reference_ - e.objective > options_.stall_tolerance * std::abs(reference_);
+    if (significant) {
+      last_significant_ = evaluations_;
+      reference_ = e.objective;
+    }
     best_ = e;
     best_z_ = z;
     best_feasible_ = feasible;
@@ -95,6 +98,7 @@ class Session {
   DesignEvaluation last_, last_good_, best_;
   bool has_last_ = false, has_best_ = false, best_feasible_ = false, stalled_ = false;
   int evaluations_ = 0, last_significant_ = 0;
+  double reference_ = 0;  // best objective at the last significant gain
 };
 
 }  // namespace

@@ -46,7 +46,7 @@ struct OptimizerOptions {
   // Stop when `stall_evaluations` evaluations in a row improve the best feasible objective by
   // less than stall_tolerance (relative); 0 disables.
   int stall_evaluations = 60;
-  double stall_tolerance = 1e-4;
+  double stall_tolerance = 1e-3;
 };
 
 struct OptimizerResult {

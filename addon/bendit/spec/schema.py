@@ -263,8 +263,8 @@ OPTIONS = Object(
         "algorithm": optional(String(ALGORITHMS), "mma"),
         "template_pins": optional(Array(TEMPLATE_PIN), []),
         "label_threshold": optional(POSITIVE, 0.2),
-        # stop a stage after this many evaluations without a 1e-4 relative gain (0: never)
-        "stall_evaluations": optional(Number(integer=True, ge=0), 60),
+        # stop a stage after this many evaluations without a 1e-3 relative gain (0: never)
+        "stall_evaluations": optional(Number(integer=True, ge=0), 40),
     }
 )
 
