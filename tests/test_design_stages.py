@@ -12,7 +12,7 @@ import numpy as np
 from bendit import _native
 from bendit.core.design_setup import design_poses, design_settings, optimizer_options
 from bendit.core.model_build import build_model
-from bendit.pipeline import design_spec, simulate_spec
+from bendit.pipeline import design_spec, refine_spec, simulate_spec
 from bendit.spec import normalize_spec
 from design_cases import variant
 
@@ -135,8 +135,15 @@ def test_fabricable_templates_are_fabricable_and_keep_the_gain():
         assert 1 <= len(scores) <= 6 and scores == sorted(scores)
 
 
-def test_a_pinned_slot_gets_the_pinned_type():
+def test_a_pinned_slot_gets_the_pinned_type_in_a_design_and_in_a_refinement():
     spec = _deeper_tip_cantilever(["material", "generic", "fabricable"])
     spec["options"]["template_pins"] = [{"rod": "beam", "slot": 0, "type": "T3"}]
     result = design_spec(spec)
     assert result["rods"][0]["templates"][0]["type"] == "T3"
+    # Picking another alternative re-runs only Stage 3, from the same generic templates.
+    refined = refine_spec(result, [{"rod": "beam", "slot": 0, "type": "T6"}])
+    types = [t["type"] for t in refined["rods"][0]["templates"]]
+    assert types[0] == "T6" and types[1:] == [t["type"] for t in result["rods"][0]["templates"]][1:]
+    assert [s["name"] for s in refined["stages"]] == ["input", "material", "generic", "fabricable"]
+    assert refined["rods"][0]["regions"] == result["rods"][0]["regions"]
+    assert refined["summary"]["max_stress_ratio"] <= 1 + 1e-3

@@ -48,3 +48,11 @@ def design_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: 
     from .core.design_run import run_design
 
     return run_design(normalize_spec(spec), progress=progress, cancel=cancel, threads=threads)
+
+
+def refine_spec(result: dict[str, Any], pins: list[dict[str, Any]], progress: Progress | None = None,
+                cancel: Any = None, threads: int = 2) -> dict[str, Any]:
+    """Stage 3 alone, from a design result, with ``pins`` ({rod, slot, type}) choosing templates."""
+    from .core.design_run import refine_fabricable
+
+    return refine_fabricable(result, pins, progress=progress, cancel=cancel, threads=threads)

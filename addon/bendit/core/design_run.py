@@ -15,7 +15,7 @@ from .equilibrium import PoseSolution
 from .model_build import BuiltModel, build_model
 from .result import pose_entry, rods_entry, summary
 from .stages import StageOutcome, run_stage
-from .template_stages import ShapeOutcome, run_fabricable, run_generic, template_machine
+from .template_stages import ShapeOutcome, SlotResult, run_fabricable, run_generic, template_machine
 
 
 class _Accepted:
@@ -78,7 +78,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     requested = spec["options"]["stages"]
     kwargs = {"threads": threads, "progress": progress, "cancel": cancel}
     outcomes: list[StageOutcome] = [run_stage(built, "input", tensions=None, anchors=None, **kwargs)]
-    final_built, shape, material = built, None, None
+    final_built, shape, material, generic = built, None, None, None
 
     def go_on() -> bool:
         return outcomes[-1].status != "cancelled"
@@ -92,7 +92,8 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
         if material is None or not material.regions:
             notes.append("generic: no Stage-1 regions, so no templates were placed")
         else:
-            shape = _shape_stage(lambda: run_generic(built, material.regions, None, **kwargs), notes)
+            shape = generic = _shape_stage(lambda: run_generic(built, material.regions, None, **kwargs),
+                                           notes)
             if shape is not None:
                 outcomes.append(shape.stage)
                 final_built = shape.built
@@ -102,7 +103,57 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
             shape = fabricable
             outcomes.append(shape.stage)
             final_built = shape.built
-    return _result(spec, final_built, outcomes, material, shape, notes)
+    result = _result(spec, final_built, outcomes, material, shape, notes)
+    result["design_state"] = _design_state(spec, generic)
+    return result
+
+
+def _design_state(spec: dict[str, Any], generic: ShapeOutcome | None) -> dict[str, Any]:
+    """What refine_fabricable needs to redo Stage 3 alone: the wire before templates and the
+    generic stage's templates, tensions and anchors."""
+    state: dict[str, Any] = {"rods": copy.deepcopy(spec["rods"])}
+    if generic is not None:
+        state["generic"] = {
+            "tensions": generic.stage.tensions, "anchors": generic.stage.anchors,
+            "slots": [{"rod": s.rod, "s_start": s.s_start, "s_end": s.s_end, "template": s.template,
+                       "values": s.values} for s in generic.slots],
+        }
+    return state
+
+
+def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progress: Callable | None = None,
+                      cancel: threading.Event | None = None, threads: int = 2) -> dict[str, Any]:
+    """Stage 3 again from a design result, with slots pinned to chosen types (e.g. an alternative
+    picked in Blender): same generic templates, tensions and anchors as the original run."""
+    from ..spec import normalize_spec
+
+    state = result.get("design_state", {})
+    if "generic" not in state:
+        raise ValueError("the result has no generic stage to refine from")
+    spec = copy.deepcopy(result["spec"])
+    spec["rods"] = copy.deepcopy(state["rods"])
+    spec.pop("design_state", None)
+    keep = [p for p in spec["options"].get("template_pins", [])
+            if not any(p["rod"] == q["rod"] and p["slot"] == q["slot"] for q in pins)]
+    spec["options"]["template_pins"] = keep + list(pins)
+    spec = normalize_spec(spec)
+    built = build_model(spec)
+    g = state["generic"]
+    generic = ShapeOutcome(
+        stage=StageOutcome(name="generic", status="converged", seconds=0.0, iterations=0, evaluation=None,
+                           tensions=g["tensions"], anchors=g["anchors"], regions=[], labelled={}),
+        built=built, shape=None,  # type: ignore[arg-type]
+        slots=[SlotResult(rod=s["rod"], s_start=s["s_start"], s_end=s["s_end"], template=s["template"],
+                          values=s["values"]) for s in g["slots"]])
+    notes: list[str] = []
+    shape = run_fabricable(built, generic, threads=threads, progress=progress, cancel=cancel)
+    refined = _result(spec, shape.built, [shape.stage], None, shape, notes)
+    refined["stages"] = [st for st in result["stages"] if st["name"] != "fabricable"] + refined["stages"]
+    for new, old in zip(refined["rods"], result["rods"], strict=True):
+        new["regions"], new["labelled_edges"] = old.get("regions", []), old.get("labelled_edges", [])
+    refined["notes"] = [*result.get("notes", []), *notes]
+    refined["design_state"] = state
+    return refined
 
 
 def _shape_stage(run: Callable[[], ShapeOutcome], notes: list[str]) -> ShapeOutcome | None:
