@@ -12,9 +12,10 @@ def choose_template_alternative(scene: Any, template: int, alternative: int) -> 
     The swap is made in the scene's template list and in the stored result, so saving and
     exporting carry the choice; the former template becomes an alternative (undo-able).
     The choice is also recorded as a template pin (spec ``options.template_pins``), so the next
-    design, in Blender or headless from the saved spec, keeps it (Stage 3 fits the pinned
-    type in that slot). ``bendit.pipeline`` has no entry point that re-runs only the
-    refinement from a stored result, so the pick takes effect at the next Design.
+    design, in Blender or headless from the saved spec, keeps it. When the stored result came
+    from a full design (it carries its generic stage), Stage 3 is re-run at once from there
+    with the pins (``bendit.pipeline.refine_spec``, synchronous) and the refined wire is
+    written back to the scene.
     """
     settings = scene.bendit
     if not 0 <= template < len(settings.templates):
@@ -35,6 +36,9 @@ def choose_template_alternative(scene: Any, template: int, alternative: int) -> 
     pin.type = pin.name = item.type
     if settings.result_json:
         result = json.loads(settings.result_json)
+        if "generic" in result.get("design_state", {}):
+            _refine(scene, result)
+            return item.type
         rod = next(r for r in result["rods"] if r["name"] == item.rod)
         entry = rod["templates"][slot]
         chosen = entry["alternatives"][alternative]
@@ -42,3 +46,11 @@ def choose_template_alternative(scene: Any, template: int, alternative: int) -> 
             entry[key], chosen[key] = chosen.get(key), entry.get(key)
         settings.result_json = json.dumps(result)
     return item.type
+
+
+def _refine(scene: Any, result: dict[str, Any]) -> None:
+    from ..pipeline import refine_spec
+    from .results import apply_result
+
+    pins = [{"rod": p.rod, "slot": p.slot, "type": p.type} for p in scene.bendit.template_pins]
+    apply_result(scene, refine_spec(result, pins))
