@@ -25,6 +25,8 @@ from .rest_shape import Slot, TemplatedShape
 from .stages import StageOutcome, _run_native
 
 GENERIC = "TG"
+ALTERNATIVES = 6  # L of method.md §5
+CANDIDATES = 40  # retrieved before dropping instances that fail their own check
 THETA = (-np.pi, np.pi)
 # The offset stays this fraction of l away from its bounds: at w = 0 (or l - 2b) a straight of
 # the template vanishes, and the rod would get zero-length edges.
@@ -154,9 +156,15 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
         index = per_rod.get(g.rod, 0)
         per_rod[g.rod] = index + 1
         generic_values = {k: v for k, v in g.values.items() if k != "theta"}
-        matches = best_matches(db, generic_values, L=6)
+        candidates = best_matches(db, generic_values, L=CANDIDATES)
         pinned = _pinned(spec, g.rod, index)
-        pick = next((m for m in matches if m.type == pinned), None) if pinned else matches[0]
+        # The best matches whose own instances pass the fabricability check (the refinement box
+        # is built around the pick); a pinned type takes its best such instance, if any.
+        usable = [m for m in candidates if get_template(m.type).check(dict(m.values), machine) == []]
+        matches = (usable or candidates)[:ALTERNATIVES]
+        if pinned:
+            usable = [m for m in usable if m.type == pinned]
+        pick = usable[0] if usable else (None if pinned else matches[0])
         template = get_template(pinned or pick.type)
         values = dict(pick.values) if pick else template.initial_values(machine)
         theta = g.values["theta"] + (pick.theta if pick else 0.0)
