@@ -27,21 +27,33 @@ class _Accepted:
     residual = 0.0
 
 
-def _round_input_corners(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
-    """Corners sharper than alpha_max become chains of d_min segments before design (§6)."""
+def _space_bends(points: np.ndarray, d_min: float) -> np.ndarray:
+    """Drop vertices closer than d_min (along the chord) to the last kept one, so a densely
+    sampled curve becomes bends a machine can make; the end points stay."""
+    kept = [0]
+    for i in range(1, len(points) - 1):
+        if (np.linalg.norm(points[i] - points[kept[-1]]) >= d_min - 1e-12
+                and np.linalg.norm(points[-1] - points[i]) >= d_min - 1e-12):
+            kept.append(i)
+    kept.append(len(points) - 1)
+    return points[kept]
+
+
+def _prepare_input(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
+    """The rest shape a bender can make (method.md §6): corners sharper than alpha_max become
+    chains of d_min segments, and vertices of densely sampled curves are thinned to d_min apart."""
     from ..fabrication.errors import FabricationError
     from ..fabrication.polyline_bends import round_corners
 
     machine = spec["machine"]
     out = copy.deepcopy(spec)
     for rod in out["rods"]:
+        pts = np.asarray(rod["points"], float)
         try:
-            pts, _ = round_corners(np.asarray(rod["points"], float),
-                                   math.radians(machine["alpha_max_deg"]), machine["d_min"])
+            pts, _ = round_corners(pts, math.radians(machine["alpha_max_deg"]), machine["d_min"])
         except FabricationError as exc:
             notes.append(f"rod '{rod['name']}': corners left unrounded: {exc}")
-            continue
-        rod["points"] = np.asarray(pts, float).tolist()
+        rod["points"] = _space_bends(np.asarray(pts, float), machine["d_min"]).tolist()
     return out
 
 
@@ -73,7 +85,7 @@ def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, notes: list[str])
 def run_design(spec: dict[str, Any], progress: Callable | None = None,
                cancel: threading.Event | None = None, threads: int = 2) -> dict[str, Any]:
     notes: list[str] = []
-    spec = _round_input_corners(spec, notes)
+    spec = _prepare_input(spec, notes)
     built = build_model(spec)
     requested = spec["options"]["stages"]
     kwargs = {"threads": threads, "progress": progress, "cancel": cancel}

@@ -59,7 +59,10 @@ class TemplatedShape:
     """Rest polylines of all rods as a function of the slots' shape vector."""
 
     def __init__(self, rods: Sequence[np.ndarray], slots: list[Slot], segment_length: float,
-                 initial: np.ndarray):
+                 initial: np.ndarray, clearance: float = 0.0):
+        """``clearance``: original nodes closer than this to a slot's ends are dropped, so the
+        straight between the wire's last bend and the template is at least that long."""
+        self.clearance = clearance
         self.base = [np.asarray(r, float) for r in rods]
         self.arc = [np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(r, axis=0), axis=1))])
                     for r in self.base]
@@ -105,13 +108,19 @@ class TemplatedShape:
         return [max(2, math.ceil(x / (TEMPLATE_EDGE_FACTOR * segment_length))) for x in longest]
 
     def _layout(self) -> None:
-        """Which original nodes survive, per rod, and where each slot's points go."""
-        self.kept: list[list[int]] = []
-        for rod, arcs in enumerate(self.arc):
-            spans = [(s.a, s.a + s.length) for s in self.slots if s.rod == rod]
-            margin = 0.25 * float(np.min(np.diff(arcs)))
-            self.kept.append([j for j, x in enumerate(arcs)
-                              if all(not (a - margin < x < b + margin) for a, b in spans)])
+        """Which original nodes survive, per rod."""
+        self.kept = [self._kept_nodes(arcs, [(s.a, s.a + s.length) for s in self.slots if s.rod == rod])
+                     for rod, arcs in enumerate(self.arc)]
+
+    def _kept_nodes(self, arcs: np.ndarray, spans: list[tuple[float, float]]) -> list[int]:
+        tiny = 0.25 * float(np.min(np.diff(arcs)))
+        last = len(arcs) - 1
+        kept = []
+        for j, x in enumerate(arcs):
+            m = tiny if j in (0, last) else max(self.clearance, tiny)  # the rod's ends stay
+            if all(not (a - m < x < b + m) for a, b in spans):
+                kept.append(j)
+        return kept
 
     def slot_points(self, i: int, shape: np.ndarray) -> np.ndarray:
         slot = self.slots[i]

@@ -80,7 +80,7 @@ def _run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.nda
     start = time.perf_counter()
     spec = built0.spec
     segment = min(r["segment_length"] for r in spec["rods"])
-    shape = TemplatedShape(built0.rod_points, slots, segment, initial)
+    shape = TemplatedShape(built0.rod_points, slots, segment, initial, clearance=spec["machine"]["d_min"])
     built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
     settings = design_settings(built, False)
     bounds = [b for s in slots for b in s.bounds]
