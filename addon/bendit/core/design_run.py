@@ -41,7 +41,8 @@ def _space_bends(points: np.ndarray, d_min: float) -> np.ndarray:
 
 def _prepare_input(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
     """The rest shape a bender can make (method.md §6): corners sharper than alpha_max become
-    chains of d_min segments, and vertices of densely sampled curves are thinned to d_min apart."""
+    chains of d_min segments, vertices of densely sampled curves are thinned to d_min apart, and
+    only those vertices bend."""
     from ..fabrication.errors import FabricationError
     from ..fabrication.polyline_bends import round_corners
 
@@ -54,6 +55,9 @@ def _prepare_input(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
         except FabricationError as exc:
             notes.append(f"rod '{rod['name']}': corners left unrounded: {exc}")
         rod["points"] = _space_bends(np.asarray(pts, float), machine["d_min"]).tolist()
+        # Bends only at these vertices: resampling keeps every one and subdivides the straights
+        # (cutting corners would put bends at every node, closer than d_min).
+        rod["corner_angle_deg"] = 0.0
     return out
 
 
