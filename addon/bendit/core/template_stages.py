@@ -26,6 +26,7 @@ from .stages import StageOutcome, _run_native
 
 GENERIC = "TG"
 ALTERNATIVES = 6  # L of method.md §5
+CLEARANCE = 1.0  # original nodes kept at least this many d_min from a template's ends
 CANDIDATES = 40  # retrieved before dropping instances that fail their own check
 THETA = (-np.pi, np.pi)
 # The offset stays this fraction of l away from its bounds: at w = 0 (or l - 2b) a straight of
@@ -80,7 +81,8 @@ def _run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.nda
     start = time.perf_counter()
     spec = built0.spec
     segment = min(r["segment_length"] for r in spec["rods"])
-    shape = TemplatedShape(built0.rod_points, slots, segment, initial, clearance=spec["machine"]["d_min"])
+    clearance = CLEARANCE * spec["machine"]["d_min"]
+    shape = TemplatedShape(built0.rod_points, slots, segment, initial, clearance=clearance)
     built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
     settings = design_settings(built, False)
     bounds = [b for s in slots for b in s.bounds]
