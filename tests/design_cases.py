@@ -42,3 +42,13 @@ def variant(*, gravity: bool = False, joint: bool = False, cables: bool = True) 
         for pose in spec["poses"]:
             pose["tensions"] = {}
     return spec
+
+
+def central_difference(problem, z, index, h=1e-5):
+    """Central differences of a native DesignProblem's objective and constraints in z[index]."""
+    zp, zm = z.copy(), z.copy()
+    zp[index] += h
+    zm[index] -= h
+    ep, em = problem.evaluate(zp), problem.evaluate(zm)
+    assert ep.ok and em.ok
+    return (ep.objective - em.objective) / (2 * h), (ep.constraints - em.constraints) / (2 * h)

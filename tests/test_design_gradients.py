@@ -9,7 +9,7 @@ from bendit import _native
 from bendit.core.design_setup import design_poses, design_settings
 from bendit.core.model_build import build_model
 from bendit.spec import normalize_spec
-from design_cases import variant
+from design_cases import central_difference, variant
 
 
 def problem_for(spec, stiffness: bool):
@@ -24,15 +24,6 @@ def interior_point(problem, seed: int) -> np.ndarray:
     z = problem.initial_point()
     # Away from the bounds, with a softened random stiffness pattern.
     return np.clip(z + rng.uniform(-0.25, 0.05, z.size), 0.2, 0.9)
-
-
-def central_difference(problem, z, index, h):
-    zp, zm = z.copy(), z.copy()
-    zp[index] += h
-    zm[index] -= h
-    ep, em = problem.evaluate(zp), problem.evaluate(zm)
-    assert ep.ok and em.ok
-    return (ep.objective - em.objective) / (2 * h), (ep.constraints - em.constraints) / (2 * h)
 
 
 CASES = [

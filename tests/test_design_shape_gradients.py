@@ -8,7 +8,7 @@ from bendit import _native
 from bendit.core.design_setup import design_poses, design_settings
 from bendit.core.model_build import build_model
 from bendit.spec import normalize_spec
-from design_cases import variant
+from design_cases import central_difference, variant
 
 
 def bumped_rods(base: np.ndarray):
@@ -39,16 +39,10 @@ def test_shape_gradients_match_finite_differences():
     assert base.ok
     n = problem.num_variables
     for i in (n - 2, n - 1):
-        h = 1e-5
-        zp, zm = z.copy(), z.copy()
-        zp[i] += h
-        zm[i] -= h
-        ep, em = problem.evaluate(zp), problem.evaluate(zm)
-        fd = (ep.objective - em.objective) / (2 * h)
+        fd, fd_c = central_difference(problem, z, i)
         assert abs(base.objective_gradient[i]) > 1e-4
         g = base.objective_gradient[i]
         assert abs(fd - g) <= 1e-5 * abs(g), (fd, g)
-        fd_c = (ep.constraints - em.constraints) / (2 * h)
         np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-5,
                                    atol=1e-6 * np.abs(base.constraint_gradients).max())
 
@@ -84,12 +78,7 @@ def test_generic_template_gradients_with_the_shape_jacobian():
     n = problem.num_variables
     checked = 0
     for i in range(n - len(initial), n):
-        h = 1e-5
-        zp, zm = z.copy(), z.copy()
-        zp[i] += h
-        zm[i] -= h
-        ep, em = problem.evaluate(zp), problem.evaluate(zm)
-        fd = (ep.objective - em.objective) / (2 * h)
+        fd, _ = central_difference(problem, z, i)
         g = base.objective_gradient[i]
         scale = np.abs(base.objective_gradient[n - len(initial):]).max()
         assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)

@@ -19,6 +19,17 @@ from design_cases import variant
 DATA = Path(__file__).parent / "data"
 
 
+def _deeper_tip_cantilever(stages):
+    spec = variant(cables=False)
+    spec["loads"] = [{"rod": "beam", "s": 1.0, "force": [0, 0, -0.05]}]
+    stiff = simulate_spec({**spec, "poses": [{"name": "a"}]})
+    tip = np.array(stiff["poses"][0]["markers"]["tip"])
+    spec["poses"] = [{"name": "a", "targets": {"tip": (tip + [0, 0, 2 * tip[2]]).tolist()}}]
+    spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}]
+    spec["options"] = {"stages": stages}
+    return spec
+
+
 def test_stage1_softens_near_the_clamp_and_stays_sparse():
     spec = _deeper_tip_cantilever(["material"])
     labelled = {}
@@ -81,14 +92,7 @@ def test_cancel_from_another_thread_returns_quickly_with_a_feasible_point():
 
 
 def test_generic_templates_in_the_stage1_regions_reach_the_target():
-    spec = variant(cables=False)
-    spec["loads"] = [{"rod": "beam", "s": 1.0, "force": [0, 0, -0.05]}]
-    stiff = simulate_spec({**spec, "poses": [{"name": "a"}]})
-    tip = np.array(stiff["poses"][0]["markers"]["tip"])
-    spec["poses"] = [{"name": "a", "targets": {"tip": (tip + [0, 0, 2 * tip[2]]).tolist()}}]
-    spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}]
-    spec["options"] = {"stages": ["material", "generic"]}
-    result = design_spec(spec)
+    result = design_spec(_deeper_tip_cantilever(["material", "generic"]))
     names = [s["name"] for s in result["stages"]]
     assert names == ["input", "material", "generic"]
     generic = result["stages"][-1]
@@ -104,17 +108,6 @@ def test_generic_templates_in_the_stage1_regions_reach_the_target():
     assert again["status"] == "converged"
     np.testing.assert_allclose(again["poses"][0]["markers"]["tip"], result["poses"][0]["markers"]["tip"],
                                atol=1e-6)
-
-
-def _deeper_tip_cantilever(stages):
-    spec = variant(cables=False)
-    spec["loads"] = [{"rod": "beam", "s": 1.0, "force": [0, 0, -0.05]}]
-    stiff = simulate_spec({**spec, "poses": [{"name": "a"}]})
-    tip = np.array(stiff["poses"][0]["markers"]["tip"])
-    spec["poses"] = [{"name": "a", "targets": {"tip": (tip + [0, 0, 2 * tip[2]]).tolist()}}]
-    spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}]
-    spec["options"] = {"stages": stages}
-    return spec
 
 
 def test_fabricable_templates_are_fabricable_and_keep_the_gain():

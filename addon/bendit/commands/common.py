@@ -45,3 +45,21 @@ def write_result(result: dict[str, Any], path: str, quiet: bool) -> int:
         print(f"{result['status']}: max error {1000 * s['error_max']:.2f} mm, "
               f"max stress ratio {s['max_stress_ratio']:.3f} -> {path}", file=sys.stderr)
     return 0 if result["status"] in ("converged", "max_iterations") else 1
+
+
+def register_job(sub: argparse._SubParsersAction, name: str, help_text: str, job_name: str) -> None:
+    """A command that reads a spec, runs ``bendit.pipeline.<job_name>`` and writes a result."""
+    parser = sub.add_parser(name, help=help_text)
+    add_job_arguments(parser)
+
+    def run(args: argparse.Namespace) -> int:
+        from .. import pipeline
+
+        spec = load_or_report(args.spec)
+        if spec is None:
+            return 2
+        job = getattr(pipeline, job_name)
+        result = job(spec, progress=progress_printer(args.quiet), threads=args.threads)
+        return write_result(result, args.output, args.quiet)
+
+    parser.set_defaults(func=run)

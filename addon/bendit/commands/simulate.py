@@ -4,20 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_job_arguments, load_or_report, progress_printer, write_result
+from .common import register_job
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("simulate", help="solve every pose of the given rest shape")
-    add_job_arguments(parser)
-    parser.set_defaults(func=run)
-
-
-def run(args: argparse.Namespace) -> int:
-    from ..pipeline import simulate_spec
-
-    spec = load_or_report(args.spec)
-    if spec is None:
-        return 2
-    result = simulate_spec(spec, progress=progress_printer(args.quiet), threads=args.threads)
-    return write_result(result, args.output, args.quiet)
+    register_job(sub, "simulate", "solve every pose of the given rest shape", "simulate_spec")
