@@ -12,16 +12,20 @@ Batch scripts call these functions directly; each operator is a thin wrapper ove
 - :func:`choose_template_alternative`: the designer's pick of a bending template.
 - :func:`save_user_preset`, :func:`load_user_preset`, :func:`remove_user_preset`: the user's
   own wire and machine presets (Blender preset files).
+- :func:`play_on_hardware`: stream the servo trajectory to a Maestro or SSC-32 in step with
+  the timeline (a session; :func:`stop_hardware` ends them all).
 """
 
 import bpy
 
-from . import design_op, export_ops, operators, panels, properties, ui_lists, user_presets
+from . import design_op, export_ops, hardware_ops, operators, panels, properties, ui_lists, user_presets
 from .bones import wire_from_bones
 from .cables import add_cable, remove_cable
 from .core import design, simulate
 from .curves import wire_from_curves
 from .exports import export_bend_program, export_servo, save_spec
+from .hardware_playback import PlaybackError, play_on_hardware
+from .hardware_playback import stop_all as stop_hardware
 from .markers import add_marker
 from .masses import add_mass
 from .results import apply_result
@@ -31,11 +35,11 @@ from .templates import choose_template_alternative
 from .user_presets import load_user_preset, remove_user_preset, save_user_preset
 
 __all__ = [
-    "SpecError", "add_cable", "add_marker", "add_mass", "apply_result",
+    "PlaybackError", "SpecError", "add_cable", "add_marker", "add_mass", "apply_result",
     "choose_template_alternative", "design", "export_bend_program", "export_servo",
-    "load_user_preset", "remove_cable", "remove_user_preset", "save_spec", "save_user_preset",
-    "scene_to_spec", "simulate", "targets_from_keyframes", "targets_from_trajectory",
-    "wire_from_bones", "wire_from_curves",
+    "load_user_preset", "play_on_hardware", "remove_cable", "remove_user_preset", "save_spec",
+    "save_user_preset", "scene_to_spec", "simulate", "stop_hardware", "targets_from_keyframes",
+    "targets_from_trajectory", "wire_from_bones", "wire_from_curves",
 ]
 
 _CLASSES = (*operators.CLASSES, design_op.BENDIT_OT_design, *ui_lists.CLASSES,
@@ -47,9 +51,11 @@ def register() -> None:
     for cls in _CLASSES:
         bpy.utils.register_class(cls)
     export_ops.register()
+    hardware_ops.register()
 
 
 def unregister() -> None:
+    hardware_ops.unregister()
     export_ops.unregister()
     for cls in reversed(_CLASSES):
         bpy.utils.unregister_class(cls)

@@ -7,6 +7,7 @@ from typing import Any
 import bpy
 
 from . import compat, design_job, user_presets
+from .hardware_ops import BENDIT_PT_hardware
 
 # Incremented by every draw of the main panel: tests check the sidebar really drew it.
 DRAW_COUNT = [0]
@@ -137,4 +138,4 @@ class BENDIT_PT_results(_Sidebar, bpy.types.Panel):
 
 
 CLASSES = (BENDIT_PT_main, BENDIT_PT_material, BENDIT_PT_poses, BENDIT_PT_cables,
-           BENDIT_PT_design, BENDIT_PT_results)
+           BENDIT_PT_design, BENDIT_PT_results, BENDIT_PT_hardware)

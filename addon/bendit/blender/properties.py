@@ -19,6 +19,7 @@ from bpy.props import (
 from bpy.types import Object, PropertyGroup
 
 from . import presets
+from .hardware_props import BenditHardwareSettings
 
 
 def _is_empty(_self: PropertyGroup, ob: Object) -> bool:
@@ -175,6 +176,7 @@ class BenditSettings(PropertyGroup):
     stage_generic: BoolProperty(name="Generic", default=True)
     stage_fabricable: BoolProperty(name="Fabricable", default=True)
     result_json: StringProperty(description="Last design result (spec-v1 result JSON)")
+    hardware: PointerProperty(type=BenditHardwareSettings)
 
 
 class BenditObjectSettings(PropertyGroup):
@@ -185,7 +187,8 @@ class BenditObjectSettings(PropertyGroup):
 
 CLASSES = (
     BenditGuide, BenditCable, BenditRod, BenditJoint, BenditMarker, BenditTarget, BenditTension, BenditPose,
-    BenditAlternative, BenditTemplate, BenditTemplatePin, BenditSettings, BenditObjectSettings,
+    BenditAlternative, BenditTemplate, BenditTemplatePin, BenditHardwareSettings,
+    BenditSettings, BenditObjectSettings,
 )
 
 

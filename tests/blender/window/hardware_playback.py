@@ -1,0 +1,115 @@
+"""Run inside a real Blender window: ``bendit.play_on_hardware`` (modal) follows the playing
+timeline, sends to an emulated Maestro on a pty, stops on Esc and on a vanished device.
+
+``blender --factory-startup --enable-event-simulate --python-exit-code 1 --python
+hardware_playback.py -- ROOT PKGS REPORT SERIAL_DIR`` (SERIAL_DIR holds pyserial, which
+Blender's own Python may lack). Writes REPORT (JSON).
+"""
+
+import json
+import sys
+
+import bpy
+
+root, pkgs, report_path, serial_dir = sys.argv[sys.argv.index("--") + 1:][:4]
+sys.path[:0] = [pkgs, serial_dir, f"{root}/tests"]
+
+import bendit  # noqa: E402
+from emulators.servo_controllers import MaestroEmulator  # noqa: E402
+
+bpy.context.preferences.view.show_splash = False
+bendit.register()
+
+report: dict = {"bendit": bendit.__file__, "version": bpy.app.version_string}
+device = MaestroEmulator().start()
+
+
+def _window_context():
+    window = bpy.context.window_manager.windows[0]
+    area = next(a for a in window.screen.areas if a.type == "VIEW_3D")
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    return window, {"window": window, "screen": window.screen, "area": area, "region": region}
+
+
+def _guard(step):
+    def wrapped():
+        try:
+            return step()
+        except Exception:
+            import traceback
+
+            traceback.print_exc()
+            report["error"] = traceback.format_exc()
+            _finish()
+            return None
+    return wrapped
+
+
+def _finish():
+    with open(report_path, "w") as f:
+        json.dump(report, f)
+    bpy.ops.wm.quit_blender()
+
+
+def _state(key):
+    from bendit.blender import hardware_playback
+
+    window, _ = _window_context()
+    report[key] = {"sessions": len(hardware_playback.SESSIONS),
+                   "playing": bool(window.screen.is_animation_playing),
+                   "frame": bpy.context.scene.frame_current,
+                   "received": [[r.channel, r.pulse_us] for r in device.targets]}
+
+
+def _invoke():
+    with bpy.context.temp_override(**_window_context()[1]):
+        return sorted(bpy.ops.bendit.play_on_hardware("INVOKE_DEFAULT"))
+
+
+def _start():
+    from bendit.servo.mapping import ServoSample
+    from bendit.servo.trajectory_csv import trajectory_csv_text
+
+    scene = bpy.context.scene
+    window, _ = _window_context()
+    max(window.screen.areas, key=lambda a: a.width * a.height).type = "VIEW_3D"
+    scene.render.fps, scene.frame_start, scene.frame_end = 24, 1, 240
+    scene.frame_set(1)
+    rows = [ServoSample(f, (f - 1) / 24, "c0", 1.0, 0.1, 1000.0 + 5.0 * f, 0, 1000.0, 1600.0)
+            for f in range(1, 241)]
+    path = f"{report_path}.traj.csv"
+    with open(path, "w") as f:
+        f.write(trajectory_csv_text(rows))
+    settings = scene.bendit.hardware
+    settings.custom_port, settings.trajectory_path = device.path, path
+    report["invoke"] = _invoke()
+    _state("started")
+    bpy.app.timers.register(_guard(_press_esc), first_interval=1.0)
+
+
+def _press_esc():
+    _state("playing")
+    window, _ = _window_context()
+    window.event_simulate(type="ESC", value="PRESS")
+    window.event_simulate(type="ESC", value="RELEASE")
+    bpy.app.timers.register(_guard(_after_esc), first_interval=0.5)
+
+
+def _after_esc():
+    _state("after_esc")
+    device.targets.clear()
+    report["invoke_again"] = _invoke()
+    bpy.app.timers.register(_guard(_unplug), first_interval=0.5)
+
+
+def _unplug():
+    device.vanish()
+    bpy.app.timers.register(_guard(_after_unplug), first_interval=1.0)
+
+
+def _after_unplug():
+    _state("after_unplug")
+    _finish()
+
+
+bpy.app.timers.register(_guard(_start), first_interval=1.0)
