@@ -246,8 +246,13 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   State work = state;
   bool ok = newton(params, work, o, report);
   if (!ok) {
-    // Load stepping from the rest state: grow the load fraction, halve it on failure.
-    work = model_.rest_state();
+    // Load stepping from the rest state (supports kept where the caller prescribed them):
+    // grow the load fraction, halve it on failure.
+    const State rest = model_.rest_state();
+    Eigen::VectorXd q = rest.q;
+    for (int d = 0; d < model_.num_dofs(); ++d)
+      if (model_.fixed_dofs()[d]) q[d] = state.q[d];
+    work = model_.moved_state(rest, q);
     double lambda = 0, step = 0.25;
     report.load_steps = 0;
     while (lambda < 1 && report.load_steps < o.max_load_steps && step > 1.0 / 4096) {
@@ -277,8 +282,10 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   assemble(state, params);
   report.stable = factorize(0);
   if (report.stable) remember_factorization(state, params);
-  if (!report.stable && ldlt_.info() != Eigen::Success) {
-    report.message = "singular Hessian at the solution (an unsupported rigid motion?)";
+  if (!report.stable) {
+    report.message = ldlt_.info() != Eigen::Success
+                         ? "singular Hessian at the solution (an unsupported rigid motion?)"
+                         : "equilibrium is not a stable minimum (the Hessian is indefinite)";
   }
   return report;
 }
