@@ -22,7 +22,7 @@ from .design_setup import design_poses, design_settings, optimizer_options
 from .model_build import BuiltModel, build_model
 from .regions import Region
 from .rest_shape import Slot, TemplatedShape
-from .stages import StageOutcome, _run_native
+from .stages import StageOutcome, _run_native, run_stage
 
 GENERIC = "TG"
 ALTERNATIVES = 6  # L of method.md §5
@@ -174,7 +174,9 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
         bounds = template.tunable_bounds(machine, values)
         if "w" in values and "w" not in tunable:
             lo, hi = _offset_inside(template.bounds(machine)["w"], length)
-            values["w"] = min(max(values["w"], lo), hi)
+            inside = {**values, "w": min(max(values["w"], lo), hi)}
+            if template.check(inside, machine) == []:  # keep the instance fabricable
+                values = inside
         held = {k: v for k, v in values.items() if k not in tunable}
         held["theta"] = float(np.arctan2(np.sin(theta), np.cos(theta)))
         rod = built0.rod_index(g.rod)
@@ -184,9 +186,12 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
                           bounds=[bounds[n] for n in tunable]))
         initial += [values[n] for n in tunable]
         chosen.append((pick, matches))
-    stage, built, shape, values = _run_shape(built0, "fabricable", slots, np.array(initial, float),
+    initial_shape = np.array(initial, float)
+    stage, built, shape, values = _run_shape(built0, "fabricable", slots, initial_shape,
                                              generic.stage.tensions, generic.stage.anchors,
                                              threads, progress, cancel)
+    values, stage, built = _fabricable_fallback(built0, shape, values, initial_shape, stage, built,
+                                                threads, progress, cancel)
     results = []
     for i, (pick, matches) in enumerate(chosen):
         r = _slot_result(built, shape, i, values)
@@ -195,3 +200,31 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
                            "score": float(m.score)} for m in matches]
         results.append(r)
     return ShapeOutcome(stage, built, shape, results)
+
+
+def _fabricable_fallback(built0: BuiltModel, shape: TemplatedShape, values: np.ndarray,
+                         initial: np.ndarray, stage: StageOutcome, built: BuiltModel, threads: int,
+                         progress: Callable | None, cancel: threading.Event | None,
+                         ) -> tuple[np.ndarray, StageOutcome, BuiltModel]:
+    """The refinement box is fabricable only approximately: a template whose refined values fail
+    its check goes back to its retrieved (fabricable) instance, and the tensions and anchors are
+    optimised again for that shape."""
+    from ..templates import get_template
+
+    machine = template_machine(built0.spec)
+    failing = [i for i, slot in enumerate(shape.slots)
+               if get_template(slot.template).check(
+                   {k: v for k, v in shape.values_of(i, values).items() if k != "theta"}, machine)]
+    if not failing:
+        return values, stage, built
+    values = values.copy()
+    for i in failing:
+        values[shape.offsets[i]:shape.offsets[i + 1]] = initial[shape.offsets[i]:shape.offsets[i + 1]]
+    built = build_model(built0.spec, polylines=shape.rods(values), locate=shape.locate)
+    redo = run_stage(built, "fabricable", tensions=stage.tensions, anchors=stage.anchors,
+                     threads=threads, progress=progress, cancel=cancel)
+    redo.seconds += stage.seconds
+    redo.iterations += stage.iterations
+    redo.message = (f"{len(failing)} refined template(s) failed their check and were reset to their "
+                    "retrieved instance; tensions and anchors re-optimised")
+    return values, redo, built
