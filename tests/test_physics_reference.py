@@ -357,22 +357,14 @@ def joint_reference_and_split(points: np.ndarray, reverse: bool, scale: float = 
     return x_single, x_split[order]
 
 
+# The curved case is a regression test: rest frames must be transported across joints. With
+# each rod's frame started at any_normal(t), the rest twist across this joint was 3.09 rad (2.40
+# reversed) and the averaged-frame curvature kb.(m2e+m2f)/2 shrank the joint's bending stiffness
+# by cos^2(beta/2) = 0.0008 (0.13): a near-hinge, 0.32 L (0.02 L) off the continuous rod.
+@pytest.mark.parametrize("shape", [straight_rod_points, curved_rod_points], ids=["straight", "curved"])
 @pytest.mark.parametrize("reverse", [False, True], ids=["end_to_start", "end_to_end_reversed"])
-def test_joint_matches_continuous_straight_rod(reverse):
-    points = straight_rod_points(40)
-    x_single, x_split = joint_reference_and_split(points, reverse)
-    assert np.max(np.linalg.norm(x_single - points, axis=1)) > 0.2 * LENGTH  # large deflection
-    diff = np.max(np.abs(x_split - x_single)) / LENGTH
-    assert diff < 1e-9, f"joint vs continuous rod: {diff:.2e} L"
-
-
-# Regression: rest frames must be transported across joints. With each rod's frame started
-# at any_normal(t), the rest twist across this joint was 3.09 rad (2.40 reversed) and the
-# averaged-frame curvature kb.(m2e+m2f)/2 shrank the joint's bending stiffness by
-# cos^2(beta/2) = 0.0008 (0.13): a near-hinge, 0.32 L (0.02 L) off the continuous rod.
-@pytest.mark.parametrize("reverse", [False, True], ids=["end_to_start", "end_to_end_reversed"])
-def test_joint_matches_continuous_curved_rod(reverse):
-    points = curved_rod_points(40)
+def test_joint_matches_continuous_rod(shape, reverse):
+    points = shape(40)
     x_single, x_split = joint_reference_and_split(points, reverse)
     assert np.max(np.linalg.norm(x_single - points, axis=1)) > 0.2 * LENGTH  # large deflection
     diff = np.max(np.abs(x_split - x_single)) / LENGTH
