@@ -46,7 +46,9 @@ def test_adjoint_gradients_match_finite_differences(options):
     picks = sorted(set(range(n - 10, n)) | set(rng.choice(n - 10, 12, replace=False).tolist()))
     checked = 0
     for i in picks:
-        h = 1e-5
+        # The equilibria's round-off (~1e-13 relative) puts noise of ~1e-8/h in the differences;
+        # at h = 1e-4 it stays below the truncation error (relative ~1e-7 here).
+        h = 1e-4
         fd_obj, fd_con = central_difference(problem, z, i, h)
         g = base.objective_gradient[i]
         if abs(g) > 1e-8 * np.abs(base.objective_gradient).max():

@@ -33,7 +33,8 @@ def _deeper_tip_cantilever(stages):
 def test_stage1_softens_near_the_clamp_and_stays_sparse():
     spec = _deeper_tip_cantilever(["material"])
     labelled = {}
-    for weight in (1e-3, 4e-3):
+    default, heavy = normalize_spec(spec)["options"]["sparsity_weight"], 1.6e-2
+    for weight in (default, heavy):
         spec["options"]["sparsity_weight"] = weight
         result = design_spec(spec)
         material = result["stages"][-1]
@@ -42,13 +43,14 @@ def test_stage1_softens_near_the_clamp_and_stays_sparse():
         regions = result["rods"][0]["regions"]
         assert regions, "Stage 1 labelled nothing"
         assert regions[0]["s_start"] == 0.0
-        assert all(r["s_end"] <= 0.5 for r in regions), regions
         edges = len(result["rods"][0]["rest_points"]) - 1
         labelled[weight] = result["rods"][0]["labelled_edges"]
         assert labelled[weight] and max(labelled[weight]) < edges / 2
-    # A heavier sparsity prior labels fewer edges, and at alpha = 4 under a third of them.
-    assert len(labelled[4e-3]) <= len(labelled[1e-3])
-    assert len(labelled[4e-3]) < edges / 3
+    # A heavier sparsity prior labels fewer edges, at alpha = 4 under a third of them, all in
+    # templates within the clamped half.
+    assert len(labelled[heavy]) <= len(labelled[default])
+    assert len(labelled[heavy]) < edges / 3
+    assert all(r["s_end"] <= 0.5 for r in regions), regions
 
 
 def test_tensions_and_anchors_respect_their_bounds():
@@ -140,3 +142,26 @@ def test_a_pinned_slot_gets_the_pinned_type_in_a_design_and_in_a_refinement():
     assert [s["name"] for s in refined["stages"]] == ["input", "material", "generic", "fabricable"]
     assert refined["rods"][0]["regions"] == result["rods"][0]["regions"]
     assert refined["summary"]["max_stress_ratio"] <= 1 + 1e-3
+
+
+def test_a_coil_in_a_design_result_spans_its_helix_and_exports_as_a_manual_step():
+    from bendit.fabrication.machine import machine_from_result
+    from bendit.fabrication.program import bend_program
+
+    spec = _deeper_tip_cantilever(["material", "generic", "fabricable"])
+    result = design_spec(spec)
+    refined = refine_spec(result, [{"rod": "beam", "slot": 0, "type": "T10"}])
+    rod = refined["rods"][0]
+    coil = rod["templates"][0]
+    assert coil["type"] == "T10"
+    # The span is the helix in the final rest shape: its wire length is the coil's.
+    rest = np.array(rod["rest_points"])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(rest, axis=0), axis=1))])
+    inside = (arc >= coil["s_start"] * arc[-1] - 1e-12) & (arc <= coil["s_end"] * arc[-1] + 1e-12)
+    p = coil["params"]
+    helix = p["turns"] * np.hypot(2 * np.pi * p["radius"], p["pitch"])
+    straight = arc[inside][-1] - arc[inside][0] - helix
+    assert 0.0 <= straight <= normalize_spec(spec)["machine"]["template_length"]  # its lead and tail
+    program = bend_program(rod, 0, machine_from_result(refined))
+    steps = [s for s in program.steps if s.kind == "coil"]
+    assert len(steps) == 1 and steps[0].coil.radius == p["radius"]

@@ -37,10 +37,15 @@ void register_design_bindings(py::module_& m) {
       .def_readwrite("shape_step", &DesignSettings::shape_step)
       .def_readwrite("shape_rods", &DesignSettings::shape_rods)
       .def_readwrite("shape_jacobian", &DesignSettings::shape_jacobian)
-      .def("set_solver", [](DesignSettings& s, int max_iterations, double tolerance) {
-        s.solve.max_iterations = max_iterations;
-        s.solve.tolerance = tolerance;
-      });
+      .def(
+          "set_solver",
+          [](DesignSettings& s, int max_iterations, double tolerance, int max_load_steps) {
+            s.solve.max_iterations = max_iterations;
+            s.solve.tolerance = tolerance;
+            s.solve.max_load_steps = max_load_steps;
+          },
+          py::arg("max_iterations"), py::arg("tolerance"),
+          py::arg("max_load_steps") = SolveOptions{}.max_load_steps);
 
   py::class_<DesignEvaluation>(m, "DesignEvaluation")
       .def_readonly("ok", &DesignEvaluation::ok)
@@ -89,7 +94,8 @@ void register_design_bindings(py::module_& m) {
       .def_readwrite("tolerance", &OptimizerOptions::tolerance)
       .def_readwrite("threads", &OptimizerOptions::threads)
       .def_readwrite("stall_evaluations", &OptimizerOptions::stall_evaluations)
-      .def_readwrite("stall_tolerance", &OptimizerOptions::stall_tolerance);
+      .def_readwrite("stall_tolerance", &OptimizerOptions::stall_tolerance)
+      .def_readwrite("max_failed_in_a_row", &OptimizerOptions::max_failed_in_a_row);
 
   py::class_<OptimizerResult>(m, "OptimizerResult")
       .def_readonly("status", &OptimizerResult::status)

@@ -56,6 +56,7 @@ void register_rod_bindings(py::module_& m) {
 
   py::class_<State>(m, "State", "Configuration with its reference frames")
       .def_readonly("q", &State::q)
+      .def_readonly("ref_d1", &State::ref_d1, "reference director per edge (the material m1 at rest)")
       .def("copy", [](const State& s) { return State(s); })
       .def("positions", [](const State& s, int num_nodes) {
         return Eigen::MatrixX3d(Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(

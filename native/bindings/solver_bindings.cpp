@@ -21,15 +21,17 @@ void register_solver_bindings(py::module_& m) {
   py::class_<StaticSolver>(m, "StaticSolver")
       .def(py::init<const Model&>(), py::keep_alive<1, 2>())
       .def("solve",
-           [](StaticSolver& s, const PoseParams& p, State& state, int max_iterations, double tolerance) {
+           [](StaticSolver& s, const PoseParams& p, State& state, int max_iterations, double tolerance,
+              int max_load_steps) {
              SolveOptions o;
              o.max_iterations = max_iterations;
              o.tolerance = tolerance;
+             o.max_load_steps = max_load_steps;
              py::gil_scoped_release release;
              return s.solve(p, state, o);
            },
            py::arg("params"), py::arg("state"), py::arg("max_iterations") = 100,
-           py::arg("tolerance") = 1e-9)
+           py::arg("tolerance") = 1e-9, py::arg("max_load_steps") = SolveOptions{}.max_load_steps)
       .def("solve_with_hessian", &StaticSolver::solve_with_hessian);
 }
 

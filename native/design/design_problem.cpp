@@ -66,16 +66,18 @@ void DesignProblem::set_warm_states(std::vector<State> states) {
 
 void DesignProblem::layout_variables() {
   std::vector<double> lo, hi;
-  const auto add = [&](double l, double h) {
+  std::vector<bool> log_scaled;
+  const auto add = [&](double l, double h, bool log = false) {
     lo.push_back(l);
     hi.push_back(h);
+    log_scaled.push_back(log);
     return static_cast<int>(lo.size()) - 1;
   };
   const int ne = model_->num_edges(), nc = model_->num_cables();
   for (int t = 0; t < num_poses(); ++t) {
     stiffness_begin_.push_back(static_cast<int>(lo.size()));
     if (settings_.optimize_stiffness)
-      for (int i = 0; i < 4 * ne; ++i) add(settings_.stiffness_lower, 1.0);
+      for (int i = 0; i < 4 * ne; ++i) add(settings_.stiffness_lower, 1.0, true);
     tension_begin_.push_back(static_cast<int>(lo.size()));
     for (int c = 0; c < nc; ++c) add(0.0, settings_.max_tension[c]);
   }
@@ -88,6 +90,23 @@ void DesignProblem::layout_variables() {
   for (int j = 0; j < settings_.shape_lo.size(); ++j) add(settings_.shape_lo[j], settings_.shape_hi[j]);
   lower_ = Eigen::Map<Eigen::VectorXd>(lo.data(), static_cast<Eigen::Index>(lo.size()));
   upper_ = Eigen::Map<Eigen::VectorXd>(hi.data(), static_cast<Eigen::Index>(hi.size()));
+  log_scaled_.resize(static_cast<Eigen::Index>(log_scaled.size()));
+  for (size_t i = 0; i < log_scaled.size(); ++i) log_scaled_[static_cast<Eigen::Index>(i)] = log_scaled[i];
+}
+
+Eigen::VectorXd DesignProblem::physical(const Eigen::VectorXd& z) const {
+  Eigen::VectorXd y = lower_ + (upper_ - lower_).cwiseProduct(z);
+  for (Eigen::Index i = 0; i < y.size(); ++i)
+    if (log_scaled_[i]) y[i] = upper_[i] * std::pow(lower_[i] / upper_[i], 1 - z[i]);
+  return y;
+}
+
+Eigen::VectorXd DesignProblem::physical_slope(const Eigen::VectorXd& z) const {
+  Eigen::VectorXd slope = upper_ - lower_;
+  const Eigen::VectorXd y = physical(z);
+  for (Eigen::Index i = 0; i < y.size(); ++i)
+    if (log_scaled_[i]) slope[i] = y[i] * std::log(upper_[i] / lower_[i]);
+  return slope;
 }
 
 Eigen::VectorXd DesignProblem::initial_point() const {
@@ -99,6 +118,8 @@ Eigen::VectorXd DesignProblem::initial_point() const {
       if (anchor_index_[c][k] >= 0) y[anchor_index_[c][k]] = poses_[0].base.anchors(c, k);
   y.tail(settings_.shape_lo.size()) = settings_.shape_initial;
   Eigen::VectorXd z = (y - lower_).cwiseQuotient(upper_ - lower_);
+  for (Eigen::Index i = 0; i < z.size(); ++i)
+    if (log_scaled_[i]) z[i] = 1 - std::log(y[i] / upper_[i]) / std::log(lower_[i] / upper_[i]);
   return z.cwiseMax(0.0).cwiseMin(1.0);
 }
 
@@ -208,7 +229,7 @@ double DesignProblem::sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) 
   // R = w sum_e [(sum_t sum_k (1 - u)^2 + eps)^(1/alpha) - eps^(1/alpha)]: smooth approximate L1.
   constexpr double eps = 1e-8;
   const double inv_alpha = 1.0 / settings_.sparsity_alpha;
-  const Eigen::VectorXd y = physical(z);
+  const Eigen::VectorXd y = physical(z), slope = physical_slope(z);
   double r = 0;
   for (int e = 0; e < model_->num_edges(); ++e) {
     double sq = 0;
@@ -219,7 +240,7 @@ double DesignProblem::sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) 
     for (int t = 0; t < num_poses(); ++t)
       for (int k = 0; k < 4; ++k) {
         const int i = stiffness_begin_[t] + 4 * e + k;
-        grad[i] += d_sq * -2 * (1 - y[i]) * (upper_[i] - lower_[i]);
+        grad[i] += d_sq * -2 * (1 - y[i]) * slope[i];
       }
   }
   return settings_.sparsity_weight * r;
@@ -293,7 +314,7 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
     scale_set_ = true;
   }
   const int n = num_variables(), ne = model_->num_edges(), nc = model_->num_cables();
-  const Eigen::VectorXd range = upper_ - lower_;
+  const Eigen::VectorXd slope = physical_slope(z);  // d physical / d z
   ev.objective_gradient = Eigen::VectorXd::Zero(n);
   ev.constraints.resize(np);
   ev.constraint_gradients = Eigen::MatrixXd::Zero(np, n);
@@ -306,13 +327,13 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
       for (int e = 0; e < ne; ++e)
         for (int k = 0; k < 4; ++k) {
           const int i = stiffness_begin_[t] + 4 * e + k;
-          out[i] += scale * local[4 * e + k] * reference_stiffness_(e, k) * range[i];
+          out[i] += scale * local[4 * e + k] * reference_stiffness_(e, k) * slope[i];
         }
     for (int c = 0; c < nc; ++c) {
-      out[tension_begin_[t] + c] += scale * local[4 * ne + c] * range[tension_begin_[t] + c];
+      out[tension_begin_[t] + c] += scale * local[4 * ne + c] * slope[tension_begin_[t] + c];
       for (int k = 0; k < 3; ++k)
         if (anchor_index_[c][k] >= 0)
-          out[anchor_index_[c][k]] += scale * local[4 * ne + nc + 3 * c + k] * range[anchor_index_[c][k]];
+          out[anchor_index_[c][k]] += scale * local[4 * ne + nc + 3 * c + k] * slope[anchor_index_[c][k]];
     }
   };
   for (int t = 0; t < np; ++t) {
@@ -322,14 +343,14 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
     scatter(t, r.d_target, 1.0 / objective_scale_, ev.objective_gradient);
     for (int c = 0; c < nc; ++c) {
       const int i = tension_begin_[t] + c;
-      ev.objective_gradient[i] += settings_.cable_weight * ev.params[t].tensions[c] * range[i] / objective_scale_;
+      ev.objective_gradient[i] += settings_.cable_weight * ev.params[t].tensions[c] * slope[i] / objective_scale_;
     }
     Eigen::VectorXd row = Eigen::VectorXd::Zero(n);
     scatter(t, r.d_ks, 1.0, row);
     for (int j = 0; j < n_shape; ++j) {
       const int i = shape_begin_ + j;
-      ev.objective_gradient[i] += r.d_target_shape[j] * range[i] / objective_scale_;
-      row[i] += r.d_ks_shape[j] * range[i];
+      ev.objective_gradient[i] += r.d_target_shape[j] * slope[i] / objective_scale_;
+      row[i] += r.d_ks_shape[j] * slope[i];
     }
     ev.constraint_gradients.row(t) = row.transpose();
     ev.constraints[t] = r.ks - settings_.stress_limit;

@@ -73,7 +73,11 @@ class DesignProblem {
   // Warm starts for the next evaluation (one state per pose), e.g. a previous frame's equilibria.
   void set_warm_states(std::vector<State> states);
   // Physical value of each variable, and which kind it is (0 stiffness, 1 tension, 2 anchor).
-  Eigen::VectorXd physical(const Eigen::VectorXd& z) const { return lower_ + (upper_ - lower_).cwiseProduct(z); }
+  // Stiffness ratios are log-scaled, u = beta^(1 - z): compliance spans three decades, and a
+  // linear scale gives a step near u = 1 a thousandth of the effect of the same step near beta.
+  Eigen::VectorXd physical(const Eigen::VectorXd& z) const;
+  // d physical / d z, per variable.
+  Eigen::VectorXd physical_slope(const Eigen::VectorXd& z) const;
   const Model& model() const { return *model_; }
   // Physical shape parameters at normalised z.
   Eigen::VectorXd shape_values(const Eigen::VectorXd& z) const;
@@ -95,6 +99,7 @@ class DesignProblem {
   std::vector<DesignPose> poses_;
   DesignSettings settings_;
   Eigen::VectorXd lower_, upper_;
+  Eigen::Array<bool, Eigen::Dynamic, 1> log_scaled_;  // stiffness variables
   // Variable indices: stiffness_[t] (4 per edge), tension_[t] (per cable), anchor_ (3 per cable, -1 fixed).
   std::vector<int> stiffness_begin_, tension_begin_;
   std::vector<std::array<int, 3>> anchor_index_;

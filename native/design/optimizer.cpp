@@ -29,10 +29,15 @@ class Session {
       stalled_ = true;
       throw nlopt::forced_stop();
     }
+    if (options_.max_failed_in_a_row > 0 && failed_in_a_row_ >= options_.max_failed_in_a_row && has_best_) {
+      failing_ = true;
+      throw nlopt::forced_stop();
+    }
     DesignEvaluation e = problem_.evaluate(z, options_.threads);
     ++evaluations_;
     last_z_ = z;
     has_last_ = true;
+    failed_in_a_row_ = e.ok ? 0 : failed_in_a_row_ + 1;
     if (e.ok) {
       problem_.accept(e);
       record(z, e);
@@ -51,6 +56,7 @@ class Session {
 
   bool have_best() const { return has_best_; }
   bool was_stalled() const { return stalled_; }
+  bool kept_failing() const { return failing_; }
   const Eigen::VectorXd& best_z() const { return best_z_; }
   const DesignEvaluation& best() const { return best_; }
   bool best_feasible() const { return best_feasible_; }
@@ -96,8 +102,8 @@ class Session {
   DesignMonitor* monitor_;
   Eigen::VectorXd last_z_, best_z_;
   DesignEvaluation last_, last_good_, best_;
-  bool has_last_ = false, has_best_ = false, best_feasible_ = false, stalled_ = false;
-  int evaluations_ = 0, last_significant_ = 0;
+  bool has_last_ = false, has_best_ = false, best_feasible_ = false, stalled_ = false, failing_ = false;
+  int evaluations_ = 0, last_significant_ = 0, failed_in_a_row_ = 0;
   double reference_ = 0;  // best objective at the last significant gain
 };
 
@@ -151,8 +157,11 @@ OptimizerResult optimize_design(DesignProblem& problem, const Eigen::VectorXd& z
       result.status = r == nlopt::MAXEVAL_REACHED ? "max_iterations" : "converged";
     }
   } catch (const nlopt::forced_stop&) {
-    result.status = session.was_stalled() ? "converged" : "cancelled";
+    result.status = session.was_stalled() || session.kept_failing() ? "converged" : "cancelled";
     if (session.was_stalled()) result.message = "stopped: the best point stopped improving";
+    if (session.kept_failing())
+      result.message = "stopped: " + std::to_string(options.max_failed_in_a_row) +
+                       " steps in a row had no equilibrium; the best point so far is returned";
   } catch (const nlopt::roundoff_limited&) {
     result.status = "converged";
   } catch (const std::exception& ex) {

@@ -47,6 +47,9 @@ struct OptimizerOptions {
   // less than stall_tolerance (relative); 0 disables.
   int stall_evaluations = 60;
   double stall_tolerance = 1e-3;
+  // Stop after this many evaluations in a row without an equilibrium (each costs a failed
+  // Newton solve with load stepping); 0 disables.
+  int max_failed_in_a_row = 20;
 };
 
 struct OptimizerResult {

@@ -98,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         sheet = overview_svg(programs, 2e3 * machine.wire_radius)
         files.append((output_path(args.output, "overview", "svg"), sheet.encode()))
     for path, data in files:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)  # "-o out/finger" makes out/
         write_bytes_atomic(path, data)
         if not args.quiet:
             print(f"wrote {path}", file=sys.stderr)

@@ -12,10 +12,11 @@ import numpy as np
 
 from .. import _native
 from .equilibrium import PoseSolution
+from .fabricable_stage import run_fabricable
 from .model_build import BuiltModel, build_model
 from .result import pose_entry, rods_entry, summary
 from .stages import StageOutcome, run_stage
-from .template_stages import ShapeOutcome, SlotResult, run_fabricable, run_generic, template_machine
+from .template_stages import ShapeOutcome, SlotResult, run_generic, template_machine
 
 
 class _Accepted:
@@ -62,6 +63,7 @@ def _prepare_input(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
 
 
 def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, notes: list[str]) -> bool:
+    from ..fabrication.coils import collapse_coils, rod_coils
     from ..fabrication.errors import FabricationError
     from ..fabrication.polyline_bends import check_fabricable, merge_collinear
     from ..templates import get_template
@@ -76,8 +78,11 @@ def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, notes: list[str])
         for p in problems:
             notes.append(f"rod '{slot.rod}' template {slot.template} at s={slot.s_start:.3f}: {p}")
         ok &= not problems
-    for name, pts in zip(built.rod_names, built.rod_points, strict=True):
-        merged, _ = merge_collinear(np.asarray(pts, float))
+    for r, (name, pts) in enumerate(zip(built.rod_names, built.rod_points, strict=True)):
+        # The machine bends a coil's stretch as its straight chord; the helix is wound by hand.
+        coils = rod_coils({"templates": [_template_entry(built.spec, s) for s in shape.slots if s.rod == name]}, r)
+        chords, _ = collapse_coils(np.asarray(pts, float), coils)
+        merged, _ = merge_collinear(chords)
         try:
             check_fabricable(merged, math.radians(machine["alpha_max_deg"]), machine["d_min"])
         except FabricationError as exc:
@@ -108,8 +113,10 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
         if material is None or not material.regions:
             notes.append("generic: no Stage-1 regions, so no templates were placed")
         else:
-            shape = generic = _shape_stage(lambda: run_generic(built, material.regions, None, **kwargs),
-                                           notes)
+            stiffness = [np.asarray(p.edge_stiffness) for p in material.evaluation.params]
+            shape = generic = _shape_stage(
+                lambda: run_generic(built, material.regions, material.tensions, stiffness=stiffness, **kwargs),
+                notes)
             if shape is not None:
                 outcomes.append(shape.stage)
                 final_built = shape.built
@@ -181,6 +188,20 @@ def _shape_stage(run: Callable[[], ShapeOutcome], notes: list[str]) -> ShapeOutc
         return None
 
 
+def _template_entry(spec: dict[str, Any], slot: SlotResult) -> dict[str, Any]:
+    """A result's template: its span as fractions of the final rest_points, and for a coil the
+    radius, turns and pitch the bend program's manual step needs (docs/fabrication.md)."""
+    from ..templates import get_template
+
+    s_start, s_end = slot.rest_span or (slot.s_start, slot.s_end)
+    params = dict(slot.values)
+    coil = get_template(slot.template).coil(params, spec["machine"]["template_length"])
+    if coil is not None:
+        params.update(radius=coil["radius"], turns=coil["turns"], pitch=coil["pitch"])
+    return {"type": slot.template, "s_start": s_start, "s_end": s_end, "params": params,
+            "score": slot.score, "alternatives": slot.alternatives or []}
+
+
 def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome],
             material: StageOutcome | None, shape: ShapeOutcome | None, notes: list[str]) -> dict[str, Any]:
     final = outcomes[-1]
@@ -198,9 +219,8 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
         rod["regions"] = [{"s_start": r.s_start, "s_end": r.s_end, "templates": r.templates}
                           for r in regions if r.rod == rod["name"]]
         rod["labelled_edges"] = material.labelled.get(rod["name"], []) if material else []
-        rod["templates"] = [{"type": s.template, "s_start": s.s_start, "s_end": s.s_end,
-                             "params": s.values, "score": s.score, "alternatives": s.alternatives or []}
-                            for s in (shape.slots if shape else []) if s.rod == rod["name"]]
+        rod["templates"] = [_template_entry(built.spec, s) for s in (shape.slots if shape else [])
+                            if s.rod == rod["name"]]
     result_spec = copy.deepcopy(spec)
     for rod, pts in zip(result_spec["rods"], built.rod_points, strict=True):
         # Every vertex of the designed shape is kept when the result is loaded again.

@@ -3,7 +3,9 @@
 An edge is labelled when, in any pose, any of its four stiffnesses falls below
 (1 - threshold) of the round wire's. Each labelled run of edges grows equally at both
 ends to the smallest whole number of templates of end-to-end length l; runs that meet
-while growing merge and grow jointly. Lengths are arc lengths along the rest shape.
+while growing merge and grow jointly. Lengths are arc lengths along the rest shape. A rod
+holds at most floor(length / l) templates (a template is never squeezed), so a rod shorter
+than l gets no region.
 """
 
 from __future__ import annotations
@@ -41,6 +43,9 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 def grow_regions(rod: str, edge_lengths: np.ndarray, labelled: np.ndarray,
                  template_length: float) -> list[Region]:
     total = float(edge_lengths.sum())
+    capacity = math.floor(total / template_length + 1e-6)  # a chord of exactly n l may sum to a hair less
+    if capacity == 0:
+        return []
     cum = np.concatenate([[0.0], np.cumsum(edge_lengths)])
     spans = [[cum[a], cum[b]] for a, b in _runs(labelled)]
     merged: list[list[float]] = []
@@ -49,7 +54,7 @@ def grow_regions(rod: str, edge_lengths: np.ndarray, labelled: np.ndarray,
         changed = False
         grown = []
         for a, b in spans:
-            n = max(1, math.ceil((b - a) / template_length - 1e-9))
+            n = min(capacity, max(1, math.ceil((b - a) / template_length - 1e-9)))
             pad = (n * template_length - (b - a)) / 2
             a, b = a - pad, b + pad
             # Keep inside the rod by shifting, not shrinking.

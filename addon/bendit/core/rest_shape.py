@@ -36,7 +36,7 @@ class Slot:
     bounds: list[tuple[float, float]] = field(default_factory=list)  # per name, for counts
 
 
-def _plane_normal(points: np.ndarray) -> np.ndarray | None:
+def plane_normal(points: np.ndarray) -> np.ndarray | None:
     centred = points - points.mean(axis=0)
     _, sv, vt = np.linalg.svd(centred, full_matrices=False)
     if len(sv) < 2 or sv[1] < 1e-9 * max(sv[0], 1e-30):
@@ -46,7 +46,7 @@ def _plane_normal(points: np.ndarray) -> np.ndarray | None:
     return vt[2]
 
 
-def _reference_normal(u: np.ndarray, plane: np.ndarray | None) -> np.ndarray:
+def reference_normal(u: np.ndarray, plane: np.ndarray | None) -> np.ndarray:
     if plane is not None:
         n = np.cross(plane, u)
     else:
@@ -68,15 +68,22 @@ class TemplatedShape:
                     for r in self.base]
         self.slots = sorted(slots, key=lambda s: (s.rod, s.a))
         self.offsets = np.cumsum([0] + [len(s.names) for s in self.slots])
-        planes = [_plane_normal(r) for r in self.base]
+        planes = [plane_normal(r) for r in self.base]
         self.frames = []
         for s in self.slots:
             pa, pb = self._at(s.rod, s.a), self._at(s.rod, s.a + s.length)
             u = (pb - pa) / np.linalg.norm(pb - pa)
-            n0 = _reference_normal(u, planes[s.rod])
+            n0 = reference_normal(u, planes[s.rod])
             self.frames.append((pa, u, n0, np.cross(u, n0), np.linalg.norm(pb - pa) / s.length))
         self.counts = [self._segment_counts(i, initial, segment_length) for i in range(len(self.slots))]
+        self.blend = [self._subdivision(i) for i in range(len(self.slots))]
         self._layout()
+        self._slot_nodes: dict[int, tuple[int, int]] = {}
+        for rod in range(len(self.base)):
+            for kind, a, _, first, last in self._node_ranges(rod):
+                if kind == "slot":
+                    self._slot_nodes[next(i for i, s in enumerate(self.slots)
+                                          if s.rod == rod and abs(s.a - a) < 1e-15)] = (first, last)
 
     def _at(self, rod: int, arc: float) -> np.ndarray:
         arcs, pts = self.arc[rod], self.base[rod]
@@ -104,8 +111,11 @@ class TemplatedShape:
             seg = np.linalg.norm(np.diff(vert, axis=0), axis=1)
             longest = seg if longest is None else np.maximum(longest, seg)
         # Half the density of the rest of the wire at the box's longest: a template's straight
-        # legs bend little between their corners, and nodes cost every evaluation.
-        return [max(2, math.ceil(x / (TEMPLATE_EDGE_FACTOR * segment_length))) for x in longest]
+        # legs bend little between their corners, and nodes cost every evaluation. A leg gets
+        # at least two edges; a segment shorter than the wire's edges (a coil's helix, already
+        # finely divided) keeps one.
+        return [max(1 if x < segment_length else 2, math.ceil(x / (TEMPLATE_EDGE_FACTOR * segment_length)))
+                for x in longest]
 
     def _layout(self) -> None:
         """Which original nodes survive, per rod."""
@@ -122,40 +132,62 @@ class TemplatedShape:
                 kept.append(j)
         return kept
 
+    def slot_nodes(self, i: int) -> tuple[int, int]:
+        """Local node indices of slot i's two end points in its rod."""
+        return self._slot_nodes[i]
+
+    def _subdivision(self, i: int) -> np.ndarray:
+        """(points, vertices) matrix: a slot's points as fixed linear blends of its vertices."""
+        counts = self.counts[i]
+        rows = [np.eye(len(counts) + 1)[0]]
+        for j, n in enumerate(counts):
+            for k in range(1, n + 1):
+                row = np.zeros(len(counts) + 1)
+                row[j], row[j + 1] = 1 - k / n, k / n
+                rows.append(row)
+        return np.array(rows)
+
+    def _place(self, i: int, local: np.ndarray, theta: float) -> np.ndarray:
+        """Template-plane coordinates (scaled to the chord) to world points; no translation."""
+        _, u, n0, b0, scale = self.frames[i]
+        normal = math.cos(theta) * n0 + math.sin(theta) * b0
+        out = np.outer(local[:, 0], u) + np.outer(local[:, 1], normal)
+        if local.shape[1] == 3:  # a coil's helix leaves the template plane
+            out += np.outer(local[:, 2], np.cross(u, normal))
+        return scale * out
+
     def slot_points(self, i: int, shape: np.ndarray) -> np.ndarray:
         slot = self.slots[i]
         values = self.values_of(i, shape)
-        vert = slot.vertices(values, slot.length)
-        pa, u, n0, b0, scale = self.frames[i]
-        theta = values.get("theta", 0.0)
-        normal = math.cos(theta) * n0 + math.sin(theta) * b0
-        pts = [vert[0]]
-        for j, n in enumerate(self.counts[i]):
-            for k in range(1, n + 1):
-                pts.append(vert[j] + (vert[j + 1] - vert[j]) * k / n)
-        local = np.array(pts) * scale
-        out = pa + np.outer(local[:, 0], u) + np.outer(local[:, 1], normal)
-        if local.shape[1] == 3:  # a coil's helix leaves the template plane
-            out += np.outer(local[:, 2], np.cross(u, normal))
-        return out
+        local = self.blend[i] @ slot.vertices(values, slot.length)
+        return self.frames[i][0] + self._place(i, local, values.get("theta", 0.0))
 
     def jacobian(self, shape: np.ndarray, step: float = 1e-7) -> list[np.ndarray]:
         """d(rest points)/d(shape) per rod as (3 points) x shapes, rows x0, y0, z0, x1, ...
 
-        Central differences of each slot's own points (a parameter moves only its slot).
+        Points are fixed blends of the template's vertices, so only the vertices are
+        differentiated (central differences); θ turns the plane, which is exact in closed form.
         """
         sizes = [len(r) for r in self.rods(shape)]
         out = [np.zeros((3 * n, len(shape))) for n in sizes]
         for i, slot in enumerate(self.slots):
-            ranges = [r for r in self._node_ranges(slot.rod) if r[0] == "slot"]
-            first = next(r[3] for r in ranges if abs(r[1] - slot.a) < 1e-15)
-            for k, (lo, hi) in enumerate(slot.bounds):
+            first = self._slot_nodes[i][0]
+            values = self.values_of(i, shape)
+            theta = values.get("theta", 0.0)
+            for k, name in enumerate(slot.names):
                 j = self.offsets[i] + k
-                h = step * (hi - lo)
-                plus, minus = shape.copy(), shape.copy()
-                plus[j] += h
-                minus[j] -= h
-                d = (self.slot_points(i, plus) - self.slot_points(i, minus)) / (2 * h)
+                if name == "theta":  # d n(θ)/dθ = n(θ + π/2), and the same for u × n
+                    local = self.blend[i] @ slot.vertices(values, slot.length)
+                    local[:, 0] = 0.0
+                    d = self._place(i, local, theta + 0.5 * math.pi)
+                else:
+                    lo, hi = slot.bounds[k]
+                    h = step * (hi - lo)
+                    plus, minus = dict(values), dict(values)
+                    plus[name] += h
+                    minus[name] -= h
+                    dv = (slot.vertices(plus, slot.length) - slot.vertices(minus, slot.length)) / (2 * h)
+                    d = self._place(i, self.blend[i] @ dv, theta)
                 out[slot.rod][3 * first:3 * (first + len(d)), j] = d.reshape(-1)
         return out
 

@@ -70,13 +70,17 @@ def _run_native(problem: Any, z0: np.ndarray, options: Any, progress: Callable |
 
 def run_stage(built: BuiltModel, name: str, *, tensions: list[dict[str, float]] | None,
               anchors: dict[str, list[float]] | None, threads: int,
-              progress: Callable | None = None, cancel: threading.Event | None = None) -> StageOutcome:
+              progress: Callable | None = None, cancel: threading.Event | None = None,
+              max_iterations: int | None = None) -> StageOutcome:
+    """``max_iterations`` overrides the spec's (a stage's repair run gets what its first left)."""
     start = time.perf_counter()
     material = name == "material"
     problem = _native.DesignProblem(built.model, design_poses(built, tensions, anchors),
                                     design_settings(built, material))
-    result = _run_native(problem, problem.initial_point(), optimizer_options(built, name, threads),
-                         progress, cancel)
+    options = optimizer_options(built, name, threads)
+    if max_iterations is not None:
+        options.max_iterations = max(1, max_iterations)
+    result = _run_native(problem, problem.initial_point(), options, progress, cancel)
     if result.status == "failed" and not result.z.size:
         raise RuntimeError(f"stage {name}: {result.message or 'equilibrium failed'}")
     params = result.best.params

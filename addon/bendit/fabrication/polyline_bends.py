@@ -200,3 +200,72 @@ def check_fabricable(
                 f"the arcs of pin radius {pin_radius * 1e3:.2f} mm ({(length - arcs) * 1e3:.2f}"
                 " mm left)"
             )
+
+
+def _meeting_point(a: np.ndarray, p: np.ndarray, q: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
+    """Where the straight a→p, extended, meets the straight b→q (both keep their directions),
+    if the two lines meet within ``reach`` of p and q; else the midpoint of p and q."""
+    u, v = p - a, q - b
+    w = np.cross(u, v)
+    middle = 0.5 * (p + q)
+    if np.linalg.norm(w) < 1e-9 * np.linalg.norm(u) * np.linalg.norm(v):
+        return middle  # parallel: no corner to meet at
+    # Closest points of the two lines; they meet if those coincide (a planar corner).
+    d = b - a
+    s = np.dot(np.cross(d, v), w) / np.dot(w, w)
+    t = np.dot(np.cross(d, u), w) / np.dot(w, w)
+    x, y = a + s * u, b + t * v
+    if np.linalg.norm(x - y) > 1e-6 * reach or max(np.linalg.norm(x - p), np.linalg.norm(x - q)) > reach:
+        return middle
+    return x
+
+
+def merge_close_bends(points: Points, alpha_max: float, d_min: float,
+                      frozen: Collection[tuple[int, int]] = ()) -> tuple[Points, int]:
+    """Join each pair of bends closer than d_min into one bend, shortest straight first, where
+    the joined bend stays within α_max; the number of points is kept (design models keep their
+    node layout).
+
+    The joined bend sits where the straights on either side, extended, meet (their directions,
+    and so the neighbouring bends' angles, are kept), or at the short straight's midpoint when
+    they do not meet nearby. The points between the neighbouring bends are spread evenly, in
+    their count, over the two new straights. Bends at vertices inside a ``frozen`` (first,
+    last) range (a coil's helix, wound by hand) are left alone. Returns the points and the
+    number of joins.
+    """
+    pts = np.array(points, float)
+    joins = 0
+    while True:
+        angles = bend_angles(pts)
+        bends = [0, *[k for k, a in enumerate(angles, start=1) if a >= STRAIGHT_ANGLE], len(pts) - 1]
+        lengths = edge_lengths(pts)
+        def movable(*vertices: int) -> bool:
+            return not any(a <= v <= b for v in vertices for a, b in frozen)
+
+        candidates = sorted(
+            (float(lengths[bends[i]:bends[i + 1]].sum()), i) for i in range(1, len(bends) - 2)
+            if lengths[bends[i]:bends[i + 1]].sum() < d_min - LENGTH_SLACK
+            and movable(bends[i - 1] + 1, bends[i], bends[i + 1], bends[i + 2] - 1))
+        for _, i in candidates:
+            trial = _joined(pts, bends[i - 1], bends[i], bends[i + 1], bends[i + 2], d_min)
+            window = slice(max(bends[i - 1] - 1, 0), min(bends[i + 2] + 2, len(pts)))
+            if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+                pts, joins = trial, joins + 1
+                break
+        else:
+            return pts, joins
+
+
+def _joined(pts: np.ndarray, before: int, p: int, q: int, after: int, reach: float) -> np.ndarray:
+    corner = _meeting_point(pts[before], pts[p], pts[q], pts[after], reach)
+    out = pts.copy()
+    count = after - before  # edges between the outer bends, kept
+    first = max(1, round(count * np.linalg.norm(corner - pts[before])
+                         / (np.linalg.norm(corner - pts[before]) + np.linalg.norm(pts[after] - corner))))
+    first = min(first, count - 1)
+    for k in range(1, count):
+        if k <= first:
+            out[before + k] = pts[before] + (corner - pts[before]) * k / first
+        else:
+            out[before + k] = corner + (pts[after] - corner) * (k - first) / (count - first)
+    return out

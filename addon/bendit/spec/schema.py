@@ -256,7 +256,7 @@ OPTIONS = Object(
         "tolerance": optional(POSITIVE, 1e-6),
         "cable_weight": optional(NON_NEGATIVE, 1e-4),
         "stages": optional(Array(String(STAGES)), list(STAGES)),
-        "sparsity_weight": optional(NON_NEGATIVE, 1e-3),
+        "sparsity_weight": optional(NON_NEGATIVE, 4e-3),
         "sparsity_alpha": optional(Number(gt=2), 4.0),
         "stress_limit": optional(Number(gt=0, le=1), 1.0),  # fraction of the yield strength
         "threads": optional(Number(integer=True, ge=1)),  # absent: the CLI --threads or all cores

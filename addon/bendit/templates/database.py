@@ -155,9 +155,7 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
     start, cpu_start = time.perf_counter(), time.process_time()
     settings = database_settings(material, machine, generic_levels, max_per_template, templates)
     l = float(machine["template_length"])
-    mat = {"youngs_modulus": float(material["youngs_modulus"]), "shear_modulus": float(material["shear_modulus"]),
-           "yield_strength": float(material.get("yield_strength", 1.6e9)),
-           "density": float(material.get("density", 7850.0)), "radius": float(material["radius"])}
+    mat = sim.rod_material(material)
     tg = get_template(GENERIC_NAME)
     levels = settings["generic_levels"]
     generic = _grid(tg, machine, levels)

@@ -58,6 +58,13 @@ PERM_R, PERM_P, PERM_Z = _permutation(R_MAT), _permutation(P_MAT), _permutation(
 PLANAR_SOLVED = np.array([j for j in range(len(LOAD_DIRECTIONS)) if PERM_Z[j] >= j])
 
 
+def rod_material(material: dict[str, Any]) -> dict[str, float]:
+    """The material as the native Model takes it, with the spec's defaults."""
+    return {"youngs_modulus": float(material["youngs_modulus"]), "shear_modulus": float(material["shear_modulus"]),
+            "yield_strength": float(material.get("yield_strength", 1.6e9)),
+            "density": float(material.get("density", 7850.0)), "radius": float(material["radius"])}
+
+
 def load_magnitude(material: dict[str, float], l: float) -> float:
     r = float(material["radius"])
     ei = float(material["youngs_modulus"]) * math.pi * r**4 / 4
@@ -88,11 +95,17 @@ def apply(mat: np.ndarray, perm: np.ndarray, response: np.ndarray) -> np.ndarray
 
 
 def end_response(polyline: np.ndarray, l: float, material: dict[str, Any], end: str,
-                 planar: bool | None = None) -> tuple[np.ndarray, int]:
+                 planar: bool | None = None, stiffness_ratio: np.ndarray | None = None,
+                 frame_turn: float = 0.0) -> tuple[np.ndarray, int]:
     """(10, 3) displacements of the loaded end and the number of unconverged solves.
 
     ``end`` "B": clamp at (0, 0, 0) (stub towards −x), load at the last point; "A": clamp at the
     last point (stub towards +x), load at the first. ``polyline`` is the simulation polyline.
+    ``stiffness_ratio``: optional (edges of rod_points(polyline), 4) factors on the round wire's
+    [k_s, k_b, k_b, k_t], in polyline order (the stub keeps the round wire's).
+    ``frame_turn``: the response of the rod with its material frame turned by this angle about
+    the x axis (exact for a straight rod, whose geometry that turn leaves alone): loads turned
+    back, displacements forward.
     """
     from .. import _native
 
@@ -107,19 +120,29 @@ def end_response(polyline: np.ndarray, l: float, material: dict[str, Any], end: 
     n = model.num_nodes
     if planar is None:
         planar = bool(np.abs(np.asarray(polyline)[:, 2]).max() < 1e-12 * l)
+    planar = planar and frame_turn == 0.0  # a turned frame breaks the mirror z -> -z
     cases = PLANAR_SOLVED if planar else np.arange(len(LOAD_DIRECTIONS))
     out = np.full((len(LOAD_DIRECTIONS), 3), np.nan)
     failures = 0
     magnitude = load_magnitude(material, l)
+    stiffness = model.default_stiffness()
+    if stiffness_ratio is not None:
+        ratio = np.asarray(stiffness_ratio, float)
+        if ratio.shape != (len(pts) - 1, 4):
+            raise ValueError(f"stiffness_ratio: expected {(len(pts) - 1, 4)}, got {ratio.shape}")
+        stiffness[1:] *= ratio[::-1] if end == "A" else ratio
+    cos_t, sin_t = math.cos(frame_turn), math.sin(frame_turn)
+    turn = np.array([[1.0, 0.0, 0.0], [0.0, cos_t, -sin_t], [0.0, sin_t, cos_t]])
     for j in cases:
         params = model.default_params()
+        params.edge_stiffness = stiffness
         forces = np.zeros((n, 3))
-        forces[-1] = magnitude * LOAD_DIRECTIONS[j]
+        forces[-1] = magnitude * (turn.T @ LOAD_DIRECTIONS[j])
         params.node_forces = forces
         state = model.rest_state()
         report = solver.solve(params, state, SOLVER_ITERATIONS, SOLVER_TOLERANCE)
         failures += not report.converged
-        out[j] = state.positions(n)[-1] - rod[-1]
+        out[j] = turn @ (state.positions(n)[-1] - rod[-1])
     if planar:
         for j in range(len(LOAD_DIRECTIONS)):
             if PERM_Z[j] < j:

@@ -1,0 +1,261 @@
+"""Stage 3, fabricable templates (method.md §5), on a built model after the generic stage.
+
+Per slot, the candidates are the database's best matches for the generic template whose own
+instance passes its fabricability check (only the pinned type, if the spec pins the slot). The
+picks' tunable parameters are refined (fixed ones, w and θ held) inside fabricable bounds, from
+the generic stage's tensions and anchors (the retrieved shape behaves like the generic one).
+
+Three repairs keep the result buildable and its reported errors true:
+- a pick whose equilibrium fails (a soft coil buckling under a cable's pull along the wire,
+  say) is found before refining by probing each slot alone in the wire, and gives way to the
+  slot's next candidate, the straight T0 last; picks that hold alone but fail together all
+  step to their next candidates;
+- a refined template that fails its check returns to its retrieved instance;
+- bends closer than d_min across a template's ends are joined into one (polyline_bends).
+After either of the last two, tensions and anchors are optimised again for the final shape.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import _native
+from .design_setup import DESIGN_TOLERANCE, design_poses
+from .model_build import BuiltModel, build_model
+from .rest_shape import Slot, TemplatedShape
+from .stages import StageOutcome, run_stage
+from .template_stages import (
+    CLEARANCE,
+    ShapeOutcome,
+    SlotResult,
+    offset_inside,
+    run_shape,
+    slot_result,
+    template_machine,
+)
+
+ALTERNATIVES = 6  # L of method.md §5
+CANDIDATES = 40  # retrieved before dropping instances that fail their own check
+PROBE_ROUNDS = 3  # start-failure repairs before giving up
+PROBE_ITERATIONS = 50  # Newton iterations per load step when probing a slot
+PROBE_LOAD_STEPS = 8
+REPAIR_SHARE = 0.25  # of a stage's iterations kept for re-optimising tensions after a repair
+REPAIR_ITERATIONS = 60  # at most
+
+
+def _repair_reserve(budget: int) -> int:
+    return min(REPAIR_ITERATIONS, int(REPAIR_SHARE * budget))
+
+
+@dataclass
+class _Choice:
+    generic: SlotResult
+    matches: list[Any]  # the L alternatives reported
+    candidates: list[Any]  # fabricable instances to try, best first
+    pinned: str | None
+    in_series: bool  # another template starts or ends where this one does
+    index: int = 0  # into candidates; past the end: T0
+
+    @property
+    def pick(self) -> Any:
+        return self.candidates[self.index] if self.index < len(self.candidates) else None
+
+
+def _pinned(spec: dict[str, Any], rod: str, slot_index: int) -> str | None:
+    for pin in spec["options"].get("template_pins", []):
+        if pin["rod"] == rod and pin["slot"] == slot_index:
+            return pin["type"]
+    return None
+
+
+def _choices(spec: dict[str, Any], generic: ShapeOutcome, db: Any) -> list[_Choice]:
+    from ..templates import best_matches, get_template
+
+    machine = template_machine(spec)
+    out, per_rod = [], {}
+    for g in generic.slots:
+        index = per_rod.get(g.rod, 0)
+        per_rod[g.rod] = index + 1
+        found = best_matches(db, {k: v for k, v in g.values.items() if k != "theta"}, L=CANDIDATES)
+        usable = [m for m in found if get_template(m.type).check(dict(m.values), machine) == []]
+        series = any(h is not g and h.rod == g.rod
+                     and min(abs(h.s_end - g.s_start), abs(h.s_start - g.s_end)) < 1e-9 for h in generic.slots)
+        if series:  # instances keeping d_min/2 at both ends first: templates in series keep d_min between
+            strict = [m for m in usable
+                      if get_template(m.type).check(dict(m.values), machine, strict_ends=True) == []]
+            usable = strict + [m for m in usable if m not in strict]
+        pinned = _pinned(spec, g.rod, index)
+        candidates = [m for m in usable if m.type == pinned] if pinned else usable
+        out.append(_Choice(g, (usable or found)[:ALTERNATIVES], candidates, pinned, series))
+    return out
+
+
+def _slot(built0: BuiltModel, choice: _Choice) -> tuple[Slot, list[float]]:
+    """The slot and the initial tunable values for a choice's current pick."""
+    from ..templates import get_template
+
+    machine = template_machine(built0.spec)
+    length = machine["template_length"]
+    pick = choice.pick
+    name = choice.pinned if choice.pinned and pick is None else (pick.type if pick else "T0")
+    template = get_template(name)
+    values = dict(pick.values) if pick else template.initial_values(machine)
+    theta = choice.generic.values["theta"] + (pick.theta if pick else 0.0)
+    tunable = template.tunable_names
+    bounds = template.tunable_bounds(machine, values)
+    if "w" in values and "w" not in tunable:
+        lo, hi = offset_inside(template.bounds(machine)["w"], length)
+        inside = {**values, "w": min(max(values["w"], lo), hi)}
+        if template.check(inside, machine) == []:  # keep the instance fabricable
+            values = inside
+    held = {k: v for k, v in values.items() if k not in tunable}
+    held["theta"] = float(np.arctan2(np.sin(theta), np.cos(theta)))
+    rod = built0.rod_index(choice.generic.rod)
+    total = float(np.linalg.norm(np.diff(built0.rod_points[rod], axis=0), axis=1).sum())
+    slot = Slot(rod=rod, a=choice.generic.s_start * total, length=length, template=template.name,
+                vertices=template.simulation_polyline, names=list(tunable), held=held,
+                bounds=[bounds[n] for n in tunable])
+    return slot, [values[n] for n in tunable]
+
+
+def _equilibria_hold(built0: BuiltModel, slots: list[tuple[Slot, list[float]]], generic: ShapeOutcome) -> bool:
+    """Whether every pose's equilibrium converges with these slots (a short solver budget)."""
+    spec = built0.spec
+    initial = np.array([v for _, vals in slots for v in vals], float)
+    segment = min(r["segment_length"] for r in spec["rods"])
+    shape = TemplatedShape(built0.rod_points, [s for s, _ in slots], segment, initial,
+                           clearance=CLEARANCE * spec["machine"]["d_min"])
+    built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
+    solver = _native.StaticSolver(built.model)
+    for pose in design_poses(built, generic.stage.tensions, generic.stage.anchors):
+        state = built.model.rest_state()
+        if not solver.solve(pose.base, state, PROBE_ITERATIONS, DESIGN_TOLERANCE,
+                            max_load_steps=PROBE_LOAD_STEPS).converged:
+            return False
+    return True
+
+
+def _next_candidates(built0: BuiltModel, choices: list[_Choice], generic: ShapeOutcome) -> bool:
+    """Move every slot whose pick fails alone in the wire to its next candidate that holds
+    (T0 at last). False if no slot moved."""
+    moved = False
+    for choice in choices:
+        while choice.pick is not None and not _equilibria_hold(built0, [_slot(built0, choice)], generic):
+            choice.index += 1
+            moved = True
+    return moved
+
+
+def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, progress: Callable | None = None,
+                   cancel: threading.Event | None = None, database: Any = None) -> ShapeOutcome:
+    from ..templates import load_database
+
+    spec = built0.spec
+    db = database if database is not None else load_database(spec["material"], template_machine(spec))
+    choices = _choices(spec, generic, db)
+    _next_candidates(built0, choices, generic)
+    for round_ in range(PROBE_ROUNDS + 1):
+        try:
+            return _refine(built0, generic, choices, threads, progress, cancel)
+        except RuntimeError:
+            # The slots hold alone but not together: the most compliant picks give way first.
+            live = [c for c in choices if c.pick is not None]
+            if round_ == PROBE_ROUNDS or not live:
+                raise
+            for c in live:
+                c.index += 1
+            _next_candidates(built0, choices, generic)
+    raise AssertionError("unreachable")
+
+
+def _refine(built0: BuiltModel, generic: ShapeOutcome, choices: list[_Choice], threads: int,
+            progress: Callable | None, cancel: threading.Event | None) -> ShapeOutcome:
+    from ..templates import get_template
+
+    slots = [_slot(built0, c) for c in choices]
+    initial = np.array([v for _, vals in slots for v in vals], float)
+    budget = built0.spec["options"]["max_iterations"]
+    stage, built, shape, values = run_shape(built0, "fabricable", [s for s, _ in slots], initial,
+                                            generic.stage.tensions, generic.stage.anchors,
+                                            threads, progress, cancel, budget - _repair_reserve(budget))
+    # A template in series is held to strict ends if its retrieved instance met them.
+    machine = template_machine(built0.spec)
+    strict = [c.in_series and c.pick is not None and get_template(c.pick.type).check(
+        dict(c.pick.values), machine, strict_ends=True) == [] for c in choices]
+    values, stage, built = _fabricable_fallback(built0, shape, values, initial, strict, stage, built,
+                                                threads, progress, cancel)
+    stage, built = _join_close_bends(built0, shape, stage, built, threads, progress, cancel)
+    results = []
+    for i, c in enumerate(choices):
+        r = slot_result(built, shape, i, values)
+        r.score = float(c.pick.score) if c.pick else None
+        r.alternatives = [{"type": m.type, "params": dict(m.values), "theta": float(m.theta),
+                           "score": float(m.score)} for m in c.matches]
+        results.append(r)
+    return ShapeOutcome(stage, built, shape, results)
+
+
+def _fabricable_fallback(built0: BuiltModel, shape: TemplatedShape, values: np.ndarray,
+                         initial: np.ndarray, strict: list[bool], stage: StageOutcome, built: BuiltModel,
+                         threads: int, progress: Callable | None, cancel: threading.Event | None,
+                         ) -> tuple[np.ndarray, StageOutcome, BuiltModel]:
+    """The refinement box is fabricable only approximately: a template whose refined values fail
+    its check goes back to its retrieved (fabricable) instance, and the tensions and anchors are
+    optimised again for that shape."""
+    from ..templates import get_template
+
+    machine = template_machine(built0.spec)
+    failing = [i for i, slot in enumerate(shape.slots)
+               if get_template(slot.template).check(
+                   {k: v for k, v in shape.values_of(i, values).items() if k != "theta"}, machine,
+                   strict_ends=strict[i])]
+    if not failing:
+        return values, stage, built
+    values = values.copy()
+    for i in failing:
+        values[shape.offsets[i]:shape.offsets[i + 1]] = initial[shape.offsets[i]:shape.offsets[i + 1]]
+    built = build_model(built0.spec, polylines=shape.rods(values), locate=shape.locate)
+    redo = run_stage(built, "fabricable", tensions=stage.tensions, anchors=stage.anchors,
+                     threads=threads, progress=progress, cancel=cancel,
+                     max_iterations=built0.spec["options"]["max_iterations"] - stage.iterations)
+    redo.seconds += stage.seconds
+    redo.iterations += stage.iterations
+    redo.message = (f"{len(failing)} refined template(s) failed their check and were reset to their "
+                    "retrieved instance; tensions and anchors re-optimised")
+    return values, redo, built
+
+
+def _join_close_bends(built0: BuiltModel, shape: TemplatedShape, stage: StageOutcome, built: BuiltModel,
+                      threads: int, progress: Callable | None, cancel: threading.Event | None,
+                      ) -> tuple[StageOutcome, BuiltModel]:
+    """Where a template's end bend and the next bend (the wire's, or the next template's across
+    a bent junction) are closer than d_min, join them into one bend (polyline_bends); the
+    tensions and anchors are then optimised again for that shape. Coils are left as they are."""
+    from ..fabrication.polyline_bends import merge_close_bends
+    from ..templates import get_template
+
+    machine = built0.spec["machine"]
+    alpha_max, d_min = np.radians(machine["alpha_max_deg"]), machine["d_min"]
+    coils: dict[int, list[tuple[int, int]]] = {}
+    for i, slot in enumerate(shape.slots):
+        if get_template(slot.template).coil_exprs is not None:
+            coils.setdefault(slot.rod, []).append(shape.slot_nodes(i))
+    joined = [merge_close_bends(np.asarray(p, float), alpha_max, d_min, coils.get(r, []))
+              for r, p in enumerate(built.rod_points)]
+    count = sum(n for _, n in joined)
+    if count == 0 or stage.status == "cancelled":
+        return stage, built
+    built = build_model(built0.spec, polylines=[p for p, _ in joined], locate=shape.locate)
+    redo = run_stage(built, "fabricable", tensions=stage.tensions, anchors=stage.anchors,
+                     threads=threads, progress=progress, cancel=cancel,
+                     max_iterations=built0.spec["options"]["max_iterations"] - stage.iterations)
+    redo.seconds += stage.seconds
+    redo.iterations += stage.iterations
+    note = f"{count} pair(s) of bends closer than d_min joined into one; tensions and anchors re-optimised"
+    redo.message = f"{stage.message}; {note}" if stage.message else note
+    return redo, built
