@@ -12,10 +12,12 @@ from bendit.spec import normalize_spec
 from design_cases import central_difference, variant
 
 
-def problem_for(spec, stiffness: bool):
+def problem_for(spec, stiffness: bool, shared: bool | None = None):
     built = build_model(normalize_spec(spec))
     settings = design_settings(built, stiffness)
     settings.set_solver(200, 1e-13)
+    if shared is not None:
+        settings.shared_stiffness = shared
     return _native.DesignProblem(built.model, design_poses(built), settings)
 
 
@@ -35,8 +37,9 @@ CASES = [
 
 
 @pytest.mark.parametrize("options", CASES)
-def test_adjoint_gradients_match_finite_differences(options):
-    problem = problem_for(variant(**options), stiffness=True)
+@pytest.mark.parametrize("shared", [True, False], ids=["shared", "per-pose"])
+def test_adjoint_gradients_match_finite_differences(options, shared):
+    problem = problem_for(variant(**options), stiffness=True, shared=shared)
     z = interior_point(problem, 3)
     base = problem.evaluate(z)
     assert base.ok
@@ -51,11 +54,24 @@ def test_adjoint_gradients_match_finite_differences(options):
         h = 1e-4
         fd_obj, fd_con = central_difference(problem, z, i, h)
         g = base.objective_gradient[i]
+        # Newton stops within ~1e-11 of the objective (its round-off stall test), which the
+        # difference quotient turns into noise of 1e-11 |f| / h.
+        noise = max(1e-9 * np.abs(base.objective_gradient).max(), 1e-11 * abs(base.objective) / h)
         if abs(g) > 1e-8 * np.abs(base.objective_gradient).max():
-            assert abs(fd_obj - g) <= 1e-5 * abs(g) + 1e-9 * np.abs(base.objective_gradient).max(), (i, fd_obj, g)
+            assert abs(fd_obj - g) <= 1e-5 * abs(g) + noise, (i, fd_obj, g)
             checked += 1
         gc = base.constraint_gradients[:, i]
         scale = np.abs(base.constraint_gradients).max()
         # Entries below 1e-6 of the largest are at the finite differences' noise floor.
         np.testing.assert_allclose(fd_con, gc, rtol=1e-5, atol=1e-6 * scale)
     assert checked >= 8
+
+
+def test_shared_stiffness_is_one_block_for_every_pose():
+    per_pose = problem_for(variant(), stiffness=True, shared=False)
+    shared = problem_for(variant(), stiffness=True, shared=True)
+    z = interior_point(shared, 5)
+    params = shared.pose_params(z)
+    assert len(params) == 2
+    np.testing.assert_array_equal(params[0].edge_stiffness, params[1].edge_stiffness)
+    assert per_pose.num_variables - shared.num_variables == 4 * (len(params[0].edge_stiffness))

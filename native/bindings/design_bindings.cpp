@@ -22,6 +22,7 @@ void register_design_bindings(py::module_& m) {
   py::class_<DesignSettings>(m, "DesignSettings")
       .def(py::init<>())
       .def_readwrite("optimize_stiffness", &DesignSettings::optimize_stiffness)
+      .def_readwrite("shared_stiffness", &DesignSettings::shared_stiffness)
       .def_readwrite("cable_weight", &DesignSettings::cable_weight)
       .def_readwrite("sparsity_weight", &DesignSettings::sparsity_weight)
       .def_readwrite("sparsity_alpha", &DesignSettings::sparsity_alpha)

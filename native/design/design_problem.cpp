@@ -75,8 +75,9 @@ void DesignProblem::layout_variables() {
   };
   const int ne = model_->num_edges(), nc = model_->num_cables();
   for (int t = 0; t < num_poses(); ++t) {
-    stiffness_begin_.push_back(static_cast<int>(lo.size()));
-    if (settings_.optimize_stiffness)
+    const bool own = !settings_.shared_stiffness || t == 0;
+    stiffness_begin_.push_back(own ? static_cast<int>(lo.size()) : stiffness_begin_[0]);
+    if (settings_.optimize_stiffness && own)
       for (int i = 0; i < 4 * ne; ++i) add(settings_.stiffness_lower, 1.0, true);
     tension_begin_.push_back(static_cast<int>(lo.size()));
     for (int c = 0; c < nc; ++c) add(0.0, settings_.max_tension[c]);
@@ -291,9 +292,13 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
   const int np = num_poses();
   // One solver per pose (its ordering and symbolic factorisation are reused), rebuilt with the model.
   if (solvers_.empty() || solvers_model_ != model_) {
-    solvers_.clear();
+    // Shape stages keep the topology: the new solvers reuse the old ones' symbolic work.
+    std::vector<std::unique_ptr<StaticSolver>> fresh;
+    for (int t = 0; t < np; ++t)
+      fresh.push_back(solvers_.empty() ? std::make_unique<StaticSolver>(*model_)
+                                       : std::make_unique<StaticSolver>(*model_, *solvers_[t]));
+    solvers_ = std::move(fresh);
     solvers_model_ = model_;
-    for (int t = 0; t < np; ++t) solvers_.push_back(std::make_unique<StaticSolver>(*model_));
   }
   std::vector<PoseResult> results(np);
   std::vector<std::thread> pool;

@@ -102,6 +102,16 @@ StaticSolver::StaticSolver(const Model& model) : model_(model), assembler_(reduc
   wire_length_ = model.rest_edge_length().sum();
 }
 
+StaticSolver::StaticSolver(const Model& model, const StaticSolver& layout)
+    : model_(model), assembler_(layout.assembler_) {
+  const Model& old = layout.model_;
+  if (model.num_nodes() != old.num_nodes() || model.num_edges() != old.num_edges() ||
+      model.fixed_dofs() != old.fixed_dofs() || model.stencils().size() != old.stencils().size() ||
+      model.num_cables() != old.num_cables())
+    throw std::invalid_argument("StaticSolver: the model's topology differs from the layout's");
+  wire_length_ = model.rest_edge_length().sum();
+}
+
 double StaticSolver::force_scale(const PoseParams& p) const {
   const double elastic = p.edge_stiffness.col(1).minCoeff() / (wire_length_ * wire_length_);
   return std::max({p.node_forces.rowwise().norm().sum(), p.tensions.sum(), elastic});

@@ -38,6 +38,9 @@ HessianAssembler reduced_hessian_assembler(const Model& model);
 class StaticSolver {
  public:
   explicit StaticSolver(const Model& model);
+  // A solver for `model` reusing `layout`'s Hessian pattern and fill-reducing ordering:
+  // for a model of the same topology (a design stage's rest shapes differ only in positions).
+  StaticSolver(const Model& model, const StaticSolver& layout);
 
   // Solves in place: `state` is the warm start and receives the equilibrium.
   SolveReport solve(const PoseParams& params, State& state, const SolveOptions& options = {});

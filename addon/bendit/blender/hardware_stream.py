@@ -127,6 +127,7 @@ class FrameStreamer:
         self.sent = 0
         self.dropped = 0
         self._queued = 0
+        self._closing = threading.Event()
         self._queue: queue.Queue[tuple[dict[int, float], float] | None] = queue.Queue()
         self._thread = threading.Thread(target=self._work, name=name, daemon=True)
         self._thread.start()
@@ -148,8 +149,8 @@ class FrameStreamer:
             item = self._queue.get()
             if item is None:
                 return
-            if self._queue.qsize() > MAX_BACKLOG:  # the device is slower than the timeline
-                self.dropped += 1
+            if self._closing.is_set() or self._queue.qsize() > MAX_BACKLOG:  # stopping, or the device
+                self.dropped += 1  # is slower than the timeline
                 continue
             try:
                 self.link.send_frame(*item)
@@ -171,6 +172,13 @@ class FrameStreamer:
         return True
 
     def close(self, timeout: float = 2.0) -> None:
-        """Stop the worker after the queued frames (bounded by the port's write timeout)."""
+        """Stop the worker: frames still queued are dropped; a write blocked on the device is
+        cancelled if it outlasts ``timeout``, so no thread is left writing when the port closes
+        (or when Blender quits)."""
+        self._closing.set()
         self._queue.put(None)
         self._thread.join(timeout)
+        port = getattr(self.link, "port", None)
+        if self._thread.is_alive() and hasattr(port, "cancel_write"):
+            port.cancel_write()
+            self._thread.join(timeout)

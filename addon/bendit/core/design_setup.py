@@ -35,6 +35,7 @@ def design_settings(built: BuiltModel, optimize_stiffness: bool) -> Any:
     options = built.spec["options"]
     s = _native.DesignSettings()
     s.optimize_stiffness = optimize_stiffness
+    s.shared_stiffness = options["stage1_stiffness"] == "shared"
     s.cable_weight = options["cable_weight"]
     s.sparsity_weight = options["sparsity_weight"]
     s.sparsity_alpha = options["sparsity_alpha"]

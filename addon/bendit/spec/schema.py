@@ -141,6 +141,7 @@ INDEX = Number(integer=True, ge=0)  # channels, slots: 0-based
 STAGES = ("material", "generic", "fabricable")
 TEMPLATE_TYPES = tuple(f"T{i}" for i in range(12))
 ALGORITHMS = ("mma", "ccsaq", "slsqp")
+STAGE1_STIFFNESS = ("shared", "per_pose")
 SUPPORT_TYPES = ("clamp", "pin")
 ROD_ENDS = ("start", "end")
 GCODE_AXES = ("X", "Y", "Z", "A", "B", "C", "U", "V", "W")
@@ -258,6 +259,8 @@ OPTIONS = Object(
         "stages": optional(Array(String(STAGES)), list(STAGES)),
         "sparsity_weight": optional(NON_NEGATIVE, 4e-3),
         "sparsity_alpha": optional(Number(gt=2), 4.0),
+        # Stage 1: one stiffness per edge for all poses, or one per pose (the paper's)
+        "stage1_stiffness": optional(String(STAGE1_STIFFNESS), "shared"),
         "stress_limit": optional(Number(gt=0, le=1), 1.0),  # fraction of the yield strength
         "threads": optional(Number(integer=True, ge=1)),  # absent: the CLI --threads or all cores
         "algorithm": optional(String(ALGORITHMS), "mma"),
