@@ -220,3 +220,26 @@ def test_user_wire_presets_save_load_and_remove(scene, tmp_path, monkeypatch):
     bb.remove_user_preset("Stainless 0.75")
     with pytest.raises(ValueError, match="No wire preset"):
         bb.load_user_preset("Stainless 0.75")
+
+
+@needs_core
+def test_picking_an_alternative_after_a_full_design_refines_the_wire_in_the_scene():
+    scene = ex.finger()
+    scene.bendit.max_iterations = 40
+    result = bb.design(scene)
+    assert "generic" in result["design_state"]
+    bb.apply_result(scene, result)
+    before = [p.co[:3] for p in bpy.data.objects["finger.finger.0.wire"].data.splines[0].points]
+    item = scene.bendit.templates[0]
+    chosen = next(i for i, a in enumerate(item.alternatives) if a.type != item.type)
+    wanted = item.alternatives[chosen].type
+    assert bb.choose_template_alternative(scene, 0, chosen) == wanted
+    # Stage 3 ran again with the pin: the stored result, the list and the wire all follow.
+    stored = json.loads(scene.bendit.result_json)
+    assert stored["rods"][0]["templates"][0]["type"] == wanted
+    assert scene.bendit.templates[0].type == wanted
+    assert [s["name"] for s in stored["stages"]] == ["input", "material", "generic", "fabricable"]
+    after = [p.co[:3] for p in bpy.data.objects["finger.finger.0.wire"].data.splines[0].points]
+    assert after != before
+    assert_close(after, stored["rods"][0]["rest_points"], 1e-7)
+    assert sum(1 for ob in scene.objects if ob.bendit.result_of) == 3  # replaced, not added
