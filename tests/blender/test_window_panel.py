@@ -31,9 +31,29 @@ def installed_package_dir(tmp_path: Path) -> Path:
     return where
 
 
+# Debian's Blender 3.4 now and then dies of a signal (SIGSEGV, a crash file without Python
+# frames) in these event-simulated sessions, also on code from before the crashing runs began;
+# such a run is repeated, up to this many times in all. A script error never is.
+WINDOW_ATTEMPTS = 3
+
+
 def run_in_window(script: str, tmp_path: Path, *args: str, timeout: float = 180,
                   blender_args: tuple[str, ...] = ()) -> dict:
     """Run ``window/<script>`` in Blender on a fresh Xvfb display; return its JSON report."""
+    for attempt in range(1, WINDOW_ATTEMPTS + 1):
+        run, report = _window_run(script, tmp_path / f"attempt{attempt}", args, timeout, blender_args)
+        if run.returncode >= 0:
+            break
+    assert run.returncode == 0, f"attempt {attempt}: " + run.stdout[-3000:] + run.stderr[-3000:]
+    data = json.loads(report.read_text())
+    # The window ran the installed package, not the source tree.
+    assert Path(data["bendit"]).resolve().parent == Path(bendit.__file__).resolve().parent
+    return data
+
+
+def _window_run(script: str, tmp_path: Path, args: tuple[str, ...], timeout: float,
+                blender_args: tuple[str, ...]) -> tuple[subprocess.CompletedProcess, Path]:
+    tmp_path.mkdir()
     report = tmp_path / "report.json"
     read, write = os.pipe()
     xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0", "1280x800x24",
@@ -53,11 +73,7 @@ def run_in_window(script: str, tmp_path: Path, *args: str, timeout: float = 180,
     finally:
         xvfb.terminate()
         xvfb.wait()
-    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    data = json.loads(report.read_text())
-    # The window ran the installed package, not the source tree.
-    assert Path(data["bendit"]).resolve().parent == Path(bendit.__file__).resolve().parent
-    return data
+    return run, report
 
 
 @needs_window

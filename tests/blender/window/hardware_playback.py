@@ -46,8 +46,20 @@ def _guard(step):
 
 
 def _finish():
+    from bendit.blender import hardware_playback
+
     with open(report_path, "w") as f:
         json.dump(report, f)
+    # No thread may be left running when Blender quits (its Python finalises under them):
+    # end the sessions and the emulator, then quit from a fresh timer, after the modal
+    # operator has seen its session end.
+    hardware_playback.stop_all()
+    device.stop()
+    bpy.app.timers.register(_quit, first_interval=0.3)
+
+
+def _quit():
+    bendit.unregister()
     bpy.ops.wm.quit_blender()
 
 
