@@ -165,3 +165,14 @@ def test_a_coil_in_a_design_result_spans_its_helix_and_exports_as_a_manual_step(
     program = bend_program(rod, 0, machine_from_result(refined))
     steps = [s for s in program.steps if s.kind == "coil"]
     assert len(steps) == 1 and steps[0].coil.radius == p["radius"]
+
+
+def test_stages_one_and_three_retrieve_from_the_samples_that_match_stage1():
+    result = design_spec(_deeper_tip_cantilever(["material", "fabricable"]))
+    assert [s["name"] for s in result["stages"]] == ["input", "material", "fabricable"]
+    templates = result["rods"][0]["templates"]
+    assert templates and all(t["type"] != "TG" for t in templates)
+    assert result["summary"]["fabricable"], result["notes"]
+    assert result["stages"][-1]["error_max"] < 0.25 * result["stages"][0]["error_max"]
+    refined = refine_spec(result, [{"rod": "beam", "slot": 0, "type": "T6"}])
+    assert refined["rods"][0]["templates"][0]["type"] == "T6"

@@ -16,7 +16,13 @@ from .fabricable_stage import run_fabricable
 from .model_build import BuiltModel, build_model
 from .result import pose_entry, rods_entry, summary
 from .stages import StageOutcome, run_stage
-from .template_stages import ShapeOutcome, SlotResult, run_generic, template_machine
+from .template_stages import (
+    ShapeOutcome,
+    SlotResult,
+    generic_without_optimising,
+    run_generic,
+    template_machine,
+)
 
 
 class _Accepted:
@@ -120,8 +126,15 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
             if shape is not None:
                 outcomes.append(shape.stage)
                 final_built = shape.built
-    if "fabricable" in requested and go_on() and shape is not None:
-        fabricable = _shape_stage(lambda: run_fabricable(built, shape, **kwargs), notes)
+    if "fabricable" in requested and "generic" not in requested and go_on():
+        if material is None or not material.regions:
+            notes.append("fabricable: no Stage-1 regions, so no templates were placed")
+        else:  # stages 1 + 3: retrieval from the generic samples that match Stage 1
+            stiffness = [np.asarray(p.edge_stiffness) for p in material.evaluation.params]
+            generic = generic_without_optimising(built, material.regions, material, stiffness)
+    if "fabricable" in requested and go_on() and generic is not None:
+        source = generic
+        fabricable = _shape_stage(lambda: run_fabricable(built, source, **kwargs), notes)
         if fabricable is not None:
             shape = fabricable
             outcomes.append(shape.stage)

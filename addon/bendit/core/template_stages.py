@@ -149,3 +149,23 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
                                              progress, cancel)
     return ShapeOutcome(stage, built, shape,
                         [slot_result(built, shape, i, values) for i in range(len(slots))])
+
+
+def generic_without_optimising(built0: BuiltModel, regions: list[Region], stage1: StageOutcome,
+                               stiffness: list[np.ndarray], database: Any = None) -> ShapeOutcome:
+    """Stage 3's input when the generic stage is skipped (the paper's "stages 1 + 3"): per slot
+    the generic sample that matches Stage 1's softened wire (generic_start.py), θ = 0, with
+    Stage 1's tensions and anchors."""
+    from ..templates import get_template, load_database
+
+    tg = get_template(GENERIC)
+    machine = template_machine(built0.spec)
+    db = database if database is not None else load_database(built0.spec["material"], machine)
+    starts = slot_starts(built0, regions)
+    length = machine["template_length"]
+    slots = []
+    for (rod, a), values in zip(starts, generic_starts(built0, stiffness, starts, db), strict=True):
+        total = float(np.linalg.norm(np.diff(built0.rod_points[rod], axis=0), axis=1).sum())
+        slots.append(SlotResult(rod=built0.rod_names[rod], s_start=a / total, s_end=min(1.0, (a + length) / total),
+                                template=GENERIC, values={**(values or tg.initial_values(machine)), "theta": 0.0}))
+    return ShapeOutcome(stage1, built0, None, slots)  # type: ignore[arg-type]
