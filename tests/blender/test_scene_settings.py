@@ -225,7 +225,7 @@ def test_user_wire_presets_save_load_and_remove(scene, tmp_path, monkeypatch):
 @needs_core
 def test_picking_an_alternative_after_a_full_design_refines_the_wire_in_the_scene():
     scene = ex.finger()
-    scene.bendit.max_iterations = 40
+    scene.bendit.max_iterations = 100  # enough for Stage 1 to label a region
     result = bb.design(scene)
     assert "generic" in result["design_state"]
     bb.apply_result(scene, result)
