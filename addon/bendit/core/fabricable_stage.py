@@ -95,8 +95,9 @@ def _choices(spec: dict[str, Any], generic: ShapeOutcome, db: Any) -> list[_Choi
     return out
 
 
-def _slot(built0: BuiltModel, choice: _Choice) -> tuple[Slot, list[float]]:
-    """The slot and the initial tunable values for a choice's current pick."""
+def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Slot, list[float]]:
+    """The slot and the initial tunable values for a choice's current pick; ``bounded=False``
+    skips the (costly) fabricable refinement box, for a slot that is only simulated."""
     from ..templates import get_template
 
     machine = template_machine(built0.spec)
@@ -107,12 +108,13 @@ def _slot(built0: BuiltModel, choice: _Choice) -> tuple[Slot, list[float]]:
     values = dict(pick.values) if pick else template.initial_values(machine)
     theta = choice.generic.values["theta"] + (pick.theta if pick else 0.0)
     tunable = template.tunable_names
-    bounds = template.tunable_bounds(machine, values)
     if "w" in values and "w" not in tunable:
         lo, hi = offset_inside(template.bounds(machine)["w"], length)
         inside = {**values, "w": min(max(values["w"], lo), hi)}
         if template.check(inside, machine) == []:  # keep the instance fabricable
             values = inside
+    bounds = (template.tunable_bounds(machine, values) if bounded
+              else {n: (values[n], values[n]) for n in tunable})
     held = {k: v for k, v in values.items() if k not in tunable}
     held["theta"] = float(np.arctan2(np.sin(theta), np.cos(theta)))
     rod = built0.rod_index(choice.generic.rod)
@@ -145,7 +147,7 @@ def _next_candidates(built0: BuiltModel, choices: list[_Choice], generic: ShapeO
     (T0 at last). False if no slot moved."""
     moved = False
     for choice in choices:
-        while choice.pick is not None and not _equilibria_hold(built0, [_slot(built0, choice)], generic):
+        while choice.pick is not None and not _equilibria_hold(built0, [_slot(built0, choice, False)], generic):
             choice.index += 1
             moved = True
     return moved

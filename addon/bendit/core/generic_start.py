@@ -94,7 +94,7 @@ def generic_starts(built: BuiltModel, edge_stiffness: list[np.ndarray], slots: l
         turn = frame_angle(built, rod, a, length)
         round_wire = surrogate_response(np.ones_like(ratios[0]), length, spec["material"], turn)
         scores, total = np.zeros(len(db.generic_params)), 0.0
-        for r in ratios:
+        for r in np.unique(ratios, axis=0):  # shared Stage-1 stiffness: one surrogate for all poses
             surrogate = surrogate_response(r, length, spec["material"], turn)
             direction, w = softening(surrogate, round_wire)
             if w.sum() > SOFTENING_FLOOR * len(w):
