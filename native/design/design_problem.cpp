@@ -292,7 +292,7 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
   const int np = num_poses();
   // One solver per pose (its ordering and symbolic factorisation are reused), rebuilt with the model.
   if (solvers_.empty() || solvers_model_ != model_) {
-    // Shape stages keep the topology: the new solvers reuse the old ones' symbolic work.
+    // Shape stages keep the topology: the new solvers reuse the old ones' pattern and ordering.
     std::vector<std::unique_ptr<StaticSolver>> fresh;
     for (int t = 0; t < np; ++t)
       fresh.push_back(solvers_.empty() ? std::make_unique<StaticSolver>(*model_)

@@ -161,7 +161,8 @@ OptimizerResult optimize_design(DesignProblem& problem, const Eigen::VectorXd& z
     if (session.was_stalled()) result.message = "stopped: the best point stopped improving";
     if (session.kept_failing())
       result.message = "stopped: " + std::to_string(options.max_failed_in_a_row) +
-                       " steps in a row had no equilibrium; the best point so far is returned";
+                       " steps in a row had no equilibrium (or no valid rest shape); the best point so far "
+                       "is returned";
   } catch (const nlopt::roundoff_limited&) {
     result.status = "converged";
   } catch (const std::exception& ex) {

@@ -4,6 +4,7 @@
 // The first pass records the sparsity pattern; later passes must add the same entries in
 // the same order and write straight into the compressed value array (no allocation).
 #pragma once
+#include <utility>
 #include <Eigen/Sparse>
 #include <algorithm>
 #include <vector>
@@ -15,16 +16,23 @@ class HessianAssembler {
   enum class Triangle { Lower, Upper };
   // free_index[d] = row of global dof d in the reduced system, or -1 if d is fixed.
   HessianAssembler(std::vector<int> free_index, int num_free, Triangle triangle = Triangle::Lower);
-  // values_ points into matrix_: a copy points into its own (a move carries the buffer along).
+  // values_ points into matrix_: copies and moves point into their own (Eigen 3.4's SparseMatrix
+  // has no move constructor, so a move copies the buffer too).
   HessianAssembler(const HessianAssembler& other)
       : free_index_(other.free_index_), num_free_(other.num_free_), triangle_(other.triangle_),
         recording_(other.recording_), pending_(other.pending_), pending_values_(other.pending_values_),
         slots_(other.slots_), cursor_(other.cursor_), matrix_(other.matrix_) {
     values_ = other.values_ ? matrix_.valuePtr() : nullptr;
   }
+  HessianAssembler(HessianAssembler&& other) noexcept
+      : free_index_(std::move(other.free_index_)), num_free_(other.num_free_), triangle_(other.triangle_),
+        recording_(other.recording_), pending_(std::move(other.pending_)),
+        pending_values_(std::move(other.pending_values_)), slots_(std::move(other.slots_)),
+        cursor_(other.cursor_), matrix_(std::move(other.matrix_)) {
+    values_ = other.values_ ? matrix_.valuePtr() : nullptr;
+  }
   HessianAssembler& operator=(const HessianAssembler&) = delete;
-  HessianAssembler(HessianAssembler&&) = default;
-  HessianAssembler& operator=(HessianAssembler&&) = default;
+  HessianAssembler& operator=(HessianAssembler&&) = delete;
 
   void begin();
   void add(int dof_i, int dof_j, double value) {

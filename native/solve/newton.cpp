@@ -105,6 +105,7 @@ StaticSolver::StaticSolver(const Model& model) : model_(model), assembler_(reduc
 StaticSolver::StaticSolver(const Model& model, const StaticSolver& layout)
     : model_(model), assembler_(layout.assembler_) {
   const Model& old = layout.model_;
+  // Counts only: the caller guarantees the connectivity (a design stage's fixed layout).
   if (model.num_nodes() != old.num_nodes() || model.num_edges() != old.num_edges() ||
       model.fixed_dofs() != old.fixed_dofs() || model.stencils().size() != old.stencils().size() ||
       model.num_cables() != old.num_cables())

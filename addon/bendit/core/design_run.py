@@ -110,8 +110,9 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     def go_on() -> bool:
         return outcomes[-1].status != "cancelled"
 
-    # Each stage starts from the spec's tensions: started on the baseline's optimum, where the
-    # yield constraint is active, MMA stalls before the stiffness can move.
+    # Stage 1 starts from the spec's tensions: started on the baseline's optimum, where the yield
+    # constraint is active, MMA stalls before the stiffness can move. The template stages start
+    # from Stage 1's tensions and anchors, which match the softness their start reproduces.
     if "material" in requested and go_on():
         material = run_stage(built, "material", tensions=None, anchors=None, **kwargs)
         outcomes.append(material)
@@ -121,7 +122,8 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
         else:
             stiffness = [np.asarray(p.edge_stiffness) for p in material.evaluation.params]
             shape = generic = _shape_stage(
-                lambda: run_generic(built, material.regions, material.tensions, stiffness=stiffness, **kwargs),
+                lambda: run_generic(built, material.regions, material.tensions, stiffness=stiffness,
+                                    anchors=material.anchors, **kwargs),
                 notes)
             if shape is not None:
                 outcomes.append(shape.stage)

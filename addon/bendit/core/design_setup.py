@@ -12,6 +12,7 @@ from .model_build import BuiltModel
 # The optimiser works on normalised variables, so every tension needs an upper bound; a cable
 # without max_tension gets this one (ten times the paper's 10 N motors).
 DEFAULT_MAX_TENSION = 100.0
+DESIGN_ITERATIONS = 100  # Newton iterations per load step in every design evaluation
 DESIGN_TOLERANCE = 1e-10  # Newton's scaled residual in every design evaluation
 # Load steps of a failing Newton solve: a design step whose equilibrium needs more is rejected
 # (the optimiser backtracks), rather than costing seconds per pose.
@@ -46,7 +47,7 @@ def design_settings(built: BuiltModel, optimize_stiffness: bool) -> Any:
     hi = [c.get("anchor_box", [c["anchor"], c["anchor"]])[1] for c in cables]
     s.anchor_lo = np.array(lo, float).reshape(-1, 3)
     s.anchor_hi = np.array(hi, float).reshape(-1, 3)
-    s.set_solver(100, DESIGN_TOLERANCE, DESIGN_LOAD_STEPS)
+    s.set_solver(DESIGN_ITERATIONS, DESIGN_TOLERANCE, DESIGN_LOAD_STEPS)
     return s
 
 

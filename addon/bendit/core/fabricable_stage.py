@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .. import _native
-from .design_setup import DESIGN_TOLERANCE, design_poses
+from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_TOLERANCE, design_poses
 from .model_build import BuiltModel, build_model
 from .rest_shape import Slot, TemplatedShape
 from .stages import StageOutcome, run_stage
@@ -42,8 +42,6 @@ from .template_stages import (
 ALTERNATIVES = 6  # L of method.md §5
 CANDIDATES = 40  # retrieved before dropping instances that fail their own check
 PROBE_ROUNDS = 3  # start-failure repairs before giving up
-PROBE_ITERATIONS = 50  # Newton iterations per load step when probing a slot
-PROBE_LOAD_STEPS = 8
 REPAIR_SHARE = 0.25  # of a stage's iterations kept for re-optimising tensions after a repair
 REPAIR_ITERATIONS = 60  # at most
 
@@ -83,6 +81,7 @@ def _choices(spec: dict[str, Any], generic: ShapeOutcome, db: Any) -> list[_Choi
         per_rod[g.rod] = index + 1
         found = best_matches(db, {k: v for k, v in g.values.items() if k != "theta"}, L=CANDIDATES)
         usable = [m for m in found if get_template(m.type).check(dict(m.values), machine) == []]
+        matches = (usable or found)[:ALTERNATIVES]  # reported in score order
         series = any(h is not g and h.rod == g.rod
                      and min(abs(h.s_end - g.s_start), abs(h.s_start - g.s_end)) < 1e-9 for h in generic.slots)
         if series:  # instances keeping d_min/2 at both ends first: templates in series keep d_min between
@@ -91,7 +90,7 @@ def _choices(spec: dict[str, Any], generic: ShapeOutcome, db: Any) -> list[_Choi
             usable = strict + [m for m in usable if m not in strict]
         pinned = _pinned(spec, g.rod, index)
         candidates = [m for m in usable if m.type == pinned] if pinned else usable
-        out.append(_Choice(g, (usable or found)[:ALTERNATIVES], candidates, pinned, series))
+        out.append(_Choice(g, matches, candidates, pinned, series))
     return out
 
 
@@ -136,18 +135,20 @@ def _equilibria_hold(built0: BuiltModel, slots: list[tuple[Slot, list[float]]], 
     solver = _native.StaticSolver(built.model)
     for pose in design_poses(built, generic.stage.tensions, generic.stage.anchors):
         state = built.model.rest_state()
-        if not solver.solve(pose.base, state, PROBE_ITERATIONS, DESIGN_TOLERANCE,
-                            max_load_steps=PROBE_LOAD_STEPS).converged:
+        if not solver.solve(pose.base, state, DESIGN_ITERATIONS, DESIGN_TOLERANCE,
+                            max_load_steps=DESIGN_LOAD_STEPS).converged:
             return False
     return True
 
 
-def _next_candidates(built0: BuiltModel, choices: list[_Choice], generic: ShapeOutcome) -> bool:
+def _next_candidates(built0: BuiltModel, choices: list[_Choice], generic: ShapeOutcome,
+                     cancel: threading.Event | None) -> bool:
     """Move every slot whose pick fails alone in the wire to its next candidate that holds
     (T0 at last). False if no slot moved."""
     moved = False
     for choice in choices:
-        while choice.pick is not None and not _equilibria_hold(built0, [_slot(built0, choice, False)], generic):
+        while (choice.pick is not None and not (cancel is not None and cancel.is_set())
+               and not _equilibria_hold(built0, [_slot(built0, choice, False)], generic)):
             choice.index += 1
             moved = True
     return moved
@@ -160,18 +161,18 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
     spec = built0.spec
     db = database if database is not None else load_database(spec["material"], template_machine(spec))
     choices = _choices(spec, generic, db)
-    _next_candidates(built0, choices, generic)
+    _next_candidates(built0, choices, generic, cancel)
     for round_ in range(PROBE_ROUNDS + 1):
         try:
             return _refine(built0, generic, choices, threads, progress, cancel)
-        except RuntimeError:
-            # The slots hold alone but not together: the most compliant picks give way first.
+        except RuntimeError:  # only the refinement's start: the repairs never raise
+            # The slots hold alone but not together: every pick steps to its next candidate.
             live = [c for c in choices if c.pick is not None]
-            if round_ == PROBE_ROUNDS or not live:
+            if round_ == PROBE_ROUNDS or not live or (cancel is not None and cancel.is_set()):
                 raise
             for c in live:
                 c.index += 1
-            _next_candidates(built0, choices, generic)
+            _next_candidates(built0, choices, generic, cancel)
     raise AssertionError("unreachable")
 
 
@@ -216,20 +217,15 @@ def _fabricable_fallback(built0: BuiltModel, shape: TemplatedShape, values: np.n
                if get_template(slot.template).check(
                    {k: v for k, v in shape.values_of(i, values).items() if k != "theta"}, machine,
                    strict_ends=strict[i])]
-    if not failing:
+    if not failing or stage.status == "cancelled":
         return values, stage, built
-    values = values.copy()
+    reset = values.copy()
     for i in failing:
-        values[shape.offsets[i]:shape.offsets[i + 1]] = initial[shape.offsets[i]:shape.offsets[i + 1]]
-    built = build_model(built0.spec, polylines=shape.rods(values), locate=shape.locate)
-    redo = run_stage(built, "fabricable", tensions=stage.tensions, anchors=stage.anchors,
-                     threads=threads, progress=progress, cancel=cancel,
-                     max_iterations=built0.spec["options"]["max_iterations"] - stage.iterations)
-    redo.seconds += stage.seconds
-    redo.iterations += stage.iterations
-    redo.message = (f"{len(failing)} refined template(s) failed their check and were reset to their "
-                    "retrieved instance; tensions and anchors re-optimised")
-    return values, redo, built
+        reset[shape.offsets[i]:shape.offsets[i + 1]] = initial[shape.offsets[i]:shape.offsets[i + 1]]
+    repaired = build_model(built0.spec, polylines=shape.rods(reset), locate=shape.locate)
+    note = f"{len(failing)} refined template(s) failed their check and were reset to their retrieved instance"
+    redo = _reoptimise(built0, repaired, stage, note, threads, progress, cancel)
+    return (reset, redo, repaired) if redo is not None else (values, stage, built)
 
 
 def _join_close_bends(built0: BuiltModel, shape: TemplatedShape, stage: StageOutcome, built: BuiltModel,
@@ -252,12 +248,24 @@ def _join_close_bends(built0: BuiltModel, shape: TemplatedShape, stage: StageOut
     count = sum(n for _, n in joined)
     if count == 0 or stage.status == "cancelled":
         return stage, built
-    built = build_model(built0.spec, polylines=[p for p, _ in joined], locate=shape.locate)
-    redo = run_stage(built, "fabricable", tensions=stage.tensions, anchors=stage.anchors,
-                     threads=threads, progress=progress, cancel=cancel,
-                     max_iterations=built0.spec["options"]["max_iterations"] - stage.iterations)
+    repaired = build_model(built0.spec, polylines=[p for p, _ in joined], locate=shape.locate)
+    note = f"{count} pair(s) of bends closer than d_min joined into one"
+    redo = _reoptimise(built0, repaired, stage, note, threads, progress, cancel)
+    return (redo, repaired) if redo is not None else (stage, built)
+
+
+def _reoptimise(built0: BuiltModel, built: BuiltModel, stage: StageOutcome, note: str, threads: int,
+                progress: Callable | None, cancel: threading.Event | None) -> StageOutcome | None:
+    """Tensions and anchors optimised again for a repaired shape, within what is left of the
+    stage's iterations; None (a note on ``stage``) if the repaired shape has no equilibrium."""
+    try:
+        redo = run_stage(built, "fabricable", tensions=stage.tensions, anchors=stage.anchors,
+                         threads=threads, progress=progress, cancel=cancel,
+                         max_iterations=built0.spec["options"]["max_iterations"] - stage.iterations)
+    except RuntimeError:
+        stage.message = "; ".join(m for m in (stage.message, f"not repaired ({note}: no equilibrium)") if m)
+        return None
     redo.seconds += stage.seconds
     redo.iterations += stage.iterations
-    note = f"{count} pair(s) of bends closer than d_min joined into one; tensions and anchors re-optimised"
-    redo.message = f"{stage.message}; {note}" if stage.message else note
-    return redo, built
+    redo.message = "; ".join(m for m in (stage.message, f"{note}; tensions and anchors re-optimised") if m)
+    return redo

@@ -124,7 +124,7 @@ def slot_result(built: BuiltModel, shape: TemplatedShape, i: int, values: np.nda
 def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[str, float]] | None,
                 threads: int, progress: Callable | None = None,
                 cancel: threading.Event | None = None, stiffness: list[np.ndarray] | None = None,
-                database: Any = None) -> ShapeOutcome:
+                database: Any = None, anchors: dict[str, list[float]] | None = None) -> ShapeOutcome:
     """``stiffness``: Stage 1's per-pose edge stiffness; with it each slot starts from the generic
     sample that behaves most like it (generic_start.py), else from the straight T_G."""
     from ..templates import get_template, load_database
@@ -145,8 +145,8 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
     slots = [Slot(rod=rod, a=a, length=length, template=GENERIC, vertices=tg.vertices, names=names,
                   bounds=[box[n] for n in names]) for rod, a in starts]
     initial = np.array([min(max(v[n], box[n][0]), box[n][1]) for v in start_values for n in names])
-    stage, built, shape, values = run_shape(built0, "generic", slots, initial, tensions, None, threads,
-                                             progress, cancel)
+    stage, built, shape, values = run_shape(built0, "generic", slots, initial, tensions, anchors, threads,
+                                            progress, cancel)
     return ShapeOutcome(stage, built, shape,
                         [slot_result(built, shape, i, values) for i in range(len(slots))])
 

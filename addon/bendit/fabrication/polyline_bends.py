@@ -230,11 +230,12 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
     and so the neighbouring bends' angles, are kept), or at the short straight's midpoint when
     they do not meet nearby. The points between the neighbouring bends are spread evenly, in
     their count, over the two new straights. Bends at vertices inside a ``frozen`` (first,
-    last) range (a coil's helix, wound by hand) are left alone. Returns the points and the
-    number of joins.
+    last) range (a coil's helix, wound by hand) are left alone, and so is a joined bend (joins
+    do not chain). Returns the points and the number of joins.
     """
     pts = np.array(points, float)
     joins = 0
+    frozen = list(frozen)
     while True:
         angles = bend_angles(pts)
         bends = [0, *[k for k, a in enumerate(angles, start=1) if a >= STRAIGHT_ANGLE], len(pts) - 1]
@@ -247,16 +248,18 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
             if lengths[bends[i]:bends[i + 1]].sum() < d_min - LENGTH_SLACK
             and movable(bends[i - 1] + 1, bends[i], bends[i + 1], bends[i + 2] - 1))
         for _, i in candidates:
-            trial = _joined(pts, bends[i - 1], bends[i], bends[i + 1], bends[i + 2], d_min)
+            trial, corner = _joined(pts, bends[i - 1], bends[i], bends[i + 1], bends[i + 2], d_min)
             window = slice(max(bends[i - 1] - 1, 0), min(bends[i + 2] + 2, len(pts)))
             if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
                 pts, joins = trial, joins + 1
+                frozen.append((corner, corner))  # a joined bend is not joined again: no drift
                 break
         else:
             return pts, joins
 
 
-def _joined(pts: np.ndarray, before: int, p: int, q: int, after: int, reach: float) -> np.ndarray:
+def _joined(pts: np.ndarray, before: int, p: int, q: int, after: int, reach: float) -> tuple[np.ndarray, int]:
+    """The points with bends p and q joined, and the joined bend's index."""
     corner = _meeting_point(pts[before], pts[p], pts[q], pts[after], reach)
     out = pts.copy()
     count = after - before  # edges between the outer bends, kept
@@ -268,4 +271,4 @@ def _joined(pts: np.ndarray, before: int, p: int, q: int, after: int, reach: flo
             out[before + k] = pts[before] + (corner - pts[before]) * k / first
         else:
             out[before + k] = corner + (pts[after] - corner) * (k - first) / (count - first)
-    return out
+    return out, before + first
