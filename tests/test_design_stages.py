@@ -176,3 +176,31 @@ def test_stages_one_and_three_retrieve_from_the_samples_that_match_stage1():
     assert result["stages"][-1]["error_max"] < 0.25 * result["stages"][0]["error_max"]
     refined = refine_spec(result, [{"rod": "beam", "slot": 0, "type": "T6"}])
     assert refined["rods"][0]["templates"][0]["type"] == "T6"
+
+
+def test_stage1_softens_a_wire_whose_gain_is_spread_thin():
+    """Targets a wire of an eighth of the stiffness reaches under gravity and a cable: every
+    edge pays off a little, so the sparsity prior's steep start alone keeps the round wire;
+    Stage 1's prior-free leg gets it moving."""
+    import math
+
+    points = [[0.1 * t, 0.02 * math.sin(3 * t), 0.02 * (1 - math.cos(2 * t))] for t in np.linspace(0, 1, 13)]
+    spec = {"bendit_spec": 1, "material": {"youngs_modulus": 2.09e11, "shear_modulus": 8e10,
+                                           "yield_strength": 1.6e9, "density": 7850, "radius": 0.0005},
+            "gravity": [0, 0, -9.81], "rods": [{"name": "arm", "points": points}],
+            "supports": [{"rod": "arm", "s": 0.0, "type": "clamp"}],
+            "cables": [{"name": "c1", "attach": {"rod": "arm", "s": 1.0, "offset": [0, 0, -0.004]},
+                        "guides": [{"rod": "arm", "s": 0.4, "offset": [0, 0, -0.004]}],
+                        "anchor": [-0.01, 0, -0.004], "max_tension": 10}],
+            "markers": [{"name": "tip", "rod": "arm", "s": 1.0}, {"name": "mid", "rod": "arm", "s": 0.5}],
+            "poses": [{"name": "a", "tensions": {"c1": 1.0}}, {"name": "b", "tensions": {"c1": 2.0}}],
+            "options": {"stages": ["material"]}}
+    soft = json.loads(json.dumps(spec))
+    soft["material"]["youngs_modulus"] /= 8
+    soft["material"]["shear_modulus"] /= 8
+    for pose, solved in zip(spec["poses"], simulate_spec(soft)["poses"], strict=True):
+        pose["targets"] = solved["markers"]
+    result = design_spec(spec)
+    baseline, material = result["stages"][0], result["stages"][1]
+    assert material["error_max"] < 0.25 * baseline["error_max"], (baseline, material)
+    assert result["rods"][0]["regions"] and material["iterations"] <= 500 + 1

@@ -83,6 +83,13 @@ class DesignProblem {
   // Physical shape parameters at normalised z.
   Eigen::VectorXd shape_values(const Eigen::VectorXd& z) const;
   const DesignSettings& settings() const { return settings_; }
+  // The objective's normalisation (the first evaluation's target term unless set): a problem
+  // continuing another's run sets the other's, so their objectives compare.
+  double objective_scale() const { return objective_scale_; }
+  void set_objective_scale(double scale) {
+    objective_scale_ = scale;
+    scale_set_ = true;
+  }
 
  private:
   struct PoseResult;

@@ -19,6 +19,9 @@ from .design_setup import design_poses, design_settings, optimizer_options
 from .model_build import BuiltModel
 from .regions import Region, grow_regions, labelled_edges
 
+FREE_LEG_SHARE = 0.3  # of what is left of Stage 1's iterations, spent without the prior
+MIN_FREE_LEG = 30  # iterations left below which a Stage 1 that softened nothing stays as it is
+
 
 @dataclass
 class StageOutcome:
@@ -75,12 +78,16 @@ def run_stage(built: BuiltModel, name: str, *, tensions: list[dict[str, float]] 
     """``max_iterations`` overrides the spec's (a stage's repair run gets what its first left)."""
     start = time.perf_counter()
     material = name == "material"
-    problem = _native.DesignProblem(built.model, design_poses(built, tensions, anchors),
-                                    design_settings(built, material))
     options = optimizer_options(built, name, threads)
     if max_iterations is not None:
         options.max_iterations = max(1, max_iterations)
-    result = _run_native(problem, problem.initial_point(), options, progress, cancel)
+    if material:
+        result, used = _run_material(built, tensions, anchors, options, progress, cancel)
+    else:
+        problem = _native.DesignProblem(built.model, design_poses(built, tensions, anchors),
+                                        design_settings(built, False))
+        result = _run_native(problem, problem.initial_point(), options, progress, cancel)
+        used = result.iterations
     if result.status == "failed" and not result.z.size:
         raise RuntimeError(f"stage {name}: {result.message or 'equilibrium failed'}")
     params = result.best.params
@@ -89,9 +96,47 @@ def run_stage(built: BuiltModel, name: str, *, tensions: list[dict[str, float]] 
     out_anchors = {c: list(map(float, params[0].anchors[i])) for i, c in enumerate(cables)} if params else {}
     regions, labelled = _regions(built, params) if material else ([], {})
     return StageOutcome(name=name, status=result.status, seconds=time.perf_counter() - start,
-                        iterations=result.iterations, evaluation=result.best,
+                        iterations=used, evaluation=result.best,
                         tensions=out_tensions, anchors=out_anchors, regions=regions, labelled=labelled,
                         message=result.message)
+
+
+def _run_material(built: BuiltModel, tensions: list[dict[str, float]] | None,
+                  anchors: dict[str, list[float]] | None, options: Any, progress: Callable | None,
+                  cancel: threading.Event | None) -> tuple[Any, int]:
+    """Stage 1; if it softens nothing, again in two legs: without the sparsity prior, then with it.
+
+    The prior (Σ‖p/p̂ − 1‖²)^(1/α), α > 2, is steepest next to p̂, where every edge starts: a
+    wire whose softening pays off only gradually (many edges a little) never leaves the
+    round-wire stiffness. Softened first, the prior then pushes back what does not earn its
+    softening. The legs share the objective's normalisation and what is left of the budget.
+    """
+    poses = design_poses(built, tensions, anchors)
+    settings = design_settings(built, True)
+    problem = _native.DesignProblem(built.model, poses, settings)
+    result = _run_native(problem, problem.initial_point(), options, progress, cancel)
+    budget = options.max_iterations - result.iterations
+    if (not result.z.size or result.status == "cancelled" or settings.sparsity_weight == 0
+            or budget < MIN_FREE_LEG or _regions(built, result.best.params)[0]):
+        return result, result.iterations
+    weight = settings.sparsity_weight
+    settings.sparsity_weight = 0.0
+    free = _native.DesignProblem(built.model, poses, settings)
+    free.objective_scale = problem.objective_scale
+    options.max_iterations = max(1, int(FREE_LEG_SHARE * budget))
+    first = _run_native(free, free.initial_point(), options, progress, cancel)
+    used = result.iterations + first.iterations
+    if not first.z.size or first.status == "cancelled":
+        return result, used
+    settings.sparsity_weight = weight
+    sparse = _native.DesignProblem(built.model, poses, settings)
+    sparse.objective_scale = problem.objective_scale
+    sparse.set_warm_states(list(first.best.states))
+    options.max_iterations = max(1, budget - first.iterations)
+    second = _run_native(sparse, first.z, options, progress, cancel)
+    if not second.z.size:
+        return result, used
+    return second, used + second.iterations
 
 
 def _regions(built: BuiltModel, params: list[Any]) -> tuple[list[Region], dict[str, list[int]]]:
