@@ -32,8 +32,9 @@ def installed_package_dir(tmp_path: Path) -> Path:
 
 
 # Debian's Blender 3.4 now and then dies of a signal (SIGSEGV, a crash file without Python
-# frames) in these event-simulated sessions, also on code from before the crashing runs began;
-# such a run is repeated, up to this many times in all. A script error never is.
+# frames) in these event-simulated sessions (about one run in six of the hardware script; the
+# cause is not found); such a run is repeated, up to this many times in all. A script error
+# never is.
 WINDOW_ATTEMPTS = 3
 
 
