@@ -12,10 +12,11 @@ import sys
 import bpy
 
 root, pkgs, report_path, serial_dir = sys.argv[sys.argv.index("--") + 1:][:4]
-sys.path[:0] = [pkgs, serial_dir, f"{root}/tests"]
+sys.path[:0] = [pkgs, serial_dir, f"{root}/tests", f"{root}/tests/blender/window"]
 
 import bendit  # noqa: E402
 from emulators.servo_controllers import MaestroEmulator  # noqa: E402
+from harness import guarded, press_esc, window_context  # noqa: E402
 
 bpy.context.preferences.view.show_splash = False
 bendit.register()
@@ -24,25 +25,8 @@ report: dict = {"bendit": bendit.__file__, "version": bpy.app.version_string}
 device = MaestroEmulator().start()
 
 
-def _window_context():
-    window = bpy.context.window_manager.windows[0]
-    area = next(a for a in window.screen.areas if a.type == "VIEW_3D")
-    region = next(r for r in area.regions if r.type == "WINDOW")
-    return window, {"window": window, "screen": window.screen, "area": area, "region": region}
-
-
-def _guard(step):
-    def wrapped():
-        try:
-            return step()
-        except Exception:
-            import traceback
-
-            traceback.print_exc()
-            report["error"] = traceback.format_exc()
-            _finish()
-            return None
-    return wrapped
+def _guarded(step):
+    return guarded(step, report, _finish)
 
 
 def _finish():
@@ -66,7 +50,7 @@ def _quit():
 def _state(key):
     from bendit.blender import hardware_playback
 
-    window, _ = _window_context()
+    window, _ = window_context()
     report[key] = {"sessions": len(hardware_playback.SESSIONS),
                    "playing": bool(window.screen.is_animation_playing),
                    "frame": bpy.context.scene.frame_current,
@@ -74,7 +58,7 @@ def _state(key):
 
 
 def _invoke():
-    with bpy.context.temp_override(**_window_context()[1]):
+    with bpy.context.temp_override(**window_context()[1]):
         return sorted(bpy.ops.bendit.play_on_hardware("INVOKE_DEFAULT"))
 
 
@@ -83,7 +67,7 @@ def _start():
     from bendit.servo.trajectory_csv import trajectory_csv_text
 
     scene = bpy.context.scene
-    window, _ = _window_context()
+    window, _ = window_context()
     max(window.screen.areas, key=lambda a: a.width * a.height).type = "VIEW_3D"
     scene.render.fps, scene.frame_start, scene.frame_end = 24, 1, 240
     scene.frame_set(1)
@@ -96,27 +80,25 @@ def _start():
     settings.custom_port, settings.trajectory_path = device.path, path
     report["invoke"] = _invoke()
     _state("started")
-    bpy.app.timers.register(_guard(_press_esc), first_interval=1.0)
+    bpy.app.timers.register(_guarded(_press_esc), first_interval=1.0)
 
 
 def _press_esc():
     _state("playing")
-    window, _ = _window_context()
-    window.event_simulate(type="ESC", value="PRESS")
-    window.event_simulate(type="ESC", value="RELEASE")
-    bpy.app.timers.register(_guard(_after_esc), first_interval=0.5)
+    press_esc()
+    bpy.app.timers.register(_guarded(_after_esc), first_interval=0.5)
 
 
 def _after_esc():
     _state("after_esc")
     device.targets.clear()
     report["invoke_again"] = _invoke()
-    bpy.app.timers.register(_guard(_unplug), first_interval=0.5)
+    bpy.app.timers.register(_guarded(_unplug), first_interval=0.5)
 
 
 def _unplug():
     device.vanish()
-    bpy.app.timers.register(_guard(_after_unplug), first_interval=1.0)
+    bpy.app.timers.register(_guarded(_after_unplug), first_interval=1.0)
 
 
 def _after_unplug():
@@ -124,4 +106,4 @@ def _after_unplug():
     _finish()
 
 
-bpy.app.timers.register(_guard(_start), first_interval=1.0)
+bpy.app.timers.register(_guarded(_start), first_interval=1.0)

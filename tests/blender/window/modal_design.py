@@ -16,9 +16,10 @@ import types
 import bpy
 
 root, pkgs, report_path = sys.argv[sys.argv.index("--") + 1:][:3]
-sys.path[:0] = [pkgs, f"{root}/scripts"]
+sys.path[:0] = [pkgs, f"{root}/scripts", f"{root}/tests/blender/window"]
 
 import bendit  # noqa: E402
+from harness import guarded, press_esc, window_context  # noqa: E402
 
 bpy.context.preferences.view.show_splash = False
 bendit.register()
@@ -59,31 +60,14 @@ def _state():
             scene.bendit.result_json]
 
 
-def _window_context():
-    window = bpy.context.window_manager.windows[0]
-    area = next(a for a in window.screen.areas if a.type == "VIEW_3D")
-    region = next(r for r in area.regions if r.type == "WINDOW")
-    return window, {"window": window, "screen": window.screen, "area": area, "region": region}
-
-
 def _use_core(run):
     from bendit.blender import core
 
     core.pipeline = lambda: types.SimpleNamespace(design_spec=run)
 
 
-def _guard(step):
-    def wrapped():
-        try:
-            return step()
-        except Exception:  # end Blender with the error instead of leaving the window up
-            import traceback
-
-            traceback.print_exc()
-            report["error"] = traceback.format_exc()
-            _finish()
-            return None
-    return wrapped
+def _guarded(step):
+    return guarded(step, report, _finish)
 
 
 def _finish():
@@ -96,13 +80,13 @@ def _start():
     import example_scenes
 
     example_scenes.finger(fresh=False)
-    window, override = _window_context()
+    window, override = window_context()
     max(window.screen.areas, key=lambda a: a.width * a.height).type = "VIEW_3D"
     report["before"] = _state()
     _use_core(slow_core)
-    with bpy.context.temp_override(**_window_context()[1]):
+    with bpy.context.temp_override(**window_context()[1]):
         report["invoke"] = sorted(bpy.ops.bendit.design("INVOKE_DEFAULT"))
-    bpy.app.timers.register(_guard(_press_esc), first_interval=1.5)
+    bpy.app.timers.register(_guarded(_press_esc), first_interval=1.5)
 
 
 def _press_esc():
@@ -110,10 +94,8 @@ def _press_esc():
 
     report["running"] = bool(design_job.ACTIVE)
     report["polled_iteration"] = design_job.ACTIVE[0].status.iteration if design_job.ACTIVE else -1
-    window, _ = _window_context()
-    window.event_simulate(type="ESC", value="PRESS")
-    window.event_simulate(type="ESC", value="RELEASE")
-    bpy.app.timers.register(_guard(_after_cancel), first_interval=1.0)
+    press_esc()
+    bpy.app.timers.register(_guarded(_after_cancel), first_interval=1.0)
 
 
 def _after_cancel():
@@ -123,9 +105,9 @@ def _after_cancel():
     report["active_after_cancel"] = len(design_job.ACTIVE)
     report.update(seen)
     _use_core(quick_core)
-    with bpy.context.temp_override(**_window_context()[1]):
+    with bpy.context.temp_override(**window_context()[1]):
         report["invoke_again"] = sorted(bpy.ops.bendit.design("INVOKE_DEFAULT"))
-    bpy.app.timers.register(_guard(_after_finish), first_interval=1.5)
+    bpy.app.timers.register(_guarded(_after_finish), first_interval=1.5)
 
 
 def _after_finish():
@@ -136,4 +118,4 @@ def _after_finish():
     _finish()
 
 
-bpy.app.timers.register(_guard(_start), first_interval=1.0)
+bpy.app.timers.register(_guarded(_start), first_interval=1.0)
