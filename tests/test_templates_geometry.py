@@ -164,3 +164,24 @@ def test_expression_evaluator_computes_allowed_forms():
         Expression("q + 1")(env)
     with pytest.raises(ExpressionError):
         Expression("10.0**10**10")({})
+
+
+def test_segment_distances_match_dense_sampling_and_known_cases():
+    from bendit.templates.definition import segment_distances
+
+    starts = np.array([[0.0, 0.0], [0.0, 1.0], [0.5, -1.0], [3.0, 0.0]])
+    ends = np.array([[2.0, 0.0], [2.0, 1.0], [0.5, 1.0], [4.0, 0.0]])
+    d = segment_distances(starts, ends)
+    assert d[0, 1] == pytest.approx(1.0)  # parallel, one apart
+    assert d[0, 2] == 0.0 and d[1, 2] == 0.0  # crossing, and touching at an end
+    assert d[0, 3] == pytest.approx(1.0)  # collinear, end to end
+    assert np.allclose(d, d.T)
+    rng = np.random.default_rng(7)
+    a, b = rng.normal(size=(6, 2)), rng.normal(size=(6, 2))
+    t = np.linspace(0.0, 1.0, 801)
+    pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
+    dense = np.linalg.norm(pts[:, None, :, None, :] - pts[None, :, None, :, :], axis=-1).min(axis=(2, 3))
+    got = segment_distances(a, b)
+    off = ~np.eye(6, dtype=bool)
+    assert np.all(got[off] <= dense[off] + 1e-12)
+    assert np.all(dense[off] - got[off] < 5e-3)  # sampling resolution

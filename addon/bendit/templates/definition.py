@@ -32,6 +32,8 @@ COIL_RADIUS_RANGE = ("2*r", "0.3*l")  # mandrel radius + r; below 2r the wire ca
 COIL_PITCH_RANGE = ("2.5*r", "0.5*l")  # pitch >= 2.5 r keeps a gap between turns
 GEOMETRY_TOL = 1e-9  # relative to l, for "end point at (l, 0)" and collinearity
 BEND_TOL_DEG = 1e-6
+# Refinement-box bisections: the box's sides to 1/256 (all together), then 1/64 (each alone).
+BOX_BISECTIONS_TOGETHER, BOX_BISECTIONS_ALONE = 8, 6
 
 
 class TemplateError(ValueError):
@@ -214,6 +216,7 @@ class TemplateDef:
         names = list(declared)
         g = len(names)
         corners = np.array(np.meshgrid(*[[-1.0, 0.0, 1.0]] * g, indexing="ij")).reshape(g, -1).T
+        corners = corners[np.any(corners != 0, axis=1)]  # the centre is ``values``, known to pass
 
         def box(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # t[:g] lower sides, t[g:] upper
             return v - t[:g] * (v - lo_box), v + t[g:] * (hi - v)
@@ -230,7 +233,7 @@ class TemplateDef:
         t = np.ones(2 * g)
         if not fabricable(t):
             lo_t, hi_t = 0.0, 1.0
-            for _ in range(12):
+            for _ in range(BOX_BISECTIONS_TOGETHER):
                 mid = (lo_t + hi_t) / 2
                 lo_t, hi_t = (mid, hi_t) if fabricable(np.full(2 * g, mid)) else (lo_t, mid)
             t = np.full(2 * g, lo_t)
@@ -241,7 +244,7 @@ class TemplateDef:
                     t = trial
                     continue
                 a, b = t[k], 1.0
-                for _ in range(10):
+                for _ in range(BOX_BISECTIONS_ALONE):
                     mid = (a + b) / 2
                     trial[k] = mid
                     a, b = (mid, b) if fabricable(trial) else (a, mid)
@@ -375,38 +378,42 @@ def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
         problems.append(f"height: {height * 1e3:.2f} mm exceeds h_max = {env['h_max'] * 1e3:.2f} mm")
     # Self-intersection (with a clearance of one wire diameter), against the neighbouring wire too.
     pts = np.vstack([[-l, 0.0], v, [2 * l, 0.0]])
-    segs = [(pts[i], pts[i + 1]) for i in range(len(pts) - 1) if np.linalg.norm(pts[i + 1] - pts[i]) > 1e-12]
-    clearance = 2 * env["r"]
-    for i in range(len(segs)):
-        for j in range(i + 2, len(segs)):
-            d = _segment_distance(*segs[i], *segs[j])
-            # Pieces joined by one short piece are kept apart by α_max: only a crossing counts there.
-            if d < (clearance if j > i + 2 else 1e-12 * l):
-                problems.append(f"self-intersection: wire pieces {i} and {j} come within {d * 1e3:.2f} mm "
-                                f"(< wire diameter {clearance * 1e3:.2f} mm)")
-                return problems
+    keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-12]
+    pts = pts[keep]
+    n = len(pts) - 1
+    if n < 3:
+        return problems
+    d = segment_distances(pts[:-1], pts[1:])
+    i, j = np.triu_indices(n, k=2)
+    # Pieces joined by one short piece are kept apart by α_max: only a crossing counts there.
+    limit = np.where(j > i + 2, 2 * env["r"], 1e-12 * l)
+    close = np.flatnonzero(d[i, j] < limit)
+    if close.size:
+        a, b = int(i[close[0]]), int(j[close[0]])
+        problems.append(f"self-intersection: wire pieces {a} and {b} come within {d[a, b] * 1e3:.2f} mm "
+                        f"(< wire diameter {2 * env['r'] * 1e3:.2f} mm)")
     return problems
 
 
-def _segment_distance(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> float:
-    """Distance between two 2D segments (0 if they cross); plain floats, it runs O(k²) per check."""
-    ax, ay, bx, by = float(p1[0]), float(p1[1]), float(p2[0]), float(p2[1])
-    cx, cy, dx, dy = float(q1[0]), float(q1[1]), float(q2[0]), float(q2[1])
-    d1x, d1y, d2x, d2y = bx - ax, by - ay, dx - cx, dy - cy
-    denom = d1x * d2y - d1y * d2x
-    if abs(denom) > 1e-18:
-        rx, ry = cx - ax, cy - ay
-        t, u = (rx * d2y - ry * d2x) / denom, (rx * d1y - ry * d1x) / denom
-        if 0 <= t <= 1 and 0 <= u <= 1:
-            return 0.0
+def segment_distances(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Pairwise distances between 2D segments (n, n); 0 where two cross."""
+    p, r = starts[:, None, :], (ends - starts)[:, None, :]
+    q, s = starts[None, :, :], (ends - starts)[None, :, :]
 
-    def point_seg(px: float, py: float, sx: float, sy: float, ex: float, ey: float) -> float:
-        vx, vy = ex - sx, ey - sy
-        vv = vx * vx + vy * vy
-        t = 0.0 if vv == 0 else min(1.0, max(0.0, ((px - sx) * vx + (py - sy) * vy) / vv))
-        return math.hypot(px - (sx + t * vx), py - (sy + t * vy))
-    return min(point_seg(ax, ay, cx, cy, dx, dy), point_seg(bx, by, cx, cy, dx, dy),
-               point_seg(cx, cy, ax, ay, bx, by), point_seg(dx, dy, ax, ay, bx, by))
+    def point_to_segment(x: np.ndarray, a: np.ndarray, u: np.ndarray) -> np.ndarray:
+        uu = np.einsum("...k,...k->...", u, u)
+        t = np.clip(np.einsum("...k,...k->...", x - a, u) / np.where(uu > 0, uu, 1.0), 0.0, 1.0)
+        return np.linalg.norm(x - (a + t[..., None] * u), axis=-1)
+
+    d = np.minimum.reduce([point_to_segment(p, q, s), point_to_segment(p + r, q, s),
+                           point_to_segment(q, p, r), point_to_segment(q + s, p, r)])
+    denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]
+    w = q - p
+    safe = np.where(np.abs(denom) > 1e-18, denom, 1.0)
+    t = (w[..., 0] * s[..., 1] - w[..., 1] * s[..., 0]) / safe
+    u = (w[..., 0] * r[..., 1] - w[..., 1] * r[..., 0]) / safe
+    crossing = (np.abs(denom) > 1e-18) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
+    return np.where(crossing, 0.0, d)
 
 
 def load_template_file(path: str | Path) -> list[TemplateDef]:
