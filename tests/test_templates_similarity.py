@@ -67,3 +67,35 @@ def test_score_matrix_equals_pairwise_scores():
     m = sim.score_matrix(g, f, chunk=3)
     assert m.shape == (5, 7)
     assert np.allclose(m, [[sim.similarity_score(a, b) for b in f] for a in g], rtol=1e-6)
+
+
+def test_convex_fallback_reaches_the_same_equilibrium_in_fewer_iterations():
+    """A tall generic spike under the database load: the exact Hessian turns indefinite on the
+    way, and stepping on its convex part there (what the database does) must not change the
+    equilibrium, only the path to it."""
+    from bendit import _native
+
+    values = {"w": 0.002, "h1": -0.005, "h2": -0.025, "theta": 0.0}
+    pts = sim.rod_points(TG.simulation_polyline(values, L), L)
+    rod = np.vstack([pts[0] - [L / sim.SEGMENTS_PER_TEMPLATE, 0.0, 0.0], pts])
+    model = _native.Model(sim.rod_material(MATERIAL), [rod], [], [(0, 0, "clamp")], [])
+    n = model.num_nodes
+    results = []
+    for threshold in (float("inf"), 0.0):
+        solver = _native.StaticSolver(model)
+        iterations, ends = 0, []
+        for direction in sim.LOAD_DIRECTIONS:
+            params = model.default_params()
+            forces = np.zeros((n, 3))
+            forces[-1] = sim.load_magnitude(MATERIAL, L) * direction
+            params.node_forces = forces
+            state = model.rest_state()
+            report = solver.solve(params, state, sim.SOLVER_ITERATIONS, sim.SOLVER_TOLERANCE,
+                                  convex_beyond_residual=threshold)
+            assert report.converged and report.stable
+            iterations += report.iterations
+            ends.append(state.positions(n)[-1])
+        results.append((iterations, np.array(ends)))
+    (exact_its, exact_ends), (convex_its, convex_ends) = results
+    assert np.allclose(convex_ends, exact_ends, rtol=0, atol=1e-9 * L)
+    assert convex_its < exact_its

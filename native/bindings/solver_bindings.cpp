@@ -22,8 +22,9 @@ void register_solver_bindings(py::module_& m) {
       .def(py::init<const Model&>(), py::keep_alive<1, 2>())
       .def("solve",
            [](StaticSolver& s, const PoseParams& p, State& state, int max_iterations, double tolerance,
-              int max_load_steps) {
+              int max_load_steps, double convex_beyond_residual) {
              SolveOptions o;
+             o.convex_beyond_residual = convex_beyond_residual;
              o.max_iterations = max_iterations;
              o.tolerance = tolerance;
              o.max_load_steps = max_load_steps;
@@ -31,7 +32,8 @@ void register_solver_bindings(py::module_& m) {
              return s.solve(p, state, o);
            },
            py::arg("params"), py::arg("state"), py::arg("max_iterations") = 100,
-           py::arg("tolerance") = 1e-9, py::arg("max_load_steps") = SolveOptions{}.max_load_steps)
+           py::arg("tolerance") = 1e-9, py::arg("max_load_steps") = SolveOptions{}.max_load_steps,
+           py::arg("convex_beyond_residual") = SolveOptions{}.convex_beyond_residual)
       .def("solve_with_hessian", &StaticSolver::solve_with_hessian);
 }
 

@@ -21,11 +21,12 @@ Eigen::VectorXd total_gradient(const Model& m, const State& s, const PoseParams&
   return g;
 }
 
-void assemble_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h) {
+void assemble_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
+                      HessianKind kind) {
   h.begin();
-  add_stretch_hessian(m, s, p, h);
-  add_bend_twist_hessian(m, s, p, h);
-  add_cable_hessian(m, s, p, h);
+  add_stretch_hessian(m, s, p, h, kind);
+  add_bend_twist_hessian(m, s, p, h, kind);
+  add_cable_hessian(m, s, p, h, kind);
   h.finish();
 }
 

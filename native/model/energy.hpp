@@ -10,6 +10,7 @@ namespace bendit {
 double total_energy(const Model& m, const State& s, const PoseParams& p);
 // Gradient with respect to all dofs (fixed ones included).
 Eigen::VectorXd total_gradient(const Model& m, const State& s, const PoseParams& p);
-void assemble_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h);
+void assemble_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
+                      HessianKind kind = HessianKind::Exact);
 
 }  // namespace bendit

@@ -49,14 +49,15 @@ void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p
   }
 }
 
-void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h) {
+void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
+                            HessianKind kind) {
   Mat11 local;
   for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
     const BendTwistStencil& st = m.stencils()[k];
     const StencilStiffness ks = stencil_stiffness(p, st);
     const double inv_l = 1.0 / m.voronoi_length()[k];
     stencil_energy_derivatives(stencil_config(m, s, k), Eigen::Vector3d(ks.b1, ks.b2, ks.t) * inv_l,
-                               stencil_rest(m, k), nullptr, &local);
+                               stencil_rest(m, k), nullptr, &local, kind == HessianKind::Convex);
     if (st.e.sign != 1 || st.f.sign != 1) apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
     h.add_block(dofs.data(), 11, local.data(), 11);

@@ -13,7 +13,8 @@ namespace bendit {
 
 double bend_twist_energy(const Model& m, const State& s, const PoseParams& p);
 void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g);
-void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h);
+void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
+                            HessianKind kind = HessianKind::Exact);
 // d(gradient)/d(stiffness): columns column0 + 4*e + {1, 2, 3} for k_b1, k_b2, k_t of edge e.
 void add_bend_twist_stiffness_jacobian(const Model& m, const State& s,
                                        std::vector<Eigen::Triplet<double>>& out, int column0);

@@ -173,7 +173,7 @@ inline void scatter_edge_vector(const Vec8& v, Vec11& out) {
 }  // namespace
 
 void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Vector3d& w, const Eigen::Vector3d& rest,
-                                Vec11* gradient, Mat11* hessian) {
+                                Vec11* gradient, Mat11* hessian, bool gauss_newton) {
   const Geometry g = geometry(c);
   const double kb_m1e = g.kb.dot(g.m1e), kb_m1f = g.kb.dot(g.m1f);
   const double kb_m2e = g.kb.dot(g.m2e), kb_m2f = g.kb.dot(g.m2f);
@@ -197,38 +197,40 @@ void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Vector3d& w
 
   // Gauss-Newton part sum_c w_c G_c G_c^T, then sum_c alpha_c d2 s_c in closed form.
   Mat8 h8 = G * w.asDiagonal() * G.transpose();
-  const double K = alpha[0] * k1 + alpha[1] * k2;
-  const double a3 = alpha[2];
-  const Vec3 D = alpha[0] * d2t - alpha[1] * d1t;
-  const Vec3 u = g.tf.cross(D), up = g.te.cross(D);
-  const Vec3 ve = alpha[0] * g.m2e - alpha[1] * g.m1e;
-  const Vec3 vf = alpha[0] * g.m2f - alpha[1] * g.m1f;
-  const Vec3 ae = 0.25 * (ve - a3 * (g.te + tt));
-  const Vec3 af = 0.25 * (vf - a3 * (g.tf + tt));
-  const double kc = K / g.chi;
-  const Mat3 I = Mat3::Identity();
-  const Mat3 ee = (sym_outer(K * tt - u, tt) + sym_outer(g.kb, ae) - kc * (I - g.te * g.te.transpose())) * (ine * ine);
-  const Mat3 ff = (sym_outer(K * tt + up, tt) + sym_outer(g.kb, af) - kc * (I - g.tf * g.tf.transpose())) * (inf * inf);
-  const Mat3 ef = (-kc * (I + g.te * g.tf.transpose()) + (2 * K * tt - u - 0.5 * a3 * g.kb) * tt.transpose() +
-                   tt * up.transpose() + cross_matrix(a3 / g.chi * g.te - D)) * (ine * inf);
-  h8.block<3, 3>(0, 0) += ee;
-  h8.block<3, 3>(0, 3) += ef;
-  h8.block<3, 3>(3, 0) += ef.transpose();
-  h8.block<3, 3>(3, 3) += ff;
-  // Edge-angle terms: the curvatures' mixed derivatives, weighted.
-  const auto edge_angle = [&](const Vec3& m, int col) {
-    const double kb_m = g.kb.dot(m);
-    const Vec3 de = (0.5 * kb_m * tt - g.tf.cross(m) / g.chi) * ine;
-    const Vec3 df = (0.5 * kb_m * tt + g.te.cross(m) / g.chi) * inf;
-    h8.block<3, 1>(0, col) += de;
-    h8.block<3, 1>(3, col) += df;
-    h8.block<1, 3>(col, 0) += de.transpose();
-    h8.block<1, 3>(col, 3) += df.transpose();
-  };
-  edge_angle(alpha[0] * g.m1e + alpha[1] * g.m2e, 6);
-  edge_angle(alpha[0] * g.m1f + alpha[1] * g.m2f, 7);
-  h8(6, 6) += -0.5 * g.kb.dot(ve);
-  h8(7, 7) += -0.5 * g.kb.dot(vf);
+  if (!gauss_newton) {
+    const double K = alpha[0] * k1 + alpha[1] * k2;
+    const double a3 = alpha[2];
+    const Vec3 D = alpha[0] * d2t - alpha[1] * d1t;
+    const Vec3 u = g.tf.cross(D), up = g.te.cross(D);
+    const Vec3 ve = alpha[0] * g.m2e - alpha[1] * g.m1e;
+    const Vec3 vf = alpha[0] * g.m2f - alpha[1] * g.m1f;
+    const Vec3 ae = 0.25 * (ve - a3 * (g.te + tt));
+    const Vec3 af = 0.25 * (vf - a3 * (g.tf + tt));
+    const double kc = K / g.chi;
+    const Mat3 I = Mat3::Identity();
+    const Mat3 ee = (sym_outer(K * tt - u, tt) + sym_outer(g.kb, ae) - kc * (I - g.te * g.te.transpose())) * (ine * ine);
+    const Mat3 ff = (sym_outer(K * tt + up, tt) + sym_outer(g.kb, af) - kc * (I - g.tf * g.tf.transpose())) * (inf * inf);
+    const Mat3 ef = (-kc * (I + g.te * g.tf.transpose()) + (2 * K * tt - u - 0.5 * a3 * g.kb) * tt.transpose() +
+                     tt * up.transpose() + cross_matrix(a3 / g.chi * g.te - D)) * (ine * inf);
+    h8.block<3, 3>(0, 0) += ee;
+    h8.block<3, 3>(0, 3) += ef;
+    h8.block<3, 3>(3, 0) += ef.transpose();
+    h8.block<3, 3>(3, 3) += ff;
+    // Edge-angle terms: the curvatures' mixed derivatives, weighted.
+    const auto edge_angle = [&](const Vec3& m, int col) {
+      const double kb_m = g.kb.dot(m);
+      const Vec3 de = (0.5 * kb_m * tt - g.tf.cross(m) / g.chi) * ine;
+      const Vec3 df = (0.5 * kb_m * tt + g.te.cross(m) / g.chi) * inf;
+      h8.block<3, 1>(0, col) += de;
+      h8.block<3, 1>(3, col) += df;
+      h8.block<1, 3>(col, 0) += de.transpose();
+      h8.block<1, 3>(col, 3) += df.transpose();
+    };
+    edge_angle(alpha[0] * g.m1e + alpha[1] * g.m2e, 6);
+    edge_angle(alpha[0] * g.m1f + alpha[1] * g.m2f, 7);
+    h8(6, 6) += -0.5 * g.kb.dot(ve);
+    h8(7, 7) += -0.5 * g.kb.dot(vf);
+  }
 
   // Node space: H = C^T h8 C with e = x1 - x0, f = x2 - x1.
   Mat11& h = *hessian;

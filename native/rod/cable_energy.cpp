@@ -137,7 +137,8 @@ void add_cable_gradient(const Model& m, const State& s, const PoseParams& p, Eig
   for (int c = 0; c < m.num_cables(); ++c) add_length_gradient(build_route(m, s, p, c, false), p.tensions[c], g);
 }
 
-void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h) {
+void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
+                       HessianKind kind) {
   for (int c = 0; c < m.num_cables(); ++c) {
     const Route r = build_route(m, s, p, c, true);
     const std::vector<Vec3> dl = length_gradient(r.positions);
@@ -167,7 +168,7 @@ void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, Hess
       }
     }
     for (int j = 0; j < np; ++j) {
-      if (r.points[j].hessian[0].size() == 0) continue;
+      if (r.points[j].hessian[0].size() == 0 || kind == HessianKind::Convex) continue;
       for (int cc = 0; cc < 3; ++cc)
         for (int a = 0; a < static_cast<int>(r.points[j].dofs.size()); ++a)
           for (int b = 0; b < static_cast<int>(r.points[j].dofs.size()); ++b)

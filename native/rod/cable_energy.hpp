@@ -27,7 +27,8 @@ Eigen::VectorXd cable_lengths(const Model& m, const State& s, const PoseParams& 
 
 double cable_energy(const Model& m, const State& s, const PoseParams& p);
 void add_cable_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g);
-void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h);
+void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
+                       HessianKind kind = HessianKind::Exact);
 
 // d(gradient)/d(tension of cable c) = dL_c/dq: column column0 + c.
 void add_cable_tension_jacobian(const Model& m, const State& s, const PoseParams& p,

@@ -1,5 +1,7 @@
 #include "rod/stretch_energy.hpp"
 
+#include <algorithm>
+
 namespace bendit {
 namespace {
 
@@ -40,13 +42,15 @@ void add_stretch_gradient(const Model& m, const State& s, const PoseParams& p, E
   }
 }
 
-void add_stretch_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h) {
+void add_stretch_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
+                         HessianKind kind) {
   for (int e = 0; e < m.num_edges(); ++e) {
     const EdgeStrain es = edge_strain(m, s, e);
     const double k = p.edge_stiffness(e, 0);
-    // d2E/dx1^2 = k/rest t t^T + k eps/len (I - t t^T)
+    // d2E/dx1^2 = k/rest t t^T + k eps/len (I - t t^T); a compressed edge's second term is < 0.
+    const double eps = kind == HessianKind::Convex ? std::max(es.eps, 0.0) : es.eps;
     const Mat3 block = k / es.rest * es.t * es.t.transpose() +
-                       k * es.eps / es.len * (Mat3::Identity() - es.t * es.t.transpose());
+                       k * eps / es.len * (Mat3::Identity() - es.t * es.t.transpose());
     const auto& n = m.edge_nodes()[e];
     Eigen::Matrix<double, 6, 6> local;
     local << block, -block, -block, block;

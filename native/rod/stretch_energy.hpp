@@ -12,7 +12,8 @@ namespace bendit {
 
 double stretch_energy(const Model& m, const State& s, const PoseParams& p);
 void add_stretch_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g);
-void add_stretch_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h);
+void add_stretch_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
+                         HessianKind kind = HessianKind::Exact);
 // d(gradient)/d(k_s of edge e): column column0 + 4 e (the stiffness layout of bend_twist).
 void add_stretch_stiffness_jacobian(const Model& m, const State& s,
                                     std::vector<Eigen::Triplet<double>>& out, int column0);

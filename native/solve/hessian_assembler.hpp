@@ -11,6 +11,11 @@
 
 namespace bendit {
 
+// Exact: the energy's Hessian. Convex: each term's positive semi-definite part (stretch with
+// compressed edges' transverse term dropped, bending and twisting Gauss-Newton, cables without
+// the curvature of their standoff arms), a descent model where the exact one is indefinite.
+enum class HessianKind { Exact, Convex };
+
 class HessianAssembler {
  public:
   enum class Triangle { Lower, Upper };

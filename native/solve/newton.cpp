@@ -130,9 +130,9 @@ double StaticSolver::scaled_residual(const Eigen::VectorXd& g, const PoseParams&
   return std::max(rx / f, rt / (f * wire_length_));
 }
 
-void StaticSolver::assemble(const State& state, const PoseParams& params) {
+void StaticSolver::assemble(const State& state, const PoseParams& params, HessianKind kind) {
   cache_valid_ = false;
-  assemble_hessian(model_, state, params, assembler_);
+  assemble_hessian(model_, state, params, assembler_, kind);
 }
 
 bool StaticSolver::factorization_matches(const State& s, const PoseParams& p) const {
@@ -184,6 +184,22 @@ Eigen::VectorXd StaticSolver::solve_with_hessian(const Eigen::VectorXd& rhs) con
   return full;
 }
 
+bool StaticSolver::factorize_regularised(const State& state, const PoseParams& p, HessianKind kind) {
+  if (kind == HessianKind::Convex) {
+    assemble(state, p, kind);
+    if (factorize(0)) return true;
+  }
+  const double diag = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
+  // Shifts from near the last one that worked (indefiniteness persists over a few iterations).
+  double shift = std::max(1e-10 * diag, 0.1 * last_shift_);
+  while (!factorize(shift)) {
+    shift *= 10;
+    if (shift > 1e3 * diag) return false;
+  }
+  last_shift_ = shift;
+  return true;
+}
+
 bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions& o, SolveReport& report) {
   const auto& index = assembler_.free_index();
   Eigen::VectorXd g = total_gradient(model_, state, p);
@@ -201,15 +217,11 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
     // A warm start at the previous solution: its final factorisation is this Hessian's.
     if (!factorization_matches(state, p)) {
       assemble(state, p);
-      const double diag = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
-      // Shift schedule: start near the shift that worked last time (indefiniteness persists
-      // over a few iterations), so a regularised step costs few factorisations.
-      double shift = 0;
-      while (!factorize(shift)) {
-        shift = shift == 0 ? std::max(1e-10 * diag, 0.1 * last_shift_) : 10 * shift;
-        if (shift > 1e3 * diag) return false;
-      }
-      last_shift_ = shift;
+      // An indefinite Hessian: its convex part far from equilibrium (if asked), else a shift.
+      const HessianKind fallback =
+          report.residual > o.convex_beyond_residual ? HessianKind::Convex : HessianKind::Exact;
+      if (factorize(0)) last_shift_ = 0;
+      else if (!factorize_regularised(state, p, fallback)) return false;
     }
     for (size_t d = 0; d < index.size(); ++d)
       if (index[d] >= 0) rhs_[index[d]] = -g[static_cast<Eigen::Index>(d)];

@@ -5,6 +5,7 @@
 // energy in the time-parallel chart, on a curved, twisted, joined, cable-driven model.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <functional>
 #include <numeric>
@@ -21,6 +22,11 @@ namespace {
 using EnergyFn = std::function<double(const Model&, const State&, const PoseParams&)>;
 using GradFn = std::function<void(const Model&, const State&, const PoseParams&, Eigen::VectorXd&)>;
 using HessFn = std::function<void(const Model&, const State&, const PoseParams&, HessianAssembler&)>;
+using TermHessFn = void (*)(const Model&, const State&, const PoseParams&, HessianAssembler&, HessianKind);
+
+HessFn of_kind(TermHessFn fn, HessianKind kind) {
+  return [fn, kind](const Model& m, const State& s, const PoseParams& p, HessianAssembler& h) { fn(m, s, p, h, kind); };
+}
 
 struct Fixture {
   Model model;
@@ -88,19 +94,45 @@ void check_hessian(const Fixture& f, const EnergyFn& energy, const HessFn& hess)
 TEST(EnergyDerivatives, StretchGradientAndHessian) {
   const Fixture f;
   check_gradient(f, stretch_energy, add_stretch_gradient);
-  check_hessian(f, stretch_energy, add_stretch_hessian);
+  check_hessian(f, stretch_energy, of_kind(add_stretch_hessian, HessianKind::Exact));
 }
 
 TEST(EnergyDerivatives, BendTwistGradientAndHessianIncludingJoint) {
   const Fixture f;
   check_gradient(f, bend_twist_energy, add_bend_twist_gradient);
-  check_hessian(f, bend_twist_energy, add_bend_twist_hessian);
+  check_hessian(f, bend_twist_energy, of_kind(add_bend_twist_hessian, HessianKind::Exact));
 }
 
 TEST(EnergyDerivatives, CableWithStandoffArmsGradientAndHessian) {
   const Fixture f;
   check_gradient(f, cable_energy, add_cable_gradient);
-  check_hessian(f, cable_energy, add_cable_hessian);
+  check_hessian(f, cable_energy, of_kind(add_cable_hessian, HessianKind::Exact));
+}
+
+double min_eigenvalue(const Eigen::MatrixXd& h) {
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(h, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
+}
+
+// The convex model Newton falls back to: each term positive semi-definite where its exact
+// Hessian is not, and the exact Hessian where the strains are at rest.
+TEST(EnergyDerivatives, ConvexHessianIsSemidefiniteAndExactAtRest) {
+  const Fixture f;
+  bool some_term_indefinite = false;
+  for (const TermHessFn term : {add_stretch_hessian, add_bend_twist_hessian, add_cable_hessian}) {
+    const Eigen::MatrixXd exact = f.dense_hessian(of_kind(term, HessianKind::Exact));
+    const Eigen::MatrixXd convex = f.dense_hessian(of_kind(term, HessianKind::Convex));
+    const double scale = exact.cwiseAbs().maxCoeff();
+    some_term_indefinite |= min_eigenvalue(exact) < -1e-6 * scale;
+    EXPECT_GT(min_eigenvalue(convex), -1e-10 * scale);
+  }
+  EXPECT_TRUE(some_term_indefinite) << "the fixture no longer tells the two kinds apart";
+  Fixture rest;
+  rest.state = rest.model.rest_state();
+  for (const TermHessFn term : {add_stretch_hessian, add_bend_twist_hessian}) {
+    const Eigen::MatrixXd exact = rest.dense_hessian(of_kind(term, HessianKind::Exact));
+    const Eigen::MatrixXd convex = rest.dense_hessian(of_kind(term, HessianKind::Convex));
+    EXPECT_LT((exact - convex).cwiseAbs().maxCoeff(), 1e-9 * exact.cwiseAbs().maxCoeff());
+  }
 }
 
 TEST(EnergyDerivatives, TotalGradientIncludesDeadLoads) {
