@@ -64,9 +64,11 @@ def test_symmetries_used_by_the_database_match_direct_solves():
 def test_score_matrix_equals_pairwise_scores():
     g = np.random.default_rng(0).normal(size=(5, 20, 3))
     f = np.random.default_rng(1).normal(size=(7, 20, 3))
-    m = sim.score_matrix(g, f, chunk=3)
+    f[2] = g[3]  # an exact match: the expanded form must not lose a zero score
+    m = sim.score_matrix(g, f)
     assert m.shape == (5, 7)
-    assert np.allclose(m, [[sim.similarity_score(a, b) for b in f] for a in g], rtol=1e-6)
+    assert np.allclose(m, [[sim.similarity_score(a, b) for b in f] for a in g], rtol=1e-6, atol=1e-7)
+    assert m[3, 2] < 1e-7
 
 
 def test_convex_fallback_reaches_the_same_equilibrium_in_fewer_iterations():

@@ -80,7 +80,7 @@ def _choices(spec: dict[str, Any], generic: ShapeOutcome, db: Any) -> list[_Choi
         index = per_rod.get(g.rod, 0)
         per_rod[g.rod] = index + 1
         found = best_matches(db, {k: v for k, v in g.values.items() if k != "theta"}, L=CANDIDATES)
-        usable = [m for m in found if get_template(m.type).check(dict(m.values), machine) == []]
+        usable = [m for m in found if get_template(m.type).is_fabricable(dict(m.values), machine)]
         matches = (usable or found)[:ALTERNATIVES]  # reported in score order
         series = any(h is not g and h.rod == g.rod
                      and min(abs(h.s_end - g.s_start), abs(h.s_start - g.s_end)) < 1e-9 for h in generic.slots)
@@ -110,7 +110,7 @@ def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Sl
     if "w" in values and "w" not in tunable:
         lo, hi = offset_inside(template.bounds(machine)["w"], length)
         inside = {**values, "w": min(max(values["w"], lo), hi)}
-        if template.check(inside, machine) == []:  # keep the instance fabricable
+        if template.is_fabricable(inside, machine):  # keep the instance fabricable
             values = inside
     bounds = (template.tunable_bounds(machine, values) if bounded
               else {n: (values[n], values[n]) for n in tunable})

@@ -138,7 +138,7 @@ def fabricable_samples(machine: dict[str, Any], max_per_template: int, templates
     definition's own ``max_samples``, if smaller)."""
     shapes = []
     for t in _fabricable(templates):
-        ok = [v for v in _grid(t, machine, [p.levels for p in t.params]) if not t.check(v, machine)]
+        ok = [v for v in _grid(t, machine, [p.levels for p in t.params]) if t.is_fabricable(v, machine)]
         cap = min(max_per_template, t.max_samples or max_per_template)
         if len(ok) > cap:
             ok = [ok[i] for i in np.linspace(0, len(ok) - 1, cap).round().astype(int)]

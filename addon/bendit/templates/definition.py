@@ -208,7 +208,7 @@ class TemplateDef:
         ``values`` itself fails the check, the declared bounds are returned unchanged.
         """
         declared = {n: b for n, b in self.bounds(machine).items() if n in self.tunable_names}
-        if values is None or not declared or self.check(values, machine):
+        if values is None or not declared or not self.is_fabricable(values, machine):
             return declared
         hi = np.array([declared[n][1] for n in declared])
         lo_box = np.array([declared[n][0] for n in declared])
@@ -225,7 +225,7 @@ class TemplateDef:
             a, b = box(t)
             for c in corners:
                 point = np.where(c < 0, a, np.where(c > 0, b, v))
-                if self.check({**values, **dict(zip(names, point, strict=True))}, machine):
+                if not self.is_fabricable({**values, **dict(zip(names, point, strict=True))}, machine):
                     return False
             return True
 
@@ -253,7 +253,8 @@ class TemplateDef:
         return {n: (float(a[k]), float(b[k])) for k, n in enumerate(names)}
 
     # ---- fabricability --------------------------------------------------------------------
-    def check(self, values: dict[str, float], machine: dict[str, float], strict_ends: bool = False) -> list[str]:
+    def check(self, values: dict[str, float], machine: dict[str, float], strict_ends: bool = False,
+              quick: bool = False) -> list[str]:
         """Problems that make this instance unfabricable on ``machine`` (empty: fabricable).
 
         Checked on the planar rest polyline, with the wire continuing straight along the x axis
@@ -267,6 +268,8 @@ class TemplateDef:
         straight must merely not cross); every parameter within its declared
         bounds; every declared constraint ≥ 0; a coil's radius and pitch within the hand-tool
         range (COIL_RADIUS_RANGE, COIL_PITCH_RANGE) and its chord equal to turns × pitch.
+        ``quick``: the verdict only (empty or not); the costly geometric tests are skipped once
+        a problem is found.
         """
         env = machine_env(machine)
         l = env["l"]
@@ -277,6 +280,8 @@ class TemplateDef:
             x = float(values[p.name])
             if not (lo - tol <= x <= hi + tol):
                 problems.append(f"parameter bounds: {p.name} = {x:.6g} outside [{lo:.6g}, {hi:.6g}]")
+        if quick and problems:
+            return problems
         full_env = self._env(values, l, {k: v for k, v in env.items() if k != "l"})
         for expr, message in self.constraints:
             try:
@@ -292,8 +297,10 @@ class TemplateDef:
             return [*problems, "geometry: non-finite vertex"]
         if np.linalg.norm(v[0]) > 1e-7 * l or np.linalg.norm(v[-1] - [l, 0]) > 1e-7 * l:
             problems.append(f"end points: the polyline must run from (0, 0) to (l, 0), got {v[0]} .. {v[-1]}")
+        if quick and problems:
+            return problems
         coil = self.coil(values, l)
-        problems += _polyline_problems(v, env, strict_ends, coil)
+        problems += _polyline_problems(v, env, strict_ends, coil, quick)
         if coil is not None:
             r_lo, r_hi = (Expression(e)(env) for e in COIL_RADIUS_RANGE)
             p_lo, p_hi = (Expression(e)(env) for e in COIL_PITCH_RANGE)
@@ -313,7 +320,7 @@ class TemplateDef:
         return problems
 
     def is_fabricable(self, values: dict[str, float], machine: dict[str, float]) -> bool:
-        return not self.check(values, machine)
+        return not self.check(values, machine, quick=True)
 
 
 def bends_and_straights(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -324,30 +331,24 @@ def bends_and_straights(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     to the first corner and straights[-1] from the last corner to the end point (the end
     pieces may be empty if a corner sits on an end point).
     """
-    pts = [v[0]]
-    for p in v[1:]:
-        if np.linalg.norm(p - pts[-1]) > 1e-12:
-            pts.append(p)
-    pts = np.array(pts)
-    dirs = [np.array([1.0, 0.0])]
-    dirs += [(pts[i + 1] - pts[i]) / np.linalg.norm(pts[i + 1] - pts[i]) for i in range(len(pts) - 1)]
-    dirs.append(np.array([1.0, 0.0]))
-    corners, angles = [], []
-    for i in range(len(pts)):
-        a, b = dirs[i], dirs[i + 1]
-        angle = math.atan2(abs(a[0] * b[1] - a[1] * b[0]), float(a @ b))
-        if math.degrees(angle) > BEND_TOL_DEG:
-            corners.append(pts[i])
-            angles.append(angle)
-    corners_a = np.array(corners).reshape(-1, 2)
+    v = np.asarray(v, float)
+    steps = np.diff(v, axis=0)
+    lengths = np.hypot(steps[:, 0], steps[:, 1])
+    keep = lengths > 1e-12
+    pts = np.vstack([v[:1], v[1:][keep]])
+    dirs = np.vstack([[1.0, 0.0], steps[keep] / lengths[keep, None], [1.0, 0.0]])
+    a, b = dirs[:-1], dirs[1:]
+    angles = np.arctan2(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), np.einsum("ij,ij->i", a, b))
+    bent = np.degrees(angles) > BEND_TOL_DEG
+    corners = pts[bent]
     # Straights between consecutive corners; the first/last run from the template's end points.
-    stops = [v[0], *corners_a, v[-1]]
-    straights = np.array([np.linalg.norm(stops[i + 1] - stops[i]) for i in range(len(stops) - 1)])
-    return corners_a, np.array(angles), straights
+    stops = np.vstack([v[:1], corners, v[-1:]])
+    straights = np.linalg.norm(np.diff(stops, axis=0), axis=1)
+    return corners, angles[bent], straights
 
 
 def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
-                       coil: dict[str, float] | None) -> list[str]:
+                       coil: dict[str, float] | None, quick: bool = False) -> list[str]:
     problems = []
     l, d_min, alpha_max = env["l"], env["d_min"], env["alpha_max"]
     corners, angles, straights = bends_and_straights(v)
@@ -376,6 +377,8 @@ def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
         height = max(height, float(np.abs(v[coil['segment'], 1])) + 2 * coil["radius"])
     if height > env["h_max"] + 1e-9 * l:
         problems.append(f"height: {height * 1e3:.2f} mm exceeds h_max = {env['h_max'] * 1e3:.2f} mm")
+    if quick and problems:
+        return problems
     # Self-intersection (with a clearance of one wire diameter), against the neighbouring wire too.
     pts = np.vstack([[-l, 0.0], v, [2 * l, 0.0]])
     keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-12]

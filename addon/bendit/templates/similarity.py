@@ -170,13 +170,17 @@ def similarity_score(generic_response: np.ndarray, fabricable_response: np.ndarr
     return np.sqrt(np.mean(num / den, axis=-1))
 
 
-def score_matrix(generic: np.ndarray, fabricable: np.ndarray, chunk: int = 64) -> np.ndarray:
-    """All pairwise scores: (nG, 20, 3) × (nI, 20, 3) -> (nG, nI) float32."""
-    g = generic.astype(np.float64)
-    den = np.maximum(np.sum(g**2, axis=-1), 1e-300)  # (nG, 20)
-    out = np.empty((len(generic), len(fabricable)), dtype=np.float32)
-    for start in range(0, len(fabricable), chunk):
-        f = fabricable[start:start + chunk].astype(np.float64)
-        num = np.sum((g[:, None] - f[None]) ** 2, axis=-1)  # (nG, c, 20)
-        out[:, start:start + chunk] = np.sqrt(np.mean(num / den[:, None], axis=-1))
-    return out
+def score_matrix(generic: np.ndarray, fabricable: np.ndarray) -> np.ndarray:
+    """All pairwise scores: (nG, 20, 3) × (nI, 20, 3) -> (nG, nI) float32.
+
+    Expanded as ‖d_G − d_I‖² = ‖d_G‖² − 2 d_G·d_I + ‖d_I‖² per case, so the sums over cases
+    are two matrix products (absolute round-off ~1e-8 on a score, below float32's resolution).
+    """
+    g = np.asarray(generic, np.float64)
+    f = np.asarray(fabricable, np.float64)
+    inv = 1.0 / np.maximum(np.sum(g**2, axis=-1), 1e-300)  # (nG, cases)
+    cases = g.shape[1]
+    mean_sq = (np.sum(g**2, axis=-1) * inv).sum(axis=1)[:, None]
+    cross = (g * inv[..., None]).reshape(len(g), -1) @ f.reshape(len(f), -1).T
+    f_sq = inv @ np.sum(f**2, axis=-1).T
+    return np.sqrt(np.maximum(mean_sq - 2 * cross + f_sq, 0.0) / cases).astype(np.float32)
