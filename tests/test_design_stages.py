@@ -178,10 +178,9 @@ def test_stages_one_and_three_retrieve_from_the_samples_that_match_stage1():
     assert refined["rods"][0]["templates"][0]["type"] == "T6"
 
 
-def test_stage1_softens_a_wire_whose_gain_is_spread_thin():
-    """Targets a wire of an eighth of the stiffness reaches under gravity and a cable: every
-    edge pays off a little, so the sparsity prior's steep start alone keeps the round wire;
-    Stage 1's prior-free leg gets it moving."""
+def _spread_thin_spec(stages: list[str]) -> dict:
+    """A curved spatial wire under gravity and a cable, with targets a wire of an eighth of the
+    stiffness reaches: every edge pays off a little."""
     import math
 
     points = [[0.1 * t, 0.02 * math.sin(3 * t), 0.02 * (1 - math.cos(2 * t))] for t in np.linspace(0, 1, 13)]
@@ -194,13 +193,28 @@ def test_stage1_softens_a_wire_whose_gain_is_spread_thin():
                         "anchor": [-0.01, 0, -0.004], "max_tension": 10}],
             "markers": [{"name": "tip", "rod": "arm", "s": 1.0}, {"name": "mid", "rod": "arm", "s": 0.5}],
             "poses": [{"name": "a", "tensions": {"c1": 1.0}}, {"name": "b", "tensions": {"c1": 2.0}}],
-            "options": {"stages": ["material"]}}
+            "options": {"stages": stages}}
     soft = json.loads(json.dumps(spec))
     soft["material"]["youngs_modulus"] /= 8
     soft["material"]["shear_modulus"] /= 8
     for pose, solved in zip(spec["poses"], simulate_spec(soft)["poses"], strict=True):
         pose["targets"] = solved["markers"]
+    return spec
+
+
+def test_stage1_softens_a_wire_whose_gain_is_spread_thin():
+    """The sparsity prior's steep start alone keeps the round wire; Stage 1's prior-free leg
+    gets it moving."""
+    spec = _spread_thin_spec(["material"])
     result = design_spec(spec)
     baseline, material = result["stages"][0], result["stages"][1]
     assert material["error_max"] < 0.25 * baseline["error_max"], (baseline, material)
     assert result["rods"][0]["regions"] and material["iterations"] <= 500 + 1
+
+
+def test_templates_on_a_curved_spatial_wire_end_fabricable():
+    """Templates placed on curved stretches are scaled by chord / l: Stage 3 checks them against
+    the limits divided by that factor, so the placed wire keeps d_min between its bends."""
+    result = design_spec(_spread_thin_spec(["material", "generic", "fabricable"]))
+    assert result["summary"]["fabricable"], result["notes"]
+    assert result["summary"]["error_max"] < 0.25 * result["stages"][0]["error_max"]

@@ -27,7 +27,7 @@ import numpy as np
 from .. import _native
 from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_TOLERANCE, design_poses
 from .model_build import BuiltModel, build_model
-from .rest_shape import Slot, TemplatedShape
+from .rest_shape import Slot, TemplatedShape, chord_scale, placed_limits
 from .stages import StageOutcome, run_stage
 from .template_stages import (
     CLEARANCE,
@@ -57,6 +57,7 @@ class _Choice:
     candidates: list[Any]  # fabricable instances to try, best first
     pinned: str | None
     in_series: bool  # another template starts or ends where this one does
+    machine: dict[str, Any]  # the limits its instances are checked against (slot_machine)
     index: int = 0  # into candidates; past the end: T0
 
     @property
@@ -71,12 +72,23 @@ def _pinned(spec: dict[str, Any], rod: str, slot_index: int) -> str | None:
     return None
 
 
-def _choices(spec: dict[str, Any], generic: ShapeOutcome, db: Any) -> list[_Choice]:
+def slot_machine(built0: BuiltModel, slot: SlotResult) -> dict[str, Any]:
+    """The machine limits a template in this slot must meet before it is placed: the slot's
+    template is scaled by chord / l where the wire is curved (rest_shape), so its lengths are
+    checked against the limits divided by that factor, and the placed shape meets the real ones."""
+    machine = template_machine(built0.spec)
+    points = built0.rod_points[built0.rod_index(slot.rod)]
+    total = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+    return placed_limits(machine, chord_scale(points, slot.s_start * total, machine["template_length"]))
+
+
+def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any) -> list[_Choice]:
     from ..templates import best_matches, get_template
 
-    machine = template_machine(spec)
+    spec = built0.spec
     out, per_rod = [], {}
     for g in generic.slots:
+        machine = slot_machine(built0, g)
         index = per_rod.get(g.rod, 0)
         per_rod[g.rod] = index + 1
         found = best_matches(db, {k: v for k, v in g.values.items() if k != "theta"}, L=CANDIDATES)
@@ -90,7 +102,7 @@ def _choices(spec: dict[str, Any], generic: ShapeOutcome, db: Any) -> list[_Choi
             usable = strict + [m for m in usable if m not in strict]
         pinned = _pinned(spec, g.rod, index)
         candidates = [m for m in usable if m.type == pinned] if pinned else usable
-        out.append(_Choice(g, matches, candidates, pinned, series))
+        out.append(_Choice(g, matches, candidates, pinned, series, machine))
     return out
 
 
@@ -99,7 +111,7 @@ def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Sl
     skips the (costly) fabricable refinement box, for a slot that is only simulated."""
     from ..templates import get_template
 
-    machine = template_machine(built0.spec)
+    machine = choice.machine
     length = machine["template_length"]
     pick = choice.pick
     name = choice.pinned if choice.pinned and pick is None else (pick.type if pick else "T0")
@@ -160,7 +172,7 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
 
     spec = built0.spec
     db = database if database is not None else load_database(spec["material"], template_machine(spec))
-    choices = _choices(spec, generic, db)
+    choices = _choices(built0, generic, db)
     _next_candidates(built0, choices, generic, cancel)
     for round_ in range(PROBE_ROUNDS + 1):
         try:
@@ -187,10 +199,10 @@ def _refine(built0: BuiltModel, generic: ShapeOutcome, choices: list[_Choice], t
                                             generic.stage.tensions, generic.stage.anchors,
                                             threads, progress, cancel, budget - _repair_reserve(budget))
     # A template in series is held to strict ends if its retrieved instance met them.
-    machine = template_machine(built0.spec)
     strict = [c.in_series and c.pick is not None and get_template(c.pick.type).check(
-        dict(c.pick.values), machine, strict_ends=True) == [] for c in choices]
-    values, stage, built = _fabricable_fallback(built0, shape, values, initial, strict, stage, built,
+        dict(c.pick.values), c.machine, strict_ends=True) == [] for c in choices]
+    values, stage, built = _fabricable_fallback(built0, shape, values, initial, strict,
+                                                [c.machine for c in choices], stage, built,
                                                 threads, progress, cancel)
     stage, built = _join_close_bends(built0, shape, stage, built, threads, progress, cancel)
     results = []
@@ -204,18 +216,17 @@ def _refine(built0: BuiltModel, generic: ShapeOutcome, choices: list[_Choice], t
 
 
 def _fabricable_fallback(built0: BuiltModel, shape: TemplatedShape, values: np.ndarray,
-                         initial: np.ndarray, strict: list[bool], stage: StageOutcome, built: BuiltModel,
-                         threads: int, progress: Callable | None, cancel: threading.Event | None,
-                         ) -> tuple[np.ndarray, StageOutcome, BuiltModel]:
+                         initial: np.ndarray, strict: list[bool], machines: list[dict[str, Any]],
+                         stage: StageOutcome, built: BuiltModel, threads: int, progress: Callable | None,
+                         cancel: threading.Event | None) -> tuple[np.ndarray, StageOutcome, BuiltModel]:
     """The refinement box is fabricable only approximately: a template whose refined values fail
     its check goes back to its retrieved (fabricable) instance, and the tensions and anchors are
     optimised again for that shape."""
     from ..templates import get_template
 
-    machine = template_machine(built0.spec)
     failing = [i for i, slot in enumerate(shape.slots)
                if get_template(slot.template).check(
-                   {k: v for k, v in shape.values_of(i, values).items() if k != "theta"}, machine,
+                   {k: v for k, v in shape.values_of(i, values).items() if k != "theta"}, machines[i],
                    strict_ends=strict[i])]
     if not failing or stage.status == "cancelled":
         return values, stage, built

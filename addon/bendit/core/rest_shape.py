@@ -55,6 +55,29 @@ def reference_normal(u: np.ndarray, plane: np.ndarray | None) -> np.ndarray:
     return n / np.linalg.norm(n)
 
 
+def point_at_arc(points: np.ndarray, arcs: np.ndarray, arc: float) -> np.ndarray:
+    """The point at arc length ``arc`` along a polyline with cumulative arc lengths ``arcs``."""
+    arc = min(max(arc, 0.0), arcs[-1])
+    j = min(int(np.searchsorted(arcs, arc, side="right")) - 1, len(points) - 2)
+    w = (arc - arcs[j]) / (arcs[j + 1] - arcs[j])
+    return (1 - w) * points[j] + w * points[j + 1]
+
+
+def chord_scale(points: np.ndarray, a: float, length: float) -> float:
+    """chord / length of the stretch [a, a + length] of a polyline: the factor a template placed
+    there is scaled by."""
+    points = np.asarray(points, float)
+    arcs = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    return float(np.linalg.norm(point_at_arc(points, arcs, a + length) - point_at_arc(points, arcs, a))) / length
+
+
+def placed_limits(machine: dict[str, float], scale: float) -> dict[str, float]:
+    """Limits for a template that is scaled by ``scale`` ≤ 1 when placed: its lengths are checked
+    against the machine's divided by the scale, so the placed shape meets the machine's own."""
+    scale = min(1.0, scale)
+    return {**machine, **{k: machine[k] / scale for k in ("d_min", "h_max", "wire_radius") if k in machine}}
+
+
 class TemplatedShape:
     """Rest polylines of all rods as a function of the slots' shape vector."""
 
@@ -86,11 +109,7 @@ class TemplatedShape:
                                           if s.rod == rod and abs(s.a - a) < 1e-15)] = (first, last)
 
     def _at(self, rod: int, arc: float) -> np.ndarray:
-        arcs, pts = self.arc[rod], self.base[rod]
-        arc = min(max(arc, 0.0), arcs[-1])
-        j = min(int(np.searchsorted(arcs, arc, side="right")) - 1, len(pts) - 2)
-        w = (arc - arcs[j]) / (arcs[j + 1] - arcs[j])
-        return (1 - w) * pts[j] + w * pts[j + 1]
+        return point_at_arc(self.base[rod], self.arc[rod], arc)
 
     def values_of(self, i: int, shape: np.ndarray) -> dict[str, float]:
         slot = self.slots[i]

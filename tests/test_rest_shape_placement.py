@@ -1,0 +1,61 @@
+"""Templates placed on a curved stretch are scaled by chord / l (rest_shape): checked against the
+machine's limits divided by that factor, every instance keeps the real limits once placed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from bendit.core.rest_shape import Slot, TemplatedShape, chord_scale, placed_limits
+from bendit.fabrication.errors import FabricationError
+from bendit.fabrication.polyline_bends import check_fabricable
+from bendit.templates import get_template
+from bendit.templates.database import _grid
+
+MACHINE = {"template_length": 0.02, "h_max": 0.04, "d_min": 0.007, "alpha_max_deg": 120.0,
+           "wire_radius": 0.0005}
+RADIUS = 0.025  # of the circular rod: the template's 20 mm stretch turns by 0.8 rad
+
+
+def _arc_rod() -> np.ndarray:
+    phi = np.linspace(0.0, 0.06 / RADIUS, 2401)
+    return np.c_[RADIUS * np.sin(phi), RADIUS * (1 - np.cos(phi)), np.zeros_like(phi)]
+
+
+def test_chord_scale_of_a_circular_stretch():
+    length = MACHINE["template_length"]
+    exact = 2 * RADIUS * math.sin(length / (2 * RADIUS)) / length
+    assert chord_scale(_arc_rod(), 0.02, length) == pytest.approx(exact, rel=1e-6)
+    assert chord_scale(np.array([[0.0, 0, 0], [0.1, 0, 0]]), 0.03, length) == pytest.approx(1.0)
+
+
+def _placed_is_fabricable(name: str, values: dict[str, float]) -> bool:
+    template, length = get_template(name), MACHINE["template_length"]
+    names = list(values)
+    slot = Slot(rod=0, a=0.02, length=length, template=name, vertices=template.vertices, names=names,
+                bounds=[(v, v) for v in values.values()])
+    shape = TemplatedShape([_arc_rod()], [slot], 0.002, np.array(list(values.values())))
+    first, last = shape.slot_nodes(0)
+    placed = shape.rods(np.array(list(values.values())))[0][first:last + 1]
+    u = (placed[-1] - placed[0]) / np.linalg.norm(placed[-1] - placed[0])  # the wire beyond, as checked
+    ends = np.array([placed[0] - MACHINE["d_min"] * u, *placed, placed[-1] + MACHINE["d_min"] * u])
+    try:
+        check_fabricable(ends, math.radians(MACHINE["alpha_max_deg"]), MACHINE["d_min"])
+    except FabricationError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("name", ["T3", "T7"])
+def test_instances_meeting_the_scaled_limits_stay_fabricable_once_placed(name):
+    template = get_template(name)
+    limits = placed_limits(MACHINE, chord_scale(_arc_rod(), 0.02, MACHINE["template_length"]))
+    assert limits["d_min"] > MACHINE["d_min"]
+    nominal_only = 0
+    for values in _grid(template, MACHINE, [p.levels for p in template.params]):
+        if template.is_fabricable(values, limits):
+            assert _placed_is_fabricable(name, values), values
+        elif template.is_fabricable(values, MACHINE) and not _placed_is_fabricable(name, values):
+            nominal_only += 1  # what the nominal check let through and placing broke
+    assert nominal_only > 0, "the arc no longer tells the two checks apart"
