@@ -205,16 +205,17 @@ def _shape_stage(run: Callable[[], ShapeOutcome], notes: list[str]) -> ShapeOutc
 
 def _template_entry(spec: dict[str, Any], slot: SlotResult) -> dict[str, Any]:
     """A result's template: its span as fractions of the final rest_points, and for a coil the
-    radius, turns and pitch the bend program's manual step needs (docs/fabrication.md)."""
+    radius, turns and pitch the bend program's manual step needs (docs/fabrication.md), as
+    placed (a template on a curved stretch is scaled by chord / l, `scale`)."""
     from ..templates import get_template
 
     s_start, s_end = slot.rest_span or (slot.s_start, slot.s_end)
     params = dict(slot.values)
     coil = get_template(slot.template).coil(params, spec["machine"]["template_length"])
     if coil is not None:
-        params.update(radius=coil["radius"], turns=coil["turns"], pitch=coil["pitch"])
+        params.update(radius=coil["radius"] * slot.scale, turns=coil["turns"], pitch=coil["pitch"] * slot.scale)
     return {"type": slot.template, "s_start": s_start, "s_end": s_end, "params": params,
-            "score": slot.score, "alternatives": slot.alternatives or []}
+            "scale": slot.scale, "score": slot.score, "alternatives": slot.alternatives or []}
 
 
 def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome],

@@ -111,6 +111,10 @@ class TemplatedShape:
     def _at(self, rod: int, arc: float) -> np.ndarray:
         return point_at_arc(self.base[rod], self.arc[rod], arc)
 
+    def scale(self, i: int) -> float:
+        """chord / l of slot i: the factor its template is placed with."""
+        return float(self.frames[i][4])
+
     def values_of(self, i: int, shape: np.ndarray) -> dict[str, float]:
         slot = self.slots[i]
         own = shape[self.offsets[i]:self.offsets[i + 1]]

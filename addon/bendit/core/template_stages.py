@@ -47,6 +47,7 @@ class SlotResult:
     score: float | None = None
     alternatives: list[dict[str, Any]] | None = None
     rest_span: tuple[float, float] | None = None  # the same span as fractions of the final rest shape
+    scale: float = 1.0  # chord / l: the template's size as placed on a curved stretch
 
 
 @dataclass
@@ -118,7 +119,8 @@ def slot_result(built: BuiltModel, shape: TemplatedShape, i: int, values: np.nda
     return SlotResult(rod=built.rod_names[slot.rod], s_start=slot.a / total,
                       s_end=min(1.0, (slot.a + slot.length) / total), template=slot.template,
                       values=shape.values_of(i, values),
-                      rest_span=(float(arc[first] / arc[-1]), float(arc[last] / arc[-1])))
+                      rest_span=(float(arc[first] / arc[-1]), float(arc[last] / arc[-1])),
+                      scale=shape.scale(i))
 
 
 def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[str, float]] | None,
