@@ -1,5 +1,6 @@
 """Templates placed on a curved stretch are scaled by chord / l (rest_shape): checked against the
-machine's limits divided by that factor, every instance keeps the real limits once placed."""
+machine's limits divided by that factor, every instance keeps the real bend, straight and height
+limits once placed."""
 
 from __future__ import annotations
 
@@ -39,6 +40,9 @@ def _placed_is_fabricable(name: str, values: dict[str, float]) -> bool:
     first, last = shape.slot_nodes(0)
     placed = shape.rods(np.array(list(values.values())))[0][first:last + 1]
     u = (placed[-1] - placed[0]) / np.linalg.norm(placed[-1] - placed[0])  # the wire beyond, as checked
+    off_chord = placed - placed[0] - np.outer((placed - placed[0]) @ u, u)
+    if np.linalg.norm(off_chord, axis=1).max() > MACHINE["h_max"] + 1e-12:
+        return False
     ends = np.array([placed[0] - MACHINE["d_min"] * u, *placed, placed[-1] + MACHINE["d_min"] * u])
     try:
         check_fabricable(ends, math.radians(MACHINE["alpha_max_deg"]), MACHINE["d_min"])
@@ -59,3 +63,23 @@ def test_instances_meeting_the_scaled_limits_stay_fabricable_once_placed(name):
         elif template.is_fabricable(values, MACHINE) and not _placed_is_fabricable(name, values):
             nominal_only += 1  # what the nominal check let through and placing broke
     assert nominal_only > 0, "the arc no longer tells the two checks apart"
+
+
+def test_final_check_judges_a_template_at_its_placing_scale():
+    """A T7 taller than h_max before placing, h_max or less once placed at scale 0.9: the final
+    check must pass it (and fail it on a straight stretch)."""
+    from bendit.core.design_run import template_problems
+    from bendit.core.template_stages import SlotResult
+
+    t7 = get_template("T7")
+    limits = placed_limits(MACHINE, 0.9)
+    tall = next(v for v in _grid(t7, limits, [p.levels for p in t7.params])
+                if t7.is_fabricable(v, limits) and max(abs(v["h1"]), abs(v["h2"])) > MACHINE["h_max"])
+    spec = {"machine": {k: v for k, v in MACHINE.items() if k != "wire_radius"},
+            "material": {"radius": MACHINE["wire_radius"]}}  # what template_machine reads
+
+    def slot(scale: float) -> SlotResult:
+        return SlotResult(rod="arm", s_start=0.2, s_end=0.4, template="T7", values={**tall, "theta": 0.0},
+                          scale=scale)
+    assert template_problems(spec, [slot(0.9)]) == []
+    assert any("h_max" in p or "bounds" in p for p in template_problems(spec, [slot(1.0)]))

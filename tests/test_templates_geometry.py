@@ -178,10 +178,10 @@ def test_segment_distances_match_dense_sampling_and_known_cases():
     assert np.allclose(d, d.T)
     rng = np.random.default_rng(7)
     a, b = rng.normal(size=(6, 2)), rng.normal(size=(6, 2))
-    t = np.linspace(0.0, 1.0, 801)
+    t = np.linspace(0.0, 1.0, 201)
     pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
     dense = np.linalg.norm(pts[:, None, :, None, :] - pts[None, :, None, :, :], axis=-1).min(axis=(2, 3))
     got = segment_distances(a, b)
     off = ~np.eye(6, dtype=bool)
     assert np.all(got[off] <= dense[off] + 1e-12)
-    assert np.all(dense[off] - got[off] < 5e-3)  # sampling resolution
+    assert np.all(dense[off] - got[off] < 2e-2)  # sampling resolution

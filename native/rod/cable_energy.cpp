@@ -139,8 +139,10 @@ void add_cable_gradient(const Model& m, const State& s, const PoseParams& p, Eig
 
 void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
                        HessianKind kind) {
+  // Convex: the segments' part only, without the curvature of the standoff arms.
+  const bool arm_curvature = kind == HessianKind::Exact;
   for (int c = 0; c < m.num_cables(); ++c) {
-    const Route r = build_route(m, s, p, c, true);
+    const Route r = build_route(m, s, p, c, arm_curvature);
     const std::vector<Vec3> dl = length_gradient(r.positions);
     const int np = static_cast<int>(r.points.size());
     std::vector<int> dofs;
@@ -168,7 +170,7 @@ void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, Hess
       }
     }
     for (int j = 0; j < np; ++j) {
-      if (r.points[j].hessian[0].size() == 0 || kind == HessianKind::Convex) continue;
+      if (r.points[j].hessian[0].size() == 0) continue;
       for (int cc = 0; cc < 3; ++cc)
         for (int a = 0; a < static_cast<int>(r.points[j].dofs.size()); ++a)
           for (int b = 0; b < static_cast<int>(r.points[j].dofs.size()); ++b)

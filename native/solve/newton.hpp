@@ -23,10 +23,10 @@ struct SolveOptions {
   double tolerance = 1e-9;   // on the scaled gradient norm (see residual_scale)
   int max_load_steps = 64;
   // Where the exact Hessian is indefinite and the scaled residual exceeds this, Newton steps on
-  // the Hessian's convex part (HessianKind::Convex) instead of shifting the exact one. Far from
-  // equilibrium that model is the better descent model (cold solves under large loads: 22 %
-  // less time on the template database); near it the shifted exact Hessian keeps the
-  // curvature of near-unstable states. Off by default.
+  // the Hessian's convex part (HessianKind::Convex) instead of shifting the exact one (0: at
+  // every indefinite iterate). For cold solves under large loads that model descends better
+  // (the template database's solves: 30 % less time, same equilibria); for the design's warm
+  // starts near near-unstable states it did not pay, so the default is off.
   double convex_beyond_residual = std::numeric_limits<double>::infinity();
 };
 
@@ -69,7 +69,8 @@ class StaticSolver {
   bool newton(const PoseParams& params, State& state, const SolveOptions& options, SolveReport& report);
   bool factorize(double shift);
   // After the exact Hessian failed to factorise: factorises `kind` (Convex: assembled here)
-  // at (state, params), shifted until positive definite.
+  // at (state, params), adding a diagonal shift only if that still fails (last_shift_ then
+  // remembers it).
   bool factorize_regularised(const State& state, const PoseParams& params, HessianKind kind);
   void assemble(const State& state, const PoseParams& params, HessianKind kind = HessianKind::Exact);
   // The factorisation in ldlt_ is the unshifted, positive definite Hessian at (state, params).

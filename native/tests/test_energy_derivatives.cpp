@@ -124,8 +124,15 @@ TEST(EnergyDerivatives, ConvexHessianIsSemidefiniteAndExactAtRest) {
     const double scale = exact.cwiseAbs().maxCoeff();
     some_term_indefinite |= min_eigenvalue(exact) < -1e-6 * scale;
     EXPECT_GT(min_eigenvalue(convex), -1e-10 * scale);
+    EXPECT_GT(convex.cwiseAbs().maxCoeff(), 0.1 * scale);  // the descent model, not nothing
   }
   EXPECT_TRUE(some_term_indefinite) << "the fixture no longer tells the two kinds apart";
+  // Stretch: only a compressed edge's transverse term is dropped.
+  Fixture stretched;
+  stretched.state = stretched.model.moved_state(stretched.model.rest_state(), 1.02 * stretched.model.rest_state().q);
+  const Eigen::MatrixXd s_exact = stretched.dense_hessian(of_kind(add_stretch_hessian, HessianKind::Exact));
+  const Eigen::MatrixXd s_convex = stretched.dense_hessian(of_kind(add_stretch_hessian, HessianKind::Convex));
+  EXPECT_LT((s_exact - s_convex).cwiseAbs().maxCoeff(), 1e-12 * s_exact.cwiseAbs().maxCoeff());
   Fixture rest;
   rest.state = rest.model.rest_state();
   for (const TermHessFn term : {add_stretch_hessian, add_bend_twist_hessian}) {

@@ -14,6 +14,7 @@ from .. import _native
 from .equilibrium import PoseSolution
 from .fabricable_stage import run_fabricable
 from .model_build import BuiltModel, build_model
+from .rest_shape import placed_limits
 from .result import pose_entry, rods_entry, summary
 from .stages import StageOutcome, run_stage
 from .template_stages import (
@@ -68,22 +69,28 @@ def _prepare_input(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
     return out
 
 
+def template_problems(spec: dict[str, Any], slots: list[SlotResult]) -> list[str]:
+    """Each template checked at its size before placing, against the limits its placing scale
+    divides (so the placed shape meets the machine's own)."""
+    from ..templates import get_template
+
+    machine = template_machine(spec)
+    return [f"rod '{slot.rod}' template {slot.template} at s={slot.s_start:.3f}: {p}" for slot in slots
+            for p in get_template(slot.template).check(
+                {k: v for k, v in slot.values.items() if k != "theta"}, placed_limits(machine, slot.scale))]
+
+
 def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, notes: list[str]) -> bool:
     from ..fabrication.coils import collapse_coils, rod_coils
     from ..fabrication.errors import FabricationError
     from ..fabrication.polyline_bends import check_fabricable, merge_collinear
-    from ..templates import get_template
 
     if shape is None or shape.stage.name != "fabricable":
         return False
     machine = template_machine(built.spec)
-    ok = True
-    for slot in shape.slots:
-        problems = get_template(slot.template).check(
-            {k: v for k, v in slot.values.items() if k != "theta"}, machine)
-        for p in problems:
-            notes.append(f"rod '{slot.rod}' template {slot.template} at s={slot.s_start:.3f}: {p}")
-        ok &= not problems
+    problems = template_problems(built.spec, shape.slots)
+    notes += problems
+    ok = not problems
     for r, (name, pts) in enumerate(zip(built.rod_names, built.rod_points, strict=True)):
         # The machine bends a coil's stretch as its straight chord; the helix is wound by hand.
         coils = rod_coils({"templates": [_template_entry(built.spec, s) for s in shape.slots if s.rod == name]}, r)

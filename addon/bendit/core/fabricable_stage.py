@@ -103,7 +103,8 @@ def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any) -> list[_Choice
         pinned = _pinned(spec, g.rod, index)
         candidates = [m for m in usable if m.type == pinned] if pinned else usable
         out.append(_Choice(g, matches, candidates, pinned, series, machine))
-    return out
+    # In the order TemplatedShape keeps its slots, which per-slot lists are indexed by.
+    return sorted(out, key=lambda c: (built0.rod_index(c.generic.rod), c.generic.s_start))
 
 
 def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Slot, list[float]]:

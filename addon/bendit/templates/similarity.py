@@ -40,8 +40,9 @@ LOAD_DEFLECTION = 0.15
 SEGMENTS_PER_TEMPLATE = 20  # rod resolution: edges of at most l/20
 SOLVER_TOLERANCE = 1e-8
 SOLVER_ITERATIONS = 200
-# Cold solves under the full load: where the Hessian is indefinite, step on its convex part
-# (SolveOptions::convex_beyond_residual). Same equilibria to 1e-9, a third less build time.
+# Cold solves under the full load: wherever the exact Hessian is indefinite (a threshold of 0 on
+# the residual: always), step on its convex part (SolveOptions::convex_beyond_residual). Same
+# equilibria to 1e-9; the generic samples' solves take 30 % less time.
 CONVEX_BEYOND_RESIDUAL = 0.0
 
 R_MAT = np.diag([1.0, -1.0, -1.0])
