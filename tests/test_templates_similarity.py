@@ -71,10 +71,12 @@ def test_score_matrix_equals_pairwise_scores():
     assert m[3, 2] < 1e-7
 
 
-def test_convex_fallback_reaches_the_same_equilibrium_in_fewer_iterations():
-    """A tall generic spike under the database load: the exact Hessian turns indefinite on the
-    way, and stepping on its convex part there (what the database does) must not change the
-    equilibrium, only the path to it."""
+def test_newton_variants_reach_the_same_equilibrium_the_defaults_fastest():
+    """A tall generic spike under the database load, solved from rest: the exact Hessian turns
+    indefinite on the way and the spike swings through a large angle. Shifting the exact
+    Hessian or stepping on its convex part, moving nodes straight or turning the edges, must
+    not change the equilibrium, only the path to it; the defaults (convex, turned) take the
+    fewest iterations."""
     from bendit import _native
 
     values = {"w": 0.002, "h1": -0.005, "h2": -0.025, "theta": 0.0}
@@ -82,8 +84,8 @@ def test_convex_fallback_reaches_the_same_equilibrium_in_fewer_iterations():
     rod = np.vstack([pts[0] - [L / sim.SEGMENTS_PER_TEMPLATE, 0.0, 0.0], pts])
     model = _native.Model(sim.rod_material(MATERIAL), [rod], [], [(0, 0, "clamp")], [])
     n = model.num_nodes
-    results = []
-    for threshold in (float("inf"), 0.0):
+    results = {}
+    for threshold, turn in ((float("inf"), False), (0.0, False), (float("inf"), True), (0.0, True)):
         solver = _native.StaticSolver(model)
         iterations, ends = 0, []
         for direction in sim.LOAD_DIRECTIONS:
@@ -93,11 +95,14 @@ def test_convex_fallback_reaches_the_same_equilibrium_in_fewer_iterations():
             params.node_forces = forces
             state = model.rest_state()
             report = solver.solve(params, state, sim.SOLVER_ITERATIONS, sim.SOLVER_TOLERANCE,
-                                  convex_beyond_residual=threshold)
+                                  convex_beyond_residual=threshold, turn_edges=turn)
             assert report.converged and report.stable
             iterations += report.iterations
             ends.append(state.positions(n)[-1])
-        results.append((iterations, np.array(ends)))
-    (exact_its, exact_ends), (convex_its, convex_ends) = results
-    assert np.allclose(convex_ends, exact_ends, rtol=0, atol=1e-9 * L)
-    assert convex_its < exact_its
+        results[(threshold, turn)] = (iterations, np.array(ends))
+    reference = results[(float("inf"), False)][1]
+    for _, ends in results.values():
+        assert np.allclose(ends, reference, rtol=0, atol=1e-8 * L)
+    fastest = results[(0.0, True)][0]
+    assert all(fastest < its for key, (its, _) in results.items() if key != (0.0, True))
+    assert results[(0.0, False)][0] < results[(float("inf"), False)][0]

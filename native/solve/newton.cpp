@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "model/energy.hpp"
+#include "solve/turned_step.hpp"
 
 namespace bendit {
 namespace {
@@ -239,7 +240,8 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
     double alpha = 1;
     bool accepted = false;
     for (int ls = 0; ls < 40 && !accepted; ++ls, alpha *= 0.5) {
-      State trial = model_.moved_state(state, state.q + alpha * step);
+      State trial = model_.moved_state(
+          state, o.turn_edges ? turned_step(model_, state.q, step, alpha) : Eigen::VectorXd(state.q + alpha * step));
       const double e = total_energy(model_, trial, p);
       if (!std::isfinite(e)) continue;
       // Armijo, with room for round-off once the energy change is at machine precision.

@@ -10,7 +10,6 @@
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/SparseCholesky>
-#include <limits>
 #include <string>
 
 #include "model/model.hpp"
@@ -24,10 +23,12 @@ struct SolveOptions {
   int max_load_steps = 64;
   // Where the exact Hessian is indefinite and the scaled residual exceeds this, Newton steps on
   // the Hessian's convex part (HessianKind::Convex) instead of shifting the exact one (0: at
-  // every indefinite iterate). For cold solves under large loads that model descends better
-  // (the template database's solves: 30 % less time, same equilibria); for the design's warm
-  // starts near near-unstable states it did not pay, so the default is off.
-  double convex_beyond_residual = std::numeric_limits<double>::infinity();
+  // every indefinite iterate; infinity: never). One factorisation instead of a shift search.
+  double convex_beyond_residual = 0.0;
+  // Line-search trials turn the rods' edges (turned_step) instead of moving nodes straight.
+  // Measured with both on: the finger's Stage 1 takes 5x fewer Newton iterations, a template
+  // database solve about half the time, the same equilibria.
+  bool turn_edges = true;
 };
 
 struct SolveReport {

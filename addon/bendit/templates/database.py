@@ -117,7 +117,7 @@ def database_settings(material: dict[str, Any], machine: dict[str, Any], generic
                   "magnitude_N": sim.load_magnitude(material, float(machine["template_length"]))},
         "segments_per_template": sim.SEGMENTS_PER_TEMPLATE,
         "solver": {"tolerance": sim.SOLVER_TOLERANCE, "iterations": sim.SOLVER_ITERATIONS,
-                   "convex_beyond_residual": sim.CONVEX_BEYOND_RESIDUAL},
+                   "convex_beyond_residual": sim.CONVEX_BEYOND_RESIDUAL, "turn_edges": sim.TURN_EDGES},
         "generic_levels": list(generic_levels or [p.levels for p in get_template(GENERIC_NAME).params]),
         "max_per_template": int(max_per_template),
         "templates": [t.name for t in templates],

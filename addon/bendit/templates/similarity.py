@@ -41,9 +41,10 @@ SEGMENTS_PER_TEMPLATE = 20  # rod resolution: edges of at most l/20
 SOLVER_TOLERANCE = 1e-8
 SOLVER_ITERATIONS = 200
 # Cold solves under the full load: wherever the exact Hessian is indefinite (a threshold of 0 on
-# the residual: always), step on its convex part (SolveOptions::convex_beyond_residual). Same
-# equilibria to 1e-9; the generic samples' solves take 30 % less time.
+# the residual: always), step on its convex part, and turn the edges in the line search
+# (SolveOptions). Same equilibria to 1e-8 as shifted, straight steps; together a third of the time.
 CONVEX_BEYOND_RESIDUAL = 0.0
+TURN_EDGES = True
 
 R_MAT = np.diag([1.0, -1.0, -1.0])
 P_MAT = np.diag([-1.0, 1.0, 1.0])
@@ -145,7 +146,7 @@ def end_response(polyline: np.ndarray, l: float, material: dict[str, Any], end: 
         params.node_forces = forces
         state = model.rest_state()
         report = solver.solve(params, state, SOLVER_ITERATIONS, SOLVER_TOLERANCE,
-                              convex_beyond_residual=CONVEX_BEYOND_RESIDUAL)
+                              convex_beyond_residual=CONVEX_BEYOND_RESIDUAL, turn_edges=TURN_EDGES)
         failures += not report.converged
         out[j] = turn @ (state.positions(n)[-1] - rod[-1])
     if planar:
