@@ -229,6 +229,9 @@ def test_picking_an_alternative_after_a_full_design_refines_the_wire_in_the_scen
     result = bb.design(scene)
     assert "generic" in result["design_state"]
     bb.apply_result(scene, result)
+    # A marked point: the refined wire must be written anew even where its shape is the same
+    # (T8 with equal tops is T7's shape, and retrieval may pick just that instance).
+    bpy.data.objects["finger.finger.0.wire"].data.splines[0].points[3].co = (9.0, 9.0, 9.0, 1.0)
     before = [p.co[:3] for p in bpy.data.objects["finger.finger.0.wire"].data.splines[0].points]
     item = scene.bendit.templates[0]
     chosen = next(i for i, a in enumerate(item.alternatives) if a.type != item.type)
