@@ -10,6 +10,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/SparseCholesky>
+#include <limits>
 #include <string>
 
 #include "model/model.hpp"
@@ -24,11 +25,14 @@ struct SolveOptions {
   // Where the exact Hessian is indefinite and the scaled residual exceeds this, Newton steps on
   // the Hessian's convex part (HessianKind::Convex) instead of shifting the exact one (0: at
   // every indefinite iterate; infinity: never). One factorisation instead of a shift search.
-  double convex_beyond_residual = 0.0;
+  double convex_beyond_residual = std::numeric_limits<double>::infinity();
   // Line-search trials turn the rods' edges (turned_step) instead of moving nodes straight.
-  // Measured with both on: the finger's Stage 1 takes 5x fewer Newton iterations, a template
-  // database solve about half the time, the same equilibria.
-  bool turn_edges = true;
+  // With both on, the template database's solves take a third of the time and reach the same
+  // equilibria, and the finger's Stage 1 takes 5x fewer Newton iterations; but in the design the
+  // path changes which equilibrium a far warm start lands in, and so the optimiser's path: the
+  // finger's final error over budgets of 300-700 iterations spread 10.7-15.2 mm against
+  // 12.7-14.1 mm. Off by default until the design is robust to that.
+  bool turn_edges = false;
 };
 
 struct SolveReport {
