@@ -71,12 +71,12 @@ def test_score_matrix_equals_pairwise_scores():
     assert m[3, 2] < 1e-7
 
 
-def test_newton_variants_reach_the_same_equilibrium_the_defaults_fastest():
+def test_newton_variants_reach_the_same_equilibrium_the_databases_fastest():
     """A tall generic spike under the database load, solved from rest: the exact Hessian turns
     indefinite on the way and the spike swings through a large angle. Shifting the exact
     Hessian or stepping on its convex part, moving nodes straight or turning the edges, must
-    not change the equilibrium, only the path to it; the defaults (convex, turned) take the
-    fewest iterations."""
+    not change the equilibrium, only the path to it; the database's choice (convex, turned)
+    takes the fewest iterations."""
     from bendit import _native
 
     values = {"w": 0.002, "h1": -0.005, "h2": -0.025, "theta": 0.0}
