@@ -191,14 +191,17 @@ bool StaticSolver::factorize_regularised(const State& state, const PoseParams& p
     if (factorize(0)) return true;
   }
   const double diag = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
+  if (!std::isfinite(diag) || diag <= 0) return false;  // no scale to shift by (a NaN or empty Hessian)
   // Shifts from near the last one that worked (indefiniteness persists over a few iterations).
   double shift = std::max(1e-10 * diag, 0.1 * last_shift_);
-  while (!factorize(shift)) {
+  do {
+    if (factorize(shift)) {
+      last_shift_ = shift;
+      return true;
+    }
     shift *= 10;
-    if (shift > 1e3 * diag) return false;
-  }
-  last_shift_ = shift;
-  return true;
+  } while (shift <= 1e3 * diag);
+  return false;
 }
 
 bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions& o, SolveReport& report) {

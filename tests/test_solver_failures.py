@@ -1,0 +1,23 @@
+"""A solve that cannot succeed must end, with a report, rather than spin."""
+
+from __future__ import annotations
+
+import numpy as np
+from bendit import _native
+
+
+def test_a_nan_stiffness_ends_as_not_converged():
+    rod = np.c_[np.linspace(0.0, 0.1, 21), np.zeros(21), np.zeros(21)]
+    material = {"youngs_modulus": 2.09e11, "shear_modulus": 8e10, "yield_strength": 1.6e9,
+                "density": 7850.0, "radius": 0.0005}
+    model = _native.Model(material, [rod], [], [(0, 0, "clamp")], [])
+    params = model.default_params()
+    stiffness = model.default_stiffness()
+    stiffness[5, 1] = np.nan  # no scale for a diagonal shift: the shift search used to loop forever
+    params.edge_stiffness = stiffness
+    forces = np.zeros((model.num_nodes, 3))
+    forces[-1] = [0.0, -1.0, 0.0]
+    params.node_forces = forces
+    state = model.rest_state()
+    report = _native.StaticSolver(model).solve(params, state, 50, 1e-9, max_load_steps=4)
+    assert not report.converged and report.message
