@@ -2,22 +2,30 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from bendit import _native
 
 
-def test_a_nan_stiffness_ends_as_not_converged():
+def test_a_hessian_without_scale_ends_as_not_converged():
     rod = np.c_[np.linspace(0.0, 0.1, 21), np.zeros(21), np.zeros(21)]
     material = {"youngs_modulus": 2.09e11, "shear_modulus": 8e10, "yield_strength": 1.6e9,
                 "density": 7850.0, "radius": 0.0005}
     model = _native.Model(material, [rod], [], [(0, 0, "clamp")], [])
     params = model.default_params()
-    stiffness = model.default_stiffness()
-    stiffness[5, 1] = np.nan  # no scale for a diagonal shift: the shift search used to loop forever
-    params.edge_stiffness = stiffness
+    params.edge_stiffness = np.zeros_like(model.default_stiffness())  # a zero Hessian: no scale to shift by
     forces = np.zeros((model.num_nodes, 3))
     forces[-1] = [0.0, -1.0, 0.0]
     params.node_forces = forces
-    state = model.rest_state()
-    report = _native.StaticSolver(model).solve(params, state, 50, 1e-9, max_load_steps=4)
-    assert not report.converged and report.message
+    reports = []
+
+    def solve() -> None:
+        state = model.rest_state()
+        reports.append(_native.StaticSolver(model).solve(params, state, 50, 1e-9, max_load_steps=4))
+
+    worker = threading.Thread(target=solve, daemon=True)  # the shift search used to loop forever
+    worker.start()
+    worker.join(timeout=30)
+    assert reports, "the solve did not end"
+    assert not reports[0].converged and reports[0].message
