@@ -140,7 +140,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
             notes.append("fabricable: no Stage-1 regions, so no templates were placed")
         else:  # stages 1 + 3: retrieval from the generic samples that match Stage 1
             stiffness = [np.asarray(p.edge_stiffness) for p in material.evaluation.params]
-            generic = generic_without_optimising(built, material.regions, material, stiffness)
+            generic = generic_without_optimising(built, material.regions, material, stiffness, threads)
     if "fabricable" in requested and go_on() and generic is not None:
         source = generic
         fabricable = _shape_stage(lambda: run_fabricable(built, source, **kwargs), notes)

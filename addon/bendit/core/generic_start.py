@@ -24,6 +24,7 @@ from .model_build import BuiltModel
 from .rest_shape import plane_normal, reference_normal
 
 SOFTENING_FLOOR = 1e-3  # mean relative change below which a pose asks for no softening there
+TIE = 1e-6  # relative: scores this close are equal up to the database's round-off
 
 
 def slot_stiffness(built: BuiltModel, edge_stiffness: list[np.ndarray], rod: int, a: float,
@@ -83,12 +84,15 @@ def weighted_scores(surrogate: np.ndarray, direction: np.ndarray, weights: np.nd
 
 
 def generic_starts(built: BuiltModel, edge_stiffness: list[np.ndarray], slots: list[tuple[int, float]],
-                   db: Any) -> list[dict[str, float] | None]:
-    """Per slot (rod, arc start): the database's generic sample closest to the surrogates, or
-    None where Stage 1 softened nothing measurable."""
+                   db: Any) -> list[list[dict[str, float]]]:
+    """Per slot (rod, arc start): the database's generic samples closest to the surrogates, all
+    that tie with the best (empty where Stage 1 softened nothing measurable). Ties are real: a
+    straight surrogate loaded alike at both ends cannot tell a template from its mirror image,
+    and which of the two the round-off of the scores picks must not decide the design
+    (choose_starts tells them apart in the wire)."""
     spec = built.spec
     length = spec["machine"]["template_length"]
-    starts: list[dict[str, float] | None] = []
+    starts: list[list[dict[str, float]]] = []
     for rod, a in slots:
         ratios = slot_stiffness(built, edge_stiffness, rod, a, length)
         turn = frame_angle(built, rod, a, length)
@@ -100,7 +104,6 @@ def generic_starts(built: BuiltModel, edge_stiffness: list[np.ndarray], slots: l
             if w.sum() > SOFTENING_FLOOR * len(w):
                 scores += weighted_scores(surrogate, direction, w, db.generic_response)
                 total += 1
-        best = int(np.argmin(scores)) if total else -1
-        starts.append(dict(zip(db.generic_names, map(float, db.generic_params[best]), strict=True))
-                      if total else None)
+        tied = np.flatnonzero(scores <= scores.min() * (1 + TIE)) if total else []
+        starts.append([dict(zip(db.generic_names, map(float, db.generic_params[i]), strict=True)) for i in tied])
     return starts

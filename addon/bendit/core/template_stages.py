@@ -74,11 +74,10 @@ def slot_starts(built: BuiltModel, regions: list[Region]) -> list[tuple[int, flo
     return starts
 
 
-def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndarray,
-               tensions: list[dict[str, float]] | None, anchors: dict[str, list[float]] | None,
-               threads: int, progress: Callable | None, cancel: threading.Event | None,
-               max_iterations: int | None = None) -> tuple[StageOutcome, BuiltModel, TemplatedShape, np.ndarray]:
-    start = time.perf_counter()
+def _shape_problem(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
+                   tensions: list[dict[str, float]] | None,
+                   anchors: dict[str, list[float]] | None) -> tuple[Any, BuiltModel, TemplatedShape]:
+    """The design problem over the slots' parameters (with tensions and anchors), from ``initial``."""
     spec = built0.spec
     segment = min(r["segment_length"] for r in spec["rods"])
     clearance = CLEARANCE * spec["machine"]["d_min"]
@@ -91,7 +90,26 @@ def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndar
     settings.shape_initial = np.clip(initial, settings.shape_lo, settings.shape_hi)
     settings.shape_rods = shape.rods
     settings.shape_jacobian = shape.jacobian
-    problem = _native.DesignProblem(built.model, design_poses(built, tensions, anchors), settings)
+    return _native.DesignProblem(built.model, design_poses(built, tensions, anchors), settings), built, shape
+
+
+def start_objective(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
+                    tensions: list[dict[str, float]] | None, anchors: dict[str, list[float]] | None,
+                    threads: int) -> float:
+    """The design objective (unnormalised) at a start; inf where an equilibrium fails."""
+    problem = _shape_problem(built0, slots, initial, tensions, anchors)[0]
+    problem.objective_scale = 1.0
+    evaluation = problem.evaluate(problem.initial_point(), threads)
+    return float(evaluation.objective) if evaluation.ok else float("inf")
+
+
+def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndarray,
+               tensions: list[dict[str, float]] | None, anchors: dict[str, list[float]] | None,
+               threads: int, progress: Callable | None, cancel: threading.Event | None,
+               max_iterations: int | None = None) -> tuple[StageOutcome, BuiltModel, TemplatedShape, np.ndarray]:
+    start = time.perf_counter()
+    spec = built0.spec
+    problem, built, shape = _shape_problem(built0, slots, initial, tensions, anchors)
     options = optimizer_options(built, name, threads)
     if max_iterations is not None:
         options.max_iterations = max(1, max_iterations)
@@ -123,12 +141,11 @@ def slot_result(built: BuiltModel, shape: TemplatedShape, i: int, values: np.nda
                       scale=shape.scale(i))
 
 
-def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[str, float]] | None,
-                threads: int, progress: Callable | None = None,
-                cancel: threading.Event | None = None, stiffness: list[np.ndarray] | None = None,
-                database: Any = None, anchors: dict[str, list[float]] | None = None) -> ShapeOutcome:
-    """``stiffness``: Stage 1's per-pose edge stiffness; with it each slot starts from the generic
-    sample that behaves most like it (generic_start.py), else from the straight T_G."""
+def _generic_start(built0: BuiltModel, regions: list[Region], stiffness: list[np.ndarray] | None, database: Any,
+                   tensions: list[dict[str, float]] | None, anchors: dict[str, list[float]] | None,
+                   threads: int) -> tuple[list[Slot], np.ndarray]:
+    """One T_G slot per template of the regions and their start: with Stage 1's ``stiffness``,
+    per slot the generic sample closest to it (generic_start.py), else the straight T_G."""
     from ..templates import get_template, load_database
 
     tg = get_template(GENERIC)
@@ -140,13 +157,31 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
     starts = slot_starts(built0, regions)
     if stiffness is not None:
         db = database if database is not None else load_database(built0.spec["material"], machine)
-        picked = generic_starts(built0, stiffness, starts, db)
+        candidates = generic_starts(built0, stiffness, starts, db)
     else:
-        picked = [None] * len(starts)
-    start_values = [{**(v or tg.initial_values(machine)), "theta": 0.0} for v in picked]
+        candidates = [[] for _ in starts]
     slots = [Slot(rod=rod, a=a, length=length, template=GENERIC, vertices=tg.vertices, names=names,
                   bounds=[box[n] for n in names]) for rod, a in starts]
-    initial = np.array([min(max(v[n], box[n][0]), box[n][1]) for v in start_values for n in names])
+
+    def vector(chosen: list[dict[str, float]]) -> np.ndarray:
+        return np.array([min(max({**v, "theta": 0.0}[n], box[n][0]), box[n][1]) for v in chosen for n in names])
+
+    chosen = [c[0] if c else tg.initial_values(machine) for c in candidates]
+    for i, tied in enumerate(candidates):  # tied samples: the one that does best in the wire
+        if len(tied) > 1:
+            cost = [start_objective(built0, slots, vector([*chosen[:i], c, *chosen[i + 1:]]), tensions, anchors,
+                                    threads) for c in tied]
+            chosen[i] = tied[int(np.argmin(cost))]
+    return slots, vector(chosen)
+
+
+def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[str, float]] | None,
+                threads: int, progress: Callable | None = None,
+                cancel: threading.Event | None = None, stiffness: list[np.ndarray] | None = None,
+                database: Any = None, anchors: dict[str, list[float]] | None = None) -> ShapeOutcome:
+    """``stiffness``: Stage 1's per-pose edge stiffness; with it each slot starts from the generic
+    sample that behaves most like it (generic_start.py), else from the straight T_G."""
+    slots, initial = _generic_start(built0, regions, stiffness, database, tensions, anchors, threads)
     stage, built, shape, values = run_shape(built0, "generic", slots, initial, tensions, anchors, threads,
                                             progress, cancel)
     return ShapeOutcome(stage, built, shape,
@@ -154,20 +189,17 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
 
 
 def generic_without_optimising(built0: BuiltModel, regions: list[Region], stage1: StageOutcome,
-                               stiffness: list[np.ndarray], database: Any = None) -> ShapeOutcome:
+                               stiffness: list[np.ndarray], threads: int, database: Any = None) -> ShapeOutcome:
     """Stage 3's input when the generic stage is skipped (the paper's "stages 1 + 3"): per slot
     the generic sample that matches Stage 1's softened wire (generic_start.py), θ = 0, with
     Stage 1's tensions and anchors."""
-    from ..templates import get_template, load_database
-
-    tg = get_template(GENERIC)
-    machine = template_machine(built0.spec)
-    db = database if database is not None else load_database(built0.spec["material"], machine)
-    starts = slot_starts(built0, regions)
-    length = machine["template_length"]
-    slots = []
-    for (rod, a), values in zip(starts, generic_starts(built0, stiffness, starts, db), strict=True):
-        total = float(np.linalg.norm(np.diff(built0.rod_points[rod], axis=0), axis=1).sum())
-        slots.append(SlotResult(rod=built0.rod_names[rod], s_start=a / total, s_end=min(1.0, (a + length) / total),
-                                template=GENERIC, values={**(values or tg.initial_values(machine)), "theta": 0.0}))
-    return ShapeOutcome(stage1, built0, None, slots)  # type: ignore[arg-type]
+    slots, initial = _generic_start(built0, regions, stiffness, database, stage1.tensions, stage1.anchors,
+                                    threads)
+    out, k = [], 0
+    for slot in slots:
+        total = float(np.linalg.norm(np.diff(built0.rod_points[slot.rod], axis=0), axis=1).sum())
+        values = dict(zip(slot.names, map(float, initial[k:k + len(slot.names)]), strict=True))
+        k += len(slot.names)
+        out.append(SlotResult(rod=built0.rod_names[slot.rod], s_start=slot.a / total,
+                              s_end=min(1.0, (slot.a + slot.length) / total), template=GENERIC, values=values))
+    return ShapeOutcome(stage1, built0, None, out)  # type: ignore[arg-type]
