@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
+from bendit.fabrication.errors import FabricationError
 from bendit.fabrication.polyline_bends import bend_angles, check_fabricable, merge_close_bends
 
 D_MIN = 0.007
@@ -49,3 +51,27 @@ def test_joins_do_not_chain_and_frozen_ranges_stay():
     frozen = merge_close_bends(pts, math.radians(170), D_MIN, frozen=[(0, len(pts) - 1)])
     assert frozen[1] == 0
     np.testing.assert_array_equal(frozen[0], pts)
+
+
+def test_a_bend_next_to_a_coil_joins_at_the_coil_end_and_the_coil_stays():
+    # A "coil" stand-in (frozen, its own bends), then a short straight to a bend: the chord of the
+    # frozen range is what the machine bends, so the two bends join at the range's end.
+    pts = _polyline([10, 10, 25, 40], [0.004, 0.004, 0.02, 0.004, 0.03], per_straight=4)
+    first, last = 4, 12  # the frozen range ends at the 25° bend
+    joined, count = merge_close_bends(pts, math.radians(120), D_MIN, frozen=[(first, last)])
+    assert count == 1
+    np.testing.assert_array_equal(joined[:last + 1], pts[:last + 1])
+    chords = np.vstack([joined[:first + 1], joined[last:]])
+    assert len(_bends(chords)) == 2  # the chord's two ends; the bend after the coil is gone
+    np.testing.assert_allclose(joined[-1], pts[-1], atol=1e-12)
+    check_fabricable(chords, math.radians(120), D_MIN)
+    before = np.vstack([pts[:first + 1], pts[last:]])
+    with pytest.raises(FabricationError):
+        check_fabricable(before, math.radians(120), D_MIN)
+
+
+def test_no_join_at_a_coil_end_beyond_alpha_max():
+    pts = _polyline([10, 10, 70, 70], [0.004, 0.004, 0.02, 0.004, 0.03], per_straight=4)
+    joined, count = merge_close_bends(pts, math.radians(120), D_MIN, frozen=[(4, 12)])
+    assert count == 0
+    np.testing.assert_array_equal(joined, pts)

@@ -231,7 +231,9 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
     they do not meet nearby. The points between the neighbouring bends are spread evenly, in
     their count, over the two new straights. Bends at vertices inside a ``frozen`` (first,
     last) range (a coil's helix, wound by hand) are left alone, and so is a joined bend (joins
-    do not chain). Returns the points and the number of joins.
+    do not chain); but a bend at a frozen range's end joins the next bend outside it there,
+    the range's chord standing for its straight (the machine bends a coil's chord). Returns the
+    points and the number of joins.
     """
     pts = np.array(points, float)
     joins = 0
@@ -240,22 +242,54 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
         angles = bend_angles(pts)
         bends = [0, *[k for k, a in enumerate(angles, start=1) if a >= STRAIGHT_ANGLE], len(pts) - 1]
         lengths = edge_lengths(pts)
-        def movable(*vertices: int) -> bool:
-            return not any(a <= v <= b for v in vertices for a, b in frozen)
-
-        candidates = sorted(
-            (float(lengths[bends[i]:bends[i + 1]].sum()), i) for i in range(1, len(bends) - 2)
-            if lengths[bends[i]:bends[i + 1]].sum() < d_min - LENGTH_SLACK
-            and movable(bends[i - 1] + 1, bends[i], bends[i + 1], bends[i + 2] - 1))
-        for _, i in candidates:
-            trial, corner = _joined(pts, bends[i - 1], bends[i], bends[i + 1], bends[i + 2], d_min)
-            window = slice(max(bends[i - 1] - 1, 0), min(bends[i + 2] + 2, len(pts)))
-            if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
-                pts, joins = trial, joins + 1
+        short = sorted((float(lengths[bends[i]:bends[i + 1]].sum()), i) for i in range(1, len(bends) - 2)
+                       if lengths[bends[i]:bends[i + 1]].sum() < d_min - LENGTH_SLACK)
+        for _, i in short:
+            joined = _join(pts, bends[i - 1], bends[i], bends[i + 1], bends[i + 2], frozen, alpha_max, d_min)
+            if joined is not None:
+                pts, corner = joined
+                joins += 1
                 frozen.append((corner, corner))  # a joined bend is not joined again: no drift
                 break
         else:
             return pts, joins
+
+
+def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list[tuple[int, int]],
+          alpha_max: float, d_min: float) -> tuple[np.ndarray, int] | None:
+    """Bends p and q joined (and the joined bend's index), or None where frozen vertices or
+    α_max forbid it."""
+    def movable(first: int, last: int) -> bool:
+        return not any(a <= last and first <= b for a, b in frozen)
+
+    if movable(before + 1, after - 1):
+        trial, corner = _joined(pts, before, p, q, after, d_min)
+        window = slice(max(before - 1, 0), min(after + 2, len(pts)))
+        ok = max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK
+        return (trial, corner) if ok else None
+    ends = {b: a for a, b in frozen if a < b}  # a frozen range's last vertex -> its first
+    starts = {a: b for a, b in frozen if a < b}
+    if p in ends and movable(p + 1, after - 1):  # keep p, straighten p -> after
+        trial = _respread(pts, p, after)
+        turns = [turning_angle(pts[p] - pts[ends[p]], pts[after] - pts[p])]
+        if after + 1 < len(pts):
+            turns.append(turning_angle(pts[after] - pts[p], pts[after + 1] - pts[after]))
+        return (trial, p) if max(turns) <= alpha_max + ANGLE_SLACK else None
+    if q in starts and movable(before + 1, q - 1):  # keep q, straighten before -> q
+        trial = _respread(pts, before, q)
+        turns = [turning_angle(pts[q] - pts[before], pts[starts[q]] - pts[q])]
+        if before > 0:
+            turns.append(turning_angle(pts[before] - pts[before - 1], pts[q] - pts[before]))
+        return (trial, q) if max(turns) <= alpha_max + ANGLE_SLACK else None
+    return None
+
+
+def _respread(pts: np.ndarray, first: int, last: int) -> np.ndarray:
+    """The points strictly between ``first`` and ``last`` spread evenly on the chord between them."""
+    out = pts.copy()
+    k = np.arange(1, last - first)[:, None]
+    out[first + 1:last] = pts[first] + (pts[last] - pts[first]) * k / (last - first)
+    return out
 
 
 def _joined(pts: np.ndarray, before: int, p: int, q: int, after: int, reach: float) -> tuple[np.ndarray, int]:
