@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from bendit import _native
 from bendit.core.design_setup import design_poses, design_settings, optimizer_options
 from bendit.core.model_build import build_model
@@ -163,8 +164,9 @@ def test_a_coil_in_a_design_result_spans_its_helix_and_exports_as_a_manual_step(
     straight = arc[inside][-1] - arc[inside][0] - helix
     assert 0.0 <= straight <= normalize_spec(spec)["machine"]["template_length"]  # its lead and tail
     program = bend_program(rod, 0, machine_from_result(refined))
-    steps = [s for s in program.steps if s.kind == "coil"]
-    assert len(steps) == 1 and steps[0].coil.radius == p["radius"]
+    steps = [s for s in program.steps if s.kind == "coil"]  # one manual step per coil, in order
+    coils = [t for t in rod["templates"] if t["type"] in ("T9", "T10", "T11")]
+    assert len(steps) == len(coils) and steps[0].coil.radius == p["radius"]
 
 
 def test_stages_one_and_three_retrieve_from_the_samples_that_match_stage1():
@@ -218,3 +220,22 @@ def test_templates_on_a_curved_spatial_wire_end_fabricable():
     result = design_spec(_spread_thin_spec(["material", "generic", "fabricable"]))
     assert result["summary"]["fabricable"], result["notes"]
     assert result["summary"]["error_max"] < 0.25 * result["stages"][0]["error_max"]
+
+
+def test_without_templates_the_result_is_the_input_wire_and_it_is_fabricable():
+    # A loaded wire whose target is where it already sits: any softening moves it away, so
+    # Stage 1 labels nothing, no template is placed, and the wire to make is the input's,
+    # reported with the input stage's equilibria.
+    spec = variant(cables=False)
+    spec["rods"][0]["points"] = [[0, 0, 0], [0.05, 0, 0.01], [0.1, 0, 0.0]]
+    reached = simulate_spec({**spec, "poses": [{"name": "a"}]})
+    spec["poses"] = [{"name": "a", "targets": {"tip": reached["poses"][0]["markers"]["tip"]}}]
+    spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}]
+    spec["options"] = {"stages": ["material", "generic", "fabricable"]}
+    result = design_spec(spec)
+    assert [s["name"] for s in result["stages"]] == ["input", "material"]
+    assert result["rods"][0]["templates"] == []
+    assert result["summary"]["fabricable"], result["notes"]
+    assert any("input wire" in n for n in result["notes"])
+    assert result["summary"]["error_max"] == pytest.approx(result["stages"][0]["error_max"])
+    assert result["summary"]["error_max"] < 1e-6

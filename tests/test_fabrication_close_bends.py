@@ -75,3 +75,15 @@ def test_no_join_at_a_coil_end_beyond_alpha_max():
     joined, count = merge_close_bends(pts, math.radians(120), D_MIN, frozen=[(4, 12)])
     assert count == 0
     np.testing.assert_array_equal(joined, pts)
+
+
+def test_a_bend_between_two_short_straights_is_straightened_through():
+    # Two templates in series on a curved wire meet at a bend, each ending in d_min/2 or more:
+    # the junction bend goes, its neighbours take up its turn, their straight reaches d_min.
+    pts = _polyline([80, 40, 80], [0.03, 0.0045, 0.0045, 0.03], per_straight=4)
+    joined, count = merge_close_bends(pts, math.radians(120), D_MIN)
+    assert count == 1
+    assert len(_bends(joined)) == 2
+    np.testing.assert_allclose(joined[[0, 4, 12, -1]], pts[[0, 4, 12, -1]], atol=1e-12)
+    assert sum(_bends(joined)) == pytest.approx(200.0)  # planar: the turn is conserved
+    check_fabricable(joined, math.radians(120), D_MIN)

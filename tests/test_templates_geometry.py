@@ -185,3 +185,27 @@ def test_segment_distances_match_dense_sampling_and_known_cases():
     off = ~np.eye(6, dtype=bool)
     assert np.all(got[off] <= dense[off] + 1e-12)
     assert np.all(dense[off] - got[off] < 2e-2)  # sampling resolution
+
+
+def test_strict_ends_ask_for_half_d_min_at_both_ends_even_where_an_end_is_empty():
+    # In series, an empty end would leave the neighbour's d_min/2 alone between two bends.
+    t = get_template("T2")
+    assert t.check({"a": 1.67261, "w": 0.0096, "s": 0.01299, "e": 0.03566}, MACHINE, strict_ends=True) == []
+    empty = {"a": 1.1, "w": 0.0, "s": 0.007, "e": 0.007}  # straights 0, 7, 7, 7, 6.65 mm
+    assert t.check(empty, MACHINE) == []
+    problems = t.check(empty, MACHINE, strict_ends=True)
+    assert len(problems) == 1 and problems[0].startswith("end straight: 0.00 mm at the template's start")
+    short = {"a": 0.9, "w": 0.002, "s": 0.007, "e": 0.007}  # ends of 2.0 and 2.3 mm
+    assert t.check(short, MACHINE) == []
+    assert [p[:29] for p in t.check(short, MACHINE, strict_ends=True)] == [
+        "end straight: 2.00 mm at the ", "end straight: 2.30 mm at the "]
+
+
+def test_a_strict_refinement_box_keeps_strict_ends():
+    t = get_template("T2")
+    values = {"a": 1.67261, "w": 0.0096, "s": 0.01299, "e": 0.03566}
+    loose, strict = t.tunable_bounds(MACHINE, values), t.tunable_bounds(MACHINE, values, strict_ends=True)
+    for corner in itertools.product(*[strict[n] for n in t.tunable_names]):
+        point = {**values, **dict(zip(t.tunable_names, corner, strict=True))}
+        assert t.check(point, MACHINE, strict_ends=True) == []
+    assert any(loose[n] != strict[n] for n in t.tunable_names)  # the loose box leaves strictness

@@ -80,20 +80,23 @@ def template_problems(spec: dict[str, Any], slots: list[SlotResult]) -> list[str
                 {k: v for k, v in slot.values.items() if k != "theta"}, placed_limits(machine, slot.scale))]
 
 
-def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, notes: list[str]) -> bool:
+def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, final: StageOutcome, notes: list[str]) -> bool:
+    """Whether the final wire can be made: the fabricable stage's, or the input's as it is (a
+    material or generic result softens the wire in ways no bender makes)."""
     from ..fabrication.coils import collapse_coils, rod_coils
     from ..fabrication.errors import FabricationError
     from ..fabrication.polyline_bends import check_fabricable, merge_collinear
 
-    if shape is None or shape.stage.name != "fabricable":
+    if final.name not in ("input", "fabricable") or (final.name == "fabricable" and shape is None):
         return False
     machine = template_machine(built.spec)
-    problems = template_problems(built.spec, shape.slots)
+    slots = shape.slots if shape is not None else []
+    problems = template_problems(built.spec, slots)
     notes += problems
     ok = not problems
     for r, (name, pts) in enumerate(zip(built.rod_names, built.rod_points, strict=True)):
         # The machine bends a coil's stretch as its straight chord; the helix is wound by hand.
-        coils = rod_coils({"templates": [_template_entry(built.spec, s) for s in shape.slots if s.rod == name]}, r)
+        coils = rod_coils({"templates": [_template_entry(built.spec, s) for s in slots if s.rod == name]}, r)
         chords, _ = collapse_coils(np.asarray(pts, float), coils)
         merged, _ = merge_collinear(chords)
         try:
@@ -148,7 +151,13 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
             shape = fabricable
             outcomes.append(shape.stage)
             final_built = shape.built
-    result = _result(spec, final_built, outcomes, material, shape, notes)
+    final = outcomes[-1]
+    if "fabricable" in requested and go_on() and (shape is None or shape.stage.name != "fabricable"):
+        # Nothing fabricable came of the template stages: the wire to make is the input's.
+        notes.append("no fabricable templates were placed: the result is the input wire with the input "
+                     "stage's tensions and anchors")
+        final, final_built, shape = outcomes[0], built, None
+    result = _result(spec, final_built, outcomes, material, shape, notes, final)
     result["design_state"] = _design_state(spec, generic)
     return result
 
@@ -192,7 +201,7 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
                           values=s["values"]) for s in g["slots"]])
     notes: list[str] = []
     shape = run_fabricable(built, generic, threads=threads, progress=progress, cancel=cancel)
-    refined = _result(spec, shape.built, [shape.stage], None, shape, notes)
+    refined = _result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
     refined["stages"] = [st for st in result["stages"] if st["name"] != "fabricable"] + refined["stages"]
     for new, old in zip(refined["rods"], result["rods"], strict=True):
         new["regions"], new["labelled_edges"] = old.get("regions", []), old.get("labelled_edges", [])
@@ -226,8 +235,8 @@ def _template_entry(spec: dict[str, Any], slot: SlotResult) -> dict[str, Any]:
 
 
 def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome],
-            material: StageOutcome | None, shape: ShapeOutcome | None, notes: list[str]) -> dict[str, Any]:
-    final = outcomes[-1]
+            material: StageOutcome | None, shape: ShapeOutcome | None, notes: list[str],
+            final: StageOutcome) -> dict[str, Any]:
     ev = final.evaluation
     poses = []
     for t, pose in enumerate(spec["poses"]):
@@ -260,7 +269,7 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
         "rods": rods,
         "poses": poses,
         "anchors": final.anchors,
-        "summary": {**summary(poses), "fabricable": _fabricable(built, shape, notes)},
+        "summary": {**summary(poses), "fabricable": _fabricable(built, shape, final, notes)},
         "stages": [o.record() for o in outcomes],
         "notes": notes,
         "spec": result_spec,

@@ -120,12 +120,14 @@ def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Sl
     values = dict(pick.values) if pick else template.initial_values(machine)
     theta = choice.generic.values["theta"] + (pick.theta if pick else 0.0)
     tunable = template.tunable_names
+    # In series, an instance with strict ends keeps them (the neighbour's bends rely on them).
+    strict = choice.in_series and template.check(values, machine, strict_ends=True, quick=True) == []
     if "w" in values and "w" not in tunable:
         lo, hi = offset_inside(template.bounds(machine)["w"], length)
         inside = {**values, "w": min(max(values["w"], lo), hi)}
-        if template.is_fabricable(inside, machine):  # keep the instance fabricable
+        if not template.check(inside, machine, strict_ends=strict, quick=True):  # keep it fabricable
             values = inside
-    bounds = (template.tunable_bounds(machine, values) if bounded
+    bounds = (template.tunable_bounds(machine, values, strict_ends=strict) if bounded
               else {n: (values[n], values[n]) for n in tunable})
     held = {k: v for k, v in values.items() if k not in tunable}
     held["theta"] = float(np.arctan2(np.sin(theta), np.cos(theta)))

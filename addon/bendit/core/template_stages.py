@@ -96,8 +96,15 @@ def _shape_problem(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
 def start_objective(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
                     tensions: list[dict[str, float]] | None, anchors: dict[str, list[float]] | None,
                     threads: int) -> float:
-    """The design objective (unnormalised) at a start; inf where an equilibrium fails."""
-    problem = _shape_problem(built0, slots, initial, tensions, anchors)[0]
+    """The design objective (unnormalised) of the templated wire at ``initial`` with these
+    tensions and anchors; inf where an equilibrium fails."""
+    spec = built0.spec
+    segment = min(r["segment_length"] for r in spec["rods"])
+    clearance = CLEARANCE * spec["machine"]["d_min"]
+    shape = TemplatedShape(built0.rod_points, slots, segment, initial, clearance=clearance)
+    built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
+    poses = design_poses(built, tensions, anchors)
+    problem = _native.DesignProblem(built.model, poses, design_settings(built, False))
     problem.objective_scale = 1.0
     evaluation = problem.evaluate(problem.initial_point(), threads)
     return float(evaluation.objective) if evaluation.ok else float("inf")

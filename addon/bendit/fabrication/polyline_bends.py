@@ -242,8 +242,12 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
         angles = bend_angles(pts)
         bends = [0, *[k for k, a in enumerate(angles, start=1) if a >= STRAIGHT_ANGLE], len(pts) - 1]
         lengths = edge_lengths(pts)
-        short = sorted((float(lengths[bends[i]:bends[i + 1]].sum()), i) for i in range(1, len(bends) - 2)
-                       if lengths[bends[i]:bends[i + 1]].sum() < d_min - LENGTH_SLACK)
+        straights = [float(lengths[bends[i]:bends[i + 1]].sum()) for i in range(len(bends) - 1)]
+        straightened = _straighten(pts, bends, straights, frozen, alpha_max, d_min)
+        if straightened is not None:
+            pts, joins = straightened, joins + 1
+            continue
+        short = sorted((straights[i], i) for i in range(1, len(bends) - 2) if straights[i] < d_min - LENGTH_SLACK)
         for _, i in short:
             joined = _join(pts, bends[i - 1], bends[i], bends[i + 1], bends[i + 2], frozen, alpha_max, d_min)
             if joined is not None:
@@ -253,6 +257,24 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
                 break
         else:
             return pts, joins
+
+
+def _straighten(pts: np.ndarray, bends: list[int], straights: list[float], frozen: list[tuple[int, int]],
+                alpha_max: float, d_min: float) -> np.ndarray | None:
+    """The points with the first bend between two short straights that together reach d_min
+    taken out (the straight runs from the bend before to the bend after; their angles take up
+    its turn), where α_max and frozen vertices allow; None if there is none. Two templates in
+    series on a curved wire meet at such a bend, each ending in a straight of at least d_min/2."""
+    for k in range(1, len(bends) - 2):
+        a, b = straights[k - 1], straights[k]
+        if (k == 1 or max(a, b) >= d_min - LENGTH_SLACK or a + b < d_min
+                or any(lo <= bends[k + 1] - 1 and bends[k - 1] + 1 <= hi for lo, hi in frozen)):
+            continue
+        trial = _respread(pts, bends[k - 1], bends[k + 1])
+        window = slice(max(bends[k - 1] - 1, 0), min(bends[k + 1] + 2, len(pts)))
+        if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+            return trial
+    return None
 
 
 def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list[tuple[int, int]],

@@ -195,7 +195,7 @@ class TemplateDef:
         return values
 
     def tunable_bounds(self, machine: dict[str, float], values: dict[str, float] | None = None,
-                       ) -> dict[str, tuple[float, float]]:
+                       strict_ends: bool = False) -> dict[str, tuple[float, float]]:
         """Bounds of the tunable (green) parameters for refinement.
 
         Without ``values``: the declared bounds. With ``values`` (a fabricable instance; the
@@ -206,9 +206,14 @@ class TemplateDef:
         goes to the first). The constraints are smooth and mostly monotone in each parameter,
         so the box is fabricable in practice (refinement should still re-check its result). If
         ``values`` itself fails the check, the declared bounds are returned unchanged.
+        ``strict_ends``: the box passes the check with strict ends (a template in series).
         """
         declared = {n: b for n, b in self.bounds(machine).items() if n in self.tunable_names}
-        if values is None or not declared or not self.is_fabricable(values, machine):
+
+        def passes(point: dict[str, float]) -> bool:
+            return not self.check(point, machine, strict_ends=strict_ends, quick=True)
+
+        if values is None or not declared or not passes(values):
             return declared
         hi = np.array([declared[n][1] for n in declared])
         lo_box = np.array([declared[n][0] for n in declared])
@@ -225,7 +230,7 @@ class TemplateDef:
             a, b = box(t)
             for c in corners:
                 point = np.where(c < 0, a, np.where(c > 0, b, v))
-                if not self.is_fabricable({**values, **dict(zip(names, point, strict=True))}, machine):
+                if not passes({**values, **dict(zip(names, point, strict=True))}):
                     return False
             return True
 
@@ -262,7 +267,8 @@ class TemplateDef:
         α_max; every straight between two bends ≥ d_min (collinear runs count as one straight;
         the straights through the template's end points continue into the neighbouring wire
         and are checked on the assembled rod, or here with ``strict_ends``: then each must be
-        empty or ≥ d_min/2, so templates in series keep d_min between their bends); |y| ≤ h_max
+        ≥ d_min/2, so templates in series keep d_min between their bends; an empty one would
+        leave the neighbour's d_min/2 alone between two bends); |y| ≤ h_max
         (a coil adds its diameter); no two non-adjacent straights closer than the wire diameter
         2r (including the neighbouring wire on the x axis; two straights joined by a single
         straight must merely not cross); every parameter within its declared
@@ -359,9 +365,9 @@ def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
     for k, s in enumerate(straights):
         is_end = k == 0 or k == len(straights) - 1
         if is_end and len(straights) > 1:
-            if strict_ends and 1e-9 * l < s < d_min / 2 - 1e-9 * l:
+            if strict_ends and s < d_min / 2 - 1e-9 * l:
                 where = "start" if k == 0 else "end"
-                problems.append(f"end straight: {s * 1e3:.2f} mm at the template's {where} is between 0 and "
+                problems.append(f"end straight: {s * 1e3:.2f} mm at the template's {where} is shorter than "
                                 f"d_min/2 = {d_min / 2 * 1e3:.2f} mm")
             continue
         if len(straights) == 1:
