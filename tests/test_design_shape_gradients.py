@@ -84,3 +84,17 @@ def test_generic_template_gradients_with_the_shape_jacobian():
         assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)
         checked += abs(g) > 1e-3 * scale
     assert checked >= 6
+
+
+def test_an_empty_shape_bound_is_refused_by_name():
+    # lo == hi made the normalised variable 0/0: NaN rest shapes, reported as "no equilibrium".
+    import pytest
+
+    built = build_model(normalize_spec(variant(gravity=True)))
+    settings = design_settings(built, False)
+    settings.shape_lo = np.array([-0.01, 0.002])
+    settings.shape_hi = np.array([0.01, 0.002])
+    settings.shape_initial = np.array([0.0, 0.002])
+    settings.shape_rods = bumped_rods(built.rod_points[0])
+    with pytest.raises(ValueError, match="shape bounds"):
+        _native.DesignProblem(built.model, design_poses(built), settings)

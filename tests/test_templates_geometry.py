@@ -204,7 +204,8 @@ def test_strict_ends_ask_for_half_d_min_at_both_ends_even_where_an_end_is_empty(
 def test_a_strict_refinement_box_keeps_strict_ends():
     t = get_template("T2")
     values = {"a": 1.67261, "w": 0.0096, "s": 0.01299, "e": 0.03566}
-    loose, strict = t.tunable_bounds(MACHINE, values), t.tunable_bounds(MACHINE, values, strict_ends=True)
+    loose = t.tunable_bounds(MACHINE, values)
+    strict = t.tunable_bounds(MACHINE, values, accept=lambda p: not t.check(p, MACHINE, strict_ends=True))
     for corner in itertools.product(*[strict[n] for n in t.tunable_names]):
         point = {**values, **dict(zip(t.tunable_names, corner, strict=True))}
         assert t.check(point, MACHINE, strict_ends=True) == []

@@ -52,6 +52,10 @@ DesignProblem::DesignProblem(const Model& model, std::vector<DesignPose> poses, 
     : model_(std::make_shared<const Model>(model)), poses_(std::move(poses)), settings_(std::move(settings)) {
   if (settings_.shape_lo.size() > 0) {
     if (!settings_.shape_rods) throw std::invalid_argument("shape parameters need shape_rods");
+    if (settings_.shape_hi.size() != settings_.shape_lo.size() ||
+        settings_.shape_initial.size() != settings_.shape_lo.size() ||
+        !(settings_.shape_hi.array() > settings_.shape_lo.array()).all())
+      throw std::invalid_argument("shape bounds: one (lo, hi) with lo < hi per shape parameter, and an initial value each");
     model_ = model_with_shape(settings_.shape_initial);
   }
   reference_stiffness_ = model_->default_stiffness();

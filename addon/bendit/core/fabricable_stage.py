@@ -29,6 +29,7 @@ from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_TOLERANCE
 from .model_build import BuiltModel, build_model
 from .rest_shape import Slot, TemplatedShape, chord_scale, placed_limits
 from .stages import StageOutcome, run_stage
+from .template_ends import end_problems, junction_angles
 from .template_stages import (
     CLEARANCE,
     ShapeOutcome,
@@ -54,10 +55,11 @@ def _repair_reserve(budget: int) -> int:
 class _Choice:
     generic: SlotResult
     matches: list[Any]  # the L alternatives reported
-    candidates: list[Any]  # fabricable instances to try, best first
+    candidates: list[Any]  # fabricable instances to try, best first (None: the straight T0)
     pinned: str | None
     in_series: bool  # another template starts or ends where this one does
     machine: dict[str, Any]  # the limits its instances are checked against (slot_machine)
+    junctions: tuple[float, float]  # the wire's bend angles at its start and end (template_ends)
     index: int = 0  # into candidates; past the end: T0
 
     @property
@@ -86,8 +88,12 @@ def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any) -> list[_Choice
     from ..templates import best_matches, get_template
 
     spec = built0.spec
+    ordered = sorted(generic.slots, key=lambda g: (built0.rod_index(g.rod), g.s_start))
+    junctions = junction_angles(built0, [(built0.rod_index(g.rod), g.s_start * _rod_length(built0, g.rod))
+                                         for g in ordered], spec["machine"]["template_length"],
+                                CLEARANCE * spec["machine"]["d_min"])
     out, per_rod = [], {}
-    for g in generic.slots:
+    for g, junction in zip(ordered, junctions, strict=True):
         machine = slot_machine(built0, g)
         index = per_rod.get(g.rod, 0)
         per_rod[g.rod] = index + 1
@@ -96,15 +102,41 @@ def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any) -> list[_Choice
         matches = (usable or found)[:ALTERNATIVES]  # reported in score order
         series = any(h is not g and h.rod == g.rod
                      and min(abs(h.s_end - g.s_start), abs(h.s_start - g.s_end)) < 1e-9 for h in generic.slots)
-        if series:  # instances keeping d_min/2 at both ends first: templates in series keep d_min between
-            strict = [m for m in usable
-                      if get_template(m.type).check(dict(m.values), machine, strict_ends=True) == []]
-            usable = strict + [m for m in usable if m not in strict]
+
+        # Buildable at the junctions first, then (in series) strict ends; score order within.
+        keys = [_rank(get_template(m.type), dict(m.values), machine, junction, series) for m in usable]
+        ranked = sorted(zip(keys, usable, strict=True), key=lambda km: km[0])
         pinned = _pinned(spec, g.rod, index)
-        candidates = [m for m in usable if m.type == pinned] if pinned else usable
-        out.append(_Choice(g, matches, candidates, pinned, series, machine))
-    # In the order TemplatedShape keeps its slots, which per-slot lists are indexed by.
-    return sorted(out, key=lambda c: (built0.rod_index(c.generic.rod), c.generic.s_start))
+        if pinned:
+            candidates = [m for _, m in ranked if m.type == pinned]
+        else:  # a straight T0 before instances that cannot meet the junctions: buildable first
+            candidates = [m for k, m in ranked if not k[0]] + [None] + [m for k, m in ranked if k[0]]
+        out.append(_Choice(g, matches, candidates, pinned, series, machine, junction))
+    return out  # in the order TemplatedShape keeps its slots, which per-slot lists are indexed by
+
+
+def _rank(template: Any, values: dict[str, float], machine: dict[str, Any], junction: tuple[float, float],
+          series: bool) -> tuple[bool, bool]:
+    return (bool(end_problems(template, values, machine, junction)),
+            series and template.check(values, machine, strict_ends=True) != [])
+
+
+def _keeps(choice: _Choice, template: Any, values: dict[str, float]) -> Callable[[dict[str, float]], bool]:
+    """What refining this instance must keep: its check (with strict ends if it has them in series),
+    and buildable junctions if it has them."""
+    machine = choice.machine
+    strict = choice.in_series and template.check(values, machine, strict_ends=True, quick=True) == []
+    junctions = choice.junctions if not end_problems(template, values, machine, choice.junctions) else None
+
+    def keeps(point: dict[str, float]) -> bool:
+        return (not template.check(point, machine, strict_ends=strict, quick=True)
+                and (junctions is None or not end_problems(template, point, machine, junctions)))
+
+    return keeps
+
+
+def _rod_length(built0: BuiltModel, rod: str) -> float:
+    return float(np.linalg.norm(np.diff(built0.rod_points[built0.rod_index(rod)], axis=0), axis=1).sum())
 
 
 def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Slot, list[float]]:
@@ -120,15 +152,16 @@ def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Sl
     values = dict(pick.values) if pick else template.initial_values(machine)
     theta = choice.generic.values["theta"] + (pick.theta if pick else 0.0)
     tunable = template.tunable_names
-    # In series, an instance with strict ends keeps them (the neighbour's bends rely on them).
-    strict = choice.in_series and template.check(values, machine, strict_ends=True, quick=True) == []
+    keeps = _keeps(choice, template, values)
     if "w" in values and "w" not in tunable:
         lo, hi = offset_inside(template.bounds(machine)["w"], length)
         inside = {**values, "w": min(max(values["w"], lo), hi)}
-        if not template.check(inside, machine, strict_ends=strict, quick=True):  # keep it fabricable
+        if keeps(inside):
             values = inside
-    bounds = (template.tunable_bounds(machine, values, strict_ends=strict) if bounded
+    bounds = (template.tunable_bounds(machine, values, accept=keeps) if bounded
               else {n: (values[n], values[n]) for n in tunable})
+    if bounded:  # a box with no room in a parameter holds it (the optimiser needs lo < hi)
+        tunable = [n for n in tunable if bounds[n][1] > bounds[n][0]]
     held = {k: v for k, v in values.items() if k not in tunable}
     held["theta"] = float(np.arctan2(np.sin(theta), np.cos(theta)))
     rod = built0.rod_index(choice.generic.rod)
@@ -181,14 +214,31 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
         try:
             return _refine(built0, generic, choices, threads, progress, cancel)
         except RuntimeError:  # only the refinement's start: the repairs never raise
-            # The slots hold alone but not together: every pick steps to its next candidate.
+            # The slots hold alone but not together: one pick steps to its next candidate if
+            # that lets the rest hold, else every pick does.
             live = [c for c in choices if c.pick is not None]
             if round_ == PROBE_ROUNDS or not live or (cancel is not None and cancel.is_set()):
                 raise
-            for c in live:
-                c.index += 1
+            if not _step_one(built0, choices, live, generic):
+                for c in live:
+                    c.index += 1
             _next_candidates(built0, choices, generic, cancel)
     raise AssertionError("unreachable")
+
+
+def _step_one(built0: BuiltModel, choices: list[_Choice], live: list[_Choice], generic: ShapeOutcome) -> bool:
+    """Step the one pick whose next candidate makes every slot's equilibrium hold together, trying
+    the picks whose next candidate scores closest to them first; False if none does."""
+    def cost(c: _Choice) -> float:
+        nxt = c.candidates[c.index + 1] if c.index + 1 < len(c.candidates) else None
+        return float(nxt.score - c.pick.score) if nxt is not None else np.inf
+
+    for c in sorted(live, key=cost):
+        c.index += 1
+        if _equilibria_hold(built0, [_slot(built0, x) for x in choices], generic):  # as refined
+            return True
+        c.index -= 1
+    return False
 
 
 def _refine(built0: BuiltModel, generic: ShapeOutcome, choices: list[_Choice], threads: int,
@@ -201,11 +251,10 @@ def _refine(built0: BuiltModel, generic: ShapeOutcome, choices: list[_Choice], t
     stage, built, shape, values = run_shape(built0, "fabricable", [s for s, _ in slots], initial,
                                             generic.stage.tensions, generic.stage.anchors,
                                             threads, progress, cancel, budget - _repair_reserve(budget))
-    # A template in series is held to strict ends if its retrieved instance met them.
-    strict = [c.in_series and c.pick is not None and get_template(c.pick.type).check(
-        dict(c.pick.values), c.machine, strict_ends=True) == [] for c in choices]
-    values, stage, built = _fabricable_fallback(built0, shape, values, initial, strict,
-                                                [c.machine for c in choices], stage, built,
+    # Each refined template keeps what its start instance had (its check, strict ends, junctions).
+    keeps = [_keeps(c, get_template(slot.template), _instance(shape, i, initial))
+             for i, (c, (slot, _)) in enumerate(zip(choices, slots, strict=True))]
+    values, stage, built = _fabricable_fallback(built0, shape, values, initial, keeps, stage, built,
                                                 threads, progress, cancel)
     stage, built = _join_close_bends(built0, shape, stage, built, threads, progress, cancel)
     results = []
@@ -218,19 +267,18 @@ def _refine(built0: BuiltModel, generic: ShapeOutcome, choices: list[_Choice], t
     return ShapeOutcome(stage, built, shape, results)
 
 
-def _fabricable_fallback(built0: BuiltModel, shape: TemplatedShape, values: np.ndarray,
-                         initial: np.ndarray, strict: list[bool], machines: list[dict[str, Any]],
-                         stage: StageOutcome, built: BuiltModel, threads: int, progress: Callable | None,
+def _instance(shape: TemplatedShape, i: int, values: np.ndarray) -> dict[str, float]:
+    return {k: v for k, v in shape.values_of(i, values).items() if k != "theta"}
+
+
+def _fabricable_fallback(built0: BuiltModel, shape: TemplatedShape, values: np.ndarray, initial: np.ndarray,
+                         keeps: list[Callable[[dict[str, float]], bool]], stage: StageOutcome, built: BuiltModel,
+                         threads: int, progress: Callable | None,
                          cancel: threading.Event | None) -> tuple[np.ndarray, StageOutcome, BuiltModel]:
     """The refinement box is fabricable only approximately: a template whose refined values fail
-    its check goes back to its retrieved (fabricable) instance, and the tensions and anchors are
-    optimised again for that shape."""
-    from ..templates import get_template
-
-    failing = [i for i, slot in enumerate(shape.slots)
-               if get_template(slot.template).check(
-                   {k: v for k, v in shape.values_of(i, values).items() if k != "theta"}, machines[i],
-                   strict_ends=strict[i])]
+    what its start kept goes back to its retrieved (fabricable) instance, and the tensions and
+    anchors are optimised again for that shape."""
+    failing = [i for i in range(len(shape.slots)) if not keeps[i](_instance(shape, i, values))]
     if not failing or stage.status == "cancelled":
         return values, stage, built
     reset = values.copy()

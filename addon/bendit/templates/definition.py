@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -195,7 +196,8 @@ class TemplateDef:
         return values
 
     def tunable_bounds(self, machine: dict[str, float], values: dict[str, float] | None = None,
-                       strict_ends: bool = False) -> dict[str, tuple[float, float]]:
+                       accept: Callable[[dict[str, float]], bool] | None = None,
+                       ) -> dict[str, tuple[float, float]]:
         """Bounds of the tunable (green) parameters for refinement.
 
         Without ``values``: the declared bounds. With ``values`` (a fabricable instance; the
@@ -206,12 +208,13 @@ class TemplateDef:
         goes to the first). The constraints are smooth and mostly monotone in each parameter,
         so the box is fabricable in practice (refinement should still re-check its result). If
         ``values`` itself fails the check, the declared bounds are returned unchanged.
-        ``strict_ends``: the box passes the check with strict ends (a template in series).
+        ``accept``: what every point of the box must pass instead of the check (a template in
+        series keeps its strict ends, say).
         """
         declared = {n: b for n, b in self.bounds(machine).items() if n in self.tunable_names}
 
         def passes(point: dict[str, float]) -> bool:
-            return not self.check(point, machine, strict_ends=strict_ends, quick=True)
+            return accept(point) if accept is not None else self.is_fabricable(point, machine)
 
         if values is None or not declared or not passes(values):
             return declared

@@ -1,0 +1,24 @@
+"""Random wires that each once ended unbuildable (scripts/stress_design found them): every
+design must end fabricable and within yield, whatever the geometry.
+
+- seed 2 (spatial): a template in series after a coil left a 4.8 mm straight;
+- seed 7 (S-curve): three templates in series meeting at 36° and 66° junction bends;
+- seed 13 (arc): a refinement box with no room in one parameter (0/0 in the optimiser's
+  normalisation) made the equilibrium "fail" at its start, and all picks gave way to T0;
+- seed 16 (arc, two cables): two series templates' end straights of 4.5 mm on either side of a
+  46° junction bend."""
+
+from __future__ import annotations
+
+import pytest
+from bendit.pipeline import design_spec
+from random_wires import random_spec
+
+
+@pytest.mark.parametrize("seed", [2, 7, 13, 16])
+def test_a_random_wire_ends_fabricable_and_within_yield(seed):
+    result = design_spec(random_spec(seed))
+    assert [s["name"] for s in result["stages"]] == ["input", "material", "generic", "fabricable"]
+    assert result["summary"]["fabricable"], result["notes"]
+    assert result["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
+    assert all(t["type"] != "TG" for t in result["rods"][0]["templates"])
