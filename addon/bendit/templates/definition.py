@@ -229,11 +229,20 @@ class TemplateDef:
         def box(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # t[:g] lower sides, t[g:] upper
             return v - t[:g] * (v - lo_box), v + t[g:] * (hi - v)
 
+        # Trials share most grid points (growing one side moves only the points on it), and a
+        # box that fails usually fails where the last one did: remember both.
+        verdicts: dict[tuple[float, ...], bool] = {}
+        order = list(range(len(corners)))
+
         def fabricable(t: np.ndarray) -> bool:
             a, b = box(t)
-            for c in corners:
-                point = np.where(c < 0, a, np.where(c > 0, b, v))
-                if not passes({**values, **dict(zip(names, point, strict=True))}):
+            for k, i in enumerate(order):
+                point = np.where(corners[i] < 0, a, np.where(corners[i] > 0, b, v))
+                key = tuple(point.tolist())
+                if key not in verdicts:
+                    verdicts[key] = passes({**values, **dict(zip(names, point, strict=True))})
+                if not verdicts[key]:
+                    order.insert(0, order.pop(k))
                     return False
             return True
 
