@@ -1,20 +1,22 @@
 """Stage 3, fabricable templates (method.md §5), on a built model after the generic stage.
 
 Per slot, the candidates are the database's best matches for the generic template whose own
-instance passes its fabricability check (only the pinned type, if the spec pins the slot). The
-picks' tunable parameters are refined (fixed ones, w and θ held) inside fabricable bounds, from
-the generic stage's tensions and anchors (the retrieved shape behaves like the generic one).
+instance passes its fabricability check (only the pinned type, if the spec pins the slot),
+those that can meet the slot's junction bends first (template_ends.py; the others after the
+straight T0), then in series those with strict ends. The picks' tunable parameters are refined
+(fixed ones, w and θ held) inside boxes that keep what the pick had, from the generic stage's
+tensions and anchors (the retrieved shape behaves like the generic one).
 
 Three repairs keep the result buildable and its reported errors true:
 - a pick whose equilibrium fails (a soft coil buckling under a cable's pull along the wire,
   say) is found before refining by probing each slot alone in the wire, and gives way to the
-  slot's next candidate, the straight T0 last; picks that hold alone but fail together all
-  step to their next candidates;
-- a refined template that fails its check returns to its retrieved instance;
-- bends closer than d_min across a template's ends are joined into one (polyline_bends).
+  slot's next candidate; of picks that hold alone but fail together, one steps on if that
+  lets the rest hold, else all do;
+- a refined template that loses what its pick had returns to its retrieved instance;
+- bends closer than d_min across a template's ends are straightened out or joined into one
+  (polyline_bends).
 After either of the last two, tensions and anchors are optimised again for the final shape.
 """
-
 from __future__ import annotations
 
 import threading
