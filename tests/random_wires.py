@@ -1,7 +1,9 @@
 """Random wire design problems: planar arcs, S-curves and spatial curves, one or two cables,
 some under gravity with a tip mass, targets that the input wire reaches in its first pose and
-misses by a random centimetre in the others. Used by tests/test_random_wires.py and
-scripts/stress_design to find what the three example specs do not exercise."""
+misses by a random centimetre in the others; ``random_chain_spec`` cuts such a wire into two
+or three rigidly joined pieces (a bone chain), the markers and cables on the last. Used by
+tests/test_random_wires.py and scripts/stress_design to find what the three example specs do
+not exercise."""
 
 from __future__ import annotations
 
@@ -70,4 +72,34 @@ def random_spec(seed: int, max_iterations: int = 150) -> dict[str, Any]:
         tip = np.array(markers["tip"]) + rng.normal(0.0, 0.01, 3) * (i > 0)
         spec["poses"].append({"name": f"p{i}", "targets": {"tip": tip.tolist(), "mid": markers["mid"]},
                               "tensions": tensions[i]})
+    return spec
+
+
+def random_chain_spec(seed: int, max_iterations: int = 150) -> dict[str, Any]:
+    """``random_spec(seed)`` with its wire cut at vertices into 2 + seed % 2 pieces joined end to
+    start; markers, cables and masses are re-attached to the pieces their arc fraction falls on."""
+    spec = random_spec(seed, max_iterations)
+    points = np.array(spec["rods"][0]["points"])
+    count = 2 + seed % 2
+    cuts = [round(k * (len(points) - 1) / count) for k in range(count + 1)]
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    names = [f"w{k}" for k in range(count)]
+    spec["rods"] = [{"name": n, "points": points[a:b + 1].tolist(), "segment_length": 0.004}
+                    for n, a, b in zip(names, cuts[:-1], cuts[1:], strict=True)]
+    spec["joints"] = [{"a": {"rod": names[k], "end": "end"}, "b": {"rod": names[k + 1], "end": "start"}}
+                      for k in range(count - 1)]
+
+    def place(where: dict[str, Any]) -> None:
+        s_total = where["s"] * arc[-1]
+        k = min(int(np.searchsorted(arc[cuts], s_total, side="right")) - 1, count - 1)
+        a, b = arc[cuts[k]], arc[cuts[k + 1]]
+        where["rod"], where["s"] = names[k], float(np.clip((s_total - a) / (b - a), 0.0, 1.0))
+
+    spec["supports"][0]["rod"] = names[0]
+    for item in [*spec["markers"], *spec.get("masses", [])]:
+        place(item)
+    for cable in spec["cables"]:
+        place(cable["attach"])
+        for guide in cable["guides"]:
+            place(guide)
     return spec

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pytest
 from bendit.pipeline import design_spec
-from random_wires import random_spec
+from random_wires import random_chain_spec, random_spec
 
 
 @pytest.mark.parametrize("seed", [2, 7, 13, 16])
@@ -22,3 +22,11 @@ def test_a_random_wire_ends_fabricable_and_within_yield(seed):
     assert result["summary"]["fabricable"], result["notes"]
     assert result["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
     assert all(t["type"] != "TG" for t in result["rods"][0]["templates"])
+
+
+def test_a_random_chain_of_joined_pieces_ends_fabricable_with_templates_on_several_pieces():
+    result = design_spec(random_chain_spec(6))  # three pieces, four templates, two of them coils
+    assert result["summary"]["fabricable"], result["notes"]
+    assert result["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
+    pieces = [rod["name"] for rod in result["rods"] if rod["templates"]]
+    assert len(pieces) >= 2, pieces
