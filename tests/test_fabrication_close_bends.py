@@ -36,9 +36,12 @@ def test_two_close_bends_become_one_where_their_straights_meet():
     check_fabricable(joined, math.radians(120), D_MIN)
 
 
-def test_a_join_that_would_exceed_alpha_max_is_not_made():
-    pts = _polyline([90, 80], [0.03, 0.004, 0.03])
-    joined, count = merge_close_bends(pts, math.radians(120), D_MIN)
+@pytest.mark.parametrize(("pts", "frozen"), [
+    (_polyline([90, 80], [0.03, 0.004, 0.03]), []),
+    (_polyline([10, 10, 70, 70], [0.004, 0.004, 0.02, 0.004, 0.03], per_straight=4), [(4, 12)]),  # at a coil
+])
+def test_a_join_that_would_exceed_alpha_max_is_not_made(pts, frozen):
+    joined, count = merge_close_bends(pts, math.radians(120), D_MIN, frozen=frozen)
     assert count == 0
     np.testing.assert_array_equal(joined, pts)
 
@@ -68,13 +71,6 @@ def test_a_bend_next_to_a_coil_joins_at_the_coil_end_and_the_coil_stays():
     before = np.vstack([pts[:first + 1], pts[last:]])
     with pytest.raises(FabricationError):
         check_fabricable(before, math.radians(120), D_MIN)
-
-
-def test_no_join_at_a_coil_end_beyond_alpha_max():
-    pts = _polyline([10, 10, 70, 70], [0.004, 0.004, 0.02, 0.004, 0.03], per_straight=4)
-    joined, count = merge_close_bends(pts, math.radians(120), D_MIN, frozen=[(4, 12)])
-    assert count == 0
-    np.testing.assert_array_equal(joined, pts)
 
 
 def test_a_bend_between_two_short_straights_is_straightened_through():
