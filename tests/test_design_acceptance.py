@@ -36,9 +36,9 @@ def test_all_stages_give_a_fabricable_wire_within_yield(name):
 @pytest.mark.parametrize("name", [
     "finger",
     pytest.param("dino_leg", marks=pytest.mark.xfail(
-        strict=True, reason="11.3 -> 5.0 mm; Stage 1 alone reaches only ~4 mm (the paper: 11.7 -> 3.9)")),
+        strict=True, reason="11.3 -> 5.3 mm; Stage 1 alone reaches only ~4.4 mm (the paper: 11.7 -> 3.9)")),
     pytest.param("lamp", marks=pytest.mark.xfail(
-        strict=True, reason="17.6 -> 12.0 mm; the rest pose must sag exactly under the bulb's weight")),
+        strict=True, reason="17.6 -> 14.0 mm; the first pose sags under the bulb once the wire softens")),
 ])
 def test_final_max_error_is_at_most_a_quarter_of_the_baseline(name):
     result = designed(name)
