@@ -1,7 +1,8 @@
 // Static solver benchmarks on the large-deflection cantilever (PL^2/EI = 5, dead tip load):
 // cold solve from the rest state, warm re-solves after a 1 % load change, and the
 // per-iteration kernels (Hessian assembly onto the free dofs, sparse LDLT factorisation,
-// gradient + energy, moved state), each as the solver runs them.
+// gradient + energy, moved state), each as the solver runs them; and the exact Hessian of a
+// cable routed through standoff guides every 10 nodes (dual numbers per guide).
 //
 // WarmSolve re-solves from one fixed equilibrium every time (the solver's last factorisation
 // is of another state, so nothing is reused). WarmResolve is the interactive case: each solve
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "model/energy.hpp"
+#include "rod/cable_energy.hpp"
 #include "model/model.hpp"
 #include "solve/hessian_assembler.hpp"
 #include "solve/newton.hpp"
@@ -168,6 +170,27 @@ void BM_Factorize(benchmark::State& st) {
   if (ldlt.info() != Eigen::Success) st.SkipWithError("factorisation failed");
 }
 
+void BM_CableHessian(benchmark::State& st) {
+  const int nodes = static_cast<int>(st.range(0));
+  ModelInput in = cantilever(nodes).input();
+  CableInput cable;
+  for (int i = nodes - 1; i > 0; i -= 10) cable.points.push_back({0, i, Eigen::Vector3d(0, -0.004, 0)});
+  in.cables.push_back(cable);
+  const Model m(in);
+  PoseParams p = m.default_params();
+  p.tensions[0] = 1.0;
+  p.anchors.row(0) << -0.01, -0.004, 0;
+  const State s = m.rest_state();
+  HessianAssembler h = free_dof_assembler(m);
+  for (auto _ : st) {
+    h.begin();
+    add_cable_hessian(m, s, p, h, HessianKind::Exact);
+    h.finish();
+    benchmark::DoNotOptimize(h.matrix().valuePtr());
+  }
+  st.counters["guides"] = static_cast<double>(cable.points.size());
+}
+
 void sizes(benchmark::internal::Benchmark* b) {
   for (int n : {50, 100, 300, 1000}) b->Arg(n);
   b->Unit(benchmark::kMicrosecond);
@@ -180,6 +203,7 @@ BENCHMARK(BM_HessianAssembly)->Apply(sizes);
 BENCHMARK(BM_Factorize)->Apply(sizes);
 BENCHMARK(BM_GradientAndEnergy)->Apply(sizes);
 BENCHMARK(BM_MovedState)->Apply(sizes);
+BENCHMARK(BM_CableHessian)->Apply(sizes);
 
 }  // namespace
 

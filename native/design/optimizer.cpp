@@ -23,8 +23,17 @@ class Session {
   Session(DesignProblem& p, const OptimizerOptions& o, DesignMonitor* m) : problem_(p), options_(o), monitor_(m) {}
 
   const DesignEvaluation& at(const Eigen::VectorXd& z) {
-    if (has_last_ && z == last_z_) return last_;
     if (monitor_ && monitor_->cancelled()) throw nlopt::forced_stop();
+    if (has_last_ && z == last_z_) {
+      // Both callbacks ask for each point; many more asks mean MMA's inner loop cannot move
+      // from it (seen near convergence with a tolerance of 1e-15): it has converged.
+      if (++repeats_ > kMaxRepeats && has_best_) {
+        stalled_ = true;
+        throw nlopt::forced_stop();
+      }
+      return last_;
+    }
+    repeats_ = 0;
     if (stalled()) {
       stalled_ = true;
       throw nlopt::forced_stop();
@@ -103,7 +112,8 @@ class Session {
   Eigen::VectorXd last_z_, best_z_;
   DesignEvaluation last_, last_good_, best_;
   bool has_last_ = false, has_best_ = false, best_feasible_ = false, stalled_ = false, failing_ = false;
-  int evaluations_ = 0, last_significant_ = 0, failed_in_a_row_ = 0;
+  static constexpr int kMaxRepeats = 50;
+  int evaluations_ = 0, last_significant_ = 0, failed_in_a_row_ = 0, repeats_ = 0;
   double reference_ = 0;  // best objective at the last significant gain
 };
 

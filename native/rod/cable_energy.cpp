@@ -8,8 +8,6 @@
 namespace bendit {
 namespace {
 
-using D7 = Dual2<7>;
-
 // Standoff point x_node + R(t, m1, m2) arm, as a function of (x_a, x_b, theta) of its edge.
 // Position and Jacobian only, in closed form at the chart origin: dt/de = (I - t t^T)/|e|,
 // dm_i/de = -t m_i^T / |e| (parallel transport), dm1/dtheta = m2, dm2/dtheta = -m1.
@@ -35,32 +33,42 @@ RoutePoint arm_point_first_order(const Model& m, const State& s, const CablePoin
   return rp;
 }
 
+// The arm x_node + R(t, m1, m2) arm with its exact Hessian. The arm R depends on the edge
+// vector e = x_b - x_a and theta only, so its dual numbers run over those 4 inputs (a third of
+// the cost over all 7) and the Hessian maps to (x_a, x_b, theta) by d e = d x_b - d x_a.
 RoutePoint arm_point(const Model& m, const State& s, const CablePoint& cp, bool with_hessian) {
   if (!with_hessian) return arm_point_first_order(m, s, cp);
+  using D4 = Dual2<4>;
   const auto& en = m.edge_nodes()[cp.frame_edge];
   const int theta = m.theta_dof(cp.frame_edge);
   RoutePoint rp;
   rp.dofs = {3 * en[0], 3 * en[0] + 1, 3 * en[0] + 2, 3 * en[1], 3 * en[1] + 1, 3 * en[1] + 2, theta};
-  Vec3T<D7> xa, xb;
-  for (int c = 0; c < 3; ++c) {
-    xa[c] = D7::variable(s.q[3 * en[0] + c], c);
-    xb[c] = D7::variable(s.q[3 * en[1] + c], 3 + c);
-  }
-  const D7 th = D7::variable(s.q[theta], 6);
-  const Vec3T<D7> d = xb - xa;
-  const Vec3T<D7> t = d / sqrt(d.dot(d));
-  const Vec3T<D7> t0 = s.tangent.row(cp.frame_edge).transpose().cast<D7>();
-  const Vec3T<D7> d1 = parallel_transport(Vec3T<D7>(s.ref_d1.row(cp.frame_edge).transpose().cast<D7>()), t0, t);
-  const Vec3T<D7> d2 = t.cross(d1);
-  Vec3T<D7> m1, m2;
+  const Vec3 xa = s.q.segment<3>(3 * en[0]), xb = s.q.segment<3>(3 * en[1]);
+  Vec3T<D4> d;
+  for (int c = 0; c < 3; ++c) d[c] = D4::variable(xb[c] - xa[c], c);
+  const D4 th = D4::variable(s.q[theta], 3);
+  const Vec3T<D4> t = d / sqrt(d.dot(d));
+  const Vec3T<D4> t0 = s.tangent.row(cp.frame_edge).transpose().cast<D4>();
+  const Vec3T<D4> d1 = parallel_transport(Vec3T<D4>(s.ref_d1.row(cp.frame_edge).transpose().cast<D4>()), t0, t);
+  const Vec3T<D4> d2 = t.cross(d1);
+  Vec3T<D4> m1, m2;
   material_frame(d1, d2, th, m1, m2);
-  const Vec3T<D7>& base = (cp.node == en[0]) ? xa : xb;
-  const Vec3T<D7> p = base + D7(cp.arm[0]) * t + D7(cp.arm[1]) * m1 + D7(cp.arm[2]) * m2;
-  rp.jacobian.resize(3, 7);
+  const Vec3T<D4> arm = D4(cp.arm[0]) * t + D4(cp.arm[1]) * m1 + D4(cp.arm[2]) * m2;
+  const int base = cp.node == en[0] ? 0 : 3;
+  rp.jacobian = Eigen::Matrix<double, 3, 7>::Zero();
   for (int c = 0; c < 3; ++c) {
-    rp.position[c] = p[c].v;
-    rp.jacobian.row(c) = p[c].g.transpose();
-    if (with_hessian) rp.hessian[c] = p[c].h;
+    rp.position[c] = (base == 0 ? xa : xb)[c] + arm[c].v;
+    const Eigen::Vector4d& g = arm[c].g;
+    rp.jacobian.block<1, 3>(c, 0) = -g.head<3>().transpose();
+    rp.jacobian.block<1, 3>(c, 3) = g.head<3>().transpose();
+    rp.jacobian(c, 6) = g[3];
+    rp.jacobian(c, base + c) += 1;
+    const Eigen::Matrix4d& h = arm[c].h;
+    Eigen::MatrixXd& out = rp.hessian[c];
+    out.resize(7, 7);
+    const Mat3 hee = h.topLeftCorner<3, 3>();
+    const Vec3 het = h.topRightCorner<3, 1>();
+    out << hee, -hee, -het, -hee, hee, het, -het.transpose(), het.transpose(), h(3, 3);
   }
   return rp;
 }
@@ -145,22 +153,25 @@ void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, Hess
     const Route r = build_route(m, s, p, c, arm_curvature);
     const std::vector<Vec3> dl = length_gradient(r.positions);
     const int np = static_cast<int>(r.points.size());
-    std::vector<int> dofs;
-    std::vector<std::vector<int>> where(np);  // local index of each point's dofs
-    for (int j = 0; j < np; ++j)
-      for (const int d : r.points[j].dofs) {
-        auto it = std::find(dofs.begin(), dofs.end(), d);
-        where[j].push_back(static_cast<int>(it - dofs.begin()));
-        if (it == dofs.end()) dofs.push_back(d);
-      }
-    const int n = static_cast<int>(dofs.size());
-    Eigen::MatrixXd local = Eigen::MatrixXd::Zero(n, n);
-    const auto add_pair = [&](int j, int l, const Mat3& k) {
-      const Eigen::MatrixXd block = r.points[j].jacobian.transpose() * k * r.points[l].jacobian;
-      for (int a = 0; a < block.rows(); ++a)
-        for (int b = 0; b < block.cols(); ++b) local(where[j][a], where[l][b]) += block(a, b);
-    };
-    for (int k = 0; k + 1 <= np; ++k) {  // segments k -> k+1 (k+1 == np is the anchor)
+    // One block per segment k -> k+1 (k + 1 == np: the anchor), holding point k's arm
+    // curvature too: the Hessian couples neighbouring route points only.
+    for (int k = 0; k < np; ++k) {
+      const int last = std::min(k + 1, np - 1);
+      std::vector<int> dofs;
+      std::vector<std::vector<int>> where(2);  // local index of each point's dofs
+      for (int j = k; j <= last; ++j)
+        for (const int d : r.points[j].dofs) {
+          auto it = std::find(dofs.begin(), dofs.end(), d);
+          where[j - k].push_back(static_cast<int>(it - dofs.begin()));
+          if (it == dofs.end()) dofs.push_back(d);
+        }
+      const int n = static_cast<int>(dofs.size());
+      Eigen::MatrixXd local = Eigen::MatrixXd::Zero(n, n);
+      const auto add_pair = [&](int j, int l, const Mat3& kk) {
+        const Eigen::MatrixXd block = r.points[j].jacobian.transpose() * kk * r.points[l].jacobian;
+        for (int a = 0; a < block.rows(); ++a)
+          for (int b = 0; b < block.cols(); ++b) local(where[j - k][a], where[l - k][b]) += block(a, b);
+      };
       const Mat3 kseg = segment_hessian(r.positions[k], r.positions[k + 1]);
       add_pair(k, k, kseg);
       if (k + 1 < np) {
@@ -168,16 +179,15 @@ void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, Hess
         add_pair(k, k + 1, -kseg);
         add_pair(k + 1, k, -kseg);
       }
+      if (r.points[k].hessian[0].size() != 0) {
+        const int nd = static_cast<int>(r.points[k].dofs.size());
+        for (int cc = 0; cc < 3; ++cc)
+          for (int a = 0; a < nd; ++a)
+            for (int b = 0; b < nd; ++b) local(where[0][a], where[0][b]) += dl[k][cc] * r.points[k].hessian[cc](a, b);
+      }
+      local *= p.tensions[c];
+      h.add_block(dofs.data(), n, local.data(), n);
     }
-    for (int j = 0; j < np; ++j) {
-      if (r.points[j].hessian[0].size() == 0) continue;
-      for (int cc = 0; cc < 3; ++cc)
-        for (int a = 0; a < static_cast<int>(r.points[j].dofs.size()); ++a)
-          for (int b = 0; b < static_cast<int>(r.points[j].dofs.size()); ++b)
-            local(where[j][a], where[j][b]) += dl[j][cc] * r.points[j].hessian[cc](a, b);
-    }
-    local *= p.tensions[c];
-    h.add_block(dofs.data(), n, local.data(), n);
   }
 }
 

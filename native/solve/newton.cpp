@@ -19,9 +19,9 @@ std::vector<int> free_dof_index(const Model& m, int& num_free) {
 }
 
 // Structural pattern of the reduced Hessian (lower triangle, natural free numbering) from the
-// model topology: stretch edges, bend-twist stencils, and each cable's route dofs, which the
-// cable energy couples all to all. It only steers the ordering; the assembler records the
-// actual pattern, so a missing entry costs fill-in, never correctness.
+// model topology: stretch edges, bend-twist stencils, and each cable segment's two route
+// points (a cable's length couples neighbouring points only). It only steers the ordering; the
+// assembler records the actual pattern, so a missing entry costs fill-in, never correctness.
 Eigen::SparseMatrix<double> topology_pattern(const Model& m, const std::vector<int>& index, int num_free) {
   std::vector<Eigen::Triplet<double>> t;
   for (int i = 0; i < num_free; ++i) t.emplace_back(i, i, 1.0);
@@ -50,21 +50,24 @@ Eigen::SparseMatrix<double> topology_pattern(const Model& m, const std::vector<i
     dofs.push_back(m.theta_dof(st.f.edge));
     couple(dofs);
   }
-  for (const auto& cable : m.cables()) {
-    dofs.clear();
-    for (const auto& cp : cable.points) {
-      if (cp.frame_edge < 0) {
-        add_node(cp.node);
-      } else {
-        add_node(m.edge_nodes()[cp.frame_edge][0]);
-        add_node(m.edge_nodes()[cp.frame_edge][1]);
-        dofs.push_back(m.theta_dof(cp.frame_edge));
-      }
+  const auto add_point = [&](const CablePoint& cp) {
+    if (cp.frame_edge < 0) {
+      add_node(cp.node);
+    } else {
+      add_node(m.edge_nodes()[cp.frame_edge][0]);
+      add_node(m.edge_nodes()[cp.frame_edge][1]);
+      dofs.push_back(m.theta_dof(cp.frame_edge));
     }
-    std::sort(dofs.begin(), dofs.end());
-    dofs.erase(std::unique(dofs.begin(), dofs.end()), dofs.end());
-    couple(dofs);
-  }
+  };
+  for (const auto& cable : m.cables())
+    for (size_t k = 0; k < cable.points.size(); ++k) {  // segment k -> k+1
+      dofs.clear();
+      add_point(cable.points[k]);
+      if (k + 1 < cable.points.size()) add_point(cable.points[k + 1]);
+      std::sort(dofs.begin(), dofs.end());
+      dofs.erase(std::unique(dofs.begin(), dofs.end()), dofs.end());
+      couple(dofs);
+    }
   Eigen::SparseMatrix<double> pattern(num_free, num_free);
   pattern.setFromTriplets(t.begin(), t.end());
   return pattern;
