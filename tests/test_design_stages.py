@@ -145,6 +145,17 @@ def test_a_pinned_slot_gets_the_pinned_type_in_a_design_and_in_a_refinement():
     assert refined["summary"]["max_stress_ratio"] <= 1 + 1e-3
 
 
+def test_a_pin_for_a_slot_the_rod_does_not_get_is_reported_not_dropped_silently():
+    spec = _deeper_tip_cantilever(["material", "generic", "fabricable"])
+    spec["options"]["template_pins"] = [{"rod": "beam", "slot": 7, "type": "T9"}]
+    result = design_spec(spec)
+    count = len(result["rods"][0]["templates"])
+    assert 0 < count <= 7
+    assert f"options.template_pins[0]: rod 'beam' has {count} template slot(s), so slot 7 was not pinned to T9" \
+        in result["notes"]
+    assert result["summary"]["fabricable"], result["notes"]
+
+
 def test_a_coil_in_a_design_result_spans_its_helix_and_exports_as_a_manual_step():
     from bendit.fabrication.machine import machine_from_result
     from bendit.fabrication.program import bend_program

@@ -12,7 +12,7 @@ import numpy as np
 
 from .. import _native
 from .equilibrium import PoseSolution
-from .fabricable_stage import run_fabricable
+from .fabricable_stage import run_fabricable, unmatched_pins
 from .model_build import BuiltModel, build_model
 from .rest_shape import placed_limits
 from .result import pose_entry, rods_entry, summary
@@ -146,6 +146,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
             generic = generic_without_optimising(built, material.regions, material, stiffness, threads)
     if "fabricable" in requested and go_on() and generic is not None:
         source = generic
+        notes += unmatched_pins(spec, generic.slots)
         fabricable = _shape_stage(lambda: run_fabricable(built, source, **kwargs), notes)
         if fabricable is not None:
             shape = fabricable
@@ -199,7 +200,7 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
         built=built, shape=None,  # type: ignore[arg-type]
         slots=[SlotResult(rod=s["rod"], s_start=s["s_start"], s_end=s["s_end"], template=s["template"],
                           values=s["values"]) for s in g["slots"]])
-    notes: list[str] = []
+    notes = unmatched_pins(spec, generic.slots)
     shape = run_fabricable(built, generic, threads=threads, progress=progress, cancel=cancel)
     refined = _result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
     refined["stages"] = [st for st in result["stages"] if st["name"] != "fabricable"] + refined["stages"]

@@ -76,6 +76,17 @@ def _pinned(spec: dict[str, Any], rod: str, slot_index: int) -> str | None:
     return None
 
 
+def unmatched_pins(spec: dict[str, Any], slots: list[SlotResult]) -> list[str]:
+    """A note per template pin whose rod has no such slot (Stage 1 put fewer templates there)."""
+    counts: dict[str, int] = {}
+    for slot in slots:
+        counts[slot.rod] = counts.get(slot.rod, 0) + 1
+    return [f"options.template_pins[{i}]: rod '{pin['rod']}' has {counts.get(pin['rod'], 0)} template slot(s), "
+            f"so slot {pin['slot']} was not pinned to {pin['type']}"
+            for i, pin in enumerate(spec["options"].get("template_pins", []))
+            if pin["slot"] >= counts.get(pin["rod"], 0)]
+
+
 def slot_machine(built0: BuiltModel, slot: SlotResult) -> dict[str, Any]:
     """The machine limits a template in this slot must meet before it is placed: the slot's
     template is scaled by chord / l where the wire is curved (rest_shape), so its lengths are
