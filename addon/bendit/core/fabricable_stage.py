@@ -40,6 +40,7 @@ from .template_stages import (
     run_shape,
     slot_result,
     template_machine,
+    templated_model,
 )
 
 ALTERNATIVES = 6  # L of method.md §5
@@ -187,12 +188,8 @@ def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Sl
 
 def _equilibria_hold(built0: BuiltModel, slots: list[tuple[Slot, list[float]]], generic: ShapeOutcome) -> bool:
     """Whether every pose's equilibrium converges with these slots (a short solver budget)."""
-    spec = built0.spec
     initial = np.array([v for _, vals in slots for v in vals], float)
-    segment = min(r["segment_length"] for r in spec["rods"])
-    shape = TemplatedShape(built0.rod_points, [s for s, _ in slots], segment, initial,
-                           clearance=CLEARANCE * spec["machine"]["d_min"])
-    built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
+    built, _ = templated_model(built0, [s for s, _ in slots], initial)
     solver = _native.StaticSolver(built.model)
     for pose in design_poses(built, generic.stage.tensions, generic.stage.anchors):
         state = built.model.rest_state()

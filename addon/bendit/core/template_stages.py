@@ -74,15 +74,21 @@ def slot_starts(built: BuiltModel, regions: list[Region]) -> list[tuple[int, flo
     return starts
 
 
-def _shape_problem(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
-                   tensions: list[dict[str, float]] | None,
-                   anchors: dict[str, list[float]] | None) -> tuple[Any, BuiltModel, TemplatedShape]:
-    """The design problem over the slots' parameters (with tensions and anchors), from ``initial``."""
+def templated_model(built0: BuiltModel, slots: list[Slot],
+                    initial: np.ndarray) -> tuple[BuiltModel, TemplatedShape]:
+    """The model with the slots' templates at ``initial``, and the shape that places them."""
     spec = built0.spec
     segment = min(r["segment_length"] for r in spec["rods"])
     clearance = CLEARANCE * spec["machine"]["d_min"]
     shape = TemplatedShape(built0.rod_points, slots, segment, initial, clearance=clearance)
-    built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
+    return build_model(spec, polylines=shape.rods(initial), locate=shape.locate), shape
+
+
+def _shape_problem(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
+                   tensions: list[dict[str, float]] | None,
+                   anchors: dict[str, list[float]] | None) -> tuple[Any, BuiltModel, TemplatedShape]:
+    """The design problem over the slots' parameters (with tensions and anchors), from ``initial``."""
+    built, shape = templated_model(built0, slots, initial)
     settings = design_settings(built, False)
     bounds = [b for s in slots for b in s.bounds]
     settings.shape_lo = np.array([b[0] for b in bounds])
@@ -98,11 +104,7 @@ def start_objective(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
                     threads: int) -> float:
     """The design objective (unnormalised) of the templated wire at ``initial`` with these
     tensions and anchors; inf where an equilibrium fails."""
-    spec = built0.spec
-    segment = min(r["segment_length"] for r in spec["rods"])
-    clearance = CLEARANCE * spec["machine"]["d_min"]
-    shape = TemplatedShape(built0.rod_points, slots, segment, initial, clearance=clearance)
-    built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
+    built, _ = templated_model(built0, slots, initial)
     poses = design_poses(built, tensions, anchors)
     problem = _native.DesignProblem(built.model, poses, design_settings(built, False))
     problem.objective_scale = 1.0
