@@ -93,9 +93,9 @@ def slot_machine(built0: BuiltModel, slot: SlotResult) -> dict[str, Any]:
     template is scaled by chord / l where the wire is curved (rest_shape), so its lengths are
     checked against the limits divided by that factor, and the placed shape meets the real ones."""
     machine = template_machine(built0.spec)
-    points = built0.rod_points[built0.rod_index(slot.rod)]
-    total = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
-    return placed_limits(machine, chord_scale(points, slot.s_start * total, machine["template_length"]))
+    rod = built0.rod_index(slot.rod)
+    a = slot.s_start * built0.rod_length(rod)
+    return placed_limits(machine, chord_scale(built0.rod_points[rod], a, machine["template_length"]))
 
 
 def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any) -> list[_Choice]:
@@ -103,8 +103,8 @@ def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any) -> list[_Choice
 
     spec = built0.spec
     ordered = sorted(generic.slots, key=lambda g: (built0.rod_index(g.rod), g.s_start))
-    junctions = junction_angles(built0, [(built0.rod_index(g.rod), g.s_start * _rod_length(built0, g.rod))
-                                         for g in ordered], spec["machine"]["template_length"],
+    spans = [(built0.rod_index(g.rod), g.s_start * built0.rod_length(built0.rod_index(g.rod))) for g in ordered]
+    junctions = junction_angles(built0, spans, spec["machine"]["template_length"],
                                 CLEARANCE * spec["machine"]["d_min"])
     out, per_rod = [], {}
     for g, junction in zip(ordered, junctions, strict=True):
@@ -149,10 +149,6 @@ def _keeps(choice: _Choice, template: Any, values: dict[str, float]) -> Callable
     return keeps
 
 
-def _rod_length(built0: BuiltModel, rod: str) -> float:
-    return float(np.linalg.norm(np.diff(built0.rod_points[built0.rod_index(rod)], axis=0), axis=1).sum())
-
-
 def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Slot, list[float]]:
     """The slot and the initial tunable values for a choice's current pick; ``bounded=False``
     skips the (costly) fabricable refinement box, for a slot that is only simulated."""
@@ -179,8 +175,7 @@ def _slot(built0: BuiltModel, choice: _Choice, bounded: bool = True) -> tuple[Sl
     held = {k: v for k, v in values.items() if k not in tunable}
     held["theta"] = float(np.arctan2(np.sin(theta), np.cos(theta)))
     rod = built0.rod_index(choice.generic.rod)
-    total = float(np.linalg.norm(np.diff(built0.rod_points[rod], axis=0), axis=1).sum())
-    slot = Slot(rod=rod, a=choice.generic.s_start * total, length=length, template=template.name,
+    slot = Slot(rod=rod, a=choice.generic.s_start * built0.rod_length(rod), length=length, template=template.name,
                 vertices=template.simulation_polyline, names=list(tunable), held=held,
                 bounds=[bounds[n] for n in tunable])
     return slot, [values[n] for n in tunable]

@@ -89,7 +89,7 @@ def generic_starts(built: BuiltModel, edge_stiffness: list[np.ndarray], slots: l
     that tie with the best (empty where Stage 1 softened nothing measurable). Ties are real: a
     straight surrogate loaded alike at both ends cannot tell a template from its mirror image,
     and which of the two the round-off of the scores picks must not decide the design
-    (choose_starts tells them apart in the wire)."""
+    (template_stages._generic_start tells them apart in the wire)."""
     spec = built.spec
     length = spec["machine"]["template_length"]
     starts: list[list[dict[str, float]]] = []

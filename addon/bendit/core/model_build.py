@@ -36,6 +36,10 @@ class BuiltModel:
     def rod_index(self, name: str) -> int:
         return self.rod_names.index(name)
 
+    def rod_length(self, rod: int) -> float:
+        """Arc length of a rod's resampled rest polyline."""
+        return float(np.linalg.norm(np.diff(self.rod_points[rod], axis=0), axis=1).sum())
+
     def local_node(self, rod: str, s: float) -> int:
         if self.locate is not None:
             return self.locate(self.rod_index(rod), s)

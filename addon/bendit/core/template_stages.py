@@ -69,8 +69,7 @@ def slot_starts(built: BuiltModel, regions: list[Region]) -> list[tuple[int, flo
     starts = []
     for region in regions:
         rod = built.rod_index(region.rod)
-        total = float(np.linalg.norm(np.diff(built.rod_points[rod], axis=0), axis=1).sum())
-        starts += [(rod, region.s_start * total + k * length) for k in range(region.templates)]
+        starts += [(rod, region.s_start * built.rod_length(rod) + k * length) for k in range(region.templates)]
     return starts
 
 
@@ -206,7 +205,7 @@ def generic_without_optimising(built0: BuiltModel, regions: list[Region], stage1
                                     threads)
     out, k = [], 0
     for slot in slots:
-        total = float(np.linalg.norm(np.diff(built0.rod_points[slot.rod], axis=0), axis=1).sum())
+        total = built0.rod_length(slot.rod)
         values = dict(zip(slot.names, map(float, initial[k:k + len(slot.names)]), strict=True))
         k += len(slot.names)
         out.append(SlotResult(rod=built0.rod_names[slot.rod], s_start=slot.a / total,

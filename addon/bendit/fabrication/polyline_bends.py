@@ -268,7 +268,7 @@ def _straighten(pts: np.ndarray, bends: list[int], straights: list[float], froze
     for k in range(1, len(bends) - 2):
         a, b = straights[k - 1], straights[k]
         if (k == 1 or max(a, b) >= d_min - LENGTH_SLACK or a + b < d_min
-                or any(lo <= bends[k + 1] - 1 and bends[k - 1] + 1 <= hi for lo, hi in frozen)):
+                or not _movable(frozen, bends[k - 1] + 1, bends[k + 1] - 1)):
             continue
         trial = _respread(pts, bends[k - 1], bends[k + 1])
         window = slice(max(bends[k - 1] - 1, 0), min(bends[k + 1] + 2, len(pts)))
@@ -281,29 +281,31 @@ def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list
           alpha_max: float, d_min: float) -> tuple[np.ndarray, int] | None:
     """Bends p and q joined (and the joined bend's index), or None where frozen vertices or
     α_max forbid it."""
-    def movable(first: int, last: int) -> bool:
-        return not any(a <= last and first <= b for a, b in frozen)
-
-    if movable(before + 1, after - 1):
+    if _movable(frozen, before + 1, after - 1):
         trial, corner = _joined(pts, before, p, q, after, d_min)
         window = slice(max(before - 1, 0), min(after + 2, len(pts)))
         ok = max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK
         return (trial, corner) if ok else None
     ends = {b: a for a, b in frozen if a < b}  # a frozen range's last vertex -> its first
     starts = {a: b for a, b in frozen if a < b}
-    if p in ends and movable(p + 1, after - 1):  # keep p, straighten p -> after
+    if p in ends and _movable(frozen, p + 1, after - 1):  # keep p, straighten p -> after
         trial = _respread(pts, p, after)
         turns = [turning_angle(pts[p] - pts[ends[p]], pts[after] - pts[p])]
         if after + 1 < len(pts):
             turns.append(turning_angle(pts[after] - pts[p], pts[after + 1] - pts[after]))
         return (trial, p) if max(turns) <= alpha_max + ANGLE_SLACK else None
-    if q in starts and movable(before + 1, q - 1):  # keep q, straighten before -> q
+    if q in starts and _movable(frozen, before + 1, q - 1):  # keep q, straighten before -> q
         trial = _respread(pts, before, q)
         turns = [turning_angle(pts[q] - pts[before], pts[starts[q]] - pts[q])]
         if before > 0:
             turns.append(turning_angle(pts[before] - pts[before - 1], pts[q] - pts[before]))
         return (trial, q) if max(turns) <= alpha_max + ANGLE_SLACK else None
     return None
+
+
+def _movable(frozen: list[tuple[int, int]], first: int, last: int) -> bool:
+    """Whether no vertex of first..last lies in a frozen range."""
+    return not any(a <= last and first <= b for a, b in frozen)
 
 
 def _respread(pts: np.ndarray, first: int, last: int) -> np.ndarray:
