@@ -1,6 +1,7 @@
 #include "rod/cable_energy.hpp"
 
 #include <algorithm>
+#include <array>
 
 #include "rod/dual2.hpp"
 #include "rod/frames.hpp"
@@ -155,20 +156,24 @@ void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, Hess
     const int np = static_cast<int>(r.points.size());
     // One block per segment k -> k+1 (k + 1 == np: the anchor), holding point k's arm
     // curvature too: the Hessian couples neighbouring route points only.
+    // At most two points of 7 dofs each: the blocks live on the stack (this runs every Newton step).
+    using Local = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 14, 14>;
+    using Block = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 7, 7>;
     for (int k = 0; k < np; ++k) {
       const int last = std::min(k + 1, np - 1);
-      std::vector<int> dofs;
-      std::vector<std::vector<int>> where(2);  // local index of each point's dofs
+      std::array<int, 14> dofs{};
+      std::array<std::array<int, 7>, 2> where{};  // local index of each point's dofs
+      int n = 0;
       for (int j = k; j <= last; ++j)
-        for (const int d : r.points[j].dofs) {
-          auto it = std::find(dofs.begin(), dofs.end(), d);
-          where[j - k].push_back(static_cast<int>(it - dofs.begin()));
-          if (it == dofs.end()) dofs.push_back(d);
+        for (size_t a = 0; a < r.points[j].dofs.size(); ++a) {
+          const int d = r.points[j].dofs[a];
+          const int at = static_cast<int>(std::find(dofs.begin(), dofs.begin() + n, d) - dofs.begin());
+          where[j - k][a] = at;
+          if (at == n) dofs[n++] = d;
         }
-      const int n = static_cast<int>(dofs.size());
-      Eigen::MatrixXd local = Eigen::MatrixXd::Zero(n, n);
+      Local local = Local::Zero(n, n);
       const auto add_pair = [&](int j, int l, const Mat3& kk) {
-        const Eigen::MatrixXd block = r.points[j].jacobian.transpose() * kk * r.points[l].jacobian;
+        const Block block = r.points[j].jacobian.transpose() * kk * r.points[l].jacobian;
         for (int a = 0; a < block.rows(); ++a)
           for (int b = 0; b < block.cols(); ++b) local(where[j - k][a], where[l - k][b]) += block(a, b);
       };
