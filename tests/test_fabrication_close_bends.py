@@ -83,3 +83,38 @@ def test_a_bend_between_two_short_straights_is_straightened_through():
     np.testing.assert_allclose(joined[[0, 4, 12, -1]], pts[[0, 4, 12, -1]], atol=1e-12)
     assert sum(_bends(joined)) == pytest.approx(200.0)  # planar: the turn is conserved
     check_fabricable(joined, math.radians(120), D_MIN)
+
+
+def _rotated(d: np.ndarray, axis: np.ndarray, degrees: float) -> np.ndarray:
+    """d turned about the unit ``axis`` by ``degrees`` (Rodrigues)."""
+    a = math.radians(degrees)
+    return d * math.cos(a) + np.cross(axis, d) * math.sin(a) + axis * np.dot(axis, d) * (1 - math.cos(a))
+
+
+def _spatial(turns: list[tuple[np.ndarray, float]], lengths: list[float], per_straight: int = 8) -> np.ndarray:
+    """Polyline along +x first: straights of ``lengths``, turning between them about each
+    (axis, degrees); each axis is projected normal to the current direction."""
+    pts, d = [np.zeros(3)], np.array([1.0, 0.0, 0.0])
+    for i, length in enumerate(lengths):
+        pts += [pts[-1] + d * length * (k + 1) / per_straight for k in range(per_straight)]
+        if i < len(turns):
+            axis, degrees = turns[i]
+            axis = axis - np.dot(axis, d) * d
+            d = _rotated(d, axis / np.linalg.norm(axis), degrees)
+    return np.array(pts)
+
+
+def test_bends_in_different_planes_join_on_the_straight_whose_bend_is_at_the_limit():
+    # A template ends in a 120° bend (at α_max), a 6° junction bend tilts into another plane,
+    # 4 mm later the next template's 100° bend: the two straights pass each other. The corner
+    # on the first straight keeps the 120° bend; the short straight's midpoint would not.
+    z, x = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
+    pts = _spatial([(z, 120.0), (x + z, 6.0), (x, 100.0), (z, 30.0)],
+                   [0.010, 0.0095, 0.004, 0.010, 0.010])
+    with pytest.raises(FabricationError, match="shorter than d_min"):
+        check_fabricable(pts, math.radians(120), D_MIN)
+    joined, count = merge_close_bends(pts, math.radians(120), D_MIN)
+    assert count == 1
+    check_fabricable(joined, math.radians(120), D_MIN)
+    assert max(_bends(joined)) == pytest.approx(120.0, abs=1e-6)  # the limit bend is kept as it was
+    assert len(joined) == len(pts)

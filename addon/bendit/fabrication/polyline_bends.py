@@ -202,22 +202,27 @@ def check_fabricable(
             )
 
 
-def _meeting_point(a: np.ndarray, p: np.ndarray, q: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray:
-    """Where the straight a→p, extended, meets the straight b→q (both keep their directions),
-    if the two lines meet within ``reach`` of p and q; else the midpoint of p and q."""
+def _corner_candidates(a: np.ndarray, p: np.ndarray, q: np.ndarray, b: np.ndarray,
+                       reach: float) -> list[np.ndarray]:
+    """Where the joined bend of p and q may sit, best first: where the straight a→p, extended,
+    meets the straight b→q (both keep their directions, and so do the bends at a and b); for
+    lines that pass each other (the two bends in different planes, as two templates in series
+    rotated apart), the closest point on either line, which keeps that line's direction and
+    turns the other straight a little; last the midpoint of p and q. A point farther than
+    ``reach`` from p or q is no candidate."""
     u, v = p - a, q - b
     w = np.cross(u, v)
     middle = 0.5 * (p + q)
     if np.linalg.norm(w) < 1e-9 * np.linalg.norm(u) * np.linalg.norm(v):
-        return middle  # parallel: no corner to meet at
-    # Closest points of the two lines; they meet if those coincide (a planar corner).
+        return [middle]  # parallel: no corner to meet at
     d = b - a
     s = np.dot(np.cross(d, v), w) / np.dot(w, w)
     t = np.dot(np.cross(d, u), w) / np.dot(w, w)
-    x, y = a + s * u, b + t * v
-    if np.linalg.norm(x - y) > 1e-6 * reach or max(np.linalg.norm(x - p), np.linalg.norm(x - q)) > reach:
-        return middle
-    return x
+    x, y = a + s * u, b + t * v  # the closest points of the two lines
+    near = [c for c in (x, y) if max(np.linalg.norm(c - p), np.linalg.norm(c - q)) <= reach]
+    if np.linalg.norm(x - y) <= 1e-6 * reach:
+        near = near[:1]  # they meet: a planar corner
+    return [*near, middle]
 
 
 def merge_close_bends(points: Points, alpha_max: float, d_min: float,
@@ -227,8 +232,9 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
     node layout).
 
     The joined bend sits where the straights on either side, extended, meet (their directions,
-    and so the neighbouring bends' angles, are kept), or at the short straight's midpoint when
-    they do not meet nearby. The points between the neighbouring bends are spread evenly, in
+    and so the neighbouring bends' angles, are kept); where they pass each other, at the
+    closest point of one of them; else at the short straight's midpoint (_corner_candidates:
+    the first that keeps every bend within α_max). The points between the neighbouring bends are spread evenly, in
     their count, over the two new straights. Bends at vertices inside a ``frozen`` (first,
     last) range (a coil's helix, wound by hand) are left alone, and so is a joined bend (joins
     do not chain); but a bend at a frozen range's end joins the next bend outside it there,
@@ -282,10 +288,12 @@ def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list
     """Bends p and q joined (and the joined bend's index), or None where frozen vertices or
     α_max forbid it."""
     if _movable(frozen, before + 1, after - 1):
-        trial, corner = _joined(pts, before, p, q, after, d_min)
         window = slice(max(before - 1, 0), min(after + 2, len(pts)))
-        ok = max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK
-        return (trial, corner) if ok else None
+        for point in _corner_candidates(pts[before], pts[p], pts[q], pts[after], d_min):
+            trial, corner = _joined(pts, before, point, after)
+            if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+                return trial, corner
+        return None
     ends = {b: a for a, b in frozen if a < b}  # a frozen range's last vertex -> its first
     starts = {a: b for a, b in frozen if a < b}
     if p in ends and _movable(frozen, p + 1, after - 1):  # keep p, straighten p -> after
@@ -316,9 +324,9 @@ def _respread(pts: np.ndarray, first: int, last: int) -> np.ndarray:
     return out
 
 
-def _joined(pts: np.ndarray, before: int, p: int, q: int, after: int, reach: float) -> tuple[np.ndarray, int]:
-    """The points with bends p and q joined, and the joined bend's index."""
-    corner = _meeting_point(pts[before], pts[p], pts[q], pts[after], reach)
+def _joined(pts: np.ndarray, before: int, corner: np.ndarray, after: int) -> tuple[np.ndarray, int]:
+    """The points between the bends ``before`` and ``after`` on two straights that meet at
+    ``corner``, and the corner's index."""
     out = pts.copy()
     count = after - before  # edges between the outer bends, kept
     first = max(1, round(count * np.linalg.norm(corner - pts[before])
