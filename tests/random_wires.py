@@ -1,9 +1,10 @@
 """Random wire design problems: planar arcs, S-curves and spatial curves, one or two cables,
 some under gravity with a tip mass, targets that the input wire reaches in its first pose and
 misses by a random centimetre in the others; ``random_chain_spec`` cuts such a wire into two
-or three rigidly joined pieces (a bone chain), the markers and cables on the last. Used by
-tests/test_random_wires.py and scripts/stress_design to find what the three example specs do
-not exercise."""
+or three rigidly joined pieces (a bone chain), the markers and cables on the last;
+``random_reachable_spec`` takes its targets from the same wire softened in one or two random
+stretches, so a design that reaches them exists. Used by tests/test_random_wires.py and
+scripts/stress_design to find what the three example specs do not exercise."""
 
 from __future__ import annotations
 
@@ -11,7 +12,10 @@ import copy
 from typing import Any
 
 import numpy as np
+from bendit.core.equilibrium import solve_pose
+from bendit.core.model_build import build_model
 from bendit.pipeline import simulate_spec
+from bendit.spec import normalize_spec
 
 KINDS = ("arc", "s", "spatial")
 POINTS = 25
@@ -103,3 +107,42 @@ def random_chain_spec(seed: int, max_iterations: int = 150) -> dict[str, Any]:
         for guide in cable["guides"]:
             place(guide)
     return spec
+
+
+def random_reachable_spec(seed: int, max_iterations: int = 150) -> dict[str, Any]:
+    """``random_spec(seed)``'s wire, cables and tensions, its targets the tip and midpoint of
+    that wire with 1 + seed % 2 stretches of 12–24 mm softened in bending and twist by a factor
+    0.05–0.3: the answer Stage 1 should find, which templates can approach (a softened stretch
+    is what a template does)."""
+    spec = random_spec(seed, max_iterations)
+    rng = np.random.default_rng(1000 + seed)
+    built = build_model(normalize_spec(spec))
+    lengths = built.model.rest_edge_length[built.model.rod_edges(0)]
+    middle = (np.cumsum(lengths) - 0.5 * lengths) / lengths.sum()
+    for _ in range(10):  # a softening whose equilibria the solver finds from the rest shape
+        factor = np.ones(len(lengths))
+        for _ in range(1 + seed % 2):
+            centre, half = rng.uniform(0.15, 0.85), 0.5 * rng.uniform(0.012, 0.024) / lengths.sum()
+            factor[np.abs(middle - centre) <= half] = rng.uniform(0.05, 0.3)
+        targets = softened_targets(built, spec["poses"], factor)
+        if targets is not None:
+            for pose, target in zip(spec["poses"], targets, strict=True):
+                pose["targets"] = target
+            return spec
+    raise RuntimeError(f"seed {seed}: no softened wire with an equilibrium in every pose")
+
+
+def softened_targets(built: Any, poses: list[dict[str, Any]], factor: np.ndarray) -> list[dict[str, Any]] | None:
+    """Each pose's marker positions with bending and twist stiffness scaled by ``factor`` per
+    edge, or None if a pose has no equilibrium."""
+    out = []
+    for pose in poses:
+        params = built.pose_params(pose)
+        stiffness = np.array(params.edge_stiffness)
+        stiffness[:, 1:] *= factor[:, None]
+        params.edge_stiffness = stiffness
+        solution = solve_pose(built, params, max_iterations=200)
+        if not solution.report.converged:
+            return None
+        out.append({name: solution.positions[built.marker_nodes[name]].tolist() for name in pose["targets"]})
+    return out

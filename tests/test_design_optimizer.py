@@ -1,13 +1,18 @@
-"""The design optimiser's stop when equilibria keep failing: it returns the best point so far
-instead of paying a failed Newton solve (with load stepping) for every remaining evaluation."""
+"""The design optimiser: its stop when equilibria keep failing (it returns the best point so far
+instead of paying a failed Newton solve, with load stepping, for every remaining evaluation),
+and the algorithm `auto` picks by the stage's size."""
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
 from bendit import _native
 from bendit.core.design_setup import design_poses, design_settings, optimizer_options
 from bendit.core.model_build import build_model
+from bendit.pipeline import design_spec
 from bendit.spec import normalize_spec
 from design_cases import variant
+from random_wires import softened_targets
 
 
 def test_evaluations_without_equilibrium_in_a_row_stop_the_optimiser():
@@ -30,3 +35,46 @@ def test_evaluations_without_equilibrium_in_a_row_stop_the_optimiser():
     result = _native.optimize_design(problem, problem.initial_point(), options)
     assert result.z.size and "7 steps in a row had no equilibrium" in result.message
     assert result.iterations == 8  # the converged start, then seven failures
+
+
+def _stage1(segment_length: float, algorithm: str):
+    spec = variant()
+    spec["rods"][0]["segment_length"] = segment_length
+    built = build_model(normalize_spec(spec))
+    problem = _native.DesignProblem(built.model, design_poses(built), design_settings(built, True))
+    options = optimizer_options(built, "material", 1)
+    options.algorithm = algorithm
+    options.max_iterations = 2
+    return problem, _native.optimize_design(problem, problem.initial_point(), options)
+
+
+@pytest.mark.parametrize(("segment_length", "expected"), [(0.005, "slsqp"), (0.0004, "mma")])
+def test_auto_runs_slsqp_on_a_small_stage_and_mma_on_a_large_one(segment_length, expected):
+    problem, result = _stage1(segment_length, "auto")
+    assert (problem.num_variables <= 600) == (expected == "slsqp")
+    assert result.status != "failed" and result.algorithm == expected
+
+
+def test_slsqp_by_name_is_refused_on_a_stage_too_large_for_a_dense_method():
+    problem, result = _stage1(0.0002, "slsqp")
+    assert problem.num_variables > 2000
+    assert result.status == "failed" and "slsqp is dense and limited to 2000 variables" in result.message
+
+
+def test_slsqp_recovers_a_known_softening_in_stage1():
+    # Targets from the cantilever with bending and twist softened 10x over 40-60 % of its
+    # length: Stage 1 without the sparsity prior has that exact answer.
+    spec = variant()
+    spec["options"] = {"stages": ["material"], "sparsity_weight": 0.0, "algorithm": "auto"}
+    built = build_model(normalize_spec(spec))
+    lengths = built.model.rest_edge_length
+    middle = (np.cumsum(lengths) - 0.5 * lengths) / lengths.sum()
+    soft = (middle > 0.4) & (middle < 0.6)
+    for pose, targets in zip(spec["poses"], softened_targets(built, spec["poses"], np.where(soft, 0.1, 1.0)),
+                             strict=True):
+        pose["targets"] = targets
+    result = design_spec(spec)
+    base, material = result["stages"]
+    assert material["algorithm"] == "slsqp"
+    assert base["error_max"] > 3e-3 and material["error_max"] < 1e-4
+    assert set(np.flatnonzero(soft)) <= set(result["rods"][0]["labelled_edges"])

@@ -197,7 +197,7 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
      "must be in (0, 1]"),
     ("threads_zero", put("options", {"threads": 0}), "options.threads", "must be >= 1"),
     ("algorithm", put("options", {"algorithm": "newton"}), "options.algorithm",
-     'must be one of "mma", "ccsaq", "slsqp"'),
+     'must be one of "auto", "mma", "ccsaq", "slsqp"'),
     ("pin_type", put("options", {"template_pins": [{"rod": "finger", "slot": 0, "type": "T12"}]}),
      "options.template_pins[0].type", "must be one of"),
     ("pin_twice", put("options", {"template_pins": [{"rod": "finger", "slot": 1, "type": "T1"},

@@ -106,7 +106,8 @@ void register_design_bindings(py::module_& m) {
       .def_readonly("iterations", &OptimizerResult::iterations)
       .def_readonly("seconds", &OptimizerResult::seconds)
       .def_readonly("feasible", &OptimizerResult::feasible)
-      .def_readonly("message", &OptimizerResult::message);
+      .def_readonly("message", &OptimizerResult::message)
+      .def_readonly("algorithm", &OptimizerResult::algorithm);
 
   m.def("optimize_design",
         [](DesignProblem& p, const Eigen::VectorXd& z0, const OptimizerOptions& o,

@@ -8,10 +8,25 @@
 namespace bendit {
 namespace {
 
+// SLSQP's quasi-Newton steps cope with the badly scaled stiffness problem far better than MMA's
+// separable models (the finger's Stage 1 without sparsity: 0.6 mm against 9.4 mm max error), but
+// it is dense: O(n^2) memory and O(n^3) work per step. "auto" takes it up to kAutoDenseLimit
+// variables (about 0.1 s a step there), MMA above; slsqp by name is refused above kDenseLimit.
+constexpr int kAutoDenseLimit = 600;
+constexpr int kDenseLimit = 2000;
+
+std::string resolve_algorithm(const std::string& name, int n) {
+  if (name == "auto") return n <= kAutoDenseLimit ? "slsqp" : "mma";
+  if (name == "slsqp" && n > kDenseLimit)
+    throw std::invalid_argument("slsqp is dense and limited to " + std::to_string(kDenseLimit) +
+                                " variables (this stage has " + std::to_string(n) + "); use auto, mma or ccsaq");
+  return name;
+}
+
 nlopt::algorithm algorithm_of(const std::string& name) {
   if (name == "mma") return nlopt::LD_MMA;
   if (name == "ccsaq") return nlopt::LD_CCSAQ;
-  if (name == "slsqp") return nlopt::LD_SLSQP;  // dense: only for small problems (see optimize_design)
+  if (name == "slsqp") return nlopt::LD_SLSQP;
   throw std::invalid_argument("unknown optimisation algorithm '" + name + "'");
 }
 
@@ -128,12 +143,11 @@ OptimizerResult optimize_design(DesignProblem& problem, const Eigen::VectorXd& z
   try {
     const DesignEvaluation& first = session.at(z0);
     if (!first.ok) throw std::runtime_error("equilibrium failed at the initial design");
-    if (options.algorithm == "slsqp" && n > 200)
-      throw std::invalid_argument("slsqp is dense and limited to 200 variables; use mma or ccsaq");
+    result.algorithm = resolve_algorithm(options.algorithm, n);
     if (n == 0) {
       result.status = "converged";
     } else {
-      nlopt::opt opt(algorithm_of(options.algorithm), static_cast<unsigned>(n));
+      nlopt::opt opt(algorithm_of(result.algorithm), static_cast<unsigned>(n));
       opt.set_lower_bounds(std::vector<double>(n, 0.0));
       opt.set_upper_bounds(std::vector<double>(n, 1.0));
       opt.set_maxeval(options.max_iterations);

@@ -39,7 +39,7 @@ class DesignMonitor {
 
 struct OptimizerOptions {
   std::string stage = "design";
-  std::string algorithm = "mma";  // mma | ccsaq | slsqp
+  std::string algorithm = "mma";  // mma | ccsaq | slsqp | auto (slsqp for small problems, else mma)
   int max_iterations = 500;
   double tolerance = 1e-6;        // relative objective change
   int threads = 2;
@@ -60,6 +60,7 @@ struct OptimizerResult {
   double seconds = 0;
   bool feasible = false;
   std::string message;
+  std::string algorithm;  // the one that ran ("auto" resolved)
 };
 
 OptimizerResult optimize_design(DesignProblem& problem, const Eigen::VectorXd& z0,

@@ -35,6 +35,7 @@ class StageOutcome:
     regions: list[Region]
     labelled: dict[str, list[int]]  # labelled edge indices per rod (Stage 1)
     message: str = ""
+    algorithm: str = ""  # the NLopt algorithm that ran ("auto" resolved)
 
     def record(self) -> dict[str, Any]:
         ev = self.evaluation
@@ -42,6 +43,8 @@ class StageOutcome:
                  "iterations": self.iterations, "error_mean": float(ev.error_mean),
                  "error_max": float(np.max(ev.error_max, initial=0.0)),
                  "max_stress_ratio": float(np.max(ev.max_stress_ratio, initial=0.0))}
+        if self.algorithm:
+            entry["algorithm"] = self.algorithm
         if self.message:
             entry["message"] = self.message
         return entry
@@ -98,7 +101,7 @@ def run_stage(built: BuiltModel, name: str, *, tensions: list[dict[str, float]] 
     return StageOutcome(name=name, status=result.status, seconds=time.perf_counter() - start,
                         iterations=used, evaluation=result.best,
                         tensions=out_tensions, anchors=out_anchors, regions=regions, labelled=labelled,
-                        message=result.message)
+                        message=result.message, algorithm=result.algorithm)
 
 
 def _run_material(built: BuiltModel, tensions: list[dict[str, float]] | None,

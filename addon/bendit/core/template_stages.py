@@ -132,7 +132,7 @@ def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndar
         iterations=result.iterations, evaluation=result.best,
         tensions=[dict(zip(built.cable_names, map(float, p.tensions), strict=True)) for p in params],
         anchors={c: list(map(float, params[0].anchors[i])) for i, c in enumerate(built.cable_names)},
-        regions=[], labelled={}, message=result.message)
+        regions=[], labelled={}, message=result.message, algorithm=result.algorithm)
     return out, final, shape, values
 
 

@@ -140,7 +140,7 @@ INDEX = Number(integer=True, ge=0)  # channels, slots: 0-based
 
 STAGES = ("material", "generic", "fabricable")
 TEMPLATE_TYPES = tuple(f"T{i}" for i in range(12))
-ALGORITHMS = ("mma", "ccsaq", "slsqp")
+ALGORITHMS = ("auto", "mma", "ccsaq", "slsqp")
 STAGE1_STIFFNESS = ("shared", "per_pose")
 SUPPORT_TYPES = ("clamp", "pin")
 ROD_ENDS = ("start", "end")
@@ -263,6 +263,7 @@ OPTIONS = Object(
         "stage1_stiffness": optional(String(STAGE1_STIFFNESS), "shared"),
         "stress_limit": optional(Number(gt=0, le=1), 1.0),  # fraction of the yield strength
         "threads": optional(Number(integer=True, ge=1)),  # absent: the CLI --threads or all cores
+        # auto: SLSQP for stages of up to 600 variables, MMA above (native/design/optimizer.cpp)
         "algorithm": optional(String(ALGORITHMS), "mma"),
         "template_pins": optional(Array(TEMPLATE_PIN), []),
         "label_threshold": optional(POSITIVE, 0.2),
