@@ -118,3 +118,29 @@ def test_bends_in_different_planes_join_on_the_straight_whose_bend_is_at_the_lim
     check_fabricable(joined, math.radians(120), D_MIN)
     assert max(_bends(joined)) == pytest.approx(120.0, abs=1e-6)  # the limit bend is kept as it was
     assert len(joined) == len(pts)
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_a_coil_chord_extended_meets_the_next_templates_bend_and_both_neighbours_keep_their_angles(reverse):
+    # A coil stand-in (frozen) whose chord meets the next template at an 11° junction, 5 mm
+    # before that template's 103° bend, then another 103° bend 10 mm on. Dropping the 103°
+    # bend would turn the next one over α_max; the chord extended to meet the straight after
+    # the 103° bend joins them into one bend and keeps both neighbours' angles. Reversed, the
+    # coil comes after the bends.
+    pts = _polyline([10, 10, 11, 103, 103], [0.004, 0.004, 0.02, 0.005, 0.010, 0.03], per_straight=4)
+    first, last = 4, 12
+    if reverse:
+        pts, (first, last) = pts[::-1].copy(), (len(pts) - 1 - last, len(pts) - 1 - first)
+
+    def chords(points: np.ndarray) -> np.ndarray:
+        return np.vstack([points[:first + 1], points[last:]])
+
+    with pytest.raises(FabricationError, match="shorter than d_min"):
+        check_fabricable(chords(pts), math.radians(120), D_MIN)
+    joined, count = merge_close_bends(pts, math.radians(120), D_MIN, frozen=[(first, last)])
+    assert count == 1
+    np.testing.assert_array_equal(joined[first:last + 1], pts[first:last + 1])
+    check_fabricable(chords(joined), math.radians(120), D_MIN)
+    angles = _bends(chords(joined))
+    assert (angles[0] if reverse else angles[-1]) == pytest.approx(103.0)  # the bend beyond is kept
+    np.testing.assert_allclose(joined[[0, -1]], pts[[0, -1]], atol=1e-12)

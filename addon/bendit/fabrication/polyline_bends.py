@@ -237,8 +237,9 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
     the first that keeps every bend within α_max). The points between the neighbouring bends are spread evenly, in
     their count, over the two new straights. Bends at vertices inside a ``frozen`` (first,
     last) range (a coil's helix, wound by hand) are left alone, and so is a joined bend (joins
-    do not chain); but a bend at a frozen range's end joins the next bend outside it there,
-    the range's chord standing for its straight (the machine bends a coil's chord). Returns the
+    do not chain); but a bend at a frozen range's end joins the next bend outside it, the
+    range's chord standing for its straight (the machine bends a coil's chord): where the
+    chord, extended, meets the straight beyond that bend, else at the range's end. Returns the
     points and the number of joins.
     """
     pts = np.array(points, float)
@@ -296,6 +297,19 @@ def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list
         return None
     ends = {b: a for a, b in frozen if a < b}  # a frozen range's last vertex -> its first
     starts = {a: b for a, b in frozen if a < b}
+    window = slice(max(before - 1, 0), min(after + 2, len(pts)))
+    if p in ends and _movable(frozen, p + 1, after - 1):  # the chord, extended, meets q -> after
+        corner = _on_line(pts[ends[p]], pts[p], pts[q], pts[after], d_min)
+        if corner is not None:
+            trial, index = _joined(pts, p, corner, after)
+            if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+                return trial, index
+    if q in starts and _movable(frozen, before + 1, q - 1):  # before -> p meets the chord, extended
+        corner = _on_line(pts[starts[q]], pts[q], pts[p], pts[before], d_min)
+        if corner is not None:
+            trial, index = _joined(pts, before, corner, q)
+            if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+                return trial, index
     if p in ends and _movable(frozen, p + 1, after - 1):  # keep p, straighten p -> after
         trial = _respread(pts, p, after)
         turns = [turning_angle(pts[p] - pts[ends[p]], pts[after] - pts[p])]
@@ -309,6 +323,20 @@ def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list
             turns.append(turning_angle(pts[before] - pts[before - 1], pts[q] - pts[before]))
         return (trial, q) if max(turns) <= alpha_max + ANGLE_SLACK else None
     return None
+
+
+def _on_line(a: np.ndarray, p: np.ndarray, q: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray | None:
+    """The point of the line a→p, extended beyond p, closest to the line b→q (where a straight
+    from b through q would turn onto a→p), if within ``reach`` of p and q; else None."""
+    u, v = p - a, q - b
+    w = np.cross(u, v)
+    if np.linalg.norm(w) < 1e-9 * np.linalg.norm(u) * np.linalg.norm(v):
+        return None
+    s = np.dot(np.cross(b - a, v), w) / np.dot(w, w)
+    x = a + s * u
+    if s <= 1.0 or max(np.linalg.norm(x - p), np.linalg.norm(x - q)) > reach:
+        return None
+    return x
 
 
 def _movable(frozen: list[tuple[int, int]], first: int, last: int) -> bool:
