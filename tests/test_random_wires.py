@@ -6,13 +6,14 @@ design must end fabricable and within yield, whatever the geometry.
 - seed 13 (arc): a refinement box with no room in one parameter (0/0 in the optimiser's
   normalisation) made the equilibrium "fail" at its start, and all picks gave way to T0;
 - seed 16 (arc, two cables): two series templates' end straights of 4.5 mm on either side of a
-  46° junction bend."""
+  46° junction bend;
+and one with reachable targets whose Stage 3 fell back to straights (below)."""
 
 from __future__ import annotations
 
 import pytest
 from bendit.pipeline import design_spec
-from random_wires import random_chain_spec, random_spec
+from random_wires import random_chain_spec, random_reachable_spec, random_spec
 
 
 @pytest.mark.parametrize("seed", [2, 7, 13, 16])
@@ -30,3 +31,15 @@ def test_a_random_chain_of_joined_pieces_ends_fabricable_with_templates_on_sever
     assert result["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
     pieces = [rod["name"] for rod in result["rods"] if rod["templates"]]
     assert len(pieces) >= 2, pieces
+
+
+def test_a_wire_with_tight_junctions_gets_soft_buildable_templates_not_straights():
+    # Reachable seed 13 (S-curve): its slots meet at 49-58° junctions, where none of the 40 best
+    # matches can end; two slots became straight T0s and the error rose from 3.9 mm (generic)
+    # to 34 mm. Searched further, each slot gets the best match that can meet its junctions.
+    result = design_spec(random_reachable_spec(13))
+    assert result["summary"]["fabricable"], result["notes"]
+    assert result["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
+    assert all(t["type"] not in ("T0", "TG") for t in result["rods"][0]["templates"])
+    input_, *_, fabricable = result["stages"]
+    assert fabricable["error_max"] < 0.2 * input_["error_max"]

@@ -3,7 +3,8 @@
 Per slot, the candidates are the database's best matches for the generic template whose own
 instance passes its fabricability check (only the pinned type, if the spec pins the slot),
 those that can meet the slot's junction bends first (template_ends.py; the others after the
-straight T0), then in series those with strict ends. The picks' tunable parameters are refined
+straight T0; the search goes down the scores until one can), then in series those with
+strict ends. The picks' tunable parameters are refined
 (fixed ones, w and θ held) inside boxes that keep what the pick had, from the generic stage's
 tensions and anchors (the retrieved shape behaves like the generic one).
 
@@ -44,7 +45,7 @@ from .template_stages import (
 )
 
 ALTERNATIVES = 6  # L of method.md §5
-CANDIDATES = 40  # retrieved before dropping instances that fail their own check
+CANDIDATES = 40  # matches checked at a time (in score order) for one that can meet the junctions
 PROBE_ROUNDS = 3  # start-failure repairs before giving up
 REPAIR_SHARE = 0.25  # of a stage's iterations kept for re-optimising tensions after a repair
 REPAIR_ITERATIONS = 60  # at most
@@ -99,7 +100,7 @@ def slot_machine(built0: BuiltModel, slot: SlotResult) -> dict[str, Any]:
 
 
 def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any) -> list[_Choice]:
-    from ..templates import best_matches, get_template
+    from ..templates import best_matches
 
     spec = built0.spec
     ordered = sorted(generic.slots, key=lambda g: (built0.rod_index(g.rod), g.s_start))
@@ -111,22 +112,39 @@ def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any) -> list[_Choice
         machine = slot_machine(built0, g)
         index = per_rod.get(g.rod, 0)
         per_rod[g.rod] = index + 1
-        found = best_matches(db, {k: v for k, v in g.values.items() if k != "theta"}, L=CANDIDATES)
-        usable = [m for m in found if get_template(m.type).is_fabricable(dict(m.values), machine)]
-        matches = (usable or found)[:ALTERNATIVES]  # reported in score order
         series = any(h is not g and h.rod == g.rod
                      and min(abs(h.s_end - g.s_start), abs(h.s_start - g.s_end)) < 1e-9 for h in generic.slots)
-
-        # Buildable at the junctions first, then (in series) strict ends; score order within.
-        keys = [_rank(get_template(m.type), dict(m.values), machine, junction, series) for m in usable]
-        ranked = sorted(zip(keys, usable, strict=True), key=lambda km: km[0])
         pinned = _pinned(spec, g.rod, index)
+        found = best_matches(db, {k: v for k, v in g.values.items() if k != "theta"}, L=len(db.fabricable))
+        usable, keys = _usable(found, machine, junction, series, pinned)
+        matches = (usable or found)[:ALTERNATIVES]  # reported in score order
+        # Buildable at the junctions first, then (in series) strict ends; score order within.
+        ranked = sorted(zip(keys, usable, strict=True), key=lambda km: km[0])
         if pinned:
             candidates = [m for _, m in ranked if m.type == pinned]
         else:  # a straight T0 before instances that cannot meet the junctions: buildable first
             candidates = [m for k, m in ranked if not k[0]] + [None] + [m for k, m in ranked if k[0]]
         out.append(_Choice(g, matches, candidates, pinned, series, machine, junction))
     return out  # in the order TemplatedShape keeps its slots, which per-slot lists are indexed by
+
+
+def _usable(found: list[Any], machine: dict[str, Any], junction: tuple[float, float], series: bool,
+            pinned: str | None) -> tuple[list[Any], list[tuple[bool, bool]]]:
+    """The matches (in score order) whose instance passes its own check, with their _rank keys:
+    CANDIDATES at a time until one (of the pinned type, if pinned) can meet the junctions, so
+    a slot at a tight junction gets the best buildable match, however poor, before T0."""
+    from ..templates import get_template
+
+    usable: list[Any] = []
+    keys: list[tuple[bool, bool]] = []
+    for start in range(0, len(found), CANDIDATES):
+        chunk = [m for m in found[start:start + CANDIDATES]
+                 if get_template(m.type).is_fabricable(dict(m.values), machine)]
+        usable += chunk
+        keys += [_rank(get_template(m.type), dict(m.values), machine, junction, series) for m in chunk]
+        if any(not k[0] and (pinned is None or m.type == pinned) for k, m in zip(keys, usable, strict=True)):
+            break
+    return usable, keys
 
 
 def _rank(template: Any, values: dict[str, float], machine: dict[str, Any], junction: tuple[float, float],
