@@ -51,14 +51,14 @@ def _stage1(segment_length: float, algorithm: str):
 @pytest.mark.parametrize(("segment_length", "expected"), [(0.005, "slsqp"), (0.0004, "mma")])
 def test_auto_runs_slsqp_on_a_small_stage_and_mma_on_a_large_one(segment_length, expected):
     problem, result = _stage1(segment_length, "auto")
-    assert (problem.num_variables <= 600) == (expected == "slsqp")
+    assert (problem.num_variables <= 200) == (expected == "slsqp")
     assert result.status != "failed" and result.algorithm == expected
 
 
 def test_slsqp_by_name_is_refused_on_a_stage_too_large_for_a_dense_method():
-    problem, result = _stage1(0.0002, "slsqp")
-    assert problem.num_variables > 2000
-    assert result.status == "failed" and "slsqp is dense and limited to 2000 variables" in result.message
+    problem, result = _stage1(0.0004, "slsqp")
+    assert problem.num_variables > 200
+    assert result.status == "failed" and "slsqp is dense and limited to 200 variables" in result.message
 
 
 def test_slsqp_recovers_a_known_softening_in_stage1():

@@ -9,14 +9,15 @@ namespace bendit {
 namespace {
 
 // SLSQP's quasi-Newton steps cope with the badly scaled stiffness problem far better than MMA's
-// separable models (the finger's Stage 1 without sparsity: 0.6 mm against 9.4 mm max error), but
-// it is dense: O(n^2) memory and O(n^3) work per step. "auto" takes it up to kAutoDenseLimit
-// variables (about 0.1 s a step there), MMA above; slsqp by name is refused above kDenseLimit.
-constexpr int kAutoDenseLimit = 600;
-constexpr int kDenseLimit = 2000;
+// separable models (a known softening recovered to 0.02-0.07 mm against MMA's 0.5-1.4 mm), but
+// it is dense, and NLopt's SLSQP crashed (not a C++ exception: the process died) on the
+// 775-variable finger Stage 1; scipy traced such crashes to a workspace size the Fortran
+// original computes too small. So it is refused above kDenseLimit variables, and "auto" takes
+// it up to there, MMA above.
+constexpr int kDenseLimit = 200;
 
 std::string resolve_algorithm(const std::string& name, int n) {
-  if (name == "auto") return n <= kAutoDenseLimit ? "slsqp" : "mma";
+  if (name == "auto") return n <= kDenseLimit ? "slsqp" : "mma";
   if (name == "slsqp" && n > kDenseLimit)
     throw std::invalid_argument("slsqp is dense and limited to " + std::to_string(kDenseLimit) +
                                 " variables (this stage has " + std::to_string(n) + "); use auto, mma or ccsaq");

@@ -263,7 +263,7 @@ OPTIONS = Object(
         "stage1_stiffness": optional(String(STAGE1_STIFFNESS), "shared"),
         "stress_limit": optional(Number(gt=0, le=1), 1.0),  # fraction of the yield strength
         "threads": optional(Number(integer=True, ge=1)),  # absent: the CLI --threads or all cores
-        # auto: SLSQP for stages of up to 600 variables, MMA above (native/design/optimizer.cpp)
+        # auto: SLSQP for stages of up to 200 variables, MMA above (native/design/optimizer.cpp)
         "algorithm": optional(String(ALGORITHMS), "mma"),
         "template_pins": optional(Array(TEMPLATE_PIN), []),
         "label_threshold": optional(POSITIVE, 0.2),
