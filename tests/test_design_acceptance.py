@@ -1,8 +1,8 @@
 """Issue 4's acceptance on the three example specs, run with their own options (all stages,
 default iterations): fabricable, within yield, every stage recorded, and the final max error at
-most a quarter of the input baseline's. None meets the quarter yet: the finger sits at it (a
-change that only moves round-off moves it across), the dinosaur leg and the lamp are far
-(strict xfail: a pass is reported, so the marker must then go)."""
+most a quarter of the input baseline's. The finger meets the quarter (0.24, close to it: its
+errors are path-sensitive); the dinosaur leg and the lamp do not (strict xfail: a pass is
+reported, so the marker must then go)."""
 
 from __future__ import annotations
 
@@ -35,12 +35,11 @@ def test_all_stages_give_a_fabricable_wire_within_yield(name):
 
 
 @pytest.mark.parametrize("name", [
-    pytest.param("finger", marks=pytest.mark.xfail(
-        strict=True, reason="60.1 -> 15.4 mm (bar 15.0): it sits at the bar, 14.7-15.4 mm over code variants")),
+    "finger",
     pytest.param("dino_leg", marks=pytest.mark.xfail(
-        strict=True, reason="11.3 -> 5.3 mm; Stage 1 alone reaches only ~4.4 mm (the paper: 11.7 -> 3.9)")),
+        strict=True, reason="11.3 -> 5.3 mm; Stage 1 alone reaches only ~4.3 mm (the paper: 11.7 -> 3.9)")),
     pytest.param("lamp", marks=pytest.mark.xfail(
-        strict=True, reason="17.6 -> 14.0 mm; the first pose sags under the bulb once the wire softens")),
+        strict=True, reason="17.6 -> 14.4 mm; the first pose sags under the bulb once the wire softens")),
 ])
 def test_final_max_error_is_at_most_a_quarter_of_the_baseline(name):
     result = designed(name)

@@ -35,3 +35,30 @@ def test_a_rod_holds_only_whole_templates():
     assert region.templates == 1
     assert np.isclose((region.s_end - region.s_start) * 0.03, L)
     assert grow_regions("r", np.full(6, 0.0025), np.ones(6, bool), L) == []  # shorter than l
+
+
+def _ends(region, total: float) -> np.ndarray:
+    return region.s_start * total + L * np.arange(region.templates + 1)
+
+
+def test_a_guide_inside_a_region_ends_up_at_a_template_end_by_shifting_the_region():
+    edges = np.full(40, 0.0025)  # 0.1 m; the run 45-50 mm grows to one template 37.5-57.5 mm
+    (region,) = grow_regions("r", edges, _mask(40, (18, 20)), L, pinned=(0.040,))
+    assert region.templates == 1
+    assert np.isclose(np.abs(_ends(region, 0.1) - 0.040).min(), 0.0, atol=1e-12)
+    assert region.s_start * 0.1 <= 0.045 + 1e-12 and region.s_end * 0.1 >= 0.050 - 1e-12  # still covers
+
+
+def test_a_guide_in_the_middle_of_a_region_takes_one_more_template():
+    edges = np.full(40, 0.0025)  # the run 42.5-57.5 mm: one template, 40-60 mm, guide at 50 mm
+    (region,) = grow_regions("r", edges, _mask(40, (17, 23)), L, pinned=(0.050,))
+    assert region.templates == 2
+    assert np.isclose(np.abs(_ends(region, 0.1) - 0.050).min(), 0.0, atol=1e-12)
+    assert region.s_start * 0.1 <= 0.0425 + 1e-12 and region.s_end * 0.1 >= 0.0575 - 1e-12
+
+
+def test_a_guide_the_region_cannot_clear_leaves_it_as_grown():
+    edges = np.full(12, 0.0025)  # 0.03 m holds one template: no room to shift far or add one
+    unpinned = grow_regions("r", edges, _mask(12, (4, 8)), L)
+    pinned = grow_regions("r", edges, _mask(12, (4, 8)), L, pinned=(0.015,))
+    assert pinned == unpinned

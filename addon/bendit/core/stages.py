@@ -142,6 +142,13 @@ def _run_material(built: BuiltModel, tensions: list[dict[str, float]] | None,
     return second, used + second.iterations
 
 
+def _cable_points(built: BuiltModel, rod: str) -> tuple[float, ...]:
+    """Arc positions (m) of the cable guides and attachments on a rod."""
+    length = built.rod_length(built.rod_index(rod))
+    points = [p for c in built.spec["cables"] for p in (c["attach"], *c.get("guides", []))]
+    return tuple(p["s"] * length for p in points if p["rod"] == rod)
+
+
 def _regions(built: BuiltModel, params: list[Any]) -> tuple[list[Region], dict[str, list[int]]]:
     reference = built.model.default_stiffness()
     ratio = np.stack([p.edge_stiffness / reference for p in params])  # (poses, edges, 4)
@@ -153,5 +160,5 @@ def _regions(built: BuiltModel, params: list[Any]) -> tuple[list[Region], dict[s
         lengths = built.model.rest_edge_length[edges]
         mask = labelled_edges(ratio[:, edges], threshold)
         labelled[name] = np.flatnonzero(mask).tolist()
-        regions += grow_regions(name, lengths, mask, template_length)
+        regions += grow_regions(name, lengths, mask, template_length, _cable_points(built, name))
     return regions, labelled
