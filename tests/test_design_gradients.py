@@ -75,3 +75,39 @@ def test_shared_stiffness_is_one_block_for_every_pose():
     assert len(params) == 2
     np.testing.assert_array_equal(params[0].edge_stiffness, params[1].edge_stiffness)
     assert per_pose.num_variables - shared.num_variables == 4 * (len(params[0].edge_stiffness))
+
+
+def test_a_marker_on_a_chord_has_the_blended_position_and_an_adjoint_gradient():
+    # Each marker as a blend of its node and the node 3 back (as a marker inside a template is
+    # of the template's end nodes): the objective uses the blend, its gradient agrees.
+    built = build_model(normalize_spec(variant()))
+    settings = design_settings(built, True)
+    settings.set_solver(200, 1e-13)
+    poses = design_poses(built)
+    for pose in poses:
+        pose.marker_partners = [n - 3 for n in pose.marker_nodes]
+        pose.marker_weights = [0.3] * len(pose.marker_nodes)
+    problem = _native.DesignProblem(built.model, poses, settings)
+    z = interior_point(problem, 5)
+    base = problem.evaluate(z)
+    assert base.ok
+    positions = base.states[0].positions(built.model.num_nodes)
+    blend = 0.7 * positions[poses[0].marker_nodes] + 0.3 * positions[poses[0].marker_partners]
+    target = 0.5 * np.sum((blend - poses[0].targets) ** 2)
+    alone = 0.5 * np.sum((positions[poses[0].marker_nodes] - poses[0].targets) ** 2)
+    assert np.max(np.linalg.norm(blend - poses[0].targets, axis=1)) == pytest.approx(base.error_max[0], rel=1e-9)
+    assert abs(target - alone) > 1e-3 * alone  # the blend is not the node alone
+    n = problem.num_variables
+    for i in range(n - 5, n):  # tensions and anchors
+        fd_obj, _ = central_difference(problem, z, i, 1e-4)
+        g = base.objective_gradient[i]
+        assert abs(fd_obj - g) <= 1e-5 * abs(g) + 1e-9 * np.abs(base.objective_gradient).max(), (i, fd_obj, g)
+
+
+def test_marker_partners_must_match_the_markers():
+    built = build_model(normalize_spec(variant()))
+    poses = design_poses(built)
+    poses[0].marker_partners = [1]
+    poses[0].marker_weights = [0.5]
+    with pytest.raises(ValueError, match="marker_partners and marker_weights need one entry per marker"):
+        _native.DesignProblem(built.model, poses, design_settings(built, False))

@@ -83,3 +83,18 @@ def test_final_check_judges_a_template_at_its_placing_scale():
                           scale=scale)
     assert template_problems(spec, [slot(0.9)]) == []
     assert any("h_max" in p or "bounds" in p for p in template_problems(spec, [slot(1.0)]))
+
+
+def test_a_location_inside_a_template_maps_to_its_end_nodes_and_chord_fraction():
+    template, length = get_template("T3"), MACHINE["template_length"]
+    values = template.initial_values(MACHINE)
+    names = list(template.tunable_names)
+    held = {k: v for k, v in values.items() if k not in names}
+    slot = Slot(rod=0, a=0.02, length=length, template="T3", vertices=template.vertices, names=names,
+                held=held, bounds=[(values[n], values[n]) for n in names])
+    shape = TemplatedShape([_arc_rod()], [slot], 0.002, np.array([values[n] for n in names]))
+    first, last = shape.slot_nodes(0)
+    total = shape.arc[0][-1]
+    assert shape.chord(0, 0.025 / total) == (first, last, pytest.approx(0.25))  # 5 mm into 20 mm
+    assert shape.chord(0, 0.01 / total) is None and shape.chord(0, 0.05 / total) is None
+    assert shape.locate(0, 0.025 / total) == first  # the node a guide would move to

@@ -17,7 +17,9 @@ void register_design_bindings(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("base", &DesignPose::base)
       .def_readwrite("marker_nodes", &DesignPose::marker_nodes)
-      .def_readwrite("targets", &DesignPose::targets);
+      .def_readwrite("targets", &DesignPose::targets)
+      .def_readwrite("marker_partners", &DesignPose::marker_partners)
+      .def_readwrite("marker_weights", &DesignPose::marker_weights);
 
   py::class_<DesignSettings>(m, "DesignSettings")
       .def(py::init<>())

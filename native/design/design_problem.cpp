@@ -48,8 +48,22 @@ State with_supports_of(const Model& m, const State& s) {
 
 }  // namespace
 
+Eigen::Vector3d DesignPose::marker_position(const Eigen::VectorXd& q, int i) const {
+  const Vec3 x = q.segment<3>(3 * marker_nodes[i]);
+  if (marker_partners.empty() || marker_partners[i] < 0) return x;
+  const double w = marker_weights[i];
+  return (1 - w) * x + w * q.segment<3>(3 * marker_partners[i]);
+}
+
 DesignProblem::DesignProblem(const Model& model, std::vector<DesignPose> poses, DesignSettings settings)
     : model_(std::make_shared<const Model>(model)), poses_(std::move(poses)), settings_(std::move(settings)) {
+  for (const DesignPose& pose : poses_) {
+    const size_t n = pose.marker_nodes.size();
+    if (static_cast<size_t>(pose.targets.rows()) != n)
+      throw std::invalid_argument("design pose: one target row per marker node");
+    if (!pose.marker_partners.empty() && (pose.marker_partners.size() != n || pose.marker_weights.size() != n))
+      throw std::invalid_argument("design pose: marker_partners and marker_weights need one entry per marker");
+  }
   if (settings_.shape_lo.size() > 0) {
     if (!settings_.shape_rods) throw std::invalid_argument("shape parameters need shape_rods");
     if (settings_.shape_hi.size() != settings_.shape_lo.size() ||
@@ -195,10 +209,13 @@ DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& 
   const DesignPose& pose = poses_[t];
   Eigen::VectorXd df_dq = Eigen::VectorXd::Zero(model_->num_dofs());
   for (size_t i = 0; i < pose.marker_nodes.size(); ++i) {
-    const int n = pose.marker_nodes[i];
-    const Vec3 d = state.q.segment<3>(3 * n) - pose.targets.row(static_cast<Eigen::Index>(i)).transpose();
+    const int k = static_cast<int>(i);
+    const Vec3 d = pose.marker_position(state.q, k) - pose.targets.row(k).transpose();
     r.target += 0.5 * d.squaredNorm();
-    df_dq.segment<3>(3 * n) += d;
+    const int partner = pose.marker_partners.empty() ? -1 : pose.marker_partners[i];
+    const double w = partner < 0 ? 0.0 : pose.marker_weights[i];
+    df_dq.segment<3>(3 * pose.marker_nodes[i]) += (1 - w) * d;
+    if (partner >= 0) df_dq.segment<3>(3 * partner) += w * d;
     r.error_max = std::max(r.error_max, d.norm());
     r.error_sum += d.norm();
   }

@@ -19,6 +19,12 @@ struct DesignPose {
   PoseParams base;               // dead loads; initial tensions and anchors
   std::vector<int> marker_nodes;  // global node index per target
   Eigen::MatrixX3d targets;       // one row per marker node
+  // A marker inside a template sits on its chord: (1 - w) x[marker_nodes[i]] + w x[partners[i]].
+  // Empty, or one per marker (-1: the node alone).
+  std::vector<int> marker_partners;
+  std::vector<double> marker_weights;
+
+  Eigen::Vector3d marker_position(const Eigen::VectorXd& q, int i) const;
 };
 
 struct DesignSettings {

@@ -26,7 +26,7 @@ def design_poses(built: BuiltModel, tensions: list[dict[str, float]] | None = No
         dp = _native.DesignPose()
         dp.base = built.pose_params(pose, tensions[t] if tensions else None, anchors)
         names = list(pose.get("targets", {}))
-        dp.marker_nodes = [built.marker_nodes[n] for n in names]
+        built.set_markers(dp, names)
         dp.targets = np.array([pose["targets"][n] for n in names], float).reshape(-1, 3)
         poses.append(dp)
     return poses

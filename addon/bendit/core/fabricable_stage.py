@@ -307,7 +307,7 @@ def _fabricable_fallback(built0: BuiltModel, shape: TemplatedShape, values: np.n
     reset = values.copy()
     for i in failing:
         reset[shape.offsets[i]:shape.offsets[i + 1]] = initial[shape.offsets[i]:shape.offsets[i + 1]]
-    repaired = build_model(built0.spec, polylines=shape.rods(reset), locate=shape.locate)
+    repaired = build_model(built0.spec, polylines=shape.rods(reset), locate=shape.locate, chord=shape.chord)
     note = f"{len(failing)} refined template(s) failed their check and were reset to their retrieved instance"
     redo = _reoptimise(built0, repaired, stage, note, threads, progress, cancel)
     return (reset, redo, repaired) if redo is not None else (values, stage, built)
@@ -333,7 +333,7 @@ def _join_close_bends(built0: BuiltModel, shape: TemplatedShape, stage: StageOut
     count = sum(n for _, n in joined)
     if count == 0 or stage.status == "cancelled":
         return stage, built
-    repaired = build_model(built0.spec, polylines=[p for p, _ in joined], locate=shape.locate)
+    repaired = build_model(built0.spec, polylines=[p for p, _ in joined], locate=shape.locate, chord=shape.chord)
     note = f"{count} pair(s) of bends closer than d_min joined into one"
     redo = _reoptimise(built0, repaired, stage, note, threads, progress, cancel)
     return (redo, repaired) if redo is not None else (stage, built)

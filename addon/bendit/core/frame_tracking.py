@@ -217,7 +217,7 @@ class FrameTracker:
         pose = _native.DesignPose()
         pose.base = built.pose_params({}, tensions)
         names = list(frame.targets)
-        pose.marker_nodes = [built.marker_nodes[n] for n in names]
+        built.set_markers(pose, names)
         pose.targets = np.array([frame.targets[n] for n in names], float).reshape(-1, 3)
         self.settings.max_tension = upper  # DesignProblem keeps its own copy of the settings
         problem = _native.DesignProblem(built.model, [pose], self.settings)
@@ -240,7 +240,7 @@ class FrameTracker:
         state, params = best.states[0], best.params[0]
         positions = state.positions(built.model.num_nodes)
         lengths = _native.cable_lengths(built.model, state, params)
-        errors = {n: float(np.linalg.norm(positions[built.marker_nodes[n]] - t))
+        errors = {n: float(np.linalg.norm(built.marker_position(positions, n) - t))
                   for n, t in frame.targets.items()}
         return FrameSolution(
             frame=frame.frame,
@@ -251,7 +251,7 @@ class FrameTracker:
             iterations=int(result.iterations),
             status=result.status,
             errors=errors,
-            markers={n: positions[node].tolist() for n, node in built.marker_nodes.items()},
+            markers={n: built.marker_position(positions, n).tolist() for n in built.marker_nodes},
             max_stress_ratio=float(np.max(best.max_stress_ratio, initial=0.0)),
             message=result.message,
         )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -19,6 +19,9 @@ CORNER_ANGLE_DEG = 15.0
 
 # Maps (rod index, arc-length fraction) to a local node of that rod.
 Locate = Callable[[int, float], int]
+# Maps (rod index, arc-length fraction) inside a template to its two end nodes (local) and the
+# fraction along its chord; None elsewhere.
+Chord = Callable[[int, float], tuple[int, int, float] | None]
 
 
 @dataclass
@@ -32,6 +35,10 @@ class BuiltModel:
     marker_nodes: dict[str, int]  # global node index of each marker
     base_forces: np.ndarray  # dead loads of every pose: self-weight, masses, loads
     locate: Locate | None = None
+    # A marker inside a template sits on its chord, (1 - w) x[marker_nodes] + w x[partner]:
+    # marker name -> (partner global node, w). It would otherwise move to the nearer end,
+    # up to l/2 from where its target was set.
+    marker_chords: dict[str, tuple[int, float]] = field(default_factory=dict)
 
     def rod_index(self, name: str) -> int:
         return self.rod_names.index(name)
@@ -47,6 +54,21 @@ class BuiltModel:
 
     def global_node(self, rod: str, s: float) -> int:
         return self.model.rod_nodes(self.rod_index(rod))[self.local_node(rod, s)]
+
+    def marker_position(self, positions: np.ndarray, name: str) -> np.ndarray:
+        """A marker's position from all node positions (num_nodes, 3)."""
+        x = positions[self.marker_nodes[name]]
+        if name not in self.marker_chords:
+            return x
+        partner, w = self.marker_chords[name]
+        return (1 - w) * x + w * positions[partner]
+
+    def set_markers(self, pose: Any, names: list[str]) -> None:
+        """A native DesignPose's marker nodes (and chord partners) for these markers, in order."""
+        pose.marker_nodes = [self.marker_nodes[n] for n in names]
+        if any(n in self.marker_chords for n in names):
+            pose.marker_partners = [self.marker_chords.get(n, (-1, 0.0))[0] for n in names]
+            pose.marker_weights = [self.marker_chords.get(n, (-1, 0.0))[1] for n in names]
 
     def pose_params(self, pose: dict[str, Any], tensions: dict[str, float] | None = None,
                     anchors: dict[str, list[float]] | None = None) -> _native.PoseParams:
@@ -69,12 +91,13 @@ class BuiltModel:
 
 
 def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
-                locate: Locate | None = None) -> BuiltModel:
+                locate: Locate | None = None, chord: Chord | None = None) -> BuiltModel:
     """``spec`` must be normalised (bendit.spec.normalize_spec).
 
     By default each rod's points are resampled. Design stages that replace stretches by
     templates pass the final ``polylines`` and ``locate(rod_index, s) -> local node``, which
-    maps the spec's arc-length fractions onto them.
+    maps the spec's arc-length fractions onto them, and ``chord``, which puts markers inside
+    a template on its chord.
     """
     rods = spec["rods"]
     names = [r["name"] for r in rods]
@@ -109,6 +132,14 @@ def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
                        cable_names=[c["name"] for c in spec["cables"]], marker_nodes={},
                        base_forces=np.zeros((model.num_nodes, 3)), locate=locate)
     built.marker_nodes = {m["name"]: built.global_node(m["rod"], m["s"]) for m in spec["markers"]}
+    for m in spec["markers"] if chord is not None else []:
+        rod = names.index(m["rod"])
+        inside = chord(rod, m["s"])
+        if inside is not None:
+            first, last, w = inside
+            nodes = model.rod_nodes(rod)
+            built.marker_nodes[m["name"]] = nodes[first]
+            built.marker_chords[m["name"]] = (nodes[last], w)
     built.base_forces = _dead_loads(built)
     return built
 

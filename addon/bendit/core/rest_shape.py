@@ -243,6 +243,15 @@ class TemplatedShape:
             next_index, previous_end = last + 1, b
         return ranges
 
+    def chord(self, rod: int, s: float) -> tuple[int, int, float] | None:
+        """For a location strictly inside a slot: the slot's end nodes (local) and the location's
+        fraction along it (its chord, as the slot stands for a straight stretch); else None."""
+        arc = s * self.arc[rod][-1]
+        for kind, a, b, first, last in self._node_ranges(rod):
+            if kind == "slot" and a < arc < b:
+                return first, last, (arc - a) / (b - a)
+        return None
+
     def locate(self, rod: int, s: float) -> int:
         """Local node of the location at arc-length fraction s of the original rod."""
         arc = s * self.arc[rod][-1]

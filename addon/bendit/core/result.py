@@ -12,11 +12,11 @@ from .model_build import BuiltModel
 
 
 def marker_positions(built: BuiltModel, positions: np.ndarray) -> dict[str, list[float]]:
-    return {name: positions[node].tolist() for name, node in built.marker_nodes.items()}
+    return {name: built.marker_position(positions, name).tolist() for name in built.marker_nodes}
 
 
 def marker_errors(built: BuiltModel, positions: np.ndarray, targets: dict[str, Any]) -> dict[str, float]:
-    return {name: float(np.linalg.norm(positions[built.marker_nodes[name]] - np.asarray(t, float)))
+    return {name: float(np.linalg.norm(built.marker_position(positions, name) - np.asarray(t, float)))
             for name, t in targets.items()}
 
 

@@ -80,7 +80,7 @@ def templated_model(built0: BuiltModel, slots: list[Slot],
     segment = min(r["segment_length"] for r in spec["rods"])
     clearance = CLEARANCE * spec["machine"]["d_min"]
     shape = TemplatedShape(built0.rod_points, slots, segment, initial, clearance=clearance)
-    return build_model(spec, polylines=shape.rods(initial), locate=shape.locate), shape
+    return build_model(spec, polylines=shape.rods(initial), locate=shape.locate, chord=shape.chord), shape
 
 
 def _shape_problem(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
@@ -125,7 +125,7 @@ def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndar
     if not result.z.size:
         raise RuntimeError(f"stage {name}: {result.message or 'equilibrium failed'}")
     values = np.asarray(problem.shape_values(result.z))
-    final = build_model(spec, polylines=shape.rods(values), locate=shape.locate)
+    final = build_model(spec, polylines=shape.rods(values), locate=shape.locate, chord=shape.chord)
     params = result.best.params
     out = StageOutcome(
         name=name, status=result.status, seconds=time.perf_counter() - start,
