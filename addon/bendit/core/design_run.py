@@ -158,9 +158,28 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
         notes.append("no fabricable templates were placed: the result is the input wire with the input "
                      "stage's tensions and anchors")
         final, final_built, shape = outcomes[0], built, None
+    elif final.name == "fabricable" and _worse_than_input(spec, final, outcomes[0], notes):
+        final, final_built, shape = outcomes[0], built, None
     result = _result(spec, final_built, outcomes, material, shape, notes, final)
     result["design_state"] = _design_state(spec, generic)
     return result
+
+
+def _worse_than_input(spec: dict[str, Any], final: StageOutcome, baseline: StageOutcome,
+                      notes: list[str]) -> bool:
+    """Whether the fabricable wire misses the targets by more than the input wire does, in the
+    mean and at the worst marker (a repair that found an equilibrium only with slack cables,
+    say), so that the input wire is the better one to make; never with template pins."""
+    if spec["options"]["template_pins"]:
+        return False
+    worst = [float(np.max(s.evaluation.error_max, initial=0.0)) for s in (final, baseline)]
+    means = [float(s.evaluation.error_mean) for s in (final, baseline)]
+    if not (worst[0] > worst[1] and means[0] > means[1]):
+        return False
+    notes.append(f"the fabricable templates miss the targets by more than the input wire (max "
+                 f"{1e3 * worst[0]:.2f} mm against {1e3 * worst[1]:.2f} mm): the result is the input wire "
+                 "with the input stage's tensions and anchors")
+    return True
 
 
 def _design_state(spec: dict[str, Any], generic: ShapeOutcome | None) -> dict[str, Any]:

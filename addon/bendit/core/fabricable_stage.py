@@ -342,12 +342,19 @@ def _join_close_bends(built0: BuiltModel, shape: TemplatedShape, stage: StageOut
 def _reoptimise(built0: BuiltModel, built: BuiltModel, stage: StageOutcome, note: str, threads: int,
                 progress: Callable | None, cancel: threading.Event | None) -> StageOutcome | None:
     """Tensions and anchors optimised again for a repaired shape, within what is left of the
-    stage's iterations; None (a note on ``stage``) if the repaired shape has no equilibrium."""
-    try:
-        redo = run_stage(built, "fabricable", tensions=stage.tensions, anchors=stage.anchors,
-                         threads=threads, progress=progress, cancel=cancel,
-                         max_iterations=built0.spec["options"]["max_iterations"] - stage.iterations)
-    except RuntimeError:
+    stage's iterations: from the stage's tensions, or, where the repaired shape has no
+    equilibrium under them (a soft template that buckles a little sooner), from slack cables;
+    None (a note on ``stage``) if neither has one."""
+    budget = built0.spec["options"]["max_iterations"] - stage.iterations
+    slack = [dict.fromkeys(t, 0.0) for t in stage.tensions]
+    for tensions in (stage.tensions, slack):
+        try:
+            redo = run_stage(built, "fabricable", tensions=tensions, anchors=stage.anchors,
+                             threads=threads, progress=progress, cancel=cancel, max_iterations=budget)
+            break
+        except RuntimeError:
+            continue
+    else:
         stage.message = "; ".join(m for m in (stage.message, f"not repaired ({note}: no equilibrium)") if m)
         return None
     redo.seconds += stage.seconds
