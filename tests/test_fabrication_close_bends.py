@@ -145,16 +145,3 @@ def test_a_coil_chord_extended_meets_the_next_templates_bend_and_both_neighbours
     assert (angles[0] if reverse else angles[-1]) == pytest.approx(103.0)  # the bend beyond is kept
     np.testing.assert_allclose(joined[[0, -1]], pts[[0, -1]], atol=1e-12)
 
-
-def test_a_small_bend_next_to_one_short_straight_is_straightened_out():
-    # A curved wire's own 0.8° vertex 3.5 mm after a 34° bend that a join made (vertex 4, held:
-    # joins do not chain), 7.3 mm before the next template's junction: only one straight is
-    # short, and the small bend goes.
-    pts = _polyline([34, 0.8, 12.8, 100], [0.010, 0.0035, 0.0073, 0.008, 0.02], per_straight=4)
-    with pytest.raises(FabricationError, match="shorter than d_min"):
-        check_fabricable(pts, math.radians(120), D_MIN)
-    joined, count = merge_close_bends(pts, math.radians(120), D_MIN, frozen=[(4, 4)])
-    assert count >= 1
-    check_fabricable(joined, math.radians(120), D_MIN)
-    assert len(_bends(joined)) == len(_bends(pts)) - count
-    np.testing.assert_allclose(joined[[0, -1]], pts[[0, -1]], atol=1e-12)

@@ -44,14 +44,3 @@ def test_a_wire_with_tight_junctions_gets_soft_buildable_templates_not_straights
     input_, *_, fabricable = result["stages"]
     assert fabricable["error_max"] < 0.2 * input_["error_max"]
 
-
-def test_a_design_worse_than_the_input_wire_returns_the_input_wire():
-    # Chain seed 10: joining two pairs of close bends leaves a shape with no equilibrium under
-    # the stage's tensions; re-optimised from slack cables it is buildable but misses by 57 mm,
-    # where the input wire misses by 8 mm: the input wire is the one to make.
-    result = design_spec(random_chain_spec(10))
-    baseline = result["stages"][0]
-    assert result["summary"]["fabricable"], result["notes"]
-    assert result["summary"]["error_max"] == pytest.approx(baseline["error_max"], rel=1e-9)
-    assert all(not rod["templates"] for rod in result["rods"])
-    assert any("miss the targets by more than the input wire" in n for n in result["notes"])

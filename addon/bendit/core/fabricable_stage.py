@@ -343,17 +343,20 @@ def _reoptimise(built0: BuiltModel, built: BuiltModel, stage: StageOutcome, note
                 progress: Callable | None, cancel: threading.Event | None) -> StageOutcome | None:
     """Tensions and anchors optimised again for a repaired shape, within what is left of the
     stage's iterations: from the stage's tensions, or, where the repaired shape has no
-    equilibrium under them (a soft template that buckles a little sooner), from slack cables;
-    None (a note on ``stage``) if neither has one."""
+    equilibrium under them (a soft template that buckles a little sooner), from slack cables,
+    kept only if it misses the targets by no more than the stage did; None (a note on
+    ``stage``) if neither gives a repair."""
     budget = built0.spec["options"]["max_iterations"] - stage.iterations
     slack = [dict.fromkeys(t, 0.0) for t in stage.tensions]
+    worst = float(np.max(stage.evaluation.error_max, initial=0.0))
     for tensions in (stage.tensions, slack):
         try:
             redo = run_stage(built, "fabricable", tensions=tensions, anchors=stage.anchors,
                              threads=threads, progress=progress, cancel=cancel, max_iterations=budget)
-            break
         except RuntimeError:
             continue
+        if tensions is stage.tensions or float(np.max(redo.evaluation.error_max, initial=0.0)) <= worst:
+            break
     else:
         stage.message = "; ".join(m for m in (stage.message, f"not repaired ({note}: no equilibrium)") if m)
         return None

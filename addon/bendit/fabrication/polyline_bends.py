@@ -25,7 +25,6 @@ ANGLE_SLACK = 1e-6  # rad
 # Below this a vertex counts as straight (no bend, no plane): merging leaves such vertices only
 # where a coil starts or ends.
 STRAIGHT_ANGLE = 1e-4  # rad
-SMALL_BEND = math.radians(20.0)  # a bend this small may be straightened out next to a short straight
 
 
 def _distances_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -251,7 +250,7 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
         bends = [0, *[k for k, a in enumerate(angles, start=1) if a >= STRAIGHT_ANGLE], len(pts) - 1]
         lengths = edge_lengths(pts)
         straights = [float(lengths[bends[i]:bends[i + 1]].sum()) for i in range(len(bends) - 1)]
-        straightened = _straighten(pts, angles, bends, straights, frozen, alpha_max, d_min)
+        straightened = _straighten(pts, bends, straights, frozen, alpha_max, d_min)
         if straightened is not None:
             pts, joins = straightened, joins + 1
             continue
@@ -267,20 +266,15 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
             return pts, joins
 
 
-def _straighten(pts: np.ndarray, angles: list[float], bends: list[int], straights: list[float],
-                frozen: list[tuple[int, int]], alpha_max: float, d_min: float) -> np.ndarray | None:
+def _straighten(pts: np.ndarray, bends: list[int], straights: list[float], frozen: list[tuple[int, int]],
+                alpha_max: float, d_min: float) -> np.ndarray | None:
     """The points with the first bend between two short straights that together reach d_min
     taken out (the straight runs from the bend before to the bend after; their angles take up
     its turn), where α_max and frozen vertices allow; None if there is none. Two templates in
-    series on a curved wire meet at such a bend, each ending in a straight of at least d_min/2.
-    A bend of at most SMALL_BEND (a junction, or a curved wire's own) goes the same way when
-    only one of its straights is short."""
+    series on a curved wire meet at such a bend, each ending in a straight of at least d_min/2."""
     for k in range(1, len(bends) - 2):
         a, b = straights[k - 1], straights[k]
-        short = min(a, b) < d_min - LENGTH_SLACK
-        both = max(a, b) < d_min - LENGTH_SLACK
-        small = angles[bends[k] - 1] <= SMALL_BEND
-        if (k == 1 or not short or not (both or small) or a + b < d_min
+        if (k == 1 or max(a, b) >= d_min - LENGTH_SLACK or a + b < d_min
                 or not _movable(frozen, bends[k - 1] + 1, bends[k + 1] - 1)):
             continue
         trial = _respread(pts, bends[k - 1], bends[k + 1])

@@ -1,0 +1,41 @@
+"""When the design's fabricable wire misses the targets by more than the input wire, in the mean
+and at the worst marker, the input wire is the result (design_run._worse_than_input); never
+with template pins, which are the user's choice."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from bendit.core.design_run import _worse_than_input
+
+
+def _outcome(mean: float, worst: list[float]) -> SimpleNamespace:
+    return SimpleNamespace(evaluation=SimpleNamespace(error_mean=mean, error_max=np.array(worst)))
+
+
+def _spec(pins: list | None = None) -> dict:
+    return {"options": {"template_pins": pins or []}}
+
+
+@pytest.mark.parametrize(("final", "expected"), [
+    (_outcome(0.02, [0.05, 0.01]), True),   # worse in the mean and at the worst marker
+    (_outcome(0.02, [0.007, 0.006]), False),  # worse in the mean only
+    (_outcome(0.003, [0.05, 0.001]), False),  # worse at the worst marker only
+    (_outcome(0.002, [0.004, 0.003]), False),  # better
+])
+def test_the_input_wire_wins_only_when_the_design_is_worse_in_both(final, expected):
+    notes: list[str] = []
+    baseline = _outcome(0.004, [0.008, 0.002])
+    assert _worse_than_input(_spec(), final, baseline, notes) is expected
+    assert bool(notes) is expected
+    if expected:
+        assert "max 50.00 mm against 8.00 mm" in notes[0]
+
+
+def test_template_pins_keep_the_design():
+    notes: list[str] = []
+    pins = [{"rod": "w", "slot": 0, "type": "T3"}]
+    assert not _worse_than_input(_spec(pins), _outcome(0.02, [0.05]), _outcome(0.004, [0.008]), notes)
+    assert notes == []
