@@ -349,6 +349,7 @@ def _reoptimise(built0: BuiltModel, built: BuiltModel, stage: StageOutcome, note
     budget = built0.spec["options"]["max_iterations"] - stage.iterations
     slack = [dict.fromkeys(t, 0.0) for t in stage.tensions]
     worst = float(np.max(stage.evaluation.error_max, initial=0.0))
+    why = "no equilibrium"
     for tensions in (stage.tensions, slack):
         try:
             redo = run_stage(built, "fabricable", tensions=tensions, anchors=stage.anchors,
@@ -357,8 +358,9 @@ def _reoptimise(built0: BuiltModel, built: BuiltModel, stage: StageOutcome, note
             continue
         if tensions is stage.tensions or float(np.max(redo.evaluation.error_max, initial=0.0)) <= worst:
             break
+        why = "no equilibrium under the stage's tensions, and from slack cables a larger error"
     else:
-        stage.message = "; ".join(m for m in (stage.message, f"not repaired ({note}: no equilibrium)") if m)
+        stage.message = "; ".join(m for m in (stage.message, f"not repaired ({note}: {why})") if m)
         return None
     redo.seconds += stage.seconds
     redo.iterations += stage.iterations
