@@ -132,16 +132,22 @@ def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
                        cable_names=[c["name"] for c in spec["cables"]], marker_nodes={},
                        base_forces=np.zeros((model.num_nodes, 3)), locate=locate)
     built.marker_nodes = {m["name"]: built.global_node(m["rod"], m["s"]) for m in spec["markers"]}
-    for m in spec["markers"] if chord is not None else []:
-        rod = names.index(m["rod"])
+    if chord is not None:
+        _place_on_chords(built, chord)
+    built.base_forces = _dead_loads(built)
+    return built
+
+
+def _place_on_chords(built: BuiltModel, chord: Chord) -> None:
+    """Markers inside a template: on its chord, between its end nodes."""
+    for m in built.spec["markers"]:
+        rod = built.rod_index(m["rod"])
         inside = chord(rod, m["s"])
         if inside is not None:
             first, last, w = inside
-            nodes = model.rod_nodes(rod)
+            nodes = built.model.rod_nodes(rod)
             built.marker_nodes[m["name"]] = nodes[first]
             built.marker_chords[m["name"]] = (nodes[last], w)
-    built.base_forces = _dead_loads(built)
-    return built
 
 
 def _dead_loads(built: BuiltModel) -> np.ndarray:

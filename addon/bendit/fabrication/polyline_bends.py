@@ -202,6 +202,24 @@ def check_fabricable(
             )
 
 
+def _closest_points(a: np.ndarray, p: np.ndarray, q: np.ndarray,
+                    b: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """The closest points x = a + s (p − a) and y of the lines a→p and b→q, with s; None for
+    parallel lines."""
+    u, v = p - a, q - b
+    w = np.cross(u, v)
+    if np.linalg.norm(w) < 1e-9 * np.linalg.norm(u) * np.linalg.norm(v):
+        return None
+    d = b - a
+    s = np.dot(np.cross(d, v), w) / np.dot(w, w)
+    t = np.dot(np.cross(d, u), w) / np.dot(w, w)
+    return float(s), a + s * u, b + t * v
+
+
+def _within(c: np.ndarray, p: np.ndarray, q: np.ndarray, reach: float) -> bool:
+    return max(np.linalg.norm(c - p), np.linalg.norm(c - q)) <= reach
+
+
 def _corner_candidates(a: np.ndarray, p: np.ndarray, q: np.ndarray, b: np.ndarray,
                        reach: float) -> list[np.ndarray]:
     """Where the joined bend of p and q may sit, best first: where the straight a→p, extended,
@@ -210,16 +228,12 @@ def _corner_candidates(a: np.ndarray, p: np.ndarray, q: np.ndarray, b: np.ndarra
     rotated apart), the closest point on either line, which keeps that line's direction and
     turns the other straight a little; last the midpoint of p and q. A point farther than
     ``reach`` from p or q is no candidate."""
-    u, v = p - a, q - b
-    w = np.cross(u, v)
     middle = 0.5 * (p + q)
-    if np.linalg.norm(w) < 1e-9 * np.linalg.norm(u) * np.linalg.norm(v):
+    closest = _closest_points(a, p, q, b)
+    if closest is None:
         return [middle]  # parallel: no corner to meet at
-    d = b - a
-    s = np.dot(np.cross(d, v), w) / np.dot(w, w)
-    t = np.dot(np.cross(d, u), w) / np.dot(w, w)
-    x, y = a + s * u, b + t * v  # the closest points of the two lines
-    near = [c for c in (x, y) if max(np.linalg.norm(c - p), np.linalg.norm(c - q)) <= reach]
+    _, x, y = closest
+    near = [c for c in (x, y) if _within(c, p, q, reach)]
     if np.linalg.norm(x - y) <= 1e-6 * reach:
         near = near[:1]  # they meet: a planar corner
     return [*near, middle]
@@ -288,27 +302,29 @@ def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list
           alpha_max: float, d_min: float) -> tuple[np.ndarray, int] | None:
     """Bends p and q joined (and the joined bend's index), or None where frozen vertices or
     α_max forbid it."""
+    window = slice(max(before - 1, 0), min(after + 2, len(pts)))
+
+    def fits(trial: np.ndarray) -> bool:
+        return max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK
+
     if _movable(frozen, before + 1, after - 1):
-        window = slice(max(before - 1, 0), min(after + 2, len(pts)))
         for point in _corner_candidates(pts[before], pts[p], pts[q], pts[after], d_min):
             trial, corner = _joined(pts, before, point, after)
-            if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+            if fits(trial):
                 return trial, corner
         return None
     ends = {b: a for a, b in frozen if a < b}  # a frozen range's last vertex -> its first
     starts = {a: b for a, b in frozen if a < b}
-    window = slice(max(before - 1, 0), min(after + 2, len(pts)))
-    if p in ends and _movable(frozen, p + 1, after - 1):  # the chord, extended, meets q -> after
-        corner = _on_line(pts[ends[p]], pts[p], pts[q], pts[after], d_min)
+    # The coil's chord, extended, meets the straight beyond the other bend.
+    chord_joins = []
+    if p in ends and _movable(frozen, p + 1, after - 1):
+        chord_joins.append((p, _on_line(pts[ends[p]], pts[p], pts[q], pts[after], d_min), after))
+    if q in starts and _movable(frozen, before + 1, q - 1):
+        chord_joins.append((before, _on_line(pts[starts[q]], pts[q], pts[p], pts[before], d_min), q))
+    for first, corner, last in chord_joins:
         if corner is not None:
-            trial, index = _joined(pts, p, corner, after)
-            if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
-                return trial, index
-    if q in starts and _movable(frozen, before + 1, q - 1):  # before -> p meets the chord, extended
-        corner = _on_line(pts[starts[q]], pts[q], pts[p], pts[before], d_min)
-        if corner is not None:
-            trial, index = _joined(pts, before, corner, q)
-            if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+            trial, index = _joined(pts, first, corner, last)
+            if fits(trial):
                 return trial, index
     if p in ends and _movable(frozen, p + 1, after - 1):  # keep p, straighten p -> after
         trial = _respread(pts, p, after)
@@ -328,15 +344,10 @@ def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list
 def _on_line(a: np.ndarray, p: np.ndarray, q: np.ndarray, b: np.ndarray, reach: float) -> np.ndarray | None:
     """The point of the line a→p, extended beyond p, closest to the line b→q (where a straight
     from b through q would turn onto a→p), if within ``reach`` of p and q; else None."""
-    u, v = p - a, q - b
-    w = np.cross(u, v)
-    if np.linalg.norm(w) < 1e-9 * np.linalg.norm(u) * np.linalg.norm(v):
+    closest = _closest_points(a, p, q, b)
+    if closest is None or closest[0] <= 1.0 or not _within(closest[1], p, q, reach):
         return None
-    s = np.dot(np.cross(b - a, v), w) / np.dot(w, w)
-    x = a + s * u
-    if s <= 1.0 or max(np.linalg.norm(x - p), np.linalg.norm(x - q)) > reach:
-        return None
-    return x
+    return closest[1]
 
 
 def _movable(frozen: list[tuple[int, int]], first: int, last: int) -> bool:
