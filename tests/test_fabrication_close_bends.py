@@ -36,14 +36,33 @@ def test_two_close_bends_become_one_where_their_straights_meet():
     check_fabricable(joined, math.radians(120), D_MIN)
 
 
-@pytest.mark.parametrize(("pts", "frozen"), [
-    (_polyline([90, 80], [0.03, 0.004, 0.03]), []),
-    (_polyline([10, 10, 70, 70], [0.004, 0.004, 0.02, 0.004, 0.03], per_straight=4), [(4, 12)]),  # at a coil
-])
-def test_a_join_that_would_exceed_alpha_max_is_not_made(pts, frozen):
-    joined, count = merge_close_bends(pts, math.radians(120), D_MIN, frozen=frozen)
+def test_a_pair_that_can_be_neither_joined_nor_lengthened_within_alpha_max_stays():
+    pts = _polyline([90, 80], [0.03, 0.004, 0.03])  # joined 170°; stretched, one bend passes 120°
+    joined, count = merge_close_bends(pts, math.radians(120), D_MIN)
     assert count == 0
     np.testing.assert_array_equal(joined, pts)
+
+
+def test_the_legs_of_a_hairpin_get_d_min_between_them_and_keep_their_lines():
+    pts = _polyline([70, 90], [0.03, 0.005, 0.03])  # joined 160° > 120°
+    out, count = merge_close_bends(pts, math.radians(120), D_MIN)
+    assert count == 1 and len(out) == len(pts)
+    check_fabricable(out, math.radians(120), D_MIN)
+    np.testing.assert_allclose(out[:11], pts[:11], atol=1e-12)  # the first leg and its bend stay
+    leg = pts[-1] - pts[-11]
+    moved = out[-11] - pts[-1]  # the second bend slid along the second leg's line
+    assert np.linalg.norm(np.cross(moved, leg)) <= 1e-12 and out[-1] == pytest.approx(pts[-1])
+    assert _bends(out) == pytest.approx([70 + 44.42, 90 - 44.42], abs=0.01)
+
+
+def test_a_short_straight_after_a_coil_is_lengthened_where_a_join_would_exceed_alpha_max():
+    pts = _polyline([10, 10, 70, 70], [0.004, 0.004, 0.02, 0.004, 0.03], per_straight=4)
+    out, count = merge_close_bends(pts, math.radians(120), D_MIN, frozen=[(4, 12)])
+    assert count == 1
+    np.testing.assert_array_equal(out[:13], pts[:13])  # the coil stand-in stays
+    bends = [k for k, a in enumerate(bend_angles(out), start=1) if a > 1e-4]
+    assert bends[2:] == [12, 16] and np.linalg.norm(out[16] - out[12]) == pytest.approx(D_MIN)
+    assert max(bend_angles(out)) <= math.radians(120) + 1e-9
 
 
 def test_joins_do_not_chain_and_frozen_ranges_stay():

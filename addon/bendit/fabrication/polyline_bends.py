@@ -253,8 +253,9 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
     last) range (a coil's helix, wound by hand) are left alone, and so is a joined bend (joins
     do not chain); but a bend at a frozen range's end joins the next bend outside it, the
     range's chord standing for its straight (the machine bends a coil's chord): where the
-    chord, extended, meets the straight beyond that bend, else at the range's end. Returns the
-    points and the number of joins.
+    chord, extended, meets the straight beyond that bend, else at the range's end. A pair that
+    cannot be joined within α_max (a hairpin's legs) gets its straight stretched to d_min
+    instead (_lengthen); that also counts as a join. Returns the points and the number of joins.
     """
     pts = np.array(points, float)
     joins = 0
@@ -270,11 +271,17 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
             continue
         short = sorted((straights[i], i) for i in range(1, len(bends) - 2) if straights[i] < d_min - LENGTH_SLACK)
         for _, i in short:
-            joined = _join(pts, bends[i - 1], bends[i], bends[i + 1], bends[i + 2], frozen, alpha_max, d_min)
+            around = bends[i - 1], bends[i], bends[i + 1], bends[i + 2]
+            joined = _join(pts, *around, frozen, alpha_max, d_min)
             if joined is not None:
                 pts, corner = joined
                 joins += 1
                 frozen.append((corner, corner))  # a joined bend is not joined again: no drift
+                break
+            lengthened = _lengthen(pts, *around, frozen, alpha_max, d_min)
+            if lengthened is not None:
+                pts, joins = lengthened, joins + 1
+                frozen += [(around[1], around[1]), (around[2], around[2])]
                 break
         else:
             return pts, joins
@@ -338,6 +345,34 @@ def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list
         if before > 0:
             turns.append(turning_angle(pts[before] - pts[before - 1], pts[q] - pts[before]))
         return (trial, q) if max(turns) <= alpha_max + ANGLE_SLACK else None
+    return None
+
+
+def _lengthen(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list[tuple[int, int]],
+              alpha_max: float, d_min: float) -> np.ndarray | None:
+    """The short straight p→q stretched to d_min by sliding one of its bends along its other
+    straight (q towards ``after``, else p towards ``before``): that straight keeps its line, so
+    the bend beyond it keeps its angle. Only where the slid-along straight keeps d_min (or ends
+    the wire), no frozen vertex moves and every bend stays within α_max; None otherwise. For
+    bends that cannot be joined: the two legs of a hairpin, or two bends summing past α_max."""
+    ends = (0, len(pts) - 1)
+    for moved, fixed, far in ((q, p, after), (p, q, before)):
+        if not _movable(frozen, min(fixed, far) + 1, max(fixed, far) - 1):
+            continue
+        along = pts[far] - pts[moved]
+        span = float(np.linalg.norm(along))
+        v = along / span
+        offset = pts[moved] - pts[fixed]  # |offset + t v| = d_min: the positive root
+        b, c = float(offset @ v), float(offset @ offset) - d_min**2
+        t = -b + math.sqrt(max(b * b - c, 0.0))
+        if not 0 < t < span or (far not in ends and span - t < d_min - LENGTH_SLACK):
+            continue
+        trial = pts.copy()
+        trial[moved] = pts[moved] + t * v
+        trial = _respread(_respread(trial, *sorted((fixed, moved))), *sorted((moved, far)))
+        window = slice(max(before - 1, 0), min(after + 2, len(pts)))
+        if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+            return trial
     return None
 
 
