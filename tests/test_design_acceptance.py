@@ -1,9 +1,7 @@
 """Issue 4's acceptance on the three example specs, run with their own options (all stages,
 default iterations): fabricable, within yield, every stage recorded, and the final max error at
-most a quarter of the input baseline's. None meets the quarter: the finger sits near it (0.24
-while its joint markers moved to a template end, 0.26 measured on the chord where they
-belong), the dinosaur leg and the lamp are far (strict xfail: a pass is reported, so the
-marker must then go)."""
+most a quarter of the input baseline's. The finger meets it (60.1 -> ~10 mm); the dinosaur leg
+and the lamp do not (strict xfail: a pass is reported, so the marker must then go)."""
 
 from __future__ import annotations
 
@@ -36,12 +34,11 @@ def test_all_stages_give_a_fabricable_wire_within_yield(name):
 
 
 @pytest.mark.parametrize("name", [
-    pytest.param("finger", marks=pytest.mark.xfail(
-        strict=True, reason="60.1 -> 15.8 mm (bar 15.0): yield-bound, near the bar over code variants")),
+    "finger",
     pytest.param("dino_leg", marks=pytest.mark.xfail(
-        strict=True, reason="11.3 -> 5.3 mm; Stage 1 alone reaches only ~4.3 mm (the paper: 11.7 -> 3.9)")),
+        strict=True, reason="11.3 -> 4.2-6.0 mm; Stage 1 alone reaches only ~4.2 mm (the paper: 11.7 -> 3.9)")),
     pytest.param("lamp", marks=pytest.mark.xfail(
-        strict=True, reason="17.6 -> 14.4 mm; the first pose sags under the bulb once the wire softens")),
+        strict=True, reason="17.6 -> 14.8 mm; the first pose sags under the bulb once the wire softens")),
 ])
 def test_final_max_error_is_at_most_a_quarter_of_the_baseline(name):
     result = designed(name)

@@ -19,8 +19,7 @@ from .design_setup import design_poses, design_settings, optimizer_options
 from .model_build import BuiltModel
 from .regions import Region, grow_regions, labelled_edges
 
-FREE_LEG_SHARE = 0.3  # of what is left of Stage 1's iterations, spent without the prior
-MIN_FREE_LEG = 30  # iterations left below which a Stage 1 that softened nothing stays as it is
+FREE_LEG_SHARE = 0.3  # of Stage 1's iterations, spent without the sparsity prior
 
 
 @dataclass
@@ -107,39 +106,36 @@ def run_stage(built: BuiltModel, name: str, *, tensions: list[dict[str, float]] 
 def _run_material(built: BuiltModel, tensions: list[dict[str, float]] | None,
                   anchors: dict[str, list[float]] | None, options: Any, progress: Callable | None,
                   cancel: threading.Event | None) -> tuple[Any, int]:
-    """Stage 1; if it softens nothing, again in two legs: without the sparsity prior, then with it.
+    """Stage 1 in two legs: without the sparsity prior, then with it from where the first ended.
 
-    The prior (Σ‖p/p̂ − 1‖²)^(1/α), α > 2, is steepest next to p̂, where every edge starts: a
-    wire whose softening pays off only gradually (many edges a little) never leaves the
-    round-wire stiffness. Softened first, the prior then pushes back what does not earn its
-    softening. The legs share the objective's normalisation and what is left of the budget.
+    The prior (Σ‖p/p̂ − 1‖²)^(1/α), α > 2, is steepest next to p̂, where every edge starts: an
+    edge the first steps do not soften never softens, so the prior alone keeps whichever edges
+    the start happened to pick (on the finger: only the first bone, none of its other joints).
+    Softened first, the prior then pushes back what does not earn its softening. The legs share
+    the objective's normalisation and the iteration budget.
     """
     poses = design_poses(built, tensions, anchors)
     settings = design_settings(built, True)
-    problem = _native.DesignProblem(built.model, poses, settings)
-    result = _run_native(problem, problem.initial_point(), options, progress, cancel)
-    budget = options.max_iterations - result.iterations
-    if (not result.z.size or result.status == "cancelled" or settings.sparsity_weight == 0
-            or budget < MIN_FREE_LEG or _regions(built, result.best.params)[0]):
+    weight, total = settings.sparsity_weight, options.max_iterations
+    if weight == 0 or total < 2:
+        problem = _native.DesignProblem(built.model, poses, settings)
+        result = _run_native(problem, problem.initial_point(), options, progress, cancel)
         return result, result.iterations
-    weight = settings.sparsity_weight
     settings.sparsity_weight = 0.0
     free = _native.DesignProblem(built.model, poses, settings)
-    free.objective_scale = problem.objective_scale
-    options.max_iterations = max(1, int(FREE_LEG_SHARE * budget))
+    options.max_iterations = max(1, int(FREE_LEG_SHARE * total))
     first = _run_native(free, free.initial_point(), options, progress, cancel)
-    used = result.iterations + first.iterations
     if not first.z.size or first.status == "cancelled":
-        return result, used
+        return first, first.iterations
     settings.sparsity_weight = weight
     sparse = _native.DesignProblem(built.model, poses, settings)
-    sparse.objective_scale = problem.objective_scale
+    sparse.objective_scale = free.objective_scale
     sparse.set_warm_states(list(first.best.states))
-    options.max_iterations = max(1, budget - first.iterations)
+    options.max_iterations = max(1, total - first.iterations)
     second = _run_native(sparse, first.z, options, progress, cancel)
     if not second.z.size:
-        return result, used
-    return second, used + second.iterations
+        return first, first.iterations
+    return second, first.iterations + second.iterations
 
 
 def _cable_points(built: BuiltModel, rod: str) -> tuple[float, ...]:
