@@ -28,10 +28,9 @@ struct SolveOptions {
   double convex_beyond_residual = std::numeric_limits<double>::infinity();
   // Line-search trials turn the rods' edges (turned_step) instead of moving nodes straight.
   // With both on, the template database's solves take a third of the time and reach the same
-  // equilibria, and the finger's Stage 1 takes 5x fewer Newton iterations; but in the design the
-  // path changes which equilibrium a far warm start lands in, and so the optimiser's path: the
-  // finger's final error over budgets of 300-700 iterations spread 10.7-15.2 mm against
-  // 12.7-14.1 mm. Off by default until the design is robust to that.
+  // equilibria, and the design's about half (the Python layer turns both on there: the
+  // finger's final error over budgets of 300-700 iterations spreads 9.7-10.8 mm with them,
+  // 9.6-10.5 mm without). Off here, the plain Newton method of the solver's own tests.
   bool turn_edges = false;
 };
 
