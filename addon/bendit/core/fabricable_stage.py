@@ -12,7 +12,8 @@ Three repairs keep the result buildable and its reported errors true:
 - a pick whose equilibrium fails (a soft coil buckling under a cable's pull along the wire,
   say) is found before refining by probing each slot alone in the wire, and gives way to the
   slot's next candidate; of picks that hold alone but fail together, one steps on if that
-  lets the rest hold, else all do;
+  lets the rest hold, else all do; where that does not help, the first picks are refined
+  from slack cables;
 - a refined template that loses what its pick had returns to its retrieved instance;
 - bends closer than d_min across a template's ends are straightened out or joined into one
   (polyline_bends).
@@ -22,13 +23,13 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from .. import _native
-from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_TOLERANCE, design_poses
+from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_NEWTON, DESIGN_TOLERANCE, design_poses
 from .model_build import BuiltModel, build_model
 from .rest_shape import Slot, TemplatedShape, chord_scale, placed_limits
 from .stages import StageOutcome, run_stage
@@ -207,7 +208,7 @@ def _equilibria_hold(built0: BuiltModel, slots: list[tuple[Slot, list[float]]], 
     for pose in design_poses(built, generic.stage.tensions, generic.stage.anchors):
         state = built.model.rest_state()
         if not solver.solve(pose.base, state, DESIGN_ITERATIONS, DESIGN_TOLERANCE,
-                            max_load_steps=DESIGN_LOAD_STEPS).converged:
+                            max_load_steps=DESIGN_LOAD_STEPS, **DESIGN_NEWTON).converged:
             return False
     return True
 
@@ -233,6 +234,7 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
     db = database if database is not None else load_database(spec["material"], template_machine(spec))
     choices = _choices(built0, generic, db)
     _next_candidates(built0, choices, generic, cancel)
+    start = [c.index for c in choices]
     for round_ in range(PROBE_ROUNDS + 1):
         try:
             return _refine(built0, generic, choices, threads, progress, cancel)
@@ -240,13 +242,24 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
             # The slots hold alone but not together: one pick steps to its next candidate if
             # that lets the rest hold, else every pick does.
             live = [c for c in choices if c.pick is not None]
-            if round_ == PROBE_ROUNDS or not live or (cancel is not None and cancel.is_set()):
+            if cancel is not None and cancel.is_set():
                 raise
+            if round_ == PROBE_ROUNDS or not live:
+                break
             if not _step_one(built0, choices, live, generic):
                 for c in live:
                     c.index += 1
             _next_candidates(built0, choices, generic, cancel)
-    raise AssertionError("unreachable")
+    # No picks hold together under the generic stage's tensions: the first picks, refined from
+    # slack cables (the unloaded templates are at rest), with the tensions found again.
+    for c, index in zip(choices, start, strict=True):
+        c.index = index
+    return _refine(built0, _slack(generic), choices, threads, progress, cancel)
+
+
+def _slack(generic: ShapeOutcome) -> ShapeOutcome:
+    stage = replace(generic.stage, tensions=[dict.fromkeys(t, 0.0) for t in generic.stage.tensions])
+    return replace(generic, stage=stage)
 
 
 def _step_one(built0: BuiltModel, choices: list[_Choice], live: list[_Choice], generic: ShapeOutcome) -> bool:
@@ -343,24 +356,21 @@ def _reoptimise(built0: BuiltModel, built: BuiltModel, stage: StageOutcome, note
                 progress: Callable | None, cancel: threading.Event | None) -> StageOutcome | None:
     """Tensions and anchors optimised again for a repaired shape, within what is left of the
     stage's iterations: from the stage's tensions, or, where the repaired shape has no
-    equilibrium under them (a soft template that buckles a little sooner), from slack cables,
-    kept only if it misses the targets by no more than the stage did; None (a note on
-    ``stage``) if neither gives a repair."""
+    equilibrium under them (a soft template that buckles a little sooner), from slack cables;
+    None (a note on ``stage``) if neither gives a repair. A repair is kept even where it misses
+    the targets by more than the shape before it, which the machine cannot make (a wire worse
+    than the input wire gives way to that at the end: design_run._worse_than_input)."""
     budget = built0.spec["options"]["max_iterations"] - stage.iterations
     slack = [dict.fromkeys(t, 0.0) for t in stage.tensions]
-    worst = float(np.max(stage.evaluation.error_max, initial=0.0))
-    why = "no equilibrium"
     for tensions in (stage.tensions, slack):
         try:
             redo = run_stage(built, "fabricable", tensions=tensions, anchors=stage.anchors,
                              threads=threads, progress=progress, cancel=cancel, max_iterations=budget)
+            break
         except RuntimeError:
             continue
-        if tensions is stage.tensions or float(np.max(redo.evaluation.error_max, initial=0.0)) <= worst:
-            break
-        why = "no equilibrium under the stage's tensions, and from slack cables a larger error"
     else:
-        stage.message = "; ".join(m for m in (stage.message, f"not repaired ({note}: {why})") if m)
+        stage.message = "; ".join(m for m in (stage.message, f"not repaired ({note}: no equilibrium)") if m)
         return None
     redo.seconds += stage.seconds
     redo.iterations += stage.iterations

@@ -1,0 +1,62 @@
+"""Stage 3's last resorts (core/fabricable_stage.py): a repaired shape is kept even when it misses
+the targets by more than the unrepaired one, which the machine cannot make; picks that never
+hold together under the generic stage's tensions are refined from slack cables."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+from bendit.core import fabricable_stage as fs
+from bendit.core.stages import StageOutcome
+from bendit.core.template_stages import ShapeOutcome
+
+
+def _stage(tensions: list[dict[str, float]], worst: float) -> StageOutcome:
+    evaluation = SimpleNamespace(error_max=np.array([worst]), error_mean=worst / 2)
+    return StageOutcome(name="fabricable", status="converged", seconds=1.0, iterations=100,
+                        evaluation=evaluation, tensions=tensions, anchors={}, regions=[], labelled={})
+
+
+def test_a_repair_found_only_from_slack_cables_is_kept_though_it_misses_by_more(monkeypatch):
+    stage = _stage([{"flexor": 2.0}], worst=0.004)
+    asked = []
+
+    def run_stage(built, name, *, tensions, **_):
+        asked.append(tensions)
+        if tensions[0]["flexor"] > 0:
+            raise RuntimeError("stage fabricable: equilibrium failed at the initial design")
+        return _stage(tensions, worst=0.006)
+
+    monkeypatch.setattr(fs, "run_stage", run_stage)
+    built0 = SimpleNamespace(spec={"options": {"max_iterations": 500}})
+    redo = fs._reoptimise(built0, None, stage, "1 pair(s) of bends joined", threads=1, progress=None,
+                          cancel=None)
+    assert asked == [[{"flexor": 2.0}], [{"flexor": 0.0}]]
+    assert redo is not None and float(redo.evaluation.error_max[0]) == 0.006
+    assert redo.iterations == 200
+    assert "1 pair(s) of bends joined; tensions and anchors re-optimised" in redo.message
+
+
+def test_picks_that_never_hold_together_are_refined_first_picks_from_slack_cables(monkeypatch):
+    choices = [fs._Choice(generic=None, matches=[], candidates=["A0", "A1", "A2", "A3", "A4"], pinned=None,
+                          in_series=False, machine={}, junctions=(0.0, 0.0)) for _ in range(2)]
+    refined = []
+
+    def refine(built0, generic, picked, *_):
+        refined.append(([c.pick for c in picked], generic.stage.tensions))
+        if generic.stage.tensions[0]["flexor"] > 0:
+            raise RuntimeError("stage fabricable: equilibrium failed at the initial design")
+        return "refined"
+
+    monkeypatch.setattr(fs, "_choices", lambda *_: choices)
+    monkeypatch.setattr(fs, "_next_candidates", lambda *_: False)
+    monkeypatch.setattr(fs, "_step_one", lambda *_: False)
+    monkeypatch.setattr(fs, "_refine", refine)
+    generic = ShapeOutcome(stage=_stage([{"flexor": 2.0}], 0.003), built=None, shape=None, slots=[])
+    built0 = SimpleNamespace(spec={"material": {}})
+    assert fs.run_fabricable(built0, generic, threads=1, database=object()) == "refined"
+    assert len(refined) == fs.PROBE_ROUNDS + 2
+    assert refined[-2] == (["A3", "A3"], [{"flexor": 2.0}])  # every pick stepped on each round
+    assert refined[-1] == (["A0", "A0"], [{"flexor": 0.0}])
+    assert generic.stage.tensions == [{"flexor": 2.0}]  # the generic stage's outcome is not changed
