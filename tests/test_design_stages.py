@@ -43,7 +43,7 @@ def test_stage1_softens_near_the_clamp_and_stays_sparse():
         assert material["error_max"] < 0.25 * result["stages"][0]["error_max"]
         regions = result["rods"][0]["regions"]
         assert regions, "Stage 1 labelled nothing"
-        assert regions[0]["s_start"] == 0.0
+        assert regions[0]["s_start"] == pytest.approx(0.0, abs=1e-12)
         edges = len(result["rods"][0]["rest_points"]) - 1
         labelled[weight] = result["rods"][0]["labelled_edges"]
         assert labelled[weight] and max(labelled[weight]) < edges / 2

@@ -112,7 +112,10 @@ def _run_material(built: BuiltModel, tensions: list[dict[str, float]] | None,
     edge the first steps do not soften never softens, so the prior alone keeps whichever edges
     the start happened to pick (on the finger: only the first bone, none of its other joints).
     Softened first, the prior then pushes back what does not earn its softening. The legs share
-    the objective's normalisation and the iteration budget.
+    the objective's normalisation and the iteration budget. The second leg stops when it stalls
+    (``stall_evaluations``), not on one step that changes the objective by less than
+    ``tolerance``: next to the round wire the prior is steep, so MMA's first steps from the
+    first leg's point are tiny, and a heavier prior stopped there with more edges labelled.
     """
     poses = design_poses(built, tensions, anchors)
     settings = design_settings(built, True)
@@ -132,6 +135,7 @@ def _run_material(built: BuiltModel, tensions: list[dict[str, float]] | None,
     sparse.objective_scale = free.objective_scale
     sparse.set_warm_states(list(first.best.states))
     options.max_iterations = max(1, total - first.iterations)
+    options.tolerance = 0.0  # its first steps are small by design: it stops on stalling
     second = _run_native(sparse, first.z, options, progress, cancel)
     if not second.z.size:
         return first, first.iterations
