@@ -20,7 +20,8 @@ DESIGN_LOAD_STEPS = 16
 # Where the exact Hessian is indefinite, Newton steps on its convex part (one factorisation, no
 # shift search), and its line search turns the edges (newton.hpp): a warm-started solve took
 # 30 Newton iterations on average on the finger, 17 % of them over 32; the finger's design
-# takes 4 s instead of 10 s, to the same errors within their spread over iteration budgets.
+# takes 5.6 s instead of 12.7 s (bench_design), to the same errors within their spread over
+# iteration budgets.
 DESIGN_NEWTON = {"convex_beyond_residual": 0.0, "turn_edges": True}
 
 
