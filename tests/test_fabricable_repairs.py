@@ -1,6 +1,7 @@
-"""Stage 3's last resorts (core/fabricable_stage.py): a repaired shape is kept even when it misses
-the targets by more than the unrepaired one, which the machine cannot make; picks that never
-hold together under the generic stage's tensions are refined from slack cables."""
+"""Stage 3's resorts (core/fabricable_stage.py, core/design_run.py): a repaired shape is kept even
+when it misses the targets by more than the unrepaired one, which the machine cannot make; picks
+that never hold together under the generic stage's tensions are refined from slack cables; the
+best matches go first, and only a wire that cannot be made is redone with the junction rule."""
 
 from __future__ import annotations
 
@@ -60,3 +61,40 @@ def test_picks_that_never_hold_together_are_refined_first_picks_from_slack_cable
     assert refined[-2] == (["A3", "A3"], [{"flexor": 2.0}])  # every pick stepped on each round
     assert refined[-1] == (["A0", "A0"], [{"flexor": 0.0}])
     assert generic.stage.tensions == [{"flexor": 2.0}]  # the generic stage's outcome is not changed
+
+
+def _shape(seconds: float, label: str) -> ShapeOutcome:
+    stage = _stage([{"flexor": 1.0}], 0.003)
+    stage.seconds = seconds
+    return ShapeOutcome(stage=stage, built=label, shape=None, slots=[])
+
+
+def test_stage3_keeps_the_best_matches_where_their_wire_can_be_made(monkeypatch):
+    from bendit.core import design_run
+
+    calls = []
+
+    def run_fabricable(built, generic, junctions, **_):
+        calls.append(junctions)
+        return _shape(2.0, f"junctions={junctions}")
+
+    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: True)
+    out = design_run._fabricable_stage(None, None, {"threads": 1, "progress": None, "cancel": None}, [])
+    assert calls == [False] and out.built == "junctions=False"
+
+
+def test_stage3_meets_the_junctions_up_front_where_the_repairs_could_not(monkeypatch):
+    from bendit.core import design_run
+
+    calls = []
+
+    def run_fabricable(built, generic, junctions, **_):
+        calls.append(junctions)
+        return _shape(2.0, f"junctions={junctions}")
+
+    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: built == "junctions=True")
+    out = design_run._fabricable_stage(None, None, {"threads": 1, "progress": None, "cancel": None}, [])
+    assert calls == [False, True] and out.built == "junctions=True"
+    assert out.stage.seconds == 4.0  # both tries counted

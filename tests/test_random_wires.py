@@ -35,15 +35,14 @@ def test_a_random_chain_of_joined_pieces_ends_fabricable_with_templates_on_sever
 
 def test_a_wire_with_tight_junctions_gets_soft_buildable_templates_not_straights():
     # Reachable seed 13 (S-curve): its slots meet at 49-58° junctions, where none of the 40 best
-    # matches can end; two slots became straight T0s and the error rose from 3.9 mm (generic)
-    # to 34 mm (0.57 of the input's 59 mm). Searched further, each slot gets the best match that
-    # can meet its junctions. Those score 0.35-0.52 against 0.10-0.20 for the best matches, so
-    # Stage 3 starts far from the generic wire and ends path-dependently at 10.5-19 mm over
-    # Newton variants and budgets: the bar is the straights' error, not a lucky path's.
+    # matches can end by the up-front rule (template_ends.py); two slots became straight T0s and
+    # the error rose from 3.1-3.9 mm (generic) to 34 mm. The matches that rule lets through
+    # score 0.35-0.52 against 0.10-0.20 and ended at 10.5-19 mm over Newton variants; the best
+    # matches, left to the repairs after refining, build and end at 5.7 mm.
     result = design_spec(random_reachable_spec(13))
     assert result["summary"]["fabricable"], result["notes"]
     assert result["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
     assert all(t["type"] not in ("T0", "TG") for t in result["rods"][0]["templates"])
     input_, *_, fabricable = result["stages"]
-    assert fabricable["error_max"] < 0.5 * input_["error_max"]
+    assert fabricable["error_max"] < 0.2 * input_["error_max"]
 

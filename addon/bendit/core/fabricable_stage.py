@@ -2,9 +2,10 @@
 
 Per slot, the candidates are the database's best matches for the generic template whose own
 instance passes its fabricability check (only the pinned type, if the spec pins the slot),
-those that can meet the slot's junction bends first (template_ends.py; the others after the
-straight T0; the search goes down the scores until one can), then in series those with
-strict ends. The picks' tunable parameters are refined
+with ``junctions``, those that can meet the slot's junction bends first (template_ends.py; the
+others after the straight T0; the search goes down the scores until one can), then in series
+those with strict ends; without, the junctions are left to the repairs (design_run tries that
+first). The picks' tunable parameters are refined
 (fixed ones, w and θ held) inside boxes that keep what the pick had, from the generic stage's
 tensions and anchors (the retrieved shape behaves like the generic one).
 
@@ -15,8 +16,8 @@ Three repairs keep the result buildable and its reported errors true:
   lets the rest hold, else all do; where that does not help, the first picks are refined
   from slack cables;
 - a refined template that loses what its pick had returns to its retrieved instance;
-- bends closer than d_min across a template's ends are straightened out or joined into one
-  (polyline_bends).
+- bends closer than d_min across a template's ends are straightened out, joined into one or
+  pushed d_min apart (polyline_bends).
 After either of the last two, tensions and anchors are optimised again for the final shape.
 """
 from __future__ import annotations
@@ -100,16 +101,19 @@ def slot_machine(built0: BuiltModel, slot: SlotResult) -> dict[str, Any]:
     return placed_limits(machine, chord_scale(built0.rod_points[rod], a, machine["template_length"]))
 
 
-def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any) -> list[_Choice]:
+def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any, junctions: bool) -> list[_Choice]:
     from ..templates import best_matches
 
     spec = built0.spec
     ordered = sorted(generic.slots, key=lambda g: (built0.rod_index(g.rod), g.s_start))
     spans = [(built0.rod_index(g.rod), g.s_start * built0.rod_length(built0.rod_index(g.rod))) for g in ordered]
-    junctions = junction_angles(built0, spans, spec["machine"]["template_length"],
-                                CLEARANCE * spec["machine"]["d_min"])
+    if junctions:
+        angles = junction_angles(built0, spans, spec["machine"]["template_length"],
+                                 CLEARANCE * spec["machine"]["d_min"])
+    else:  # as if the wire went on straight: no junction turns a candidate away
+        angles = [(0.0, 0.0)] * len(spans)
     out, per_rod = [], {}
-    for g, junction in zip(ordered, junctions, strict=True):
+    for g, junction in zip(ordered, angles, strict=True):
         machine = slot_machine(built0, g)
         index = per_rod.get(g.rod, 0)
         per_rod[g.rod] = index + 1
@@ -227,12 +231,16 @@ def _next_candidates(built0: BuiltModel, choices: list[_Choice], generic: ShapeO
 
 
 def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, progress: Callable | None = None,
-                   cancel: threading.Event | None = None, database: Any = None) -> ShapeOutcome:
+                   cancel: threading.Event | None = None, database: Any = None,
+                   junctions: bool = True) -> ShapeOutcome:
+    """``junctions``: candidates that can meet their slot's junction bends (template_ends.py)
+    before those that cannot, and refined so that they still can; else the junctions are left
+    to the repairs after refining (polyline_bends), which build most of them."""
     from ..templates import load_database
 
     spec = built0.spec
     db = database if database is not None else load_database(spec["material"], template_machine(spec))
-    choices = _choices(built0, generic, db)
+    choices = _choices(built0, generic, db, junctions)
     _next_candidates(built0, choices, generic, cancel)
     start = [c.index for c in choices]
     for round_ in range(PROBE_ROUNDS + 1):
