@@ -8,6 +8,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from bendit.core import fabricable_stage as fs
 from bendit.core.stages import StageOutcome
 from bendit.core.template_stages import ShapeOutcome
@@ -63,38 +64,27 @@ def test_picks_that_never_hold_together_are_refined_first_picks_from_slack_cable
     assert generic.stage.tensions == [{"flexor": 2.0}]  # the generic stage's outcome is not changed
 
 
-def _shape(seconds: float, label: str) -> ShapeOutcome:
+def _shape(seconds: float, label: object) -> ShapeOutcome:
     stage = _stage([{"flexor": 1.0}], 0.003)
     stage.seconds = seconds
     return ShapeOutcome(stage=stage, built=label, shape=None, slots=[])
 
 
-def test_stage3_keeps_the_best_matches_where_their_wire_can_be_made(monkeypatch):
+@pytest.mark.parametrize(("buildable", "tries", "seconds"), [
+    ({False}, [False], 2.0),  # the best matches' wire can be made: kept
+    ({True}, [False, True], 4.0),  # it cannot: again with the junction rule, both tries counted
+])
+def test_stage3_meets_the_junctions_up_front_only_where_the_repairs_could_not(monkeypatch, buildable,
+                                                                             tries, seconds):
     from bendit.core import design_run
 
     calls = []
 
     def run_fabricable(built, generic, junctions, **_):
         calls.append(junctions)
-        return _shape(2.0, f"junctions={junctions}")
+        return _shape(2.0, junctions)
 
     monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
-    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: True)
+    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: built in buildable)
     out = design_run._fabricable_stage(None, None, {"threads": 1, "progress": None, "cancel": None}, [])
-    assert calls == [False] and out.built == "junctions=False"
-
-
-def test_stage3_meets_the_junctions_up_front_where_the_repairs_could_not(monkeypatch):
-    from bendit.core import design_run
-
-    calls = []
-
-    def run_fabricable(built, generic, junctions, **_):
-        calls.append(junctions)
-        return _shape(2.0, f"junctions={junctions}")
-
-    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
-    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: built == "junctions=True")
-    out = design_run._fabricable_stage(None, None, {"threads": 1, "progress": None, "cancel": None}, [])
-    assert calls == [False, True] and out.built == "junctions=True"
-    assert out.stage.seconds == 4.0  # both tries counted
+    assert calls == tries and out.built == tries[-1] and out.stage.seconds == seconds
