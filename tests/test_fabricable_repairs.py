@@ -13,6 +13,8 @@ from bendit.core import fabricable_stage as fs
 from bendit.core.stages import StageOutcome
 from bendit.core.template_stages import ShapeOutcome
 
+FAILED = "stage fabricable: equilibrium failed at the initial design"
+
 
 def _stage(tensions: list[dict[str, float]], worst: float) -> StageOutcome:
     evaluation = SimpleNamespace(error_max=np.array([worst]), error_mean=worst / 2)
@@ -27,7 +29,7 @@ def test_a_repair_found_only_from_slack_cables_is_kept_though_it_misses_by_more(
     def run_stage(built, name, *, tensions, **_):
         asked.append(tensions)
         if tensions[0]["flexor"] > 0:
-            raise RuntimeError("stage fabricable: equilibrium failed at the initial design")
+            raise RuntimeError(FAILED)
         return _stage(tensions, worst=0.006)
 
     monkeypatch.setattr(fs, "run_stage", run_stage)
@@ -48,7 +50,7 @@ def test_picks_that_never_hold_together_are_refined_first_picks_from_slack_cable
     def refine(built0, generic, picked, *_):
         refined.append(([c.pick for c in picked], generic.stage.tensions))
         if generic.stage.tensions[0]["flexor"] > 0:
-            raise RuntimeError("stage fabricable: equilibrium failed at the initial design")
+            raise RuntimeError(FAILED)
         return "refined"
 
     monkeypatch.setattr(fs, "_choices", lambda *_: choices)
@@ -88,3 +90,33 @@ def test_stage3_meets_the_junctions_up_front_only_where_the_repairs_could_not(mo
     monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: built in buildable)
     out = design_run._fabricable_stage(None, None, {"threads": 1, "progress": None, "cancel": None}, [])
     assert calls == tries and out.built == tries[-1] and out.stage.seconds == seconds
+
+
+@pytest.mark.parametrize("raises", [False, True])
+def test_a_second_try_that_cannot_start_leaves_the_first(monkeypatch, raises):
+    from bendit.core import design_run
+
+    def run_fabricable(built, generic, junctions, **_):
+        if junctions:
+            raise RuntimeError(FAILED)
+        return _shape(2.0, junctions)
+
+    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: False)
+    notes: list[str] = []
+    out = design_run._fabricable_stage(None, None, {"cancel": None}, notes, raises=raises)
+    assert out.built is False and notes == []
+
+
+def test_a_stage3_that_cannot_start_either_way_ends_at_the_stage_before(monkeypatch):
+    from bendit.core import design_run
+
+    def run_fabricable(*_, **__):
+        raise RuntimeError(FAILED)
+
+    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
+    notes: list[str] = []
+    assert design_run._fabricable_stage(None, None, {"cancel": None}, notes) is None
+    assert notes == [f"{FAILED}; the result is the previous stage's"]
+    with pytest.raises(RuntimeError):
+        design_run._fabricable_stage(None, None, {"cancel": None}, [], raises=True)

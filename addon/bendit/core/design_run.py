@@ -242,25 +242,28 @@ def _shape_stage(run: Callable[[], ShapeOutcome], notes: list[str]) -> ShapeOutc
 
 def _fabricable_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], notes: list[str],
                       raises: bool = False) -> ShapeOutcome | None:
-    """Stage 3 with the best matches in score order first; where that wire cannot be made,
-    again with the matches that meet their junction bends first (fabricable_stage). The repairs
-    build most tight junctions the up-front rule turns away: on the 18 reachable wires the
-    first try ends fabricable on every one, at a lower error on most (seed 13: 5.7 mm against
-    13.3 mm), while one of 12 jointed chains needs the second."""
-    def attempt(junctions: bool, into: list[str]) -> ShapeOutcome | None:
-        if raises:
-            return run_fabricable(built, generic, junctions=junctions, **kwargs)
-        return _shape_stage(lambda: run_fabricable(built, generic, junctions=junctions, **kwargs), into)
-
-    scratch: list[str] = []
-    first = attempt(False, scratch)
+    """Stage 3 with the best matches in score order first; where that wire cannot be made (or
+    its start fails), again with the matches that meet their junction bends first
+    (fabricable_stage). The repairs build most tight junctions the up-front rule turns away: on
+    the 18 reachable wires the first try ends fabricable on every one, the mean error a little
+    lower (big gains where the rule had bitten: seed 13 5.7 mm against 13.3, seed 1 2.8 against
+    7.1; small losses elsewhere); one of 12 jointed chains needs the second try. A start that
+    fails in both raises if ``raises``, else ends the design at the stage before (a note)."""
+    try:
+        first: ShapeOutcome | None = run_fabricable(built, generic, junctions=False, **kwargs)
+    except RuntimeError:
+        first = None
     cancel = kwargs.get("cancel")
     if (first is not None and _fabricable(first.built, first, first.stage, [])) or (
             cancel is not None and cancel.is_set()):
-        notes += scratch
         return first
-    second = attempt(True, notes)
-    if second is None:
+    try:
+        second = run_fabricable(built, generic, junctions=True, **kwargs)
+    except RuntimeError as exc:
+        if first is None and raises:
+            raise
+        if first is None:
+            notes.append(f"{exc}; the result is the previous stage's")
         return first
     if first is not None:
         second.stage.seconds += first.stage.seconds
