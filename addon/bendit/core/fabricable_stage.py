@@ -31,7 +31,7 @@ import numpy as np
 
 from .. import _native
 from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_NEWTON, DESIGN_TOLERANCE, design_poses
-from .model_build import BuiltModel, build_model
+from .model_build import BuiltModel
 from .rest_shape import Slot, TemplatedShape, chord_scale, placed_limits
 from .stages import StageOutcome, run_stage
 from .template_ends import end_problems, junction_angles
@@ -41,6 +41,7 @@ from .template_stages import (
     SlotResult,
     offset_inside,
     run_shape,
+    shaped_model,
     slot_result,
     template_machine,
     templated_model,
@@ -262,12 +263,12 @@ def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, prog
     # slack cables (the unloaded templates are at rest), with the tensions found again.
     for c, index in zip(choices, start, strict=True):
         c.index = index
-    return _refine(built0, _slack(generic), choices, threads, progress, cancel)
+    slack = replace(generic, stage=replace(generic.stage, tensions=_slack(generic.stage.tensions)))
+    return _refine(built0, slack, choices, threads, progress, cancel)
 
 
-def _slack(generic: ShapeOutcome) -> ShapeOutcome:
-    stage = replace(generic.stage, tensions=[dict.fromkeys(t, 0.0) for t in generic.stage.tensions])
-    return replace(generic, stage=stage)
+def _slack(tensions: list[dict[str, float]]) -> list[dict[str, float]]:
+    return [dict.fromkeys(t, 0.0) for t in tensions]
 
 
 def _step_one(built0: BuiltModel, choices: list[_Choice], live: list[_Choice], generic: ShapeOutcome) -> bool:
@@ -328,7 +329,7 @@ def _fabricable_fallback(built0: BuiltModel, shape: TemplatedShape, values: np.n
     reset = values.copy()
     for i in failing:
         reset[shape.offsets[i]:shape.offsets[i + 1]] = initial[shape.offsets[i]:shape.offsets[i + 1]]
-    repaired = build_model(built0.spec, polylines=shape.rods(reset), locate=shape.locate, chord=shape.chord)
+    repaired = shaped_model(built0.spec, shape, shape.rods(reset))
     note = f"{len(failing)} refined template(s) failed their check and were reset to their retrieved instance"
     redo = _reoptimise(built0, repaired, stage, note, threads, progress, cancel)
     return (reset, redo, repaired) if redo is not None else (values, stage, built)
@@ -354,7 +355,7 @@ def _join_close_bends(built0: BuiltModel, shape: TemplatedShape, stage: StageOut
     count = sum(n for _, n in joined)
     if count == 0 or stage.status == "cancelled":
         return stage, built
-    repaired = build_model(built0.spec, polylines=[p for p, _ in joined], locate=shape.locate, chord=shape.chord)
+    repaired = shaped_model(built0.spec, shape, [p for p, _ in joined])
     note = f"{count} pair(s) of bends closer than d_min joined into one"
     redo = _reoptimise(built0, repaired, stage, note, threads, progress, cancel)
     return (redo, repaired) if redo is not None else (stage, built)
@@ -369,8 +370,7 @@ def _reoptimise(built0: BuiltModel, built: BuiltModel, stage: StageOutcome, note
     the targets by more than the shape before it, which the machine cannot make (a wire worse
     than the input wire gives way to that at the end: design_run._worse_than_input)."""
     budget = built0.spec["options"]["max_iterations"] - stage.iterations
-    slack = [dict.fromkeys(t, 0.0) for t in stage.tensions]
-    for tensions in (stage.tensions, slack):
+    for tensions in (stage.tensions, _slack(stage.tensions)):
         try:
             redo = run_stage(built, "fabricable", tensions=tensions, anchors=stage.anchors,
                              threads=threads, progress=progress, cancel=cancel, max_iterations=budget)

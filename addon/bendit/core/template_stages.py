@@ -80,7 +80,13 @@ def templated_model(built0: BuiltModel, slots: list[Slot],
     segment = min(r["segment_length"] for r in spec["rods"])
     clearance = CLEARANCE * spec["machine"]["d_min"]
     shape = TemplatedShape(built0.rod_points, slots, segment, initial, clearance=clearance)
-    return build_model(spec, polylines=shape.rods(initial), locate=shape.locate, chord=shape.chord), shape
+    return shaped_model(spec, shape, shape.rods(initial)), shape
+
+
+def shaped_model(spec: dict[str, Any], shape: TemplatedShape, polylines: list[np.ndarray]) -> BuiltModel:
+    """The model of a templated wire: the spec's markers, supports and cable points placed by
+    the shape (``locate``; markers inside a template on its chord)."""
+    return build_model(spec, polylines=polylines, locate=shape.locate, chord=shape.chord)
 
 
 def _shape_problem(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
@@ -125,7 +131,7 @@ def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndar
     if not result.z.size:
         raise RuntimeError(f"stage {name}: {result.message or 'equilibrium failed'}")
     values = np.asarray(problem.shape_values(result.z))
-    final = build_model(spec, polylines=shape.rods(values), locate=shape.locate, chord=shape.chord)
+    final = shaped_model(spec, shape, shape.rods(values))
     params = result.best.params
     out = StageOutcome(
         name=name, status=result.status, seconds=time.perf_counter() - start,

@@ -299,20 +299,24 @@ def _straighten(pts: np.ndarray, bends: list[int], straights: list[float], froze
                 or not _movable(frozen, bends[k - 1] + 1, bends[k + 1] - 1)):
             continue
         trial = _respread(pts, bends[k - 1], bends[k + 1])
-        window = slice(max(bends[k - 1] - 1, 0), min(bends[k + 1] + 2, len(pts)))
-        if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+        if _fits(trial, bends[k - 1], bends[k + 1], alpha_max):
             return trial
     return None
+
+
+def _fits(trial: np.ndarray, first: int, last: int, alpha_max: float) -> bool:
+    """Whether every bend from the one before vertex ``first`` to the one after ``last`` (all
+    that moving the vertices between them can change) stays within α_max."""
+    window = slice(max(first - 1, 0), min(last + 2, len(trial)))
+    return max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK
 
 
 def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list[tuple[int, int]],
           alpha_max: float, d_min: float) -> tuple[np.ndarray, int] | None:
     """Bends p and q joined (and the joined bend's index), or None where frozen vertices or
     α_max forbid it."""
-    window = slice(max(before - 1, 0), min(after + 2, len(pts)))
-
     def fits(trial: np.ndarray) -> bool:
-        return max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK
+        return _fits(trial, before, after, alpha_max)
 
     if _movable(frozen, before + 1, after - 1):
         for point in _corner_candidates(pts[before], pts[p], pts[q], pts[after], d_min):
@@ -370,8 +374,7 @@ def _lengthen(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: 
         trial = pts.copy()
         trial[moved] = pts[moved] + t * v
         trial = _respread(_respread(trial, *sorted((fixed, moved))), *sorted((moved, far)))
-        window = slice(max(before - 1, 0), min(after + 2, len(pts)))
-        if max(bend_angles(trial[window]), default=0.0) <= alpha_max + ANGLE_SLACK:
+        if _fits(trial, before, after, alpha_max):
             return trial
     return None
 
