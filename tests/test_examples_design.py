@@ -9,8 +9,10 @@ import copy
 import json
 import subprocess
 import sys
+from itertools import pairwise
 from pathlib import Path
 
+import numpy as np
 import pytest
 from bendit.pipeline import design_spec, simulate_spec
 from bendit.spec import validate_spec
@@ -85,17 +87,53 @@ def test_dino_leg_and_lamp_are_the_cases_they_claim_to_be():
     assert len(lamp["cables"]) == 1 and lamp["masses"][0]["s"] == 1.0
     assert lamp["supports"][0]["type"] == "clamp"
     # The bulb's targets lie on one straight line, equally spaced.
-    import numpy as np
-
     targets = np.array([p["targets"]["bulb"] for p in lamp["poses"]])
     assert len(targets) == 5
     steps = np.diff(targets, axis=0)
     assert np.allclose(steps, steps[0], atol=2e-6)
 
 
-def _length(points) -> float:
-    import numpy as np
+def test_dino_leg_keyframes_turn_each_joint_only_the_way_some_cable_turns_it():
+    """Cables only pull: a keyframe that turns a joint the way no cable's moment does is out of
+    reach of any design (the bar of test_design_acceptance would then test nothing)."""
+    leg = load("dino_leg")
+    ends = [np.asarray(r["points"], float) for r in leg["rods"]]
+    arms = _joint_moment_arms(leg, ends)  # (joints, cables), CCW in the x-z plane positive
+    rest = [_direction(e[1] - e[0]) for e in ends]
+    for pose in leg["poses"]:
+        t = pose["targets"]
+        chain = [ends[0][1], *(np.asarray(t[m], float) for m in ("ankle", "ball", "toe_tip"))]
+        turned = [0.0] + [_direction(b - a) - rest[i + 1] for i, (a, b) in enumerate(pairwise(chain))]
+        for joint, rotation in enumerate(np.diff(turned)):
+            if abs(rotation) > np.radians(0.5):
+                assert np.any(np.sign(rotation) * arms[joint] > 1e-3), (pose["name"], joint, rotation)
 
+
+def _direction(v) -> float:
+    return float(np.arctan2(v[2], v[0]))
+
+
+def _joint_moment_arms(leg: dict, ends: list) -> np.ndarray:
+    """Moment about each joint per newton of each cable: the route's one segment that crosses
+    the joint pulls the distal bone towards the proximal point."""
+    names = [r["name"] for r in leg["rods"]]
+
+    def point(p):
+        a, b = ends[names.index(p["rod"])]
+        return a + p["s"] * (b - a) + np.asarray(p.get("offset", [0, 0, 0]), float), names.index(p["rod"]) + p["s"]
+
+    arms = np.zeros((len(ends) - 1, len(leg["cables"])))
+    for c, cable in enumerate(leg["cables"]):
+        route = [(np.asarray(cable["anchor"], float), -1.0), *map(point, cable["guides"]), point(cable["attach"])]
+        for j in range(len(ends) - 1):
+            for (p0, w0), (p1, w1) in pairwise(route):
+                if w0 < j + 1 <= w1:
+                    u, r = (p0 - p1) / np.linalg.norm(p0 - p1), p1 - ends[j + 1][0]
+                    arms[j, c] = r[0] * u[2] - r[2] * u[0]  # about -y: CCW from +x towards +z
+    return arms
+
+
+def _length(points) -> float:
     return float(np.linalg.norm(np.diff(np.asarray(points, float), axis=0), axis=1).sum())
 
 
