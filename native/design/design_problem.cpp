@@ -46,6 +46,18 @@ State with_supports_of(const Model& m, const State& s) {
   return m.moved_state(out, out.q);
 }
 
+// Whether `b` fixes the same dofs as `a` at the same rest values (positions, clamped frames).
+bool same_supports(const Model& a, const Model& b) {
+  if (a.fixed_dofs() != b.fixed_dofs() || a.num_edges() != b.num_edges()) return false;
+  const State ra = a.rest_state(), rb = b.rest_state();
+  const int nx = 3 * a.num_nodes();
+  for (int d = 0; d < nx; ++d)
+    if (a.fixed_dofs()[d] && ra.q[d] != rb.q[d]) return false;
+  for (int e = 0; e < a.num_edges(); ++e)
+    if (a.fixed_dofs()[a.theta_dof(e)] && ra.ref_d1.row(e) != rb.ref_d1.row(e)) return false;
+  return true;
+}
+
 }  // namespace
 
 Eigen::Vector3d DesignPose::marker_position(const Eigen::VectorXd& q, int i) const {
@@ -170,17 +182,24 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   r.d_ks_shape = Eigen::VectorXd::Zero(ns);
   for (int j = 0; j < ns; ++j) {
     const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
-    const Model& plus = *shape_models_[j].first;
-    const Model& minus = *shape_models_[j].second;
-    const State sp = with_supports_of(plus, state), sm = with_supports_of(minus, state);
+    const auto& [plus_model, minus_model] = shape_models_[j];
+    const Model& plus = *plus_model.model;
+    const Model& minus = *minus_model.model;
+    const State sp = plus_model.same_supports ? state : with_supports_of(plus, state);
+    const State sm = minus_model.same_supports ? state : with_supports_of(minus, state);
     Eigen::VectorXd dg = (total_gradient(plus, sp, params) - total_gradient(minus, sm, params)) / (2 * h);
     for (int d = 0; d < dg.size(); ++d)
       if (model_->fixed_dofs()[d]) dg[d] = 0;  // reactions: no equation to differentiate
-    const double dks = (stress_aggregate(plus, sp, params, settings_.ks_rho).ks -
-                        stress_aggregate(minus, sm, params, settings_.ks_rho).ks) / (2 * h);
+    const double dks =
+        (stress_ks(plus, sp, params, settings_.ks_rho) - stress_ks(minus, sm, params, settings_.ks_rho)) / (2 * h);
     r.d_target_shape[j] = -lambda.dot(dg);
     r.d_ks_shape[j] = dks - mu.dot(dg);
   }
+}
+
+DesignProblem::ShapeModel DesignProblem::shape_model(const Model& base, std::shared_ptr<const Model> moved) {
+  const bool same = same_supports(base, *moved);
+  return {std::move(moved), same};
 }
 
 std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) const {
@@ -290,7 +309,8 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
           Eigen::VectorXd plus = values, minus = values;
           plus[j] += h;
           minus[j] -= h;
-          sensitivity_models.emplace_back(model_with_shape(plus), model_with_shape(minus));
+          sensitivity_models.emplace_back(shape_model(*model, model_with_shape(plus)),
+                                          shape_model(*model, model_with_shape(minus)));
           continue;
         }
         // Rest points moved along d(points)/d(shape_j): the same first-order perturbation.
@@ -301,7 +321,8 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
           plus[r] += h * d;
           minus[r] -= h * d;
         }
-        sensitivity_models.emplace_back(model_with_rods(std::move(plus)), model_with_rods(std::move(minus)));
+        sensitivity_models.emplace_back(shape_model(*model, model_with_rods(std::move(plus))),
+                                        shape_model(*model, model_with_rods(std::move(minus))));
       }
       model_ = std::move(model);
       shape_models_ = std::move(sensitivity_models);

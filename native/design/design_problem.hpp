@@ -103,12 +103,19 @@ class DesignProblem {
   PoseResult evaluate_pose(int t, const PoseParams& params, State state) const;
   std::shared_ptr<const Model> model_with_shape(const Eigen::VectorXd& values) const;
   std::shared_ptr<const Model> model_with_rods(std::vector<Eigen::MatrixX3d> rods) const;
+  // A model at a shape moved by +-h along one parameter, and whether it holds its supports where
+  // model_ does (then a state of model_ is already one of it: no frames to re-transport).
+  struct ShapeModel {
+    std::shared_ptr<const Model> model;
+    bool same_supports = false;
+  };
+  static ShapeModel shape_model(const Model& base, std::shared_ptr<const Model> moved);
   void shape_sensitivity(const PoseParams& params, const State& state, const Eigen::VectorXd& lambda,
                          const Eigen::VectorXd& mu, PoseResult& r) const;
   double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;
 
   std::shared_ptr<const Model> model_;  // at the current shape
-  std::vector<std::pair<std::shared_ptr<const Model>, std::shared_ptr<const Model>>> shape_models_;
+  std::vector<std::pair<ShapeModel, ShapeModel>> shape_models_;
   int shape_begin_ = 0;
   std::vector<DesignPose> poses_;
   DesignSettings settings_;

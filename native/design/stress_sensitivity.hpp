@@ -16,5 +16,7 @@ struct StressAggregate {
 };
 
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho);
+// The same KS value without derivatives (the shape stages' finite differences need only it).
+double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho);
 
 }  // namespace bendit
