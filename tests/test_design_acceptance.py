@@ -36,9 +36,9 @@ def test_all_stages_give_a_fabricable_wire_within_yield(name):
 @pytest.mark.parametrize("name", [
     "finger",
     pytest.param("dino_leg", marks=pytest.mark.xfail(
-        strict=True, reason="11.8 -> 3.7 mm; Stage 1 reaches 3.0 mm, the generic templates 4.2 (the paper: 11.7 -> 3.9)")),
+        strict=True, reason="11.8 -> 3.7 mm; Stage 1 reaches 3.0, generic templates 4.1 (paper: 11.7 -> 3.9)")),
     pytest.param("lamp", marks=pytest.mark.xfail(
-        strict=True, reason="17.6 -> 14.8 mm; the first pose sags under the bulb once the wire softens")),
+        strict=True, reason="17.6 -> 14.4 mm; the first pose sags under the bulb once the wire softens")),
 ])
 def test_final_max_error_is_at_most_a_quarter_of_the_baseline(name):
     result = designed(name)
