@@ -46,10 +46,11 @@ State with_supports_of(const Model& m, const State& s) {
   return m.moved_state(out, out.q);
 }
 
-// Whether `b` fixes the same dofs as `a` at the same rest values (positions, clamped frames).
-bool same_supports(const Model& a, const Model& b) {
+// Whether `b` fixes the same dofs as `a` (rest state `ra`) at the same rest values (positions,
+// clamped frames).
+bool same_supports(const Model& a, const State& ra, const Model& b) {
   if (a.fixed_dofs() != b.fixed_dofs() || a.num_edges() != b.num_edges()) return false;
-  const State ra = a.rest_state(), rb = b.rest_state();
+  const State rb = b.rest_state();
   const int nx = 3 * a.num_nodes();
   for (int d = 0; d < nx; ++d)
     if (a.fixed_dofs()[d] && ra.q[d] != rb.q[d]) return false;
@@ -197,8 +198,9 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   }
 }
 
-DesignProblem::ShapeModel DesignProblem::shape_model(const Model& base, std::shared_ptr<const Model> moved) {
-  const bool same = same_supports(base, *moved);
+DesignProblem::ShapeModel DesignProblem::shape_model(const Model& base, const State& base_rest,
+                                                     std::shared_ptr<const Model> moved) {
+  const bool same = same_supports(base, base_rest, *moved);
   return {std::move(moved), same};
 }
 
@@ -303,14 +305,15 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
             jacobian[r].cols() != n_shape)
           throw std::logic_error("shape_jacobian: expected one (3 points) x shapes matrix per rod");
       decltype(shape_models_) sensitivity_models;
+      const State rest = model->rest_state();
       for (int j = 0; j < n_shape; ++j) {
         const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
         if (jacobian.empty()) {
           Eigen::VectorXd plus = values, minus = values;
           plus[j] += h;
           minus[j] -= h;
-          sensitivity_models.emplace_back(shape_model(*model, model_with_shape(plus)),
-                                          shape_model(*model, model_with_shape(minus)));
+          sensitivity_models.emplace_back(shape_model(*model, rest, model_with_shape(plus)),
+                                          shape_model(*model, rest, model_with_shape(minus)));
           continue;
         }
         // Rest points moved along d(points)/d(shape_j): the same first-order perturbation.
@@ -321,8 +324,8 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
           plus[r] += h * d;
           minus[r] -= h * d;
         }
-        sensitivity_models.emplace_back(shape_model(*model, model_with_rods(std::move(plus))),
-                                        shape_model(*model, model_with_rods(std::move(minus))));
+        sensitivity_models.emplace_back(shape_model(*model, rest, model_with_rods(std::move(plus))),
+                                        shape_model(*model, rest, model_with_rods(std::move(minus))));
       }
       model_ = std::move(model);
       shape_models_ = std::move(sensitivity_models);

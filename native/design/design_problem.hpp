@@ -109,7 +109,7 @@ class DesignProblem {
     std::shared_ptr<const Model> model;
     bool same_supports = false;
   };
-  static ShapeModel shape_model(const Model& base, std::shared_ptr<const Model> moved);
+  static ShapeModel shape_model(const Model& base, const State& base_rest, std::shared_ptr<const Model> moved);
   void shape_sensitivity(const PoseParams& params, const State& state, const Eigen::VectorXd& lambda,
                          const Eigen::VectorXd& mu, PoseResult& r) const;
   double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;

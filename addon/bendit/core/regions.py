@@ -109,10 +109,13 @@ def _clear_of(a: float, n: int, length: float, core: tuple[float, float], room: 
               capacity: int, pinned: tuple[float, ...]) -> tuple[float, int]:
     """The start and count of a run of n (or n + 1) templates that covers ``core`` within
     ``room``, with a template end at each pinned point if it can (else the nearest)."""
-    best = (_inside(a, n, length, pinned), 0, 0.0, a, n)
-    if best[0] <= SNAP:
+    if _inside(a, n, length, pinned) <= SNAP:
         return a, n
-    best = (round(best[0] / SNAP), *best[1:])
+
+    def key(start: float, count: int) -> tuple[int, int, float, float, int]:
+        return round(_inside(start, count, length, pinned) / SNAP), count - n, abs(start - a), start, count
+
+    best = key(a, n)
     for count in (n, n + 1):
         if count > capacity or room[1] - room[0] < count * length - 1e-12:
             continue
@@ -122,6 +125,5 @@ def _clear_of(a: float, n: int, length: float, core: tuple[float, float], room: 
             inside_room = room[0] - 1e-12 <= start and end <= room[1] + 1e-12
             if not inside_room or start > core[0] + 1e-12 or end < core[1] - 1e-12:
                 continue
-            key = (round(_inside(start, count, length, pinned) / SNAP), count - n, abs(start - a), start, count)
-            best = min(best, key)
+            best = min(best, key(start, count))
     return best[3], best[4]
