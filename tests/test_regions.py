@@ -37,6 +37,15 @@ def test_a_rod_holds_only_whole_templates():
     assert grow_regions("r", np.full(6, 0.0025), np.ones(6, bool), L) == []  # shorter than l
 
 
+def test_a_bone_rounded_to_a_hair_under_two_templates_holds_two():
+    # The dinosaur leg's shin: 40 mm between micrometre-rounded joints sums to 39.9999 mm, and
+    # its knee and ankle ends soften apart.
+    edges = np.full(16, 0.0399999 / 16)
+    regions = grow_regions("r", edges, _mask(16, (0, 5), (9, 16)), L)
+    assert sum(r.templates for r in regions) == 2
+    assert np.isclose(regions[0].s_start, 0.0) and np.isclose(regions[-1].s_end, 1.0, atol=1e-4)
+
+
 def _ends(region, total: float) -> np.ndarray:
     return region.s_start * total + L * np.arange(region.templates + 1)
 

@@ -23,6 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 
 SNAP = 1e-3  # m: a guide this close to a template end moves negligibly; the unit of comparison
+# Relative to l: a rod this much shorter than n l still holds n templates. Spec coordinates are
+# rounded to micrometres, so a 40 mm bone can sum to 39.9999 mm; squeezing two 20 mm templates
+# by a few micrometres is far below what a bender holds.
+FIT = 1e-4
 
 
 @dataclass
@@ -53,7 +57,7 @@ def grow_regions(rod: str, edge_lengths: np.ndarray, labelled: np.ndarray,
                  template_length: float, pinned: tuple[float, ...] = ()) -> list[Region]:
     """``pinned``: arc positions (m) of cable guides and attachments on the rod."""
     total = float(edge_lengths.sum())
-    capacity = math.floor(total / template_length + 1e-6)  # a chord of exactly n l may sum to a hair less
+    capacity = math.floor(total / template_length + FIT)
     if capacity == 0:
         return []
     cum = np.concatenate([[0.0], np.cumsum(edge_lengths)])
@@ -117,7 +121,7 @@ def _clear_of(a: float, n: int, length: float, core: tuple[float, float], room: 
 
     best = key(a, n)
     for count in (n, n + 1):
-        if count > capacity or room[1] - room[0] < count * length - 1e-12:
+        if count > capacity or room[1] - room[0] < (count - FIT) * length:
             continue
         starts = [p - k * length for p in pinned for k in range(count + 1)]
         for start in starts:
