@@ -212,7 +212,11 @@ void Model::build_cables(const ModelInput& input) {
         cp.arm = Vec3(p.offset.dot(t), p.offset.dot(m1), p.offset.dot(t.cross(m1)));
         theta_used[cp.frame_edge] = true;
       }
-      cable.points.push_back(cp);
+      // Two locations can meet at one node (guides moved to a template's end): the cable passes
+      // that point once, as a zero-length segment has no direction to differentiate.
+      const bool repeats = !cable.points.empty() && cable.points.back().node == cp.node &&
+                           cable.points.back().frame_edge == cp.frame_edge && cable.points.back().arm == cp.arm;
+      if (!repeats) cable.points.push_back(cp);
     }
     cables_.push_back(cable);
   }

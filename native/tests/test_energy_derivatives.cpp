@@ -115,6 +115,28 @@ double min_eigenvalue(const Eigen::MatrixXd& h) {
 
 // The convex model Newton falls back to: each term positive semi-definite where its exact
 // Hessian is not, and the exact Hessian where the strains are at rest.
+TEST(EnergyDerivatives, CablePassesARepeatedPointOnceWithFiniteDerivatives) {
+  // Two guides moved onto one template end: the same node and standoff, one after the other.
+  ModelInput twice = testing::joined_rods_with_cable();
+  auto& points = twice.cables[0].points;
+  points.insert(points.begin() + 1, points[1]);
+  const Fixture f;
+  const Model m(twice);
+  ASSERT_EQ(m.cables()[0].points.size(), f.model.cables()[0].points.size());
+  EXPECT_NEAR(cable_energy(m, f.state, f.params), cable_energy(f.model, f.state, f.params), 1e-15);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(m.num_dofs()), g0 = g;
+  add_cable_gradient(m, f.state, f.params, g);
+  add_cable_gradient(f.model, f.state, f.params, g0);
+  EXPECT_LT((g - g0).cwiseAbs().maxCoeff(), 1e-15 * g0.cwiseAbs().maxCoeff());
+  std::vector<int> all(m.num_dofs());
+  std::iota(all.begin(), all.end(), 0);
+  HessianAssembler h(all, m.num_dofs());
+  h.begin();
+  add_cable_hessian(m, f.state, f.params, h, HessianKind::Exact);
+  h.finish();
+  EXPECT_TRUE(Eigen::MatrixXd(h.matrix()).allFinite());
+}
+
 TEST(EnergyDerivatives, ConvexHessianIsSemidefiniteAndExactAtRest) {
   const Fixture f;
   bool some_term_indefinite = false;
