@@ -4,6 +4,7 @@ limits once placed."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -98,3 +99,28 @@ def test_a_location_inside_a_template_maps_to_its_end_nodes_and_chord_fraction()
     assert shape.chord(0, 0.025 / total) == (first, last, pytest.approx(0.25))  # 5 mm into 20 mm
     assert shape.chord(0, 0.01 / total) is None and shape.chord(0, 0.05 / total) is None
     assert shape.locate(0, 0.025 / total) == first  # the node a guide would move to
+
+
+def test_guides_moved_onto_one_template_end_leave_the_wire_solvable():
+    # Two guides of one cable, 5 and 8 mm into a 20 mm template, both move to its start.
+    from bendit import _native
+    from bendit.core.design_setup import DESIGN_ITERATIONS, DESIGN_NEWTON, DESIGN_TOLERANCE, design_poses
+    from bendit.core.model_build import build_model
+    from bendit.core.template_stages import templated_model
+    from bendit.spec.defaults import normalize_spec
+    from design_cases import CANTILEVER
+
+    spec = copy.deepcopy(CANTILEVER)
+    spec["cables"][0]["guides"] = [{"rod": "beam", "s": s, "offset": [0, 0, -0.004]} for s in (0.35, 0.38)]
+    built0 = build_model(normalize_spec(spec))
+    template = get_template("T0")
+    slot = Slot(rod=0, a=0.03, length=built0.spec["machine"]["template_length"], template="T0",
+                vertices=template.simulation_polyline, names=[], held={"theta": 0.0})
+    built, shape = templated_model(built0, [slot], np.zeros(0))
+    guides = {built.global_node("beam", g["s"]) for g in spec["cables"][0]["guides"]}
+    assert guides == {built.model.rod_nodes(0)[shape.slot_nodes(0)[0]]}
+    solver = _native.StaticSolver(built.model)
+    for pose in design_poses(built, [{"flexor": 1.0}] * len(spec["poses"]), None):
+        report = solver.solve(pose.base, built.model.rest_state(), DESIGN_ITERATIONS, DESIGN_TOLERANCE,
+                              **DESIGN_NEWTON)
+        assert report.converged and report.stable, report.message
