@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from bendit.core.regions import grow_regions
+from bendit.core.regions import corner_nodes, grow_regions
 
 L = 0.02
 
@@ -71,3 +71,28 @@ def test_a_guide_the_region_cannot_clear_leaves_it_as_grown():
     unpinned = grow_regions("r", edges, _mask(12, (4, 8)), L)
     pinned = grow_regions("r", edges, _mask(12, (4, 8)), L, pinned=(0.015,))
     assert pinned == unpinned
+
+
+def test_corners_are_the_vertices_turning_by_fifteen_degrees_or_more():
+    turns = np.radians(np.cumsum([0.0, 5.0, 14.9, 65.0, 0.0, 16.0]))
+    steps = 0.005 * np.c_[np.cos(turns), np.sin(turns), 0 * turns]
+    points = np.vstack([[0.0, 0.0, 0.0], np.cumsum(steps, axis=0)])
+    assert corner_nodes(points, 0.005) == (3, 5)  # the 14.9° turn is smooth enough to template across
+    assert corner_nodes(points, 0.01) == (3,)  # the 16° corner would leave 5 mm beyond it: no template
+
+
+def test_a_run_across_a_corner_softens_both_sides_with_templates_ending_at_the_corner():
+    # A knee at 40 mm of an 80 mm wire, softened from 32.5 to 47.5 mm: one template centred
+    # on it would cut the corner; instead each side takes one that ends there.
+    edges = np.full(32, 0.0025)
+    regions = grow_regions("r", edges, _mask(32, (13, 19)), L, corners=(16,))
+    assert [r.templates for r in regions] == [1, 1]
+    assert np.isclose(regions[0].s_end * 0.08, 0.04) and np.isclose(regions[1].s_start * 0.08, 0.04)
+    (centred,) = grow_regions("r", edges, _mask(32, (13, 19)), L)
+    assert centred.s_start * 0.08 < 0.04 < centred.s_end * 0.08
+
+
+def test_a_piece_between_corners_shorter_than_l_gets_no_template():
+    edges = np.full(32, 0.0025)  # corners at 35 and 50 mm: the 15 mm between them holds none
+    regions = grow_regions("r", edges, _mask(32, (15, 19)), L, corners=(14, 20))
+    assert all(r.s_end * 0.08 <= 0.035 + 1e-12 or r.s_start * 0.08 >= 0.05 - 1e-12 for r in regions)

@@ -124,3 +124,19 @@ def test_guides_moved_onto_one_template_end_leave_the_wire_solvable():
         report = solver.solve(pose.base, built.model.rest_state(), DESIGN_ITERATIONS, DESIGN_TOLERANCE,
                               **DESIGN_NEWTON)
         assert report.converged and report.stable, report.message
+
+
+def test_slots_meeting_a_hair_apart_at_a_corner_share_their_end_point():
+    # A knee 39.99998 mm along a rounded bone chain: the first piece's two templates end at 40 mm,
+    # the next piece's start at the corner node.
+    knee = 0.03999998
+    rod = np.array([[0.0, 0.0, 0.0], [knee, 0.0, 0.0], [knee + 0.04 * math.cos(1.1), -0.04 * math.sin(1.1), 0.0]])
+    fine = np.vstack([np.linspace(rod[0], rod[1], 17)[:-1], np.linspace(rod[1], rod[2], 17)])
+    t0 = get_template("T0")
+    slots = [Slot(rod=0, a=a, length=0.02, template="T0", vertices=t0.simulation_polyline, names=[],
+                  held={"theta": 0.0}) for a in (0.0, 0.02, knee, knee + 0.02)]
+    shape = TemplatedShape([fine], slots, 0.0025, np.zeros(0))
+    (points,) = shape.rods(np.zeros(0))
+    edges = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    assert edges.min() > 1e-4
+    assert shape.slot_nodes(1)[1] == shape.slot_nodes(2)[0]

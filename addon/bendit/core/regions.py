@@ -13,12 +13,18 @@ optimised: on curved test wires a guide 10 mm inside left the generic stage at 6
 Stage 1 had 1.9 mm (1.4 mm with the guide outside). So each region is then shifted, by whole
 slack or with one more template, to put a template end at such a point (``pinned``) where
 that still covers its labelled edges.
+
+A template never straddles a corner of the rest shape (a node turning by CORNER_DEG or more,
+with room for a template on either side): along its chord it would cut the corner off. A rod
+with corners grows its regions piece by piece between them, each piece holding whole
+templates, as if the corners were joints.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -27,6 +33,9 @@ SNAP = 1e-3  # m: a guide this close to a template end moves negligibly; the uni
 # rounded to micrometres, so a 40 mm bone can sum to 39.9999 mm; squeezing two 20 mm templates
 # by a few micrometres is far below what a bender holds.
 FIT = 1e-4
+# Across a corner of angle φ a template's chord strays up to l/2 tan(φ/2) from the wire:
+# 1.3 mm at 15° on l = 20 mm, the spec's default corner_angle_deg.
+CORNER_DEG = 15.0
 
 
 @dataclass
@@ -53,9 +62,42 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return runs
 
 
-def grow_regions(rod: str, edge_lengths: np.ndarray, labelled: np.ndarray,
-                 template_length: float, pinned: tuple[float, ...] = ()) -> list[Region]:
-    """``pinned``: arc positions (m) of cable guides and attachments on the rod."""
+def corner_nodes(points: np.ndarray, template_length: float) -> tuple[int, ...]:
+    """Interior nodes of a polyline where it turns by at least CORNER_DEG, sharpest first, each
+    taken only if it leaves at least l of wire on either side up to the corners already taken:
+    a zigzag's corners every few millimetres would otherwise leave no room for any template."""
+    d = np.diff(points, axis=0)
+    length = np.linalg.norm(d, axis=1)
+    u = d / length[:, None]
+    turn = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0)))
+    arc = np.concatenate([[0.0], np.cumsum(length)])
+    taken = [0, len(points) - 1]
+    sharp = np.flatnonzero(turn >= CORNER_DEG)
+    for node in (sharp[np.argsort(-turn[sharp], kind="stable")] + 1).tolist():
+        k = int(np.searchsorted(taken, node))
+        if min(arc[node] - arc[taken[k - 1]], arc[taken[k]] - arc[node]) >= (1 - FIT) * template_length:
+            taken.insert(k, node)
+    return tuple(taken[1:-1])
+
+
+def grow_regions(rod: str, edge_lengths: np.ndarray, labelled: np.ndarray, template_length: float,
+                 pinned: tuple[float, ...] = (), corners: tuple[int, ...] = ()) -> list[Region]:
+    """``pinned``: arc positions (m) of cable guides and attachments on the rod; ``corners``:
+    nodes (corner_nodes) no template may straddle, so the rod grows regions piece by piece."""
+    total = float(edge_lengths.sum())
+    cum = np.concatenate([[0.0], np.cumsum(edge_lengths)])
+    out = []
+    for first, last in pairwise([0, *sorted(set(corners)), len(edge_lengths)]):
+        a0, length = float(cum[first]), float(cum[last] - cum[first])
+        inside = tuple(p - a0 for p in pinned if a0 - SNAP <= p <= a0 + length + SNAP)
+        for a, n in _grow_piece(edge_lengths[first:last], labelled[first:last], template_length, inside):
+            out.append(Region(rod, (a0 + a) / total, (a0 + a + n * template_length) / total, n))
+    return out
+
+
+def _grow_piece(edge_lengths: np.ndarray, labelled: np.ndarray, template_length: float,
+                pinned: tuple[float, ...]) -> list[tuple[float, int]]:
+    """The start (m) and template count of each region on a stretch without corners."""
     total = float(edge_lengths.sum())
     capacity = math.floor(total / template_length + FIT)
     if capacity == 0:
@@ -86,15 +128,15 @@ def grow_regions(rod: str, edge_lengths: np.ndarray, labelled: np.ndarray,
             else:
                 merged.append([a, b])
         spans = merged
-    out: list[Region] = []
+    out: list[tuple[float, int]] = []
     for i, (a, b) in enumerate(merged):
         n = max(1, round((b - a) / template_length))
         # The labelled edges it must keep covering (a run longer than the rod's capacity is cut).
         core = [r for r in runs if r[0] < b and a < r[1]]
         covered = (max(a, min(r[0] for r in core)), min(b, max(r[1] for r in core)))
-        room = (out[-1].s_end * total if out else 0.0, merged[i + 1][0] if i + 1 < len(merged) else total)
-        a, n = _clear_of(a, n, template_length, covered, room, capacity, pinned)
-        out.append(Region(rod, a / total, (a + n * template_length) / total, n))
+        room = (out[-1][0] + out[-1][1] * template_length if out else 0.0,
+                merged[i + 1][0] if i + 1 < len(merged) else total)
+        out.append(_clear_of(a, n, template_length, covered, room, capacity, pinned))
     return out
 
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 TEMPLATE_EDGE_FACTOR = 2.0
+SHARED_END = 1e-4  # relative to l: slots whose end and start are this close share the point
 
 Vertices = Callable[[dict[str, float], float], np.ndarray]  # (values, l) -> (k, 2) or (k, 3)
 
@@ -224,20 +225,27 @@ class TemplatedShape:
         out = []
         for rod in range(len(self.base)):
             chunks: list[np.ndarray] = []
-            for kind, i, _, _ in self._pieces(rod):
+            previous_end = -math.inf
+            for kind, i, a, b in self._pieces(rod):
                 pts = self.base[rod][i][None] if kind == "node" else self.slot_points(i, shape)
-                if chunks and np.linalg.norm(pts[0] - chunks[-1][-1]) < 1e-12:
-                    pts = pts[1:]  # consecutive slots share their common end point
+                if self._shares_start(kind, i, a, previous_end):
+                    pts = pts[1:]
                 chunks.append(pts)
+                previous_end = b
             out.append(np.vstack(chunks))
         return out
+
+    def _shares_start(self, kind: str, i: int, a: float, previous_end: float) -> bool:
+        """Whether slot i starts where the previous slot ended, so the two share that end point:
+        a region fits n templates into a stretch up to regions.FIT l shorter than n l."""
+        return kind == "slot" and abs(a - previous_end) <= SHARED_END * self.slots[i].length
 
     def _node_ranges(self, rod: int) -> list[tuple[str, float, float, int, int]]:
         """(kind, arc start, arc end, first node, last node) of each piece, as rods() joins them."""
         ranges, next_index, previous_end = [], 0, -math.inf
         for kind, i, a, b in self._pieces(rod):
             n = 1 if kind == "node" else 1 + sum(self.counts[i])
-            first = next_index - 1 if kind == "slot" and abs(a - previous_end) < 1e-12 else next_index
+            first = next_index - 1 if self._shares_start(kind, i, a, previous_end) else next_index
             last = first + n - 1
             ranges.append((kind, a, b, first, last))
             next_index, previous_end = last + 1, b

@@ -17,7 +17,7 @@ import numpy as np
 from .. import _native
 from .design_setup import design_poses, design_settings, optimizer_options
 from .model_build import BuiltModel
-from .regions import Region, grow_regions, labelled_edges
+from .regions import Region, corner_nodes, grow_regions, labelled_edges
 
 FREE_LEG_SHARE = 0.3  # of Stage 1's iterations, spent without the sparsity prior
 
@@ -160,5 +160,6 @@ def _regions(built: BuiltModel, params: list[Any]) -> tuple[list[Region], dict[s
         lengths = built.model.rest_edge_length[edges]
         mask = labelled_edges(ratio[:, edges], threshold)
         labelled[name] = np.flatnonzero(mask).tolist()
-        regions += grow_regions(name, lengths, mask, template_length, _cable_points(built, name))
+        regions += grow_regions(name, lengths, mask, template_length, _cable_points(built, name),
+                                corner_nodes(built.rod_points[r], template_length))
     return regions, labelled
