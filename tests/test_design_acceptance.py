@@ -36,7 +36,7 @@ def test_all_stages_give_a_fabricable_wire_within_yield(name):
 @pytest.mark.parametrize("name", [
     "finger",
     pytest.param("dino_leg", marks=pytest.mark.xfail(
-        strict=True, reason="11.8 -> 3.7 mm; Stage 1 reaches 3.0, generic templates 4.1 (paper: 11.7 -> 3.9)")),
+        strict=True, reason="11.8 -> 3.3 mm; Stage 1 reaches 3.0, generic templates 3.8 (paper: 11.7 -> 3.9)")),
     pytest.param("lamp", marks=pytest.mark.xfail(
         strict=True, reason="17.6 -> 14.4 mm; the first pose sags under the bulb once the wire softens")),
 ])
