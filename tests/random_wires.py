@@ -3,12 +3,16 @@ some under gravity with a tip mass, targets that the input wire reaches in its f
 misses by a random centimetre in the others; ``random_chain_spec`` cuts such a wire into two
 or three rigidly joined pieces (a bone chain), the markers and cables on the last;
 ``random_reachable_spec`` takes its targets from the same wire softened in one or two random
-stretches, so a design that reaches them exists. Used by tests/test_random_wires.py and
-scripts/stress_design to find what the three example specs do not exercise."""
+stretches, so a design that reaches them exists; ``random_bones_spec`` does that on one wire
+bent like a bone chain (3–4 straight bones, corners of 20–70°), as the add-on makes of a rig.
+Used by tests/test_random_wires.py and scripts/stress_design to find what the three example
+specs do not exercise."""
 
 from __future__ import annotations
 
 import copy
+import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -41,6 +45,18 @@ def _curve(rng: np.random.Generator, kind: str) -> np.ndarray:
     return points - points[0]
 
 
+def _bones(rng: np.random.Generator, kind: str) -> np.ndarray:
+    """3–4 straight bones of 25–45 mm in the x-z plane turning by 20–70° at each joint."""
+    count = 3 + int(rng.integers(0, 2))
+    points, angle = [np.zeros(3)], rng.uniform(-0.5, 0.5)
+    for k in range(count):
+        length = rng.uniform(0.025, 0.045)
+        if k:
+            angle += rng.choice([-1, 1]) * math.radians(rng.uniform(20, 70))
+        points.append(points[-1] + length * np.array([math.cos(angle), 0.0, math.sin(angle)]))
+    return np.array(points)
+
+
 def _cable(index: int) -> dict[str, Any]:
     side = 1 if index == 0 else -1
     offset = [0.0, 0.0, -0.005 * side]
@@ -50,7 +66,10 @@ def _cable(index: int) -> dict[str, Any]:
             "anchor_box": [[-0.02, -0.005, -0.015], [0.0, 0.005, 0.015]], "max_tension": 10.0}
 
 
-def random_spec(seed: int, max_iterations: int = 150) -> dict[str, Any]:
+Curve = Callable[[np.random.Generator, str], np.ndarray]
+
+
+def random_spec(seed: int, max_iterations: int = 150, curve: Curve = _curve) -> dict[str, Any]:
     """A design spec (spec v1) for ``seed``: kind by seed % 3, gravity when seed % 4 == 1, two
     cables for odd seeds."""
     rng = np.random.default_rng(seed)
@@ -58,7 +77,7 @@ def random_spec(seed: int, max_iterations: int = 150) -> dict[str, Any]:
         "bendit_spec": 1,
         "material": {"youngs_modulus": 2.09e11, "shear_modulus": 8.0e10, "yield_strength": 1.6e9,
                      "density": 7850, "radius": 0.0005},
-        "rods": [{"name": "w", "points": _curve(rng, KINDS[seed % 3]).tolist(), "segment_length": 0.004}],
+        "rods": [{"name": "w", "points": curve(rng, KINDS[seed % 3]).tolist(), "segment_length": 0.004}],
         "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
         "cables": [_cable(c) for c in range(1 + seed % 2)],
         "markers": [{"name": "tip", "rod": "w", "s": 1.0}, {"name": "mid", "rod": "w", "s": 0.5}],
@@ -109,12 +128,17 @@ def random_chain_spec(seed: int, max_iterations: int = 150) -> dict[str, Any]:
     return spec
 
 
-def random_reachable_spec(seed: int, max_iterations: int = 150) -> dict[str, Any]:
+def random_bones_spec(seed: int, max_iterations: int = 150) -> dict[str, Any]:
+    """``random_reachable_spec`` on a bone-chain wire (``_bones``)."""
+    return random_reachable_spec(seed, max_iterations, curve=_bones)
+
+
+def random_reachable_spec(seed: int, max_iterations: int = 150, curve: Curve = _curve) -> dict[str, Any]:
     """``random_spec(seed)``'s wire, cables and tensions, its targets the tip and midpoint of
     that wire with 1 + seed % 2 stretches of 12–24 mm softened in bending and twist by a factor
     0.05–0.3: the answer Stage 1 should find, which templates can approach (a softened stretch
     is what a template does)."""
-    spec = random_spec(seed, max_iterations)
+    spec = random_spec(seed, max_iterations, curve)
     rng = np.random.default_rng(1000 + seed)
     built = build_model(normalize_spec(spec))
     lengths = built.model.rest_edge_length[built.model.rod_edges(0)]
