@@ -164,3 +164,19 @@ def test_a_coil_chord_extended_meets_the_next_templates_bend_and_both_neighbours
     assert (angles[0] if reverse else angles[-1]) == pytest.approx(103.0)  # the bend beyond is kept
     np.testing.assert_allclose(joined[[0, -1]], pts[[0, -1]], atol=1e-12)
 
+
+
+def _straights(points: np.ndarray) -> list[float]:
+    bends = [0, *[k for k, a in enumerate(bend_angles(points), start=1) if a > 1e-4], len(points) - 1]
+    edges = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return [float(edges[a:b].sum()) for a, b in zip(bends[:-1], bends[1:], strict=True)]
+
+
+def test_a_join_that_would_shorten_the_next_straight_below_d_min_is_not_made():
+    # A bone chain's corner (28.5°) 2 mm before a template's first bend (60° the other way),
+    # 8 mm on its 120° apex, 7 mm on its last bend: joined where the outer straights meet, the
+    # corner would sit 6.2 mm from the apex, which can move neither way.
+    pts = _polyline([30, -28.5, 60, 120, -60], [0.03, 0.012, 0.002, 0.008, 0.007, 0.03])
+    merged, _ = merge_close_bends(pts, math.radians(120), D_MIN)
+    inner = _straights(merged)[1:-1]
+    assert all(s >= D_MIN - 1e-9 or math.isclose(s, 0.002, abs_tol=1e-9) for s in inner), inner

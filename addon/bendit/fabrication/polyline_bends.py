@@ -314,14 +314,21 @@ def _fits(trial: np.ndarray, first: int, last: int, alpha_max: float) -> bool:
 def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list[tuple[int, int]],
           alpha_max: float, d_min: float) -> tuple[np.ndarray, int] | None:
     """Bends p and q joined (and the joined bend's index), or None where frozen vertices or
-    α_max forbid it."""
+    α_max forbid it, or where the joined bend would leave less than d_min to a bend beyond
+    that had it (the pair was then better lengthened)."""
     def fits(trial: np.ndarray) -> bool:
         return _fits(trial, before, after, alpha_max)
+
+    def keeps_straights(trial: np.ndarray, corner: int) -> bool:
+        sides = ((before, p, before == 0), (after, q, after == len(pts) - 1))
+        return all(end or np.linalg.norm(trial[corner] - trial[outer])
+                   >= min(np.linalg.norm(pts[inner] - pts[outer]), d_min) - LENGTH_SLACK
+                   for outer, inner, end in sides)
 
     if _movable(frozen, before + 1, after - 1):
         for point in _corner_candidates(pts[before], pts[p], pts[q], pts[after], d_min):
             trial, corner = _joined(pts, before, point, after)
-            if fits(trial):
+            if fits(trial) and keeps_straights(trial, corner):
                 return trial, corner
         return None
     ends = {b: a for a, b in frozen if a < b}  # a frozen range's last vertex -> its first
