@@ -7,13 +7,14 @@ design must end fabricable and within yield, whatever the geometry.
   normalisation) made the equilibrium "fail" at its start, and all picks gave way to T0;
 - seed 16 (arc, two cables): two series templates' end straights of 4.5 mm on either side of a
   46° junction bend;
-and one with reachable targets whose Stage 3 fell back to straights (below)."""
+and one with reachable targets whose Stage 3 fell back to straights, and bone chains (below)."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from bendit.pipeline import design_spec
-from random_wires import random_chain_spec, random_reachable_spec, random_spec
+from random_wires import random_bones_spec, random_chain_spec, random_reachable_spec, random_spec
 
 
 @pytest.mark.parametrize("seed", [2, 7, 13, 16])
@@ -46,3 +47,18 @@ def test_a_wire_with_tight_junctions_gets_soft_buildable_templates_not_straights
     input_, *_, fabricable = result["stages"]
     assert fabricable["error_max"] < 0.2 * input_["error_max"]
 
+
+
+@pytest.mark.parametrize("seed", [30, 32])
+def test_a_bone_chain_ends_fabricable_with_no_template_across_a_corner(seed):
+    # One wire bent like a bone chain: a template ended 6.5 mm (seed 30) and one 4.1 mm (seed 32,
+    # after a join moved the corner towards its apex) short of a joint's corner.
+    spec = random_bones_spec(seed)
+    result = design_spec(spec)
+    assert result["summary"]["fabricable"], result["notes"]
+    assert result["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
+    joints = np.cumsum(np.linalg.norm(np.diff(np.asarray(spec["rods"][0]["points"]), axis=0), axis=1))[:-1]
+    total = float(joints[-1] + np.linalg.norm(np.diff(spec["rods"][0]["points"][-2:], axis=0)))
+    for region in result["rods"][0]["regions"]:
+        inside = (region["s_start"] * total + 1e-9 < joints) & (joints < region["s_end"] * total - 1e-9)
+        assert not inside.any(), (region, joints)
