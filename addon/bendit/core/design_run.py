@@ -116,6 +116,14 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     kwargs = {"threads": threads, "progress": progress, "cancel": cancel}
     outcomes: list[StageOutcome] = [run_stage(built, "input", tensions=None, anchors=None, **kwargs)]
     final_built, shape, material, generic = built, None, None, None
+    databases: list[Any] = []
+
+    def database() -> Any:  # read (or built) once for both template stages
+        if not databases:
+            from ..templates import load_database
+
+            databases.append(load_database(spec["material"], template_machine(spec)))
+        return databases[0]
 
     def go_on() -> bool:
         return outcomes[-1].status != "cancelled"
@@ -133,7 +141,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
             stiffness = [np.asarray(p.edge_stiffness) for p in material.evaluation.params]
             shape = generic = _shape_stage(
                 lambda: run_generic(built, material.regions, material.tensions, stiffness=stiffness,
-                                    anchors=material.anchors, **kwargs),
+                                    anchors=material.anchors, database=database(), **kwargs),
                 notes)
             if shape is not None:
                 outcomes.append(shape.stage)
@@ -143,11 +151,12 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
             notes.append("fabricable: no Stage-1 regions, so no templates were placed")
         else:  # stages 1 + 3: retrieval from the generic samples that match Stage 1
             stiffness = [np.asarray(p.edge_stiffness) for p in material.evaluation.params]
-            generic = generic_without_optimising(built, material.regions, material, stiffness, threads)
+            generic = generic_without_optimising(built, material.regions, material, stiffness, threads,
+                                                 database())
     if "fabricable" in requested and go_on() and generic is not None:
         source = generic
         notes += unmatched_pins(spec, generic.slots)
-        fabricable = _fabricable_stage(built, source, kwargs, notes)
+        fabricable = _fabricable_stage(built, source, {**kwargs, "database": database()}, notes)
         if fabricable is not None:
             shape = fabricable
             outcomes.append(shape.stage)
