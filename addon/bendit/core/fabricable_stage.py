@@ -157,7 +157,7 @@ def _usable(found: list[Any], machine: dict[str, Any], junction: tuple[Junction,
 def _rank(template: Any, values: dict[str, float], machine: dict[str, Any], junction: tuple[Junction, Junction],
           series: bool) -> tuple[bool, bool]:
     return (bool(end_problems(template, values, machine, junction)),
-            series and template.check(values, machine, strict_ends=True) != [])
+            series and template.check(values, machine, strict_ends=True, quick=True) != [])
 
 
 def _keeps(choice: _Choice, template: Any, values: dict[str, float]) -> Callable[[dict[str, float]], bool]:

@@ -78,6 +78,8 @@ def _turn(pts: np.ndarray, node: int) -> float:
 def end_problems(template: Any, values: dict[str, float], machine: dict[str, Any],
                  ends: tuple[Junction, Junction]) -> list[str]:
     """Why this instance cannot meet its slot's junction bends (empty: it can)."""
+    if all(end.angle <= JUNCTION_TOL for end in ends):
+        return []
     polyline = np.asarray(template.vertices(values, machine["template_length"]))
     _, angles, straights = bends_and_straights(polyline[:, :2])
     if not len(angles):
