@@ -70,8 +70,8 @@ Curve = Callable[[np.random.Generator, str], np.ndarray]
 
 
 def random_spec(seed: int, max_iterations: int = 150, curve: Curve = _curve) -> dict[str, Any]:
-    """A design spec (spec v1) for ``seed``: kind by seed % 3, gravity when seed % 4 == 1, two
-    cables for odd seeds."""
+    """A design spec (spec v1) for ``seed``: its wire ``curve(rng, kind)`` with kind by seed % 3
+    (``_bones`` ignores it), gravity when seed % 4 == 1, two cables for odd seeds."""
     rng = np.random.default_rng(seed)
     spec: dict[str, Any] = {
         "bendit_spec": 1,

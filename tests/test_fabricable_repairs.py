@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from bendit.core import fabricable_stage as fs
 from bendit.core.stages import StageOutcome
-from bendit.core.template_ends import STRAIGHT_ON
 from bendit.core.template_stages import ShapeOutcome
 
 FAILED = "stage fabricable: equilibrium failed at the initial design"
@@ -45,7 +44,7 @@ def test_a_repair_found_only_from_slack_cables_is_kept_though_it_misses_by_more(
 
 def test_picks_that_never_hold_together_are_refined_first_picks_from_slack_cables(monkeypatch):
     choices = [fs._Choice(generic=None, matches=[], candidates=["A0", "A1", "A2", "A3", "A4"], pinned=None,
-                          in_series=False, machine={}, junctions=STRAIGHT_ON) for _ in range(2)]
+                          in_series=False, machine={}, junctions=(0.0, 0.0)) for _ in range(2)]
     refined = []
 
     def refine(built0, generic, picked, *_):

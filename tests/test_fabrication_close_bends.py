@@ -177,6 +177,8 @@ def test_a_join_that_would_shorten_the_next_straight_below_d_min_is_not_made():
     # 8 mm on its 120° apex, 7 mm on its last bend: joined where the outer straights meet, the
     # corner would sit 6.2 mm from the apex, which can move neither way.
     pts = _polyline([30, -28.5, 60, 120, -60], [0.03, 0.012, 0.002, 0.008, 0.007, 0.03])
-    merged, _ = merge_close_bends(pts, math.radians(120), D_MIN)
-    inner = _straights(merged)[1:-1]
-    assert all(s >= D_MIN - 1e-9 or math.isclose(s, 0.002, abs_tol=1e-9) for s in inner), inner
+    merged, count = merge_close_bends(pts, math.radians(120), D_MIN)
+    # Neither joined (it would make the 6.2 mm straight) nor stretched (the apex cannot move):
+    # the pair stays, for Stage 3's other candidates to avoid.
+    assert count == 0
+    np.testing.assert_array_equal(merged, pts)

@@ -51,8 +51,8 @@ def test_a_wire_with_tight_junctions_gets_soft_buildable_templates_not_straights
 
 @pytest.mark.parametrize("seed", [30, 32])
 def test_a_bone_chain_ends_fabricable_with_no_template_across_a_corner(seed):
-    # One wire bent like a bone chain: a template ended 6.5 mm (seed 30) and one 4.1 mm (seed 32,
-    # after a join moved the corner towards its apex) short of a joint's corner.
+    # One wire bent like a bone chain: both had ended with a straight under d_min next to a
+    # joint's corner (6.5 and 4.0 mm; on seed 32 a join of two close bends had made it).
     spec = random_bones_spec(seed)
     result = design_spec(spec)
     assert result["summary"]["fabricable"], result["notes"]

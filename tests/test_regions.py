@@ -81,6 +81,13 @@ def test_corners_are_the_vertices_turning_by_fifteen_degrees_or_more():
     assert corner_nodes(points, 0.01) == (3,)  # the 16° corner would leave 5 mm beyond it: no template
 
 
+def test_a_smooth_curve_given_by_coarse_points_has_no_corners():
+    # 20° at every 5 mm vertex, as a spline's control polygon: each turn is no joint.
+    turns = np.radians(20.0 * np.arange(12))
+    steps = 0.005 * np.c_[np.cos(turns), np.sin(turns), 0 * turns]
+    assert corner_nodes(np.vstack([[0.0, 0.0, 0.0], np.cumsum(steps, axis=0)]), 0.02) == ()
+
+
 def test_a_run_across_a_corner_softens_both_sides_with_templates_ending_at_the_corner():
     # A knee at 40 mm of an 80 mm wire, softened from 32.5 to 47.5 mm: one template centred
     # on it would cut the corner; instead each side takes one that ends there.
@@ -94,5 +101,4 @@ def test_a_run_across_a_corner_softens_both_sides_with_templates_ending_at_the_c
 
 def test_a_piece_between_corners_shorter_than_l_gets_no_template():
     edges = np.full(32, 0.0025)  # corners at 35 and 50 mm: the 15 mm between them holds none
-    regions = grow_regions("r", edges, _mask(32, (15, 19)), L, corners=(14, 20))
-    assert all(r.s_end * 0.08 <= 0.035 + 1e-12 or r.s_start * 0.08 >= 0.05 - 1e-12 for r in regions)
+    assert grow_regions("r", edges, _mask(32, (15, 19)), L, corners=(14, 20)) == []

@@ -109,12 +109,6 @@ TEST(EnergyDerivatives, CableWithStandoffArmsGradientAndHessian) {
   check_hessian(f, cable_energy, of_kind(add_cable_hessian, HessianKind::Exact));
 }
 
-double min_eigenvalue(const Eigen::MatrixXd& h) {
-  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(h, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
-}
-
-// The convex model Newton falls back to: each term positive semi-definite where its exact
-// Hessian is not, and the exact Hessian where the strains are at rest.
 TEST(EnergyDerivatives, CablePassesARepeatedPointOnceWithFiniteDerivatives) {
   // Two guides moved onto one template end: the same node and standoff, one after the other.
   ModelInput twice = testing::joined_rods_with_cable();
@@ -137,6 +131,12 @@ TEST(EnergyDerivatives, CablePassesARepeatedPointOnceWithFiniteDerivatives) {
   EXPECT_TRUE(Eigen::MatrixXd(h.matrix()).allFinite());
 }
 
+double min_eigenvalue(const Eigen::MatrixXd& h) {
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(h, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
+}
+
+// The convex model Newton falls back to: each term positive semi-definite where its exact
+// Hessian is not, and the exact Hessian where the strains are at rest.
 TEST(EnergyDerivatives, ConvexHessianIsSemidefiniteAndExactAtRest) {
   const Fixture f;
   bool some_term_indefinite = false;

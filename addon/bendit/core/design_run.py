@@ -229,8 +229,11 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
         slots=[SlotResult(rod=s["rod"], s_start=s["s_start"], s_end=s["s_end"], template=s["template"],
                           values=s["values"]) for s in g["slots"]])
     notes = unmatched_pins(spec, generic.slots)
-    shape = _fabricable_stage(built, generic, {"threads": threads, "progress": progress, "cancel": cancel}, [],
-                              raises=True)
+    from ..templates import load_database
+
+    database = load_database(spec["material"], template_machine(spec))
+    shape = _fabricable_stage(built, generic, {"threads": threads, "progress": progress, "cancel": cancel,
+                                               "database": database}, [], raises=True)
     refined = _result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
     refined["stages"] = [st for st in result["stages"] if st["name"] != "fabricable"] + refined["stages"]
     for new, old in zip(refined["rods"], result["rods"], strict=True):
@@ -308,7 +311,7 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
     rods = rods_entry(built)
     for rod in rods:
         regions = material.regions if material else []
-        rod["regions"] = [{"s_start": r.s_start, "s_end": r.s_end, "templates": r.templates}
+        rod["regions"] = [{"s_start": r.s_start, "s_end": min(1.0, r.s_end), "templates": r.templates}
                           for r in regions if r.rod == rod["name"]]
         rod["labelled_edges"] = material.labelled.get(rod["name"], []) if material else []
         rod["templates"] = [_template_entry(built.spec, s) for s in (shape.slots if shape else [])

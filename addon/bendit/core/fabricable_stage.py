@@ -32,9 +32,9 @@ import numpy as np
 from .. import _native
 from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_NEWTON, DESIGN_TOLERANCE, design_poses
 from .model_build import BuiltModel
-from .rest_shape import Slot, TemplatedShape, chord_scale, placed_limits
+from .rest_shape import SHARED_END, Slot, TemplatedShape, chord_scale, placed_limits
 from .stages import StageOutcome, run_stage
-from .template_ends import STRAIGHT_ON, Junction, end_problems, junction_bends
+from .template_ends import end_problems, junction_angles
 from .template_stages import (
     CLEARANCE,
     ShapeOutcome,
@@ -66,7 +66,7 @@ class _Choice:
     pinned: str | None
     in_series: bool  # another template starts or ends where this one does
     machine: dict[str, Any]  # the limits its instances are checked against (slot_machine)
-    junctions: tuple[Junction, Junction]  # the wire's next bends beyond its start and end (template_ends)
+    junctions: tuple[float, float]  # the wire's bend angles at its start and end (template_ends)
     index: int = 0  # into candidates; past the end: T0
 
     @property
@@ -102,25 +102,25 @@ def slot_machine(built0: BuiltModel, slot: SlotResult) -> dict[str, Any]:
     return placed_limits(machine, chord_scale(built0.rod_points[rod], a, machine["template_length"]))
 
 
-def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any, at_junctions: bool) -> list[_Choice]:
+def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any, junctions: bool) -> list[_Choice]:
     from ..templates import best_matches
 
     spec = built0.spec
     ordered = sorted(generic.slots, key=lambda g: (built0.rod_index(g.rod), g.s_start))
     spans = [(built0.rod_index(g.rod), g.s_start * built0.rod_length(built0.rod_index(g.rod))) for g in ordered]
-    if at_junctions:
-        machine = spec["machine"]
-        angles = junction_bends(built0, spans, machine["template_length"], CLEARANCE * machine["d_min"],
-                                machine["d_min"])
+    if junctions:
+        angles = junction_angles(built0, spans, spec["machine"]["template_length"],
+                                 CLEARANCE * spec["machine"]["d_min"])
     else:  # as if the wire went on straight: no junction turns a candidate away
-        angles = [STRAIGHT_ON] * len(spans)
+        angles = [(0.0, 0.0)] * len(spans)
     out, per_rod = [], {}
     for g, junction in zip(ordered, angles, strict=True):
         machine = slot_machine(built0, g)
         index = per_rod.get(g.rod, 0)
         per_rod[g.rod] = index + 1
+        shared = SHARED_END * spec["machine"]["template_length"] / built0.rod_length(built0.rod_index(g.rod))
         series = any(h is not g and h.rod == g.rod
-                     and min(abs(h.s_end - g.s_start), abs(h.s_start - g.s_end)) < 1e-9 for h in generic.slots)
+                     and min(abs(h.s_end - g.s_start), abs(h.s_start - g.s_end)) <= shared for h in generic.slots)
         pinned = _pinned(spec, g.rod, index)
         found = best_matches(db, {k: v for k, v in g.values.items() if k != "theta"}, L=len(db.fabricable))
         usable, keys = _usable(found, machine, junction, series, pinned)
@@ -135,7 +135,7 @@ def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any, at_junctions: b
     return out  # in the order TemplatedShape keeps its slots, which per-slot lists are indexed by
 
 
-def _usable(found: list[Any], machine: dict[str, Any], junction: tuple[Junction, Junction], series: bool,
+def _usable(found: list[Any], machine: dict[str, Any], junction: tuple[float, float], series: bool,
             pinned: str | None) -> tuple[list[Any], list[tuple[bool, bool]]]:
     """The matches (in score order) whose instance passes its own check, with their _rank keys:
     CANDIDATES at a time until one (of the pinned type, if pinned) can meet the junctions, so
@@ -154,7 +154,7 @@ def _usable(found: list[Any], machine: dict[str, Any], junction: tuple[Junction,
     return usable, keys
 
 
-def _rank(template: Any, values: dict[str, float], machine: dict[str, Any], junction: tuple[Junction, Junction],
+def _rank(template: Any, values: dict[str, float], machine: dict[str, Any], junction: tuple[float, float],
           series: bool) -> tuple[bool, bool]:
     return (bool(end_problems(template, values, machine, junction)),
             series and template.check(values, machine, strict_ends=True, quick=True) != [])

@@ -4,8 +4,8 @@ An edge is labelled when, in any pose, any of its four stiffnesses falls below
 (1 - threshold) of the round wire's. Each labelled run of edges grows equally at both
 ends to the smallest whole number of templates of end-to-end length l; runs that meet
 while growing merge and grow jointly. Lengths are arc lengths along the rest shape. A rod
-holds at most floor(length / l) templates (a template is never squeezed), so a rod shorter
-than l gets no region.
+(or a piece of it between corners, below) holds at most floor(length / l + FIT) templates
+(squeezed by micrometres at most), so one shorter than l gets no region.
 
 A cable guide or attachment inside a template moves to the template's nearer end (it cannot
 sit on the template's bent wire), which changes the cable's lever arms from what Stage 1
@@ -36,6 +36,7 @@ FIT = 1e-4
 # Across a corner of angle φ a template's chord strays up to l/2 tan(φ/2) from the wire:
 # 1.3 mm at 15° on l = 20 mm, the spec's default corner_angle_deg.
 CORNER_DEG = 15.0
+CORNER_SHARE = 0.5
 
 
 @dataclass
@@ -63,7 +64,8 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def corner_nodes(points: np.ndarray, template_length: float) -> tuple[int, ...]:
-    """Interior nodes of a polyline where it turns by at least CORNER_DEG, sharpest first, each
+    """Interior nodes of a polyline where it turns by at least CORNER_DEG, and by at least
+    CORNER_SHARE of all its turning within l/2 of the node (a corner), sharpest first, each
     taken only if it leaves at least l of wire on either side up to the corners already taken:
     a zigzag's corners every few millimetres would otherwise leave no room for any template."""
     d = np.diff(points, axis=0)
@@ -72,7 +74,11 @@ def corner_nodes(points: np.ndarray, template_length: float) -> tuple[int, ...]:
     turn = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0)))
     arc = np.concatenate([[0.0], np.cumsum(length)])
     taken = [0, len(points) - 1]
-    sharp = np.flatnonzero(turn >= CORNER_DEG)
+    # A corner holds most of the turning within l/2 of it: a smooth curve given by coarse
+    # points turns by 20° at each of them without any being a joint.
+    node_arc = arc[1:-1]
+    near = np.abs(node_arc[:, None] - node_arc[None, :]) <= template_length / 2
+    sharp = np.flatnonzero((turn >= CORNER_DEG) & (turn >= CORNER_SHARE * (near @ turn)))
     for node in (sharp[np.argsort(-turn[sharp], kind="stable")] + 1).tolist():
         k = int(np.searchsorted(taken, node))
         if min(arc[node] - arc[taken[k - 1]], arc[taken[k]] - arc[node]) >= (1 - FIT) * template_length:
@@ -168,7 +174,7 @@ def _clear_of(a: float, n: int, length: float, core: tuple[float, float], room: 
         starts = [p - k * length for p in pinned for k in range(count + 1)]
         for start in starts:
             end = start + count * length
-            inside_room = room[0] - 1e-12 <= start and end <= room[1] + 1e-12
+            inside_room = room[0] - 1e-12 <= start and end <= room[1] + FIT * length
             if not inside_room or start > core[0] + 1e-12 or end < core[1] - 1e-12:
                 continue
             best = min(best, key(start, count))

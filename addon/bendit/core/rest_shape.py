@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 TEMPLATE_EDGE_FACTOR = 2.0
-SHARED_END = 1e-4  # relative to l: slots whose end and start are this close share the point
+SHARED_END = 2e-4  # relative to l: slots whose end and start are this close share the point (2 regions.FIT)
 
 Vertices = Callable[[dict[str, float], float], np.ndarray]  # (values, l) -> (k, 2) or (k, 3)
 

@@ -7,17 +7,12 @@ the repair after refining (polyline_bends.merge_close_bends) can join the templa
 with the junction, which it does only within α_max. So an end with φ > 0 needs its straight ≥
 d_min, or end bend + φ ≤ α_max (the joined 3D angle is at most the sum). On a 46° junction
 next to a 103° end bend this is what decides whether the design can be built at all.
-
-The wire's next bend may also lie a gap g beyond the template's end (a corner of a bone
-chain a few millimetres on, where the region ended short of it): the straight between the two
-bends is then the template's end straight plus g, held to the same rule. On random bone
-chains such templates had ended 4–6 mm from a joint's corner, unbuildable.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -28,18 +23,10 @@ from .rest_shape import Slot, TemplatedShape
 JUNCTION_TOL = 1e-4  # rad: below this an end continues straight (polyline_bends.STRAIGHT_ANGLE)
 
 
-class Junction(NamedTuple):
-    angle: float  # φ of the wire's first bend beyond a template's end (0: none within d_min)
-    gap: float = 0.0  # m from the template's end to that bend
-
-
-STRAIGHT_ON = (Junction(0.0), Junction(0.0))
-
-
-def junction_bends(built0: BuiltModel, spans: list[tuple[int, float]], length: float,
-                   clearance: float, d_min: float) -> list[tuple[Junction, Junction]]:
-    """Per slot (rod index, arc start), sorted like TemplatedShape's slots: the wire's first bend
-    within d_min beyond its start and its end, with straight templates in every slot."""
+def junction_angles(built0: BuiltModel, spans: list[tuple[int, float]], length: float,
+                    clearance: float) -> list[tuple[float, float]]:
+    """Per slot (rod index, arc start), sorted like TemplatedShape's slots: the junction angles φ at
+    its start and end with straight templates in every slot (0 at a rod's end)."""
     from ..templates import get_template
 
     straight = get_template("T0").simulation_polyline
@@ -51,21 +38,8 @@ def junction_bends(built0: BuiltModel, spans: list[tuple[int, float]], length: f
     out = []
     for i, slot in enumerate(shape.slots):
         pts = rods[slot.rod]
-        first, last = shape.slot_nodes(i)
-        out.append((_next_bend(pts, first, -1, d_min), _next_bend(pts, last, 1, d_min)))
+        out.append(tuple(_turn(pts, node) for node in shape.slot_nodes(i)))
     return out
-
-
-def _next_bend(pts: np.ndarray, node: int, step: int, d_min: float) -> Junction:
-    """The first bend at or beyond ``node`` walking by ``step``, within d_min."""
-    gap = 0.0
-    while 0 < node < len(pts) - 1 and gap < d_min:
-        turn = _turn(pts, node)
-        if turn > JUNCTION_TOL:
-            return Junction(turn, gap)
-        gap += float(np.linalg.norm(pts[node + step] - pts[node]))
-        node += step
-    return Junction(0.0)
 
 
 def _turn(pts: np.ndarray, node: int) -> float:
@@ -76,9 +50,9 @@ def _turn(pts: np.ndarray, node: int) -> float:
 
 
 def end_problems(template: Any, values: dict[str, float], machine: dict[str, Any],
-                 ends: tuple[Junction, Junction]) -> list[str]:
+                 junctions: tuple[float, float]) -> list[str]:
     """Why this instance cannot meet its slot's junction bends (empty: it can)."""
-    if all(end.angle <= JUNCTION_TOL for end in ends):
+    if max(junctions) <= JUNCTION_TOL:
         return []
     polyline = np.asarray(template.vertices(values, machine["template_length"]))
     _, angles, straights = bends_and_straights(polyline[:, :2])
@@ -86,13 +60,10 @@ def end_problems(template: Any, values: dict[str, float], machine: dict[str, Any
         return []
     d_min, alpha_max = machine["d_min"], math.radians(machine["alpha_max_deg"])
     problems = []
-    for where, (phi, gap), own, bend in (("start", ends[0], straights[0], angles[0]),
-                                         ("end", ends[1], straights[-1], angles[-1])):
-        straight = own + gap
+    for where, phi, straight, bend in (("start", junctions[0], straights[0], angles[0]),
+                                       ("end", junctions[1], straights[-1], angles[-1])):
         if phi > JUNCTION_TOL and straight < d_min * (1 - 1e-9) and bend + phi > alpha_max + 1e-9:
-            at = f"where the wire meets the template's {where}" if gap == 0 else (
-                f"{gap * 1e3:.2f} mm beyond the template's {where}")
-            problems.append(f"junction: the wire's {math.degrees(phi):.1f}° bend {at} is {straight * 1e3:.2f} mm "
-                            f"from the template's {math.degrees(bend):.1f}° bend (< d_min) and cannot join it "
-                            f"within α_max")
+            problems.append(f"junction: the {math.degrees(phi):.1f}° bend where the wire meets the template's "
+                            f"{where} is {straight * 1e3:.2f} mm from its {math.degrees(bend):.1f}° bend "
+                            f"(< d_min) and cannot join it within α_max")
     return problems

@@ -255,7 +255,8 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
     range's chord standing for its straight (the machine bends a coil's chord): where the
     chord, extended, meets the straight beyond that bend, else at the range's end. A pair that
     cannot be joined within α_max (a hairpin's legs) gets its straight stretched to d_min
-    instead (_lengthen); that also counts as a join. Returns the points and the number of joins.
+    instead (_lengthen), and so does one whose joined bend would leave less than d_min to the
+bend beyond (_join); that also counts as a join. Returns the points and the number of joins.
     """
     pts = np.array(points, float)
     joins = 0
@@ -314,8 +315,9 @@ def _fits(trial: np.ndarray, first: int, last: int, alpha_max: float) -> bool:
 def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list[tuple[int, int]],
           alpha_max: float, d_min: float) -> tuple[np.ndarray, int] | None:
     """Bends p and q joined (and the joined bend's index), or None where frozen vertices or
-    α_max forbid it, or where the joined bend would leave less than d_min to a bend beyond
-    that had it (the pair was then better lengthened)."""
+    α_max forbid it; with none frozen between the outer bends, also where the joined bend
+    would leave less than d_min to an outer bend that had it (the pair is then lengthened, or
+    left)."""
     def fits(trial: np.ndarray) -> bool:
         return _fits(trial, before, after, alpha_max)
 
