@@ -1,6 +1,7 @@
 """When the design's fabricable wire misses the targets by more than the input wire, in the mean
 and at the worst marker, the input wire is the result (design_run._worse_than_input); never
-with template pins, which are the user's choice."""
+with template pins, which are the user's choice. Where the fabricable templates lose most of what
+the generic ones reached, a note says so (design_run._lost_to_matches)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from bendit.core.design_run import _worse_than_input
+from bendit.core.design_run import _lost_to_matches, _worse_than_input
 
 
 def _outcome(mean: float, worst: list[float]) -> SimpleNamespace:
@@ -39,3 +40,17 @@ def test_template_pins_keep_the_design():
     pins = [{"rod": "w", "slot": 0, "type": "T3"}]
     assert not _worse_than_input(_spec(pins), _outcome(0.02, [0.05]), _outcome(0.004, [0.008]), notes)
     assert notes == []
+
+
+@pytest.mark.parametrize(("generic", "fabricable", "noted"), [
+    (0.0102, 0.0955, True),  # reachable seed 9: the matches, scoring up to 0.33, behave unlike T_G
+    (0.0102, 0.0150, False),  # within twice the generic stage's error
+    (0.0002, 0.0008, False),  # four times, but by less than a millimetre
+])
+def test_a_fabricable_stage_far_behind_the_generic_one_gets_a_note(generic, fabricable, noted):
+    slots = [SimpleNamespace(score=score) for score in (0.18, 0.33, None)]  # None: a pinned T0, say
+    shape = SimpleNamespace(stage=_outcome(0.0, [fabricable]), slots=slots)
+    notes = _lost_to_matches(_outcome(0.0, [generic]), shape)
+    assert bool(notes) == noted
+    if noted:
+        assert "95.50 mm" in notes[0] and "10.20 mm" in notes[0] and "0.33" in notes[0]

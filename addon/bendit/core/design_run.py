@@ -169,6 +169,8 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
         final, final_built, shape = outcomes[0], built, None
     elif final.name == "fabricable" and _worse_than_input(spec, final, outcomes[0], notes):
         final, final_built, shape = outcomes[0], built, None
+    elif final.name == "fabricable" and generic is not None and generic.stage.evaluation is not None:
+        notes += _lost_to_matches(generic.stage, shape)
     result = _result(spec, final_built, outcomes, material, shape, notes, final)
     result["design_state"] = _design_state(spec, generic)
     return result
@@ -189,6 +191,24 @@ def _worse_than_input(spec: dict[str, Any], final: StageOutcome, baseline: Stage
                  f"{1e3 * worst[0]:.2f} mm against {1e3 * worst[1]:.2f} mm): the result is the input wire "
                  "with the input stage's tensions and anchors")
     return True
+
+
+LOST_FACTOR = 2.0  # a fabricable stage this many times the generic stage's max error gets a note
+
+
+def _lost_to_matches(generic: StageOutcome, fabricable: ShapeOutcome) -> list[str]:
+    """A note where the fabricable templates lose most of what the generic ones reached (on
+    large motions their best matches, scoring 0.2-0.3, can behave unlike them), pointing to the
+    alternatives the result lists and the pins that choose them."""
+    reached = float(np.max(generic.evaluation.error_max, initial=0.0))
+    missed = float(np.max(fabricable.stage.evaluation.error_max, initial=0.0))
+    if missed <= LOST_FACTOR * reached or missed - reached < 1e-3:
+        return []
+    scores = [s.score for s in fabricable.slots if s.score is not None]
+    worst = f" (best-match scores up to {max(scores):.2f})" if scores else ""
+    return [f"the fabricable templates miss the targets by {1e3 * missed:.2f} mm where the generic ones reached "
+            f"{1e3 * reached:.2f} mm{worst}: each template lists its alternatives, and options.template_pins "
+            "can pin a slot to another type"]
 
 
 def _design_state(spec: dict[str, Any], generic: ShapeOutcome | None) -> dict[str, Any]:
