@@ -57,8 +57,8 @@ def test_a_bone_chain_ends_fabricable_with_no_template_across_a_corner(seed):
     result = design_spec(spec)
     assert result["summary"]["fabricable"], result["notes"]
     assert result["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
-    joints = np.cumsum(np.linalg.norm(np.diff(np.asarray(spec["rods"][0]["points"]), axis=0), axis=1))[:-1]
-    total = float(joints[-1] + np.linalg.norm(np.diff(spec["rods"][0]["points"][-2:], axis=0)))
+    bones = np.linalg.norm(np.diff(np.asarray(spec["rods"][0]["points"]), axis=0), axis=1)
+    joints, total = np.cumsum(bones)[:-1], float(bones.sum())
     for region in result["rods"][0]["regions"]:
         inside = (region["s_start"] * total + 1e-9 < joints) & (joints < region["s_end"] * total - 1e-9)
         assert not inside.any(), (region, joints)

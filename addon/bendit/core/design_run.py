@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import threading
 from collections.abc import Callable
@@ -116,14 +117,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     kwargs = {"threads": threads, "progress": progress, "cancel": cancel}
     outcomes: list[StageOutcome] = [run_stage(built, "input", tensions=None, anchors=None, **kwargs)]
     final_built, shape, material, generic = built, None, None, None
-    databases: list[Any] = []
-
-    def database() -> Any:  # read (or built) once for both template stages
-        if not databases:
-            from ..templates import load_database
-
-            databases.append(load_database(spec["material"], template_machine(spec)))
-        return databases[0]
+    database = functools.cache(lambda: _database(spec))  # read (or built) once for both template stages
 
     def go_on() -> bool:
         return outcomes[-1].status != "cancelled"
@@ -249,11 +243,8 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
         slots=[SlotResult(rod=s["rod"], s_start=s["s_start"], s_end=s["s_end"], template=s["template"],
                           values=s["values"]) for s in g["slots"]])
     notes = unmatched_pins(spec, generic.slots)
-    from ..templates import load_database
-
-    database = load_database(spec["material"], template_machine(spec))
     shape = _fabricable_stage(built, generic, {"threads": threads, "progress": progress, "cancel": cancel,
-                                               "database": database}, [], raises=True)
+                                               "database": _database(spec)}, [], raises=True)
     refined = _result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
     refined["stages"] = [st for st in result["stages"] if st["name"] != "fabricable"] + refined["stages"]
     for new, old in zip(refined["rods"], result["rods"], strict=True):
@@ -261,6 +252,13 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
     refined["notes"] = [*result.get("notes", []), *notes]
     refined["design_state"] = state
     return refined
+
+
+def _database(spec: dict[str, Any]) -> Any:
+    """The template database for the spec's wire and machine (built and cached if missing)."""
+    from ..templates import load_database
+
+    return load_database(spec["material"], template_machine(spec))
 
 
 def _shape_stage(run: Callable[[], ShapeOutcome], notes: list[str]) -> ShapeOutcome | None:

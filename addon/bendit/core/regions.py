@@ -14,8 +14,9 @@ Stage 1 had 1.9 mm (1.4 mm with the guide outside). So each region is then shift
 slack or with one more template, to put a template end at such a point (``pinned``) where
 that still covers its labelled edges.
 
-A template never straddles a corner of the rest shape (a node turning by CORNER_DEG or more,
-with room for a template on either side): along its chord it would cut the corner off. A rod
+A template never straddles a corner of the rest shape (a node turning by CORNER_DEG or more and
+by most of the turning within l/2, with room for a template on either side: corner_nodes):
+along its chord it would cut the corner off. A rod
 with corners grows its regions piece by piece between them, each piece holding whole
 templates, as if the corners were joints.
 """
@@ -76,9 +77,10 @@ def corner_nodes(points: np.ndarray, template_length: float) -> tuple[int, ...]:
     taken = [0, len(points) - 1]
     # A corner holds most of the turning within l/2 of it: a smooth curve given by coarse
     # points turns by 20° at each of them without any being a joint.
-    node_arc = arc[1:-1]
-    near = np.abs(node_arc[:, None] - node_arc[None, :]) <= template_length / 2
-    sharp = np.flatnonzero((turn >= CORNER_DEG) & (turn >= CORNER_SHARE * (near @ turn)))
+    node_arc, turned = arc[1:-1], np.concatenate([[0.0], np.cumsum(turn)])
+    near = (turned[np.searchsorted(node_arc, node_arc + template_length / 2, side="right")]
+            - turned[np.searchsorted(node_arc, node_arc - template_length / 2, side="left")])
+    sharp = np.flatnonzero((turn >= CORNER_DEG) & (turn >= CORNER_SHARE * near))
     for node in (sharp[np.argsort(-turn[sharp], kind="stable")] + 1).tolist():
         k = int(np.searchsorted(taken, node))
         if min(arc[node] - arc[taken[k - 1]], arc[taken[k]] - arc[node]) >= (1 - FIT) * template_length:

@@ -256,7 +256,7 @@ def merge_close_bends(points: Points, alpha_max: float, d_min: float,
     chord, extended, meets the straight beyond that bend, else at the range's end. A pair that
     cannot be joined within α_max (a hairpin's legs) gets its straight stretched to d_min
     instead (_lengthen), and so does one whose joined bend would leave less than d_min to the
-bend beyond (_join); that also counts as a join. Returns the points and the number of joins.
+    bend beyond (_join); that also counts as a join. Returns the points and the number of joins.
     """
     pts = np.array(points, float)
     joins = 0
