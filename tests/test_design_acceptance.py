@@ -1,7 +1,8 @@
 """Issue 4's acceptance on the three example specs, run with their own options (all stages,
 default iterations): fabricable, within yield, every stage recorded, and the final max error at
-most a quarter of the input baseline's. The finger meets it (60.1 -> ~10 mm); the dinosaur leg
-and the lamp do not (strict xfail: a pass is reported, so the marker must then go)."""
+most a quarter of the input baseline's. The finger (60.1 -> ~10 mm) and the lamp (21.2 -> ~3 mm)
+meet it; the dinosaur leg does not (strict xfail: a pass is reported, so the marker must then
+go)."""
 
 from __future__ import annotations
 
@@ -37,8 +38,7 @@ def test_all_stages_give_a_fabricable_wire_within_yield(name):
     "finger",
     pytest.param("dino_leg", marks=pytest.mark.xfail(
         strict=True, reason="11.8 -> 3.3 mm; Stage 1 reaches 3.0, generic templates 3.8 (paper: 11.7 -> 3.9)")),
-    pytest.param("lamp", marks=pytest.mark.xfail(
-        strict=True, reason="17.6 -> 14.4 mm; the first pose sags under the bulb once the wire softens")),
+    "lamp",
 ])
 def test_final_max_error_is_at_most_a_quarter_of_the_baseline(name):
     result = designed(name)

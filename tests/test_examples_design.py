@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import subprocess
 import sys
 from itertools import pairwise
@@ -91,6 +92,18 @@ def test_dino_leg_and_lamp_are_the_cases_they_claim_to_be():
     assert len(targets) == 5
     steps = np.diff(targets, axis=0)
     assert np.allclose(steps, steps[0], atol=2e-6)
+
+
+def test_leg_and_lamp_are_what_their_generator_writes_and_the_lamp_is_within_reach():
+    """The lamp's targets sit on the line between a reference (softened) arm's slack and taut
+    bulb positions; that arm's bulb path must pass close to every target, or the bar of
+    test_design_acceptance would ask for more than any design can do."""
+    script = ADDON.parent / "scripts" / "make_design_specs"
+    run = subprocess.run([sys.executable, str(script), "--check"], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ADDON)}, check=False)
+    assert run.returncode == 0, run.stderr
+    gap_mm = float(run.stdout.split("within")[1].split("mm")[0])
+    assert 0.0 < gap_mm <= 3.0
 
 
 def test_dino_leg_keyframes_turn_each_joint_only_the_way_some_cable_turns_it():
