@@ -182,3 +182,17 @@ def test_a_join_that_would_shorten_the_next_straight_below_d_min_is_not_made():
     # the pair stays, for Stage 3's other candidates to avoid.
     assert count == 0
     np.testing.assert_array_equal(merged, pts)
+
+
+def test_a_short_straight_next_to_a_joined_bend_is_lengthened_by_sliding_that_bend():
+    # A template's last bend (21°), a bone chain's corner 3.5 mm on (27°) and the next template's
+    # first bend 2 mm after it (60°): the closest pair joins (87°), which leaves 5.2 mm to the
+    # 21° bend; that one cannot slide back (7.6 mm to the bend before it), so the joined bend
+    # slides along its 27.5 mm straight.
+    pts = _polyline([90, 21, 27, 60, 90], [0.03, 0.0076, 0.0035, 0.002, 0.0275, 0.007, 0.03])
+    out, count = merge_close_bends(pts, math.radians(120), D_MIN)
+    assert count == 2 and len(out) == len(pts)
+    check_fabricable(out, math.radians(120), D_MIN)
+    np.testing.assert_array_equal(out[:21], pts[:21])  # up to the 21° bend, nothing moves
+    assert _bends(out)[0] == 90.0 and _bends(out)[-1] == 90.0 and len(_bends(out)) == 4
+    np.testing.assert_allclose(out[-21:], pts[-21:], atol=1e-12)  # the last two straights keep their lines

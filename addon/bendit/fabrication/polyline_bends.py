@@ -367,10 +367,15 @@ def _lengthen(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: 
     straight (q towards ``after``, else p towards ``before``): that straight keeps its line, so
     the bend beyond it keeps its angle. Only where the slid-along straight keeps d_min (or ends
     the wire), no frozen vertex moves and every bend stays within α_max; None otherwise. For
-    bends that cannot be joined: the two legs of a hairpin, or two bends summing past α_max."""
+    bends that cannot be joined: the two legs of a hairpin, two bends summing past α_max, or a
+    bend next to one joined before, which may then slide (no straight it leaves is shorter
+    than d_min, so the short ones only get fewer), unless the pair touches a coil: there the
+    joined bend sits on the coil's chord, extended, and the short "straight" is part of it."""
     ends = (0, len(pts) - 1)
+    coils = [(a, b) for a, b in frozen if a < b]  # single vertices are joined or slid bends
+    blocking = frozen if not _movable(coils, p, q) else coils
     for moved, fixed, far in ((q, p, after), (p, q, before)):
-        if not _movable(frozen, min(fixed, far) + 1, max(fixed, far) - 1):
+        if not _movable(blocking, min(fixed, far) + 1, max(fixed, far) - 1):
             continue
         along = pts[far] - pts[moved]
         span = float(np.linalg.norm(along))
