@@ -126,3 +126,17 @@ def test_cli_info_reports_the_cached_database_and_a_missing_one(tmp_path, monkey
     assert info["path"] == str(db.path) and info["generic_samples"] == 27
     assert info["fabricable_by_type"] == db.counts_by_type()
     assert info["current"] is False  # built with test sample counts, not the defaults
+
+
+@pytest.mark.parametrize("radius", ["0.001", "0", "-1", "nan", "25", "half"])
+def test_cli_refuses_a_radius_no_bender_takes_and_names_the_unit(radius, tmp_path, monkeypatch, capsys):
+    from bendit.cli import main
+
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path))
+    for action in ("build", "info"):
+        with pytest.raises(SystemExit) as exit_:
+            main(["templates", action, "--radius", radius])
+        assert exit_.value.code == 2
+        err = capsys.readouterr().err
+        assert "--radius" in err and "mm" in err
+    assert list(tmp_path.iterdir()) == []  # nothing was built

@@ -11,6 +11,22 @@ from typing import Any
 from ..spec import machine_defaults
 
 SPRING_STEEL = {"youngs_modulus": 209e9, "shear_modulus": 80e9, "yield_strength": 1.6e9, "density": 7850.0}
+# Wire radii (mm) a desktop bender takes, with room; outside, the number is taken for a slip of
+# units (metres for millimetres, a diameter) rather than built into a database nobody can use.
+RADIUS_RANGE_MM = (0.05, 10.0)
+
+
+def radius_mm(text: str) -> float:
+    """``--radius``: a wire radius in millimetres within RADIUS_RANGE_MM."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (the wire radius in mm)") from None
+    lo, hi = RADIUS_RANGE_MM
+    if not lo <= value <= hi:  # also NaN
+        raise argparse.ArgumentTypeError(
+            f"{text} mm is outside {lo:g}-{hi:g} mm: the radius is in millimetres (r = 0.5 mm is --radius 0.5)")
+    return value
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -21,7 +37,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     build = sub.add_parser("build", help="build the database (skipped if a valid one is cached)")
     info = sub.add_parser("info", help="print the cached database's path, settings, counts and build time")
     for p in (build, info):
-        p.add_argument("--radius", type=float, default=0.5, help="wire radius in mm (default 0.5)")
+        p.add_argument("--radius", type=radius_mm, default=0.5, help="wire radius in mm (default 0.5)")
         p.add_argument("--templates", metavar="JSON", action="append", default=[],
                        help="also load user templates from this file (repeatable)")
     build.add_argument("--force", action="store_true", help="rebuild even if a valid database is cached")
