@@ -105,3 +105,14 @@ def test_servo_command_without_the_solver_fails_clearly(tmp_path, monkeypatch, c
     assert main(["servo", *_files(tmp_path)]) == 1
     assert "bendit.tracking.fit_frames" in capsys.readouterr().err
     assert not (tmp_path / "t.csv").exists()
+
+
+def test_servo_command_refuses_an_output_directory_before_fitting(tmp_path, monkeypatch, capsys):
+    def fit_frames(*_args, **_kwargs):
+        raise AssertionError("fitted although the trajectory cannot be written")
+
+    monkeypatch.setitem(sys.modules, "bendit.tracking", types.SimpleNamespace(fit_frames=fit_frames))
+    args = _files(tmp_path)
+    args[args.index("-o") + 1] = str(tmp_path)
+    assert main(["servo", *args]) == 2
+    assert "is a directory" in capsys.readouterr().err

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..io_atomic import write_json_atomic
@@ -26,6 +28,25 @@ def load_or_report(path: str) -> dict[str, Any] | None:
         return None
 
 
+def output_problem(path: str) -> str | None:
+    """Make the output file's directory (as ``export`` does) and say what stops the file being
+    written there, else None: checked before a long run, so that its result is not lost at the
+    end."""
+    target = Path(path)
+    if target.is_dir():
+        return f"{path}: is a directory (give a file name)"
+    blocking = next((p for p in target.parents if p.exists()), None)
+    if blocking is not None and not blocking.is_dir():
+        return f"{path}: {blocking} is a file, not a directory"
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"{path}: cannot make its directory ({exc.strerror or exc})"
+    if not os.access(target.parent, os.W_OK):
+        return f"{path}: its directory is not writable"
+    return None
+
+
 def progress_printer(quiet: bool):
     if quiet:
         return None
@@ -39,7 +60,11 @@ def progress_printer(quiet: bool):
 
 
 def write_result(result: dict[str, Any], path: str, quiet: bool) -> int:
-    write_json_atomic(path, result)
+    try:
+        write_json_atomic(path, result)
+    except OSError as exc:
+        print(f"{path}: cannot write the result ({exc.strerror or exc})", file=sys.stderr)
+        return 2
     if not quiet:
         s = result["summary"]
         print(f"{result['status']}: max error {1000 * s['error_max']:.2f} mm, "
@@ -57,6 +82,10 @@ def register_job(sub: argparse._SubParsersAction, name: str, help_text: str, job
 
         spec = load_or_report(args.spec)
         if spec is None:
+            return 2
+        problem = output_problem(args.output)
+        if problem is not None:
+            print(problem, file=sys.stderr)
             return 2
         job = getattr(pipeline, job_name)
         result = job(spec, progress=progress_printer(args.quiet), threads=args.threads)

@@ -18,6 +18,7 @@ from typing import Any
 from ..io_atomic import write_text_atomic
 from ..servo.mapping import ServoConfigError, map_frames, servos_from_spec
 from ..servo.trajectory_csv import trajectory_csv_text
+from .common import output_problem
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -77,6 +78,10 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, ServoConfigError) as exc:
         print(exc, file=sys.stderr)
         return 2
+    problem = output_problem(args.output)
+    if problem is not None:
+        print(problem, file=sys.stderr)
+        return 2
     try:
         from ..core.frame_tracking import TrackingInputError
         from ..tracking import fit_frames
@@ -91,7 +96,11 @@ def run(args: argparse.Namespace) -> int:
             print(problem, file=sys.stderr)
         return 2
     samples = map_frames(solutions, servos, fps)
-    write_text_atomic(args.output, trajectory_csv_text(samples))
+    try:
+        write_text_atomic(args.output, trajectory_csv_text(samples))
+    except OSError as exc:
+        print(f"{args.output}: cannot write the trajectory ({exc.strerror or exc})", file=sys.stderr)
+        return 2
     flagged = sorted({flag for sample in samples for flag in sample.flags})
     if not args.quiet:
         print(f"{len(solutions)} frames x {len(servos)} cables -> {args.output}"
