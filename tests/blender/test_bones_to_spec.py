@@ -6,7 +6,7 @@ import bpy
 import example_scenes as ex
 import pytest
 from bendit import blender as bb
-from bendit.blender import compat
+from bendit.blender import bones, compat
 from conftest import assert_close
 
 # Dyadic coordinates are exact in Blender's float32 storage, so 1e-9 m is a fair tolerance.
@@ -82,7 +82,7 @@ def test_selected_pose_bones_limit_the_chain(scene):
         compat.set_bone_selected(rig, bone.name, bone.name in {"rig.0", "rig.1"})
     assert bpy.ops.bendit.wire_from_bones() == {"FINISHED"}
     bpy.ops.object.mode_set(mode="OBJECT")
-    assert scene.bendit.rods[0].bones == "rig.0,rig.1"
+    assert bones.decode_chain(scene.bendit.rods[0].bones) == ["rig.0", "rig.1"]
 
 
 def test_nothing_selected_is_reported_not_raised_as_traceback(scene):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -10,13 +11,28 @@ from mathutils import Vector
 
 from . import polyline, selection, units
 
-_SAME_POINT = 1e-12
+# A child's head this close to its parent's tail (relative to the parent's length) is at it.
+_SAME_POINT = 1e-6
 # Chain ends closer than this (metres) meet in one joint; the spec allows 1e-6 m.
 JOINT_TOLERANCE_M = 5e-7
 
 
+def _continues(armature: bpy.types.Object, parent: Any, child: Any) -> bool:
+    """Whether a child bone goes on from its parent's tail along one wire: its head at the
+    tail, or across a gap the wire bridges without turning back (the bridge heads on from the
+    parent, and the child on from the bridge). A child whose head sits at its parent's head,
+    or a hair behind the tail, would fold the wire onto itself: it starts a rod of its own."""
+    mw = armature.matrix_world
+    head, tail = mw @ parent.head_local, mw @ parent.tail_local
+    gap = mw @ child.head_local - tail
+    if gap.length <= _SAME_POINT * (tail - head).length:
+        return True
+    return gap.dot(tail - head) > 0 and (mw @ child.tail_local - mw @ child.head_local).dot(gap) > 0
+
+
 def chains(armature: bpy.types.Object, bone_names: Iterable[str] | None = None) -> list[list[str]]:
-    """Split bones into root-to-tip chains: a chain follows a bone's only chosen child.
+    """Split bones into root-to-tip chains: a chain follows a bone's only chosen child where
+    that child goes on from it (_continues).
 
     ``bone_names`` defaults to every bone. A bone with several chosen children ends its chain
     and each child starts a new one, so a branching rig gives one rod per branch.
@@ -30,39 +46,60 @@ def chains(armature: bpy.types.Object, bone_names: Iterable[str] | None = None) 
     def kids(name: str) -> list[str]:
         return [c.name for c in bones[name].children if c.name in chosen]
 
+    def next_bone(name: str) -> str | None:
+        only = kids(name)
+        return only[0] if len(only) == 1 and _continues(armature, bones[name], bones[only[0]]) else None
+
     starts = [b.name for b in bones if b.name in chosen
-              and (b.parent is None or b.parent.name not in chosen or len(kids(b.parent.name)) > 1)]
+              and (b.parent is None or b.parent.name not in chosen or next_bone(b.parent.name) != b.name)]
     result = []
     for start in starts:
         chain = [start]
-        while len(kids(chain[-1])) == 1:
-            chain.append(kids(chain[-1])[0])
+        while (following := next_bone(chain[-1])) is not None:
+            chain.append(following)
         result.append(chain)
     return result
 
 
-def _chain_points(heads: Sequence[Vector], tails: Sequence[Vector]) -> list[Vector]:
-    # A disconnected child adds its head, so the wire bridges the gap instead of skipping it.
-    points = [heads[0]]
+def encode_chain(chain: Sequence[str]) -> str:
+    """A chain as stored on a rod (a JSON list: bone names may hold commas)."""
+    return json.dumps(list(chain))
+
+
+def decode_chain(text: str) -> list[str]:
+    """A rod's stored chain; files saved before the JSON form hold the names joined by commas."""
+    return json.loads(text) if text.startswith("[") else text.split(",")
+
+
+def _chain_points(heads: Sequence[Vector], tails: Sequence[Vector]) -> tuple[list[Vector], list[int]]:
+    """The polyline and the index of each bone's tail in it. A disconnected child adds its
+    head, so the wire bridges the gap instead of skipping it."""
+    points, tail_index = [heads[0]], []
     for head, tail in zip(heads, tails, strict=True):
-        if (head - points[-1]).length > _SAME_POINT:
+        if len(points) > 1 and (head - points[-1]).length > _SAME_POINT * (points[-1] - points[-2]).length:
             points.append(head)
         points.append(tail)
-    return points
+        tail_index.append(len(points) - 1)
+    return points, tail_index
 
 
-def rest_points(armature: bpy.types.Object, chain: Sequence[str]) -> list[Vector]:
-    """World-space rest-pose polyline of a chain, in scene units."""
+def _rest(armature: bpy.types.Object, chain: Sequence[str]) -> tuple[list[Vector], list[int]]:
     mw = armature.matrix_world
     bones = [armature.data.bones[n] for n in chain]
     return _chain_points([mw @ b.head_local for b in bones], [mw @ b.tail_local for b in bones])
 
 
+def rest_points(armature: bpy.types.Object, chain: Sequence[str]) -> list[Vector]:
+    """World-space rest-pose polyline of a chain, in scene units."""
+    return _rest(armature, chain)[0]
+
+
 def rest_tail_fraction(armature: bpy.types.Object, chain: Sequence[str], bone: str) -> float:
-    """Arc-length fraction ``s`` of a bone's tail along the chain's rest polyline."""
-    points = rest_points(armature, chain)
-    tail = armature.matrix_world @ armature.data.bones[bone].tail_local
-    return polyline.nearest_fraction([tuple(p) for p in points], tuple(tail))[0]
+    """Arc-length fraction ``s`` of a bone's tail along the chain's rest polyline (measured along
+    the chain, so a chain that touches itself still gives the bone's own tail)."""
+    points, tail_index = _rest(armature, chain)
+    arc = polyline.cumulative_lengths([tuple(p) for p in points])
+    return arc[tail_index[list(chain).index(bone)]] / arc[-1]
 
 
 def posed_tail(armature_eval: bpy.types.Object, bone: str) -> Vector:
@@ -123,7 +160,7 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
             points = rest_points(armature, chain)
             rod = settings.rods.add()
             rod.name = selection.unique_name(f"{armature.name}.{chain[0]}", settings.rods)
-            rod.source, rod.armature, rod.bones = "BONES", armature, ",".join(chain)
+            rod.source, rod.armature, rod.bones = "BONES", armature, encode_chain(chain)
             rod.segment_length_mm, rod.support = segment_length_mm, support
             names.append(rod.name)
             ends += [(rod.name, "START", units.to_si(scene, points[0])),
@@ -141,7 +178,18 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
         joint = settings.joints.add()
         (joint.rod_a, joint.end_a, _), (joint.rod_b, joint.end_b, _) = ends[hub], ends[other]
         joint.name = f"{joint.rod_a}.{joint.end_a.lower()}–{joint.rod_b}.{joint.end_b.lower()}"
-        for rod, end, _ in (ends[hub], ends[other]):
-            if end == "START" and rod in branches:
-                settings.rods[rod].support = "NONE"
+    for rod in hung_branches(ends, branches):
+        settings.rods[rod].support = "NONE"
     return names
+
+
+def hung_branches(ends: Sequence[tuple[str, str, Sequence[float]]], branches: set[str]) -> set[str]:
+    """Branch rods whose start is joined to something that holds it: a chain's end (held through
+    that chain) or a root chain's start. Where only branch starts meet (two siblings off their
+    parent's tail), the first keeps its support, so the joint is held."""
+    hung: set[str] = set()
+    for group in _end_groups(ends):
+        held = any(ends[i][1] == "END" or ends[i][0] not in branches for i in group)
+        starts = [ends[i][0] for i in group if ends[i][1] == "START" and ends[i][0] in branches]
+        hung.update(starts if held else starts[1:])
+    return hung

@@ -22,7 +22,12 @@ def rod_points(scene: Any, rod: Any) -> list[list[float]]:
     if rod.source == "BONES":
         if rod.armature is None:
             raise SpecError(f"Rod {rod.name}: its armature is gone")
-        points = bones.rest_points(rod.armature, rod.bones.split(","))
+        chain = bones.decode_chain(rod.bones)
+        missing = [b for b in chain if b not in rod.armature.data.bones]
+        if missing:
+            raise SpecError(f"Rod {rod.name}: {rod.armature.name} has no bone {', '.join(map(repr, missing))} "
+                            "(renamed or deleted since Wire from Bones? make the wire again)")
+        points = bones.rest_points(rod.armature, chain)
     else:
         if rod.curve is None:
             raise SpecError(f"Rod {rod.name}: its curve is gone")

@@ -29,6 +29,8 @@ def armatures(context_or_objects: Any) -> tuple[Any, list[Any], dict[str, list[s
         if context_or_objects.mode == "POSE":
             for pb in context_or_objects.selected_pose_bones or ():
                 picked.setdefault(pb.id_data.name, []).append(pb.name)
+            if picked:  # bones picked in some armatures: the others give none
+                picked.update({ob.name: [] for ob in arms if ob.name not in picked})
     return scene, arms, picked
 
 
