@@ -5,14 +5,12 @@ spring formulas, and the planar elastica solved with SciPy's ``solve_bvp``.
 
 Material: the paper's spring steel (E = 209 GPa, G = 80 GPa, r = 0.5 mm), 100 mm wires.
 
-Where a discrete clamp sits. A clamp holds the first edge of the rod (both its nodes and
-its twist angle). The rod's tangent there is prescribed, and bending starts at the clamp
-edge's second node, whose Voronoi cell begins at the edge *midpoint*: the discrete model
-is a second-order approximation of a continuum rod clamped at that midpoint. So a
-cantilever of free length L is built with its first node h/2 behind the clamp point
-(h = L / (n_edges - 1/2)), and a rod clamped at both ends has L = (n_edges - 1) h between
-the two clamp-edge midpoints. (Measuring L from the first node instead would make every
-cantilever 3h/(2L) too soft: 1.5 % at 100 edges.)
+Where a discrete clamp sits. A clamp holds its node and the edge beside it (both nodes and
+the edge's twist angle), so the wire bends from that edge's far node on; the stencils next to
+the rigid edge count it whole (at its far node) or not at all (at the clamp node), so the
+wall is at the clamp node and a cantilever of length L is the rod from that node on, to
+second order in h. (With half-edge Voronoi lengths there, the wall had sat at the clamp
+edge's midpoint: every cantilever 3h/(2L) too stiff, 1.5 % at 100 edges.)
 """
 
 from __future__ import annotations
@@ -24,6 +22,7 @@ import pytest
 
 _native = pytest.importorskip("bendit._native")
 from scipy.integrate import solve_bvp  # noqa: E402
+from scipy.optimize import brentq  # noqa: E402
 
 E_YOUNG = 209e9
 G_SHEAR = 80e9
@@ -53,9 +52,9 @@ def straight_points(n_edges: int, length: float, start: float = 0.0) -> np.ndarr
 
 
 def cantilever_model(n_edges: int, free_length: float = LENGTH):
-    """Straight rod along +x, clamped so that the continuum clamp point is x = 0."""
-    h = free_length / (n_edges - 0.5)
-    pts = straight_points(n_edges, n_edges * h, start=-h / 2)
+    """Straight rod along +x from x = 0, clamped there."""
+    h = free_length / n_edges
+    pts = straight_points(n_edges, free_length)
     return _native.Model(MATERIAL, [pts], [], [(0, 0, "clamp")], []), h
 
 
@@ -161,7 +160,7 @@ def test_mesh_convergence_large_deflection():
     n_edges = [10, 20, 40, 80]
     errors = [float(np.max(cantilever_tip_error(n, alpha, ref))) for n in n_edges]
     assert all(b < a for a, b in zip(errors[:-1], errors[1:], strict=True)), errors
-    # second order in the segment length (midpoint clamp, Voronoi curvature)
+    # second order in the segment length (the wall at the clamp node, Voronoi curvature)
     orders = [math.log2(a / b) for a, b in zip(errors[:-1], errors[1:], strict=True)]
     assert min(orders) > 1.5, (errors, orders)
 
@@ -182,11 +181,19 @@ def test_self_weight_cantilever():
 
 
 def doubly_clamped_model(n_edges: int, free_length: float = LENGTH):
-    """Straight rod clamped at both ends, free_length between the clamp-edge midpoints."""
-    h = free_length / (n_edges - 1)
-    pts = straight_points(n_edges, n_edges * h, start=-h / 2)
+    """Straight rod from x = 0 to free_length, clamped at both ends."""
+    h = free_length / n_edges
+    pts = straight_points(n_edges, free_length)
     model = _native.Model(MATERIAL, [pts], [], [(0, 0, "clamp"), (0, n_edges, "clamp")], [])
     return model, h
+
+
+def end_stencil_shares(n_edges: int) -> np.ndarray:
+    """Each interior node's Voronoi length over h on a rod clamped at both ends: the nodes
+    beside the rigid clamp edges count those whole (1.5), the others half of each edge (1)."""
+    shares = np.ones(n_edges - 1)
+    shares[[0, -1]] = 1.5
+    return shares
 
 
 @pytest.mark.parametrize("phi", [0.3, math.pi / 2, 3.0])
@@ -194,10 +201,16 @@ def test_pure_end_moment_gives_circular_arc(phi):
     n_edges = 100
     model, h = doubly_clamped_model(n_edges)
     n = model.num_nodes
-    # End clamp turned by phi in the xy plane, moved to where a circular arc puts it:
-    # a polygon of equal edges h turning by psi = phi / (n_edges - 1) at each interior node.
-    psi = phi / (n_edges - 1)
-    angles = psi * np.arange(n_edges)
+    # End clamp turned by phi in the xy plane, moved to where a uniform moment puts it: a
+    # polygon of equal edges h whose discrete curvature 2 tan(psi_k / 2) / l_k is the same at
+    # every interior node k (l_k = h, and 1.5 h beside the rigid clamp edges).
+    shares = end_stencil_shares(n_edges)
+
+    def turns(psi: float) -> np.ndarray:
+        return 2 * np.arctan(shares * math.tan(psi / 2))
+
+    psi = brentq(lambda p: turns(p).sum() - phi, 0.0, 2 * phi / n_edges)
+    angles = np.r_[0.0, np.cumsum(turns(psi))]
     arc = np.zeros((n, 3))
     arc[1:, 0] = np.cumsum(h * np.cos(angles))
     arc[1:, 1] = np.cumsum(h * np.sin(angles))
@@ -218,8 +231,13 @@ def test_pure_end_moment_gives_circular_arc(phi):
     # the prescribed clamp is held
     assert np.allclose(x[-2:], arc[-2:], rtol=0, atol=1e-15)
 
-    # nodes on a circle: circumcentre of first, middle and last node
-    a, b, c = x[0, :2], x[n // 2, :2], x[-1, :2]
+    # to second order in h: the stencils beside the rigid clamp edges differ from the others
+    # (measured 6e-10 L at phi = 0.3, 8e-7 L at phi = 3)
+    assert np.allclose(x, arc, rtol=0, atol=1e-5 * LENGTH)
+    # the bent nodes on a circle: circumcentre of the first, middle and last of them (the
+    # rigid clamp edges run along its tangents)
+    x = x[1:-1]
+    a, b, c = x[0, :2], x[len(x) // 2, :2], x[-1, :2]
     d = 2 * (a[0] * (b[1] - c[1]) + b[0] * (c[1] - a[1]) + c[0] * (a[1] - b[1]))
     centre = np.array([
         (a @ a * (b[1] - c[1]) + b @ b * (c[1] - a[1]) + c @ c * (a[1] - b[1])) / d,
@@ -227,16 +245,17 @@ def test_pure_end_moment_gives_circular_arc(phi):
     ])
     radii = np.linalg.norm(x[:, :2] - centre, axis=1)
     assert np.max(np.abs(x[:, 2])) < 1e-12
-    assert np.max(np.abs(radii / radii.mean() - 1)) < 1e-7
+    assert np.max(np.abs(radii / radii.mean() - 1)) < 1e-5
     assert abs(radii.mean() / (LENGTH / phi) - 1) < 1e-3
 
-    # reactions: no net force, moment EI phi / L at both clamps
+    # reactions: moment EI phi / L at both clamps, no net force to second order in h (measured
+    # up to 1.8e-4 m / L at phi = 3; h^2 / L^2 = 1e-4)
     m_ref = EI * phi / LENGTH
     e_last = model.num_edges - 1
     f_end, m_end, t_end = clamp_reaction(model, state, params, [n - 1, n - 2], e_last)
     f_start, m_start, t_start = clamp_reaction(model, state, params, [0, 1], 0)
-    assert np.linalg.norm(f_end) < 1e-6 * m_ref / LENGTH
-    assert np.linalg.norm(f_start) < 1e-6 * m_ref / LENGTH
+    assert np.linalg.norm(f_end) < 1e-3 * m_ref / LENGTH
+    assert np.linalg.norm(f_start) < 1e-3 * m_ref / LENGTH
     assert abs(abs(m_end[2]) / m_ref - 1) < 5e-3, m_end[2] / m_ref
     assert abs(m_start[2] + m_end[2]) < 1e-6 * m_ref
     assert np.linalg.norm(m_end[:2]) < 1e-6 * m_ref
@@ -260,9 +279,9 @@ def test_torsion_of_straight_rod(theta):
     reference = GJ * theta / LENGTH
     assert abs(torque_end / reference - 1) < 5e-3, torque_end / reference
     assert abs(torque_start / reference + 1) < 5e-3
-    # the twist is uniform along the rod
+    # the twist is uniform along the rod: each node's twist over its Voronoi length
     angles = state.q[3 * model.num_nodes:]
-    assert np.allclose(np.diff(angles), theta / (n_edges - 1), rtol=1e-6, atol=0)
+    assert np.allclose(np.diff(angles), theta * end_stencil_shares(n_edges) / n_edges, rtol=1e-6, atol=0)
 
 
 # ---------------------------------------------------------------------------------------
@@ -434,3 +453,20 @@ def test_euler_buckling_is_reported_unstable():
         # either it found the straight (unstable) branch and said so, or a buckled one
         straight = np.max(np.abs(x[:, 1:])) < 1e-9
         assert (straight and not report.stable) or (not straight)
+
+
+@pytest.mark.parametrize("length", [0.05, 0.1, 0.2])
+def test_a_spec_cantilever_at_the_default_segment_length_matches_beam_theory(length):
+    """Through the spec, as a user writes it: the rod starts at its clamp. Second order in h:
+    0.4 % at the 50 mm rod's 25 edges, 0.1 % at 100 mm; with the wall half an edge into the
+    wire this was 3 % (100 mm) to 6 % (50 mm) too stiff."""
+    from bendit.pipeline import simulate_spec
+
+    force = 1e-4 * EI / length**2
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [length, 0, 0]]}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "markers": [{"name": "tip", "rod": "w", "s": 1.0}],
+            "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": [0, 0, -force]}]}]}
+    tip = simulate_spec(spec)["poses"][0]["markers"]["tip"]
+    assert abs(-tip[2] / (force * length**3 / (3 * EI)) - 1) < 5e-3

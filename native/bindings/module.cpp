@@ -1,7 +1,9 @@
 #include "bindings/bindings.hpp"
+#include "model/model.hpp"
 
 PYBIND11_MODULE(_native, m) {
   m.doc() = "Bend-It native core: discrete elastic rods, statics, design optimisation";
+  m.attr("MECHANICS_REVISION") = bendit::kMechanicsRevision;
   bendit::register_rod_bindings(m);
   bendit::register_solver_bindings(m);
   bendit::register_design_bindings(m);

@@ -180,6 +180,7 @@ void Model::build_rest_frames(State& rest) const {
 void Model::build_supports(const ModelInput& input) {
   fixed_.assign(num_dofs(), false);
   const auto fix_node = [&](int node) { for (int c = 0; c < 3; ++c) fixed_[3 * node + c] = true; };
+  std::vector<int> clamp_node_of_edge(num_edges(), -1);
   for (const auto& s : input.supports) {
     const auto& nodes = rod_nodes_.at(s.rod);
     const int n = static_cast<int>(nodes.size());
@@ -188,8 +189,31 @@ void Model::build_supports(const ModelInput& input) {
     if (s.type == SupportType::Clamp) {
       const int local_edge = s.node < n - 1 ? s.node : n - 2;
       fix_node(nodes[s.node < n - 1 ? s.node + 1 : s.node - 1]);
-      fixed_[theta_dof(rod_edges_[s.rod][local_edge])] = true;
+      const int edge = rod_edges_[s.rod][local_edge];
+      fixed_[theta_dof(edge)] = true;
+      clamp_node_of_edge[edge] = nodes[s.node];
     }
+  }
+  place_clamp_walls(clamp_node_of_edge);
+}
+
+// A clamp holds its node and the edge beside it rigid, so the wire bends only from that edge's
+// far node on. With the usual Voronoi lengths (half of each edge) the half edge next to the
+// clamp node counts for nothing and the wall sits half an edge into the wire: a cantilever
+// comes out short by h/2, its tip deflection low by 3h/(2L). A stencil sharing a rigid edge
+// therefore counts that edge whole when it sits at the edge's far node (it stands for the
+// bending from the clamp on) and not at all when it sits at the clamp node (its other edge is
+// a cantilever from there): the wall is at the clamp node, and the error is O(h²).
+void Model::place_clamp_walls(const std::vector<int>& clamp_node_of_edge) {
+  for (size_t k = 0; k < stencils_.size(); ++k) {
+    const auto& st = stencils_[k];
+    const auto share = [&](int edge) {
+      const int clamp = clamp_node_of_edge[edge];
+      if (clamp < 0) return 0.5 * rest_edge_length_[edge];
+      return clamp == st.nodes[1] ? 0.0 : rest_edge_length_[edge];
+    };
+    const double length = share(st.e.edge) + share(st.f.edge);
+    if (length > 0) voronoi_length_[k] = length;  // between two rigid edges nothing bends
   }
 }
 

@@ -13,6 +13,10 @@
 
 namespace bendit {
 
+// Bumped whenever a change to the mechanics changes equilibria (caches of simulated responses,
+// such as the template database, name it and rebuild). 2: clamp walls at the clamp node.
+inline constexpr int kMechanicsRevision = 2;
+
 // An edge as seen from a stencil: `sign` = -1 when the stencil traverses it backwards.
 struct EdgeUse {
   int edge = 0;
@@ -95,6 +99,7 @@ class Model {
   void build_rest_quantities();
   void build_rest_frames(State& rest) const;
   void build_supports(const ModelInput& input);
+  void place_clamp_walls(const std::vector<int>& clamp_node_of_edge);
   void build_cables(const ModelInput& input);
 
   ModelInput input_;

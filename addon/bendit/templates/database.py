@@ -106,10 +106,13 @@ def _fabricable(names: list[str] | None) -> list[TemplateDef]:
 
 def database_settings(material: dict[str, Any], machine: dict[str, Any], generic_levels: tuple[int, ...] | None,
                       max_per_template: int, templates: list[str] | None = None) -> dict[str, Any]:
+    from .. import _native  # imported here, as in similarity.py: the template library needs no core
+
     templates = [get_template(GENERIC_NAME), *_fabricable(templates)]
     definitions = json.dumps([t.definition for t in templates], sort_keys=True)
     return {
         "format": FORMAT_VERSION,
+        "mechanics": _native.MECHANICS_REVISION,  # a change of the physics rebuilds the cache
         "material": {"youngs_modulus": float(material["youngs_modulus"]),
                      "shear_modulus": float(material["shear_modulus"]), "radius": float(material["radius"])},
         "machine": _machine(machine),
