@@ -470,3 +470,21 @@ def test_a_spec_cantilever_at_the_default_segment_length_matches_beam_theory(len
             "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": [0, 0, -force]}]}]}
     tip = simulate_spec(spec)["poses"][0]["markers"]["tip"]
     assert abs(-tip[2] / (force * length**3 / (3 * EI)) - 1) < 5e-3
+
+
+def test_an_unstable_equilibrium_is_noted_in_the_simulate_result():
+    """A perfectly straight column past its buckling load stays straight by symmetry: Newton
+    converges, the equilibrium is a saddle, and the result says so."""
+    from bendit.pipeline import simulate_spec
+
+    critical = math.pi**2 * EI / (4 * LENGTH**2)  # clamped-free
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [LENGTH, 0, 0]]}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "poses": [{"name": "below", "loads": [{"rod": "w", "s": 1.0, "force": [-0.5 * critical, 0, 0]}]},
+                      {"name": "past", "loads": [{"rod": "w", "s": 1.0, "force": [-1.5 * critical, 0, 0]}]}]}
+    result = simulate_spec(spec)
+    assert result["status"] == "converged"
+    assert [p["stable"] for p in result["poses"]] == [True, False]
+    (note,) = result["notes"]
+    assert "'past'" in note and "not stable" in note

@@ -30,6 +30,9 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
     poses = [pose_entry(built, p, s) for p, s in zip(spec["poses"], solutions, strict=True)]
     converged = all(p["converged"] for p in poses)
     result_spec = copy.deepcopy(spec)
+    notes = [f"pose '{p['name']}': the equilibrium found is not stable (a wire under compression past "
+             "its buckling load, say, held straight by symmetry); a slightly imperfect rest shape or "
+             "load finds the stable one" for p in poses if p["converged"] and not p["stable"]]
     return {
         "bendit_result": 1,
         "status": "converged" if converged else "failed",
@@ -38,6 +41,7 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
         "anchors": {c["name"]: list(c["anchor"]) for c in spec["cables"]},
         "summary": {**summary(poses), "fabricable": False},
         "stages": [],
+        "notes": notes,
         "spec": result_spec,
     }
 

@@ -66,6 +66,8 @@ def write_result(result: dict[str, Any], path: str, quiet: bool) -> int:
         print(f"{path}: cannot write the result ({exc.strerror or exc})", file=sys.stderr)
         return 2
     if not quiet:
+        for note in result.get("notes", []):
+            print(f"note: {note}", file=sys.stderr)
         s = result["summary"]
         print(f"{result['status']}: max error {1000 * s['error_max']:.2f} mm, "
               f"max stress ratio {s['max_stress_ratio']:.3f} -> {path}", file=sys.stderr)
