@@ -99,8 +99,10 @@ def test_leg_and_lamp_are_what_their_generator_writes_and_the_lamp_is_within_rea
     bulb positions; that arm's bulb path must pass close to every target, or the bar of
     test_design_acceptance would ask for more than any design can do."""
     script = ADDON.parent / "scripts" / "make_design_specs"
+    # The bendit under test: the same environment as this process (the script imports it).
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     run = subprocess.run([sys.executable, str(script), "--check"], capture_output=True, text=True,
-                         env={**os.environ, "PYTHONPATH": str(ADDON)}, check=False)
+                         env=env, check=False)
     assert run.returncode == 0, run.stderr
     gap_mm = float(run.stdout.split("within")[1].split("mm")[0])
     assert 0.0 < gap_mm <= 3.0
