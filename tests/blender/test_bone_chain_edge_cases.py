@@ -104,3 +104,16 @@ def test_pose_bones_picked_in_one_armature_take_nothing_from_another(scene):
         assert bb.wire_from_bones(bpy.context) == ["A.a0"]
     finally:
         bpy.ops.object.mode_set(mode="OBJECT")
+
+
+def test_an_animated_armature_object_gives_its_rest_wire_at_the_start_frame(scene):
+    rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.03, 0, 0)}])
+    scene.frame_start = 1
+    for frame, z in ((1, 0.0), (11, 0.05)):
+        rig.location = (0.0, 0.0, z)
+        rig.keyframe_insert("location", frame=frame)
+    scene.frame_set(6, subframe=0.25)
+    bb.wire_from_bones([rig])
+    points = _spec(scene)["rods"][0]["points"]
+    assert [c for p in points for c in p] == pytest.approx([0, 0, 0, 0.03, 0, 0], abs=1e-7)
+    assert (scene.frame_current, scene.frame_subframe) == (6, pytest.approx(0.25))

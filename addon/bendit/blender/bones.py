@@ -2,19 +2,51 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 import bpy
 from mathutils import Vector
 
-from . import polyline, selection, units
+from . import compat, polyline, selection, units
 
 # A child's head this close to its parent's tail (relative to the parent's length) is at it.
 _SAME_POINT = 1e-6
 # Chain ends closer than this (metres) meet in one joint; the spec allows 1e-6 m.
 JOINT_TOLERANCE_M = 5e-7
+
+
+_CHANNELS = ("location", "rotation_euler", "rotation_quaternion", "rotation_axis_angle", "scale")
+_TRANSFORMS = {f"{prefix}{channel}" for prefix in ("", "delta_") for channel in _CHANNELS}
+
+
+def _moves(ob: Any) -> bool:
+    """Whether an object's world transform changes with the frame: keyed or driven transform
+    channels on it or on a parent (its bones' animation does not move the rest pose)."""
+    while ob is not None:
+        anim = ob.animation_data
+        if anim is not None and (any(fc.data_path in _TRANSFORMS for fc in compat.fcurves_of(ob))
+                                 or any(d.data_path in _TRANSFORMS for d in anim.drivers)):
+            return True
+        ob = ob.parent
+    return False
+
+
+@contextlib.contextmanager
+def rest_frame(scene: Any, armatures: Iterable[Any]) -> Iterator[None]:
+    """The scene at its start frame while rest wires are read, where an armature's object moves
+    with the frame (the spec would otherwise depend on the frame shown); the frame restored."""
+    if not any(ob is not None and _moves(ob) for ob in armatures):
+        yield
+        return
+    start = (scene.frame_current, scene.frame_subframe)
+    scene.frame_set(scene.frame_start)
+    try:
+        yield
+    finally:
+        scene.frame_set(start[0], subframe=start[1])
 
 
 def _continues(armature: bpy.types.Object, parent: Any, child: Any) -> bool:
@@ -149,6 +181,12 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
     whose start is joined is held through its joint, so only root chains get ``support``.
     """
     scene, objects, picked = selection.armatures(context_or_objects)
+    with rest_frame(scene, objects):
+        return _wire_from_bones(scene, objects, picked, bones, segment_length_mm, support, markers)
+
+
+def _wire_from_bones(scene: Any, objects: list[Any], picked: dict[str, list[str]], bones: Iterable[str] | None,
+                     segment_length_mm: float, support: str, markers: str) -> list[str]:
     settings = scene.bendit
     names: list[str] = []
     ends: list[tuple[str, str, list[float]]] = []

@@ -90,8 +90,9 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     refresh(scene)
     if not settings.rods:
         raise SpecError("No wire yet: use Wire from Bones or Wire from Curves")
-    rods = [{"name": r.name, "points": rod_points(scene, r),
-             "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
+    with bones.rest_frame(scene, [r.armature for r in settings.rods if r.source == "BONES"]):
+        rods = [{"name": r.name, "points": rod_points(scene, r),
+                 "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
     spec: dict[str, Any] = {
         "bendit_spec": 1,
         "material": _material(settings),
