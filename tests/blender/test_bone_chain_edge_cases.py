@@ -117,3 +117,12 @@ def test_an_animated_armature_object_gives_its_rest_wire_at_the_start_frame(scen
     points = _spec(scene)["rods"][0]["points"]
     assert [c for p in points for c in p] == pytest.approx([0, 0, 0, 0.03, 0, 0], abs=1e-7)
     assert (scene.frame_current, scene.frame_subframe) == (6, pytest.approx(0.25))
+
+
+def test_a_whole_armature_leaves_its_control_bones_out(scene):
+    rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.03, 0, 0)},
+                              {"name": "b", "head": (0.03, 0, 0), "tail": (0.05, 0, 0.01), "parent": "a"},
+                              {"name": "ik", "head": (0.06, 0, 0.02), "tail": (0.07, 0, 0.02)}])
+    rig.data.bones["ik"].use_deform = False
+    assert bb.wire_from_bones([rig]) == ["rig.a"]
+    assert bb.wire_from_bones([rig], bones=["ik"]) == ["rig.ik"]  # asked for by name: made

@@ -62,6 +62,13 @@ def _continues(armature: bpy.types.Object, parent: Any, child: Any) -> bool:
     return gap.dot(tail - head) > 0 and (mw @ child.tail_local - mw @ child.head_local).dot(gap) > 0
 
 
+def deform_bones(armature: bpy.types.Object) -> list[str]:
+    """The bones a whole armature's wire is made of: its deforming ones (IK targets, poles and
+    other control bones are not part of the character), or all of them if none deforms."""
+    deform = [b.name for b in armature.data.bones if b.use_deform]
+    return deform or [b.name for b in armature.data.bones]
+
+
 def chains(armature: bpy.types.Object, bone_names: Iterable[str] | None = None) -> list[list[str]]:
     """Split bones into root-to-tip chains: a chain follows a bone's only chosen child where
     that child goes on from it (_continues).
@@ -172,7 +179,8 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
     """Add one rod per bone chain of the given armatures; return the rod names.
 
     ``context_or_objects`` is a context (its selected armatures, and its selected pose bones
-    when in pose mode) or armature objects (all their bones unless ``bones`` is given).
+    when in pose mode) or armature objects (their deforming bones, deform_bones, unless
+    ``bones`` is given).
     ``markers``: ``"TIP"`` puts a marker on the last tail of each chain, ``"JOINTS"`` on every
     bone tail, ``"NONE"`` adds none; each marker's targets come from its bone's tail.
 
@@ -193,7 +201,9 @@ def _wire_from_bones(scene: Any, objects: list[Any], picked: dict[str, list[str]
     branches: set[str] = set()
     for armature in objects:
         own = bones if bones is not None else picked.get(armature.name)
-        chosen = set(own) if own is not None else {b.name for b in armature.data.bones}
+        if own is None:
+            own = deform_bones(armature)
+        chosen = set(own)
         for chain in chains(armature, own):
             points = rest_points(armature, chain)
             rod = settings.rods.add()
