@@ -175,7 +175,10 @@ def coil_definition(index: int) -> dict[str, Any]:
         "vertices": [["0", "0"], ["w", "0"], [f"w + {turns}*p", "0"], ["l", "0"]],
         "coil": {"segment": 1, "radius": "R", "turns": str(turns), "pitch": "p"},
         "max_samples": 30,  # long 3D rods, costly to simulate, and rarely the best match
-        "constraints": [{"expr": f"l - w - {turns}*p", "message": "fit: offset + coil length must not exceed l"}],
+        # The tail keeps l/20 (the similarity rod's edge): a tail of micrometres makes an edge
+        # whose stretch stiffness sets Newton's round-off floor above its tolerance.
+        "constraints": [{"expr": f"l - w - {turns}*p - l/20",
+                         "message": "fit: offset + coil length must leave a tail of l/20"}],
     }
 
 
