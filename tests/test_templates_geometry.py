@@ -210,3 +210,16 @@ def test_a_strict_refinement_box_keeps_strict_ends():
         point = {**values, **dict(zip(t.tunable_names, corner, strict=True))}
         assert t.check(point, MACHINE, strict_ends=True) == []
     assert any(loose[n] != strict[n] for n in t.tunable_names)  # the loose box leaves strictness
+
+
+@pytest.mark.parametrize("name", ["T9", "T10", "T11"])
+def test_a_coil_keeps_a_tail_of_a_twentieth_of_l(name):
+    """A tail of micrometres (the pitch refined up to the fit) is an edge stiff enough in stretch
+    to hold Newton's residual above its tolerance: the check keeps l/20."""
+    t = get_template(name)
+    turns = t.coil(t.initial_values(MACHINE), L)["turns"]
+    w = 0.1 * L
+    fits = {**t.initial_values(MACHINE), "w": w, "p": (L - w - L / 20) / turns}
+    assert t.check(fits, MACHINE) == []
+    squeezed = {**fits, "p": (L - w - L / 200) / turns}
+    assert any("tail" in problem for problem in t.check(squeezed, MACHINE))
