@@ -196,14 +196,14 @@ def end_stencil_shares(n_edges: int) -> np.ndarray:
     return shares
 
 
-@pytest.mark.parametrize("phi", [0.3, math.pi / 2, 3.0])
-def test_pure_end_moment_gives_circular_arc(phi):
-    n_edges = 100
+def pure_moment(n_edges: int, phi: float):
+    """A rod clamped at both ends, its end clamp turned by phi in the xy plane and moved to
+    where a uniform moment puts it: a polygon of equal edges h whose discrete curvature
+    2 tan(psi_k / 2) / l_k is the same at every interior node k (l_k = h, and 1.5 h beside the
+    rigid clamp edges). Returns the model, the solved state, its params, the node positions
+    and that polygon."""
     model, h = doubly_clamped_model(n_edges)
     n = model.num_nodes
-    # End clamp turned by phi in the xy plane, moved to where a uniform moment puts it: a
-    # polygon of equal edges h whose discrete curvature 2 tan(psi_k / 2) / l_k is the same at
-    # every interior node k (l_k = h, and 1.5 h beside the rigid clamp edges).
     shares = end_stencil_shares(n_edges)
 
     def turns(psi: float) -> np.ndarray:
@@ -225,9 +225,23 @@ def test_pure_end_moment_gives_circular_arc(phi):
     guess += model.rest_positions[0]
     guess[-2:] = arc[-2:]
     q[: 3 * n] = guess.reshape(-1)
-    state = model.moved_state(rest, q)
     params = model.default_params()
-    state, x = solve_converged(model, params, state)
+    state, x = solve_converged(model, params, model.moved_state(rest, q))
+    return model, state, params, x, arc
+
+
+def end_clamp_force(n_edges: int, phi: float) -> float:
+    """The net force on the pure-moment rod's end clamp, over its moment / L."""
+    model, state, params, _, _ = pure_moment(n_edges, phi)
+    n = model.num_nodes
+    force, _, _ = clamp_reaction(model, state, params, [n - 1, n - 2], model.num_edges - 1)
+    return float(np.linalg.norm(force)) / (EI * phi / LENGTH**2)
+
+
+@pytest.mark.parametrize("phi", [0.3, math.pi / 2, 3.0])
+def test_pure_end_moment_gives_circular_arc(phi):
+    model, state, params, x, arc = pure_moment(100, phi)
+    n = model.num_nodes
     # the prescribed clamp is held
     assert np.allclose(x[-2:], arc[-2:], rtol=0, atol=1e-15)
 
@@ -260,6 +274,13 @@ def test_pure_end_moment_gives_circular_arc(phi):
     assert abs(m_start[2] + m_end[2]) < 1e-6 * m_ref
     assert np.linalg.norm(m_end[:2]) < 1e-6 * m_ref
     assert abs(t_end) < 1e-6 * m_ref and abs(t_start) < 1e-6 * m_ref
+
+
+def test_pure_moment_clamp_force_vanishes_with_the_edge_length():
+    """The net clamp force the tolerances above allow is discretisation error: it falls by more
+    than h^2 (measured about 8x per halving of h)."""
+    forces = [end_clamp_force(n, 3.0) for n in (50, 100, 200)]
+    assert forces[1] < forces[0] / 4 and forces[2] < forces[1] / 4, forces
 
 
 @pytest.mark.parametrize("theta", [0.1, 1.0, -2.0])
