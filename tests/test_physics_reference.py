@@ -176,6 +176,51 @@ def test_self_weight_cantilever():
     assert error < 5e-3, f"self-weight tip deflection error {error:.2e}"
 
 
+def heavy_elastica_tip(lam: float) -> tuple[float, float]:
+    """Cantilever clamped at s = 0 along +x under its own weight q along -z, lam = q L^3/EI.
+
+    The moment of the wire beyond s, EI theta' = -q int_s^L (x(t) - x(s)) dt, differentiated:
+    theta'' = lam (1 - s) cos(theta) (s in units of L), theta(0) = 0, theta'(1) = 0. Returns
+    (x, z)(1) / L, by continuation in lam from the linear solution.
+    """
+    s = np.linspace(0.0, 1.0, 401)
+
+    def bc(ya, yb):
+        return np.array([ya[0], yb[1], ya[2], ya[3]])
+
+    y = np.vstack([np.zeros_like(s), np.zeros_like(s), s, np.zeros_like(s)])
+    for a in np.linspace(0.0, lam, 1 + int(math.ceil(lam / 0.5)))[1:]:
+        def rhs(t, v, a=a):
+            return np.vstack([v[1], a * (1 - t) * np.cos(v[0]), np.cos(v[0]), np.sin(v[0])])
+
+        sol = solve_bvp(rhs, bc, s, y, tol=1e-10, max_nodes=200000)
+        assert sol.success, sol.message
+        s, y = sol.x, sol.y
+    return float(y[2, -1]), float(y[3, -1])
+
+
+@pytest.mark.parametrize("length, segment", [(1.7, None), (1.0, 0.0005)])
+def test_a_long_wire_hanging_under_its_weight_matches_the_heavy_elastica(length, segment):
+    """Through simulate, as a user writes it: a long thin wire (q L^3/EI = 29 at 1.7 m) swings
+    down past 60 degrees at its tip. Plain Newton's steps did not get there from the straight
+    wire within 100 iterations per load step, and on 2,000 edges of 0.5 mm the residual that
+    round-off leaves (1e-6) stayed above the solver's floor: both results had failed."""
+    from bendit.pipeline import simulate_spec
+
+    rod = {"name": "w", "points": [[0, 0, 0], [length, 0, 0]]}
+    if segment:
+        rod["segment_length"] = segment
+    spec = {"bendit_spec": 1, "material": MATERIAL, "gravity": [0, 0, -9.81], "rods": [rod],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "markers": [{"name": "tip", "rod": "w", "s": 1.0}], "poses": [{"name": "hung"}]}
+    result = simulate_spec(spec)
+    assert result["status"] == "converged"
+    tip = np.array(result["poses"][0]["markers"]["tip"])
+    x, z = heavy_elastica_tip(DENSITY * AREA * 9.81 * length**3 / EI)
+    assert z < -0.3  # far into the nonlinear range
+    assert np.hypot(tip[0] / length - x, tip[2] / length - z) < 1e-3, (tip / length, (x, z))
+
+
 # ---------------------------------------------------------------------------------------
 # prescribed clamp motion: pure bending and pure torsion
 

@@ -104,7 +104,8 @@ def test_a_location_inside_a_template_maps_to_its_end_nodes_and_chord_fraction()
 def test_guides_moved_onto_one_template_end_leave_the_wire_solvable():
     # Two guides of one cable, 5 and 8 mm into a 20 mm template, both move to its start.
     from bendit import _native
-    from bendit.core.design_setup import DESIGN_ITERATIONS, DESIGN_NEWTON, DESIGN_TOLERANCE, design_poses
+    from bendit.core.design_setup import DESIGN_ITERATIONS, DESIGN_TOLERANCE, design_poses
+    from bendit.core.equilibrium import NEWTON
     from bendit.core.model_build import build_model
     from bendit.core.template_stages import templated_model
     from bendit.spec.defaults import normalize_spec
@@ -122,7 +123,7 @@ def test_guides_moved_onto_one_template_end_leave_the_wire_solvable():
     solver = _native.StaticSolver(built.model)
     for pose in design_poses(built, [{"flexor": 1.0}] * len(spec["poses"]), None):
         report = solver.solve(pose.base, built.model.rest_state(), DESIGN_ITERATIONS, DESIGN_TOLERANCE,
-                              **DESIGN_NEWTON)
+                              **NEWTON)
         assert report.converged and report.stable, report.message
 
 

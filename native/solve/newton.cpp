@@ -93,6 +93,13 @@ HessianAssembler reduced_hessian_assembler(const Model& m) {
 
 namespace {
 
+// Round-off floors (of the wire length, and of the scaled residual): a step this small ends
+// Newton at once; steps below the noise floor that no longer reduce the residual end it after
+// kStalledSteps of them.
+constexpr double kStepFloor = 1e-14, kFloorResidual = 1e-6;
+constexpr double kNoiseStep = 1e-12, kNoiseResidual = 1e-5;
+constexpr int kStalledSteps = 5;
+
 PoseParams scaled_loads(const PoseParams& p, double lambda) {
   PoseParams s = p;
   s.node_forces *= lambda;
@@ -211,7 +218,8 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
   const auto& index = assembler_.free_index();
   Eigen::VectorXd g = total_gradient(model_, state, p);
   double energy = total_energy(model_, state, p);
-  double previous = std::numeric_limits<double>::infinity();
+  double previous = std::numeric_limits<double>::infinity(), best = previous;
+  int stalled = 0;  // Newton steps in a row below the noise floor that did not halve the residual
   rhs_.resize(assembler_.num_free());
   step_free_.resize(assembler_.num_free());
   step_.resize(model_.num_dofs());
@@ -238,10 +246,15 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
       if (index[d] >= 0) step_[static_cast<Eigen::Index>(d)] = step_free_[index[d]];
     const Eigen::VectorXd& step = step_;
     const double slope = g.dot(step);
-    // Round-off floor: the Newton step no longer moves the wire measurably.
-    if (step.head(3 * model_.num_nodes()).cwiseAbs().maxCoeff() < 1e-14 * wire_length_ &&
-        report.residual < 1e-6)
-      return true;
+    // Round-off floor: the Newton step no longer moves the wire measurably. The residual that
+    // round-off leaves grows with the edge count and the stretch-to-bend stiffness ratio: a
+    // 1 m wire of r = 0.5 mm in 0.5 mm edges under its weight keeps 1e-6 while Newton's steps
+    // move its nodes by 1e-13 m, pure noise, and no longer reduce it.
+    const double moved = step.head(3 * model_.num_nodes()).cwiseAbs().maxCoeff() / wire_length_;
+    if (moved < kStepFloor && report.residual < kFloorResidual) return true;
+    stalled = moved < kNoiseStep && report.residual > 0.5 * best ? stalled + 1 : 0;
+    best = std::min(best, report.residual);
+    if (stalled >= kStalledSteps && report.residual < kNoiseResidual) return true;
 
     double alpha = 1;
     bool accepted = false;

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from .. import _native
+from .equilibrium import NEWTON
 from .model_build import BuiltModel
 
 # The optimiser works on normalised variables, so every tension needs an upper bound; a cable
@@ -17,12 +18,6 @@ DESIGN_TOLERANCE = 1e-10  # Newton's scaled residual in every design evaluation
 # Load steps of a failing Newton solve: a design step whose equilibrium needs more is rejected
 # (the optimiser backtracks), rather than costing seconds per pose.
 DESIGN_LOAD_STEPS = 16
-# Where the exact Hessian is indefinite, Newton steps on its convex part (one factorisation, no
-# shift search), and its line search turns the edges (newton.hpp): a warm-started solve took
-# 30 Newton iterations on average on the finger, 17 % of them over 32; the finger's design
-# takes 5.6 s instead of 12.7 s (bench_design), to the same errors within their spread over
-# iteration budgets.
-DESIGN_NEWTON = {"convex_beyond_residual": 0.0, "turn_edges": True}
 
 
 def design_poses(built: BuiltModel, tensions: list[dict[str, float]] | None = None,
@@ -53,7 +48,7 @@ def design_settings(built: BuiltModel, optimize_stiffness: bool) -> Any:
     hi = [c.get("anchor_box", [c["anchor"], c["anchor"]])[1] for c in cables]
     s.anchor_lo = np.array(lo, float).reshape(-1, 3)
     s.anchor_hi = np.array(hi, float).reshape(-1, 3)
-    s.set_solver(DESIGN_ITERATIONS, DESIGN_TOLERANCE, DESIGN_LOAD_STEPS, **DESIGN_NEWTON)
+    s.set_solver(DESIGN_ITERATIONS, DESIGN_TOLERANCE, DESIGN_LOAD_STEPS, **NEWTON)
     return s
 
 

@@ -11,6 +11,13 @@ import numpy as np
 from .. import _native
 from .model_build import BuiltModel
 
+# Where the exact Hessian is indefinite, Newton steps on its convex part (one factorisation, no
+# shift search), and its line search turns the edges (newton.hpp). In the design's solves a
+# warm-started solve took 30 Newton iterations on average on the finger, and the finger's design
+# 5.6 s instead of 12.7 s, to the same errors; a 1.7 m wire of r = 0.5 mm hanging under its
+# weight takes 18 iterations, where plain Newton's 100 per load step did not reach it.
+NEWTON = {"convex_beyond_residual": 0.0, "turn_edges": True}
+
 
 @dataclass
 class PoseSolution:
@@ -31,7 +38,7 @@ def solve_pose(built: BuiltModel, params: Any, state: Any | None = None,
     model = built.model
     solver = solver or _native.StaticSolver(model)
     state = state.copy() if state is not None else model.rest_state()
-    report = solver.solve(params, state, max_iterations, tolerance)
+    report = solver.solve(params, state, max_iterations, tolerance, **NEWTON)
     positions = state.positions(model.num_nodes)
     return PoseSolution(state=state, params=params, report=report, positions=positions,
                         stress_ratio=_native.node_stress_ratio(model, state, params))

@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 
 from .. import _native
-from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_NEWTON, DESIGN_TOLERANCE, design_poses
+from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_TOLERANCE, design_poses
+from .equilibrium import NEWTON
 from .model_build import BuiltModel
 from .rest_shape import SHARED_END, Slot, TemplatedShape, chord_scale, placed_limits
 from .stages import StageOutcome, run_stage
@@ -214,7 +215,7 @@ def _equilibria_hold(built0: BuiltModel, slots: list[tuple[Slot, list[float]]], 
     for pose in design_poses(built, generic.stage.tensions, generic.stage.anchors):
         state = built.model.rest_state()
         if not solver.solve(pose.base, state, DESIGN_ITERATIONS, DESIGN_TOLERANCE,
-                            max_load_steps=DESIGN_LOAD_STEPS, **DESIGN_NEWTON).converged:
+                            max_load_steps=DESIGN_LOAD_STEPS, **NEWTON).converged:
             return False
     return True
 
