@@ -37,10 +37,27 @@ def test_two_close_bends_become_one_where_their_straights_meet():
 
 
 def test_a_pair_that_can_be_neither_joined_nor_lengthened_within_alpha_max_stays():
-    pts = _polyline([90, 80], [0.03, 0.004, 0.03])  # joined 170°; stretched, one bend passes 120°
+    # Joined 220°; slid along a 7.5 mm leg, the other bend passes 120°; slid along the short
+    # straight's own line, the leg turns the slid bend past 120°.
+    pts = _polyline([20, 110, 110, 20], [0.03, 0.0075, 0.004, 0.0075, 0.03])
     joined, count = merge_close_bends(pts, math.radians(120), D_MIN)
     assert count == 0
     np.testing.assert_array_equal(joined, pts)
+
+
+def test_the_bottom_of_a_hairpin_is_lengthened_along_its_own_line():
+    # Two bends of a U-turn (90° and 80°) 4 mm apart, where two templates in series meet: slid
+    # along a leg, the other bend would pass 120°; slid along the 4 mm straight's own line, the
+    # first bend keeps its angle and the second leg turns, its end staying where it was.
+    pts = _polyline([90, 80], [0.03, 0.004, 0.03])
+    out, count = merge_close_bends(pts, math.radians(120), D_MIN)
+    assert count == 1 and len(out) == len(pts)
+    check_fabricable(out, math.radians(120), D_MIN)
+    np.testing.assert_allclose(out[:11], pts[:11], atol=1e-12)  # the first leg and its bend stay
+    assert np.linalg.norm(np.cross(out[20] - out[10], pts[20] - pts[10])) <= 1e-12
+    assert np.linalg.norm(out[20] - out[10]) == pytest.approx(D_MIN)
+    np.testing.assert_allclose(out[-1], pts[-1], atol=1e-12)
+    assert _bends(out)[0] == pytest.approx(90.0)
 
 
 def test_the_legs_of_a_hairpin_get_d_min_between_them_and_keep_their_lines():
@@ -68,7 +85,9 @@ def test_a_short_straight_after_a_coil_is_lengthened_where_a_join_would_exceed_a
 def test_joins_do_not_chain_and_frozen_ranges_stay():
     pts = _polyline([30, 25, 20], [0.003, 0.0007, 0.001, 0.0038], per_straight=4)
     joined, count = merge_close_bends(pts, math.radians(170), D_MIN)
-    assert count == 1
+    assert count == 2  # one join, then the joined bend's short straight lengthened, not joined again
+    assert len(_bends(joined)) == 2
+    check_fabricable(joined, math.radians(170), D_MIN)
     assert np.linalg.norm(joined - pts, axis=1).max() <= D_MIN
     frozen = merge_close_bends(pts, math.radians(170), D_MIN, frozen=[(0, len(pts) - 1)])
     assert frozen[1] == 0
@@ -178,10 +197,13 @@ def test_a_join_that_would_shorten_the_next_straight_below_d_min_is_not_made():
     # corner would sit 6.2 mm from the apex, which can move neither way.
     pts = _polyline([30, -28.5, 60, 120, -60], [0.03, 0.012, 0.002, 0.008, 0.007, 0.03])
     merged, count = merge_close_bends(pts, math.radians(120), D_MIN)
-    # Neither joined (it would make the 6.2 mm straight) nor stretched (the apex cannot move):
-    # the pair stays, for Stage 3's other candidates to avoid.
-    assert count == 0
-    np.testing.assert_array_equal(merged, pts)
+    # Not joined (it would make the 6.2 mm straight), nor slid along a straight (the apex
+    # cannot move): the template's first bend slides along the 2 mm straight's line, turning
+    # the 8 mm straight to the apex, which stays.
+    assert count == 1 and len(_bends(merged)) == 5
+    check_fabricable(merged, math.radians(120), D_MIN)
+    np.testing.assert_array_equal(merged[:21], pts[:21])
+    np.testing.assert_allclose(merged[-21:], pts[-21:], atol=1e-12)  # from the apex on
 
 
 def test_a_short_straight_next_to_a_joined_bend_is_lengthened_by_sliding_that_bend():

@@ -363,30 +363,36 @@ def _join(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list
 
 def _lengthen(pts: np.ndarray, before: int, p: int, q: int, after: int, frozen: list[tuple[int, int]],
               alpha_max: float, d_min: float) -> np.ndarray | None:
-    """The short straight p→q stretched to d_min by sliding one of its bends along its other
-    straight (q towards ``after``, else p towards ``before``): that straight keeps its line, so
-    the bend beyond it keeps its angle. Only where the slid-along straight keeps d_min (or ends
-    the wire), no frozen vertex moves and every bend stays within α_max; None otherwise. For
-    bends that cannot be joined: the two legs of a hairpin, two bends summing past α_max, or a
-    bend next to one joined before, which may then slide (no straight it leaves is shorter
-    than d_min, so the short ones only get fewer), unless the pair touches a coil: there the
-    joined bend sits on the coil's chord, extended, and the short "straight" is part of it."""
+    """The short straight p→q stretched to d_min by sliding one of its bends (q, else p): first
+    along its other straight (towards ``after`` or ``before``), which keeps that straight's line
+    and so the angle of the bend beyond it; then along the short straight's own line, which
+    keeps the angle of the bend it leaves and turns the other straight (the bottom of a
+    hairpin: sliding along a leg would fold it past α_max). Only where the slid-along or turned
+    straight keeps d_min (or ends the wire), no frozen vertex moves and every bend stays within
+    α_max; None otherwise. For bends that cannot be joined: the two legs of a hairpin, two
+    bends summing past α_max, or a bend next to one joined before, which may then slide (no
+    straight it leaves is shorter than d_min, so the short ones only get fewer), unless the
+    pair touches a coil: there the joined bend sits on the coil's chord, extended, and the
+    short "straight" is part of it."""
     ends = (0, len(pts) - 1)
     coils = [(a, b) for a, b in frozen if a < b]  # single vertices are joined or slid bends
     blocking = frozen if not _movable(coils, p, q) else coils
-    for moved, fixed, far in ((q, p, after), (p, q, before)):
+    sides = ((q, p, after), (p, q, before))  # (moved, fixed, far)
+    slides = [(m, f, far, pts[far] - pts[m]) for m, f, far in sides]
+    slides += [(m, f, far, pts[m] - pts[f]) for m, f, far in sides]
+    for moved, fixed, far, along in slides:
         if not _movable(blocking, min(fixed, far) + 1, max(fixed, far) - 1):
             continue
-        along = pts[far] - pts[moved]
-        span = float(np.linalg.norm(along))
-        v = along / span
+        v = along / np.linalg.norm(along)
         offset = pts[moved] - pts[fixed]  # |offset + t v| = d_min: the positive root
         b, c = float(offset @ v), float(offset @ offset) - d_min**2
         t = -b + math.sqrt(max(b * b - c, 0.0))
-        if not 0 < t < span or (far not in ends and span - t < d_min - LENGTH_SLACK):
-            continue
         trial = pts.copy()
         trial[moved] = pts[moved] + t * v
+        if t <= 0 or (far not in ends and np.linalg.norm(trial[far] - trial[moved]) < d_min - LENGTH_SLACK):
+            continue
+        if (trial[far] - trial[moved]) @ (pts[far] - pts[moved]) <= 0:
+            continue  # slid past the bend beyond
         trial = _respread(_respread(trial, *sorted((fixed, moved))), *sorted((moved, far)))
         if _fits(trial, before, after, alpha_max):
             return trial
