@@ -126,3 +126,19 @@ def test_a_whole_armature_leaves_its_control_bones_out(scene):
     rig.data.bones["ik"].use_deform = False
     assert bb.wire_from_bones([rig]) == ["rig.a"]
     assert bb.wire_from_bones([rig], bones=["ik"]) == ["rig.ik"]  # asked for by name: made
+
+
+def test_wire_from_bones_run_again_refreshes_its_rods_and_adds_no_twins(scene):
+    rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.03, 0, 0)},
+                              {"name": "b", "head": (0, 0, 0), "tail": (0, 0.03, 0), "parent": "a"}])
+    first = bb.wire_from_bones([rig], markers="JOINTS")
+    settings = scene.bendit
+    counts = len(settings.rods), len(settings.markers), len(settings.joints)
+    assert counts == (2, 2, 1)
+    again = bb.wire_from_bones([rig], markers="JOINTS", segment_length_mm=1.0)
+    assert again == first
+    assert (len(settings.rods), len(settings.markers), len(settings.joints)) == counts
+    assert [r.segment_length_mm for r in settings.rods] == [1.0, 1.0]
+    spec = _spec(scene)
+    assert validate_spec(spec) == []
+    assert [s["rod"] for s in spec["supports"]] == ["rig.a"]  # b still hangs on its joint

@@ -187,6 +187,9 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
     Chains that meet (a branch starting at its parent chain's tail, or chain ends at one
     point) become separate rods joined in ``scene.bendit.joints`` (spec ``joints``); a branch
     whose start is joined is held through its joint, so only root chains get ``support``.
+
+    Run again on chains it made rods for, it refreshes those rods (segment length, support)
+    and adds no twins: their markers, joints and the cables on them stay.
     """
     scene, objects, picked = selection.armatures(context_or_objects)
     with rest_frame(scene, objects):
@@ -206,9 +209,11 @@ def _wire_from_bones(scene: Any, objects: list[Any], picked: dict[str, list[str]
         chosen = set(own)
         for chain in chains(armature, own):
             points = rest_points(armature, chain)
-            rod = settings.rods.add()
-            rod.name = selection.unique_name(f"{armature.name}.{chain[0]}", settings.rods)
-            rod.source, rod.armature, rod.bones = "BONES", armature, encode_chain(chain)
+            rod = _rod_of(settings, armature, chain)
+            if rod is None:
+                rod = settings.rods.add()
+                rod.name = selection.unique_name(f"{armature.name}.{chain[0]}", settings.rods)
+                rod.source, rod.armature, rod.bones = "BONES", armature, encode_chain(chain)
             rod.segment_length_mm, rod.support = segment_length_mm, support
             names.append(rod.name)
             ends += [(rod.name, "START", units.to_si(scene, points[0])),
@@ -218,17 +223,34 @@ def _wire_from_bones(scene: Any, objects: list[Any], picked: dict[str, list[str]
                 branches.add(rod.name)
             tracked = {"TIP": chain[-1:], "JOINTS": chain, "NONE": []}[markers]
             for bone in tracked:
+                if any(m.rod == rod.name and m.armature == armature and m.bone == bone for m in settings.markers):
+                    continue
                 marker = settings.markers.add()
                 marker.name = selection.unique_name(bone, settings.markers)
                 marker.rod, marker.armature, marker.bone = rod.name, armature, bone
                 marker.s = rest_tail_fraction(armature, chain, bone)
     for hub, other in joints_between(ends):
+        if _joined(settings, ends[hub][:2], ends[other][:2]):
+            continue
         joint = settings.joints.add()
         (joint.rod_a, joint.end_a, _), (joint.rod_b, joint.end_b, _) = ends[hub], ends[other]
         joint.name = f"{joint.rod_a}.{joint.end_a.lower()}–{joint.rod_b}.{joint.end_b.lower()}"
     for rod in hung_branches(ends, branches):
         settings.rods[rod].support = "NONE"
     return names
+
+
+def _rod_of(settings: Any, armature: bpy.types.Object, chain: Sequence[str]) -> Any:
+    """The rod an earlier Wire from Bones made from this chain: running it again refreshes
+    that rod (its markers, joints and the cables on it stay) instead of adding a twin."""
+    for rod in settings.rods:
+        if rod.source == "BONES" and rod.armature == armature and decode_chain(rod.bones) == list(chain):
+            return rod
+    return None
+
+
+def _joined(settings: Any, a: tuple[str, str], b: tuple[str, str]) -> bool:
+    return any({(j.rod_a, j.end_a), (j.rod_b, j.end_b)} == {a, b} for j in settings.joints)
 
 
 def hung_branches(ends: Sequence[tuple[str, str, Sequence[float]]], branches: set[str]) -> set[str]:
