@@ -119,6 +119,13 @@ def test_keyed_frames_reads_the_assigned_slot_only(scene):
     assert targets.keyed_frames(other) == [40]
 
 
+def test_keys_between_frames_count_for_the_nearest_frame_halves_up(scene):
+    rig = ex.chain_rig(scene, "sub", [(0, 0, 0), (0.01, 0, 0)])
+    for frame in (2.5, 3.5, 7.4, 9.6):
+        ex.key_rotation(rig, "sub.0", frame, (0, 1, 0), 0.1)
+    assert targets.keyed_frames(rig) == [3, 4, 7, 10]
+
+
 def test_trajectory_poses_walk_the_curve_at_equal_spacing(scene):
     wire = ex.poly_curve(scene, "lamp", POINTS)
     (rod,) = bb.wire_from_curves([wire])

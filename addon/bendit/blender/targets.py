@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -13,10 +14,12 @@ from .scene_to_spec import refresh
 
 
 def keyed_frames(ob: bpy.types.Object) -> list[int]:
-    """Every frame holding a keyframe of the object's action (its slot on 4.4+), sorted."""
+    """Every frame holding a keyframe of the object's action (its slot on 4.4+), sorted. A key
+    between frames (a retimed action) counts for the nearest frame, halves rounding up (Python's
+    round() would send 2.5 down and 3.5 up)."""
     frames: set[int] = set()
     for fc in compat.fcurves_of(ob):
-        frames.update(round(kp.co[0]) for kp in fc.keyframe_points)
+        frames.update(math.floor(kp.co[0] + 0.5) for kp in fc.keyframe_points)
     return sorted(frames)
 
 
