@@ -176,6 +176,47 @@ def test_self_weight_cantilever():
     assert error < 5e-3, f"self-weight tip deflection error {error:.2e}"
 
 
+def frame_tip_displacement(a: float, b: float, psi: float, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A planar frame clamped at the origin: an arm a along +x, a sharp corner, an arm b turned
+    by psi; a small in-plane tip force. Castigliano's theorem with bending and axial energy:
+    delta_j = int M m_j ds / EI + sum N n_j L / EA, m_j and n_j of a unit load along j.
+    Returns the tip and its displacement (both in the plane)."""
+    from scipy.integrate import simpson
+
+    d2 = np.array([math.cos(psi), math.sin(psi)])
+    tip = np.array([a, 0.0]) + b * d2
+    arms = [(np.zeros(2), np.array([1.0, 0.0]), a), (np.array([a, 0.0]), d2, b)]
+    delta = np.zeros(2)
+    for j, unit in enumerate(np.eye(2)):
+        for start, along, length in arms:
+            s = np.linspace(0.0, length, 2001)
+            r = tip - (start + s[:, None] * along)
+            moment, unit_moment = r[:, 0] * force[1] - r[:, 1] * force[0], r[:, 0] * unit[1] - r[:, 1] * unit[0]
+            delta[j] += simpson(moment * unit_moment, x=s) / EI + (force @ along) * (unit @ along) * length / EA
+    return tip, delta
+
+
+@pytest.mark.parametrize("psi_deg", [90, 120])
+def test_a_frame_with_a_sharp_corner_matches_castigliano(psi_deg):
+    """Two 50 mm arms meeting at a sharp rest corner (a bend of psi), at the default 2 mm edges.
+    The curvature measures the turning angle, so the corner's stencil is as compliant as the
+    wire it stands for: 0.09 % (90 degrees) and 0.12 % (120) off. With Bergou's 2 tan(phi/2) it
+    was sec^4(psi/2) too stiff there, 4x and 16x: 1.8 % and 2.5 %, halving with the edges."""
+    from bendit.pipeline import simulate_spec
+
+    a = b = 0.05
+    psi = math.radians(psi_deg)
+    force = np.array([-1.0, 0.5]) * 1e-4 * EI / a**2
+    tip, delta = frame_tip_displacement(a, b, psi, force)
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [a, 0, 0], [*tip, 0]]}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "markers": [{"name": "tip", "rod": "w", "s": 1.0}],
+            "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": [*force, 0]}]}]}
+    moved = np.array(simulate_spec(spec)["poses"][0]["markers"]["tip"])[:2] - tip
+    assert np.linalg.norm(moved - delta) / np.linalg.norm(delta) < 3e-3, (moved, delta)
+
+
 def heavy_elastica_tip(lam: float) -> tuple[float, float]:
     """Cantilever clamped at s = 0 along +x under its own weight q along -z, lam = q L^3/EI.
 

@@ -14,8 +14,9 @@
 namespace bendit {
 
 // Bumped whenever a change to the mechanics changes equilibria (caches of simulated responses,
-// such as the template database, name it and rebuild). 2: clamp walls at the clamp node.
-inline constexpr int kMechanicsRevision = 2;
+// such as the template database, name it and rebuild). 2: clamp walls at the clamp node;
+// 3: curvatures measure the turning angle (bend_twist_stencil.cpp).
+inline constexpr int kMechanicsRevision = 3;
 
 // An edge as seen from a stencil: `sign` = -1 when the stencil traverses it backwards.
 struct EdgeUse {

@@ -1,11 +1,41 @@
 #include "rod/bend_twist_stencil.hpp"
 
+#include <cmath>
+
 namespace bendit {
 namespace {
 
+// The curvature binormal kb = 2 te x tf / (1 + te.tf) has magnitude 2 tan(phi/2) for a
+// turning angle phi. The strains scale it by sigma = phi / (2 tan(phi/2)), a function of the
+// cosine c = te.tf alone, so that they measure the turning angle itself: d|kappa|/dphi is 1
+// at every angle, and a sharp rest corner is as compliant as the wire it stands for (with
+// 2 tan(phi/2) its Voronoi stretch was sec^4(psi/2) too stiff: 4x at 90 degrees, 16x at 120,
+// a cantilever error of order h/L). Smooth wires change at O(phi^2): sigma = 1 - phi^2/12.
+struct AngleScale {
+  double sigma = 1, d1 = 1.0 / 6, d2 = -1.0 / 15;  // sigma and its first two c-derivatives
+};
+
+AngleScale angle_scale(double c, double sin_phi) {
+  const double u = sin_phi * sin_phi / (1.0 + c);  // 1 - c without cancellation
+  AngleScale a;
+  if (u < 0.02) {  // series in u (closed forms cancel); error below 1e-12 here
+    const double u2 = u * u, u3 = u2 * u, u4 = u3 * u, u5 = u4 * u;
+    a.sigma = 1 - u / 6 - u2 / 30 - u3 / 105 - u4 / 315 - 4 * u5 / 3465;
+    a.d1 = 1.0 / 6 + u / 15 + u2 / 35 + 4 * u3 / 315 + 4 * u4 / 693 + 8 * u5 / 3003;
+    a.d2 = -(1.0 / 15 + 2 * u / 35 + 4 * u2 / 105 + 16 * u3 / 693 + 40 * u4 / 3003 + 16 * u5 / 2145);
+    return a;
+  }
+  const double s = sin_phi, phi = std::atan2(s, c), s3 = s * s * s;
+  a.sigma = phi * (1 + c) / (2 * s);
+  a.d1 = s * (phi - s) / (2 * u * u * (1 + c));
+  a.d2 = -(2 * c * c * c * phi + c * c * phi - 2 * c * phi + c * s3 - phi + 2 * s3) / (2 * s3 * u * u * (1 + c));
+  return a;
+}
+
 struct Geometry {
   Vec3 e, f, te, tf, kb, m1e, m2e, m1f, m2f;
-  double ne, nf, chi;
+  double ne, nf, chi, cos_phi;
+  AngleScale scale;
 };
 
 Geometry geometry(const StencilConfig& c) {
@@ -16,11 +46,28 @@ Geometry geometry(const StencilConfig& c) {
   g.nf = g.f.norm();
   g.te = g.e / g.ne;
   g.tf = g.f / g.nf;
-  g.chi = 1.0 + g.te.dot(g.tf);
-  g.kb = 2.0 * g.te.cross(g.tf) / g.chi;  // curvature binormal
+  g.cos_phi = g.te.dot(g.tf);
+  g.chi = 1.0 + g.cos_phi;
+  const Vec3 cross = g.te.cross(g.tf);
+  g.kb = 2.0 * cross / g.chi;  // curvature binormal
+  g.scale = angle_scale(g.cos_phi, cross.norm());
   material_frame(c.d1e, c.d2e, c.theta_e, g.m1e, g.m2e);
   material_frame(c.d1f, c.d2f, c.theta_f, g.m1f, g.m2f);
   return g;
+}
+
+// d c / d e and d c / d f of the cosine c = te . tf.
+Vec3 dcos_de(const Geometry& g) { return (g.tf - g.cos_phi * g.te) / g.ne; }
+Vec3 dcos_df(const Geometry& g) { return (g.te - g.cos_phi * g.tf) / g.nf; }
+
+// Its second derivatives in edge space (the e-e, e-f and f-f blocks).
+void cos_hessian(const Geometry& g, Mat3& ee, Mat3& ef, Mat3& ff) {
+  const Mat3 I = Mat3::Identity();
+  const Mat3 pe = I - g.te * g.te.transpose(), pf = I - g.tf * g.tf.transpose();
+  const Vec3 ge = g.tf - g.cos_phi * g.te, gf = g.te - g.cos_phi * g.tf;
+  ee = -(g.te * ge.transpose() + ge * g.te.transpose() + g.cos_phi * pe) / (g.ne * g.ne);
+  ff = -(g.tf * gf.transpose() + gf * g.tf.transpose() + g.cos_phi * pf) / (g.nf * g.nf);
+  ef = pe * pf / (g.ne * g.nf);
 }
 
 // Scatter d/de and d/df (3-vectors) into node gradients of the 11-vector.
@@ -82,13 +129,15 @@ Mat11 curvature_hessian(const Geometry& g, double kappa, const Vec3& tt, const V
 
 void stencil_strains(const StencilConfig& c, Eigen::Vector2d& kappa, double& twist) {
   const Geometry g = geometry(c);
-  kappa[0] = 0.5 * g.kb.dot(g.m2e + g.m2f);
-  kappa[1] = -0.5 * g.kb.dot(g.m1e + g.m1f);
+  kappa[0] = 0.5 * g.scale.sigma * g.kb.dot(g.m2e + g.m2f);
+  kappa[1] = -0.5 * g.scale.sigma * g.kb.dot(g.m1e + g.m1f);
   twist = c.theta_f - c.theta_e + c.ref_twist;
 }
 
-StencilKinematics stencil_kinematics(const StencilConfig& c, bool with_hessian) {
-  const Geometry g = geometry(c);
+namespace {
+
+// The kinematics of the unscaled curvatures kb . m2~ and -kb . m1~ (Bergou's).
+StencilKinematics binormal_kinematics(const Geometry& g, const StencilConfig& c, bool with_hessian) {
   StencilKinematics k;
   k.kappa[0] = 0.5 * g.kb.dot(g.m2e + g.m2f);
   k.kappa[1] = -0.5 * g.kb.dot(g.m1e + g.m1f);
@@ -152,6 +201,34 @@ StencilKinematics stencil_kinematics(const StencilConfig& c, bool with_hessian) 
   return k;
 }
 
+}  // namespace
+
+StencilKinematics stencil_kinematics(const StencilConfig& c, bool with_hessian) {
+  // kappa = sigma(c) k: d kappa = sigma dk + k sigma' dc, and
+  // d2 kappa = sigma d2k + sigma' (dk dc^T + dc dk^T) + k (sigma'' dc dc^T + sigma' d2c).
+  const Geometry g = geometry(c);
+  StencilKinematics k = binormal_kinematics(g, c, with_hessian);
+  const AngleScale& a = g.scale;
+  Vec11 dc = Vec11::Zero();
+  scatter_edge_gradient(dcos_de(g), dcos_df(g), dc);
+  Mat11 d2c = Mat11::Zero();
+  if (with_hessian) {
+    Mat3 ee, ef, ff;
+    cos_hessian(g, ee, ef, ff);
+    scatter_edge_hessian(ee, ef, ff, d2c);
+  }
+  for (int i = 0; i < 2; ++i) {
+    const double ki = k.kappa[i];
+    const Vec11 dki = k.dkappa[i];
+    k.kappa[i] = a.sigma * ki;
+    k.dkappa[i] = a.sigma * dki + ki * a.d1 * dc;
+    if (with_hessian)
+      k.d2kappa[i] = a.sigma * k.d2kappa[i] + a.d1 * (dki * dc.transpose() + dc * dki.transpose()) +
+                     ki * (a.d2 * dc * dc.transpose() + a.d1 * d2c);
+  }
+  return k;
+}
+
 namespace {
 
 using Vec8 = Eigen::Matrix<double, 8, 1>;
@@ -175,9 +252,10 @@ inline void scatter_edge_vector(const Vec8& v, Vec11& out) {
 void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Vector3d& w, const Eigen::Vector3d& rest,
                                 Vec11* gradient, Mat11* hessian, bool gauss_newton) {
   const Geometry g = geometry(c);
+  const AngleScale& sc = g.scale;
   const double kb_m1e = g.kb.dot(g.m1e), kb_m1f = g.kb.dot(g.m1f);
   const double kb_m2e = g.kb.dot(g.m2e), kb_m2f = g.kb.dot(g.m2f);
-  const double k1 = 0.5 * (kb_m2e + kb_m2f);
+  const double k1 = 0.5 * (kb_m2e + kb_m2f);  // Bergou's curvatures; the strains are sigma k
   const double k2 = -0.5 * (kb_m1e + kb_m1f);
   const double twist = c.theta_f - c.theta_e + c.ref_twist;
   const Vec3 tt = (g.te + g.tf) / g.chi;
@@ -185,25 +263,44 @@ void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Vector3d& w
   const Vec3 d2t = (g.m2e + g.m2f) / g.chi;
   const double ine = 1.0 / g.ne, inf = 1.0 / g.nf;
 
-  // Edge-space first derivatives of the three strains (columns).
+  // Edge-space first derivatives of k1, k2, twist (columns) and of the cosine c.
   Eigen::Matrix<double, 8, 3> G;
   G.col(0) << (-k1 * tt + g.tf.cross(d2t)) * ine, (-k1 * tt - g.te.cross(d2t)) * inf, -0.5 * kb_m1e, -0.5 * kb_m1f;
   G.col(1) << (-k2 * tt - g.tf.cross(d1t)) * ine, (-k2 * tt + g.te.cross(d1t)) * inf, -0.5 * kb_m2e, -0.5 * kb_m2f;
   G.col(2) << 0.5 * ine * g.kb, 0.5 * inf * g.kb, -1.0, 1.0;
-  const Eigen::Vector3d alpha = w.cwiseProduct(Eigen::Vector3d(k1, k2, twist) - rest);  // dE/ds
+  Vec8 gc;
+  gc << dcos_de(g), dcos_df(g), 0.0, 0.0;
+  // The strains' derivatives: d(sigma k) = sigma dk + k sigma' dc.
+  Eigen::Matrix<double, 8, 3> Gs = G;
+  Gs.col(0) = sc.sigma * G.col(0) + k1 * sc.d1 * gc;
+  Gs.col(1) = sc.sigma * G.col(1) + k2 * sc.d1 * gc;
+  const Eigen::Vector3d strain(sc.sigma * k1, sc.sigma * k2, twist);
+  const Eigen::Vector3d alpha = w.cwiseProduct(strain - rest);  // dE/ds
 
-  if (gradient) scatter_edge_vector(G * alpha, *gradient);
+  if (gradient) scatter_edge_vector(Gs * alpha, *gradient);
   if (!hessian) return;
 
-  // Gauss-Newton part sum_c w_c G_c G_c^T, then sum_c alpha_c d2 s_c in closed form.
-  Mat8 h8 = G * w.asDiagonal() * G.transpose();
+  // Gauss-Newton part sum_c w_c Gs_c Gs_c^T; then sum_c alpha_c d2 s_c: Bergou's closed form
+  // of sum beta_c d2 k_c with beta = (sigma alpha_1, sigma alpha_2, alpha_3), plus the scale's
+  // sigma' (dK dc^T + dc dK^T) + (alpha_1 k1 + alpha_2 k2)(sigma'' dc dc^T + sigma' d2c).
+  Mat8 h8 = Gs * w.asDiagonal() * Gs.transpose();
   if (!gauss_newton) {
-    const double K = alpha[0] * k1 + alpha[1] * k2;
-    const double a3 = alpha[2];
-    const Vec3 D = alpha[0] * d2t - alpha[1] * d1t;
+    const Vec8 dK = alpha[0] * G.col(0) + alpha[1] * G.col(1);
+    const double ak = alpha[0] * k1 + alpha[1] * k2;
+    h8 += sc.d1 * (dK * gc.transpose() + gc * dK.transpose()) + ak * sc.d2 * gc * gc.transpose();
+    Mat3 cee, cef, cff;
+    cos_hessian(g, cee, cef, cff);
+    h8.block<3, 3>(0, 0) += ak * sc.d1 * cee;
+    h8.block<3, 3>(0, 3) += ak * sc.d1 * cef;
+    h8.block<3, 3>(3, 0) += ak * sc.d1 * cef.transpose();
+    h8.block<3, 3>(3, 3) += ak * sc.d1 * cff;
+    const Eigen::Vector3d beta(sc.sigma * alpha[0], sc.sigma * alpha[1], alpha[2]);
+    const double K = beta[0] * k1 + beta[1] * k2;
+    const double a3 = beta[2];
+    const Vec3 D = beta[0] * d2t - beta[1] * d1t;
     const Vec3 u = g.tf.cross(D), up = g.te.cross(D);
-    const Vec3 ve = alpha[0] * g.m2e - alpha[1] * g.m1e;
-    const Vec3 vf = alpha[0] * g.m2f - alpha[1] * g.m1f;
+    const Vec3 ve = beta[0] * g.m2e - beta[1] * g.m1e;
+    const Vec3 vf = beta[0] * g.m2f - beta[1] * g.m1f;
     const Vec3 ae = 0.25 * (ve - a3 * (g.te + tt));
     const Vec3 af = 0.25 * (vf - a3 * (g.tf + tt));
     const double kc = K / g.chi;
@@ -226,8 +323,8 @@ void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Vector3d& w
       h8.block<1, 3>(col, 0) += de.transpose();
       h8.block<1, 3>(col, 3) += df.transpose();
     };
-    edge_angle(alpha[0] * g.m1e + alpha[1] * g.m2e, 6);
-    edge_angle(alpha[0] * g.m1f + alpha[1] * g.m2f, 7);
+    edge_angle(beta[0] * g.m1e + beta[1] * g.m2e, 6);
+    edge_angle(beta[0] * g.m1f + beta[1] * g.m2f, 7);
     h8(6, 6) += -0.5 * g.kb.dot(ve);
     h8(7, 7) += -0.5 * g.kb.dot(vf);
   }

@@ -1,5 +1,6 @@
 // The closed-form stencil derivatives against an independent oracle: second-order dual
-// numbers through the exact time-parallel chart (frames transported from this configuration).
+// numbers through the exact time-parallel chart (frames transported from this configuration),
+// with the curvatures scaled to measure the turning angle, phi / (2 tan(phi/2)).
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -34,23 +35,31 @@ Oracle exact_chart(const StencilConfig& c) {
   Vec3T<D> m1e, m2e, m1f, m2f;
   material_frame(d1e, d2e, th_e, m1e, m2e);
   material_frame(d1f, d2f, th_f, m1f, m2f);
-  const Vec3T<D> kb = D(2.0) * te.cross(tf) / (D(1.0) + te.dot(tf));
+  const Vec3T<D> cross = te.cross(tf);
+  const D cos_phi = te.dot(tf), sin_phi = sqrt(cross.dot(cross));
+  const Vec3T<D> kb = D(2.0) * cross / (D(1.0) + cos_phi);
+  const D sigma = atan2(sin_phi, cos_phi) * (D(1.0) + cos_phi) / (D(2.0) * sin_phi);
   Oracle o;
-  o.kappa1 = D(0.5) * kb.dot(m2e + m2f);
-  o.kappa2 = D(-0.5) * kb.dot(m1e + m1f);
+  o.kappa1 = D(0.5) * sigma * kb.dot(m2e + m2f);
+  o.kappa2 = D(-0.5) * sigma * kb.dot(m1e + m1f);
   const D phi = signed_angle(Vec3T<D>(parallel_transport(d1e, te, tf)), d1f, tf);
   const double phi0 = signed_angle(Vec3(parallel_transport(c.d1e, te0, tf0)), c.d1f, tf0);
   o.twist = th_f - th_e + D(c.ref_twist) + phi - D(phi0);
   return o;
 }
 
-StencilConfig random_stencil(unsigned seed) {
+// `bend` scales the second edge's sideways part: 1 turns the stencil by up to about 60
+// degrees, 0.05 by a few (the scale's series branch, 1 - cos(phi) < 0.02).
+StencilConfig random_stencil(unsigned seed, double bend = 1.0) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1);
   StencilConfig c;
   c.x0 = Vec3(u(rng), u(rng), u(rng)) * 0.3;
-  c.x1 = c.x0 + Vec3(1 + 0.3 * u(rng), 0.5 * u(rng), 0.5 * u(rng));
-  c.x2 = c.x1 + Vec3(0.8 + 0.3 * u(rng), 0.9 * u(rng), 0.9 * u(rng));
+  const Vec3 e(1 + 0.3 * u(rng), 0.5 * u(rng), 0.5 * u(rng));
+  c.x1 = c.x0 + e;
+  const Vec3 f(0.8 + 0.3 * u(rng), 0.9 * u(rng), 0.9 * u(rng));
+  const Vec3 along = f.dot(e.normalized()) * e.normalized();
+  c.x2 = c.x1 + along + bend * (f - along);
   const Vec3 te = (c.x1 - c.x0).normalized(), tf = (c.x2 - c.x1).normalized();
   c.d1e = any_normal(te);
   c.d2e = te.cross(c.d1e);
@@ -63,8 +72,9 @@ StencilConfig random_stencil(unsigned seed) {
 }
 
 TEST(BendTwistStencil, GradientsAndHessiansMatchExactChartOracle) {
-  for (unsigned seed = 1; seed <= 20; ++seed) {
-    const StencilConfig c = random_stencil(seed);
+  for (unsigned trial = 0; trial < 40; ++trial) {
+    const unsigned seed = 1 + trial % 20;
+    const StencilConfig c = random_stencil(seed, trial < 20 ? 1.0 : 0.05);
     const StencilKinematics k = stencil_kinematics(c, true);
     const Oracle o = exact_chart(c);
     EXPECT_NEAR(k.kappa[0], o.kappa1.v, 1e-12);
