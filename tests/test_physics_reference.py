@@ -579,6 +579,25 @@ def test_a_spec_cantilever_at_the_default_segment_length_matches_beam_theory(len
     assert abs(-tip[2] / (force * length**3 / (3 * EI)) - 1) < 5e-3
 
 
+@pytest.mark.parametrize("length", [0.05, 0.1])
+def test_a_cantilevers_root_stress_is_read_at_the_wall(length):
+    """The root of a tip-loaded cantilever carries sigma = F L r / I, the wire's largest stress.
+    A stencil carries the moment at its node, and the nearest sits an edge from the wall: it read
+    2 % (100 mm) to 4 % (50 mm) low at the default 2 mm edges. The clamp node now reports the
+    moment extrapolated to the wall from the two nearest stencils."""
+    from bendit.pipeline import simulate_spec
+
+    force = 1e-4 * EI / length**2
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [length, 0, 0]]}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": [0, 0, -force]}]}]}
+    pose = simulate_spec(spec)["poses"][0]
+    root = force * length * RADIUS / (EI / E_YOUNG) / MATERIAL["yield_strength"]
+    assert pose["stress_ratio"]["w"][0] == pytest.approx(root, rel=1e-3)
+    assert pose["max_stress_ratio"] == pytest.approx(root, rel=1e-3)
+
+
 def test_an_unstable_equilibrium_is_noted_in_the_simulate_result():
     """A perfectly straight column past its buckling load stays straight by symmetry: Newton
     converges, the equilibrium is a saddle, and the result says so."""

@@ -42,20 +42,32 @@ double ks_of(const Eigen::VectorXd& ratio, double rho) {
   return max + std::log((rho * (ratio.array() - max)).exp().sum()) / rho;
 }
 
+// The KS entries: one ratio per stencil, then one per clamp wall (its extrapolated moment).
+Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::MatrixX3d& moment) {
+  const int ns = static_cast<int>(moment.rows());
+  const auto& walls = m.clamp_walls();
+  Eigen::VectorXd ratio(ns + static_cast<int>(walls.size()));
+  for (int k = 0; k < ns; ++k) ratio[k] = vm.ratio(moment.row(k).transpose());
+  for (size_t i = 0; i < walls.size(); ++i)
+    ratio[ns + static_cast<int>(i)] = vm.ratio(walls[i].a * moment.row(walls[i].near).transpose() +
+                                               walls[i].b * moment.row(walls[i].next).transpose());
+  return ratio;
+}
+
 }  // namespace
 
 double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho) {
   const VonMises vm(m.material());
   const int ns = static_cast<int>(m.stencils().size());
   if (ns == 0) return 0;
-  Eigen::VectorXd ratio(ns);
+  Eigen::MatrixX3d moment(ns, 3);
   for (int k = 0; k < ns; ++k) {
     Eigen::Vector2d kappa;
     double twist = 0;
     stencil_strains(stencil_config(m, s, k), kappa, twist);
-    ratio[k] = vm.ratio(stencil_stiffness(m, p, k).cwiseProduct(stencil_strain(m, k, kappa, twist)));
+    moment.row(k) = stencil_stiffness(m, p, k).cwiseProduct(stencil_strain(m, k, kappa, twist)).transpose();
   }
-  return ks_of(ratio, rho);
+  return ks_of(entry_ratios(m, vm, moment), rho);
 }
 
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho) {
@@ -68,37 +80,47 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
   if (ns == 0) return out;
 
   std::vector<StencilKinematics> kin(ns);
-  Eigen::VectorXd ratio(ns);
   Eigen::MatrixX3d moment(ns, 3), strain(ns, 3), stiff(ns, 3);
   for (int k = 0; k < ns; ++k) {
     kin[k] = stencil_kinematics(stencil_config(m, s, k), false);
     strain.row(k) = stencil_strain(m, k, kin[k].kappa, kin[k].twist).transpose();
     stiff.row(k) = stencil_stiffness(m, p, k).transpose();
     moment.row(k) = stiff.row(k).cwiseProduct(strain.row(k));
-    ratio[k] = vm.ratio(moment.row(k).transpose());
   }
+  const Eigen::VectorXd ratio = entry_ratios(m, vm, moment);
   out.max_ratio = ratio.maxCoeff();
   const Eigen::VectorXd w = (rho * (ratio.array() - out.max_ratio)).exp().matrix();
   const double sum = w.sum();
   out.ks = ks_of(ratio, rho);
-  for (int k = 0; k < ns; ++k) {
-    if (ratio[k] <= 0) continue;
+  // d ks / d M_k = g (per moment component): chain to q (via kappa, twist) and to B_c.
+  const auto add = [&](int k, const Eigen::Vector3d& g) {
     const BendTwistStencil& st = m.stencils()[k];
-    const double wk = w[k] / sum;
-    // d r / d M_c, then M_c = B_c strain_c: chain to q (via kappa, twist) and to B_c.
-    const Eigen::Vector3d dr_dm(a * moment(k, 0) / ratio[k], a * moment(k, 1) / ratio[k],
-                                b * moment(k, 2) / ratio[k]);
     const double l = m.voronoi_length()[k];
-    Vec11 local = (dr_dm[0] * stiff(k, 0) * kin[k].dkappa[0] + dr_dm[1] * stiff(k, 1) * kin[k].dkappa[1] +
-                   dr_dm[2] * stiff(k, 2) * kin[k].dtwist) / l;
+    Vec11 local = (g[0] * stiff(k, 0) * kin[k].dkappa[0] + g[1] * stiff(k, 1) * kin[k].dkappa[1] +
+                   g[2] * stiff(k, 2) * kin[k].dtwist) / l;
     apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
-    for (int i = 0; i < 11; ++i) out.d_q[dofs[i]] += wk * local[i];
+    for (int i = 0; i < 11; ++i) out.d_q[dofs[i]] += local[i];
     for (int c = 0; c < 3; ++c) {
-      const double d_b = wk * dr_dm[c] * strain(k, c);
-      out.d_stiffness(st.e.edge, 1 + c) += 0.5 * d_b;
-      out.d_stiffness(st.f.edge, 1 + c) += 0.5 * d_b;
+      out.d_stiffness(st.e.edge, 1 + c) += 0.5 * g[c] * strain(k, c);
+      out.d_stiffness(st.f.edge, 1 + c) += 0.5 * g[c] * strain(k, c);
     }
+  };
+  // d r / d M of an entry with moment M and ratio r, weighted by its KS share.
+  const auto dr_dm = [&](const Eigen::Vector3d& mm, double r, double share) -> Eigen::Vector3d {
+    return Eigen::Vector3d(a * mm[0], a * mm[1], b * mm[2]) * (share / r);
+  };
+  for (int k = 0; k < ns; ++k)
+    if (ratio[k] > 0) add(k, dr_dm(moment.row(k).transpose(), ratio[k], w[k] / sum));
+  const auto& walls = m.clamp_walls();
+  for (size_t i = 0; i < walls.size(); ++i) {
+    const int e = ns + static_cast<int>(i);
+    if (ratio[e] <= 0) continue;
+    const ClampWall& wall = walls[i];
+    const Eigen::Vector3d mm = wall.a * moment.row(wall.near).transpose() + wall.b * moment.row(wall.next).transpose();
+    const Eigen::Vector3d g = dr_dm(mm, ratio[e], w[e] / sum);
+    add(wall.near, wall.a * g);
+    add(wall.next, wall.b * g);
   }
   return out;
 }

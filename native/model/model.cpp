@@ -215,6 +215,36 @@ void Model::place_clamp_walls(const std::vector<int>& clamp_node_of_edge) {
     const double length = share(st.e.edge) + share(st.f.edge);
     if (length > 0) voronoi_length_[k] = length;  // between two rigid edges nothing bends
   }
+  for (size_t k = 0; k < stencils_.size(); ++k) {
+    const auto& st = stencils_[k];
+    const int ce = clamp_node_of_edge[st.e.edge], cf = clamp_node_of_edge[st.f.edge];
+    if ((ce < 0) == (cf < 0) || ce == st.nodes[1] || cf == st.nodes[1]) continue;  // not a wall's near stencil
+    walls_.push_back(clamp_wall(static_cast<int>(k), ce >= 0 ? st.e.edge : st.f.edge, clamp_node_of_edge));
+  }
+}
+
+// The wall of the clamp whose rigid edge `rigid` stencil `near` shares: with the near stencil's
+// node c1 from the wall and the next one's c2, the moment at the wall is extrapolated as
+// (c2 M1 - c1 M2) / (c2 - c1), exact where it varies linearly (a tip-loaded cantilever).
+ClampWall Model::clamp_wall(int near, int rigid, const std::vector<int>& clamp_node_of_edge) const {
+  const auto& st = stencils_[near];
+  const int other = st.e.edge == rigid ? st.f.edge : st.e.edge;
+  ClampWall w;
+  w.node = clamp_node_of_edge[rigid];
+  w.near = w.next = near;
+  for (size_t j = 0; j < stencils_.size(); ++j) {
+    const auto& sj = stencils_[j];
+    if (static_cast<int>(j) == near || (sj.e.edge != other && sj.f.edge != other) || sj.nodes[1] == st.nodes[1] ||
+        clamp_node_of_edge[sj.e.edge] >= 0 || clamp_node_of_edge[sj.f.edge] >= 0)
+      continue;
+    const double c1 = rest_edge_length_[rigid];
+    const double c2 = c1 + rest_edge_length_[other];
+    w.next = static_cast<int>(j);
+    w.a = c2 / (c2 - c1);
+    w.b = -c1 / (c2 - c1);
+    break;
+  }
+  return w;
 }
 
 void Model::build_cables(const ModelInput& input) {

@@ -29,6 +29,15 @@ struct BendTwistStencil {
   EdgeUse e, f;                // e: x0->x1, f: x1->x2
 };
 
+// A clamp's wall: the moment there, extrapolated linearly from the two stencils nearest to it.
+// A stencil's moment is the wire's at its node, and the nearest sits at the far end of the
+// clamp's rigid edge, an edge from the wall: read there, a cantilever's root stress was h/L low.
+struct ClampWall {
+  int node = 0;            // the clamp node
+  int near = 0, next = 0;  // stencil indices
+  double a = 1, b = 0;     // wall moment = a M(near) + b M(next)
+};
+
 struct CablePoint {
   int node = 0;
   int frame_edge = -1;                                  // -1: on the centreline
@@ -83,6 +92,7 @@ class Model {
   const Eigen::VectorXd& rest_twist() const { return rest_twist_; }
   const Eigen::VectorXd& voronoi_length() const { return voronoi_length_; }
   const std::vector<bool>& fixed_dofs() const { return fixed_; }
+  const std::vector<ClampWall>& clamp_walls() const { return walls_; }
 
   // Round-wire stiffness of every edge (method.md Eq. 1).
   Eigen::MatrixX4d default_stiffness() const;
@@ -101,6 +111,7 @@ class Model {
   void build_rest_frames(State& rest) const;
   void build_supports(const ModelInput& input);
   void place_clamp_walls(const std::vector<int>& clamp_node_of_edge);
+  ClampWall clamp_wall(int near, int rigid, const std::vector<int>& clamp_node_of_edge) const;
   void build_cables(const ModelInput& input);
 
   ModelInput input_;
@@ -116,6 +127,7 @@ class Model {
   Eigen::VectorXd voronoi_length_;
   Eigen::MatrixX3d rest_d1_;
   std::vector<bool> fixed_;
+  std::vector<ClampWall> walls_;
   size_t num_joints_ = 0;  // joint stencils are the last ones
 };
 

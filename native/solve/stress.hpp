@@ -10,7 +10,8 @@ namespace bendit {
 
 // sigma_v / sigma_yield per stencil.
 Eigen::VectorXd stencil_stress_ratio(const Model& m, const State& s, const PoseParams& p);
-// The largest stencil ratio at each node (0 where no stencil is centred).
+// The largest stencil ratio at each node (0 where no stencil is centred); at a clamp node, its
+// wall's (model.hpp, ClampWall).
 Eigen::VectorXd node_stress_ratio(const Model& m, const State& s, const PoseParams& p);
 
 }  // namespace bendit
