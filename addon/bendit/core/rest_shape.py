@@ -103,8 +103,11 @@ class TemplatedShape:
         self.blend = [self._subdivision(i) for i in range(len(self.slots))]
         self._layout()
         self._slot_nodes: dict[int, tuple[int, int]] = {}
+        self._sizes = []  # nodes per rod (fixed: the counts do not change with the shape)
         for rod in range(len(self.base)):
-            for kind, a, _, first, last in self._node_ranges(rod):
+            ranges = self._node_ranges(rod)
+            self._sizes.append(ranges[-1][4] + 1)
+            for kind, a, _, first, last in ranges:
                 if kind == "slot":
                     self._slot_nodes[next(i for i, s in enumerate(self.slots)
                                           if s.rod == rod and abs(s.a - a) < 1e-15)] = (first, last)
@@ -192,8 +195,7 @@ class TemplatedShape:
         Points are fixed blends of the template's vertices, so only the vertices are
         differentiated (central differences); θ turns the plane, which is exact in closed form.
         """
-        sizes = [len(r) for r in self.rods(shape)]
-        out = [np.zeros((3 * n, len(shape))) for n in sizes]
+        out = [np.zeros((3 * n, len(shape))) for n in self._sizes]
         for i, slot in enumerate(self.slots):
             first = self._slot_nodes[i][0]
             values = self.values_of(i, shape)
