@@ -31,11 +31,9 @@ def _spec() -> dict:
     return normalize_spec(spec)
 
 
-@pytest.mark.parametrize("known", [
-    {"w": 0.2, "h1": 1.0, "h2": 0.3, "theta": 0.0},  # in units of l, θ in radians
-    {"w": 0.1, "h1": -1.5, "h2": 1.2, "theta": 0.5},  # out of the cable's plane
-])
-def test_the_generic_stage_reaches_targets_a_known_template_makes(known):
+def _known_targets(known: dict[str, float]) -> tuple[dict, Region]:
+    """The spec with its targets where a wire with one generic template at ``known`` (w, h1,
+    h2 in units of l, θ in radians) puts the markers, and that template's region."""
     spec = _spec()
     built0 = build_model(spec)
     length = spec["machine"]["template_length"]
@@ -48,6 +46,18 @@ def test_the_generic_stage_reaches_targets_a_known_template_makes(known):
     for pose in target_spec["poses"]:
         positions = solve_pose(made, made.pose_params(pose), max_iterations=200).positions
         pose["targets"] = {n: made.marker_position(positions, n).tolist() for n in ("tip", "mid")}
+    return target_spec, region
+
+
+KNOWN = [
+    {"w": 0.2, "h1": 1.0, "h2": 0.3, "theta": 0.0},
+    {"w": 0.1, "h1": -1.5, "h2": 1.2, "theta": 0.5},  # out of the cable's plane
+]
+
+
+@pytest.mark.parametrize("known", KNOWN)
+def test_the_generic_stage_reaches_targets_a_known_template_makes(known):
+    target_spec, region = _known_targets(known)
     built = build_model(target_spec)
     baseline = run_stage(built, "input", tensions=None, anchors=None, threads=2)
     found = run_generic(built, [region], TENSIONS, 2)
@@ -55,3 +65,32 @@ def test_the_generic_stage_reaches_targets_a_known_template_makes(known):
     missed = float(np.max(baseline.evaluation.error_max))
     assert missed > 1e-3  # the straight wire, at its best tensions, misses by over a millimetre
     assert reached < 0.1 * missed, (reached, missed)
+
+
+def test_a_generic_start_without_equilibrium_falls_back_to_the_straight_template(monkeypatch):
+    """Where the wire with the database's matched samples has no equilibrium under Stage 1's
+    tensions (reachable seed 9: soft samples buckling, which had ended the design as the input
+    wire), the stage starts again from the straight T_G, the input wire."""
+    from bendit.core import template_stages
+
+    target_spec, region = _known_targets(KNOWN[0])
+    built = build_model(target_spec)
+    stage1 = run_stage(built, "material", tensions=None, anchors=None, threads=2)
+    stiffness = [p.edge_stiffness for p in stage1.evaluation.params]
+    starts = []
+    real = template_stages.run_shape
+
+    def run_shape(built0, name, slots, initial, *args):
+        starts.append(np.array(initial))
+        if len(starts) == 1:
+            raise RuntimeError("stage generic: equilibrium failed at the initial design")
+        return real(built0, name, slots, initial, *args)
+
+    monkeypatch.setattr(template_stages, "run_shape", run_shape)
+    found = run_generic(built, [region], stage1.tensions, 2, stiffness=stiffness)
+    assert len(starts) == 2
+    names = found.shape.slots[0].names
+    straight = dict(zip(names, starts[1], strict=True))
+    assert straight["h1"] == straight["h2"] == 0.0
+    assert not np.allclose(starts[0], starts[1])  # the first start was the matched sample
+    assert np.isfinite(found.stage.evaluation.error_max).all()

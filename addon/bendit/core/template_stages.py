@@ -194,10 +194,17 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
                 cancel: threading.Event | None = None, stiffness: list[np.ndarray] | None = None,
                 database: Any = None, anchors: dict[str, list[float]] | None = None) -> ShapeOutcome:
     """``stiffness``: Stage 1's per-pose edge stiffness; with it each slot starts from the generic
-    sample that behaves most like it (generic_start.py), else from the straight T_G."""
+    sample that behaves most like it (generic_start.py), else from the straight T_G. Where the
+    samples' wire has no equilibrium under the tensions (a soft start buckling), it starts from
+    the straight T_G, the input wire."""
     slots, initial = _generic_start(built0, regions, stiffness, database, tensions, anchors, threads)
-    stage, built, shape, values = run_shape(built0, "generic", slots, initial, tensions, anchors, threads,
-                                            progress, cancel)
+    try:
+        stage, built, shape, values = run_shape(built0, "generic", slots, initial, tensions, anchors, threads,
+                                                progress, cancel)
+    except RuntimeError:
+        if stiffness is None or (cancel is not None and cancel.is_set()):
+            raise
+        return run_generic(built0, regions, tensions, threads, progress, cancel, None, database, anchors)
     return ShapeOutcome(stage, built, shape,
                         [slot_result(built, shape, i, values) for i in range(len(slots))])
 
