@@ -98,3 +98,46 @@ def test_an_empty_shape_bound_is_refused_by_name():
     settings.shape_rods = bumped_rods(built.rod_points[0])
     with pytest.raises(ValueError, match="shape bounds"):
         _native.DesignProblem(built.model, design_poses(built), settings)
+
+
+def test_template_gradients_on_a_curved_rod_with_the_template_out_of_its_plane():
+    """One T_G in the middle of a spatial arc, turned out of the arc's plane: the shape
+    differences sum only over what a parameter changes, and here the rest frames transported
+    through the template turn beyond it, so the stencils there change too and must count."""
+    from bendit.core.rest_shape import Slot, TemplatedShape
+    from bendit.templates import get_template
+
+    spec = variant(gravity=True)
+    t = np.linspace(0.0, 1.2, 25)
+    spec["rods"][0]["points"] = np.c_[0.08 * np.sin(t), 0.08 * (1 - np.cos(t)), 0.01 * t].tolist()
+    spec = normalize_spec(spec)
+    built = build_model(spec)
+    tg = get_template("TG")
+    machine = spec["machine"]
+    length = machine["template_length"]
+    names = [*tg.param_names, "theta"]
+    box = {**tg.bounds(machine), "theta": (-np.pi, np.pi)}
+    slots = [Slot(rod=0, a=0.03, length=length, template="TG", vertices=tg.vertices, names=names,
+                  bounds=[box[n] for n in names])]
+    initial = np.array([0.004, 0.008, -0.005, 0.7])
+    shape = TemplatedShape(built.rod_points, slots, 0.005, initial)
+    built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
+    settings = design_settings(built, False)
+    settings.set_solver(200, 1e-13)
+    settings.shape_lo = np.array([b[0] for b in slots[0].bounds])
+    settings.shape_hi = np.array([b[1] for b in slots[0].bounds])
+    settings.shape_initial = initial
+    settings.shape_rods = shape.rods
+    settings.shape_jacobian = shape.jacobian
+    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    z = problem.initial_point()
+    base = problem.evaluate(z)
+    assert base.ok
+    n = problem.num_variables
+    scale = np.abs(base.objective_gradient[n - len(initial):]).max()
+    for i in range(n - len(initial), n):
+        fd, fd_c = central_difference(problem, z, i)
+        g = base.objective_gradient[i]
+        assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)
+        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
+                                   atol=1e-6 * np.abs(base.constraint_gradients).max())

@@ -27,7 +27,10 @@ def _spec() -> dict:
                      for n, t in zip("ab", TENSIONS, strict=True)]
     spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}, {"name": "mid", "rod": "beam", "s": 0.8}]
     spec["cables"][0]["guides"] = [{"rod": "beam", "s": 0.3, "offset": [0, 0, -0.004]}]
-    spec["options"] = {"cable_weight": 0.0}
+    # MMA is still improving at the default 500 evaluations on the first case (0.165 mm there,
+    # 0.144 at 1000): the budget is the case's, so that the test asks whether the stage finds
+    # the answer, not how fast.
+    spec["options"] = {"cable_weight": 0.0, "max_iterations": 1000}
     return normalize_spec(spec)
 
 

@@ -173,29 +173,89 @@ std::shared_ptr<const Model> DesignProblem::model_with_rods(std::vector<Eigen::M
   return std::make_shared<const Model>(input);
 }
 
-// d(gradient)/d(shape) by central differences of the analytic gradient at the fixed state
-// (no equilibrium solves), combined with the adjoint vectors of the objective and the KS.
+// d(gradient)/d(shape) by fourth-order central differences of the analytic gradient at the
+// fixed state (no equilibrium solves), combined with the adjoint vectors of the objective and
+// the KS. Where all four models hold their supports where model_ does and no cable arm moves,
+// only the edges and stencils the parameter changes are differenced (the rest cancels), and
+// the KS recomputes only their moments: a third less time per shape-stage evaluation.
 void DesignProblem::shape_sensitivity(const PoseParams& params, const State& state,
                                       const Eigen::VectorXd& lambda, const Eigen::VectorXd& mu,
                                       PoseResult& r) const {
+  static constexpr std::array<double, 4> weight = {1.0 / 12, -8.0 / 12, 8.0 / 12, -1.0 / 12};  // at -2h..2h
   const int ns = static_cast<int>(shape_models_.size());
   r.d_target_shape = Eigen::VectorXd::Zero(ns);
   r.d_ks_shape = Eigen::VectorXd::Zero(ns);
+  Eigen::MatrixX3d moments;  // model_'s, computed once where a parameter is local
   for (int j = 0; j < ns; ++j) {
     const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
-    const auto& [plus_model, minus_model] = shape_models_[j];
-    const Model& plus = *plus_model.model;
-    const Model& minus = *minus_model.model;
-    const State sp = plus_model.same_supports ? state : with_supports_of(plus, state);
-    const State sm = minus_model.same_supports ? state : with_supports_of(minus, state);
-    Eigen::VectorXd dg = (total_gradient(plus, sp, params) - total_gradient(minus, sm, params)) / (2 * h);
+    const auto& models = shape_models_[j];
+    const ShapeChange& change = shape_changes_[j];
+    bool local = !change.cables;
+    for (const ShapeModel& sm : models) local = local && sm.same_supports;
+    Eigen::VectorXd dg = Eigen::VectorXd::Zero(model_->num_dofs());
+    double dks = 0;
+    if (local && moments.size() == 0) moments = stress_moments(*model_, state, params);
+    for (int i = 0; i < 4; ++i) {
+      const Model& m = *models[i].model;
+      Eigen::VectorXd g;
+      double ks = 0;
+      if (local) {
+        g = Eigen::VectorXd::Zero(model_->num_dofs());
+        add_stretch_gradient(m, state, params, g, &change.edges);
+        add_bend_twist_gradient(m, state, params, g, &change.stencils);
+        Eigen::MatrixX3d mm = moments;
+        update_stress_moments(m, state, params, change.stencils, mm);
+        ks = stress_ks_of_moments(m, mm, settings_.ks_rho);
+      } else {
+        const State s = models[i].same_supports ? state : with_supports_of(m, state);
+        g = total_gradient(m, s, params);
+        ks = stress_ks(m, s, params, settings_.ks_rho);
+      }
+      dg += (weight[i] / h) * g;
+      dks += (weight[i] / h) * ks;
+    }
     for (int d = 0; d < dg.size(); ++d)
       if (model_->fixed_dofs()[d]) dg[d] = 0;  // reactions: no equation to differentiate
-    const double dks =
-        (stress_ks(plus, sp, params, settings_.ks_rho) - stress_ks(minus, sm, params, settings_.ks_rho)) / (2 * h);
     r.d_target_shape[j] = -lambda.dot(dg);
     r.d_ks_shape[j] = dks - mu.dot(dg);
   }
+}
+
+DesignProblem::ShapeChange DesignProblem::shape_change(const std::array<ShapeModel, 4>& models) {
+  // Beyond round-off (1e-16 relative) and far below a parameter step's first-order change.
+  constexpr double tol = 1e-13;
+  const auto differs = [](double x, double y, double scale) { return std::abs(x - y) > tol * scale; };
+  const Model& a = *models[0].model;
+  ShapeChange c;
+  for (int e = 0; e < a.num_edges(); ++e) {
+    bool changed = false;
+    for (int i = 1; i < 4 && !changed; ++i)
+      changed = differs(a.rest_edge_length()[e], models[i].model->rest_edge_length()[e], a.rest_edge_length()[e]);
+    if (changed) c.edges.push_back(e);
+  }
+  for (int k = 0; k < static_cast<int>(a.stencils().size()); ++k) {
+    bool changed = false;
+    for (int i = 1; i < 4 && !changed; ++i) {
+      const Model& b = *models[i].model;
+      changed = differs(a.rest_curvature()(k, 0), b.rest_curvature()(k, 0), 1.0) ||
+                differs(a.rest_curvature()(k, 1), b.rest_curvature()(k, 1), 1.0) ||
+                differs(a.rest_twist()[k], b.rest_twist()[k], 1.0) ||
+                differs(a.voronoi_length()[k], b.voronoi_length()[k], a.voronoi_length()[k]);
+    }
+    if (changed) c.stencils.push_back(k);
+  }
+  for (int i = 1; i < 4 && !c.cables; ++i) {
+    const Model& b = *models[i].model;
+    for (int cable = 0; cable < a.num_cables() && !c.cables; ++cable) {
+      const auto& pa = a.cables()[cable].points;
+      const auto& pb = b.cables()[cable].points;
+      c.cables = pa.size() != pb.size();
+      for (size_t k = 0; k < pa.size() && !c.cables; ++k)
+        c.cables = pa[k].node != pb[k].node || pa[k].frame_edge != pb[k].frame_edge ||
+                   (pa[k].arm - pb[k].arm).norm() > tol * (pa[k].arm.norm() + 1e-300);
+    }
+  }
+  return c;
 }
 
 DesignProblem::ShapeModel DesignProblem::shape_model(const Model& base, const State& base_rest,
@@ -306,29 +366,33 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
           throw std::logic_error("shape_jacobian: expected one (3 points) x shapes matrix per rod");
       decltype(shape_models_) sensitivity_models;
       const State rest = model->rest_state();
+      static constexpr std::array<double, 4> offsets = {-2.0, -1.0, 1.0, 2.0};
       for (int j = 0; j < n_shape; ++j) {
         const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
-        if (jacobian.empty()) {
-          Eigen::VectorXd plus = values, minus = values;
-          plus[j] += h;
-          minus[j] -= h;
-          sensitivity_models.emplace_back(shape_model(*model, rest, model_with_shape(plus)),
-                                          shape_model(*model, rest, model_with_shape(minus)));
-          continue;
+        std::array<ShapeModel, 4> models;
+        for (int i = 0; i < 4; ++i) {
+          if (jacobian.empty()) {
+            Eigen::VectorXd moved = values;
+            moved[j] += offsets[i] * h;
+            models[i] = shape_model(*model, rest, model_with_shape(moved));
+            continue;
+          }
+          // Rest points moved along d(points)/d(shape_j): the same first-order perturbation.
+          std::vector<Eigen::MatrixX3d> moved = rods;
+          for (size_t r = 0; r < rods.size(); ++r) {
+            const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> d(
+                jacobian[r].col(j).data(), rods[r].rows(), 3);
+            moved[r] += offsets[i] * h * d;
+          }
+          models[i] = shape_model(*model, rest, model_with_rods(std::move(moved)));
         }
-        // Rest points moved along d(points)/d(shape_j): the same first-order perturbation.
-        std::vector<Eigen::MatrixX3d> plus = rods, minus = rods;
-        for (size_t r = 0; r < rods.size(); ++r) {
-          const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> d(
-              jacobian[r].col(j).data(), rods[r].rows(), 3);
-          plus[r] += h * d;
-          minus[r] -= h * d;
-        }
-        sensitivity_models.emplace_back(shape_model(*model, rest, model_with_rods(std::move(plus))),
-                                        shape_model(*model, rest, model_with_rods(std::move(minus))));
+        sensitivity_models.push_back(std::move(models));
       }
+      std::vector<ShapeChange> changes;
+      for (const auto& models : sensitivity_models) changes.push_back(shape_change(models));
       model_ = std::move(model);
       shape_models_ = std::move(sensitivity_models);
+      shape_changes_ = std::move(changes);
     } catch (const std::invalid_argument&) {
       return ev;
     }

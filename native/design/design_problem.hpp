@@ -6,6 +6,7 @@
 // factorisation of that pose's equilibrium.
 #pragma once
 #include <Eigen/Core>
+#include <array>
 #include <functional>
 #include <memory>
 #include <vector>
@@ -110,12 +111,25 @@ class DesignProblem {
     bool same_supports = false;
   };
   static ShapeModel shape_model(const Model& base, const State& base_rest, std::shared_ptr<const Model> moved);
+  // What a shape parameter's models differ in: the edges whose rest length and the
+  // stencils whose rest strains or Voronoi length differ, and whether a cable's arms do. Only
+  // those enter the difference of gradients (a template moves its own nodes; on a curved rod
+  // rotated out of its plane the transported rest frames beyond it turn too, and show here).
+  struct ShapeChange {
+    std::vector<int> edges, stencils;
+    bool cables = false;
+  };
+  static ShapeChange shape_change(const std::array<ShapeModel, 4>& models);
   void shape_sensitivity(const PoseParams& params, const State& state, const Eigen::VectorXd& lambda,
                          const Eigen::VectorXd& mu, PoseResult& r) const;
   double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;
 
   std::shared_ptr<const Model> model_;  // at the current shape
-  std::vector<std::pair<ShapeModel, ShapeModel>> shape_models_;
+  // Per shape parameter, the models at -2h, -h, +h, +2h (a fourth-order central difference:
+  // with two points the truncation, 1e-8 of the stretch forces' derivative, was 2.6 % of the
+  // yield constraint's shape gradient after the adjoint's cancellation), and what they change.
+  std::vector<std::array<ShapeModel, 4>> shape_models_;
+  std::vector<ShapeChange> shape_changes_;
   int shape_begin_ = 0;
   std::vector<DesignPose> poses_;
   DesignSettings settings_;

@@ -1,6 +1,7 @@
 #include "design/stress_sensitivity.hpp"
 
 #include <cmath>
+#include <vector>
 
 #include "model/stencil_config.hpp"
 #include "rod/bend_twist_stencil.hpp"
@@ -56,18 +57,31 @@ Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::Ma
 
 }  // namespace
 
-double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho) {
-  const VonMises vm(m.material());
-  const int ns = static_cast<int>(m.stencils().size());
-  if (ns == 0) return 0;
-  Eigen::MatrixX3d moment(ns, 3);
-  for (int k = 0; k < ns; ++k) {
+Eigen::MatrixX3d stress_moments(const Model& m, const State& s, const PoseParams& p) {
+  Eigen::MatrixX3d moment(static_cast<int>(m.stencils().size()), 3);
+  std::vector<int> all(m.stencils().size());
+  for (size_t k = 0; k < all.size(); ++k) all[k] = static_cast<int>(k);
+  update_stress_moments(m, s, p, all, moment);
+  return moment;
+}
+
+void update_stress_moments(const Model& m, const State& s, const PoseParams& p, const std::vector<int>& stencils,
+                           Eigen::MatrixX3d& moment) {
+  for (const int k : stencils) {
     Eigen::Vector2d kappa;
     double twist = 0;
     stencil_strains(stencil_config(m, s, k), kappa, twist);
     moment.row(k) = stencil_stiffness(m, p, k).cwiseProduct(stencil_strain(m, k, kappa, twist)).transpose();
   }
-  return ks_of(entry_ratios(m, vm, moment), rho);
+}
+
+double stress_ks_of_moments(const Model& m, const Eigen::MatrixX3d& moment, double rho) {
+  if (moment.rows() == 0) return 0;
+  return ks_of(entry_ratios(m, VonMises(m.material()), moment), rho);
+}
+
+double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho) {
+  return stress_ks_of_moments(m, stress_moments(m, s, p), rho);
 }
 
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho) {

@@ -3,6 +3,7 @@
 // most ln(N) / rho), with its derivatives for the yield constraint's adjoint.
 #pragma once
 #include <Eigen/Core>
+#include <vector>
 
 #include "model/model.hpp"
 
@@ -18,5 +19,11 @@ struct StressAggregate {
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho);
 // The same KS value without derivatives (the shape stages' finite differences need only it).
 double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho);
+// Its pieces, for differences that recompute only some stencils: every stencil's internal
+// moment, those of `stencils` recomputed on m, and the KS of given moments with m's walls.
+Eigen::MatrixX3d stress_moments(const Model& m, const State& s, const PoseParams& p);
+void update_stress_moments(const Model& m, const State& s, const PoseParams& p, const std::vector<int>& stencils,
+                           Eigen::MatrixX3d& moment);
+double stress_ks_of_moments(const Model& m, const Eigen::MatrixX3d& moment, double rho);
 
 }  // namespace bendit

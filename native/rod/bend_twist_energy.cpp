@@ -35,8 +35,11 @@ double bend_twist_energy(const Model& m, const State& s, const PoseParams& p) {
   return energy;
 }
 
-void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g) {
-  for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
+void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g,
+                             const std::vector<int>* only) {
+  const int count = only ? static_cast<int>(only->size()) : static_cast<int>(m.stencils().size());
+  for (int i = 0; i < count; ++i) {
+    const int k = only ? (*only)[i] : i;
     const BendTwistStencil& st = m.stencils()[k];
     const StencilStiffness ks = stencil_stiffness(p, st);
     const double inv_l = 1.0 / m.voronoi_length()[k];

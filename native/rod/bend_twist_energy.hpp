@@ -12,7 +12,9 @@
 namespace bendit {
 
 double bend_twist_energy(const Model& m, const State& s, const PoseParams& p);
-void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g);
+// `only`: the stencils to sum over (all if null).
+void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g,
+                             const std::vector<int>* only = nullptr);
 void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
                             HessianKind kind = HessianKind::Exact);
 // d(gradient)/d(stiffness): columns column0 + 4*e + {1, 2, 3} for k_b1, k_b2, k_t of edge e.

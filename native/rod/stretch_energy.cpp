@@ -32,8 +32,11 @@ double stretch_energy(const Model& m, const State& s, const PoseParams& p) {
   return energy;
 }
 
-void add_stretch_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g) {
-  for (int e = 0; e < m.num_edges(); ++e) {
+void add_stretch_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g,
+                          const std::vector<int>* only) {
+  const int count = only ? static_cast<int>(only->size()) : m.num_edges();
+  for (int i = 0; i < count; ++i) {
+    const int e = only ? (*only)[i] : i;
     const EdgeStrain es = edge_strain(m, s, e);
     const Vec3 f = p.edge_stiffness(e, 0) * es.eps * es.t;  // dE/dx1
     const auto& n = m.edge_nodes()[e];

@@ -11,7 +11,9 @@
 namespace bendit {
 
 double stretch_energy(const Model& m, const State& s, const PoseParams& p);
-void add_stretch_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g);
+// `only`: the edges to sum over (all if null).
+void add_stretch_gradient(const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g,
+                          const std::vector<int>* only = nullptr);
 void add_stretch_hessian(const Model& m, const State& s, const PoseParams& p, HessianAssembler& h,
                          HessianKind kind = HessianKind::Exact);
 // d(gradient)/d(k_s of edge e): column column0 + 4 e (the stiffness layout of bend_twist).

@@ -91,16 +91,36 @@ void check_hessian(const Fixture& f, const EnergyFn& energy, const HessFn& hess)
   }
 }
 
+// The gradient summed over two complementary index lists is the full one (the shape stages'
+// differences sum only over the edges and stencils a shape parameter changes).
+template <typename Add>
+void check_partition(const Fixture& f, int count, const Add& add) {
+  std::vector<int> even, odd;
+  for (int i = 0; i < count; ++i) (i % 2 ? odd : even).push_back(i);
+  Eigen::VectorXd full = Eigen::VectorXd::Zero(f.model.num_dofs()), parts = full;
+  add(f.model, f.state, f.params, full, nullptr);
+  add(f.model, f.state, f.params, parts, &even);
+  add(f.model, f.state, f.params, parts, &odd);
+  EXPECT_LT((parts - full).norm(), 1e-14 * full.norm());
+  EXPECT_GT(full.norm(), 0);
+}
+
 TEST(EnergyDerivatives, StretchGradientAndHessian) {
   const Fixture f;
-  check_gradient(f, stretch_energy, add_stretch_gradient);
+  check_gradient(f, stretch_energy, [](const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g) {
+    add_stretch_gradient(m, s, p, g);
+  });
   check_hessian(f, stretch_energy, of_kind(add_stretch_hessian, HessianKind::Exact));
+  check_partition(f, f.model.num_edges(), add_stretch_gradient);
 }
 
 TEST(EnergyDerivatives, BendTwistGradientAndHessianIncludingJoint) {
   const Fixture f;
-  check_gradient(f, bend_twist_energy, add_bend_twist_gradient);
+  check_gradient(f, bend_twist_energy, [](const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g) {
+    add_bend_twist_gradient(m, s, p, g);
+  });
   check_hessian(f, bend_twist_energy, of_kind(add_bend_twist_hessian, HessianKind::Exact));
+  check_partition(f, static_cast<int>(f.model.stencils().size()), add_bend_twist_gradient);
 }
 
 TEST(EnergyDerivatives, CableWithStandoffArmsGradientAndHessian) {
