@@ -47,12 +47,13 @@ def test_shape_gradients_match_finite_differences():
                                    atol=1e-6 * np.abs(base.constraint_gradients).max())
 
 
-def test_generic_template_gradients_with_the_shape_jacobian():
-    """The Stage-2 path: T_G in two slots, rest-point Jacobian from the templated shape."""
+def generic_template_problem(spec: dict, starts: tuple[float, ...], initial: np.ndarray):
+    """A design problem over T_G slots at arc positions ``starts`` of the first rod, from
+    ``initial`` (w, h1, h2, θ per slot), with the rest-point Jacobian from the templated shape."""
     from bendit.core.rest_shape import Slot, TemplatedShape
     from bendit.templates import get_template
 
-    spec = normalize_spec(variant(gravity=True))
+    spec = normalize_spec(spec)
     built = build_model(spec)
     tg = get_template("TG")
     machine = spec["machine"]
@@ -60,8 +61,7 @@ def test_generic_template_gradients_with_the_shape_jacobian():
     names = [*tg.param_names, "theta"]
     box = {**tg.bounds(machine), "theta": (-np.pi, np.pi)}
     slots = [Slot(rod=0, a=a, length=length, template="TG", vertices=tg.vertices, names=names,
-                  bounds=[box[n] for n in names]) for a in (0.0, length)]
-    initial = np.array([0.004, 0.006, -0.003, 0.3, 0.003, -0.004, 0.002, -0.2])
+                  bounds=[box[n] for n in names]) for a in starts]
     shape = TemplatedShape(built.rod_points, slots, 0.005, initial)
     built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
     settings = design_settings(built, False)
@@ -71,7 +71,14 @@ def test_generic_template_gradients_with_the_shape_jacobian():
     settings.shape_initial = initial
     settings.shape_rods = shape.rods
     settings.shape_jacobian = shape.jacobian
-    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    return _native.DesignProblem(built.model, design_poses(built), settings)
+
+
+def test_generic_template_gradients_with_the_shape_jacobian():
+    """The Stage-2 path: T_G in two slots, rest-point Jacobian from the templated shape."""
+    length = normalize_spec(variant())["machine"]["template_length"]
+    initial = np.array([0.004, 0.006, -0.003, 0.3, 0.003, -0.004, 0.002, -0.2])
+    problem = generic_template_problem(variant(gravity=True), (0.0, length), initial)
     z = problem.initial_point()
     base = problem.evaluate(z)
     assert base.ok
@@ -104,32 +111,11 @@ def test_template_gradients_on_a_curved_rod_with_the_template_out_of_its_plane()
     """One T_G in the middle of a spatial arc, turned out of the arc's plane: the shape
     differences sum only over what a parameter changes, and here the rest frames transported
     through the template turn beyond it, so the stencils there change too and must count."""
-    from bendit.core.rest_shape import Slot, TemplatedShape
-    from bendit.templates import get_template
-
     spec = variant(gravity=True)
     t = np.linspace(0.0, 1.2, 25)
     spec["rods"][0]["points"] = np.c_[0.08 * np.sin(t), 0.08 * (1 - np.cos(t)), 0.01 * t].tolist()
-    spec = normalize_spec(spec)
-    built = build_model(spec)
-    tg = get_template("TG")
-    machine = spec["machine"]
-    length = machine["template_length"]
-    names = [*tg.param_names, "theta"]
-    box = {**tg.bounds(machine), "theta": (-np.pi, np.pi)}
-    slots = [Slot(rod=0, a=0.03, length=length, template="TG", vertices=tg.vertices, names=names,
-                  bounds=[box[n] for n in names])]
     initial = np.array([0.004, 0.008, -0.005, 0.7])
-    shape = TemplatedShape(built.rod_points, slots, 0.005, initial)
-    built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
-    settings = design_settings(built, False)
-    settings.set_solver(200, 1e-13)
-    settings.shape_lo = np.array([b[0] for b in slots[0].bounds])
-    settings.shape_hi = np.array([b[1] for b in slots[0].bounds])
-    settings.shape_initial = initial
-    settings.shape_rods = shape.rods
-    settings.shape_jacobian = shape.jacobian
-    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    problem = generic_template_problem(spec, (0.03,), initial)
     z = problem.initial_point()
     base = problem.evaluate(z)
     assert base.ok
