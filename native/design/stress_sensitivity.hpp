@@ -1,4 +1,5 @@
-// Kreisselmeier-Steinhauser aggregate of the von Mises stress ratio over all stencils,
+// Kreisselmeier-Steinhauser aggregate of the von Mises stress ratio over all stencils and every
+// clamp's wall (model.hpp, ClampWall),
 // KS = max_k r_k + ln(sum_k exp(rho (r_k - max))) / rho >= max_k r_k (conservative by at
 // most ln(N) / rho), with its derivatives for the yield constraint's adjoint.
 #pragma once
