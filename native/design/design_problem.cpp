@@ -185,27 +185,29 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   const int ns = static_cast<int>(shape_models_.size());
   r.d_target_shape = Eigen::VectorXd::Zero(ns);
   r.d_ks_shape = Eigen::VectorXd::Zero(ns);
-  Eigen::MatrixX3d moments;  // model_'s, computed once where a parameter is local
+  // model_'s stencil moments (computed once where a parameter is local) and a copy whose
+  // changed rows a local model overwrites and restores; gradient buffers shared by all models.
+  Eigen::MatrixX3d moments, moved;
+  Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs());
   for (int j = 0; j < ns; ++j) {
     const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
     const auto& models = shape_models_[j];
     const ShapeChange& change = shape_changes_[j];
     bool local = !change.cables;
     for (const ShapeModel& sm : models) local = local && sm.same_supports;
-    Eigen::VectorXd dg = Eigen::VectorXd::Zero(model_->num_dofs());
+    dg.setZero();
     double dks = 0;
-    if (local && moments.size() == 0) moments = stress_moments(*model_, state, params);
+    if (local && moments.size() == 0) moved = moments = stress_moments(*model_, state, params);
     for (int i = 0; i < 4; ++i) {
       const Model& m = *models[i].model;
-      Eigen::VectorXd g;
       double ks = 0;
       if (local) {
-        g = Eigen::VectorXd::Zero(model_->num_dofs());
+        g.setZero();
         add_stretch_gradient(m, state, params, g, &change.edges);
         add_bend_twist_gradient(m, state, params, g, &change.stencils);
-        Eigen::MatrixX3d mm = moments;
-        update_stress_moments(m, state, params, change.stencils, mm);
-        ks = stress_ks_of_moments(m, mm, settings_.ks_rho);
+        update_stress_moments(m, state, params, change.stencils, moved);
+        ks = stress_ks_of_moments(m, moved, settings_.ks_rho);
+        for (const int k : change.stencils) moved.row(k) = moments.row(k);
       } else {
         const State s = models[i].same_supports ? state : with_supports_of(m, state);
         g = total_gradient(m, s, params);

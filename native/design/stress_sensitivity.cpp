@@ -4,24 +4,12 @@
 #include <vector>
 
 #include "model/stencil_config.hpp"
+#include "solve/stress.hpp"
 #include "rod/bend_twist_stencil.hpp"
 
 namespace bendit {
 
 namespace {
-
-// ratio^2 = a (M1^2 + M2^2) + b Mt^2 with the round wire's I and J = 2I.
-struct VonMises {
-  double a, b;
-  explicit VonMises(const Material& mat) {
-    const double inertia = 3.141592653589793 * std::pow(mat.radius, 4) / 4;
-    a = std::pow(mat.radius / inertia / mat.yield_strength, 2);
-    b = 3 * std::pow(mat.radius / (2 * inertia) / mat.yield_strength, 2);
-  }
-  double ratio(const Eigen::Vector3d& moment) const {
-    return std::sqrt(a * (moment[0] * moment[0] + moment[1] * moment[1]) + b * moment[2] * moment[2]);
-  }
-};
 
 // Stencil k's strains (bending per length, twist per length) from its curvature and twist.
 Eigen::Vector3d stencil_strain(const Model& m, int k, const Eigen::Vector2d& kappa, double twist) {
@@ -50,8 +38,7 @@ Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::Ma
   Eigen::VectorXd ratio(ns + static_cast<int>(walls.size()));
   for (int k = 0; k < ns; ++k) ratio[k] = vm.ratio(moment.row(k).transpose());
   for (size_t i = 0; i < walls.size(); ++i)
-    ratio[ns + static_cast<int>(i)] = vm.ratio(walls[i].a * moment.row(walls[i].near).transpose() +
-                                               walls[i].b * moment.row(walls[i].next).transpose());
+    ratio[ns + static_cast<int>(i)] = vm.ratio(walls[i].moment(moment));
   return ratio;
 }
 
@@ -131,8 +118,7 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
     const int e = ns + static_cast<int>(i);
     if (ratio[e] <= 0) continue;
     const ClampWall& wall = walls[i];
-    const Eigen::Vector3d mm = wall.a * moment.row(wall.near).transpose() + wall.b * moment.row(wall.next).transpose();
-    const Eigen::Vector3d g = dr_dm(mm, ratio[e], w[e] / sum);
+    const Eigen::Vector3d g = dr_dm(wall.moment(moment), ratio[e], w[e] / sum);
     add(wall.near, wall.a * g);
     add(wall.next, wall.b * g);
   }

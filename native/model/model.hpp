@@ -36,6 +36,10 @@ struct ClampWall {
   int node = 0;            // the clamp node
   int near = 0, next = 0;  // stencil indices
   double a = 1, b = 0;     // wall moment = a M(near) + b M(next)
+  // The wall's moment from the stencils' moments (one row per stencil).
+  Eigen::Vector3d moment(const Eigen::MatrixX3d& stencil_moments) const {
+    return a * stencil_moments.row(near).transpose() + b * stencil_moments.row(next).transpose();
+  }
 };
 
 struct CablePoint {
