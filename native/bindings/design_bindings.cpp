@@ -38,6 +38,7 @@ void register_design_bindings(py::module_& m) {
       .def_readwrite("shape_hi", &DesignSettings::shape_hi)
       .def_readwrite("shape_initial", &DesignSettings::shape_initial)
       .def_readwrite("shape_step", &DesignSettings::shape_step)
+      .def_readwrite("gravity", &DesignSettings::gravity)
       .def_readwrite("shape_rods", &DesignSettings::shape_rods)
       .def_readwrite("shape_jacobian", &DesignSettings::shape_jacobian)
       .def(

@@ -3,8 +3,8 @@
 #include <Eigen/Sparse>
 #include <cmath>
 #include <stdexcept>
-#include <thread>
 
+#include "design/parallel.hpp"
 #include "design/stress_sensitivity.hpp"
 #include "model/energy.hpp"
 #include "rod/frames.hpp"
@@ -59,6 +59,11 @@ bool same_supports(const Model& a, const State& ra, const Model& b) {
   return true;
 }
 
+// g -= f, node forces (nodes x 3) as dofs: an external force's term of the energy gradient.
+void subtract_forces(const Eigen::MatrixX3d& f, Eigen::VectorXd& g) {
+  for (int i = 0; i < f.rows(); ++i) g.segment<3>(3 * i) -= f.row(i).transpose();
+}
+
 }  // namespace
 
 Eigen::Vector3d DesignPose::marker_position(const Eigen::VectorXd& q, int i) const {
@@ -69,7 +74,8 @@ Eigen::Vector3d DesignPose::marker_position(const Eigen::VectorXd& q, int i) con
 }
 
 DesignProblem::DesignProblem(const Model& model, std::vector<DesignPose> poses, DesignSettings settings)
-    : model_(std::make_shared<const Model>(model)), poses_(std::move(poses)), settings_(std::move(settings)) {
+    : model_(std::make_shared<const Model>(model)), poses_(std::move(poses)), settings_(std::move(settings)),
+      self_weight_(model.self_weight(settings_.gravity)) {
   for (const DesignPose& pose : poses_) {
     const size_t n = pose.marker_nodes.size();
     if (static_cast<size_t>(pose.targets.rows()) != n)
@@ -213,6 +219,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
         g = total_gradient(m, s, params);
         ks = stress_ks(m, s, params, settings_.ks_rho);
       }
+      if (!settings_.gravity.isZero()) subtract_forces(m.self_weight(settings_.gravity), g);
       dg += (weight[i] / h) * g;
       dks += (weight[i] / h) * ks;
     }
@@ -268,9 +275,13 @@ DesignProblem::ShapeModel DesignProblem::shape_model(const Model& base, const St
 
 std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) const {
   const Eigen::VectorXd y = physical(z);
+  const bool reweigh = !settings_.gravity.isZero();  // shape stages keep the node count
+  const Eigen::MatrixX3d weight_change = reweigh ? Eigen::MatrixX3d(model_->self_weight(settings_.gravity) - self_weight_)
+                                                 : Eigen::MatrixX3d::Zero(self_weight_.rows(), 3);
   std::vector<PoseParams> out;
   for (int t = 0; t < num_poses(); ++t) {
     PoseParams p = poses_[t].base;
+    if (reweigh) p.node_forces += weight_change;
     if (settings_.optimize_stiffness)
       for (int e = 0; e < model_->num_edges(); ++e)
         for (int k = 0; k < 4; ++k)
@@ -366,30 +377,29 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
         if (jacobian.size() != rods.size() || jacobian[r].rows() != 3 * rods[r].rows() ||
             jacobian[r].cols() != n_shape)
           throw std::logic_error("shape_jacobian: expected one (3 points) x shapes matrix per rod");
-      decltype(shape_models_) sensitivity_models;
       const State rest = model->rest_state();
       static constexpr std::array<double, 4> offsets = {-2.0, -1.0, 1.0, 2.0};
-      for (int j = 0; j < n_shape; ++j) {
+      const auto perturbed = [&](int j, int i) {
         const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
-        std::array<ShapeModel, 4> models;
-        for (int i = 0; i < 4; ++i) {
-          if (jacobian.empty()) {
-            Eigen::VectorXd moved = values;
-            moved[j] += offsets[i] * h;
-            models[i] = shape_model(*model, rest, model_with_shape(moved));
-            continue;
-          }
-          // Rest points moved along d(points)/d(shape_j): the same first-order perturbation.
-          std::vector<Eigen::MatrixX3d> moved = rods;
-          for (size_t r = 0; r < rods.size(); ++r) {
-            const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> d(
-                jacobian[r].col(j).data(), rods[r].rows(), 3);
-            moved[r] += offsets[i] * h * d;
-          }
-          models[i] = shape_model(*model, rest, model_with_rods(std::move(moved)));
+        if (jacobian.empty()) {
+          Eigen::VectorXd moved = values;
+          moved[j] += offsets[i] * h;
+          return shape_model(*model, rest, model_with_shape(moved));
         }
-        sensitivity_models.push_back(std::move(models));
-      }
+        // Rest points moved along d(points)/d(shape_j): the same first-order perturbation.
+        std::vector<Eigen::MatrixX3d> moved = rods;
+        for (size_t r = 0; r < rods.size(); ++r) {
+          const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> d(
+              jacobian[r].col(j).data(), rods[r].rows(), 3);
+          moved[r] += offsets[i] * h * d;
+        }
+        return shape_model(*model, rest, model_with_rods(std::move(moved)));
+      };
+      // Building the 4 n_shape models is a tenth of a shape stage's time: in parallel where
+      // the points come from the Jacobian (shape_rods is a Python callback, one at a time).
+      decltype(shape_models_) sensitivity_models(n_shape);
+      parallel_for(4 * n_shape, jacobian.empty() ? 1 : threads,
+                   [&](int k) { sensitivity_models[k / 4][k % 4] = perturbed(k / 4, k % 4); });
       std::vector<ShapeChange> changes;
       for (const auto& models : sensitivity_models) changes.push_back(shape_change(models));
       model_ = std::move(model);
@@ -412,14 +422,9 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
     solvers_model_ = model_;
   }
   std::vector<PoseResult> results(np);
-  std::vector<std::thread> pool;
-  const int nt = std::max(1, std::min(threads, np));
-  for (int w = 0; w < nt; ++w)
-    pool.emplace_back([&, w] {
-      for (int t = w; t < np; t += nt)
-        results[t] = evaluate_pose(t, ev.params[t], n_shape > 0 ? with_supports_of(*model_, warm_[t]) : warm_[t]);
-    });
-  for (auto& th : pool) th.join();
+  parallel_for(np, threads, [&](int t) {
+    results[t] = evaluate_pose(t, ev.params[t], n_shape > 0 ? with_supports_of(*model_, warm_[t]) : warm_[t]);
+  });
   for (const auto& r : results)
     if (!r.ok) return ev;
 

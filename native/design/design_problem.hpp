@@ -48,6 +48,9 @@ struct DesignSettings {
   // With it the sensitivity models come from one shape_rods call instead of 2 per parameter.
   std::function<std::vector<Eigen::MatrixXd>(const Eigen::VectorXd&)> shape_jacobian;
   double shape_step = 1e-6;  // central-difference step for d(gradient)/d(shape), per unit range
+  // The wire's own weight moves with its rest shape: the poses' node_forces hold it for the
+  // model passed in, and each rest shape's replaces it (the templates' extra wire weighs too).
+  Eigen::Vector3d gravity = Eigen::Vector3d::Zero();
 };
 
 // One evaluation of the design functions at normalised variables z in [0,1]^n.
@@ -142,6 +145,7 @@ class DesignProblem {
   double objective_scale_ = 1;
   bool scale_set_ = false;
   std::vector<State> warm_;
+  Eigen::MatrixX3d self_weight_;  // of the model passed in, which the poses' node_forces include
   std::vector<std::unique_ptr<StaticSolver>> solvers_;  // per pose, for solvers_model_
   std::shared_ptr<const Model> solvers_model_;          // keeps the solvers' model alive
 };

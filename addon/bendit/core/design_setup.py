@@ -42,6 +42,7 @@ def design_settings(built: BuiltModel, optimize_stiffness: bool) -> Any:
     s.sparsity_weight = options["sparsity_weight"]
     s.sparsity_alpha = options["sparsity_alpha"]
     s.stress_limit = options["stress_limit"]
+    s.gravity = np.asarray(built.spec.get("gravity", [0.0, 0.0, 0.0]), float)
     cables = built.spec["cables"]
     s.max_tension = np.array([c.get("max_tension", DEFAULT_MAX_TENSION) for c in cables], float)
     lo = [c.get("anchor_box", [c["anchor"], c["anchor"]])[0] for c in cables]

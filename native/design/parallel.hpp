@@ -1,0 +1,34 @@
+#pragma once
+
+#include <algorithm>
+#include <exception>
+#include <thread>
+#include <vector>
+
+namespace bendit {
+
+// Calls f(i) for i in [0, n) on up to `threads` threads (i strided over them); the first
+// exception a call throws is rethrown here once all threads have joined.
+template <class F>
+void parallel_for(int n, int threads, F&& f) {
+  const int nt = std::max(1, std::min(threads, n));
+  if (nt == 1) {
+    for (int i = 0; i < n; ++i) f(i);
+    return;
+  }
+  std::vector<std::exception_ptr> errors(nt);
+  std::vector<std::thread> pool;
+  for (int w = 0; w < nt; ++w)
+    pool.emplace_back([&, w] {
+      try {
+        for (int i = w; i < n; i += nt) f(i);
+      } catch (...) {
+        errors[w] = std::current_exception();
+      }
+    });
+  for (auto& th : pool) th.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+}  // namespace bendit
