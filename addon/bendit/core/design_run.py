@@ -17,6 +17,7 @@ from .fabricable_stage import run_fabricable, unmatched_pins
 from .model_build import BuiltModel, build_model
 from .rest_shape import placed_limits
 from .result import pose_entry, rods_entry, summary
+from .result_spec import designed_spec
 from .stages import StageOutcome, run_stage
 from .template_stages import (
     ShapeOutcome,
@@ -206,9 +207,10 @@ def _lost_to_matches(generic: StageOutcome, fabricable: ShapeOutcome) -> list[st
 
 
 def _design_state(spec: dict[str, Any], generic: ShapeOutcome | None) -> dict[str, Any]:
-    """What refine_fabricable needs to redo Stage 3 alone: the wire before templates and the
-    generic stage's templates, tensions and anchors."""
-    state: dict[str, Any] = {"rods": copy.deepcopy(spec["rods"])}
+    """What refine_fabricable needs to redo Stage 3 alone: the spec of the wire before templates
+    (the result's own spec places everything on the designed wire) and the generic stage's
+    templates, tensions and anchors."""
+    state: dict[str, Any] = {"rods": copy.deepcopy(spec["rods"]), "spec": copy.deepcopy(spec)}
     if generic is not None:
         state["generic"] = {
             "tensions": generic.stage.tensions, "anchors": generic.stage.anchors,
@@ -227,9 +229,8 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
     state = result.get("design_state", {})
     if "generic" not in state:
         raise ValueError("the result has no generic stage to refine from")
-    spec = copy.deepcopy(result["spec"])
+    spec = copy.deepcopy(state.get("spec", result["spec"]))
     spec["rods"] = copy.deepcopy(state["rods"])
-    spec.pop("design_state", None)
     keep = [p for p in spec["options"].get("template_pins", [])
             if not any(p["rod"] == q["rod"] and p["slot"] == q["slot"] for q in pins)]
     spec["options"]["template_pins"] = keep + list(pins)
@@ -334,16 +335,7 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
         rod["labelled_edges"] = material.labelled.get(rod["name"], []) if material else []
         rod["templates"] = [_template_entry(built.spec, s) for s in (shape.slots if shape else [])
                             if s.rod == rod["name"]]
-    result_spec = copy.deepcopy(spec)
-    for rod, pts in zip(result_spec["rods"], built.rod_points, strict=True):
-        # Every vertex of the designed shape is kept when the result is loaded again.
-        rod["points"] = np.asarray(pts, float).tolist()
-        rod["corner_angle_deg"] = 0.0
-        rod["segment_length"] = float(np.max(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
-    for cable in result_spec["cables"]:
-        cable["anchor"] = final.anchors.get(cable["name"], cable["anchor"])
-    for pose, tensions in zip(result_spec["poses"], final.tensions, strict=True):
-        pose["tensions"] = tensions
+    result_spec = designed_spec(spec, built, final.anchors, final.tensions)
     return {
         "bendit_result": 1,
         "status": final.status,

@@ -132,6 +132,8 @@ def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
                        cable_names=[c["name"] for c in spec["cables"]], marker_nodes={},
                        base_forces=np.zeros((model.num_nodes, 3)), locate=locate)
     built.marker_nodes = {m["name"]: built.global_node(m["rod"], m["s"]) for m in spec["markers"]}
+    built.marker_chords = {m["name"]: (built.global_node(m["rod"], m["chord"]["s"]), m["chord"]["weight"])
+                           for m in spec["markers"] if "chord" in m}
     if chord is not None:
         _place_on_chords(built, chord)
     built.base_forces = _dead_loads(built)

@@ -218,7 +218,10 @@ CABLE = Object(
     }
 )
 
-MARKER = Object({"name": required(Name("marker")), **ON_ROD})
+# A marker on the straight chord between its wire point and the one at chord.s, a fraction
+# `weight` of the way (a design result's markers inside a template, where no wire passes).
+CHORD = Object({"s": required(ARC_FRACTION), "weight": required(ARC_FRACTION)})
+MARKER = Object({"name": required(Name("marker")), **ON_ROD, "chord": optional(CHORD)})
 
 POSE = Object(
     {

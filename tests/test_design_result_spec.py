@@ -1,0 +1,48 @@
+"""A design result's embedded spec is the designed wire: simulated again, it reproduces the
+design's equilibria (``simulate`` and ``servo`` run on it). The template stages change the wire's
+length, so every location is re-expressed on the final rest shape, a marker inside a template
+keeps its place on the chord, and the wire's weight is the designed wire's."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from bendit.pipeline import design_spec, simulate_spec
+
+SPEC = json.loads((Path(__file__).parent / "data" / "minimal_finger.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def designed() -> dict:
+    spec = copy.deepcopy(SPEC)  # gravity on; markers at a template's chord and past it
+    spec["markers"] += [{"name": "mid", "rod": "finger", "s": 0.5}, {"name": "late", "rod": "finger", "s": 0.75}]
+    spec["poses"][0]["targets"].update(mid=[0.05, 0.0, -0.005], late=[0.07, 0.0, -0.015])
+    spec["masses"] = [{"rod": "finger", "s": 0.8, "mass": 0.002}]
+    return design_spec(spec)
+
+
+def test_the_embedded_spec_simulates_to_the_designed_equilibria(designed):
+    assert designed["stages"][-1]["name"] == "fabricable"
+    again = simulate_spec(designed["spec"])
+    for pose, redo in zip(designed["poses"], again["poses"], strict=True):
+        for name, x in pose["markers"].items():
+            assert np.linalg.norm(np.subtract(redo["markers"][name], x)) < 1e-7, (pose["name"], name)
+        for rod, pts in pose["points"].items():
+            assert np.abs(np.subtract(redo["points"][rod], pts)).max() < 1e-7
+
+
+def test_locations_are_fractions_of_the_designed_wire(designed):
+    spec = designed["spec"]
+    rest = np.asarray(designed["rods"][0]["rest_points"])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(rest, axis=0), axis=1))])
+    fractions = arc / arc[-1]
+    cable = spec["cables"][0]
+    for where in [*spec["supports"], *spec["masses"], cable["attach"], *cable["guides"], *spec["markers"]]:
+        assert np.min(np.abs(fractions - where["s"])) < 1e-12  # at a node of the final shape
+    chords = [m for m in spec["markers"] if "chord" in m]
+    assert [m["name"] for m in chords] == ["mid"]  # inside the first template
+    assert 0 < chords[0]["chord"]["weight"] < 1 and chords[0]["chord"]["s"] > chords[0]["s"]
