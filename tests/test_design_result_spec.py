@@ -46,3 +46,15 @@ def test_locations_are_fractions_of_the_designed_wire(designed):
     chords = [m for m in spec["markers"] if "chord" in m]
     assert [m["name"] for m in chords] == ["mid"]  # inside the first template
     assert 0 < chords[0]["chord"]["weight"] < 1 and chords[0]["chord"]["s"] > chords[0]["s"]
+
+
+def test_servo_tracking_of_the_design_poses_finds_the_designed_tensions(designed):
+    """Tracking fixes the designed wire and optimises the tensions alone, with the design's
+    objective: at the design's own targets its optimum is the design's (to the optimiser's
+    tolerance)."""
+    from bendit.tracking import fit_frames
+
+    frames = [{"frame": i, "targets": p["targets"]} for i, p in enumerate(designed["spec"]["poses"])]
+    for solution, pose in zip(fit_frames(designed, frames), designed["poses"], strict=True):
+        assert solution.tensions["flexor"] == pytest.approx(pose["tensions"]["flexor"], rel=2e-3)
+        assert solution.error_max == pytest.approx(max(pose["error"].values()), abs=2e-5)
