@@ -44,17 +44,19 @@ void register_design_bindings(py::module_& m) {
       .def(
           "set_solver",
           [](DesignSettings& s, int max_iterations, double tolerance, int max_load_steps,
-             double convex_beyond_residual, bool turn_edges) {
+             double convex_beyond_residual, bool turn_edges, double round_off_factor) {
             s.solve.max_iterations = max_iterations;
             s.solve.tolerance = tolerance;
             s.solve.max_load_steps = max_load_steps;
             s.solve.convex_beyond_residual = convex_beyond_residual;
             s.solve.turn_edges = turn_edges;
+            s.solve.round_off_factor = round_off_factor;
           },
           py::arg("max_iterations"), py::arg("tolerance"),
           py::arg("max_load_steps") = SolveOptions{}.max_load_steps,
           py::arg("convex_beyond_residual") = SolveOptions{}.convex_beyond_residual,
-          py::arg("turn_edges") = SolveOptions{}.turn_edges);
+          py::arg("turn_edges") = SolveOptions{}.turn_edges,
+           py::arg("round_off_factor") = SolveOptions{}.round_off_factor);
 
   py::class_<DesignEvaluation>(m, "DesignEvaluation")
       .def_readonly("ok", &DesignEvaluation::ok)

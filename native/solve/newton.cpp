@@ -129,6 +129,14 @@ double StaticSolver::force_scale(const PoseParams& p) const {
   return std::max({p.node_forces.rowwise().norm().sum(), p.tensions.sum(), elastic});
 }
 
+double StaticSolver::residual_floor(const State& s, const PoseParams& p) const {
+  double axial = 0;  // the stiffest edge's k_s / l, N/m
+  for (int e = 0; e < model_.num_edges(); ++e)
+    axial = std::max(axial, p.edge_stiffness(e, 0) / model_.rest_edge_length()[e]);
+  const double reach = s.q.head(3 * model_.num_nodes()).cwiseAbs().maxCoeff();
+  return std::numeric_limits<double>::epsilon() * axial * reach / force_scale(p);
+}
+
 double StaticSolver::scaled_residual(const Eigen::VectorXd& g, const PoseParams& p) const {
   const double f = force_scale(p);
   double rx = 0, rt = 0;
@@ -223,9 +231,11 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
   rhs_.resize(assembler_.num_free());
   step_free_.resize(assembler_.num_free());
   step_.resize(model_.num_dofs());
+  const double tolerance =
+      o.round_off_factor > 0 ? std::max(o.tolerance, o.round_off_factor * residual_floor(state, p)) : o.tolerance;
   for (int it = 0; it < o.max_iterations; ++it) {
     report.residual = scaled_residual(g, p);
-    if (report.residual <= o.tolerance) return true;
+    if (report.residual <= tolerance) return true;
     // Round-off floor: a Newton step no longer reduces a residual that is already tiny.
     if (report.residual < 1e-7 && report.residual > 0.9 * previous) return true;
     previous = report.residual;
@@ -277,11 +287,11 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
     ++report.iterations;
     if (!accepted) {
       report.residual = scaled_residual(g, p);
-      return report.residual <= o.tolerance;
+      return report.residual <= tolerance;
     }
   }
   report.residual = scaled_residual(g, p);
-  return report.residual <= o.tolerance;
+  return report.residual <= tolerance;
 }
 
 SolveReport StaticSolver::solve(const PoseParams& params, State& state, const SolveOptions& o) {

@@ -32,6 +32,10 @@ struct SolveOptions {
   // finger's final error over budgets of 300-700 iterations spreads 9.7-10.8 mm with them,
   // 9.6-10.5 mm without). Off here, the plain Newton method of the solver's own tests.
   bool turn_edges = false;
+  // A scaled residual within this factor of round-off's (StaticSolver::residual_floor) is
+  // converged, whatever the tolerance (0: off). The design's solves stop there: the finger's
+  // warm solves spent a third of their iterations at 1e-9, the floor, on a tolerance of 1e-10.
+  double round_off_factor = 0;
 };
 
 struct SolveReport {
@@ -81,6 +85,10 @@ class StaticSolver {
   bool factorization_matches(const State& state, const PoseParams& params) const;
   void remember_factorization(const State& state, const PoseParams& params);
   double force_scale(const PoseParams& params) const;
+  // The scaled residual that round-off leaves: every position carries eps |q|, which the
+  // stiffest edge turns into a force of k_s / l eps |q| (1e-9 N on a 10 cm wire of r = 0.5 mm
+  // in 2 mm edges).
+  double residual_floor(const State& s, const PoseParams& params) const;
 
   const Model& model_;
   HessianAssembler assembler_;

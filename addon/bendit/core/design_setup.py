@@ -18,6 +18,10 @@ DESIGN_TOLERANCE = 1e-10  # Newton's scaled residual in every design evaluation
 # Load steps of a failing Newton solve: a design step whose equilibrium needs more is rejected
 # (the optimiser backtracks), rather than costing seconds per pose.
 DESIGN_LOAD_STEPS = 16
+# Newton stops within this factor of the residual round-off leaves (SolveOptions): below it a
+# design solve only chases noise (a third of the finger's iterations), and the gradient's error
+# from a 1e-9 residual is far below the optimiser's tolerance.
+DESIGN_ROUND_OFF = 4.0
 
 
 def design_poses(built: BuiltModel, tensions: list[dict[str, float]] | None = None,
@@ -49,7 +53,8 @@ def design_settings(built: BuiltModel, optimize_stiffness: bool) -> Any:
     hi = [c.get("anchor_box", [c["anchor"], c["anchor"]])[1] for c in cables]
     s.anchor_lo = np.array(lo, float).reshape(-1, 3)
     s.anchor_hi = np.array(hi, float).reshape(-1, 3)
-    s.set_solver(DESIGN_ITERATIONS, DESIGN_TOLERANCE, DESIGN_LOAD_STEPS, **NEWTON)
+    s.set_solver(DESIGN_ITERATIONS, DESIGN_TOLERANCE, DESIGN_LOAD_STEPS, **NEWTON,
+                 round_off_factor=DESIGN_ROUND_OFF)
     return s
 
 
