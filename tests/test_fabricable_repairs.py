@@ -1,7 +1,8 @@
 """Stage 3's resorts (core/fabricable_stage.py, core/design_run.py): a repaired shape is kept even
 when it misses the targets by more than the unrepaired one, which the machine cannot make; picks
 that never hold together under the generic stage's tensions are refined from slack cables; the
-best matches go first, and only a wire that cannot be made is redone with the junction rule."""
+best matches go first, and only a wire that cannot be made, or that loses most of what the
+generic stage reached, is redone with the junction rule (the better of the two kept)."""
 
 from __future__ import annotations
 
@@ -55,6 +56,7 @@ def test_picks_that_never_hold_together_are_refined_first_picks_from_slack_cable
 
     monkeypatch.setattr(fs, "_choices", lambda *_: choices)
     monkeypatch.setattr(fs, "_next_candidates", lambda *_: False)
+    monkeypatch.setattr(fs, "_rescue_start", lambda *_: None)
     monkeypatch.setattr(fs, "_step_one", lambda *_: False)
     monkeypatch.setattr(fs, "_refine", refine)
     generic = ShapeOutcome(stage=_stage([{"flexor": 2.0}], 0.003), built=None, shape=None, slots=[])
@@ -66,10 +68,13 @@ def test_picks_that_never_hold_together_are_refined_first_picks_from_slack_cable
     assert generic.stage.tensions == [{"flexor": 2.0}]  # the generic stage's outcome is not changed
 
 
-def _shape(seconds: float, label: object) -> ShapeOutcome:
-    stage = _stage([{"flexor": 1.0}], 0.003)
+def _shape(seconds: float, label: object, worst: float = 0.003) -> ShapeOutcome:
+    stage = _stage([{"flexor": 1.0}], worst)
     stage.seconds = seconds
     return ShapeOutcome(stage=stage, built=label, shape=None, slots=[])
+
+
+GENERIC = _shape(0.0, "generic", worst=0.003)
 
 
 @pytest.mark.parametrize(("buildable", "tries", "seconds"), [
@@ -88,8 +93,25 @@ def test_stage3_meets_the_junctions_up_front_only_where_the_repairs_could_not(mo
 
     monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
     monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: built in buildable)
-    out = design_run._fabricable_stage(None, None, {"threads": 1, "progress": None, "cancel": None}, [])
+    out = design_run._fabricable_stage(None, GENERIC, {"threads": 1, "progress": None, "cancel": None}, [])
     assert calls == tries and out.built == tries[-1] and out.stage.seconds == seconds
+
+
+@pytest.mark.parametrize(("first", "second", "kept"), [
+    ((0.02, True), (0.005, True), True),  # lost (7x the generic error), the second closer: second
+    ((0.02, True), (0.03, True), False),  # lost, the second further off: first
+    ((0.02, True), (0.001, False), False),  # the second closer but unbuildable: first
+    ((0.001, False), (0.03, True), True),  # the first unbuildable: the buildable second
+])
+def test_a_lost_or_unbuildable_first_try_is_redone_and_the_better_kept(monkeypatch, first, second, kept):
+    from bendit.core import design_run
+
+    tries = {False: _shape(2.0, False, first[0]), True: _shape(3.0, True, second[0])}
+    buildable = {False: first[1], True: second[1]}
+    monkeypatch.setattr(design_run, "run_fabricable", lambda built, generic, junctions, **_: tries[junctions])
+    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: buildable[built])
+    out = design_run._fabricable_stage(None, GENERIC, {"cancel": None}, [])
+    assert out.built is kept and out.stage.seconds == 5.0
 
 
 @pytest.mark.parametrize("raises", [False, True])
@@ -104,7 +126,7 @@ def test_a_second_try_that_cannot_start_leaves_the_first(monkeypatch, raises):
     monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
     monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: False)
     notes: list[str] = []
-    out = design_run._fabricable_stage(None, None, {"cancel": None}, notes, raises=raises)
+    out = design_run._fabricable_stage(None, GENERIC, {"cancel": None}, notes, raises=raises)
     assert out.built is False and notes == []
 
 
@@ -116,7 +138,7 @@ def test_a_stage3_that_cannot_start_either_way_ends_at_the_stage_before(monkeypa
 
     monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
     notes: list[str] = []
-    assert design_run._fabricable_stage(None, None, {"cancel": None}, notes) is None
+    assert design_run._fabricable_stage(None, GENERIC, {"cancel": None}, notes) is None
     assert notes == [f"{FAILED}; the result is the previous stage's"]
     with pytest.raises(RuntimeError):
         design_run._fabricable_stage(None, None, {"cancel": None}, [], raises=True)

@@ -273,19 +273,22 @@ def _shape_stage(run: Callable[[], ShapeOutcome], notes: list[str]) -> ShapeOutc
 
 def _fabricable_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], notes: list[str],
                       raises: bool = False) -> ShapeOutcome | None:
-    """Stage 3 with the best matches in score order first; where that wire cannot be made (or
-    its start fails), again with the matches that meet their junction bends first
-    (fabricable_stage). The repairs build most tight junctions the up-front rule turns away: on
-    the 18 reachable wires the first try ends fabricable on every one, the mean error a little
-    lower (big gains where the rule had bitten: seed 13 5.7 mm against 13.3, seed 1 2.8 against
-    7.1; small losses elsewhere); one of 12 jointed chains needs the second try. A start that
-    fails in both raises if ``raises``, else ends the design at the stage before (a note)."""
+    """Stage 3 with the best matches in score order first; where that wire cannot be made, its
+    start fails, or it loses most of what the generic templates reached (_lost_to_matches),
+    again with the matches that meet their junction bends first (fabricable_stage), keeping
+    the better: fabricable first, then the lower worst error. The repairs build most tight
+    junctions the up-front rule turns away: on the 18 reachable wires the first try ends
+    fabricable on every one (seed 13 5.7 mm against 13.3 with the rule, seed 1 2.8 against 7.1);
+    one of 12 jointed chains needs the second try. Where the first is lost the second often
+    does better: bone chains 15, 28, 30, 32 end at 5.4, 1.9, 2.9, 1.2 mm instead of 15.3, 4.1,
+    5.0, 3.7 mm. A start that fails in both raises if ``raises``, else ends the design at the
+    stage before (a note)."""
     try:
         first: ShapeOutcome | None = run_fabricable(built, generic, junctions=False, **kwargs)
     except RuntimeError:
         first = None
     cancel = kwargs.get("cancel")
-    if (first is not None and _fabricable(first.built, first, first.stage, [])) or (
+    if (first is not None and _buildable(first) and not _lost(generic, first)) or (
             cancel is not None and cancel.is_set()):
         return first
     try:
@@ -296,9 +299,24 @@ def _fabricable_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str
         if first is None:
             notes.append(f"{exc}; the result is the previous stage's")
         return first
-    if first is not None:
-        second.stage.seconds += first.stage.seconds
-    return second
+    if first is None:
+        return second
+    better = min((first, second), key=lambda s: (not _buildable(s), _worst(s)))
+    better.stage.seconds = first.stage.seconds + second.stage.seconds
+    return better
+
+
+def _buildable(shape: ShapeOutcome) -> bool:
+    return _fabricable(shape.built, shape, shape.stage, [])
+
+
+def _worst(shape: ShapeOutcome) -> float:
+    return float(np.max(shape.stage.evaluation.error_max, initial=0.0))
+
+
+def _lost(generic: ShapeOutcome, fabricable: ShapeOutcome) -> bool:
+    """Whether the fabricable templates lose most of what the generic ones reached (_lost_to_matches)."""
+    return generic.stage.evaluation is not None and bool(_lost_to_matches(generic.stage, fabricable))
 
 
 def _template_entry(spec: dict[str, Any], slot: SlotResult) -> dict[str, Any]:

@@ -104,17 +104,23 @@ def _shape_problem(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
     return _native.DesignProblem(built.model, design_poses(built, tensions, anchors), settings), built, shape
 
 
-def start_objective(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
-                    tensions: list[dict[str, float]] | None, anchors: dict[str, list[float]] | None,
-                    threads: int) -> float:
-    """The design objective (unnormalised) of the templated wire at ``initial`` with these
-    tensions and anchors; inf where an equilibrium fails."""
-    built, _ = templated_model(built0, slots, initial)
+def start_evaluation(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
+                     tensions: list[dict[str, float]] | None, anchors: dict[str, list[float]] | None,
+                     threads: int) -> tuple[float, float]:
+    """The design objective (unnormalised) and the worst marker error of the templated wire at
+    ``initial`` with these tensions and anchors; both inf where an equilibrium fails or the
+    model cannot hold the shape (a template vertex on a kept node: a zero-length edge)."""
+    try:
+        built, _ = templated_model(built0, slots, initial)
+    except ValueError:
+        return float("inf"), float("inf")
     poses = design_poses(built, tensions, anchors)
     problem = _native.DesignProblem(built.model, poses, design_settings(built, False))
     problem.objective_scale = 1.0
     evaluation = problem.evaluate(problem.initial_point(), threads)
-    return float(evaluation.objective) if evaluation.ok else float("inf")
+    if not evaluation.ok:
+        return float("inf"), float("inf")
+    return float(evaluation.objective), float(np.max(evaluation.error_max, initial=0.0))
 
 
 def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndarray,
@@ -183,8 +189,8 @@ def _generic_start(built0: BuiltModel, regions: list[Region], stiffness: list[np
     chosen = [c[0] if c else tg.initial_values(machine) for c in candidates]
     for i, tied in enumerate(candidates):  # tied samples: the one that does best in the wire
         if len(tied) > 1:
-            cost = [start_objective(built0, slots, vector([*chosen[:i], c, *chosen[i + 1:]]), tensions, anchors,
-                                    threads) for c in tied]
+            cost = [start_evaluation(built0, slots, vector([*chosen[:i], c, *chosen[i + 1:]]), tensions, anchors,
+                                     threads)[0] for c in tied]
             chosen[i] = tied[int(np.argmin(cost))]
     return slots, vector(chosen)
 
