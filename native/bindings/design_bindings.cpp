@@ -56,7 +56,7 @@ void register_design_bindings(py::module_& m) {
           py::arg("max_load_steps") = SolveOptions{}.max_load_steps,
           py::arg("convex_beyond_residual") = SolveOptions{}.convex_beyond_residual,
           py::arg("turn_edges") = SolveOptions{}.turn_edges,
-           py::arg("round_off_factor") = SolveOptions{}.round_off_factor);
+          py::arg("round_off_factor") = SolveOptions{}.round_off_factor);
 
   py::class_<DesignEvaluation>(m, "DesignEvaluation")
       .def_readonly("ok", &DesignEvaluation::ok)
@@ -68,6 +68,7 @@ void register_design_bindings(py::module_& m) {
       .def_readonly("error_max", &DesignEvaluation::error_max)
       .def_readonly("error_mean", &DesignEvaluation::error_mean)
       .def_readonly("states", &DesignEvaluation::states)
+      .def_readonly("newton_iterations", &DesignEvaluation::newton_iterations)
       .def_readonly("params", &DesignEvaluation::params);
 
   py::class_<DesignProblem>(m, "DesignProblem")
@@ -77,6 +78,7 @@ void register_design_bindings(py::module_& m) {
       .def("pose_params", &DesignProblem::pose_params)
       .def("physical", &DesignProblem::physical)
       .def("set_warm_states", &DesignProblem::set_warm_states)
+      .def("accept", &DesignProblem::accept)
       .def_property("objective_scale", &DesignProblem::objective_scale, &DesignProblem::set_objective_scale)
       .def("shape_values", &DesignProblem::shape_values)
       .def_property_readonly("model", &DesignProblem::model, py::return_value_policy::copy)

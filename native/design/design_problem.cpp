@@ -2,6 +2,7 @@
 
 #include <Eigen/Sparse>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "design/parallel.hpp"
@@ -19,9 +20,12 @@ namespace bendit {
 struct DesignProblem::PoseResult {
   bool ok = false;
   double target = 0, ks = 0, max_ratio = 0, error_max = 0, error_sum = 0;
+  int newton_iterations = 0;
   Eigen::VectorXd d_target, d_ks;              // local pose variables
   Eigen::VectorXd d_target_shape, d_ks_shape;  // physical shape parameters
   State state;
+  Eigen::SparseMatrix<double> dg_dy;  // the tangent (Tangent)
+  Eigen::MatrixXd dg_shape;
 };
 
 namespace {
@@ -57,6 +61,16 @@ bool same_supports(const Model& a, const State& ra, const Model& b) {
   for (int e = 0; e < a.num_edges(); ++e)
     if (a.fixed_dofs()[a.theta_dof(e)] && ra.ref_d1.row(e) != rb.ref_d1.row(e)) return false;
   return true;
+}
+
+// A pose's local variables in PoseResult's layout, physical units.
+Eigen::VectorXd local_values(const PoseParams& p) {
+  const auto ne = p.edge_stiffness.rows(), nc = p.tensions.size();
+  Eigen::VectorXd y(4 * ne + 4 * nc);
+  for (Eigen::Index e = 0; e < ne; ++e) y.segment<4>(4 * e) = p.edge_stiffness.row(e).transpose();
+  y.segment(4 * ne, nc) = p.tensions;
+  for (Eigen::Index c = 0; c < nc; ++c) y.segment<3>(4 * ne + nc + 3 * c) = p.anchors.row(c).transpose();
+  return y;
 }
 
 // g -= f, node forces (nodes x 3) as dofs: an external force's term of the energy gradient.
@@ -99,6 +113,7 @@ DesignProblem::DesignProblem(const Model& model, std::vector<DesignPose> poses, 
 void DesignProblem::set_warm_states(std::vector<State> states) {
   if (states.size() != poses_.size()) throw std::invalid_argument("one warm state per pose");
   warm_ = std::move(states);
+  accepted_serial_ = -1;  // the tangents are not these states'
 }
 
 void DesignProblem::layout_variables() {
@@ -191,10 +206,14 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   const int ns = static_cast<int>(shape_models_.size());
   r.d_target_shape = Eigen::VectorXd::Zero(ns);
   r.d_ks_shape = Eigen::VectorXd::Zero(ns);
+  r.dg_shape.resize(model_->num_dofs(), ns);
   // model_'s stencil moments (computed once where a parameter is local) and a copy whose
   // changed rows a local model overwrites and restores; gradient buffers shared by all models.
   Eigen::MatrixX3d moments, moved;
   Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs());
+  // A changed stencil's strains and their gradients are the state's: computed once per pose.
+  std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());
+  std::vector<Eigen::Vector3d> combined;  // per changed stencil: sum_i weight_i / h * moment_i
   for (int j = 0; j < ns; ++j) {
     const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
     const auto& models = shape_models_[j];
@@ -204,14 +223,22 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     dg.setZero();
     double dks = 0;
     if (local && moments.size() == 0) moved = moments = stress_moments(*model_, state, params);
+    combined.assign(change.stencils.size(), Eigen::Vector3d::Zero());
     for (int i = 0; i < 4; ++i) {
       const Model& m = *models[i].model;
       double ks = 0;
       if (local) {
         g.setZero();
         add_stretch_gradient(m, state, params, g, &change.edges);
-        add_bend_twist_gradient(m, state, params, g, &change.stencils);
-        update_stress_moments(m, state, params, change.stencils, moved);
+        for (size_t n = 0; n < change.stencils.size(); ++n) {
+          const int k = change.stencils[n];
+          if (!strains[k]) strains[k] = stencil_strain_gradient(*model_, state, params, k);
+          const Eigen::Vector3d rest(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
+          const Eigen::Vector3d moment = strains[k]->stiffness.cwiseProduct(strains[k]->strain - rest) /
+                                         m.voronoi_length()[k];
+          moved.row(k) = moment.transpose();
+          combined[n] += (weight[i] / h) * moment;
+        }
         ks = stress_ks_of_moments(m, moved, settings_.ks_rho);
         for (const int k : change.stencils) moved.row(k) = moments.row(k);
       } else {
@@ -223,8 +250,15 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
       dg += (weight[i] / h) * g;
       dks += (weight[i] / h) * ks;
     }
+    for (size_t n = 0; local && n < change.stencils.size(); ++n) {  // the local stencils' gradient difference
+      const StencilStrainGradient& sg = *strains[change.stencils[n]];
+      const Eigen::Matrix<double, 11, 1> local_dg =
+          combined[n][0] * sg.grad[0] + combined[n][1] * sg.grad[1] + combined[n][2] * sg.grad[2];
+      for (int a = 0; a < 11; ++a) dg[sg.dofs[a]] += local_dg[a];
+    }
     for (int d = 0; d < dg.size(); ++d)
       if (model_->fixed_dofs()[d]) dg[d] = 0;  // reactions: no equation to differentiate
+    r.dg_shape.col(j) = dg;
     r.d_target_shape[j] = -lambda.dot(dg);
     r.d_ks_shape[j] = dks - mu.dot(dg);
   }
@@ -296,10 +330,39 @@ std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) con
   return out;
 }
 
-DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& params, State state) const {
+void DesignProblem::accept(const DesignEvaluation& e) {
+  warm_ = e.states;
+  const bool latest = e.serial == serial_ && pending_.size() == warm_.size();
+  if (latest) tangents_ = std::move(pending_);
+  pending_.clear();
+  accepted_serial_ = latest ? serial_ : -1;
+}
+
+std::optional<State> DesignProblem::predicted_start(int t, const PoseParams& params, const Eigen::VectorXd& shape,
+                                                    const State& start, const StaticSolver& previous) const {
+  const Tangent& tangent = tangents_[t];
+  Eigen::VectorXd rhs = tangent.dg_dy * (local_values(params) - tangent.y);
+  if (tangent.dg_shape.cols() > 0) rhs += tangent.dg_shape * (shape - tangent.shape);
+  const Eigen::VectorXd dq = previous.solve_with_hessian(rhs);
+  if (!dq.allFinite()) return std::nullopt;
+  return model_->moved_state(start, start.q - dq);
+}
+
+DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& params, State state,
+                                                       const StaticSolver* previous,
+                                                       const Eigen::VectorXd& shape) const {
   PoseResult r;
   StaticSolver& solver = *solvers_[t];
-  if (!solver.solve(params, state, settings_.solve).converged) return r;
+  if (previous != nullptr) {
+    if (std::optional<State> predicted = predicted_start(t, params, shape, state, *previous)) {
+      const double from_warm = solver.scaled_residual(total_gradient(*model_, state, params), params);
+      const double from_predicted = solver.scaled_residual(total_gradient(*model_, *predicted, params), params);
+      if (from_predicted < from_warm) state = std::move(*predicted);
+    }
+  }
+  const SolveReport report = solver.solve(params, state, settings_.solve);
+  r.newton_iterations = report.iterations;
+  if (!report.converged) return r;
   const DesignPose& pose = poses_[t];
   Eigen::VectorXd df_dq = Eigen::VectorXd::Zero(model_->num_dofs());
   for (size_t i = 0; i < pose.marker_nodes.size(); ++i) {
@@ -335,6 +398,7 @@ DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& 
   for (int e = 0; e < ne; ++e)
     for (int k = 0; k < 4; ++k) r.d_ks[4 * e + k] += stress.d_stiffness(e, k);
   if (!shape_models_.empty()) shape_sensitivity(params, state, lambda, mu, r);
+  r.dg_dy = std::move(dg_dy);
   r.state = std::move(state);
   r.ok = true;
   return r;
@@ -410,23 +474,37 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
     }
   }
   ev.params = pose_params(z);
+  ev.serial = ++serial_;
   const int np = num_poses();
+  // The last evaluation was accepted: its solvers hold the Hessians its tangents need.
+  const bool tangent = accepted_serial_ == serial_ - 1 && static_cast<int>(tangents_.size()) == np;
   // One solver per pose (its ordering and symbolic factorisation are reused), rebuilt with the model.
+  std::vector<std::unique_ptr<StaticSolver>> previous;
+  const std::shared_ptr<const Model> previous_model = solvers_model_;  // alive while `previous` is used
   if (solvers_.empty() || solvers_model_ != model_) {
     // Shape stages keep the topology: the new solvers reuse the old ones' pattern and ordering.
     std::vector<std::unique_ptr<StaticSolver>> fresh;
     for (int t = 0; t < np; ++t)
       fresh.push_back(solvers_.empty() ? std::make_unique<StaticSolver>(*model_)
                                        : std::make_unique<StaticSolver>(*model_, *solvers_[t]));
+    previous = std::move(solvers_);
     solvers_ = std::move(fresh);
     solvers_model_ = model_;
   }
+  const Eigen::VectorXd shape = n_shape > 0 ? shape_values(z) : Eigen::VectorXd();
   std::vector<PoseResult> results(np);
   parallel_for(np, threads, [&](int t) {
-    results[t] = evaluate_pose(t, ev.params[t], n_shape > 0 ? with_supports_of(*model_, warm_[t]) : warm_[t]);
+    const StaticSolver* before = !tangent ? nullptr : previous.empty() ? solvers_[t].get() : previous[t].get();
+    results[t] = evaluate_pose(t, ev.params[t], n_shape > 0 ? with_supports_of(*model_, warm_[t]) : warm_[t],
+                               before, shape);
   });
+  pending_.clear();
+  ev.newton_iterations.resize(np);
+  for (int t = 0; t < np; ++t) ev.newton_iterations[t] = results[t].newton_iterations;
   for (const auto& r : results)
     if (!r.ok) return ev;
+  for (int t = 0; t < np; ++t)
+    pending_.push_back({std::move(results[t].dg_dy), std::move(results[t].dg_shape), local_values(ev.params[t]), shape});
 
   if (!scale_set_) {
     double f0 = 0;

@@ -6,8 +6,10 @@
 // factorisation of that pose's equilibrium.
 #pragma once
 #include <Eigen/Core>
+#include <Eigen/Sparse>
 #include <array>
 #include <functional>
+#include <optional>
 #include <memory>
 #include <vector>
 
@@ -65,6 +67,8 @@ struct DesignEvaluation {
   double error_mean = 0;
   std::vector<State> states;
   std::vector<PoseParams> params;
+  Eigen::VectorXi newton_iterations;  // per pose
+  long serial = 0;  // which evaluate() call of its problem made it
 };
 
 class DesignProblem {
@@ -77,10 +81,11 @@ class DesignProblem {
   Eigen::VectorXd initial_point() const;
   // Per-pose parameters at normalised z.
   std::vector<PoseParams> pose_params(const Eigen::VectorXd& z) const;
-  // Solves every pose (warm-started from the last accepted states) and differentiates.
+  // Solves every pose (warm-started from the last accepted states, moved along their tangent
+  // where the last accepted evaluation was the last one) and differentiates.
   DesignEvaluation evaluate(const Eigen::VectorXd& z, int threads);
   // Makes an evaluation's equilibria the warm start of the next ones.
-  void accept(const DesignEvaluation& e) { warm_ = e.states; }
+  void accept(const DesignEvaluation& e);
   // Warm starts for the next evaluation (one state per pose), e.g. a previous frame's equilibria.
   void set_warm_states(std::vector<State> states);
   // Physical value of each variable, and which kind it is (0 stiffness, 1 tension, 2 anchor).
@@ -104,7 +109,8 @@ class DesignProblem {
  private:
   struct PoseResult;
   void layout_variables();
-  PoseResult evaluate_pose(int t, const PoseParams& params, State state) const;
+  PoseResult evaluate_pose(int t, const PoseParams& params, State state, const StaticSolver* previous,
+                           const Eigen::VectorXd& shape) const;
   std::shared_ptr<const Model> model_with_shape(const Eigen::VectorXd& values) const;
   std::shared_ptr<const Model> model_with_rods(std::vector<Eigen::MatrixX3d> rods) const;
   // A model at a shape moved by +-h along one parameter, and whether it holds its supports where
@@ -145,6 +151,18 @@ class DesignProblem {
   double objective_scale_ = 1;
   bool scale_set_ = false;
   std::vector<State> warm_;
+  // The equilibrium's first-order change per pose, at the last evaluation: the next one starts
+  // Newton from q - H^-1 (dg/dy dy + dg/ds ds) where that has the lower residual (the solver
+  // still holds that H). A warm start had cost the finger's shape stages 5.4 Newton steps a solve.
+  struct Tangent {
+    Eigen::SparseMatrix<double> dg_dy;  // d gradient / d local variables (PoseResult layout)
+    Eigen::MatrixXd dg_shape;            // d gradient / d physical shape parameters (dofs x shapes)
+    Eigen::VectorXd y, shape;            // the local variables and shape parameters there
+  };
+  std::vector<Tangent> tangents_, pending_;  // valid for accepted_serial_ == serial_
+  long serial_ = 0, accepted_serial_ = -1;
+  std::optional<State> predicted_start(int t, const PoseParams& params, const Eigen::VectorXd& shape,
+                                       const State& start, const StaticSolver& previous) const;
   Eigen::MatrixX3d self_weight_;  // of the model passed in, which the poses' node_forces include
   std::vector<std::unique_ptr<StaticSolver>> solvers_;  // per pose, for solvers_model_
   std::shared_ptr<const Model> solvers_model_;          // keeps the solvers' model alive

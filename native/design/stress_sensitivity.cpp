@@ -46,20 +46,13 @@ Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::Ma
 
 Eigen::MatrixX3d stress_moments(const Model& m, const State& s, const PoseParams& p) {
   Eigen::MatrixX3d moment(static_cast<int>(m.stencils().size()), 3);
-  std::vector<int> all(m.stencils().size());
-  for (size_t k = 0; k < all.size(); ++k) all[k] = static_cast<int>(k);
-  update_stress_moments(m, s, p, all, moment);
-  return moment;
-}
-
-void update_stress_moments(const Model& m, const State& s, const PoseParams& p, const std::vector<int>& stencils,
-                           Eigen::MatrixX3d& moment) {
-  for (const int k : stencils) {
+  for (int k = 0; k < moment.rows(); ++k) {
     Eigen::Vector2d kappa;
     double twist = 0;
     stencil_strains(stencil_config(m, s, k), kappa, twist);
     moment.row(k) = stencil_stiffness(m, p, k).cwiseProduct(stencil_strain(m, k, kappa, twist)).transpose();
   }
+  return moment;
 }
 
 double stress_ks_of_moments(const Model& m, const Eigen::MatrixX3d& moment, double rho) {

@@ -21,10 +21,8 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
 // The same KS value without derivatives (the shape stages' finite differences need only it).
 double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho);
 // Its pieces, for differences that recompute only some stencils: every stencil's internal
-// moment, those of `stencils` recomputed on m, and the KS of given moments with m's walls.
+// moment, and the KS of given moments with m's walls.
 Eigen::MatrixX3d stress_moments(const Model& m, const State& s, const PoseParams& p);
-void update_stress_moments(const Model& m, const State& s, const PoseParams& p, const std::vector<int>& stencils,
-                           Eigen::MatrixX3d& moment);
 double stress_ks_of_moments(const Model& m, const Eigen::MatrixX3d& moment, double rho);
 
 }  // namespace bendit

@@ -86,6 +86,17 @@ void add_bend_twist_stiffness_jacobian(const Model& m, const State& s,
   }
 }
 
+StencilStrainGradient stencil_strain_gradient(const Model& m, const State& s, const PoseParams& p, int k) {
+  const BendTwistStencil& st = m.stencils()[k];
+  const StencilKinematics kin = stencil_kinematics(stencil_config(m, s, k), false);
+  const StencilStiffness ks = stencil_stiffness(p, st);
+  StencilStrainGradient out{Eigen::Vector3d(kin.kappa[0], kin.kappa[1], kin.twist),
+                            Eigen::Vector3d(ks.b1, ks.b2, ks.t), {kin.dkappa[0], kin.dkappa[1], kin.dtwist},
+                            stencil_dofs(m, st)};
+  for (Vec11& g : out.grad) apply_angle_signs(st, g);
+  return out;
+}
+
 Eigen::MatrixX3d stencil_moments(const Model& m, const State& s, const PoseParams& p) {
   const int ns = static_cast<int>(m.stencils().size());
   Eigen::MatrixX3d moments(ns, 3);
