@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .expressions import Expression, ExpressionError
+from .expressions import Expression, ExpressionError, ExpressionTuple
 
 THETA_BOUNDS = (-math.pi, math.pi)
 KINDS = ("fixed", "tunable")  # red: held during refinement; green: refined
@@ -85,6 +85,7 @@ class TemplateDef:
                                      Expression(p["initial"]), kind, int(p.get("levels", 3)),
                                      str(p.get("description", ""))))
         self.vertex_exprs = [(Expression(x), Expression(y)) for x, y in d["vertices"]]
+        self._vertices = ExpressionTuple([e for xy in self.vertex_exprs for e in xy])
         coil = d.get("coil")
         self.coil_exprs = None if coil is None else {
             "segment": int(coil["segment"]), "radius": Expression(coil["radius"]),
@@ -144,8 +145,7 @@ class TemplateDef:
 
     def vertices(self, values: dict[str, float], l: float) -> np.ndarray:
         """(k, 2) planar rest polyline from (0, 0) to (l, 0); k is fixed for the template."""
-        env = self._env(values, l)
-        return np.array([[x(env), y(env)] for x, y in self.vertex_exprs], dtype=float)
+        return np.array(self._vertices(self._env(values, l)), dtype=float).reshape(-1, 2)
 
     def coil(self, values: dict[str, float], l: float) -> dict[str, float] | None:
         """Coil data or None: the helix is wound on vertex segment ``segment`` (its chord)."""

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import ast
 import math
-import operator
 from collections.abc import Callable, Mapping
+from typing import Any
 
 FUNCTIONS: dict[str, Callable[..., float]] = {
     "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tan": math.tan,
@@ -24,9 +24,8 @@ FUNCTIONS: dict[str, Callable[..., float]] = {
 CONSTANTS: dict[str, float] = {"pi": math.pi}
 MAX_LENGTH = 2000  # characters; a definition is data, not a program
 
-_BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
-           ast.Div: operator.truediv, ast.Pow: operator.pow}
-_UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos}
+_BINARY = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)
+_UNARY = (ast.USub, ast.UAdd)
 
 Env = Mapping[str, float]
 
@@ -36,7 +35,12 @@ class ExpressionError(ValueError):
 
 
 class Expression:
-    """A compiled expression: ``Expression("w + b/2")(env) -> float``."""
+    """A compiled expression: ``Expression("w + b/2")(env) -> float``.
+
+    The source's syntax tree is checked node by node (``_checked``), its numbers made floats,
+    and only then compiled to Python bytecode, evaluated without builtins: a tree of closures
+    per node had cost the shape stages a tenth of their time in template vertices.
+    """
 
     def __init__(self, source: str | int | float):
         if isinstance(source, bool):
@@ -53,56 +57,78 @@ class Expression:
         except SyntaxError as exc:
             raise ExpressionError(f"cannot parse {source!r}: {exc.msg}") from None
         self.names: set[str] = set()
-        self._fn = self._compile(tree.body)
+        self.tree = self._checked(tree.body)
+        self._code = _bytecode(self.tree)
 
     def __call__(self, env: Env) -> float:
-        try:
-            value = self._fn(env)
-        except (OverflowError, ZeroDivisionError, ValueError, TypeError) as exc:
-            raise ExpressionError(f"cannot evaluate {self.source!r}: {exc}") from None
-        if isinstance(value, complex):
-            raise ExpressionError(f"{self.source!r} is complex (negative base to a fractional power)")
-        return float(value)
+        return _number(_run(self._code, env, self.source), self.source)
 
     def __repr__(self) -> str:
         return f"Expression({self.source!r})"
 
-    def _compile(self, node: ast.AST) -> Callable[[Env], float]:
+    def _checked(self, node: ast.AST) -> ast.expr:
+        """The node with its numbers as floats; ExpressionError at anything not allowed."""
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, int | float):
                 raise ExpressionError(f"only numbers are allowed as constants, got {node.value!r}")
-            value = float(node.value)
-            return lambda env: value
+            return ast.Constant(float(node.value))
         if isinstance(node, ast.Name):
-            name = node.id
-            if name in CONSTANTS:
-                value = CONSTANTS[name]
-                return lambda env: value
-            if name in FUNCTIONS:
-                raise ExpressionError(f"function {name!r} used without a call")
-            self.names.add(name)
-
-            def lookup(env: Env) -> float:
-                try:
-                    return env[name]
-                except KeyError:
-                    raise ExpressionError(f"unknown name {name!r} in {self.source!r}") from None
-            return lookup
-        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-            op, left, right = _BINARY[type(node.op)], self._compile(node.left), self._compile(node.right)
-            return lambda env: op(left(env), right(env))
-        if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
-            op, operand = _UNARY[type(node.op)], self._compile(node.operand)
-            return lambda env: op(operand(env))
+            if node.id in FUNCTIONS:
+                raise ExpressionError(f"function {node.id!r} used without a call")
+            if node.id in CONSTANTS:
+                return ast.Constant(CONSTANTS[node.id])
+            self.names.add(node.id)
+            return ast.Name(node.id, ast.Load())
+        if isinstance(node, ast.BinOp) and isinstance(node.op, _BINARY):
+            return ast.BinOp(self._checked(node.left), node.op, self._checked(node.right))
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, _UNARY):
+            return ast.UnaryOp(node.op, self._checked(node.operand))
         if isinstance(node, ast.Call):
             if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
                 raise ExpressionError(f"only calls of {sorted(FUNCTIONS)} are allowed")
             if node.keywords:
                 raise ExpressionError("keyword arguments are not allowed")
-            fn = FUNCTIONS[node.func.id]
-            args = [self._compile(a) for a in node.args]
-            return lambda env: fn(*(a(env) for a in args))
+            return ast.Call(ast.Name(node.func.id, ast.Load()), [self._checked(a) for a in node.args], [])
         raise ExpressionError(f"{type(node).__name__} is not allowed in a template expression")
+
+
+class ExpressionTuple:
+    """Several checked expressions evaluated at once (a template's vertex coordinates):
+    ``ExpressionTuple([e1, e2])(env) -> (v1, v2)``, one bytecode call for all."""
+
+    def __init__(self, expressions: list[Expression]):
+        self.expressions = list(expressions)
+        self._code = _bytecode(ast.Tuple([e.tree for e in self.expressions], ast.Load()))
+        self._source = ", ".join(e.source for e in self.expressions)
+
+    def __call__(self, env: Env) -> tuple[float, ...]:
+        values = _run(self._code, env, self._source)
+        try:
+            return tuple(map(float, values))
+        except TypeError:  # a complex value: name its expression
+            return tuple(_number(v, e.source) for v, e in zip(values, self.expressions, strict=True))
+
+
+_GLOBALS = {"__builtins__": {}, **FUNCTIONS}
+
+
+def _bytecode(tree: ast.expr) -> Any:
+    return compile(ast.fix_missing_locations(ast.Expression(tree)), "<template expression>", "eval")
+
+
+def _run(code: Any, env: Env, source: str) -> Any:
+    try:
+        return eval(code, _GLOBALS, env)  # noqa: S307 - a checked tree, no builtins
+    except NameError as exc:
+        raise ExpressionError(f"unknown name {exc.name!r} in {source!r}") from None
+    except (OverflowError, ZeroDivisionError, ValueError, TypeError) as exc:
+        raise ExpressionError(f"cannot evaluate {source!r}: {exc}") from None
+
+
+def _number(value: Any, source: str) -> float:
+    if isinstance(value, complex):
+        raise ExpressionError(f"{source!r} is complex (negative base to a fractional power)")
+    return float(value)
 
 
 def evaluate(source: str | int | float, env: Env) -> float:
