@@ -1,14 +1,16 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <exception>
 #include <thread>
 #include <vector>
 
 namespace bendit {
 
-// Calls f(i) for i in [0, n) on up to `threads` threads (i strided over them); the first
-// exception a call throws is rethrown here once all threads have joined.
+// Calls f(i) for i in [0, n) on up to `threads` threads, each taking the next i when done
+// (poses differ in cost); the first exception a call throws is rethrown here once all
+// threads have joined.
 template <class F>
 void parallel_for(int n, int threads, F&& f) {
   const int nt = std::max(1, std::min(threads, n));
@@ -17,11 +19,12 @@ void parallel_for(int n, int threads, F&& f) {
     return;
   }
   std::vector<std::exception_ptr> errors(nt);
+  std::atomic<int> next{0};
   std::vector<std::thread> pool;
   for (int w = 0; w < nt; ++w)
     pool.emplace_back([&, w] {
       try {
-        for (int i = w; i < n; i += nt) f(i);
+        for (int i = next++; i < n; i = next++) f(i);
       } catch (...) {
         errors[w] = std::current_exception();
       }
