@@ -194,22 +194,23 @@ std::shared_ptr<const Model> DesignProblem::model_with_rods(std::vector<Eigen::M
   return std::make_shared<const Model>(input);
 }
 
-// d(gradient)/d(shape) by fourth-order central differences of the analytic gradient at the
-// fixed state (no equilibrium solves), combined with the adjoint vectors of the objective and
-// the KS. Where all four models hold their supports where model_ does and no cable arm moves,
-// only the edges and stencils the parameter changes are differenced (the rest cancels), and
-// the KS recomputes only their moments: a third less time per shape-stage evaluation.
+// d(gradient)/d(shape) by central differences of the analytic gradient at the fixed state (no
+// equilibrium solves), combined with the adjoint vectors of the objective and the KS. Where all
+// models hold their supports where model_ does and no cable arm moves, only the edges and
+// stencils the parameter changes are differenced (the rest cancels), the KS recomputes only
+// their moments, and with two models the stretch and weight terms are exact.
 void DesignProblem::shape_sensitivity(const PoseParams& params, const State& state,
                                       const Eigen::VectorXd& lambda, const Eigen::VectorXd& mu,
                                       PoseResult& r) const {
-  static constexpr std::array<double, 4> weight = {1.0 / 12, -8.0 / 12, 8.0 / 12, -1.0 / 12};  // at -2h..2h
+  static constexpr std::array<double, 4> four = {1.0 / 12, -8.0 / 12, 8.0 / 12, -1.0 / 12};  // at -2h..2h
+  static constexpr std::array<double, 2> two = {-0.5, 0.5};                                   // at -h, h
   const int ns = static_cast<int>(shape_models_.size());
   r.d_target_shape = Eigen::VectorXd::Zero(ns);
   r.d_ks_shape = Eigen::VectorXd::Zero(ns);
   r.dg_shape.resize(model_->num_dofs(), ns);
   // model_'s stencil moments (computed once where a parameter is local) and a copy whose
   // changed rows a local model overwrites and restores; gradient buffers shared by all models.
-  Eigen::MatrixX3d moments, moved;
+  Eigen::MatrixX3d moments, moved, ks_slope;  // ks_slope: d KS / d entry moment at model_
   Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs());
   // A changed stencil's strains and their gradients are the state's: computed once per pose.
   std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());
@@ -218,18 +219,22 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
     const auto& models = shape_models_[j];
     const ShapeChange& change = shape_changes_[j];
+    const bool exact_lengths = models.size() == 2;  // build_shape_models: then local
     bool local = !change.cables;
     for (const ShapeModel& sm : models) local = local && sm.same_supports;
     dg.setZero();
     double dks = 0;
     if (local && moments.size() == 0) moved = moments = stress_moments(*model_, state, params);
+    if (exact_lengths && ks_slope.size() == 0) ks_slope = stress_ks_moment_gradient(*model_, moments, settings_.ks_rho);
     combined.assign(change.stencils.size(), Eigen::Vector3d::Zero());
-    for (int i = 0; i < 4; ++i) {
+    const int ns_stencils = static_cast<int>(moments.rows());
+    for (size_t i = 0; i < models.size(); ++i) {
       const Model& m = *models[i].model;
+      const double weight = (exact_lengths ? two[i] : four[i]) / h;
       double ks = 0;
+      g.setZero();
       if (local) {
-        g.setZero();
-        add_stretch_gradient(m, state, params, g, &change.edges);
+        if (!exact_lengths) add_stretch_gradient(m, state, params, g, &change.edges);
         for (size_t n = 0; n < change.stencils.size(); ++n) {
           const int k = change.stencils[n];
           if (!strains[k]) strains[k] = stencil_strain_gradient(*model_, state, params, k);
@@ -237,25 +242,32 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
           const Eigen::Vector3d moment = strains[k]->stiffness.cwiseProduct(strains[k]->strain - rest) /
                                          m.voronoi_length()[k];
           moved.row(k) = moment.transpose();
-          combined[n] += (weight[i] / h) * moment;
+          combined[n] += weight * moment;
         }
-        ks = stress_ks_of_moments(m, moved, settings_.ks_rho);
+        if (exact_lengths) {  // the walls' part of the KS difference; the stencils' below
+          for (size_t w = 0; w < m.clamp_walls().size(); ++w)
+            dks += weight * ks_slope.row(ns_stencils + static_cast<int>(w)).dot(m.clamp_walls()[w].moment(moved));
+        } else {
+          ks = stress_ks_of_moments(m, moved, settings_.ks_rho);
+        }
         for (const int k : change.stencils) moved.row(k) = moments.row(k);
       } else {
         const State s = models[i].same_supports ? state : with_supports_of(m, state);
         g = total_gradient(m, s, params);
         ks = stress_ks(m, s, params, settings_.ks_rho);
       }
-      if (!settings_.gravity.isZero()) subtract_forces(m.self_weight(settings_.gravity), g);
-      dg += (weight[i] / h) * g;
-      dks += (weight[i] / h) * ks;
+      if (!exact_lengths && !settings_.gravity.isZero()) subtract_forces(m.self_weight(settings_.gravity), g);
+      dg += weight * g;
+      dks += weight * ks;
     }
     for (size_t n = 0; local && n < change.stencils.size(); ++n) {  // the local stencils' gradient difference
       const StencilStrainGradient& sg = *strains[change.stencils[n]];
+      if (exact_lengths) dks += ks_slope.row(change.stencils[n]).dot(combined[n]);
       const Eigen::Matrix<double, 11, 1> local_dg =
           combined[n][0] * sg.grad[0] + combined[n][1] * sg.grad[1] + combined[n][2] * sg.grad[2];
       for (int a = 0; a < 11; ++a) dg[sg.dofs[a]] += local_dg[a];
     }
+    if (exact_lengths) add_rest_length_derivative(params, state, shape_velocity_[j], change.edges, dg);
     for (int d = 0; d < dg.size(); ++d)
       if (model_->fixed_dofs()[d]) dg[d] = 0;  // reactions: no equation to differentiate
     r.dg_shape.col(j) = dg;
@@ -264,21 +276,45 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   }
 }
 
-DesignProblem::ShapeChange DesignProblem::shape_change(const std::array<ShapeModel, 4>& models) {
+// The stretch and self-weight terms of d(gradient)/d(shape), exactly: both depend on the rest
+// shape only through the rest lengths, d l_e = t_e . (v_n1 - v_n0) with the rest tangent t_e.
+void DesignProblem::add_rest_length_derivative(const PoseParams& params, const State& state,
+                                               const Eigen::MatrixX3d& velocity, const std::vector<int>& edges,
+                                               Eigen::VectorXd& dg) const {
+  const double line_density = model_->material().density * model_->material().area();
+  const Eigen::MatrixX3d& x0 = model_->rest_positions();
+  for (const int e : edges) {
+    const auto& n = model_->edge_nodes()[e];
+    const double rest = model_->rest_edge_length()[e];
+    const Vec3 rest_tangent = (x0.row(n[1]) - x0.row(n[0])).transpose() / rest;
+    const double dl = rest_tangent.dot((velocity.row(n[1]) - velocity.row(n[0])).transpose());
+    const Vec3 d = state.q.segment<3>(3 * n[1]) - state.q.segment<3>(3 * n[0]);
+    const double len = d.norm();
+    // The stretch force on the second node, k_s (len / rest - 1) t, changes by -k_s len / rest^2 t dl;
+    // each node's weight, half of each of its edges', by rho A dl g / 2.
+    const Vec3 df = -params.edge_stiffness(e, 0) * len / (rest * rest) * dl * (d / len);
+    const Vec3 dw = 0.5 * line_density * dl * settings_.gravity;
+    dg.segment<3>(3 * n[0]) -= df + dw;
+    dg.segment<3>(3 * n[1]) += df - dw;
+  }
+}
+
+DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeModel>& models) {
   // Beyond round-off (1e-16 relative) and far below a parameter step's first-order change.
   constexpr double tol = 1e-13;
   const auto differs = [](double x, double y, double scale) { return std::abs(x - y) > tol * scale; };
   const Model& a = *models[0].model;
+  const int n = static_cast<int>(models.size());
   ShapeChange c;
   for (int e = 0; e < a.num_edges(); ++e) {
     bool changed = false;
-    for (int i = 1; i < 4 && !changed; ++i)
+    for (int i = 1; i < n && !changed; ++i)
       changed = differs(a.rest_edge_length()[e], models[i].model->rest_edge_length()[e], a.rest_edge_length()[e]);
     if (changed) c.edges.push_back(e);
   }
   for (int k = 0; k < static_cast<int>(a.stencils().size()); ++k) {
     bool changed = false;
-    for (int i = 1; i < 4 && !changed; ++i) {
+    for (int i = 1; i < n && !changed; ++i) {
       const Model& b = *models[i].model;
       changed = differs(a.rest_curvature()(k, 0), b.rest_curvature()(k, 0), 1.0) ||
                 differs(a.rest_curvature()(k, 1), b.rest_curvature()(k, 1), 1.0) ||
@@ -287,7 +323,7 @@ DesignProblem::ShapeChange DesignProblem::shape_change(const std::array<ShapeMod
     }
     if (changed) c.stencils.push_back(k);
   }
-  for (int i = 1; i < 4 && !c.cables; ++i) {
+  for (int i = 1; i < n && !c.cables; ++i) {
     const Model& b = *models[i].model;
     for (int cable = 0; cable < a.num_cables() && !c.cables; ++cable) {
       const auto& pa = a.cables()[cable].points;
@@ -426,6 +462,82 @@ double DesignProblem::sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) 
   return settings_.sparsity_weight * r;
 }
 
+namespace {
+
+constexpr std::array<double, 4> kFourPoint = {-2.0, -1.0, 1.0, 2.0};  // offsets, in steps h
+constexpr std::array<double, 2> kTwoPoint = {-1.0, 1.0};
+
+// d(rest positions)/d(shape_j) per node, from the rods' point Jacobians.
+Eigen::MatrixX3d node_velocity(const Model& m, const std::vector<Eigen::MatrixXd>& jacobian, int j) {
+  Eigen::MatrixX3d v = Eigen::MatrixX3d::Zero(m.num_nodes(), 3);
+  for (int r = 0; r < m.num_rods(); ++r) {
+    const auto& nodes = m.rod_nodes(r);
+    for (size_t i = 0; i < nodes.size(); ++i) v.row(nodes[i]) = jacobian[r].col(j).segment<3>(3 * i).transpose();
+  }
+  return v;
+}
+
+}  // namespace
+
+void DesignProblem::build_shape_models(std::shared_ptr<const Model> model, const std::vector<Eigen::MatrixX3d>& rods,
+                                       const Eigen::VectorXd& values, const std::vector<Eigen::MatrixXd>& jacobian,
+                                       int threads) {
+  const int n_shape = static_cast<int>(values.size());
+  const State rest = model->rest_state();
+  const auto perturbed = [&](int j, double offset) {
+    const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
+    if (jacobian.empty()) {
+      Eigen::VectorXd moved = values;
+      moved[j] += offset * h;
+      return shape_model(*model, rest, model_with_shape(moved));
+    }
+    // Rest points moved along d(points)/d(shape_j): the same first-order perturbation.
+    std::vector<Eigen::MatrixX3d> moved = rods;
+    for (size_t r = 0; r < rods.size(); ++r) {
+      const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> d(
+          jacobian[r].col(j).data(), rods[r].rows(), 3);
+      moved[r] += offset * h * d;
+    }
+    return shape_model(*model, rest, model_with_rods(std::move(moved)));
+  };
+  // With the Jacobian, a parameter first gets the models at -h and +h: where it moves no
+  // support and no cable arm, their rest strains differ to second order (the stretch and the
+  // weight, whose rest lengths the adjoint amplifies, are then exact: rest_length_derivative);
+  // elsewhere also those at -2h and +2h, a fourth-order difference of the whole gradient.
+  // Building them is a fifth of a shape stage's time: in parallel where the points come from
+  // the Jacobian (shape_rods is a Python callback, one at a time).
+  const int workers = jacobian.empty() ? 1 : threads;
+  decltype(shape_models_) models(n_shape);
+  if (jacobian.empty()) {
+    for (auto& m : models) m.resize(kFourPoint.size());
+    parallel_for(4 * n_shape, workers, [&](int k) { models[k / 4][k % 4] = perturbed(k / 4, kFourPoint[k % 4]); });
+  } else {
+    for (auto& m : models) m.resize(kTwoPoint.size());
+    parallel_for(2 * n_shape, workers, [&](int k) { models[k / 2][k % 2] = perturbed(k / 2, kTwoPoint[k % 2]); });
+    std::vector<int> wide;
+    for (int j = 0; j < n_shape; ++j)
+      if (!models[j][0].same_supports || !models[j][1].same_supports || shape_change(models[j]).cables)
+        wide.push_back(j);
+    std::vector<std::array<ShapeModel, 2>> outer(wide.size());
+    parallel_for(2 * static_cast<int>(wide.size()), workers,
+                 [&](int k) { outer[k / 2][k % 2] = perturbed(wide[k / 2], kFourPoint[k % 2 == 0 ? 0 : 3]); });
+    for (size_t w = 0; w < wide.size(); ++w) {
+      std::vector<ShapeModel> four = {outer[w][0], models[wide[w]][0], models[wide[w]][1], outer[w][1]};
+      models[wide[w]] = std::move(four);
+    }
+  }
+  std::vector<ShapeChange> changes;
+  std::vector<Eigen::MatrixX3d> velocity;
+  for (int j = 0; j < n_shape; ++j) {
+    changes.push_back(shape_change(models[j]));
+    velocity.push_back(models[j].size() == 2 ? node_velocity(*model, jacobian, j) : Eigen::MatrixX3d());
+  }
+  model_ = std::move(model);
+  shape_models_ = std::move(models);
+  shape_changes_ = std::move(changes);
+  shape_velocity_ = std::move(velocity);
+}
+
 DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) {
   DesignEvaluation ev;
   const int n_shape = static_cast<int>(settings_.shape_lo.size());
@@ -441,34 +553,7 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
         if (jacobian.size() != rods.size() || jacobian[r].rows() != 3 * rods[r].rows() ||
             jacobian[r].cols() != n_shape)
           throw std::logic_error("shape_jacobian: expected one (3 points) x shapes matrix per rod");
-      const State rest = model->rest_state();
-      static constexpr std::array<double, 4> offsets = {-2.0, -1.0, 1.0, 2.0};
-      const auto perturbed = [&](int j, int i) {
-        const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
-        if (jacobian.empty()) {
-          Eigen::VectorXd moved = values;
-          moved[j] += offsets[i] * h;
-          return shape_model(*model, rest, model_with_shape(moved));
-        }
-        // Rest points moved along d(points)/d(shape_j): the same first-order perturbation.
-        std::vector<Eigen::MatrixX3d> moved = rods;
-        for (size_t r = 0; r < rods.size(); ++r) {
-          const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> d(
-              jacobian[r].col(j).data(), rods[r].rows(), 3);
-          moved[r] += offsets[i] * h * d;
-        }
-        return shape_model(*model, rest, model_with_rods(std::move(moved)));
-      };
-      // Building the 4 n_shape models is a tenth of a shape stage's time: in parallel where
-      // the points come from the Jacobian (shape_rods is a Python callback, one at a time).
-      decltype(shape_models_) sensitivity_models(n_shape);
-      parallel_for(4 * n_shape, jacobian.empty() ? 1 : threads,
-                   [&](int k) { sensitivity_models[k / 4][k % 4] = perturbed(k / 4, k % 4); });
-      std::vector<ShapeChange> changes;
-      for (const auto& models : sensitivity_models) changes.push_back(shape_change(models));
-      model_ = std::move(model);
-      shape_models_ = std::move(sensitivity_models);
-      shape_changes_ = std::move(changes);
+      build_shape_models(std::move(model), rods, values, jacobian, threads);
     } catch (const std::invalid_argument&) {
       return ev;
     }

@@ -128,17 +128,24 @@ class DesignProblem {
     std::vector<int> edges, stencils;
     bool cables = false;
   };
-  static ShapeChange shape_change(const std::array<ShapeModel, 4>& models);
+  static ShapeChange shape_change(const std::vector<ShapeModel>& models);
   void shape_sensitivity(const PoseParams& params, const State& state, const Eigen::VectorXd& lambda,
                          const Eigen::VectorXd& mu, PoseResult& r) const;
   double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;
 
   std::shared_ptr<const Model> model_;  // at the current shape
-  // Per shape parameter, the models at -2h, -h, +h, +2h (a fourth-order central difference:
-  // with two points the truncation, 1e-8 of the stretch forces' derivative, was 2.6 % of the
-  // yield constraint's shape gradient after the adjoint's cancellation), and what they change.
-  std::vector<std::array<ShapeModel, 4>> shape_models_;
+  // Per shape parameter, the models at -h, +h (the stretch and weight terms exact), or at -2h,
+  // -h, +h, +2h (a fourth-order central difference: with two points the truncation, 1e-8 of
+  // the stretch forces' derivative, was 2.6 % of the yield constraint's shape gradient after
+  // the adjoint's cancellation), and what they change.
+  std::vector<std::vector<ShapeModel>> shape_models_;
   std::vector<ShapeChange> shape_changes_;
+  // Per parameter with two models: d(rest positions)/d(parameter) per node (else empty).
+  std::vector<Eigen::MatrixX3d> shape_velocity_;
+  void build_shape_models(std::shared_ptr<const Model> model, const std::vector<Eigen::MatrixX3d>& rods,
+                          const Eigen::VectorXd& values, const std::vector<Eigen::MatrixXd>& jacobian, int threads);
+  void add_rest_length_derivative(const PoseParams& params, const State& state, const Eigen::MatrixX3d& velocity,
+                                  const std::vector<int>& edges, Eigen::VectorXd& dg) const;
   int shape_begin_ = 0;
   std::vector<DesignPose> poses_;
   DesignSettings settings_;

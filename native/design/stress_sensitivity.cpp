@@ -60,6 +60,23 @@ double stress_ks_of_moments(const Model& m, const Eigen::MatrixX3d& moment, doub
   return ks_of(entry_ratios(m, VonMises(m.material()), moment), rho);
 }
 
+Eigen::MatrixX3d stress_ks_moment_gradient(const Model& m, const Eigen::MatrixX3d& moment, double rho) {
+  const VonMises vm(m.material());
+  const auto& walls = m.clamp_walls();
+  const int ns = static_cast<int>(moment.rows());
+  Eigen::MatrixX3d entry(ns + static_cast<int>(walls.size()), 3);
+  entry.topRows(ns) = moment;
+  for (size_t i = 0; i < walls.size(); ++i) entry.row(ns + static_cast<int>(i)) = walls[i].moment(moment).transpose();
+  const Eigen::VectorXd ratio = entry_ratios(m, vm, moment);
+  const Eigen::ArrayXd w = (rho * (ratio.array() - ratio.maxCoeff())).exp();
+  const Eigen::ArrayXd share = w / w.sum();  // d KS / d ratio
+  Eigen::MatrixX3d out = Eigen::MatrixX3d::Zero(entry.rows(), 3);
+  for (int e = 0; e < entry.rows(); ++e)
+    if (ratio[e] > 0)  // d ratio / d moment = (a M1, a M2, b M3) / ratio
+      out.row(e) = share[e] / ratio[e] * Eigen::RowVector3d(vm.a * entry(e, 0), vm.a * entry(e, 1), vm.b * entry(e, 2));
+  return out;
+}
+
 double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho) {
   return stress_ks_of_moments(m, stress_moments(m, s, p), rho);
 }

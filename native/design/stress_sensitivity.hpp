@@ -24,5 +24,9 @@ double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho
 // moment, and the KS of given moments with m's walls.
 Eigen::MatrixX3d stress_moments(const Model& m, const State& s, const PoseParams& p);
 double stress_ks_of_moments(const Model& m, const Eigen::MatrixX3d& moment, double rho);
+// d KS / d moment of each entry at these moments, one row per stencil, then per clamp wall:
+// a shape difference of the KS goes through it and the moments' difference (a difference of
+// the KS value itself, with two points, was 2.6 % off at a sharp generic template).
+Eigen::MatrixX3d stress_ks_moment_gradient(const Model& m, const Eigen::MatrixX3d& moment, double rho);
 
 }  // namespace bendit
