@@ -232,7 +232,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
       const Model& m = *models[i].model;
       const double weight = (exact_lengths ? two[i] : four[i]) / h;
       double ks = 0;
-      g.setZero();
+      g.setZero();  // stays zero with exact lengths: the stretch and weight come in at the end
       if (local) {
         if (!exact_lengths) add_stretch_gradient(m, state, params, g, &change.edges);
         for (size_t n = 0; n < change.stencils.size(); ++n) {
@@ -256,9 +256,11 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
         g = total_gradient(m, s, params);
         ks = stress_ks(m, s, params, settings_.ks_rho);
       }
-      if (!exact_lengths && !settings_.gravity.isZero()) subtract_forces(m.self_weight(settings_.gravity), g);
-      dg += weight * g;
-      dks += weight * ks;
+      if (!exact_lengths) {
+        if (!settings_.gravity.isZero()) subtract_forces(m.self_weight(settings_.gravity), g);
+        dg += weight * g;
+        dks += weight * ks;
+      }
     }
     for (size_t n = 0; local && n < change.stencils.size(); ++n) {  // the local stencils' gradient difference
       const StencilStrainGradient& sg = *strains[change.stencils[n]];
