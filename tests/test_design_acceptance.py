@@ -1,6 +1,6 @@
 """Issue 4's acceptance on the three example specs, run with their own options (all stages,
 default iterations): fabricable, within yield, every stage recorded, and the final max error at
-most a quarter of the input baseline's. The finger (59.5 -> ~9.4 mm) and the lamp (21.1 -> ~2.3 mm)
+most a quarter of the input baseline's. The finger (59.5 -> ~9.2 mm) and the lamp (21.1 -> ~2.5 mm)
 meet it; the dinosaur leg does not (strict xfail: a pass is reported, so the marker must then
 go)."""
 
@@ -37,7 +37,7 @@ def test_all_stages_give_a_fabricable_wire_within_yield(name):
 @pytest.mark.parametrize("name", [
     "finger",
     pytest.param("dino_leg", marks=pytest.mark.xfail(
-        strict=True, reason="11.6 -> 3.41 mm (bar 2.90); Stage 1 3.0, generic 3.9 (paper: 11.7 -> 3.9)")),
+        strict=True, reason="11.6 -> 3.47 mm (bar 2.90); Stage 1 3.0, generic 3.9 (paper: 11.7 -> 3.9)")),
     "lamp",
 ])
 def test_final_max_error_is_at_most_a_quarter_of_the_baseline(name):
