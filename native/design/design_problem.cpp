@@ -503,8 +503,9 @@ void DesignProblem::build_shape_models(std::shared_ptr<const Model> model, const
     return shape_model(*model, rest, model_with_rods(std::move(moved)));
   };
   // With the Jacobian, a parameter first gets the models at -h and +h: where it moves no
-  // support and no cable arm, their rest strains differ to second order (the stretch and the
-  // weight, whose rest lengths the adjoint amplifies, are then exact: rest_length_derivative);
+  // support and no cable arm, their rest strains are differenced to second order, the stretch
+  // and weight terms are exact (rest_length_derivative) and the KS goes through its moment
+  // gradient (a two-point difference of the KS value was 2.6 % off at a sharp template);
   // elsewhere also those at -2h and +2h, a fourth-order difference of the whole gradient.
   // Building them is a fifth of a shape stage's time: in parallel where the points come from
   // the Jacobian (shape_rods is a Python callback, one at a time).

@@ -9,8 +9,8 @@
 #include <Eigen/Sparse>
 #include <array>
 #include <functional>
-#include <optional>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "model/model.hpp"
@@ -134,10 +134,10 @@ class DesignProblem {
   double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;
 
   std::shared_ptr<const Model> model_;  // at the current shape
-  // Per shape parameter, the models at -h, +h (the stretch and weight terms exact), or at -2h,
-  // -h, +h, +2h (a fourth-order central difference: with two points the truncation, 1e-8 of
-  // the stretch forces' derivative, was 2.6 % of the yield constraint's shape gradient after
-  // the adjoint's cancellation), and what they change.
+  // Per shape parameter, the models at -h, +h (the stretch and weight terms exact, the KS
+  // through its moment gradient), or, where the parameter moves a support or a cable arm (or
+  // without the Jacobian), at -2h, -h, +h, +2h (a fourth-order difference of the whole
+  // gradient and of the KS value), and what they change.
   std::vector<std::vector<ShapeModel>> shape_models_;
   std::vector<ShapeChange> shape_changes_;
   // Per parameter with two models: d(rest positions)/d(parameter) per node (else empty).
