@@ -8,6 +8,7 @@ Blender's own Python may lack). Writes REPORT (JSON).
 
 import json
 import sys
+import time
 
 import bpy
 
@@ -22,6 +23,7 @@ bpy.context.preferences.view.show_splash = False
 bendit.register()
 
 report: dict = {"bendit": bendit.__file__, "version": bpy.app.version_string}
+PLAY_SECONDS = 20.0  # at most, before Esc
 device = MaestroEmulator().start()
 
 
@@ -80,13 +82,19 @@ def _start():
     settings.custom_port, settings.trajectory_path = device.path, path
     report["invoke"] = _invoke()
     _state("started")
-    bpy.app.timers.register(_guarded(_press_esc), first_interval=1.0)
+    deadline = time.monotonic() + PLAY_SECONDS
+    bpy.app.timers.register(_guarded(lambda: _press_esc(deadline)), first_interval=1.0)
 
 
-def _press_esc():
+def _press_esc(deadline):
+    """Esc once the timeline has played a few frames (slowly under Xvfb on a busy machine:
+    after a fixed second it had once shown frame 2 only), or at the deadline."""
+    if bpy.context.scene.frame_current <= 3 and time.monotonic() < deadline:
+        return 0.2  # poll again
     _state("playing")
     press_esc()
     bpy.app.timers.register(_guarded(_after_esc), first_interval=0.5)
+    return None
 
 
 def _after_esc():
