@@ -14,7 +14,8 @@ Three repairs keep the result buildable and its reported errors true:
   say) is found before refining by probing each slot alone in the wire, and gives way to the
   slot's next candidate; of picks that hold alone but fail together, one steps on if that
   lets the rest hold, else all do; where that does not help, the first picks are refined
-  from slack cables;
+  from slack cables; picks that hold but whose wire starts far off the generic one are
+  rescued slot by slot from their next candidates (_rescue_start);
 - a refined template that loses what its pick had returns to its retrieved instance;
 - bends closer than d_min across a template's ends are straightened out, joined into one or
   pushed d_min apart (polyline_bends).
