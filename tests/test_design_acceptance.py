@@ -9,8 +9,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
-from bendit.pipeline import design_spec
+from bendit.pipeline import design_spec, simulate_spec
 
 DATA = Path(__file__).parent / "data"
 STAGES = ["input", "material", "generic", "fabricable"]
@@ -44,3 +45,14 @@ def test_final_max_error_is_at_most_a_quarter_of_the_baseline(name):
     result = designed(name)
     baseline, final = result["stages"][0]["error_max"], result["summary"]["error_max"]
     assert final <= 0.25 * baseline, (baseline, final)
+
+
+@pytest.mark.parametrize("name", ["finger", "dino_leg", "lamp"])
+def test_the_embedded_spec_simulates_to_the_designed_markers(name):
+    """Joined pieces, cables guided across them, gravity and a bulb: the result's spec is the
+    designed wire (tests/test_design_result_spec.py has the details)."""
+    result = designed(name)
+    again = simulate_spec(result["spec"])
+    for pose, redo in zip(result["poses"], again["poses"], strict=True):
+        for marker, x in pose["markers"].items():
+            assert np.linalg.norm(np.subtract(redo["markers"][marker], x)) < 1e-7, (pose["name"], marker)
