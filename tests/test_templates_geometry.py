@@ -150,7 +150,8 @@ def test_a_malformed_user_template_is_rejected_with_its_name(tmp_path):
 
 @pytest.mark.parametrize("source", [
     "__import__('os').system('true')", "w.real", "x[0]", "(lambda: 1)()", "'text'", "open('f')",
-    "[1, 2]", "sqrt(x=1)", "1 if w else 2", "w == 1", "sqrt", "exec('1')", "a and b", "f'{w}'"])
+    "[1, 2]", "sqrt(x=1)", "1 if w else 2", "w == 1", "sqrt", "exec('1')", "a and b", "f'{w}'",
+    "__builtins__", "_env"])
 def test_expression_evaluator_rejects_unsafe_or_unknown_forms(source):
     with pytest.raises(ExpressionError):
         Expression(source)({"w": 1.0, "x": 1.0, "a": 1.0, "b": 1.0})

@@ -77,8 +77,8 @@ class Expression:
                 raise ExpressionError(f"function {node.id!r} used without a call")
             if node.id in CONSTANTS:
                 return ast.Constant(CONSTANTS[node.id])
-            self.names.add(node.id)
-            return ast.Name(node.id, ast.Load())
+            self.names.add(node.id)  # looked up in the environment only, never in globals
+            return ast.Subscript(ast.Name(_ENV, ast.Load()), ast.Constant(node.id), ast.Load())
         if isinstance(node, ast.BinOp) and isinstance(node.op, _BINARY):
             return ast.BinOp(self._checked(node.left), node.op, self._checked(node.right))
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, _UNARY):
@@ -110,6 +110,7 @@ class ExpressionTuple:
 
 
 _GLOBALS = {"__builtins__": {}, **FUNCTIONS}
+_ENV = "_env"  # the environment in the bytecode: every name in an expression is a key into it
 
 
 def _bytecode(tree: ast.expr) -> Any:
@@ -118,9 +119,9 @@ def _bytecode(tree: ast.expr) -> Any:
 
 def _run(code: Any, env: Env, source: str) -> Any:
     try:
-        return eval(code, _GLOBALS, env)  # noqa: S307 - a checked tree, no builtins
-    except NameError as exc:
-        raise ExpressionError(f"unknown name {exc.name!r} in {source!r}") from None
+        return eval(code, _GLOBALS, {_ENV: env})  # noqa: S307 - a checked tree, no builtins
+    except KeyError as exc:
+        raise ExpressionError(f"unknown name {exc.args[0]!r} in {source!r}") from None
     except (OverflowError, ZeroDivisionError, ValueError, TypeError) as exc:
         raise ExpressionError(f"cannot evaluate {source!r}: {exc}") from None
 
