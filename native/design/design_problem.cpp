@@ -347,7 +347,8 @@ DesignProblem::ShapeModel DesignProblem::shape_model(const Model& base, const St
 
 std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) const {
   const Eigen::VectorXd y = physical(z);
-  const bool reweigh = !settings_.gravity.isZero();  // shape stages keep the node count
+  // Only shape stages change the rest shape (and they keep the node count).
+  const bool reweigh = settings_.shape_lo.size() > 0 && !settings_.gravity.isZero();
   const Eigen::MatrixX3d weight_change = reweigh ? Eigen::MatrixX3d(model_->self_weight(settings_.gravity) - self_weight_)
                                                  : Eigen::MatrixX3d::Zero(self_weight_.rows(), 3);
   std::vector<PoseParams> out;
@@ -511,30 +512,31 @@ void DesignProblem::build_shape_models(std::shared_ptr<const Model> model, const
   // the Jacobian (shape_rods is a Python callback, one at a time).
   const int workers = jacobian.empty() ? 1 : threads;
   decltype(shape_models_) models(n_shape);
+  std::vector<ShapeChange> changes(n_shape);
   if (jacobian.empty()) {
     for (auto& m : models) m.resize(kFourPoint.size());
     parallel_for(4 * n_shape, workers, [&](int k) { models[k / 4][k % 4] = perturbed(k / 4, kFourPoint[k % 4]); });
+    for (int j = 0; j < n_shape; ++j) changes[j] = shape_change(models[j]);
   } else {
     for (auto& m : models) m.resize(kTwoPoint.size());
     parallel_for(2 * n_shape, workers, [&](int k) { models[k / 2][k % 2] = perturbed(k / 2, kTwoPoint[k % 2]); });
     std::vector<int> wide;
-    for (int j = 0; j < n_shape; ++j)
-      if (!models[j][0].same_supports || !models[j][1].same_supports || shape_change(models[j]).cables)
-        wide.push_back(j);
+    for (int j = 0; j < n_shape; ++j) {
+      changes[j] = shape_change(models[j]);
+      if (!models[j][0].same_supports || !models[j][1].same_supports || changes[j].cables) wide.push_back(j);
+    }
     std::vector<std::array<ShapeModel, 2>> outer(wide.size());
     parallel_for(2 * static_cast<int>(wide.size()), workers,
                  [&](int k) { outer[k / 2][k % 2] = perturbed(wide[k / 2], kFourPoint[k % 2 == 0 ? 0 : 3]); });
     for (size_t w = 0; w < wide.size(); ++w) {
       std::vector<ShapeModel> four = {outer[w][0], models[wide[w]][0], models[wide[w]][1], outer[w][1]};
       models[wide[w]] = std::move(four);
+      changes[wide[w]] = shape_change(models[wide[w]]);
     }
   }
-  std::vector<ShapeChange> changes;
   std::vector<Eigen::MatrixX3d> velocity;
-  for (int j = 0; j < n_shape; ++j) {
-    changes.push_back(shape_change(models[j]));
+  for (int j = 0; j < n_shape; ++j)
     velocity.push_back(models[j].size() == 2 ? node_velocity(*model, jacobian, j) : Eigen::MatrixX3d());
-  }
   model_ = std::move(model);
   shape_models_ = std::move(models);
   shape_changes_ = std::move(changes);

@@ -83,7 +83,6 @@ double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho
 
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho) {
   const VonMises vm(m.material());
-  const double a = vm.a, b = vm.b;
   const int ns = static_cast<int>(m.stencils().size());
   StressAggregate out;
   out.d_q = Eigen::VectorXd::Zero(m.num_dofs());
@@ -100,8 +99,6 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
   }
   const Eigen::VectorXd ratio = entry_ratios(m, vm, moment);
   out.max_ratio = ratio.maxCoeff();
-  const Eigen::VectorXd w = (rho * (ratio.array() - out.max_ratio)).exp().matrix();
-  const double sum = w.sum();
   out.ks = ks_of(ratio, rho);
   // d ks / d M_k = g (per moment component): chain to q (via kappa, twist) and to B_c.
   const auto add = [&](int k, const Eigen::Vector3d& g) {
@@ -117,20 +114,13 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
       out.d_stiffness(st.f.edge, 1 + c) += 0.5 * g[c] * strain(k, c);
     }
   };
-  // d r / d M of an entry with moment M and ratio r, weighted by its KS share.
-  const auto dr_dm = [&](const Eigen::Vector3d& mm, double r, double share) -> Eigen::Vector3d {
-    return Eigen::Vector3d(a * mm[0], a * mm[1], b * mm[2]) * (share / r);
-  };
-  for (int k = 0; k < ns; ++k)
-    if (ratio[k] > 0) add(k, dr_dm(moment.row(k).transpose(), ratio[k], w[k] / sum));
+  const Eigen::MatrixX3d slope = stress_ks_moment_gradient(m, moment, rho);
+  for (int k = 0; k < ns; ++k) add(k, slope.row(k).transpose());
   const auto& walls = m.clamp_walls();
-  for (size_t i = 0; i < walls.size(); ++i) {
-    const int e = ns + static_cast<int>(i);
-    if (ratio[e] <= 0) continue;
-    const ClampWall& wall = walls[i];
-    const Eigen::Vector3d g = dr_dm(wall.moment(moment), ratio[e], w[e] / sum);
-    add(wall.near, wall.a * g);
-    add(wall.next, wall.b * g);
+  for (size_t i = 0; i < walls.size(); ++i) {  // a wall's moment extrapolates two stencils'
+    const Eigen::Vector3d g = slope.row(ns + static_cast<int>(i)).transpose();
+    add(walls[i].near, walls[i].a * g);
+    add(walls[i].next, walls[i].b * g);
   }
   return out;
 }
