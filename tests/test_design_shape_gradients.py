@@ -127,3 +127,22 @@ def test_template_gradients_on_a_curved_rod_with_the_template_out_of_its_plane()
         assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)
         np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
                                    atol=1e-6 * np.abs(base.constraint_gradients).max())
+
+
+def test_template_gradients_with_a_guide_on_its_standoff_inside_the_template():
+    """One T_G over the cable guide on its standoff at s = 0.5 (the guide follows the
+    re-discretised rod to its node inside the template)."""
+    spec = variant(gravity=True)
+    initial = np.array([0.004, 0.006, -0.004, 0.4])
+    problem = generic_template_problem(spec, (0.04,), initial)
+    z = problem.initial_point()
+    base = problem.evaluate(z)
+    assert base.ok
+    n = problem.num_variables
+    scale = np.abs(base.objective_gradient[n - len(initial):]).max()
+    for i in range(n - len(initial), n):
+        fd, fd_c = central_difference(problem, z, i)
+        g = base.objective_gradient[i]
+        assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)
+        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
+                                   atol=1e-6 * np.abs(base.constraint_gradients).max())
