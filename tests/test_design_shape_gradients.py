@@ -146,3 +146,29 @@ def test_template_gradients_with_a_guide_on_its_standoff_inside_the_template():
         assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)
         np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
                                    atol=1e-6 * np.abs(base.constraint_gradients).max())
+
+
+def test_a_shape_that_moves_the_clamp_moves_the_state_there():
+    """A parameter that lifts the whole rod lifts the clamp with it: no rest length or rest
+    strain changes, yet the equilibrium moves, through the edges and stencils at the clamp
+    (with_supports_of). The second parameter bends the middle, as in the first test."""
+    built = build_model(normalize_spec(variant(gravity=True)))
+    settings = design_settings(built, False)
+    settings.set_solver(200, 1e-13)
+    settings.shape_lo = np.array([-0.01, -0.01])
+    settings.shape_hi = np.array([0.01, 0.01])
+    settings.shape_initial = np.array([0.002, -0.003])
+    bump = bumped_rods(built.rod_points[0])
+    settings.shape_rods = lambda values: [bump([0.0, values[1]])[0] + [0.0, 0.0, values[0]]]
+    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    z = problem.initial_point()
+    base = problem.evaluate(z)
+    assert base.ok
+    n = problem.num_variables
+    for i in (n - 2, n - 1):
+        fd, fd_c = central_difference(problem, z, i)
+        g = base.objective_gradient[i]
+        assert abs(g) > 1e-4
+        assert abs(fd - g) <= 1e-5 * abs(g), (i, fd, g)
+        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-5,
+                                   atol=1e-6 * np.abs(base.constraint_gradients).max())

@@ -34,8 +34,7 @@ namespace {
 // positions, a clamped edge's material frame at m's rest frame; the free dofs keep their values
 // and their frames are transported (the same chart), so a shape change acts on the supports
 // as the prescribed displacement it is.
-State with_supports_of(const Model& m, const State& s) {
-  const State rest = m.rest_state();
+State with_supports_of(const Model& m, const State& rest, const State& s) {
   Eigen::VectorXd q = s.q;
   const int nx = 3 * m.num_nodes();
   for (int d = 0; d < nx; ++d)
@@ -52,9 +51,8 @@ State with_supports_of(const Model& m, const State& s) {
 
 // Whether `b` fixes the same dofs as `a` (rest state `ra`) at the same rest values (positions,
 // clamped frames).
-bool same_supports(const Model& a, const State& ra, const Model& b) {
+bool same_supports(const Model& a, const State& ra, const Model& b, const State& rb) {
   if (a.fixed_dofs() != b.fixed_dofs() || a.num_edges() != b.num_edges()) return false;
-  const State rb = b.rest_state();
   const int nx = 3 * a.num_nodes();
   for (int d = 0; d < nx; ++d)
     if (a.fixed_dofs()[d] && ra.q[d] != rb.q[d]) return false;
@@ -220,11 +218,12 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     const auto& models = shape_models_[j];
     const ShapeChange& change = shape_changes_[j];
     const bool exact_lengths = models.size() == 2;  // build_shape_models: then local
-    bool local = !change.cables;
+    bool local = !change.whole;
     for (const ShapeModel& sm : models) local = local && sm.same_supports;
+    const bool at_supports = !change.whole && !local;  // the changed stencils' state moves too
     dg.setZero();
     double dks = 0;
-    if (local && moments.size() == 0) moved = moments = stress_moments(*model_, state, params);
+    if (!change.whole && moments.size() == 0) moved = moments = stress_moments(*model_, state, params);
     if (exact_lengths && ks_slope.size() == 0) ks_slope = stress_ks_moment_gradient(*model_, moments, settings_.ks_rho);
     combined.assign(change.stencils.size(), Eigen::Vector3d::Zero());
     const int ns_stencils = static_cast<int>(moments.rows());
@@ -251,8 +250,16 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
           ks = stress_ks_of_moments(m, moved, settings_.ks_rho);
         }
         for (const int k : change.stencils) moved.row(k) = moments.row(k);
+      } else if (at_supports) {  // node forces cancel in the difference; cables are cheap in full
+        const State s = models[i].same_supports ? state : with_supports_of(m, models[i].rest, state);
+        add_stretch_gradient(m, s, params, g, &change.edges);
+        add_bend_twist_gradient(m, s, params, g, &change.stencils);
+        add_cable_gradient(m, s, params, g);
+        for (const int k : change.stencils) moved.row(k) = stress_moment(m, s, params, k).transpose();
+        ks = stress_ks_of_moments(m, moved, settings_.ks_rho);
+        for (const int k : change.stencils) moved.row(k) = moments.row(k);
       } else {
-        const State s = models[i].same_supports ? state : with_supports_of(m, state);
+        const State s = models[i].same_supports ? state : with_supports_of(m, models[i].rest, state);
         g = total_gradient(m, s, params);
         ks = stress_ks(m, s, params, settings_.ks_rho);
       }
@@ -301,7 +308,8 @@ void DesignProblem::add_rest_length_derivative(const PoseParams& params, const S
   }
 }
 
-DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeModel>& models) {
+DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeModel>& models, const Model& base,
+                                                       const State& base_rest) {
   // Beyond round-off (1e-16 relative) and far below a parameter step's first-order change.
   constexpr double tol = 1e-13;
   const auto differs = [](double x, double y, double scale) { return std::abs(x - y) > tol * scale; };
@@ -325,24 +333,66 @@ DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeMo
     }
     if (changed) c.stencils.push_back(k);
   }
-  for (int i = 1; i < n && !c.cables; ++i) {
+  for (int i = 1; i < n && !c.whole; ++i) {
     const Model& b = *models[i].model;
-    for (int cable = 0; cable < a.num_cables() && !c.cables; ++cable) {
+    for (int cable = 0; cable < a.num_cables() && !c.whole; ++cable) {
       const auto& pa = a.cables()[cable].points;
       const auto& pb = b.cables()[cable].points;
-      c.cables = pa.size() != pb.size();
-      for (size_t k = 0; k < pa.size() && !c.cables; ++k)
-        c.cables = pa[k].node != pb[k].node || pa[k].frame_edge != pb[k].frame_edge ||
+      c.whole = pa.size() != pb.size();
+      for (size_t k = 0; k < pa.size() && !c.whole; ++k)
+        c.whole = pa[k].node != pb[k].node || pa[k].frame_edge != pb[k].frame_edge ||
                    (pa[k].arm - pb[k].arm).norm() > tol * (pa[k].arm.norm() + 1e-300);
     }
   }
+  if (!c.whole) add_support_changes(models, base, base_rest, c);
   return c;
+}
+
+// The edges and stencils at the supports a model moves from where base holds them (a clamped
+// node's position or edge frame): with_supports_of moves the state there, so their strains
+// change with the parameter even where the rest shape does not. A model that fixes other dofs
+// than base makes the whole gradient differ.
+void DesignProblem::add_support_changes(const std::vector<ShapeModel>& models, const Model& base,
+                                        const State& base_rest, ShapeChange& c) {
+  const int nn = base.num_nodes(), ne = base.num_edges();
+  std::vector<bool> node_moved(nn, false), frame_moved(ne, false);
+  bool any = false;
+  for (const ShapeModel& sm : models) {
+    if (sm.same_supports) continue;
+    const Model& m = *sm.model;
+    if (m.fixed_dofs() != base.fixed_dofs() || m.num_edges() != ne) {
+      c.whole = true;
+      return;
+    }
+    for (int d = 0; d < 3 * nn; ++d)
+      if (base.fixed_dofs()[d] && sm.rest.q[d] != base_rest.q[d]) node_moved[d / 3] = any = true;
+    for (int e = 0; e < ne; ++e)
+      if (base.fixed_dofs()[base.theta_dof(e)] && sm.rest.ref_d1.row(e) != base_rest.ref_d1.row(e))
+        frame_moved[e] = any = true;
+  }
+  if (!any) return;
+  std::vector<bool> edge(ne, false), stencil(base.stencils().size(), false);
+  for (const int e : c.edges) edge[e] = true;
+  for (const int k : c.stencils) stencil[k] = true;
+  for (int e = 0; e < ne; ++e) edge[e] = edge[e] || node_moved[base.edge_nodes()[e][0]] || node_moved[base.edge_nodes()[e][1]];
+  for (size_t k = 0; k < stencil.size(); ++k) {
+    const BendTwistStencil& st = base.stencils()[k];
+    for (const int n : st.nodes) stencil[k] = stencil[k] || node_moved[n];
+    stencil[k] = stencil[k] || frame_moved[st.e.edge] || frame_moved[st.f.edge];
+  }
+  c.edges.clear();
+  c.stencils.clear();
+  for (int e = 0; e < ne; ++e)
+    if (edge[e]) c.edges.push_back(e);
+  for (size_t k = 0; k < stencil.size(); ++k)
+    if (stencil[k]) c.stencils.push_back(static_cast<int>(k));
 }
 
 DesignProblem::ShapeModel DesignProblem::shape_model(const Model& base, const State& base_rest,
                                                      std::shared_ptr<const Model> moved) {
-  const bool same = same_supports(base, base_rest, *moved);
-  return {std::move(moved), same};
+  State rest = moved->rest_state();
+  const bool same = same_supports(base, base_rest, *moved, rest);
+  return {std::move(moved), same, same ? State() : std::move(rest)};
 }
 
 std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) const {
@@ -516,14 +566,14 @@ void DesignProblem::build_shape_models(std::shared_ptr<const Model> model, const
   if (jacobian.empty()) {
     for (auto& m : models) m.resize(kFourPoint.size());
     parallel_for(4 * n_shape, workers, [&](int k) { models[k / 4][k % 4] = perturbed(k / 4, kFourPoint[k % 4]); });
-    for (int j = 0; j < n_shape; ++j) changes[j] = shape_change(models[j]);
+    for (int j = 0; j < n_shape; ++j) changes[j] = shape_change(models[j], *model, rest);
   } else {
     for (auto& m : models) m.resize(kTwoPoint.size());
     parallel_for(2 * n_shape, workers, [&](int k) { models[k / 2][k % 2] = perturbed(k / 2, kTwoPoint[k % 2]); });
     std::vector<int> wide;
     for (int j = 0; j < n_shape; ++j) {
-      changes[j] = shape_change(models[j]);
-      if (!models[j][0].same_supports || !models[j][1].same_supports || changes[j].cables) wide.push_back(j);
+      changes[j] = shape_change(models[j], *model, rest);
+      if (!models[j][0].same_supports || !models[j][1].same_supports || changes[j].whole) wide.push_back(j);
     }
     std::vector<std::array<ShapeModel, 2>> outer(wide.size());
     parallel_for(2 * static_cast<int>(wide.size()), workers,
@@ -531,7 +581,7 @@ void DesignProblem::build_shape_models(std::shared_ptr<const Model> model, const
     for (size_t w = 0; w < wide.size(); ++w) {
       std::vector<ShapeModel> four = {outer[w][0], models[wide[w]][0], models[wide[w]][1], outer[w][1]};
       models[wide[w]] = std::move(four);
-      changes[wide[w]] = shape_change(models[wide[w]]);
+      changes[wide[w]] = shape_change(models[wide[w]], *model, rest);
     }
   }
   std::vector<Eigen::MatrixX3d> velocity;
@@ -583,9 +633,10 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
   }
   const Eigen::VectorXd shape = n_shape > 0 ? shape_values(z) : Eigen::VectorXd();
   std::vector<PoseResult> results(np);
+  const State rest = n_shape > 0 ? model_->rest_state() : State();
   parallel_for(np, threads, [&](int t) {
     const StaticSolver* before = !tangent ? nullptr : previous.empty() ? solvers_[t].get() : previous[t].get();
-    results[t] = evaluate_pose(t, ev.params[t], n_shape > 0 ? with_supports_of(*model_, warm_[t]) : warm_[t],
+    results[t] = evaluate_pose(t, ev.params[t], n_shape > 0 ? with_supports_of(*model_, rest, warm_[t]) : warm_[t],
                                before, shape);
   });
   pending_.clear();

@@ -118,17 +118,22 @@ class DesignProblem {
   struct ShapeModel {
     std::shared_ptr<const Model> model;
     bool same_supports = false;
+    State rest;  // the model's rest state, kept where it moves the supports (with_supports_of)
   };
   static ShapeModel shape_model(const Model& base, const State& base_rest, std::shared_ptr<const Model> moved);
   // What a shape parameter's models differ in: the edges whose rest length and the
-  // stencils whose rest strains or Voronoi length differ, and whether a cable's arms do. Only
+  // stencils whose rest strains or Voronoi length differ, with those at a support that a model
+  // moves from where base holds it (their state moves there, with_supports_of), and whether a
+  // cable point or which dofs are fixed differs (then the whole gradient is differenced). Only
   // those enter the difference of gradients (a template moves its own nodes; on a curved rod
   // rotated out of its plane the transported rest frames beyond it turn too, and show here).
   struct ShapeChange {
     std::vector<int> edges, stencils;
-    bool cables = false;
+    bool whole = false;
   };
-  static ShapeChange shape_change(const std::vector<ShapeModel>& models);
+  static ShapeChange shape_change(const std::vector<ShapeModel>& models, const Model& base, const State& base_rest);
+  static void add_support_changes(const std::vector<ShapeModel>& models, const Model& base, const State& base_rest,
+                                  ShapeChange& c);
   void shape_sensitivity(const PoseParams& params, const State& state, const Eigen::VectorXd& lambda,
                          const Eigen::VectorXd& mu, PoseResult& r) const;
   double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;

@@ -44,14 +44,16 @@ Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::Ma
 
 }  // namespace
 
+Eigen::Vector3d stress_moment(const Model& m, const State& s, const PoseParams& p, int k) {
+  Eigen::Vector2d kappa;
+  double twist = 0;
+  stencil_strains(stencil_config(m, s, k), kappa, twist);
+  return stencil_stiffness(m, p, k).cwiseProduct(stencil_strain(m, k, kappa, twist));
+}
+
 Eigen::MatrixX3d stress_moments(const Model& m, const State& s, const PoseParams& p) {
   Eigen::MatrixX3d moment(static_cast<int>(m.stencils().size()), 3);
-  for (int k = 0; k < moment.rows(); ++k) {
-    Eigen::Vector2d kappa;
-    double twist = 0;
-    stencil_strains(stencil_config(m, s, k), kappa, twist);
-    moment.row(k) = stencil_stiffness(m, p, k).cwiseProduct(stencil_strain(m, k, kappa, twist)).transpose();
-  }
+  for (int k = 0; k < moment.rows(); ++k) moment.row(k) = stress_moment(m, s, p, k).transpose();
   return moment;
 }
 

@@ -23,6 +23,7 @@ double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho
 // Its pieces, for differences that recompute only some stencils: every stencil's internal
 // moment, and the KS of given moments with m's walls.
 Eigen::MatrixX3d stress_moments(const Model& m, const State& s, const PoseParams& p);
+Eigen::Vector3d stress_moment(const Model& m, const State& s, const PoseParams& p, int k);  // stencil k's
 double stress_ks_of_moments(const Model& m, const Eigen::MatrixX3d& moment, double rho);
 // d KS / d moment of each entry at these moments, one row per stencil, then per clamp wall:
 // a shape difference of the KS goes through it and the moments' difference (a difference of
