@@ -63,9 +63,10 @@ def test_slsqp_by_name_is_refused_on_a_stage_too_large_for_a_dense_method():
 
 def test_slsqp_recovers_a_known_softening_in_stage1():
     # Targets from the cantilever with bending and twist softened 10x over 40-60 % of its
-    # length: Stage 1 without the sparsity prior has that exact answer.
+    # length: Stage 1 without the sparsity prior has that exact answer. Tensions cost enough
+    # (1 N as much as 10 mm) that the baseline cannot bend the round wire there by pulling harder.
     spec = variant()
-    spec["options"] = {"stages": ["material"], "sparsity_weight": 0.0, "algorithm": "auto"}
+    spec["options"] = {"stages": ["material"], "sparsity_weight": 0.0, "algorithm": "auto", "cable_weight": 1e-4}
     built = build_model(normalize_spec(spec))
     lengths = built.model.rest_edge_length
     middle = (np.cumsum(lengths) - 0.5 * lengths) / lengths.sum()

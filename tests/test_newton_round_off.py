@@ -21,7 +21,7 @@ FINGER = json.loads((Path(__file__).parent / "data" / "finger.json").read_text()
 
 def solve(tolerance: float, round_off_factor: float):
     built = build_model(normalize_spec(FINGER))
-    params = built.pose_params(built.spec["poses"][-1], {"flexor": 2.0})
+    params = built.pose_params(built.spec["poses"][-1], {"flexor": 3.0})
     state = built.model.rest_state()
     solver = _native.StaticSolver(built.model)
     report = solver.solve(params, state, 200, tolerance, **NEWTON, round_off_factor=round_off_factor)

@@ -614,3 +614,26 @@ def test_an_unstable_equilibrium_is_noted_in_the_simulate_result():
     assert [p["stable"] for p in result["poses"]] == [True, False]
     (note,) = result["notes"]
     assert "'past'" in note and "not stable" in note
+
+
+def test_a_tendon_through_guides_listed_from_the_anchor_side_bends_the_wire_evenly():
+    """A tendon on standoffs d below a straight cantilever, from an anchor at the root through
+    guides listed from the anchor side (the spec's order) to the tip: it runs parallel to the
+    wire, so it bends it by the uniform moment T d, tip deflection T d L^2 / (2 EI), and its
+    route is the wire's length. Routed in the list's order from the tip (attach, first guide,
+    ...) it had zig-zagged back to the root and out again: 0.16 m and 1.7 times the deflection."""
+    from bendit.pipeline import simulate_spec
+
+    d, tension = 0.004, 0.2
+    arm = [0, 0, -d]
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [LENGTH, 0, 0]], "segment_length": 0.0025}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "cables": [{"name": "c", "attach": {"rod": "w", "s": 1.0, "offset": arm},
+                        "guides": [{"rod": "w", "s": s, "offset": arm} for s in (0.25, 0.5, 0.75)],
+                        "anchor": [0, 0, -d]}],
+            "markers": [{"name": "tip", "rod": "w", "s": 1.0}],
+            "poses": [{"name": "p", "tensions": {"c": tension}}]}
+    pose = simulate_spec(spec)["poses"][0]
+    assert -pose["markers"]["tip"][2] == pytest.approx(tension * d * LENGTH**2 / (2 * EI), rel=0.01)
+    assert pose["cable_lengths"]["c"] == pytest.approx(LENGTH, rel=1e-3)

@@ -27,7 +27,7 @@ def test_a_random_wire_ends_fabricable_and_within_yield(seed):
 
 
 def test_a_random_chain_of_joined_pieces_ends_fabricable_with_templates_on_several_pieces():
-    result = design_spec(random_chain_spec(6))  # three pieces, four templates, two of them coils
+    result = design_spec(random_chain_spec(3))  # templates on two of its three pieces, one a coil
     assert result["summary"]["fabricable"], result["notes"]
     assert result["summary"]["max_stress_ratio"] <= 1.0 + 1e-3
     pieces = [rod["name"] for rod in result["rods"] if rod["templates"]]

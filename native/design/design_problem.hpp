@@ -33,7 +33,7 @@ struct DesignPose {
 struct DesignSettings {
   bool optimize_stiffness = false;
   bool shared_stiffness = false;     // one stiffness per edge for all poses (else one per pose)
-  double cable_weight = 1e-4;        // w_c, per N^2 (objective in m^2)
+  double cable_weight = 1e-6;        // w_c, m^2 per N^2 (objective in m^2)
   double sparsity_weight = 1e-2;     // w_sparse, in m^2 (scaled by the input objective)
   double sparsity_alpha = 4;
   double stiffness_lower = 1e-3;     // beta

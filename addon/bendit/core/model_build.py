@@ -124,7 +124,8 @@ def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
     supports = [(names.index(s["rod"]), node(s["rod"], s["s"]), s["type"]) for s in spec["supports"]]
     cables = []
     for cable in spec["cables"]:
-        route = [cable["attach"], *cable.get("guides", [])]
+        # The native route runs from the attachment to the anchor; guides are listed from the anchor side.
+        route = [cable["attach"], *reversed(cable.get("guides", []))]
         cables.append([(names.index(p["rod"]), node(p["rod"], p["s"]),
                         np.asarray(p.get("offset", [0, 0, 0]), float)) for p in route])
     model = _native.Model(spec["material"], points, joints, supports, cables)

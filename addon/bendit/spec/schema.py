@@ -258,7 +258,7 @@ OPTIONS = Object(
     {
         "max_iterations": optional(Number(integer=True, gt=0), 500),
         "tolerance": optional(POSITIVE, 1e-6),
-        "cable_weight": optional(NON_NEGATIVE, 1e-4),
+        "cable_weight": optional(NON_NEGATIVE, 1e-6),
         "stages": optional(Array(String(STAGES)), list(STAGES)),
         "sparsity_weight": optional(NON_NEGATIVE, 4e-3),
         "sparsity_alpha": optional(Number(gt=2), 4.0),
