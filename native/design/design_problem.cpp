@@ -149,7 +149,9 @@ Eigen::VectorXd DesignProblem::physical(const Eigen::VectorXd& z) const {
   Eigen::VectorXd y = lower_ + (upper_ - lower_).cwiseProduct(z);
   for (Eigen::Index i = 0; i < y.size(); ++i)
     if (log_scaled_[i]) y[i] = upper_[i] * std::pow(lower_[i] / upper_[i], 1 - z[i]);
-  return y;
+  // Inside the bounds to the last bit: at z = 1 the sum can round past them (an anchor 2e-18 m
+  // outside its box made the result's own spec invalid).
+  return y.cwiseMax(lower_).cwiseMin(upper_);
 }
 
 Eigen::VectorXd DesignProblem::physical_slope(const Eigen::VectorXd& z) const {
