@@ -140,3 +140,124 @@ def test_trajectory_poses_walk_the_curve_at_equal_spacing(scene):
     assert [scene.bendit.poses[n].frame for n in names] == [3, 4, 5, 6, 7]
     with pytest.raises(ValueError, match="No marker named nope"):
         bb.targets_from_trajectory(path, "nope", 3, scene=scene)
+
+
+def _curve(scene: bpy.types.Scene, name: str, kind: str, points: list, cyclic: bool = False) -> bpy.types.Object:
+    cu = bpy.data.curves.new(name, "CURVE")
+    cu.dimensions = "3D"
+    spline = cu.splines.new(kind)
+    if kind == "BEZIER":
+        spline.bezier_points.add(len(points) - 1)
+        for bp, co in zip(spline.bezier_points, points, strict=True):
+            bp.co, bp.handle_left_type, bp.handle_right_type = co, "AUTO", "AUTO"
+    else:
+        spline.points.add(len(points) - 1)
+        for p, co in zip(spline.points, points, strict=True):
+            p.co = (*co, 1.0)
+    spline.use_cyclic_u = cyclic
+    ob = bpy.data.objects.new(name, cu)
+    scene.collection.objects.link(ob)
+    ob.select_set(True)
+    return ob
+
+
+def test_an_unsupported_curve_anywhere_in_the_selection_adds_no_rod(scene):
+    good = _curve(scene, "A_poly", "POLY", POINTS)
+    bad = _curve(scene, "B_nurbs", "NURBS", POINTS)
+    with pytest.raises(ValueError, match="B_nurbs: convert the NURBS"):
+        bb.wire_from_curves([good, bad])
+    assert len(scene.bendit.rods) == 0
+    with pytest.raises(RuntimeError, match="convert the NURBS"):  # the operator, on the selection
+        bpy.ops.bendit.wire_from_curves()
+    assert len(scene.bendit.rods) == 0
+
+
+@pytest.mark.parametrize("kind", ["POLY", "BEZIER"])
+def test_cyclic_splines_are_refused_not_silently_opened(scene, kind):
+    loop = _curve(scene, "loop", kind, POINTS, cyclic=True)
+    with pytest.raises(ValueError, match="loop: spline 0 is cyclic"):
+        bb.wire_from_curves([loop])
+    assert len(scene.bendit.rods) == 0
+    loop.data.splines[0].use_cyclic_u = False
+    (rod,) = bb.wire_from_curves([loop])
+    loop.data.splines[0].use_cyclic_u = True  # closed after the wire was made
+    with pytest.raises(ValueError, match="cyclic"):
+        bb.scene_to_spec(scene, validate=False)
+
+
+def test_wire_from_curves_again_refreshes_its_rods_instead_of_adding_twins(scene):
+    multi = ex.poly_curve(scene, "Multi", POINTS)
+    second = multi.data.splines.new("POLY")
+    second.points.add(1)
+    second.points[1].co = (0.0, 0.125, 0.0, 1.0)
+    first = bb.wire_from_curves([multi], segment_length_mm=2.0)
+    assert first == ["Multi.0", "Multi.1"]
+    bb.add_marker(scene, "Multi.1", 1.0, name="tip")
+    again = bb.wire_from_curves([multi], segment_length_mm=1.0, support="PIN")
+    assert again == first and [r.name for r in scene.bendit.rods] == first
+    assert [(r.segment_length_mm, r.support) for r in scene.bendit.rods] == [(1.0, "PIN")] * 2
+    assert scene.bendit.markers["tip"].rod == "Multi.1"
+
+
+def test_an_animated_curve_gives_the_rest_shape_of_the_start_frame(scene):
+    ob = ex.poly_curve(scene, "arm", POINTS)
+    ob.keyframe_insert("location", frame=1)
+    ob.location = (0.0, 0.0, 0.25)
+    ob.keyframe_insert("location", frame=20)
+    bb.wire_from_curves([ob])
+    scene.frame_set(20)
+    assert_close(bb.scene_to_spec(scene, validate=False)["rods"][0]["points"], POINTS, 1e-9)
+    assert scene.frame_current == 20
+
+
+def test_a_curve_with_keyed_points_gives_the_rest_shape_of_the_start_frame(scene):
+    ob = ex.poly_curve(scene, "keyed", POINTS)
+    tip = ob.data.splines[0].points[-1]
+    tip.keyframe_insert("co", frame=1)
+    tip.co = (0.0, 0.0, 0.25, 1.0)
+    tip.keyframe_insert("co", frame=20)
+    bb.wire_from_curves([ob])
+    scene.frame_set(20)
+    assert_close(bb.scene_to_spec(scene, validate=False)["rods"][0]["points"], POINTS, 1e-6)
+    assert scene.frame_current == 20
+
+
+def test_trajectory_poses_skip_frames_other_poses_hold(scene):
+    rig = _keyed_finger(scene)  # keyframe poses at frames 1, 12, 25
+    bb.targets_from_keyframes(rig, scene=scene)
+    path = ex.poly_curve(scene, "path", [(0, 0, 0), (0.25, 0, 0)])
+    scene.frame_start = 11
+    names = bb.targets_from_trajectory(path, "finger.2", 3, scene=scene)
+    assert [scene.bendit.poses[n].frame for n in names] == [11, 13, 14]
+    again = bb.targets_from_trajectory(path, "finger.2", 3, scene=scene)  # its own frames reused
+    assert [scene.bendit.poses[n].frame for n in again] == [11, 13, 14]
+    frames = [p.frame for p in scene.bendit.poses]
+    assert len(frames) == len(set(frames))
+
+
+def _rig_in_second_scene(scene: bpy.types.Scene) -> tuple[bpy.types.Object, bpy.types.Scene]:
+    """The keyed finger linked into a second scene whose marker follows its tip."""
+    rig = _keyed_finger(scene)
+    other = bpy.data.scenes.new("other")
+    other.collection.objects.link(rig)
+    marker = other.bendit.markers.add()
+    marker.name, marker.rod, marker.armature, marker.bone = "tip", "finger.finger.0", rig, "finger.2"
+    scene.frame_set(7)  # the window's scene shows another pose than any key
+    return rig, other
+
+
+def test_keyframe_targets_are_evaluated_in_the_given_scene(scene):
+    rig, other = _rig_in_second_scene(scene)
+    names = bb.targets_from_keyframes(rig, scene=other)
+    for name, angle in zip(names, (0.0, 0.5, 1.0), strict=True):
+        assert_close(other.bendit.poses[name].targets["tip"].position, _rigid_tip(rig, angle), 1e-6)
+    assert scene.frame_current == 7
+
+
+def test_servo_frames_are_evaluated_in_the_given_scene(scene):
+    from bendit.blender import exports
+
+    rig, other = _rig_in_second_scene(scene)
+    other.frame_start, other.frame_end = 1, 25
+    frames = {f["frame"]: f["targets"]["tip"] for f in exports.servo_frames(other)["frames"]}
+    assert_close([frames[1], frames[25]], [_rigid_tip(rig, 0.0), _rigid_tip(rig, 1.0)], 1e-6)

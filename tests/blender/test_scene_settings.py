@@ -147,7 +147,7 @@ def test_apply_result_writes_wire_shape_keys_markers_and_templates():
     bb.choose_template_alternative(scene, 0, 0)
     assert scene.bendit.templates[0].type == "T7"
     assert json.loads(scene.bendit.result_json)["rods"][0]["templates"][0]["type"] == "T7"
-    # The pick is pinned for the next design (no Stage 3 refinement entry point to re-run yet).
+    # The pick is pinned for the next design (this result has no generic stage to refine from).
     assert bb.scene_to_spec(scene)["options"]["template_pins"] == \
         [{"rod": "finger.finger.0", "slot": 0, "type": "T7"}]
     bb.choose_template_alternative(scene, 0, 0)  # picking back replaces the pin, never adds

@@ -103,3 +103,24 @@ def test_modal_design_runs_on_window_events_and_esc_cancels(tmp_path):
     # A second run finishes through timer events and writes its results back.
     assert report["invoke_again"] == ["RUNNING_MODAL"] and report["active_after_finish"] == 0
     assert "finger.finger.0.wire" in report["results"]
+
+
+@needs_window
+def test_file_load_stops_a_modal_design_and_use_alternative_refines_modally(tmp_path):
+    report = run_in_window("load_and_refine.py", tmp_path, blender_args=("--enable-event-simulate",))
+    assert "error" not in report, report.get("error")
+    # Opening a file mid-design stops the job, forgets it and applies nothing to the new file;
+    # Design runs again there.
+    assert report["invoke"] == ["RUNNING_MODAL"] and report["active_before_load"] == 1
+    assert report["active_after_load"] == 0 and not report["worker_alive"]
+    assert report["objects_after_load"] == []
+    assert report["invoke_after_load"] == ["RUNNING_MODAL"] and report["designed_after_load"]
+    # Use Alternative after a full design refines on the worker with progress; the scene is
+    # untouched while it runs and after Esc; a finished run swaps the template in and pins it.
+    assert report["invoke_refine"] == ["RUNNING_MODAL"] and report["refine_label"] == "Refinement"
+    assert report["refine_iteration"] > 0
+    assert report["while_refining"] == report["before_refine"]
+    assert report["active_after_esc"] == 0 and report["after_esc"] == report["before_refine"]
+    assert report["invoke_refine_again"] == ["RUNNING_MODAL"] and report["active_after_refine"] == 0
+    assert report["after_refine"][2] == [["T7", ["T3"]]]  # (type, alternatives), as JSON
+    assert report["after_refine"][3] == [["finger.finger.0", 0, "T7"]]

@@ -42,14 +42,14 @@ __all__ = [
     "targets_from_trajectory", "wire_from_bones", "wire_from_curves",
 ]
 
-_CLASSES = (*operators.CLASSES, design_op.BENDIT_OT_design, *ui_lists.CLASSES,
-            *user_presets.CLASSES, *panels.CLASSES)
+_CLASSES = (*operators.CLASSES, *ui_lists.CLASSES, *user_presets.CLASSES, *panels.CLASSES)
 
 
 def register() -> None:
     properties.register()
     for cls in _CLASSES:
         bpy.utils.register_class(cls)
+    design_op.register()
     export_ops.register()
     hardware_ops.register()
 
@@ -57,6 +57,7 @@ def register() -> None:
 def unregister() -> None:
     hardware_ops.unregister()
     export_ops.unregister()
+    design_op.unregister()
     for cls in reversed(_CLASSES):
         bpy.utils.unregister_class(cls)
     properties.unregister()

@@ -34,11 +34,19 @@ def _moves(ob: Any) -> bool:
     return False
 
 
+def _points_keyed(ob: Any) -> bool:
+    """Whether a curve's own points are keyed or driven: animation writes them into the spline
+    data a rod is read from (an armature's rest bones never change with the frame)."""
+    anim = ob.data.animation_data if ob.type == "CURVE" else None
+    return anim is not None and (any(compat.fcurves_of(ob.data)) or len(anim.drivers) > 0)
+
+
 @contextlib.contextmanager
-def rest_frame(scene: Any, armatures: Iterable[Any]) -> Iterator[None]:
-    """The scene at its start frame while rest wires are read, where an armature's object moves
-    with the frame (the spec would otherwise depend on the frame shown); the frame restored."""
-    if not any(ob is not None and _moves(ob) for ob in armatures):
+def rest_frame(scene: Any, objects: Iterable[Any]) -> Iterator[None]:
+    """The scene at its start frame while rest wires are read, where an armature or curve object
+    moves with the frame (or a curve's points are keyed), so the spec does not depend on the
+    frame shown; the frame restored."""
+    if not any(ob is not None and (_moves(ob) or _points_keyed(ob)) for ob in objects):
         yield
         return
     start = (scene.frame_current, scene.frame_subframe)

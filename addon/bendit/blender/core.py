@@ -15,13 +15,17 @@ class CoreMissing(RuntimeError):
     """The native core is not built or not installed with the add-on."""
 
 
+def _missing(exc: ImportError) -> CoreMissing:
+    return CoreMissing(f"The Bend-It core is not available ({exc}); build it with "
+                       "scripts/dev_build.sh or install the packaged extension")
+
+
 def pipeline() -> Any:
     """The ``bendit.pipeline`` module, or :class:`CoreMissing` saying how to get it."""
     try:
         from .. import pipeline as module
     except ImportError as exc:
-        raise CoreMissing(f"The Bend-It core is not available ({exc}); build it with "
-                          "scripts/dev_build.sh or install the packaged extension") from exc
+        raise _missing(exc) from exc
     return module
 
 
@@ -41,6 +45,18 @@ def design(scene: Any, stages: Iterable[str] | None = None, progress: Progress |
     """
     spec = design_spec_for(scene, stages)
     return pipeline().design_spec(spec, progress=progress, cancel=cancel)
+
+
+def refine(result: dict[str, Any], pins: list[dict[str, Any]], progress: Progress | None = None,
+           cancel: threading.Event | None = None) -> dict[str, Any]:
+    """Stage 3 alone again from a stored design result with template ``pins``; no bpy, so a
+    worker thread may run it. The native module loads on first use: its absence is
+    :class:`CoreMissing` too, not an ImportError."""
+    module = pipeline()
+    try:
+        return module.refine_spec(result, pins, progress=progress, cancel=cancel)
+    except ImportError as exc:
+        raise _missing(exc) from exc
 
 
 def simulate(scene: Any) -> dict[str, Any]:

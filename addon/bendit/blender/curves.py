@@ -44,26 +44,49 @@ def _bezier_points(spline: Any) -> list[Vector]:
     return out
 
 
+def rod_spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
+    """:func:`spline_points` of a spline that can be a rod: a cyclic one is refused, as reading
+    it open would drop its closing segment (POLY) or leave its ends apart but unjoined."""
+    points = spline_points(curve, index)
+    if curve.data.splines[index].use_cyclic_u:
+        raise ValueError(f"{curve.name}: spline {index} is cyclic; open it (Curve > Toggle Cyclic) "
+                         "to make a wire of it")
+    return points
+
+
 def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
                      support: str = "CLAMP") -> list[str]:
     """Add one rod per spline of the given curve objects (or the selected ones); return names.
 
-    The rod's rest shape is the spline as it is now; its first point gets ``support``.
+    The rod's rest shape is the spline as drawn (at the start frame where the curve is
+    animated, like bone chains); its first point gets ``support``. Every spline of every curve
+    is checked first, so an unsupported one (NURBS, cyclic, one point) adds nothing. Run again
+    on a curve, it refreshes the rods it made from it (segment length, support) and adds no
+    twins: their markers and the cables on them stay.
     """
     scene, objects = selection.curves(context_or_objects)
+    for ob in objects:
+        for index in range(len(ob.data.splines)):
+            rod_spline_points(ob, index)
     rods = scene.bendit.rods
     names: list[str] = []
     for ob in objects:
         for index in range(len(ob.data.splines)):
-            spline_points(ob, index)  # refuse unsupported splines before adding anything
-        for index in range(len(ob.data.splines)):
-            rod = rods.add()
-            base = ob.name if len(ob.data.splines) == 1 else f"{ob.name}.{index}"
-            rod.name = selection.unique_name(base, rods)
-            rod.source, rod.curve, rod.spline_index = "CURVE", ob, index
+            rod = _rod_of(rods, ob, index)
+            if rod is None:
+                rod = rods.add()
+                base = ob.name if len(ob.data.splines) == 1 else f"{ob.name}.{index}"
+                rod.name = selection.unique_name(base, rods)
+                rod.source, rod.curve, rod.spline_index = "CURVE", ob, index
             rod.segment_length_mm, rod.support = segment_length_mm, support
             names.append(rod.name)
     return names
+
+
+def _rod_of(rods: Any, curve: bpy.types.Object, index: int) -> Any:
+    """The rod an earlier Wire from Curves made from this spline, if any."""
+    return next((r for r in rods if r.source == "CURVE" and r.curve == curve
+                 and r.spline_index == index), None)
 
 
 def sample_path(curve: bpy.types.Object, n: int) -> list[Sequence[float]]:

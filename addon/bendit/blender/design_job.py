@@ -27,8 +27,12 @@ class Status:
 
 @dataclass
 class DesignJob:
+    """``run(spec, progress=, cancel=)`` on a worker; ``spec["options"]`` (stages,
+    max_iterations) scales the progress fraction; ``label`` names the job to the user."""
+
     spec: dict[str, Any]
     run: Runner
+    label: str = "Design"
     status: Status = field(default_factory=Status)
     result: dict[str, Any] | None = None
     error: str | None = None
@@ -82,3 +86,12 @@ class DesignJob:
 
 # The job the modal operator is running, read by the panel to draw progress.
 ACTIVE: list[DesignJob] = []
+
+
+def stop_all() -> None:
+    """Stop and forget every job (a file load, unregister): an operator whose job is no longer
+    in ACTIVE ends without applying anything, so no result reaches another file."""
+    jobs = list(ACTIVE)
+    ACTIVE.clear()
+    for job in jobs:
+        job.stop()

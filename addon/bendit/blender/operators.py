@@ -8,7 +8,7 @@ from typing import Any
 import bpy
 from bpy.props import EnumProperty, FloatProperty, IntProperty, StringProperty
 
-from . import bones, cables, curves, markers, targets, templates
+from . import bones, cables, curves, markers, targets
 
 SUPPORTS = [("CLAMP", "Clamp", "Position and orientation fixed"),
             ("PIN", "Pin", "Position fixed"), ("NONE", "Free", "Not held")]
@@ -179,30 +179,8 @@ class BENDIT_OT_add_guide(bpy.types.Operator):
         return _guarded(self, work)
 
 
-class BENDIT_OT_choose_template_alternative(bpy.types.Operator):
-    """Use the chosen alternative bending template for the active wire section"""
-
-    bl_idname = "bendit.choose_template_alternative"
-    bl_label = "Use Alternative"
-    bl_options = {"REGISTER", "UNDO"}
-
-    template: IntProperty(name="Template", default=-1)
-    alternative: IntProperty(name="Alternative", default=-1)
-
-    def execute(self, context: Any) -> set[str]:
-        settings = context.scene.bendit
-        template = self.template if self.template >= 0 else settings.template_index
-
-        def work() -> str:
-            alternative = self.alternative
-            if alternative < 0 and 0 <= template < len(settings.templates):
-                alternative = settings.templates[template].alternative_index
-            return "Template " + templates.choose_template_alternative(
-                context.scene, template, alternative)
-        return _guarded(self, work)
-
 CLASSES = (
     BENDIT_OT_wire_from_bones, BENDIT_OT_wire_from_curves, BENDIT_OT_targets_from_keyframes,
     BENDIT_OT_targets_from_trajectory, BENDIT_OT_add_marker, BENDIT_OT_add_cable,
-    BENDIT_OT_remove_cable, BENDIT_OT_add_guide, BENDIT_OT_choose_template_alternative,
+    BENDIT_OT_remove_cable, BENDIT_OT_add_guide,
 )

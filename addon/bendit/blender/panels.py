@@ -97,6 +97,17 @@ class BENDIT_PT_cables(_Sidebar, bpy.types.Panel):
         layout.operator("bendit.add_guide", icon="ADD")
 
 
+def _draw_job(layout: Any) -> bool:
+    """The running design or refinement's progress in place of its button; False if none runs."""
+    if not design_job.ACTIVE:
+        return False
+    job = design_job.ACTIVE[0]
+    s = job.status
+    compat.draw_progress(layout, s.fraction, f"{job.label}: {s.stage} #{s.iteration}")
+    layout.label(text=f"max error {s.error_max * 1e3:.3f} mm — Esc cancels")
+    return True
+
+
 class BENDIT_PT_design(_Sidebar, bpy.types.Panel):
     bl_label = "Design"
     bl_parent_id = "BENDIT_PT_main"
@@ -109,11 +120,7 @@ class BENDIT_PT_design(_Sidebar, bpy.types.Panel):
         col = layout.column(align=True)
         col.prop(settings, "max_iterations")
         col.prop(settings, "tolerance")
-        if design_job.ACTIVE:
-            s = design_job.ACTIVE[0].status
-            compat.draw_progress(layout, s.fraction, f"{s.stage} #{s.iteration}")
-            layout.label(text=f"max error {s.error_max * 1e3:.3f} mm — Esc cancels")
-        else:
+        if not _draw_job(layout):
             layout.operator("bendit.design", icon="PLAY")
 
 
@@ -130,7 +137,8 @@ class BENDIT_PT_results(_Sidebar, bpy.types.Panel):
             item = settings.templates[settings.template_index]
             layout.template_list("BENDIT_UL_alternatives", "", item, "alternatives", item,
                                  "alternative_index", rows=2)
-            layout.operator("bendit.choose_template_alternative")
+            if not _draw_job(layout):
+                layout.operator("bendit.choose_template_alternative")
         col = layout.column(align=True)
         col.operator("bendit.save_spec", icon="FILE")
         col.operator("bendit.export_bend_program", icon="EXPORT")

@@ -171,7 +171,7 @@ class BenditSettings(PropertyGroup):
     template_pins: CollectionProperty(type=BenditTemplatePin)
     max_iterations: IntProperty(name="Max iterations", default=500, min=1)
     tolerance: FloatProperty(name="Tolerance", default=1e-6, min=0.0, precision=8)
-    cable_weight: FloatProperty(name="Cable weight", default=1e-4, min=0.0, precision=6)
+    cable_weight: FloatProperty(name="Cable weight", default=1e-6, min=0.0, precision=8)
     stage_material: BoolProperty(name="Material", default=True)
     stage_generic: BoolProperty(name="Generic", default=True)
     stage_fabricable: BoolProperty(name="Fabricable", default=True)

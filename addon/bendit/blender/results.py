@@ -13,12 +13,26 @@ from . import units
 COLLECTION = "Bend-It Results"
 
 
+def _actions_of(ob: Any) -> list[Any]:
+    """The actions keying a result object: its own (empties) and its wire's shape keys."""
+    owners = [ob, getattr(ob.data, "shape_keys", None)]
+    return [o.animation_data.action for o in owners
+            if o is not None and o.animation_data is not None and o.animation_data.action]
+
+
 def _clear_previous(scene: Any) -> None:
+    """Remove the earlier result objects with their curves and actions (no 0-user leftovers
+    piling up in the file on every re-apply)."""
+    actions: list[Any] = []
     for ob in [ob for ob in scene.objects if ob.bendit.result_of]:
         data = ob.data
+        actions += _actions_of(ob)
         bpy.data.objects.remove(ob)
         if data is not None and data.users == 0:
             bpy.data.curves.remove(data)
+    for action in {a.name: a for a in actions}.values():
+        if action.users == 0:
+            bpy.data.actions.remove(action)
 
 
 def _collection(scene: Any) -> bpy.types.Collection:
@@ -48,19 +62,25 @@ def _wire(scene: Any, coll: Any, rod: dict[str, Any], radius_m: float) -> bpy.ty
 
 def _pose_keys(scene: Any, wire: Any, rod: str, poses: Sequence[dict[str, Any]],
                frames: dict[str, int]) -> None:
-    """One shape key per pose, keyed to 1 at its frame and 0 at the other poses' frames."""
+    """One shape key per pose, keyed to 1 at its frame and 0 at the other poses' frames.
+
+    Where poses share a frame, only the first listed is shown there: two keys at 1 would add
+    their deformations into a shape no pose has.
+    """
     wire.shape_key_add(name="rest")
     keyed = [(p, frames[p["name"]]) for p in poses
              if rod in p.get("points", {}) and p["name"] in frames]
-    for pose, _ in keyed:
+    shown: dict[int, str] = {}
+    for pose, frame in keyed:
+        shown.setdefault(frame, pose["name"])
         key = wire.shape_key_add(name=pose["name"], from_mix=False)
         for item, p in zip(key.data, pose["points"][rod], strict=True):
             item.co = units.from_si(scene, p)
-    for pose, frame in keyed:
+    for pose, _ in keyed:
         key = wire.data.shape_keys.key_blocks[pose["name"]]
-        for _, other in keyed:
-            key.value = 1.0 if other == frame else 0.0
-            key.keyframe_insert("value", frame=other)
+        for frame, name in shown.items():
+            key.value = 1.0 if name == pose["name"] else 0.0
+            key.keyframe_insert("value", frame=frame)
 
 
 def _marker_empties(scene: Any, coll: Any, poses: Sequence[dict[str, Any]],

@@ -31,7 +31,7 @@ def rod_points(scene: Any, rod: Any) -> list[list[float]]:
     else:
         if rod.curve is None:
             raise SpecError(f"Rod {rod.name}: its curve is gone")
-        points = curves.spline_points(rod.curve, rod.spline_index)
+        points = curves.rod_spline_points(rod.curve, rod.spline_index)
     return [units.to_si(scene, p) for p in points]
 
 
@@ -90,7 +90,8 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     refresh(scene)
     if not settings.rods:
         raise SpecError("No wire yet: use Wire from Bones or Wire from Curves")
-    with bones.rest_frame(scene, [r.armature for r in settings.rods if r.source == "BONES"]):
+    with bones.rest_frame(scene, [r.armature if r.source == "BONES" else r.curve
+                                  for r in settings.rods]):
         rods = [{"name": r.name, "points": rod_points(scene, r),
                  "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
     spec: dict[str, Any] = {

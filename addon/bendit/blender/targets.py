@@ -27,8 +27,9 @@ def sample_bone_markers(scene: Any, armature: bpy.types.Object,
                         frames: Sequence[int]) -> dict[int, dict[str, list[float]]]:
     """``{frame: {marker: SI world position}}`` of the markers that follow the rig's bones.
 
-    Each frame is evaluated through the depsgraph (constraints, drivers); the scene is put
-    back at the frame it started from, even if evaluation fails.
+    Each frame is evaluated through ``scene``'s own depsgraph (constraints, drivers), not the
+    window's: the rig may be shown in another scene at another frame. The scene is put back at
+    the frame it started from, even if evaluation fails.
     """
     markers = [m for m in scene.bendit.markers if m.armature == armature and m.bone]
     if not markers:
@@ -38,12 +39,20 @@ def sample_bone_markers(scene: Any, armature: bpy.types.Object,
     try:
         for frame in frames:
             scene.frame_set(frame)
-            evaluated = armature.evaluated_get(bpy.context.evaluated_depsgraph_get())
+            evaluated = armature.evaluated_get(scene_depsgraph(scene))
             out[frame] = {m.name: units.to_si(scene, posed_tail(evaluated, m.bone))
                           for m in markers}
     finally:
         scene.frame_set(start[0], subframe=start[1])
     return out
+
+
+def scene_depsgraph(scene: Any) -> Any:
+    """The evaluated depsgraph of ``scene``: the window's view layer for the context scene, else
+    its first view layer (``frame_set`` evaluates every view layer of the scene it is called on)."""
+    if bpy.context.scene == scene:
+        return bpy.context.evaluated_depsgraph_get()
+    return scene.view_layers[0].depsgraph
 
 
 def _pose(scene: Any, name: str, frame: int) -> Any:
@@ -88,7 +97,8 @@ def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
                             scene: Any = None) -> list[str]:
     """``n`` poses whose target for ``marker`` walks along ``curve`` at equal arc length.
 
-    Pose ``i`` is placed at frame ``frame_start + i`` so scrubbing shows the sequence.
+    The poses take the first ``n`` frames from ``frame_start`` on that no other pose holds, so
+    scrubbing shows the sequence and no frame shows two poses (a keyframe pose keeps its frame).
     """
     scene = scene or bpy.context.scene
     if marker not in scene.bendit.markers:
@@ -96,9 +106,22 @@ def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
     if n < 1:
         raise ValueError("A trajectory needs at least one pose")
     refresh(scene)
-    names = []
-    for i, point in enumerate(curves.sample_path(curve, n)):
-        pose = _pose(scene, f"{curve.name}.{i:03d}", scene.frame_start + i)
+    names = [f"{curve.name}.{i:03d}" for i in range(n)]
+    frames = free_frames(scene, scene.frame_start, n, replacing=names)
+    for name, frame, point in zip(names, frames, curves.sample_path(curve, n), strict=True):
+        pose = _pose(scene, name, frame)
         _set_target(pose, marker, units.to_si(scene, point))
-        names.append(pose.name)
     return names
+
+
+def free_frames(scene: Any, first: int, n: int, replacing: Iterable[str] = ()) -> list[int]:
+    """``n`` frames from ``first`` on that no pose holds, except the poses in ``replacing``."""
+    mine = set(replacing)
+    taken = {p.frame for p in scene.bendit.poses if p.name not in mine}
+    frames: list[int] = []
+    frame = first
+    while len(frames) < n:
+        if frame not in taken:
+            frames.append(frame)
+        frame += 1
+    return frames

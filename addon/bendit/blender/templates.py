@@ -1,9 +1,97 @@
-"""The designer's pick among the bending templates the core proposed for a wire section."""
+"""The designer's pick among the bending templates the core proposed for a wire section.
+
+A pick is read from the scene first (:func:`plan_choice`, nothing changed), refined where it
+can be (:func:`bendit.blender.core.refine`, no bpy: a worker thread may run it) and only then
+written into the scene (:func:`apply_choice`), so a failed or cancelled refinement leaves the
+scene as it was.
+"""
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from typing import Any
+
+from . import core, results
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A pick of alternative ``alternative`` for template ``template``, read from the scene."""
+
+    template: int
+    alternative: int
+    rod: str
+    slot: int
+    type: str
+    # Every template pin once the pick is made (the pick replaces a pin on its slot).
+    pins: list[dict[str, Any]]
+    # The stored result to re-run Stage 3 from (it came from a full design), else None.
+    refine_from: dict[str, Any] | None
+
+
+def plan_choice(scene: Any, template: int, alternative: int) -> Choice:
+    """The pick, checked (ValueError naming what is wrong); the scene is not changed."""
+    settings = scene.bendit
+    if not 0 <= template < len(settings.templates):
+        raise ValueError("Pick a template first")
+    item = settings.templates[template]
+    if not 0 <= alternative < len(item.alternatives):
+        raise ValueError(f"Template {item.name} has no alternative {alternative}")
+    chosen = item.alternatives[alternative].type
+    slot = sum(1 for t in settings.templates[:template] if t.rod == item.rod)
+    pins = [{"rod": p.rod, "slot": p.slot, "type": p.type} for p in settings.template_pins
+            if (p.rod, p.slot) != (item.rod, slot)]
+    pins.append({"rod": item.rod, "slot": slot, "type": chosen})
+    result = json.loads(settings.result_json) if settings.result_json else None
+    refine_from = result if result and "generic" in result.get("design_state", {}) else None
+    return Choice(template, alternative, item.rod, slot, chosen, pins, refine_from)
+
+
+def refine(choice: Choice, progress: core.Progress | None = None, cancel: Any = None) -> dict[str, Any]:
+    """Stage 3 again from the stored result with the pick pinned (blocking; no bpy)."""
+    if choice.refine_from is None:
+        raise ValueError("The stored result has no generic stage to refine from")
+    return core.refine(choice.refine_from, choice.pins, progress=progress, cancel=cancel)
+
+
+def apply_choice(scene: Any, choice: Choice, refined: dict[str, Any] | None = None) -> str:
+    """Write the pick into the scene; return the chosen type.
+
+    With ``refined`` (the refinement's result) the wire, templates and stored result are
+    replaced by it; without, the two types swap places in the template list and the stored
+    result (the former becoming the alternative). Either way the pick is pinned.
+    """
+    settings = scene.bendit
+    if refined is not None:
+        results.apply_result(scene, refined)
+    else:
+        _swap(settings, choice)
+    pin = next((p for p in settings.template_pins
+                if p.rod == choice.rod and p.slot == choice.slot), None)
+    if pin is None:
+        pin = settings.template_pins.add()
+        pin.rod, pin.slot = choice.rod, choice.slot
+    pin.type = pin.name = choice.type
+    return choice.type
+
+
+def _swap(settings: Any, choice: Choice) -> None:
+    item = settings.templates[choice.template]
+    alt = item.alternatives[choice.alternative]
+    item.type, alt.type = alt.type, item.type
+    item.score, alt.score = alt.score, item.score
+    item.params_json, alt.params_json = alt.params_json, item.params_json
+    alt.name = alt.type
+    if not settings.result_json:
+        return
+    result = json.loads(settings.result_json)
+    rod = next(r for r in result["rods"] if r["name"] == choice.rod)
+    entry = rod["templates"][choice.slot]
+    picked = entry["alternatives"][choice.alternative]
+    for key in ("type", "params", "score"):
+        entry[key], picked[key] = picked.get(key), entry.get(key)
+    settings.result_json = json.dumps(result)
 
 
 def choose_template_alternative(scene: Any, template: int, alternative: int) -> str:
@@ -13,44 +101,10 @@ def choose_template_alternative(scene: Any, template: int, alternative: int) -> 
     exporting carry the choice; the former template becomes an alternative (undo-able).
     The choice is also recorded as a template pin (spec ``options.template_pins``), so the next
     design, in Blender or headless from the saved spec, keeps it. When the stored result came
-    from a full design (it carries its generic stage), Stage 3 is re-run at once from there
-    with the pins (``bendit.pipeline.refine_spec``, synchronous) and the refined wire is
-    written back to the scene.
+    from a full design (it carries its generic stage), Stage 3 is re-run first from there with
+    the pins (synchronous, a few seconds) and the refined wire is written back to the scene;
+    if the refinement fails (CoreMissing, RuntimeError, ValueError) the scene is unchanged.
     """
-    settings = scene.bendit
-    if not 0 <= template < len(settings.templates):
-        raise ValueError("Pick a template first")
-    item = settings.templates[template]
-    if not 0 <= alternative < len(item.alternatives):
-        raise ValueError(f"Template {item.name} has no alternative {alternative}")
-    alt = item.alternatives[alternative]
-    item.type, alt.type = alt.type, item.type
-    item.score, alt.score = alt.score, item.score
-    item.params_json, alt.params_json = alt.params_json, item.params_json
-    alt.name = alt.type
-    slot = sum(1 for t in settings.templates[:template] if t.rod == item.rod)
-    pin = next((p for p in settings.template_pins if p.rod == item.rod and p.slot == slot), None)
-    if pin is None:
-        pin = settings.template_pins.add()
-        pin.rod, pin.slot = item.rod, slot
-    pin.type = pin.name = item.type
-    if settings.result_json:
-        result = json.loads(settings.result_json)
-        if "generic" in result.get("design_state", {}):
-            _refine(scene, result)
-            return item.type
-        rod = next(r for r in result["rods"] if r["name"] == item.rod)
-        entry = rod["templates"][slot]
-        chosen = entry["alternatives"][alternative]
-        for key in ("type", "params", "score"):
-            entry[key], chosen[key] = chosen.get(key), entry.get(key)
-        settings.result_json = json.dumps(result)
-    return item.type
-
-
-def _refine(scene: Any, result: dict[str, Any]) -> None:
-    from ..pipeline import refine_spec
-    from .results import apply_result
-
-    pins = [{"rod": p.rod, "slot": p.slot, "type": p.type} for p in scene.bendit.template_pins]
-    apply_result(scene, refine_spec(result, pins))
+    choice = plan_choice(scene, template, alternative)
+    refined = refine(choice) if choice.refine_from is not None else None
+    return apply_choice(scene, choice, refined)

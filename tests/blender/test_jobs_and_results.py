@@ -1,0 +1,193 @@
+"""Background jobs (design, refinement) against file loads and failures; re-applied results."""
+
+from __future__ import annotations
+
+import copy
+import json
+import sys
+import threading
+import time
+import types
+from typing import Any
+
+import bendit
+import bpy
+import example_scenes as ex
+import pytest
+from bendit import blender as bb
+from bendit.blender import design_job, design_op, templates
+
+
+def _wait_for_cancel(started: threading.Event) -> Any:
+    def run(spec: dict, progress: Any = None, cancel: Any = None) -> dict:
+        started.set()
+        for _ in range(2000):  # ten seconds at most
+            if cancel.is_set():
+                return {"bendit_result": 1, "status": "cancelled"}
+            time.sleep(0.005)
+        return {"bendit_result": 1, "status": "converged", "rods": [], "poses": []}
+    return run
+
+
+@pytest.fixture
+def running_job():
+    """A job started the way the Design operator starts one, stopped whatever the test does."""
+    started = threading.Event()
+    job = design_job.DesignJob({"options": {}}, _wait_for_cancel(started))
+    design_job.ACTIVE.append(job)
+    job.start()
+    assert started.wait(5)
+    yield job
+    design_job.stop_all()
+
+
+def test_loading_a_file_stops_the_running_job_and_forgets_it(running_job):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    assert design_job.ACTIVE == []
+    assert running_job.cancel.is_set() and not running_job._thread.is_alive()
+
+
+class _Probe(design_op.JobModal):
+    """The modal machinery without an operator: records what it reports and applies."""
+
+    def __init__(self, job: design_job.DesignJob) -> None:
+        self._job, self.reports, self.applied = job, [], []
+
+    def report(self, kind: set[str], message: str) -> None:
+        self.reports.append((kind, message))
+
+    def _apply(self, context: Any, result: dict) -> str:
+        self.applied.append(result)
+        return "applied"
+
+
+def test_a_job_stopped_by_a_file_load_is_never_applied(running_job):
+    probe = _Probe(running_job)
+    design_job.stop_all()  # what the load_pre handler does
+    running_job.poll()  # its "cancelled" result is in, as a finished run's would be
+    assert probe.modal(bpy.context, types.SimpleNamespace(type="TIMER")) == {"CANCELLED"}
+    assert probe.applied == []
+
+
+def test_blender_cancelling_the_operator_stops_its_job(running_job):
+    probe = _Probe(running_job)
+    probe.cancel(bpy.context)  # Blender calls this when it drops the modal handler
+    assert design_job.ACTIVE == [] and running_job.cancel.is_set()
+    assert not running_job._thread.is_alive() and probe.applied == []
+
+
+# ---- Use Alternative after a full design: refinement first, the scene changed only after it.
+
+def _result(spec: dict, template: str, alternative: str, lift: float) -> dict:
+    rod = spec["rods"][0]
+    rest = [[x, y, z + lift] for x, y, z in rod["points"]]
+    poses = [{"name": p["name"], "converged": True, "tensions": {"flexor": 1.0},
+              "points": {rod["name"]: rest}, "markers": {}, "error": {}} for p in spec["poses"]]
+    entry = {"type": template, "s_start": 0.2, "s_end": 0.4, "params": {"a": 1}, "score": 0.01,
+             "alternatives": [{"type": alternative, "params": {"b": 2}, "score": 0.02}]}
+    return {"bendit_result": 1, "status": "converged", "spec": spec, "poses": poses,
+            "rods": [{"name": rod["name"], "rest_points": rest, "templates": [entry]}],
+            "anchors": {}, "summary": {}, "stages": [],
+            "design_state": {"generic": {"slots": []}, "spec": spec, "rods": spec["rods"]}}
+
+
+@pytest.fixture
+def designed():
+    """The finger with a stored full-design result (T3, alternative T7) in the scene."""
+    scene = ex.finger()
+    bb.apply_result(scene, _result(bb.scene_to_spec(scene), "T3", "T7", 0.001))
+    scene.bendit.template_index = 0
+    return scene
+
+
+def _fake_pipeline(monkeypatch: pytest.MonkeyPatch, refine_spec: Any) -> None:
+    """``bendit.pipeline`` replaced (also where imported as ``from ..pipeline import``)."""
+    fake = types.SimpleNamespace(refine_spec=refine_spec)
+    monkeypatch.setitem(sys.modules, "bendit.pipeline", fake)
+    monkeypatch.setattr(bendit, "pipeline", fake, raising=False)
+
+
+def _state(scene: bpy.types.Scene) -> list:
+    settings = scene.bendit
+    wire = bpy.data.objects["finger.finger.0.wire"]
+    return [[(t.type, t.params_json, [a.type for a in t.alternatives]) for t in settings.templates],
+            [(p.rod, p.slot, p.type) for p in settings.template_pins], settings.result_json,
+            [tuple(p.co) for p in wire.data.splines[0].points], sorted(bpy.data.objects.keys())]
+
+
+@pytest.mark.parametrize("error, message", [
+    (ImportError("libbendit_native.so: cannot open shared object file"), "core is not available"),
+    (RuntimeError("the fabricable stage could not start"), "could not start")])
+def test_a_failed_refinement_leaves_the_scene_unchanged(designed, monkeypatch, error, message):
+    def refine_spec(*_args: Any, **_kwargs: Any) -> dict:
+        raise error
+    _fake_pipeline(monkeypatch, refine_spec)
+    before = _state(designed)
+    with pytest.raises(RuntimeError, match=message) as raised:
+        bpy.ops.bendit.choose_template_alternative(template=0, alternative=0)
+    assert "Traceback" not in str(raised.value)  # reported, not a Python error
+    assert _state(designed) == before
+    with pytest.raises(RuntimeError, match=message):
+        bb.choose_template_alternative(designed, 0, 0)
+    assert _state(designed) == before
+
+
+def test_the_refinement_runs_as_a_job_and_the_scene_changes_only_when_applied(designed, monkeypatch):
+    calls = []
+
+    def refine_spec(result: dict, pins: list, progress: Any = None, cancel: Any = None) -> dict:
+        calls.append(pins)
+        progress({"stage": "fabricable", "iteration": 7, "error_max": 0.002})
+        return _result(copy.deepcopy(result["spec"]), "T7", "T3", 0.002)
+    _fake_pipeline(monkeypatch, refine_spec)
+    choice = templates.plan_choice(designed, 0, 0)
+    before = _state(designed)
+    job = design_op.refine_job(choice)
+    job.start()
+    job._thread.join(5)
+    assert job.poll() and job.error is None and job.label == "Refinement"
+    assert job.status.stage == "fabricable" and job.status.iteration == 7
+    assert calls == [[{"rod": "finger.finger.0", "slot": 0, "type": "T7"}]]
+    assert _state(designed) == before  # nothing written while it ran
+    assert templates.apply_choice(designed, choice, job.result) == "T7"
+    assert [t.type for t in designed.bendit.templates] == ["T7"]
+    assert json.loads(designed.bendit.result_json)["rods"][0]["templates"][0]["type"] == "T7"
+    assert [(p.rod, p.slot, p.type) for p in designed.bendit.template_pins] == \
+        [("finger.finger.0", 0, "T7")]
+
+
+# ---- Results written into the scene.
+
+def _simulated(scene: bpy.types.Scene) -> dict:
+    spec = bb.scene_to_spec(scene)
+    rod = spec["rods"][0]
+    poses = [{"name": p["name"], "converged": True, "tensions": {},
+              "points": {rod["name"]: [[x, y, z + 0.001 * i] for x, y, z in rod["points"]]},
+              "markers": {"finger.2": [0.1, 0.0, 0.001 * i]}, "error": {"finger.2": 0.0}}
+             for i, p in enumerate(spec["poses"])]
+    return {"bendit_result": 1, "status": "converged", "spec": spec, "poses": poses,
+            "rods": [{"name": rod["name"], "rest_points": rod["points"], "templates": []}],
+            "anchors": {}, "summary": {}, "stages": []}
+
+
+def test_reapplying_a_result_leaves_no_unused_actions():
+    scene = ex.finger()
+    result = _simulated(scene)
+    bb.apply_result(scene, result)
+    first = sorted(bpy.data.actions.keys())
+    bb.apply_result(scene, result)
+    bb.apply_result(scene, result)
+    assert len(bpy.data.actions) == len(first)
+    assert [a.name for a in bpy.data.actions if a.users == 0] == []
+
+
+def test_poses_sharing_a_frame_show_one_shape_key_there():
+    scene = ex.finger()
+    poses = scene.bendit.poses
+    poses[1].frame = poses[0].frame  # e.g. a trajectory pose on a keyframe pose's frame
+    wire = bb.apply_result(scene, _simulated(scene))["finger.finger.0"]
+    keys = wire.data.shape_keys.key_blocks
+    for pose in poses:
+        scene.frame_set(pose.frame)
+        shown = [k.name for k in keys[1:] if k.value > 0.5]
+        assert shown == [poses[0].name if pose.frame == poses[0].frame else pose.name]
