@@ -43,3 +43,31 @@ def test_missing_directories_of_the_output_are_made(tmp_path):
     out = tmp_path / "runs" / "today" / "finger.json"
     assert main(["simulate", str(SPEC), "-o", str(out), "--quiet"]) == 0
     assert json.loads(out.read_text())["status"] == "converged"
+
+
+@pytest.mark.parametrize("threads", ["0", "-5", "two"])
+def test_threads_below_one_are_a_usage_error(threads, tmp_path, capsys, no_run):
+    with pytest.raises(SystemExit) as exit_:
+        main(["simulate", str(SPEC), "-o", str(tmp_path / "r.json"), "--threads", threads])
+    assert exit_.value.code == 2
+    assert "--threads" in capsys.readouterr().err
+
+
+def test_without_threads_a_job_takes_the_specs_then_all_cores(monkeypatch):
+    import os
+
+    spec = json.loads(SPEC.read_text())
+    monkeypatch.setattr(os, "cpu_count", lambda: 7)
+    assert pipeline.job_threads(spec, None) == 7
+    spec["options"] = {"threads": 3}
+    assert pipeline.job_threads(spec, None) == 3
+    assert pipeline.job_threads(spec, 1) == 1
+
+
+def test_a_rest_shape_the_model_cannot_hold_is_one_line_not_a_traceback(tmp_path, capsys, monkeypatch):
+    def job(*_args, **_kwargs):
+        raise ValueError("rest shape folds back on itself")
+
+    monkeypatch.setattr(pipeline, "simulate_spec", job)
+    assert main(["simulate", str(SPEC), "-o", str(tmp_path / "r.json"), "--quiet"]) == 2
+    assert capsys.readouterr().err.strip() == f"{SPEC}: rest shape folds back on itself"

@@ -101,6 +101,8 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
     ("duplicate_point",
      put("rods.0.points", [[0, 0, 0], [0.045, 0, 0], [0.045, 0, 0], [0.1, 0, 0]]),
      "rods[0].points[2]", "duplicate of point 1 (zero-length segment)"),
+    ("fold_back", put("rods.0.points", [[0, 0, 0], [0.045, 0, 0], [0.02, 0, 0]]),
+     "rods[0].points[1]", "the wire turns back on itself here"),
     ("segment_zero", put("rods.0.segment_length", 0), "rods[0].segment_length", "must be > 0"),
     ("segment_too_long", put("rods.0.segment_length", 0.08), "rods[0].segment_length",
      "must be <= half the rod length (0.05 m)"),
@@ -157,6 +159,8 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
      "joints[0]", "are 0.1 m apart (must coincide within 1e-06 m)"),
     ("self_joint", chain(with_joint, put("joints.0.b", {"rod": "finger", "end": "end"})),
      "joints[0]", "joins the end of rod 'finger' to itself"),
+    ("joint_fold_back", chain(with_joint, put("rods.1.points", [[0.1, 0, 0], [0.08, 0, 0]])),
+     "joints[0]", "rods 'finger' and 'nail' leave the joint in the same direction"),
     # cables
     ("anchor_box_inverted", put("cables.0.anchor_box", [[0, -0.005, -0.01], [-0.02, 0.005, 0]]),
      "cables[0].anchor_box", "lo must be <= hi (axis x)"),
@@ -286,6 +290,26 @@ def test_rods_joined_to_a_supported_rod_are_held() -> None:
     spec = minimal_spec()
     with_joint(spec)
     assert validate_spec(spec) == []
+
+
+def test_a_junction_written_pairwise_is_the_junction_written_once() -> None:
+    """Three ends meeting at one point, given as all three pairwise joints (one redundant) or
+    as the same joint twice, solve as the junction with two joints: they share one node."""
+    from bendit.pipeline import simulate_spec
+
+    spec = minimal_spec()
+    spec["rods"] += [NAIL, {"name": "spur", "points": [[0.1, 0, 0], [0.1, 0.02, 0]]}]
+    spec["loads"] = [{"rod": "spur", "s": 1.0, "force": [0, 0, -0.05]}]
+    nail_spur = {"a": {"rod": "nail", "end": "start"}, "b": {"rod": "spur", "end": "start"}}
+    spur_finger = {"a": {"rod": "spur", "end": "start"}, "b": {"rod": "finger", "end": "end"}}
+    tips = []
+    for joints in ([JOINT, nail_spur], [JOINT, nail_spur, spur_finger], [JOINT, JOINT, nail_spur]):
+        spec["joints"] = joints
+        tips.append([p["markers"]["tip"] for p in simulate_spec(spec)["poses"]])
+    assert tips[0][0] != [0.1, 0.0, 0.0]  # the load bends the wire
+    for other in tips[1:]:  # the same equilibrium (to the solver's tolerance on a 4 mm deflection)
+        assert math.dist(other[0], tips[0][0]) < 1e-7
+    assert validate_spec({**spec, "joints": [JOINT, nail_spur, spur_finger]}) == []
 
 
 def test_joint_within_tolerance_is_accepted() -> None:

@@ -7,6 +7,7 @@ optimisation stages. Both accept a raw or normalised spec and return a spec-v1 r
 from __future__ import annotations
 
 import copy
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -18,9 +19,17 @@ from .spec import normalize_spec
 Progress = Callable[[dict[str, Any]], None]
 
 
+def job_threads(spec: dict[str, Any], threads: int | None) -> int:
+    """The threads a job uses: the caller's, else the spec's ``options.threads``, else all cores."""
+    if threads is not None:
+        return threads
+    return int(spec.get("options", {}).get("threads") or os.cpu_count() or 1)
+
+
 def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: Any = None,
-                  threads: int = 2) -> dict[str, Any]:
+                  threads: int | None = None) -> dict[str, Any]:
     spec = normalize_spec(spec)
+    threads = job_threads(spec, threads)
     built = build_model(spec)
     params = [built.pose_params(p) for p in spec["poses"]]
     if progress:
@@ -47,16 +56,18 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
 
 
 def design_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: Any = None,
-                threads: int = 2) -> dict[str, Any]:
+                threads: int | None = None) -> dict[str, Any]:
     """Input baseline, then the stages of ``options.stages`` (material, generic, fabricable)."""
     from .core.design_run import run_design
 
-    return run_design(normalize_spec(spec), progress=progress, cancel=cancel, threads=threads)
+    spec = normalize_spec(spec)
+    return run_design(spec, progress=progress, cancel=cancel, threads=job_threads(spec, threads))
 
 
 def refine_spec(result: dict[str, Any], pins: list[dict[str, Any]], progress: Progress | None = None,
-                cancel: Any = None, threads: int = 2) -> dict[str, Any]:
+                cancel: Any = None, threads: int | None = None) -> dict[str, Any]:
     """Stage 3 alone, from a design result, with ``pins`` ({rod, slot, type}) choosing templates."""
     from .core.design_run import refine_fabricable
 
+    threads = job_threads(result.get("spec", {}), threads)
     return refine_fabricable(result, pins, progress=progress, cancel=cancel, threads=threads)

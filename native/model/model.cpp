@@ -54,8 +54,10 @@ void Model::build_topology(const ModelInput& input) {
     return first_local[end.rod] + (end.at_end ? n - 1 : 0);
   };
   for (const auto& joint : input.joints) {
+    if (local_of(joint.a) == local_of(joint.b)) throw std::invalid_argument("a joint connects an end to itself");
+    // Ends already joined through other joints (a three-way junction written pairwise, a
+    // joint given twice) share their node already: the joint adds nothing.
     const int a = find_root(parent, local_of(joint.a)), b = find_root(parent, local_of(joint.b));
-    if (a == b) throw std::invalid_argument("a joint connects an end to itself");
     parent[std::max(a, b)] = std::min(a, b);
   }
   std::vector<int> global(total, -1);

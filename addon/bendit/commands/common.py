@@ -16,7 +16,19 @@ def add_job_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("spec", help="design spec (JSON)")
     parser.add_argument("-o", "--output", required=True, help="result file (JSON)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    parser.add_argument("--threads", type=int, default=2, help="parallel poses (default 2)")
+    parser.add_argument("--threads", type=positive_int, default=None,
+                        help="parallel poses and models (default: the spec's options.threads, else all cores)")
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not >= 1")
+    return value
 
 
 def load_or_report(path: str) -> dict[str, Any] | None:
@@ -90,7 +102,11 @@ def register_job(sub: argparse._SubParsersAction, name: str, help_text: str, job
             print(problem, file=sys.stderr)
             return 2
         job = getattr(pipeline, job_name)
-        result = job(spec, progress=progress_printer(args.quiet), threads=args.threads)
+        try:
+            result = job(spec, progress=progress_printer(args.quiet), threads=args.threads)
+        except ValueError as exc:  # a spec the model cannot hold that validation let through
+            print(f"{args.spec}: {exc}", file=sys.stderr)
+            return 2
         return write_result(result, args.output, args.quiet)
 
     parser.set_defaults(func=run)

@@ -201,6 +201,10 @@ def _check_rods(spec: dict[str, object], report: Report) -> dict[str, list[tuple
                     index_path(key_path(path, "points"), j),
                     f"duplicate of point {j - 1} (zero-length segment)",
                 )
+        for j in range(1, len(usable) - 1):
+            if _folds_back(_direction(usable[j], usable[j - 1]), _direction(usable[j], usable[j + 1])):
+                report(index_path(key_path(path, "points"), j),
+                       "the wire turns back on itself here (a 180° turn no rest frame can follow)")
         half_length = sum(math.dist(a, b) for a, b in pairwise(usable)) / 2
         segment = rod.get("segment_length")
         # A rod of one edge has no interior node, so it can neither bend nor twist.
@@ -235,6 +239,9 @@ def _check_joints(
                 f"the {a[1]} of rod {a[0]!r} and the {b[1]} of rod {b[0]!r} are "
                 f"{gap:.3g} m apart (must coincide within {JOINT_TOLERANCE_M:g} m)",
             )
+        elif _folds_back(_leaving(polylines[a[0]], a[1]), _leaving(polylines[b[0]], b[1])):
+            report(path, f"rods {a[0]!r} and {b[0]!r} leave the joint in the same direction "
+                         "(the wire turns back on itself there)")
 
 
 def _check_held(spec: dict[str, object], report: Report) -> None:
@@ -371,6 +378,25 @@ def _rod_end(value: object) -> tuple[str, str] | None:
 
 def _end_point(points: list[tuple[float, ...]], end: str) -> tuple[float, ...]:
     return points[0] if end == "start" else points[-1]
+
+
+def _direction(origin: tuple[float, ...], towards: tuple[float, ...]) -> tuple[float, ...] | None:
+    """Unit vector from ``origin`` to ``towards``; None where they coincide (reported elsewhere)."""
+    d = math.dist(origin, towards)
+    if d <= DUPLICATE_POINT_TOLERANCE_M:
+        return None
+    return tuple((t - o) / d for o, t in zip(origin, towards, strict=True))
+
+
+def _leaving(points: list[tuple[float, ...]], end: str) -> tuple[float, ...] | None:
+    """The direction in which a rod leaves its ``end``."""
+    return _direction(points[0], points[1]) if end == "start" else _direction(points[-1], points[-2])
+
+
+def _folds_back(u: tuple[float, ...] | None, v: tuple[float, ...] | None) -> bool:
+    """Whether two directions leaving one point coincide: the wire turns by 180° there, where
+    the model's rest frames cannot be carried across (as its check, to 1e-12)."""
+    return u is not None and v is not None and sum(a * b for a, b in zip(u, v, strict=True)) > 1 - 1e-12
 
 
 def _or_default(servo: dict[str, object], key: str) -> object:
