@@ -37,7 +37,7 @@ def test_ybc_export_with_a_prefix(tmp_path):
     prefix = tmp_path / "lamp"
     assert main(["export", _write(tmp_path, _two_rods()), "--format", "ybc", "-o", str(prefix),
                  "--quiet"]) == 0
-    text = (tmp_path / "lamp_zig.csv").read_text()
+    text = (tmp_path / "lamp_zig.ybc.csv").read_text()
     assert text.startswith("y_mm,b_deg,c_deg,command_deg,kind")
     # The shipped spring-steel table applies to r = 0.5 mm: commands exceed the angles.
     row = text.splitlines()[1].split(",")

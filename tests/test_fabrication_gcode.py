@@ -73,3 +73,14 @@ def test_unknown_or_clashing_mapping_is_refused():
         _gcode(ZIGZAG, feed_rate=100)
     with pytest.raises(FabricationError, match="must differ"):
         _gcode(ZIGZAG, feed_axis="X", bend_axis="X")
+
+
+@pytest.mark.parametrize("breaker", ["\n", "\r", "\x0b", "\x85", "\u2028"])
+def test_a_line_break_in_the_rod_name_stays_inside_the_header_comment(breaker):
+    from bendit.hardware.grbl import program_lines
+
+    rows, _ = _gcode(ZIGZAG)
+    machine = Machine(d_min=0.007, alpha_max=math.radians(120), wire_radius=0.0005)
+    text = gcode_program(f"zig{breaker}G1 X500 F9000", rows, machine)
+    assert text.splitlines()[:3] == ["; Bend-It bend program, rod zig G1 X500 F9000", "G21", "G91"]
+    assert [line.text for line in program_lines(text)][:2] == ["G21", "G91"]

@@ -117,3 +117,86 @@ def test_send_gcode_command_streams_a_file(tmp_path, capsys):
     finally:
         bad.stop()
     assert "line 3 ('G91'): error:2 (bad number format)" in capsys.readouterr().err
+
+
+def test_send_gcode_reads_utf8_comments_but_refuses_non_ascii_commands(tmp_path, capsys):
+    program = tmp_path / "piece.gcode"
+    program.write_text("; Bend-It bend program, rod Fingér°\nG21\n", encoding="utf-8")
+    device = GrblEmulator(banner_delay_s=0.3).start()
+    try:
+        assert main(["send-gcode", str(program), "--port", device.path, "--quiet"]) == 0
+    finally:
+        device.stop()
+    assert device.lines == ["G21"]
+    program.write_text("G21\nG1 X1 F1200 ; ok\nG1 Z5° F10\n", encoding="utf-8")
+    assert main(["send-gcode", str(program), "--port", "loop://", "--quiet"]) == 2
+    assert "line 3: non-ASCII character '°' in a command" in capsys.readouterr().err
+    program.write_bytes(b"G21\n\xff\n")
+    assert main(["send-gcode", str(program), "--port", "loop://", "--quiet"]) == 2
+    assert "cannot read (not UTF-8 text: byte 0xff)" in capsys.readouterr().err
+
+
+def test_a_line_break_only_python_knows_does_not_end_a_comment():
+    lines = program_lines("; rod a\u2028G1 X500\nG21\x0c\n")
+    assert [line.text for line in lines] == ["G21"]
+
+
+class HoldingGrbl(GrblEmulator):
+    """Answers feed hold ``!`` like GRBL: the status reads Hold:0 once the hold is done."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.received = b""
+        self.held = False
+
+    def on_bytes(self, data: bytes, t: float) -> None:
+        self.received += data
+        if self.silent:
+            return
+        if b"!" in data:
+            self.held = True
+            data = data.replace(b"!", b"")
+        if self.held and b"?" in data:
+            self.reply(b"<Hold:0|MPos:0.000,0.000,0.000|FS:0,0>\r\n")
+            data = data.replace(b"?", b"")
+        super().on_bytes(data, t)
+
+
+def test_ctrl_c_sends_a_feed_hold_then_a_soft_reset_and_exits_130(tmp_path, capsys,
+                                                                   monkeypatch):
+    from bendit.commands import send_gcode
+
+    def interrupt_after_two(done, _total):
+        if done == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(send_gcode, "_progress", interrupt_after_two)
+    program = tmp_path / "piece.gcode"
+    program.write_text(PROGRAM)
+    device = HoldingGrbl(banner_delay_s=0.3).start()
+    try:
+        assert main(["send-gcode", str(program), "--port", device.path]) == 130
+        time.sleep(0.1)
+    finally:
+        device.stop()
+    assert device.lines == ["G21", "G91"]
+    after_line_2 = device.received.split(b"G91\n", 1)[1]
+    assert after_line_2.startswith(b"!") and after_line_2.endswith(b"\x18")
+    assert device.soft_resets == 1
+    assert "a feed hold (!) and a soft reset (0x18); position kept" in capsys.readouterr().err
+
+
+def test_halt_resets_even_when_the_hold_is_not_confirmed():
+    device = HoldingGrbl()
+    port = device.open_serial()
+    device.start()
+    try:
+        streamer = GrblStreamer(port, poll_interval_s=0.05)
+        streamer.connect()
+        device.silent = True
+        assert streamer.halt(hold_timeout_s=0.2) is False
+        time.sleep(0.1)
+    finally:
+        port.close()
+        device.stop()
+    assert device.received.startswith(b"!") and device.received.endswith(b"\x18")

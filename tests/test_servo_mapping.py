@@ -73,6 +73,30 @@ def test_servo_config_errors_name_the_path():
                                      "b": {"channel": 0, "spool_radius": 0.01}}}, ["a", "b"])
 
 
+@pytest.mark.parametrize("field, value, message", [
+    ("min_us", "abc", "must be a number"),
+    ("max_us", float("nan"), "must be a number"),
+    ("neutral_us", None, "must be a number"),
+    ("us_per_rad", 0, "must be > 0"),
+    ("spool_radius", -0.01, "must be > 0"),
+    ("max_speed_rad_s", True, "must be a number"),
+    ("channel", 1.5, "must be a whole number >= 0"),
+    ("channel", -1, "must be a whole number >= 0"),
+    ("direction", 2, "must be 1 or -1"),
+])
+def test_a_servo_field_of_the_wrong_type_or_range_is_named(field, value, message):
+    entry = {"channel": 0, "spool_radius": 0.01, field: value}
+    with pytest.raises(ServoConfigError, match=rf"^servos\.flexor\.{field}: {message}$"):
+        servos_from_spec({"servos": {"flexor": entry}}, ["flexor"])
+
+
+def test_servos_that_are_not_objects_are_named():
+    with pytest.raises(ServoConfigError, match=r"^servos: must be an object"):
+        servos_from_spec({"servos": ["flexor"]}, ["flexor"])
+    with pytest.raises(ServoConfigError, match=r"^servos\.flexor: must be an object"):
+        servos_from_spec({"servos": {"flexor": 3}}, ["flexor"])
+
+
 def _files(tmp_path):
     result = {"spec": {"cables": [{"name": "flexor"}],
                        "servos": {"flexor": {"channel": 1, "spool_radius": 0.008}}}}
@@ -116,3 +140,12 @@ def test_servo_command_refuses_an_output_directory_before_fitting(tmp_path, monk
     args[args.index("-o") + 1] = str(tmp_path)
     assert main(["servo", *args]) == 2
     assert "is a directory" in capsys.readouterr().err
+
+
+def test_servo_command_with_a_non_numeric_servo_field_exits_2_naming_it(tmp_path, capsys):
+    args = _files(tmp_path)
+    result = json.loads((tmp_path / "r.json").read_text())
+    result["spec"]["servos"]["flexor"]["min_us"] = "abc"
+    (tmp_path / "r.json").write_text(json.dumps(result))
+    assert main(["servo", *args]) == 2
+    assert capsys.readouterr().err == "servos.flexor.min_us: must be a number\n"

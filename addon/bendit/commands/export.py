@@ -2,34 +2,35 @@
 
 OUT is a directory (existing, or ending with a path separator) that receives one file per rod
 named after it, or a file prefix (``out/lamp`` gives ``out/lamp_<rod>.csv``; no ``_`` is
-added after a prefix ending in ``_``, ``-`` or ``.``). ``svg`` adds an
+added after a prefix ending in ``_``, ``-`` or ``.``). ``ybc`` files end in ``.ybc.csv`` so
+that they do not replace the ``lra`` files of the same rods. ``svg`` adds an
 overview sheet of all pieces (``overview.svg`` / ``<prefix>_overview.svg``) and draws each
-planar piece 1:1; ``diwire`` writes the original DIWire's binary stream. Exit 2 when a piece
-cannot be made (the message names the rod and the bend).
+planar piece 1:1; ``diwire`` writes the original DIWire's binary stream. Names that clash get
+a suffix (fabrication/output_files.py). Exit 2 when a piece cannot be made (the message names
+the rod and the bend) or the files cannot be written (nothing is written then).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
-import re
 import sys
-from pathlib import Path
 from typing import Any
 
 from ..fabrication.errors import FabricationError
 from ..fabrication.gcode import gcode_program
 from ..fabrication.lra import ProgramRow, lra_csv, program_rows, ybc_csv
 from ..fabrication.machine import Machine, machine_from_result
+from ..fabrication.output_files import PlannedFile, plan_files, write_all_or_none
 from ..fabrication.program import BendProgram, bend_program
 from ..fabrication.springback import machine_springback
 from ..fabrication.summary import piece_summary
 from ..fabrication.svg_drawing import overview_svg, piece_svg
 from ..hardware.diwire import encode_program
-from ..io_atomic import write_bytes_atomic
+from .common import output_problem
 
-FORMATS = {"lra": "csv", "ybc": "csv", "gcode": "gcode", "svg": "svg", "diwire": "diwire"}
+FORMATS = {"lra": "csv", "ybc": "ybc.csv", "gcode": "gcode", "svg": "svg", "diwire": "diwire"}
+OVERVIEW = "overview"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,16 +40,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("-o", "--output", required=True, help="directory or file prefix")
     parser.add_argument("--quiet", action="store_true", help="no summary on stderr")
     parser.set_defaults(func=run)
-
-
-def output_path(output: str, name: str, extension: str) -> Path:
-    """Where the file for ``name`` goes, OUT being a directory or a prefix."""
-    safe = re.sub(r"[^A-Za-z0-9_.-]", "_", name)
-    if output.endswith(("/", os.sep)) or Path(output).is_dir():
-        Path(output).mkdir(parents=True, exist_ok=True)
-        return Path(output) / f"{safe}.{extension}"
-    separator = "" if output.endswith(("_", "-", ".")) else "_"
-    return Path(f"{output}{separator}{safe}.{extension}")
 
 
 def _load(path: str) -> dict[str, Any]:
@@ -76,33 +67,67 @@ def _render(fmt: str, program: BendProgram, rows: list[ProgramRow], machine: Mac
     return piece_svg(program, 2e3 * machine.wire_radius).encode()
 
 
+Files = list[tuple[str, bytes]]  # (rod or sheet name, content)
+
+
+def _render_all(args: argparse.Namespace, result: dict[str, Any]) -> tuple[Files, Files]:
+    """The rods' files and the sheets (the svg overview); raises FabricationError."""
+    machine = machine_from_result(result)
+    springback = machine_springback(machine)
+    programs = [bend_program(rod, i, machine) for i, rod in enumerate(result["rods"])]
+    rods = []
+    for program in programs:
+        rows = program_rows(program, springback, machine.pin_radius)
+        if args.format != "svg" or program.planar:
+            rods.append((program.rod, _render(args.format, program, rows, machine)))
+        if not args.quiet:
+            print(piece_summary(program.rod, rows, machine).text(), file=sys.stderr)
+            _report_piece(program, args.format)
+    sheets = []
+    if args.format == "svg":
+        sheets.append((OVERVIEW, overview_svg(programs, 2e3 * machine.wire_radius).encode()))
+    return rods, sheets
+
+
+def _write_problem(planned: list[PlannedFile]) -> str | None:
+    """Why the files cannot be written, checked before any is (makes the directory)."""
+    for item in planned:
+        if item.path.is_dir():
+            return f"{item.path}: is a directory, where this export would write a file"
+    return output_problem(str(planned[0].path)) if planned else None
+
+
+def _write(planned: list[PlannedFile], contents: list[bytes], quiet: bool) -> int:
+    problem = _write_problem(planned)
+    if problem is not None:
+        print(problem, file=sys.stderr)
+        return 2
+    try:
+        write_all_or_none([(item.path, data) for item, data in zip(planned, contents,
+                                                                  strict=True)])
+    except OSError as exc:
+        print(f"{exc.filename}: cannot write it ({exc.strerror}); this export wrote no file",
+              file=sys.stderr)
+        return 2
+    for item in planned:
+        if item.renamed_from is not None:  # even with --quiet: the name is not the expected one
+            print(f"{item.name}: {item.renamed_from.name} is taken by another file of this "
+                  f"export, so this one is {item.path.name}", file=sys.stderr)
+        if not quiet:
+            print(f"wrote {item.path}", file=sys.stderr)
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     try:
-        result = _load(args.result)
-        machine = machine_from_result(result)
-        springback = machine_springback(machine)
-        programs = [bend_program(rod, i, machine) for i, rod in enumerate(result["rods"])]
-        files = []
-        for program in programs:
-            rows = program_rows(program, springback, machine.pin_radius)
-            if args.format != "svg" or program.planar:
-                path = output_path(args.output, program.rod, FORMATS[args.format])
-                files.append((path, _render(args.format, program, rows, machine)))
-            if not args.quiet:
-                print(piece_summary(program.rod, rows, machine).text(), file=sys.stderr)
-                _report_piece(program, args.format)
+        rods, sheets = _render_all(args, _load(args.result))
     except FabricationError as exc:
         print(exc, file=sys.stderr)
         return 2
-    if args.format == "svg":
-        sheet = overview_svg(programs, 2e3 * machine.wire_radius)
-        files.append((output_path(args.output, "overview", "svg"), sheet.encode()))
-    for path, data in files:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)  # "-o out/finger" makes out/
-        write_bytes_atomic(path, data)
-        if not args.quiet:
-            print(f"wrote {path}", file=sys.stderr)
-    return 0
+    # The sheets keep their documented names: a rod called "overview" gets the suffix.
+    planned = plan_files(args.output, [name for name, _ in rods], FORMATS[args.format],
+                         reserved=[name for name, _ in sheets])
+    return _write(planned, [data for _, data in sheets + rods], args.quiet)
 
 
 def _report_piece(program: BendProgram, fmt: str) -> None:

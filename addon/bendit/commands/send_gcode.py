@@ -1,4 +1,9 @@
-"""``send-gcode PROGRAM --port PORT``: stream a G-code bend program to a GRBL bender."""
+"""``send-gcode PROGRAM --port PORT``: stream a G-code bend program to a GRBL bender.
+
+The file is read as UTF-8 (comments may name rods in any script; commands must be ASCII).
+Ctrl-C while the port is open sends GRBL a feed hold and then a soft reset (grbl.py ``halt``)
+before exiting 130, so the machine does not finish its queued moves on its own.
+"""
 
 from __future__ import annotations
 
@@ -24,10 +29,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        with open(args.program, encoding="ascii") as handle:
+        with open(args.program, encoding="utf-8") as handle:
             lines = program_lines(handle.read())
     except (OSError, UnicodeDecodeError) as exc:
-        print(f"{args.program}: cannot read ({exc})", file=sys.stderr)
+        print(f"{args.program}: cannot read ({_reason(exc)})", file=sys.stderr)
         return 2
     except HardwareError as exc:
         print(f"{args.program}: {exc}", file=sys.stderr)
@@ -48,7 +53,31 @@ def run(args: argparse.Namespace) -> int:
         except HardwareError as exc:
             print(exc, file=sys.stderr)
             return 1
+        except KeyboardInterrupt:
+            _halt(streamer, args.port)
+            return 130
     return 0
+
+
+def _reason(exc: OSError | UnicodeDecodeError) -> str:
+    if isinstance(exc, UnicodeDecodeError):
+        return f"not UTF-8 text: byte {exc.object[exc.start]:#04x}"
+    return exc.strerror or str(exc)
+
+
+def _halt(streamer: GrblStreamer, port: str) -> None:
+    """Stop GRBL after Ctrl-C and say in what state it was left."""
+    try:
+        kept = streamer.halt()
+    except HardwareError as exc:
+        print(f"interrupted; could not stop GRBL: {exc}", file=sys.stderr)
+        return
+    except KeyboardInterrupt:  # a second Ctrl-C: halt has sent the reset on its way out
+        kept = False
+    state = ("position kept" if kept else
+             "the hold was not confirmed, so the position may be lost: home ($H) before the next job")
+    print(f"interrupted: sent GRBL on {port} a feed hold (!) and a soft reset (0x18); {state}",
+          file=sys.stderr)
 
 
 def _progress(done: int, total: int) -> None:

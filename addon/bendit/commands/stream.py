@@ -1,19 +1,65 @@
-"""``stream TRAJ.csv --port PORT --protocol maestro|ssc32``: play a servo trajectory live."""
+"""``stream TRAJ.csv --port PORT --protocol maestro|ssc32``: play a servo trajectory live.
+
+Everything is checked before the port is opened: the file (exit 2, naming the line and
+column), every row and move against the controller's range (exit 2, naming the frame and
+cable), and the link's byte rate against the frame rate (SSC-32: exit 2 with a hint to raise
+--baud; Maestro: a warning, since its USB command port is not limited by the baud rate).
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 
 import serial
 
+from ..hardware import maestro, ssc32
 from ..hardware.errors import HardwareError
+from ..hardware.limits import ControllerLimits
 from ..hardware.maestro import MaestroLink
 from ..hardware.ssc32 import Ssc32Link
-from ..hardware.trajectory_player import play, player_frames
+from ..hardware.trajectory_player import (
+    PlayerFrame,
+    link_problem,
+    play,
+    playback_problem,
+    player_frames,
+)
 from ..servo.trajectory_csv import TrajectoryCsvError, read_trajectory_csv
 
 DEFAULT_BAUD = {"maestro": 9600, "ssc32": 9600}  # the Maestro's USB port ignores the baud
+LIMITS: dict[str, ControllerLimits] = {"maestro": maestro.LIMITS, "ssc32": ssc32.LIMITS}
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number > 0")
+    return value
+
+
+def _acceleration(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= maestro.MAX_ACCELERATION:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: must be a whole number 0..{maestro.MAX_ACCELERATION} (0: unlimited)")
+    return value
+
+
+def _speed(text: str) -> float:
+    try:
+        maestro.speed_units(value := float(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: must be 0 (unlimited) to {maestro.MAX_SPEED_US_S:g} us/s") from None
+    return value
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,24 +67,76 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("trajectory", help="TRAJ.csv written by `servo`")
     parser.add_argument("--port", required=True, help="serial port or pyserial URL")
     parser.add_argument("--protocol", required=True, choices=sorted(DEFAULT_BAUD))
-    parser.add_argument("--baud", type=int, help="baud rate (default 9600)")
+    parser.add_argument("--baud", type=_positive_int, help="baud rate (default 9600)")
     parser.add_argument("--multi-target", action="store_true",
                         help="Maestro Mini 12/18/24: one multi-target command per frame")
-    parser.add_argument("--speed-us-s", type=float, default=0.0,
-                        help="Maestro speed limit per channel in µs/s (default 0: unlimited)")
-    parser.add_argument("--accel", type=int, default=0,
+    parser.add_argument("--speed-us-s", type=_speed, default=0.0,
+                        help="Maestro speed limit per channel in µs/s, in steps of 25 (a "
+                             "smaller non-zero limit becomes 25); default 0: unlimited")
+    parser.add_argument("--accel", type=_acceleration, default=0,
                         help="Maestro acceleration limit 0..255 (default 0: unlimited)")
+    parser.add_argument("--detect-baud", action="store_true",
+                        help="Maestro on its RX line in 'UART, detect baud rate' mode: send "
+                             "the baud indication 0xAA first")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     parser.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
+def _encoder(args: argparse.Namespace) -> Callable[[PlayerFrame, float], bytes]:
+    if args.protocol == "maestro":
+        return lambda frame, _duration: maestro.frame_message(frame.targets, args.multi_target)
+    return lambda frame, duration: ssc32.frame_command(frame.targets, duration)
+
+
+def _checked_frames(args: argparse.Namespace, baud: int) -> list[PlayerFrame] | None:
+    """The frames to play, or None after saying on stderr why they cannot be played."""
     try:
-        frames = player_frames(read_trajectory_csv(args.trajectory))
+        samples = read_trajectory_csv(args.trajectory)
+        frames = player_frames(samples)
     except (TrajectoryCsvError, HardwareError) as exc:
         print(exc, file=sys.stderr)
-        return 2
+        return None
+    problem = playback_problem(samples, frames, LIMITS[args.protocol])
+    if problem is not None:
+        print(f"{args.trajectory}: {problem}", file=sys.stderr)
+        return None
+    slow = link_problem(frames, _encoder(args), baud)
+    if slow is not None and args.protocol == "ssc32":
+        print(f"{args.trajectory}: {slow}; raise --baud (the SSC-32 also runs at 38400 or "
+              "115200, chosen with its button)", file=sys.stderr)
+        return None
+    if slow is not None and not args.quiet:
+        print(f"warning: {slow}; frames will fall behind unless this is the Maestro's USB "
+              "command port, which ignores the baud rate", file=sys.stderr)
+    return frames
+
+
+def _note_speed_rounding(args: argparse.Namespace) -> None:
+    units = maestro.speed_units(args.speed_us_s)
+    used = units * maestro.US_PER_S_PER_SPEED_UNIT
+    if args.protocol == "maestro" and used != args.speed_us_s and not args.quiet:
+        print(f"note: --speed-us-s {args.speed_us_s:g} is sent as {units} Maestro speed "
+              f"unit{'s' * (units != 1)} ({used:g} us/s)", file=sys.stderr)
+
+
+def _play(args: argparse.Namespace, port: serial.Serial, frames: list[PlayerFrame]) -> None:
+    if args.protocol == "maestro":
+        link: MaestroLink | Ssc32Link = MaestroLink(port, multi_target=args.multi_target)
+        if args.detect_baud:
+            link.detect_baud()
+        channels = sorted({ch for frame in frames for ch in frame.targets})
+        link.set_limits(channels, args.speed_us_s, args.accel)
+    else:
+        link = Ssc32Link(port)
+    play(frames, link, progress=None if args.quiet else _progress)
+
+
+def run(args: argparse.Namespace) -> int:
     baud = args.baud or DEFAULT_BAUD[args.protocol]
+    frames = _checked_frames(args, baud)
+    if frames is None:
+        return 2
+    _note_speed_rounding(args)
     try:
         port = serial.serial_for_url(args.port, baudrate=baud, write_timeout=1.0)
     except (serial.SerialException, ValueError) as exc:
@@ -46,14 +144,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     with port:
         try:
-            if args.protocol == "maestro":
-                link = MaestroLink(port, multi_target=args.multi_target)
-                channels = sorted({ch for frame in frames for ch in frame.targets})
-                link.set_limits(channels, args.speed_us_s, args.accel)
-            else:
-                link = Ssc32Link(port)
-            progress = None if args.quiet else _progress
-            play(frames, link, progress=progress)
+            _play(args, port, frames)
         except HardwareError as exc:
             print(exc, file=sys.stderr)
             return 1

@@ -10,7 +10,9 @@ Each row becomes: feed ``feed_mm`` (pin-radius corrected); rotate; bend to ``com
 two-axis kind: a 180° rotation is a bend the other way (duck the pin, raise it on the other
 side, bend with the opposite sign) and any other rotation is an ``M0`` pause for turning the
 wire by hand. Feed rates come from ``machine.feed_speed`` and ``machine.bend_speed_deg_s``.
-Lines stay below GRBL's 80 characters; comments start with ``;``.
+Lines stay below GRBL's 80 characters; comments start with ``;``. Names from the spec go into
+comments only through ``comment_text``, so a rod name with a line break cannot start a line
+that a streamer would send as a command.
 """
 
 from __future__ import annotations
@@ -51,6 +53,13 @@ class AxisMapping:
         return mapping
 
 
+def comment_text(text: str) -> str:
+    """``text`` safe inside a ``;`` comment: every character that is not printable, which
+    includes every line break ``str.splitlines`` knows (CR, LF, VT, FF, NEL, U+2028/9), becomes
+    a space."""
+    return "".join(ch if ch.isprintable() else " " for ch in text)
+
+
 def _number(value: float) -> str:
     text = f"{value:.3f}".rstrip("0").rstrip(".")
     return "0" if text in ("-0", "") else text
@@ -66,7 +75,7 @@ def gcode_program(rod: str, rows: list[ProgramRow], machine: Machine) -> str:
     mapping = AxisMapping.from_machine(machine.gcode)
     feed_rate = machine.feed_speed * 1e3 * 60.0 * mapping.units_per_mm  # units/min
     turn_rate = math.degrees(machine.bend_speed) * 60.0 * mapping.units_per_deg
-    lines = [f"; Bend-It bend program, rod {rod}"[:MAX_LINE], "G21", "G91"]
+    lines = [f"; Bend-It bend program, rod {comment_text(rod)}"[:MAX_LINE], "G21", "G91"]
     side = 1.0
     for number, row in enumerate(rows, start=1):
         lines.append(f"; row {number}: {row.kind}")

@@ -9,6 +9,13 @@ reads ``Idle``. An ``error:N`` or ``ALARM:N`` stops the stream and names the pro
 Every wait has a silence timeout: a live GRBL answers ``?`` within milliseconds even while it
 moves or holds at ``M0``, so only a device that says nothing for ``timeout_s`` times out. A
 serial exception or end of file (device unplugged) becomes a HardwareError.
+
+``halt`` stops a job that is cut short (Ctrl-C): ``ok`` only means a line is queued, so GRBL
+would go on through its planner queue. It sends feed hold ``!`` (a controlled stop that keeps
+the position), waits until the status reads ``Hold:0`` (hold complete) or ``Idle``, then sends
+a soft reset ``0x18``, which empties the queue so that a later cycle start ``~`` cannot resume
+a half-sent program. A reset while still moving loses the position (GRBL then wants ``$H``);
+that only happens if the hold is not confirmed within ``hold_timeout_s``.
 """
 
 from __future__ import annotations
@@ -24,7 +31,9 @@ from .errors import SERIAL_FAILURES, HardwareError
 
 MAX_LINE = 80  # GRBL rejects longer lines with error:11
 SOFT_RESET = b"\x18"
+FEED_HOLD = b"!"
 STATUS_QUERY = b"?"
+_STOPPED = ("<Hold:0", "<Idle", "<Alarm")
 ERROR_MEANINGS = {
     1: "expected a command letter", 2: "bad number format", 3: "invalid $ statement",
     9: "G-code locked out during alarm or jog (send $X or $H)", 11: "line too long",
@@ -32,6 +41,9 @@ ERROR_MEANINGS = {
     33: "invalid motion target",
 }
 _COMMENT = re.compile(r"\([^)]*\)|;.*")
+# GRBL ends a line at CR or LF only; str.splitlines would also split a comment at VT, FF,
+# NEL or U+2028 and send the rest of it as a command.
+_LINE_END = re.compile(r"\r\n|\r|\n")
 
 
 @dataclass(frozen=True)
@@ -41,14 +53,19 @@ class ProgramLine:
 
 
 def program_lines(text: str) -> list[ProgramLine]:
-    """The lines to send: comments and blank lines dropped, lengths checked before sending."""
+    """The lines to send: comments and blank lines dropped, lengths checked before sending.
+    Comments may hold any text (rod names in Bend-It's own header); commands must be ASCII."""
     lines = []
-    for number, raw in enumerate(text.splitlines(), start=1):
+    for number, raw in enumerate(_LINE_END.split(text), start=1):
         stripped = _COMMENT.sub("", raw).strip()
         if not stripped:
             continue
         if len(stripped) >= MAX_LINE:
             raise HardwareError(f"line {number}: {len(stripped)} characters; GRBL takes < 80")
+        if not stripped.isascii():
+            odd = next(ch for ch in stripped if not ch.isascii())
+            raise HardwareError(f"line {number}: non-ASCII character {odd!r} in a command "
+                                "(only comments may have them)")
         lines.append(ProgramLine(number, stripped))
     return lines
 
@@ -140,3 +157,25 @@ class GrblStreamer:
         self.last_status = ""
         self._await(lambda reply: reply.startswith("<Idle"), "waiting for the job to finish",
                     None)
+
+    def _wait_until_stopped(self, timeout_s: float) -> bool:
+        """Poll ``?`` until the status says the machine stands still; False on timeout."""
+        deadline = time.monotonic() + timeout_s
+        while (now := time.monotonic()) < deadline:
+            self._write(STATUS_QUERY, "during a feed hold")
+            poll_end = min(now + self.poll_interval_s, deadline)
+            while (reply := self._read_line(poll_end, "during a feed hold")) is not None:
+                if reply.startswith(_STOPPED):
+                    return True
+        return False
+
+    def halt(self, hold_timeout_s: float = 3.0) -> bool:
+        """Feed hold, then soft reset once stopped (see the module notes); True if the hold
+        was confirmed before the reset, i.e. the position was kept."""
+        self._write(FEED_HOLD, "during a feed hold")
+        stopped = False
+        try:
+            stopped = self._wait_until_stopped(hold_timeout_s)
+        finally:  # a second Ctrl-C or a lost reply still gets the queue emptied
+            self._write(SOFT_RESET, "during a soft reset")
+        return stopped

@@ -2,24 +2,39 @@
 
 Targets are in quarter-microseconds, sent as two 7-bit bytes, low first:
 set target ``84 ch lo hi`` (1500 µs on channel 2 = ``84 02 70 2E``), speed ``87 ch lo hi``
-(units of 0.25 µs/10 ms = 25 µs/s), acceleration ``89 ch lo hi`` (0–255), and on the Mini
-12/18/24 only, set multiple targets ``9F N first (lo hi)×N`` for N contiguous channels.
-The Maestro clamps targets to each channel's Min/Max set in Control Center.
+(units of 0.25 µs/10 ms = 25 µs/s; 0 = unlimited), acceleration ``89 ch lo hi`` (0–255), and
+on the Mini 12/18/24 only, set multiple targets ``9F N first (lo hi)×N`` for N contiguous
+channels. The Maestro clamps targets to each channel's Min/Max set in Control Center.
+
+In the serial mode "UART, detect baud rate" the Maestro ignores its RX line until it has seen
+the baud indication byte 0xAA. A lone 0xAA followed by a compact command would be an
+interrupted packet, a serial protocol error, and every error sends the servos home (0J40 §4.e);
+so the 0xAA goes out as the start of a whole Pololu-protocol Get Errors (``AA 0C 21``), which
+is harmless on every port and mode (a Maestro with another device number ignores it, after
+detecting the baud rate all the same).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import serial
 
 from .errors import SERIAL_FAILURES, HardwareError
+from .limits import ControllerLimits
 
 SET_TARGET = 0x84
 SET_SPEED = 0x87
 SET_ACCELERATION = 0x89
 SET_MULTIPLE_TARGETS = 0x9F
 US_PER_S_PER_SPEED_UNIT = 25.0
+MAX_SPEED_US_S = US_PER_S_PER_SPEED_UNIT * ((1 << 14) - 1)
+MAX_ACCELERATION = 255
+DEFAULT_DEVICE_NUMBER = 12
+BAUD_INDICATION = bytes([0xAA, DEFAULT_DEVICE_NUMBER, 0xA1 & 0x7F])  # Pololu-form Get Errors
+LIMITS = ControllerLimits("Maestro", channel_count=24, min_us=0.0,
+                          max_us=((1 << 14) - 1) / 4.0, pulse_step_us=0.25)
 
 
 def _seven_bit_pair(value: int, what: str) -> bytes:
@@ -43,16 +58,26 @@ def set_target(channel: int, pulse_us: float) -> bytes:
     return bytes([SET_TARGET, _channel(channel)]) + _seven_bit_pair(quarter_us(pulse_us), "target")
 
 
+def speed_units(us_per_s: float) -> int:
+    """Maestro speed units (25 µs/s each) for a limit in µs/s, rounded to the nearest unit; a
+    non-zero limit is at least 1 unit, because 0 would mean unlimited."""
+    if not (math.isfinite(us_per_s) and 0.0 <= us_per_s <= MAX_SPEED_US_S):
+        raise ValueError(f"Maestro speed {us_per_s:g} us/s is not in 0..{MAX_SPEED_US_S:g}")
+    if us_per_s == 0.0:
+        return 0
+    return max(1, round(us_per_s / US_PER_S_PER_SPEED_UNIT))
+
+
 def set_speed(channel: int, us_per_s: float) -> bytes:
     """``87 ch lo hi``: limit the pulse's rate of change; 0 means unlimited."""
-    units = round(us_per_s / US_PER_S_PER_SPEED_UNIT)
+    units = speed_units(us_per_s)
     return bytes([SET_SPEED, _channel(channel)]) + _seven_bit_pair(units, "speed")
 
 
 def set_acceleration(channel: int, units: int) -> bytes:
     """``89 ch lo hi`` with units of 0.25 µs/10 ms/80 ms (0–255); 0 means unlimited."""
-    if not 0 <= units <= 255:
-        raise ValueError(f"Maestro acceleration {units} is not in 0..255")
+    if not 0 <= units <= MAX_ACCELERATION:
+        raise ValueError(f"Maestro acceleration {units} is not in 0..{MAX_ACCELERATION}")
     return bytes([SET_ACCELERATION, _channel(channel)]) + _seven_bit_pair(units, "acceleration")
 
 
@@ -61,6 +86,15 @@ def set_multiple_targets(first_channel: int, pulses_us: Sequence[float]) -> byte
     _channel(first_channel + len(pulses_us) - 1)
     body = b"".join(_seven_bit_pair(quarter_us(p), "target") for p in pulses_us)
     return bytes([SET_MULTIPLE_TARGETS, len(pulses_us), _channel(first_channel)]) + body
+
+
+def frame_message(targets: dict[int, float], multi_target: bool = False) -> bytes:
+    """A frame of targets: one set-target per channel, or with ``multi_target`` one
+    multi-target command when the channels are contiguous."""
+    channels = sorted(targets)
+    if multi_target and channels == list(range(channels[0], channels[0] + len(channels))):
+        return set_multiple_targets(channels[0], [targets[ch] for ch in channels])
+    return b"".join(set_target(ch, targets[ch]) for ch in channels)
 
 
 class MaestroLink:
@@ -72,6 +106,11 @@ class MaestroLink:
         self.port = port
         self.multi_target = multi_target
 
+    def detect_baud(self) -> None:
+        """Send the baud indication (see the module notes); needed once, first, in the
+        "UART, detect baud rate" serial mode."""
+        self._write(BAUD_INDICATION)
+
     def set_limits(self, channels: list[int], speed_us_s: float, acceleration: int) -> None:
         """Speed and acceleration limits per channel (0 = unlimited), sent before playing."""
         message = b"".join(set_speed(ch, speed_us_s) + set_acceleration(ch, acceleration)
@@ -79,11 +118,7 @@ class MaestroLink:
         self._write(message)
 
     def send_frame(self, targets: dict[int, float], duration_s: float) -> None:
-        channels = sorted(targets)
-        if self.multi_target and channels == list(range(channels[0], channels[0] + len(channels))):
-            self._write(set_multiple_targets(channels[0], [targets[ch] for ch in channels]))
-        else:
-            self._write(b"".join(set_target(ch, targets[ch]) for ch in channels))
+        self._write(frame_message(targets, self.multi_target))
 
     def _write(self, message: bytes) -> None:
         try:

@@ -10,26 +10,33 @@ from __future__ import annotations
 import serial
 
 from .errors import SERIAL_FAILURES, HardwareError
+from .limits import ControllerLimits
 
 MIN_US, MAX_US = 500, 2500
 MAX_TIME_MS = 65535
+LIMITS = ControllerLimits("SSC-32", channel_count=32, min_us=MIN_US, max_us=MAX_US,
+                          pulse_step_us=1.0, max_move_ms=MAX_TIME_MS)
 
 
 def group_move(targets: dict[int, float], time_ms: int | None = None) -> bytes:
     """One group-move command for ``targets`` (channel → µs), optionally timed."""
     parts = []
     for channel, pulse_us in sorted(targets.items()):
-        if not 0 <= channel <= 31:
+        if not LIMITS.channel_fits(channel):
             raise ValueError(f"SSC-32 channel {channel} is not in 0..31")
-        pulse = round(pulse_us)
-        if not MIN_US <= pulse <= MAX_US:
-            raise ValueError(f"SSC-32 pulse {pulse} us is not in {MIN_US}..{MAX_US}")
-        parts.append(f"#{channel}P{pulse}")
+        if not LIMITS.pulse_fits(pulse_us):
+            raise ValueError(f"SSC-32 pulse {pulse_us:g} us is not in {MIN_US}..{MAX_US}")
+        parts.append(f"#{channel}P{round(pulse_us)}")
     if time_ms is not None:
         if not 0 <= time_ms <= MAX_TIME_MS:
             raise ValueError(f"SSC-32 move time {time_ms} ms is not in 0..{MAX_TIME_MS}")
         parts.append(f"T{time_ms}")
     return ("".join(parts) + "\r").encode("ascii")
+
+
+def frame_command(targets: dict[int, float], duration_s: float) -> bytes:
+    """A frame as a group move lasting ``duration_s``, so servos glide between frames."""
+    return group_move(targets, round(duration_s * 1e3))
 
 
 class Ssc32Link:
@@ -40,7 +47,7 @@ class Ssc32Link:
 
     def send_frame(self, targets: dict[int, float], duration_s: float) -> None:
         try:
-            self.port.write(group_move(targets, round(duration_s * 1e3)))
+            self.port.write(frame_command(targets, duration_s))
             self.port.flush()
         except SERIAL_FAILURES as exc:
             raise HardwareError(f"SSC-32 on {self.port.port}: write failed ({exc})") from None

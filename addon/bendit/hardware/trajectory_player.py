@@ -3,6 +3,11 @@
 Frame k is sent when ``time_s`` of frame k has elapsed since the first frame (so the playback
 runs at the file's own fps, and a late frame is sent at once rather than shifting the rest).
 Each pulse is clamped to its row's [min_us, max_us] before it is sent, whatever the file says.
+
+Before anything is sent, the whole trajectory is checked against the controller
+(``playback_problem``: channels, clamped pulses and move times in its range) and against the
+link (``link_problem``): a frame must go over the wire in at most 90 % of the time to the next
+frame, else every frame is later than the one before and lateness builds up.
 """
 
 from __future__ import annotations
@@ -14,6 +19,11 @@ from typing import Protocol
 
 from ..servo.mapping import ServoSample
 from .errors import HardwareError
+from .limits import ControllerLimits
+
+BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
+# Slack left on the link, so that a frame the host's scheduler sent late is caught up.
+LINK_USE_LIMIT = 0.9
 
 
 @dataclass(frozen=True)
@@ -27,6 +37,12 @@ class FrameLink(Protocol):
     def send_frame(self, targets: dict[int, float], duration_s: float) -> None: ...
 
 
+def clamped_pulse(sample: ServoSample) -> float:
+    """The pulse that is sent for a row: its pulse_us within its [min_us, max_us]."""
+    assert sample.min_us is not None and sample.max_us is not None
+    return min(max(sample.pulse_us, sample.min_us), sample.max_us)
+
+
 def player_frames(samples: list[ServoSample]) -> list[PlayerFrame]:
     """Group rows by frame and clamp each pulse to its limits."""
     grouped: dict[int, PlayerFrame] = {}
@@ -35,8 +51,66 @@ def player_frames(samples: list[ServoSample]) -> list[PlayerFrame]:
             raise HardwareError(f"frame {sample.frame}, cable {sample.cable}: the row has no "
                                 "channel/min_us/max_us (write the file with `bendit servo`)")
         frame = grouped.setdefault(sample.frame, PlayerFrame(sample.frame, sample.time_s, {}))
-        frame.targets[sample.channel] = min(max(sample.pulse_us, sample.min_us), sample.max_us)
+        frame.targets[sample.channel] = clamped_pulse(sample)
     return sorted(grouped.values(), key=lambda f: f.time_s)
+
+
+def move_durations(frames: list[PlayerFrame]) -> list[float]:
+    """Each frame's move lasts until the next frame is due; the last one as long as the one
+    before it."""
+    durations = []
+    for index, frame in enumerate(frames):
+        neighbour = frames[index + 1] if index + 1 < len(frames) else frames[index - 1]
+        durations.append(abs(neighbour.time_s - frame.time_s))
+    return durations
+
+
+def _row_problems(samples: list[ServoSample], limits: ControllerLimits) -> list[str]:
+    problems = []
+    for sample in samples:
+        where = f"frame {sample.frame}, cable {sample.cable}"
+        if sample.channel is not None and not limits.channel_fits(sample.channel):
+            problems.append(f"{where}: channel {sample.channel} is outside the {limits.name}'s "
+                            f"0..{limits.channel_count - 1}")
+        elif not limits.pulse_fits(pulse := clamped_pulse(sample)):
+            problems.append(f"{where}: pulse {pulse:g} us is outside the {limits.name}'s "
+                            f"{limits.pulse_range()} (the row's min_us..max_us is "
+                            f"{sample.min_us:g}..{sample.max_us:g})")
+    return problems
+
+
+def _move_problems(frames: list[PlayerFrame], limits: ControllerLimits) -> list[str]:
+    return [f"frame {frame.frame}: its move lasts {duration:g} s (until the next frame), longer "
+            f"than the {limits.name}'s longest move time of {limits.max_move_ms} ms"
+            for frame, duration in zip(frames, move_durations(frames), strict=True)
+            if not limits.move_fits(duration)]
+
+
+def playback_problem(samples: list[ServoSample], frames: list[PlayerFrame],
+                     limits: ControllerLimits) -> str | None:
+    """The first reason the controller could not play the trajectory, and how many more there
+    are; None if every row and move is within its range."""
+    problems = _row_problems(samples, limits) + _move_problems(frames, limits)
+    if not problems:
+        return None
+    others = len(problems) - 1
+    more = f" (and {others} more problem{'s' * (others > 1)})" if others else ""
+    return problems[0] + more
+
+
+def link_problem(frames: list[PlayerFrame], encode: Callable[[PlayerFrame, float], bytes],
+                 baud: int) -> str | None:
+    """Why a serial link of ``baud`` (8N1) cannot carry the frames at their rate, else None.
+    ``encode(frame, duration_s)`` gives the bytes sent for a frame."""
+    for frame, after, duration in zip(frames, frames[1:], move_durations(frames), strict=False):
+        size = len(encode(frame, duration))
+        wire_s = size * BITS_PER_BYTE / baud
+        interval = after.time_s - frame.time_s
+        if wire_s > LINK_USE_LIMIT * interval:
+            return (f"frame {frame.frame} is {size} bytes, {wire_s * 1e3:.1f} ms at {baud} baud, "
+                    f"but the next frame is due {interval * 1e3:.1f} ms later (at most "
+                    f"{LINK_USE_LIMIT:.0%} of it may be used)")
+    return None
 
 
 def play(frames: list[PlayerFrame], link: FrameLink,
@@ -47,13 +121,11 @@ def play(frames: list[PlayerFrame], link: FrameLink,
     if not frames:
         return
     start = clock()
-    for index, frame in enumerate(frames):
+    for index, (frame, duration) in enumerate(zip(frames, move_durations(frames), strict=True)):
         due = start + frame.time_s - frames[0].time_s
         wait = due - clock()
         if wait > 0:
             sleep(wait)
-        neighbour = frames[index + 1] if index + 1 < len(frames) else frames[index - 1]
-        duration = abs(neighbour.time_s - frame.time_s)
         link.send_frame(frame.targets, duration)
         if progress is not None:
             progress(index + 1, len(frames))

@@ -20,6 +20,7 @@ from typing import Any, Protocol
 DEFAULT_MAX_SPEED_RAD_S = 0.6 * math.radians(600.0)
 SERVO_KEYS = ("channel", "spool_radius", "neutral_us", "us_per_rad", "min_us", "max_us",
               "direction", "max_speed_rad_s")
+POSITIVE_KEYS = ("spool_radius", "us_per_rad", "max_speed_rad_s")  # us_per_rad divides, too
 
 
 class ServoConfigError(ValueError):
@@ -45,23 +46,44 @@ class ServoConfig:
     max_speed_rad_s: float = DEFAULT_MAX_SPEED_RAD_S
 
     @classmethod
-    def from_spec(cls, cable: str, entry: Mapping[str, Any]) -> ServoConfig:
+    def from_spec(cls, cable: str, entry: Any) -> ServoConfig:
         path = f"servos.{cable}"
+        if not isinstance(entry, Mapping):
+            raise ServoConfigError(f"{path}: must be an object with channel and spool_radius")
         unknown = sorted(set(entry) - set(SERVO_KEYS))
         if unknown:
             raise ServoConfigError(f"{path}.{unknown[0]}: unknown field")
         for key in ("channel", "spool_radius"):
             if key not in entry:
                 raise ServoConfigError(f"{path}.{key}: missing")
+        for key, value in entry.items():
+            _check_field(f"{path}.{key}", key, value)
         config = cls(**entry)
-        if config.spool_radius <= 0 or config.min_us >= config.max_us:
-            raise ServoConfigError(f"{path}: needs spool_radius > 0 and min_us < max_us")
+        if config.min_us >= config.max_us:
+            raise ServoConfigError(f"{path}: needs min_us < max_us")
         return config
 
     def pulse_us(self, length_change: float) -> float:
         """Unclamped pulse (µs) for a route length change (m)."""
         spool_angle = self.direction * length_change / self.spool_radius
         return self.neutral_us + self.us_per_rad * spool_angle
+
+
+def _check_field(path: str, key: str, value: Any) -> None:
+    """One servo field's type and range (JSON allows NaN, and a string here would only fail
+    later, mid-mapping, as a TypeError)."""
+    if key == "channel":
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ServoConfigError(f"{path}: must be a whole number >= 0")
+        return
+    if key == "direction":
+        if isinstance(value, bool) or value not in (1, -1):
+            raise ServoConfigError(f"{path}: must be 1 or -1")
+        return
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ServoConfigError(f"{path}: must be a number")
+    if key in POSITIVE_KEYS and value <= 0:
+        raise ServoConfigError(f"{path}: must be > 0")
 
 
 @dataclass(frozen=True)
@@ -82,6 +104,8 @@ class ServoSample:
 
 def servos_from_spec(spec: Mapping[str, Any], cables: Sequence[str]) -> dict[str, ServoConfig]:
     servos = spec.get("servos", {})
+    if not isinstance(servos, Mapping):
+        raise ServoConfigError("servos: must be an object mapping cable names to servos")
     missing = [cable for cable in cables if cable not in servos]
     if missing:
         raise ServoConfigError(f"servos.{missing[0]}: no servo for this cable")

@@ -1,18 +1,23 @@
 """The servo trajectory CSV of spec-v1: ``frame,time_s,cable,tension_n,length_m,pulse_us``,
 one row per frame and cable, followed by the added columns ``channel,min_us,max_us,flags``
 (flags joined with ``|``; see mapping.py). The reader accepts files with or without the added
-columns but insists on the six spec columns first, in order."""
+columns but insists on the six spec columns first, in order, on UTF-8 text and on finite
+numbers (a NaN pulse would pass every clamp); a bad field is named by line and column."""
 
 from __future__ import annotations
 
 import csv
 import io
+import math
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 from .mapping import ServoSample
 
 HEADER = ("frame", "time_s", "cable", "tension_n", "length_m", "pulse_us")
 EXTRA = ("channel", "min_us", "max_us", "flags")
+T = TypeVar("T")
 
 
 class TrajectoryCsvError(ValueError):
@@ -34,33 +39,66 @@ def trajectory_csv_text(samples: list[ServoSample]) -> str:
     return buffer.getvalue()
 
 
-def _optional(row: dict[str, str], key: str) -> str | None:
-    value = row.get(key)
-    return value if value not in (None, "") else None
+class _BadField(ValueError):
+    """A field that is not what its column needs; the message names the column."""
 
 
-def read_trajectory_csv(path: str | Path) -> list[ServoSample]:
+def _integer(row: dict[str, str], key: str) -> int:
+    try:
+        return int(row[key])
+    except (TypeError, ValueError):
+        raise _BadField(f"{key}: {row.get(key)!r} is not an integer") from None
+
+
+def _finite(row: dict[str, str], key: str) -> float:
+    """A float column; NaN and infinity are refused (a NaN pulse cannot be clamped or sent)."""
+    try:
+        value = float(row[key])
+    except (TypeError, ValueError):
+        raise _BadField(f"{key}: {row.get(key)!r} is not a number") from None
+    if not math.isfinite(value):
+        raise _BadField(f"{key}: {row[key]!r} is not a finite number")
+    return value
+
+
+def _optional(row: dict[str, str], key: str, parse: Callable[[dict[str, str], str], T]) -> T | None:
+    return None if row.get(key) in (None, "") else parse(row, key)
+
+
+def _sample(row: dict[str, str]) -> ServoSample:
+    if row.get("cable") is None:
+        raise _BadField("the row has fewer columns than the header")
+    return ServoSample(
+        frame=_integer(row, "frame"), time_s=_finite(row, "time_s"), cable=row["cable"],
+        tension_n=_finite(row, "tension_n"), length_m=_finite(row, "length_m"),
+        pulse_us=_finite(row, "pulse_us"), channel=_optional(row, "channel", _integer),
+        min_us=_optional(row, "min_us", _finite), max_us=_optional(row, "max_us", _finite),
+        flags=tuple(f for f in (row.get("flags") or "").split("|") if f),
+    )
+
+
+def _rows(path: str | Path) -> list[dict[str, str]]:
     try:
         with open(path, newline="", encoding="utf-8") as handle:
             reader = csv.DictReader(handle)
             if tuple(reader.fieldnames or ())[: len(HEADER)] != HEADER:
                 raise TrajectoryCsvError(f"{path}: header must start with {','.join(HEADER)}")
-            rows = list(reader)
+            return list(reader)
     except OSError as exc:
-        raise TrajectoryCsvError(f"{path}: {exc.strerror}") from None
+        raise TrajectoryCsvError(f"{path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        bad = exc.object[exc.start]
+        raise TrajectoryCsvError(f"{path}: not UTF-8 text (byte {bad:#04x}); is it a trajectory "
+                                 "CSV?") from None
+    except csv.Error as exc:
+        raise TrajectoryCsvError(f"{path}: not a CSV file ({exc})") from None
+
+
+def read_trajectory_csv(path: str | Path) -> list[ServoSample]:
     samples = []
-    for line, row in enumerate(rows, start=2):
+    for line, row in enumerate(_rows(path), start=2):
         try:
-            channel, low, high = (_optional(row, k) for k in ("channel", "min_us", "max_us"))
-            samples.append(ServoSample(
-                frame=int(row["frame"]), time_s=float(row["time_s"]), cable=row["cable"],
-                tension_n=float(row["tension_n"]), length_m=float(row["length_m"]),
-                pulse_us=float(row["pulse_us"]),
-                channel=None if channel is None else int(channel),
-                min_us=None if low is None else float(low),
-                max_us=None if high is None else float(high),
-                flags=tuple(f for f in (row.get("flags") or "").split("|") if f),
-            ))
-        except (TypeError, ValueError):
-            raise TrajectoryCsvError(f"{path}: line {line}: not a valid trajectory row") from None
+            samples.append(_sample(row))
+        except _BadField as exc:
+            raise TrajectoryCsvError(f"{path}: line {line}: {exc}") from None
     return samples

@@ -1,0 +1,182 @@
+"""The files of one export: their names, and writing all of them or none.
+
+Names: OUT is a directory (it exists, or ends with a path separator) or a file prefix
+(``out/lamp`` gives ``out/lamp_<name>.<ext>``; no ``_`` after a prefix ending in ``_``, ``-``
+or ``.``). A name keeps ``A-Za-z0-9_.-`` and turns anything else into ``_``, so different rods
+can map to the same file (``leg 1`` and ``leg/1``). Such a clash is resolved in file order, so
+the same result always gives the same names: a reserved name (the overview sheet) keeps its
+own, and each later clash gets the first free suffix ``_2``, ``_3``, … Names are compared
+without case, as on the file systems of macOS and Windows.
+
+Writing: every file first goes to a temporary file beside its target (flushed and fsynced);
+only when all of them are written are they renamed over their targets. A failing rename puts
+back the files renamed before it (the old file, from a hard link made just before, or no file
+if there was none), so an export leaves all its files or none of them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import secrets
+import stat
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.-]")
+
+
+@dataclass(frozen=True)
+class PlannedFile:
+    name: str  # what the file is for: a rod's name, or "overview"
+    path: Path
+    renamed_from: Path | None = None  # the path the name would have had without a clash
+
+
+def _location(output: str) -> tuple[Path, str]:
+    """The directory the files go to, and the prefix of their names."""
+    if output.endswith(("/", os.sep)) or Path(output).is_dir():
+        return Path(output), ""
+    base = Path(output)
+    separator = "" if output.endswith(("_", "-", ".")) else "_"
+    return base.parent, f"{base.name}{separator}"
+
+
+def _free_stem(stem: str, extension: str, taken: set[str]) -> str:
+    candidate, count = stem, 1
+    while f"{candidate}.{extension}".casefold() in taken:
+        count += 1
+        candidate = f"{stem}_{count}"
+    return candidate
+
+
+def plan_files(output: str, names: Sequence[str], extension: str,
+               reserved: Sequence[str] = ()) -> list[PlannedFile]:
+    """Distinct paths for ``reserved`` names first (they keep theirs), then ``names`` in order;
+    returned in that order too."""
+    directory, prefix = _location(output)
+    taken: set[str] = set()
+    planned = []
+    for name in [*reserved, *names]:
+        stem = prefix + _UNSAFE.sub("_", name)
+        free = _free_stem(stem, extension, taken)
+        taken.add(f"{free}.{extension}".casefold())
+        clash = directory / f"{stem}.{extension}" if free != stem else None
+        planned.append(PlannedFile(name, directory / f"{free}.{extension}", clash))
+    return planned
+
+
+def _temporary(target: Path, kind: str) -> Path:
+    return target.with_name(f".{target.name}.{secrets.token_hex(4)}.{kind}")
+
+
+def _write_temporary(target: Path, data: bytes) -> Path:
+    temp = _temporary(target, "tmp")
+    # O_EXCL: never write into someone else's file; 0o666 lets the umask apply.
+    fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+    except BaseException:
+        temp.unlink(missing_ok=True)
+        raise
+    return temp
+
+
+def _remove(paths: Sequence[Path | None]) -> None:
+    for path in paths:
+        if path is not None:
+            with contextlib.suppress(OSError):
+                path.unlink()
+
+
+@dataclass
+class _Placed:
+    target: Path
+    existed: bool
+    backup: Path | None  # a hard link to the old file, to put it back
+
+
+def _backup(target: Path) -> Path | None:
+    """A hard link to the file at ``target``, or None (no file, or no hard links here)."""
+    if not target.exists():
+        return None
+    backup = _temporary(target, "bak")
+    try:
+        os.link(target, backup)
+    except OSError:
+        return None
+    return backup
+
+
+def _undo(placed: Sequence[_Placed]) -> None:
+    for item in reversed(placed):
+        with contextlib.suppress(OSError):
+            if item.backup is not None:
+                os.replace(item.backup, item.target)
+            elif not item.existed:
+                item.target.unlink()
+
+
+def _place(temp: Path, target: Path) -> _Placed:
+    existed = target.exists()
+    backup = _backup(target)
+    try:
+        if existed:
+            os.chmod(temp, stat.S_IMODE(target.stat().st_mode))
+        os.replace(temp, target)
+    except BaseException:
+        _remove([backup])
+        raise
+    return _Placed(target, existed, backup)
+
+
+def _fsync_directory(directory: Path) -> None:
+    """Makes the renames durable; not possible (nor needed) on Windows."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        with contextlib.suppress(OSError):
+            os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _naming(target: Path, exc: OSError) -> OSError:
+    """The error with the target's name rather than the temporary file's."""
+    return OSError(exc.errno, exc.strerror or str(exc), str(target))
+
+
+def write_all_or_none(files: Sequence[tuple[Path, bytes]]) -> None:
+    """Write every file, or leave every target as it was and raise an OSError naming the
+    target that failed."""
+    temps: list[Path] = []
+    try:
+        for target, data in files:
+            try:
+                temps.append(_write_temporary(target, data))
+            except OSError as exc:
+                raise _naming(target, exc) from exc
+    except BaseException:
+        _remove(temps)
+        raise
+    placed: list[_Placed] = []
+    try:
+        for temp, (target, _data) in zip(temps, files, strict=True):
+            try:
+                placed.append(_place(temp, target))
+            except OSError as exc:
+                raise _naming(target, exc) from exc
+    except BaseException:
+        _remove(temps[len(placed):])
+        _undo(placed)
+        raise
+    _remove([item.backup for item in placed])
+    for directory in {target.parent for target, _data in files}:
+        _fsync_directory(directory)
