@@ -4,7 +4,8 @@ design must end fabricable and within yield, whatever the geometry.
 - seed 2 (spatial): a template in series after a coil left a 4.8 mm straight;
 - seed 7 (S-curve): three templates in series meeting at 36° and 66° junction bends;
 - seed 13 (arc): a refinement box with no room in one parameter (0/0 in the optimiser's
-  normalisation) made the equilibrium "fail" at its start, and all picks gave way to T0;
+  normalisation) made the equilibrium "fail" at its start, and all picks gave way to T0; later
+  both tries left a straight of 3.5 mm (5.1 mm) at a junction no repair could space;
 - seed 16 (arc, two cables): two series templates' end straights of 4.5 mm on either side of a
   46° junction bend;
 and one with reachable targets whose Stage 3 fell back to straights, and bone chains (below)."""

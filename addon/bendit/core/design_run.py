@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import math
 import threading
@@ -303,7 +304,53 @@ def _fabricable_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str
         return second
     better = min((first, second), key=lambda s: (not _buildable(s), _worst(s)))
     better.stage.seconds = first.stage.seconds + second.stage.seconds
-    return better
+    return better if _buildable(better) else _straightened(built, generic, better, kwargs, notes)
+
+
+def _straightened(built: BuiltModel, generic: ShapeOutcome, unbuildable: ShapeOutcome,
+                  kwargs: dict[str, Any], notes: list[str]) -> ShapeOutcome:
+    """Stage 3 once more with the templates at the bends the machine cannot make pinned to the
+    straight T0 (a junction the repairs could not space, next to a coil they leave as it is):
+    the buildable wire that gives, else ``unbuildable``. Random wire 13 had ended with a 3.5 mm
+    straight between a twin trapezoid's last bend and its junction with the next template."""
+    pins = _pins_at_problems(unbuildable)
+    if not pins:
+        return unbuildable
+    spec = copy.deepcopy(built.spec)
+    spec["options"]["template_pins"] = [*spec["options"]["template_pins"], *pins]
+    try:
+        third = run_fabricable(dataclasses.replace(built, spec=spec), generic, junctions=False, **kwargs)
+    except RuntimeError:
+        return unbuildable
+    third.stage.seconds += unbuildable.stage.seconds
+    if not _buildable(third):
+        return unbuildable
+    notes.append("fabricable: no picks could be bent at " + ", ".join(f"rod '{p['rod']}' slot {p['slot']}" for p in pins)
+                 + ", which were made straight (T0)")
+    return third
+
+
+def _pins_at_problems(shape: ShapeOutcome) -> list[dict[str, Any]]:
+    """T0 pins ({rod, slot, type}) for the slots within d_min of a bend that breaks a limit."""
+    from ..fabrication.coils import collapse_coils, rod_coils
+    from ..fabrication.polyline_bends import fabrication_problems, merge_collinear
+
+    built, machine = shape.built, template_machine(shape.built.spec)
+    pins = []
+    for r, (name, pts) in enumerate(zip(built.rod_names, built.rod_points, strict=True)):
+        slots = [s for s in shape.slots if s.rod == name]
+        coils = rod_coils({"templates": [_template_entry(built.spec, s) for s in slots]}, r)
+        merged, _ = merge_collinear(collapse_coils(np.asarray(pts, float), coils)[0])
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        reach = machine["d_min"] / arc[-1]
+        where = [arc[int(np.argmin(np.linalg.norm(pts - merged[k], axis=1)))] / arc[-1]
+                 for vertices, _ in fabrication_problems(merged, math.radians(machine["alpha_max_deg"]),
+                                                         machine["d_min"]) for k in vertices]
+        for index, slot in enumerate(slots):
+            a, b = slot.rest_span or (slot.s_start, slot.s_end)
+            if slot.template != "T0" and any(a - reach <= s <= b + reach for s in where):
+                pins.append({"rod": name, "slot": index, "type": "T0"})
+    return pins
 
 
 def _buildable(shape: ShapeOutcome) -> bool:

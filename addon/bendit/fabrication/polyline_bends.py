@@ -168,7 +168,16 @@ def bend_numbers(angles: list[float]) -> list[int | None]:
 def check_fabricable(
     points: Points, alpha_max: float, d_min: float, pin_radius: float = 0.0
 ) -> None:
-    """Raise FabricationError naming the first bend that breaks a limit.
+    """Raise FabricationError naming the first bend that breaks a limit (fabrication_problems)."""
+    problems = fabrication_problems(points, alpha_max, d_min, pin_radius)
+    if problems:
+        raise FabricationError(problems[0][1])
+
+
+def fabrication_problems(
+    points: Points, alpha_max: float, d_min: float, pin_radius: float = 0.0
+) -> list[tuple[list[int], str]]:
+    """Every broken limit: the vertices of the bends involved and a message naming the bend.
 
     Every bend ≤ α_max; every straight between two bends ≥ d_min (the sharp-corner length, as
     the optimiser constrains it; straight vertices such as a coil's ends are not bends); the
@@ -177,29 +186,24 @@ def check_fabricable(
     """
     angles = bend_angles(points)
     numbers = bend_numbers(angles)
-    for angle, number in zip(angles, numbers, strict=True):
-        if angle > alpha_max + ANGLE_SLACK:
-            raise FabricationError(
-                f"bend {number}: angle {math.degrees(angle):.1f}° exceeds alpha_max "
-                f"{math.degrees(alpha_max):.1f}°"
-            )
+    problems = [([k], f"bend {number}: angle {math.degrees(angle):.1f}° exceeds alpha_max "
+                      f"{math.degrees(alpha_max):.1f}°")
+                for k, (angle, number) in enumerate(zip(angles, numbers, strict=True), start=1)
+                if angle > alpha_max + ANGLE_SLACK]
     lengths = edge_lengths(points)
     bends = [k for k, number in enumerate(numbers, start=1) if number is not None]
     for first, second in zip(bends, bends[1:], strict=False):
         length = float(lengths[first:second].sum())
         number = numbers[second - 1]
-        if length < d_min - LENGTH_SLACK:
-            raise FabricationError(
-                f"bend {number}: the straight before it is {length * 1e3:.2f} mm, shorter than "
-                f"d_min {d_min * 1e3:.2f} mm"
-            )
         arcs = setback(pin_radius, angles[first - 1]) + setback(pin_radius, angles[second - 1])
-        if length - arcs < -LENGTH_SLACK:
-            raise FabricationError(
-                f"bend {number}: the straight before it is {length * 1e3:.2f} mm, too short for "
-                f"the arcs of pin radius {pin_radius * 1e3:.2f} mm ({(length - arcs) * 1e3:.2f}"
-                " mm left)"
-            )
+        if length < d_min - LENGTH_SLACK:
+            problems.append(([first, second], f"bend {number}: the straight before it is {length * 1e3:.2f} mm, "
+                                              f"shorter than d_min {d_min * 1e3:.2f} mm"))
+        elif length - arcs < -LENGTH_SLACK:
+            problems.append(([first, second], f"bend {number}: the straight before it is {length * 1e3:.2f} mm, "
+                                              f"too short for the arcs of pin radius {pin_radius * 1e3:.2f} mm "
+                                              f"({(length - arcs) * 1e3:.2f} mm left)"))
+    return problems
 
 
 def _closest_points(a: np.ndarray, p: np.ndarray, q: np.ndarray,
