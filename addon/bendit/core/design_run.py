@@ -325,8 +325,8 @@ def _straightened(built: BuiltModel, generic: ShapeOutcome, unbuildable: ShapeOu
     third.stage.seconds += unbuildable.stage.seconds
     if not _buildable(third):
         return unbuildable
-    notes.append("fabricable: no picks could be bent at " + ", ".join(f"rod '{p['rod']}' slot {p['slot']}" for p in pins)
-                 + ", which were made straight (T0)")
+    where = ", ".join(f"rod '{p['rod']}' slot {p['slot']}" for p in pins)
+    notes.append(f"fabricable: no picks could be bent at {where}, which were made straight (T0)")
     return third
 
 
