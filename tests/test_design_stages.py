@@ -143,6 +143,10 @@ def test_a_pinned_slot_gets_the_pinned_type_in_a_design_and_in_a_refinement():
     assert [s["name"] for s in refined["stages"]] == ["input", "material", "generic", "fabricable"]
     assert refined["rods"][0]["regions"] == result["rods"][0]["regions"]
     assert refined["summary"]["max_stress_ratio"] <= 1 + 1e-3
+    # Cancelled: marked so (it had said converged, or raised AttributeError before a start).
+    stop = threading.Event()
+    stop.set()
+    assert refine_spec(result, [{"rod": "beam", "slot": 0, "type": "T6"}], cancel=stop)["status"] == "cancelled"
 
 
 def test_a_pin_for_a_slot_the_rod_does_not_get_is_reported_not_dropped_silently():

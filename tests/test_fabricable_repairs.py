@@ -142,3 +142,35 @@ def test_a_stage3_that_cannot_start_either_way_ends_at_the_stage_before(monkeypa
     assert notes == [f"{FAILED}; the result is the previous stage's"]
     with pytest.raises(RuntimeError):
         design_run._fabricable_stage(None, None, {"cancel": None}, [], raises=True)
+
+
+@pytest.mark.parametrize(("third_buildable", "kept"), [(True, "third"), (False, False)])
+def test_where_neither_try_can_be_bent_the_slots_at_the_bad_bends_are_made_straight(
+        monkeypatch, third_buildable, kept):
+    """Both tries unbuildable: a third with T0 pins at the bends the machine cannot make, kept
+    (and noted) only if it can be bent; else the better of the first two stays."""
+    from dataclasses import dataclass
+
+    from bendit.core import design_run
+
+    @dataclass
+    class Built:
+        spec: dict
+
+    pins = [{"rod": "w", "slot": 1, "type": "T0"}]
+    seen = []
+
+    def run_fabricable(built, generic, junctions, **_):
+        seen.append(built.spec["options"]["template_pins"])
+        return _shape(1.0, "third" if len(seen) == 3 else junctions)
+
+    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: third_buildable and built == "third")
+    monkeypatch.setattr(design_run, "_pins_at_problems", lambda shape: pins)
+    notes: list[str] = []
+    built = Built({"options": {"template_pins": []}})
+    out = design_run._fabricable_stage(built, GENERIC, {"cancel": None}, notes)
+    assert seen == [[], [], pins] and built.spec["options"]["template_pins"] == []  # the input is untouched
+    assert out.built == kept and out.stage.seconds == 3.0
+    assert (notes == ["fabricable: no picks could be bent at rod 'w' slot 1, which were made straight (T0)"]) \
+        is third_buildable

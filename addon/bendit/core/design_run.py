@@ -247,12 +247,16 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
     notes = unmatched_pins(spec, generic.slots)
     shape = _fabricable_stage(built, generic, {"threads": threads, "progress": progress, "cancel": cancel,
                                                "database": _database(spec)}, [], raises=True)
+    if shape is None:  # cancelled before the first try had a start: the result as it was
+        return {**copy.deepcopy(result), "status": "cancelled"}
     refined = _result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
     refined["stages"] = [st for st in result["stages"] if st["name"] != "fabricable"] + refined["stages"]
     for new, old in zip(refined["rods"], result["rods"], strict=True):
         new["regions"], new["labelled_edges"] = old.get("regions", []), old.get("labelled_edges", [])
     refined["notes"] = [*result.get("notes", []), *notes]
     refined["design_state"] = state
+    if cancel is not None and cancel.is_set():
+        refined["status"] = "cancelled"
     return refined
 
 
@@ -322,9 +326,10 @@ def _straightened(built: BuiltModel, generic: ShapeOutcome, unbuildable: ShapeOu
         third = run_fabricable(dataclasses.replace(built, spec=spec), generic, junctions=False, **kwargs)
     except RuntimeError:
         return unbuildable
-    third.stage.seconds += unbuildable.stage.seconds
     if not _buildable(third):
+        unbuildable.stage.seconds += third.stage.seconds
         return unbuildable
+    third.stage.seconds += unbuildable.stage.seconds
     where = ", ".join(f"rod '{p['rod']}' slot {p['slot']}" for p in pins)
     notes.append(f"fabricable: no picks could be bent at {where}, which were made straight (T0)")
     return third
