@@ -149,3 +149,15 @@ def test_servo_command_with_a_non_numeric_servo_field_exits_2_naming_it(tmp_path
     (tmp_path / "r.json").write_text(json.dumps(result))
     assert main(["servo", *args]) == 2
     assert capsys.readouterr().err == "servos.flexor.min_us: must be a number\n"
+
+
+@pytest.mark.parametrize(("document", "message"), [
+    ({"fps": 24, "fsp": 30, "frames": [{"frame": 1, "targets": {}}]}, "fsp: unknown field (expected fps, frames)"),
+    ({"fps": 24, "frames": {}}, "frames: must be an array of {frame, targets}"),
+])
+def test_a_frames_file_with_an_unknown_field_or_no_frame_array_exits_2_naming_it(tmp_path, capsys, document,
+                                                                                  message):
+    args = _files(tmp_path)
+    (tmp_path / "f.json").write_text(json.dumps(document))
+    assert main(["servo", *args]) == 2
+    assert capsys.readouterr().err == message + "\n"

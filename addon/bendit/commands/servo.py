@@ -43,11 +43,16 @@ def _load_json(path: str) -> Any:
 def _frames(document: Any) -> tuple[float, list[dict[str, Any]]]:
     if not isinstance(document, dict):
         raise ValueError("(root): FRAMES.json must be an object with fps and frames")
+    unknown = sorted(set(document) - {"fps", "frames"})
+    if unknown:  # a misspelt fps would otherwise be missed only if fps is absent too
+        raise ValueError(f"{unknown[0]}: unknown field (expected fps, frames)")
     fps = document.get("fps")
     if isinstance(fps, bool) or not isinstance(fps, int | float) or fps <= 0:
         raise ValueError("fps: must be a number > 0")
     frames = document.get("frames")
-    if not isinstance(frames, list) or not frames:
+    if not isinstance(frames, list):
+        raise ValueError("frames: must be an array of {frame, targets}")
+    if not frames:
         raise ValueError("frames: needs at least 1 frame")
     for i, frame in enumerate(frames):
         if not isinstance(frame, dict) or not isinstance(frame.get("frame"), int):
