@@ -20,7 +20,8 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
               offset: Sequence[float] = (0.0, 0.0, 0.0)) -> str:
     """Add a cable pulled from an anchor through ``guides`` to ``s`` on ``rod``; return its name.
 
-    ``guides`` are ``(rod, s, offset)``; lengths and locations are in scene units. The anchor
+    ``guides`` are ``(rod, s, offset)`` in route order from the anchor (the cable runs anchor,
+    guides[0], guides[1], ..., attachment); lengths and locations are in scene units. The anchor
     is a new cube empty at ``anchor_location``: the optimiser may move the anchor anywhere
     inside that cube (its display size is the half-width; scale it to reshape the box).
     """
