@@ -25,6 +25,37 @@ def bumped_rods(base: np.ndarray):
     return rods
 
 
+def assert_bump_gradients(problem) -> None:
+    """The last two (shape) variables' objective and constraint gradients against central
+    differences of the full design functions."""
+    z = problem.initial_point()
+    base = problem.evaluate(z)
+    assert base.ok
+    n = problem.num_variables
+    for i in (n - 2, n - 1):
+        fd, fd_c = central_difference(problem, z, i)
+        g = base.objective_gradient[i]
+        assert abs(g) > 1e-4
+        assert abs(fd - g) <= 1e-5 * abs(g), (i, fd, g)
+        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-5,
+                                   atol=1e-6 * np.abs(base.constraint_gradients).max())
+
+
+def assert_template_gradients(problem, n_shape: int) -> None:
+    """The same for the last ``n_shape`` variables, relative to the largest shape gradient."""
+    z = problem.initial_point()
+    base = problem.evaluate(z)
+    assert base.ok
+    n = problem.num_variables
+    scale = np.abs(base.objective_gradient[n - n_shape:]).max()
+    for i in range(n - n_shape, n):
+        fd, fd_c = central_difference(problem, z, i)
+        g = base.objective_gradient[i]
+        assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)
+        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
+                                   atol=1e-6 * np.abs(base.constraint_gradients).max())
+
+
 def test_shape_gradients_match_finite_differences():
     built = build_model(normalize_spec(variant(gravity=True)))
     settings = design_settings(built, False)
@@ -33,18 +64,7 @@ def test_shape_gradients_match_finite_differences():
     settings.shape_hi = np.array([0.01, 0.01])
     settings.shape_initial = np.array([0.002, -0.003])
     settings.shape_rods = bumped_rods(built.rod_points[0])
-    problem = _native.DesignProblem(built.model, design_poses(built), settings)
-    z = problem.initial_point()
-    base = problem.evaluate(z)
-    assert base.ok
-    n = problem.num_variables
-    for i in (n - 2, n - 1):
-        fd, fd_c = central_difference(problem, z, i)
-        assert abs(base.objective_gradient[i]) > 1e-4
-        g = base.objective_gradient[i]
-        assert abs(fd - g) <= 1e-5 * abs(g), (fd, g)
-        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-5,
-                                   atol=1e-6 * np.abs(base.constraint_gradients).max())
+    assert_bump_gradients(_native.DesignProblem(built.model, design_poses(built), settings))
 
 
 def generic_template_problem(spec: dict, starts: tuple[float, ...], initial: np.ndarray):
@@ -116,17 +136,7 @@ def test_template_gradients_on_a_curved_rod_with_the_template_out_of_its_plane()
     spec["rods"][0]["points"] = np.c_[0.08 * np.sin(t), 0.08 * (1 - np.cos(t)), 0.01 * t].tolist()
     initial = np.array([0.004, 0.008, -0.005, 0.7])
     problem = generic_template_problem(spec, (0.03,), initial)
-    z = problem.initial_point()
-    base = problem.evaluate(z)
-    assert base.ok
-    n = problem.num_variables
-    scale = np.abs(base.objective_gradient[n - len(initial):]).max()
-    for i in range(n - len(initial), n):
-        fd, fd_c = central_difference(problem, z, i)
-        g = base.objective_gradient[i]
-        assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)
-        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
-                                   atol=1e-6 * np.abs(base.constraint_gradients).max())
+    assert_template_gradients(problem, len(initial))
 
 
 def test_template_gradients_with_a_guide_on_its_standoff_inside_the_template():
@@ -135,17 +145,7 @@ def test_template_gradients_with_a_guide_on_its_standoff_inside_the_template():
     spec = variant(gravity=True)
     initial = np.array([0.004, 0.006, -0.004, 0.4])
     problem = generic_template_problem(spec, (0.04,), initial)
-    z = problem.initial_point()
-    base = problem.evaluate(z)
-    assert base.ok
-    n = problem.num_variables
-    scale = np.abs(base.objective_gradient[n - len(initial):]).max()
-    for i in range(n - len(initial), n):
-        fd, fd_c = central_difference(problem, z, i)
-        g = base.objective_gradient[i]
-        assert abs(fd - g) <= 1e-5 * abs(g) + 1e-6 * scale, (i, fd, g)
-        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
-                                   atol=1e-6 * np.abs(base.constraint_gradients).max())
+    assert_template_gradients(problem, len(initial))
 
 
 def test_a_shape_that_moves_the_clamp_moves_the_state_there():
@@ -160,15 +160,4 @@ def test_a_shape_that_moves_the_clamp_moves_the_state_there():
     settings.shape_initial = np.array([0.002, -0.003])
     bump = bumped_rods(built.rod_points[0])
     settings.shape_rods = lambda values: [bump([0.0, values[1]])[0] + [0.0, 0.0, values[0]]]
-    problem = _native.DesignProblem(built.model, design_poses(built), settings)
-    z = problem.initial_point()
-    base = problem.evaluate(z)
-    assert base.ok
-    n = problem.num_variables
-    for i in (n - 2, n - 1):
-        fd, fd_c = central_difference(problem, z, i)
-        g = base.objective_gradient[i]
-        assert abs(g) > 1e-4
-        assert abs(fd - g) <= 1e-5 * abs(g), (i, fd, g)
-        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-5,
-                                   atol=1e-6 * np.abs(base.constraint_gradients).max())
+    assert_bump_gradients(_native.DesignProblem(built.model, design_poses(built), settings))

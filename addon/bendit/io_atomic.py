@@ -51,11 +51,11 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     except BaseException:
         temp.unlink(missing_ok=True)
         raise
-    _fsync_directory(target.parent)
+    fsync_directory(target.parent)
 
 
-def _fsync_directory(directory: Path) -> None:
-    """Makes the rename itself durable; not possible (nor needed) on Windows."""
+def fsync_directory(directory: Path) -> None:
+    """Makes renames into ``directory`` durable; not possible (nor needed) on Windows."""
     try:
         fd = os.open(directory, os.O_RDONLY)
     except OSError:

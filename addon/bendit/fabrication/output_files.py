@@ -25,6 +25,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..io_atomic import fsync_directory
+
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]")
 
 
@@ -135,19 +137,6 @@ def _place(temp: Path, target: Path) -> _Placed:
     return _Placed(target, existed, backup)
 
 
-def _fsync_directory(directory: Path) -> None:
-    """Makes the renames durable; not possible (nor needed) on Windows."""
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        with contextlib.suppress(OSError):
-            os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def _naming(target: Path, exc: OSError) -> OSError:
     """The error with the target's name rather than the temporary file's."""
     return OSError(exc.errno, exc.strerror or str(exc), str(target))
@@ -179,4 +168,4 @@ def write_all_or_none(files: Sequence[tuple[Path, bytes]]) -> None:
         raise
     _remove([item.backup for item in placed])
     for directory in {target.parent for target, _data in files}:
-        _fsync_directory(directory)
+        fsync_directory(directory)
