@@ -174,3 +174,23 @@ def test_where_neither_try_can_be_bent_the_slots_at_the_bad_bends_are_made_strai
     assert out.built == kept and out.stage.seconds == 3.0
     assert (notes == ["fabricable: no picks could be bent at rod 'w' slot 1, which were made straight (T0)"]) \
         is third_buildable
+
+
+def test_a_cancel_during_the_second_try_runs_no_third(monkeypatch):
+    import threading
+
+    from bendit.core import design_run
+
+    stop, calls = threading.Event(), []
+
+    def run_fabricable(built, generic, junctions, **_):
+        calls.append(junctions)
+        if len(calls) == 2:
+            stop.set()  # Esc while the second try runs
+        return _shape(1.0, len(calls))
+
+    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: False)
+    monkeypatch.setattr(design_run, "_pins_at_problems", lambda shape: [{"rod": "w", "slot": 1, "type": "T0"}])
+    out = design_run._fabricable_stage(None, GENERIC, {"cancel": stop}, [])
+    assert calls == [False, True] and out.built in (1, 2)

@@ -300,13 +300,14 @@ def test_a_junction_written_pairwise_is_the_junction_written_once() -> None:
     spec = minimal_spec()
     spec["rods"] += [NAIL, {"name": "spur", "points": [[0.1, 0, 0], [0.1, 0.02, 0]]}]
     spec["loads"] = [{"rod": "spur", "s": 1.0, "force": [0, 0, -0.05]}]
+    spec["markers"].append({"name": "spur_tip", "rod": "spur", "s": 1.0})  # turns with the junction's stencils
     nail_spur = {"a": {"rod": "nail", "end": "start"}, "b": {"rod": "spur", "end": "start"}}
     spur_finger = {"a": {"rod": "spur", "end": "start"}, "b": {"rod": "finger", "end": "end"}}
     tips = []
     for joints in ([JOINT, nail_spur], [JOINT, nail_spur, spur_finger], [JOINT, JOINT, nail_spur]):
         spec["joints"] = joints
-        tips.append([p["markers"]["tip"] for p in simulate_spec(spec)["poses"]])
-    assert tips[0][0] != [0.1, 0.0, 0.0]  # the load bends the wire
+        tips.append([p["markers"]["spur_tip"] for p in simulate_spec(spec)["poses"]])
+    assert tips[0][0] != [0.1, 0.02, 0.0]  # the load bends the wire
     for other in tips[1:]:  # the same equilibrium (to the solver's tolerance on a 4 mm deflection)
         assert math.dist(other[0], tips[0][0]) < 1e-7
     assert validate_spec({**spec, "joints": [JOINT, nail_spur, spur_finger]}) == []

@@ -53,12 +53,15 @@ void Model::build_topology(const ModelInput& input) {
     const int n = static_cast<int>(input.rods.at(end.rod).rows());
     return first_local[end.rod] + (end.at_end ? n - 1 : 0);
   };
+  // Ends already joined through other joints (a three-way junction written pairwise, a joint
+  // given twice) share their node already: such a joint adds nothing, not even a stencil.
+  std::vector<const JointInput*> joining;
   for (const auto& joint : input.joints) {
     if (local_of(joint.a) == local_of(joint.b)) throw std::invalid_argument("a joint connects an end to itself");
-    // Ends already joined through other joints (a three-way junction written pairwise, a
-    // joint given twice) share their node already: the joint adds nothing.
     const int a = find_root(parent, local_of(joint.a)), b = find_root(parent, local_of(joint.b));
+    if (a == b) continue;
     parent[std::max(a, b)] = std::min(a, b);
+    joining.push_back(&joint);
   }
   std::vector<int> global(total, -1);
   std::vector<Vec3> positions;
@@ -88,11 +91,11 @@ void Model::build_topology(const ModelInput& input) {
       stencils_.push_back({{nodes[j - 1], nodes[j], nodes[j + 1]}, {e, 1}, {e + 1, 1}});
     }
   }
-  num_joints_ = input.joints.size();
-  for (const auto& joint : input.joints) {
-    const EndEdge in = end_edge(*this, joint.a, true);
-    const EndEdge out = end_edge(*this, joint.b, false);
-    const int shared = node_index(joint.a.rod, joint.a.at_end ? rod_nodes_[joint.a.rod].size() - 1 : 0);
+  num_joints_ = joining.size();
+  for (const JointInput* joint : joining) {
+    const EndEdge in = end_edge(*this, joint->a, true);
+    const EndEdge out = end_edge(*this, joint->b, false);
+    const int shared = node_index(joint->a.rod, joint->a.at_end ? rod_nodes_[joint->a.rod].size() - 1 : 0);
     stencils_.push_back({{in.other_node, shared, out.other_node}, in.use, out.use});
   }
 }

@@ -246,7 +246,7 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
                           values=s["values"]) for s in g["slots"]])
     notes = unmatched_pins(spec, generic.slots)
     shape = _fabricable_stage(built, generic, {"threads": threads, "progress": progress, "cancel": cancel,
-                                               "database": _database(spec)}, [], raises=True)
+                                               "database": _database(spec)}, notes, raises=True)
     if shape is None:  # cancelled before the first try had a start: the result as it was
         return {**copy.deepcopy(result), "status": "cancelled"}
     refined = _result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
@@ -308,7 +308,9 @@ def _fabricable_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str
         return second
     better = min((first, second), key=lambda s: (not _buildable(s), _worst(s)))
     better.stage.seconds = first.stage.seconds + second.stage.seconds
-    return better if _buildable(better) else _straightened(built, generic, better, kwargs, notes)
+    if _buildable(better) or (cancel is not None and cancel.is_set()):
+        return better
+    return _straightened(built, generic, better, kwargs, notes)
 
 
 def _straightened(built: BuiltModel, generic: ShapeOutcome, unbuildable: ShapeOutcome,
