@@ -151,8 +151,14 @@ def test_template_gradients_with_a_guide_on_its_standoff_inside_the_template():
 def test_a_shape_that_moves_the_clamp_moves_the_state_there():
     """A parameter that lifts the whole rod lifts the clamp with it: no rest length or rest
     strain changes, yet the equilibrium moves, through the edges and stencils at the clamp
-    (with_supports_of). The second parameter bends the middle, as in the first test."""
-    built = build_model(normalize_spec(variant(gravity=True)))
+    (with_supports_of), and a marker on the clamp's second node moves with it directly (the
+    adjoint sees only the free dofs: 10 % off without that term). The second parameter bends
+    the middle, as in the first test."""
+    spec = variant(gravity=True)
+    spec["markers"].append({"name": "root", "rod": "beam", "s": 0.05})  # the clamp's second node
+    for pose in spec["poses"]:
+        pose["targets"]["root"] = [0.005, 0.0, 0.003]
+    built = build_model(normalize_spec(spec))
     settings = design_settings(built, False)
     settings.set_solver(200, 1e-13)
     settings.shape_lo = np.array([-0.01, -0.01])

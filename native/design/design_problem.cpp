@@ -390,6 +390,24 @@ void DesignProblem::add_support_changes(const std::vector<ShapeModel>& models, c
     if (stencil[k]) c.stencils.push_back(static_cast<int>(k));
 }
 
+// d(fixed position dofs)/d(shape) by the same fourth-order difference as the gradient's, where
+// a model moves a support (those parameters have four models); empty where none does.
+Eigen::VectorXd DesignProblem::support_velocity(const Model& base, const State& base_rest,
+                                                const std::vector<ShapeModel>& models, double h) {
+  static constexpr std::array<double, 4> four = {1.0 / 12, -8.0 / 12, 8.0 / 12, -1.0 / 12};  // at -2h..2h
+  bool moved = false;
+  for (const ShapeModel& sm : models) moved = moved || !sm.same_supports;
+  if (!moved || models.size() != four.size()) return {};
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(base.num_dofs());
+  const int nx = 3 * base.num_nodes();
+  for (size_t i = 0; i < models.size(); ++i) {
+    const State& rest = models[i].same_supports ? base_rest : models[i].rest;
+    for (int d = 0; d < nx; ++d)
+      if (base.fixed_dofs()[d]) v[d] += four[i] / h * rest.q[d];
+  }
+  return v;
+}
+
 DesignProblem::ShapeModel DesignProblem::shape_model(const Model& base, const State& base_rest,
                                                      std::shared_ptr<const Model> moved) {
   State rest = moved->rest_state();
@@ -488,7 +506,11 @@ DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& 
   r.d_ks = -(dg_dy.transpose() * mu);
   for (int e = 0; e < ne; ++e)
     for (int k = 0; k < 4; ++k) r.d_ks[4 * e + k] += stress.d_stiffness(e, k);
-  if (!shape_models_.empty()) shape_sensitivity(params, state, lambda, mu, r);
+  if (!shape_models_.empty()) {
+    shape_sensitivity(params, state, lambda, mu, r);
+    for (size_t j = 0; j < support_velocity_.size(); ++j)
+      if (support_velocity_[j].size() > 0) r.d_target_shape[j] += df_dq.dot(support_velocity_[j]);
+  }
   r.dg_dy = std::move(dg_dy);
   r.state = std::move(state);
   r.ok = true;
@@ -587,12 +609,17 @@ void DesignProblem::build_shape_models(std::shared_ptr<const Model> model, const
     }
   }
   std::vector<Eigen::MatrixX3d> velocity;
-  for (int j = 0; j < n_shape; ++j)
+  std::vector<Eigen::VectorXd> supports(n_shape);
+  for (int j = 0; j < n_shape; ++j) {
     velocity.push_back(models[j].size() == 2 ? node_velocity(*model, jacobian, j) : Eigen::MatrixX3d());
+    const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
+    supports[j] = support_velocity(*model, rest, models[j], h);
+  }
   model_ = std::move(model);
   shape_models_ = std::move(models);
   shape_changes_ = std::move(changes);
   shape_velocity_ = std::move(velocity);
+  support_velocity_ = std::move(supports);
 }
 
 DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) {

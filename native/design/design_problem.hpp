@@ -134,6 +134,8 @@ class DesignProblem {
   static ShapeChange shape_change(const std::vector<ShapeModel>& models, const Model& base, const State& base_rest);
   static void add_support_changes(const std::vector<ShapeModel>& models, const Model& base, const State& base_rest,
                                   ShapeChange& c);
+  static Eigen::VectorXd support_velocity(const Model& base, const State& base_rest,
+                                          const std::vector<ShapeModel>& models, double h);
   void shape_sensitivity(const PoseParams& params, const State& state, const Eigen::VectorXd& lambda,
                          const Eigen::VectorXd& mu, PoseResult& r) const;
   double sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) const;
@@ -147,6 +149,10 @@ class DesignProblem {
   std::vector<ShapeChange> shape_changes_;
   // Per parameter with two models: d(rest positions)/d(parameter) per node (else empty).
   std::vector<Eigen::MatrixX3d> shape_velocity_;
+  // Per parameter whose models move a support: d(fixed position dofs)/d(parameter), zero at
+  // the free dofs (else empty); a marker on a moved support moves with it, not through the
+  // equilibrium (the adjoint sees the free dofs only).
+  std::vector<Eigen::VectorXd> support_velocity_;
   void build_shape_models(std::shared_ptr<const Model> model, const std::vector<Eigen::MatrixX3d>& rods,
                           const Eigen::VectorXd& values, const std::vector<Eigen::MatrixXd>& jacobian, int threads);
   void add_rest_length_derivative(const PoseParams& params, const State& state, const Eigen::MatrixX3d& velocity,
