@@ -36,7 +36,25 @@ def write_text_atomic(path: str | Path, text: str, *, encoding: str = "utf-8") -
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     target = Path(path)
-    temp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.tmp")
+    temp = write_temporary(target, data)
+    try:
+        if target.exists():
+            os.chmod(temp, stat.S_IMODE(target.stat().st_mode))
+        os.replace(temp, target)
+    except BaseException:
+        temp.unlink(missing_ok=True)
+        raise
+    fsync_directory(target.parent)
+
+
+def temporary_beside(target: Path, kind: str = "tmp") -> Path:
+    """A hidden name next to ``target`` that no other writer picks."""
+    return target.with_name(f".{target.name}.{secrets.token_hex(4)}.{kind}")
+
+
+def write_temporary(target: Path, data: bytes) -> Path:
+    """``data`` written and synced to a new temporary file next to ``target``; its path."""
+    temp = temporary_beside(target)
     # O_EXCL: never write into someone else's file; mode 0o666 lets the umask apply, as for
     # an ordinary new file (mkstemp would make it 0o600).
     fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
@@ -45,13 +63,10 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
-        if target.exists():
-            os.chmod(temp, stat.S_IMODE(target.stat().st_mode))
-        os.replace(temp, target)
     except BaseException:
         temp.unlink(missing_ok=True)
         raise
-    fsync_directory(target.parent)
+    return temp
 
 
 def fsync_directory(directory: Path) -> None:

@@ -19,13 +19,12 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import secrets
 import stat
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..io_atomic import fsync_directory
+from ..io_atomic import fsync_directory, temporary_beside, write_temporary
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]")
 
@@ -70,25 +69,6 @@ def plan_files(output: str, names: Sequence[str], extension: str,
     return planned
 
 
-def _temporary(target: Path, kind: str) -> Path:
-    return target.with_name(f".{target.name}.{secrets.token_hex(4)}.{kind}")
-
-
-def _write_temporary(target: Path, data: bytes) -> Path:
-    temp = _temporary(target, "tmp")
-    # O_EXCL: never write into someone else's file; 0o666 lets the umask apply.
-    fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
-    return temp
-
-
 def _remove(paths: Sequence[Path | None]) -> None:
     for path in paths:
         if path is not None:
@@ -107,7 +87,7 @@ def _backup(target: Path) -> Path | None:
     """A hard link to the file at ``target``, or None (no file, or no hard links here)."""
     if not target.exists():
         return None
-    backup = _temporary(target, "bak")
+    backup = temporary_beside(target, "bak")
     try:
         os.link(target, backup)
     except OSError:
@@ -149,7 +129,7 @@ def write_all_or_none(files: Sequence[tuple[Path, bytes]]) -> None:
     try:
         for target, data in files:
             try:
-                temps.append(_write_temporary(target, data))
+                temps.append(write_temporary(target, data))
             except OSError as exc:
                 raise _naming(target, exc) from exc
     except BaseException:
