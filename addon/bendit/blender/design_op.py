@@ -7,6 +7,7 @@ operator (``cancel``), so a result is never applied to the file opened meanwhile
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import bpy
@@ -18,6 +19,17 @@ from .scene_to_spec import SpecError
 
 # What a core run may raise that the user can act on (missing core, bad spec, failed solve).
 USER_ERRORS = (SpecError, core.CoreMissing, RuntimeError, ValueError, KeyError)
+
+
+def _reported(operator: Any, run: Callable[[], str]) -> set[str]:
+    """Runs a synchronous core job: its message as INFO, a user error as ERROR (nothing changed)."""
+    try:
+        message = run()
+    except USER_ERRORS as exc:
+        operator.report({"ERROR"}, str(exc))
+        return {"CANCELLED"}
+    operator.report({"INFO"}, message)
+    return {"FINISHED"}
 
 
 def _redraw(context: Any) -> None:
@@ -119,13 +131,11 @@ class BENDIT_OT_design(JobModal, bpy.types.Operator):
 
     def execute(self, context: Any) -> set[str]:
         # Without a window (scripts, ``blender -b``) timers never fire, so run synchronously.
-        try:
+        def run() -> str:
             results.apply_result(context.scene, core.design(context.scene))
-        except USER_ERRORS as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        self.report({"INFO"}, "Design finished")
-        return {"FINISHED"}
+            return "Design finished"
+
+        return _reported(self, run)
 
     def invoke(self, context: Any, _event: Any) -> set[str]:
         if context.window is None:
@@ -177,15 +187,12 @@ class BENDIT_OT_choose_template_alternative(JobModal, bpy.types.Operator):
         return templates.plan_choice(context.scene, template, alternative)
 
     def execute(self, context: Any) -> set[str]:
-        try:
+        def run() -> str:
             choice = self._plan(context)
             refined = templates.refine(choice) if choice.refine_from is not None else None
-            message = "Template " + templates.apply_choice(context.scene, choice, refined)
-        except USER_ERRORS as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        self.report({"INFO"}, message)
-        return {"FINISHED"}
+            return "Template " + templates.apply_choice(context.scene, choice, refined)
+
+        return _reported(self, run)
 
     def invoke(self, context: Any, _event: Any) -> set[str]:
         if context.window is None:
