@@ -79,3 +79,15 @@ def test_slsqp_recovers_a_known_softening_in_stage1():
     assert material["algorithm"] == "slsqp"
     assert base["error_max"] > 3e-3 and material["error_max"] < 1e-4
     assert set(np.flatnonzero(soft)) <= set(result["rods"][0]["labelled_edges"])
+
+
+def test_a_stage_whose_budget_went_on_repeated_points_reports_converged_not_max_iterations():
+    """No targets: the objective is the cable cost alone, MMA soon asks for the same point again
+    and again, and NLopt's count of asks reaches the budget after a few new points."""
+    spec = variant()
+    for pose in spec["poses"]:
+        pose["targets"] = {}
+    spec["options"] = {"stages": ["material"], "max_iterations": 30}
+    result = design_spec(spec)
+    stages = {s["name"]: s for s in result["stages"]}
+    assert stages["material"]["iterations"] < 15 and stages["material"]["status"] == "converged", stages

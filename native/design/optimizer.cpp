@@ -179,7 +179,11 @@ OptimizerResult optimize_design(DesignProblem& problem, const Eigen::VectorXd& z
       std::vector<double> x(z0.data(), z0.data() + n);
       double value = 0;
       const nlopt::result r = opt.optimize(x, value);
-      result.status = r == nlopt::MAXEVAL_REACHED ? "max_iterations" : "converged";
+      // NLopt counts its objective asks, repeats of one point too: a budget spent mostly on
+      // repeats (MMA's inner loop unable to leave a point; fewer than half of its asks were new
+      // points) is a stall, not a budget run out.
+      const bool spent = r == nlopt::MAXEVAL_REACHED && 2 * session.evaluations() >= options.max_iterations;
+      result.status = spent ? "max_iterations" : "converged";
     }
   } catch (const nlopt::forced_stop&) {
     result.status = session.was_stalled() || session.kept_failing() ? "converged" : "cancelled";
