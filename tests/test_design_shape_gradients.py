@@ -167,3 +167,34 @@ def test_a_shape_that_moves_the_clamp_moves_the_state_there():
     bump = bumped_rods(built.rod_points[0])
     settings.shape_rods = lambda values: [bump([0.0, values[1]])[0] + [0.0, 0.0, values[0]]]
     assert_bump_gradients(_native.DesignProblem(built.model, design_poses(built), settings))
+
+
+def test_a_clamp_moved_under_an_unloaded_span_keeps_the_yield_gradient_right():
+    """A beam clamped at both ends (the second at its joint with a tip piece that carries the
+    cable): its moments are zero, and a parameter that moves the second clamp moves them
+    through zero at the perturbed models, where each stress ratio has its kink. Differencing
+    the KS value there got the yield gradient's sign wrong (+0.0024 against -0.0040); through
+    the KS's moment gradient it is right."""
+    spec = variant(gravity=True, joint=True)
+    spec["supports"].append({"rod": "beam", "s": 1.0, "type": "clamp"})
+    spec["cables"][0]["guides"] = [{"rod": "tip", "s": 0.5}]
+    built = build_model(normalize_spec(spec))
+    settings = design_settings(built, False)
+    settings.set_solver(200, 1e-13)
+    settings.shape_lo = np.array([-0.005, -0.005])
+    settings.shape_hi = np.array([0.005, 0.005])
+    settings.shape_initial = np.array([0.001, -0.001])
+    beam, tip = (np.asarray(p, float) for p in built.rod_points)
+    s_beam = np.linspace(0.0, 1.0, len(beam)) ** 2  # straight, evenly resampled
+    s_tip = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(tip, axis=0), axis=1))]
+    s_tip /= s_tip[-1]
+
+    def rods(v):
+        a, b = beam.copy(), tip.copy()
+        a[:, 2] += v[0] * s_beam
+        b[:, 2] += v[0]
+        b[:, 1] += v[1] * s_tip * (1 - s_tip)
+        return [a, b]
+
+    settings.shape_rods = rods
+    assert_bump_gradients(_native.DesignProblem(built.model, design_poses(built), settings))

@@ -2,6 +2,7 @@
 
 #include <Eigen/Sparse>
 #include <cmath>
+#include <numeric>
 #include <optional>
 #include <stdexcept>
 
@@ -47,6 +48,21 @@ State with_supports_of(const Model& m, const State& rest, const State& s) {
     out.q[d] = signed_angle(Vec3(out.ref_d1.row(e).transpose()), Vec3(rest.ref_d1.row(e).transpose()), t);
   }
   return m.moved_state(out, out.q);
+}
+
+// The KS at moments `moved` (of model m, with its walls) to first order from where `slope`
+// (d KS / d entry moment, stencils then walls) was taken, over the stencil `rows` that differ
+// and the walls, up to a constant that a difference over models cancels. A difference of the
+// KS value itself is off where an entry's moment crosses zero, the kink of its ratio: a clamp
+// that a shape parameter moves under an unloaded span (the sign of the KS gradient wrong).
+double ks_first_order(const Model& m, const Eigen::MatrixX3d& moved, const Eigen::MatrixX3d& slope,
+                      const std::vector<int>& rows) {
+  const int ns = static_cast<int>(moved.rows());
+  double out = 0;
+  for (const int k : rows) out += slope.row(k).dot(moved.row(k));
+  for (size_t w = 0; w < m.clamp_walls().size(); ++w)
+    out += slope.row(ns + static_cast<int>(w)).dot(m.clamp_walls()[w].moment(moved));
+  return out;
 }
 
 // Whether `b` fixes the same dofs as `a` (rest state `ra`) at the same rest values (positions,
@@ -208,9 +224,11 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   r.d_target_shape = Eigen::VectorXd::Zero(ns);
   r.d_ks_shape = Eigen::VectorXd::Zero(ns);
   r.dg_shape.resize(model_->num_dofs(), ns);
-  // model_'s stencil moments (computed once where a parameter is local) and a copy whose
-  // changed rows a local model overwrites and restores; gradient buffers shared by all models.
-  Eigen::MatrixX3d moments, moved, ks_slope;  // ks_slope: d KS / d entry moment at model_
+  // model_'s stencil moments, d KS / d entry moment there, and a copy of the moments whose
+  // changed rows a model overwrites and restores; gradient buffers shared by all models.
+  Eigen::MatrixX3d moments = stress_moments(*model_, state, params), moved = moments;
+  const Eigen::MatrixX3d ks_slope = stress_ks_moment_gradient(*model_, moments, settings_.ks_rho);
+  const int ns_stencils = static_cast<int>(moments.rows());
   Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs());
   // A changed stencil's strains and their gradients are the state's: computed once per pose.
   std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());
@@ -222,17 +240,24 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     const bool exact_lengths = models.size() == 2;  // build_shape_models: then local
     bool local = !change.whole;
     for (const ShapeModel& sm : models) local = local && sm.same_supports;
-    const bool at_supports = !change.whole && !local;  // the changed stencils' state moves too
     dg.setZero();
     double dks = 0;
-    if (!change.whole && moments.size() == 0) moved = moments = stress_moments(*model_, state, params);
-    if (exact_lengths && ks_slope.size() == 0) ks_slope = stress_ks_moment_gradient(*model_, moments, settings_.ks_rho);
     combined.assign(change.stencils.size(), Eigen::Vector3d::Zero());
-    const int ns_stencils = static_cast<int>(moments.rows());
+    // The KS's part goes through its moment gradient (below); a model whose clamps differ from
+    // model_'s (a shape that moves a support to another node) has no slope for its walls.
+    bool by_value = false;
+    for (const ShapeModel& sm : models)
+      by_value = by_value || sm.model->clamp_walls().size() != model_->clamp_walls().size();
+    std::vector<int> all_stencils;
+    if (change.whole) {
+      all_stencils.resize(static_cast<size_t>(ns_stencils));
+      std::iota(all_stencils.begin(), all_stencils.end(), 0);
+    }
+    const std::vector<int> none;
+    const std::vector<int>& rows = local ? none : change.whole ? all_stencils : change.stencils;
     for (size_t i = 0; i < models.size(); ++i) {
       const Model& m = *models[i].model;
       const double weight = (exact_lengths ? two[i] : four[i]) / h;
-      double ks = 0;
       g.setZero();  // stays zero with exact lengths: the stretch and weight come in at the end
       if (local) {
         if (!exact_lengths) add_stretch_gradient(m, state, params, g, &change.edges);
@@ -243,37 +268,35 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
           const Eigen::Vector3d moment = strains[k]->stiffness.cwiseProduct(strains[k]->strain - rest) /
                                          m.voronoi_length()[k];
           moved.row(k) = moment.transpose();
-          combined[n] += weight * moment;
+          combined[n] += weight * moment;  // the stencils' KS term at the end
         }
-        if (exact_lengths) {  // the walls' part of the KS difference; the stencils' below
-          for (size_t w = 0; w < m.clamp_walls().size(); ++w)
-            dks += weight * ks_slope.row(ns_stencils + static_cast<int>(w)).dot(m.clamp_walls()[w].moment(moved));
-        } else {
-          ks = stress_ks_of_moments(m, moved, settings_.ks_rho);
-        }
-        for (const int k : change.stencils) moved.row(k) = moments.row(k);
-      } else if (at_supports) {  // node forces cancel in the difference; cables are cheap in full
-        const State s = models[i].same_supports ? state : with_supports_of(m, models[i].rest, state);
-        add_stretch_gradient(m, s, params, g, &change.edges);
-        add_bend_twist_gradient(m, s, params, g, &change.stencils);
-        add_cable_gradient(m, s, params, g);
-        for (const int k : change.stencils) moved.row(k) = stress_moment(m, s, params, k).transpose();
-        ks = stress_ks_of_moments(m, moved, settings_.ks_rho);
-        for (const int k : change.stencils) moved.row(k) = moments.row(k);
       } else {
         const State s = models[i].same_supports ? state : with_supports_of(m, models[i].rest, state);
-        g = total_gradient(m, s, params);
-        ks = stress_ks(m, s, params, settings_.ks_rho);
+        if (change.whole) {
+          g = total_gradient(m, s, params);
+          moved = stress_moments(m, s, params);
+        } else {  // node forces cancel in the difference; cables are cheap in full
+          add_stretch_gradient(m, s, params, g, &change.edges);
+          add_bend_twist_gradient(m, s, params, g, &change.stencils);
+          add_cable_gradient(m, s, params, g);
+          for (const int k : change.stencils) moved.row(k) = stress_moment(m, s, params, k).transpose();
+        }
+      }
+      dks += weight * (by_value ? stress_ks_of_moments(m, moved, settings_.ks_rho)
+                                : ks_first_order(m, moved, ks_slope, rows));
+      if (change.whole) {
+        moved = moments;
+      } else {
+        for (const int k : change.stencils) moved.row(k) = moments.row(k);
       }
       if (!exact_lengths) {
         if (!settings_.gravity.isZero()) subtract_forces(m.self_weight(settings_.gravity), g);
         dg += weight * g;
-        dks += weight * ks;
       }
     }
     for (size_t n = 0; local && n < change.stencils.size(); ++n) {  // the local stencils' gradient difference
       const StencilStrainGradient& sg = *strains[change.stencils[n]];
-      if (exact_lengths) dks += ks_slope.row(change.stencils[n]).dot(combined[n]);
+      dks += ks_slope.row(change.stencils[n]).dot(combined[n]);
       const Eigen::Matrix<double, 11, 1> local_dg =
           combined[n][0] * sg.grad[0] + combined[n][1] * sg.grad[1] + combined[n][2] * sg.grad[2];
       for (int a = 0; a < 11; ++a) dg[sg.dofs[a]] += local_dg[a];
