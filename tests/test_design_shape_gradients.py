@@ -25,6 +25,17 @@ def bumped_rods(base: np.ndarray):
     return rods
 
 
+def shape_settings(built, lo, hi, initial, exact: bool = True):
+    """Design settings for a stage over shape parameters only, with Newton to round-off
+    (``exact``) so that the finite differences are clean."""
+    settings = design_settings(built, False)
+    if exact:
+        settings.set_solver(200, 1e-13)
+    settings.shape_lo, settings.shape_hi = np.asarray(lo, float), np.asarray(hi, float)
+    settings.shape_initial = np.asarray(initial, float)
+    return settings
+
+
 def assert_bump_gradients(problem) -> None:
     """The last two (shape) variables' objective and constraint gradients against central
     differences of the full design functions."""
@@ -58,11 +69,7 @@ def assert_template_gradients(problem, n_shape: int) -> None:
 
 def test_shape_gradients_match_finite_differences():
     built = build_model(normalize_spec(variant(gravity=True)))
-    settings = design_settings(built, False)
-    settings.set_solver(200, 1e-13)
-    settings.shape_lo = np.array([-0.01, -0.01])
-    settings.shape_hi = np.array([0.01, 0.01])
-    settings.shape_initial = np.array([0.002, -0.003])
+    settings = shape_settings(built, [-0.01, -0.01], [0.01, 0.01], [0.002, -0.003])
     settings.shape_rods = bumped_rods(built.rod_points[0])
     assert_bump_gradients(_native.DesignProblem(built.model, design_poses(built), settings))
 
@@ -84,11 +91,8 @@ def generic_template_problem(spec: dict, starts: tuple[float, ...], initial: np.
                   bounds=[box[n] for n in names]) for a in starts]
     shape = TemplatedShape(built.rod_points, slots, 0.005, initial)
     built = build_model(spec, polylines=shape.rods(initial), locate=shape.locate)
-    settings = design_settings(built, False)
-    settings.set_solver(200, 1e-13)
-    settings.shape_lo = np.array([b[0] for s in slots for b in s.bounds])
-    settings.shape_hi = np.array([b[1] for s in slots for b in s.bounds])
-    settings.shape_initial = initial
+    bounds = np.array([b for s in slots for b in s.bounds])
+    settings = shape_settings(built, bounds[:, 0], bounds[:, 1], initial)
     settings.shape_rods = shape.rods
     settings.shape_jacobian = shape.jacobian
     return _native.DesignProblem(built.model, design_poses(built), settings)
@@ -118,10 +122,7 @@ def test_an_empty_shape_bound_is_refused_by_name():
     import pytest
 
     built = build_model(normalize_spec(variant(gravity=True)))
-    settings = design_settings(built, False)
-    settings.shape_lo = np.array([-0.01, 0.002])
-    settings.shape_hi = np.array([0.01, 0.002])
-    settings.shape_initial = np.array([0.0, 0.002])
+    settings = shape_settings(built, [-0.01, 0.002], [0.01, 0.002], [0.0, 0.002], exact=False)
     settings.shape_rods = bumped_rods(built.rod_points[0])
     with pytest.raises(ValueError, match="shape bounds"):
         _native.DesignProblem(built.model, design_poses(built), settings)
@@ -159,11 +160,7 @@ def test_a_shape_that_moves_the_clamp_moves_the_state_there():
     for pose in spec["poses"]:
         pose["targets"]["root"] = [0.005, 0.0, 0.003]
     built = build_model(normalize_spec(spec))
-    settings = design_settings(built, False)
-    settings.set_solver(200, 1e-13)
-    settings.shape_lo = np.array([-0.01, -0.01])
-    settings.shape_hi = np.array([0.01, 0.01])
-    settings.shape_initial = np.array([0.002, -0.003])
+    settings = shape_settings(built, [-0.01, -0.01], [0.01, 0.01], [0.002, -0.003])
     bump = bumped_rods(built.rod_points[0])
     settings.shape_rods = lambda values: [bump([0.0, values[1]])[0] + [0.0, 0.0, values[0]]]
     assert_bump_gradients(_native.DesignProblem(built.model, design_poses(built), settings))
@@ -179,11 +176,7 @@ def test_a_clamp_moved_under_an_unloaded_span_keeps_the_yield_gradient_right():
     spec["supports"].append({"rod": "beam", "s": 1.0, "type": "clamp"})
     spec["cables"][0]["guides"] = [{"rod": "tip", "s": 0.5}]
     built = build_model(normalize_spec(spec))
-    settings = design_settings(built, False)
-    settings.set_solver(200, 1e-13)
-    settings.shape_lo = np.array([-0.005, -0.005])
-    settings.shape_hi = np.array([0.005, 0.005])
-    settings.shape_initial = np.array([0.001, -0.001])
+    settings = shape_settings(built, [-0.005, -0.005], [0.005, 0.005], [0.001, -0.001])
     beam, tip = (np.asarray(p, float) for p in built.rod_points)
     s_beam = np.linspace(0.0, 1.0, len(beam)) ** 2  # straight, evenly resampled
     s_tip = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(tip, axis=0), axis=1))]
