@@ -233,6 +233,9 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   // A changed stencil's strains and their gradients are the state's: computed once per pose.
   std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());
   std::vector<Eigen::Vector3d> combined;  // per changed stencil: sum_i weight_i / h * moment_i
+  std::vector<int> all_stencils(static_cast<size_t>(ns_stencils));  // the KS rows of a whole change
+  std::iota(all_stencils.begin(), all_stencils.end(), 0);
+  const std::vector<int> none;  // a local change's stencils come in through `combined`
   for (int j = 0; j < ns; ++j) {
     const double h = settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]);
     const auto& models = shape_models_[j];
@@ -244,16 +247,11 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     double dks = 0;
     combined.assign(change.stencils.size(), Eigen::Vector3d::Zero());
     // The KS's part goes through its moment gradient (below); a model whose clamps differ from
-    // model_'s (a shape that moves a support to another node) has no slope for its walls.
+    // model_'s (a shape that moves a support to another node; never a local one, whose
+    // supports are model_'s) has no slope for its walls.
     bool by_value = false;
     for (const ShapeModel& sm : models)
-      by_value = by_value || sm.model->clamp_walls().size() != model_->clamp_walls().size();
-    std::vector<int> all_stencils;
-    if (change.whole) {
-      all_stencils.resize(static_cast<size_t>(ns_stencils));
-      std::iota(all_stencils.begin(), all_stencils.end(), 0);
-    }
-    const std::vector<int> none;
+      by_value = by_value || (!local && sm.model->clamp_walls().size() != model_->clamp_walls().size());
     const std::vector<int>& rows = local ? none : change.whole ? all_stencils : change.stencils;
     for (size_t i = 0; i < models.size(); ++i) {
       const Model& m = *models[i].model;
