@@ -102,3 +102,15 @@ def test_a_run_across_a_corner_softens_both_sides_with_templates_ending_at_the_c
 def test_a_piece_between_corners_shorter_than_l_gets_no_template():
     edges = np.full(32, 0.0025)  # corners at 35 and 50 mm: the 15 mm between them holds none
     assert grow_regions("r", edges, _mask(32, (15, 19)), L, corners=(14, 20)) == []
+
+
+def test_runs_merged_past_what_the_piece_holds_keep_the_template_on_labelled_wire():
+    # A random bone chain (stress seed 209): a 38.7 mm bone holds one template; runs near both
+    # ends grow into each other, and the merged span centred in the bone covered neither.
+    edges = np.full(10, 0.00387)
+    regions = grow_regions("r", edges, _mask(10, (1, 2), (9, 10)), L)
+    assert len(regions) == 1 and regions[0].templates == 1
+    a, b = regions[0].s_start * 0.0387, regions[0].s_end * 0.0387
+    assert np.isclose(b - a, L)
+    covers = [a - 1e-12 <= r0 and r1 <= b + 1e-12 for r0, r1 in ((0.00387, 0.00774), (0.03483, 0.0387))]
+    assert any(covers)

@@ -120,8 +120,12 @@ def _grow_piece(edge_lengths: np.ndarray, labelled: np.ndarray, template_length:
         grown = []
         for a, b in spans:
             n = min(capacity, max(1, math.ceil((b - a) / template_length - 1e-9)))
-            pad = (n * template_length - (b - a)) / 2
-            a, b = a - pad, b + pad
+            if n * template_length < b - a:  # more than the piece holds: the most labelled part
+                a = _densest_window(a, b, n * template_length, runs)
+                b = a + n * template_length
+            else:
+                pad = (n * template_length - (b - a)) / 2
+                a, b = a - pad, b + pad
             # Keep inside the rod by shifting, not shrinking.
             if a < 0:
                 a, b = 0.0, b - a
@@ -146,6 +150,19 @@ def _grow_piece(edge_lengths: np.ndarray, labelled: np.ndarray, template_length:
                 merged[i + 1][0] if i + 1 < len(merged) else total)
         out.append(_clear_of(a, n, template_length, covered, room, capacity, pinned))
     return out
+
+
+def _densest_window(a: float, b: float, width: float, runs: list[tuple[float, float]]) -> float:
+    """The start of the window of ``width`` inside [a, b] that covers the most labelled length
+    (the centred one among equals): runs merged while growing can lie further apart than the
+    piece's templates reach, and a centred window could then miss all of them."""
+    def covered(start: float) -> float:
+        return sum(max(0.0, min(r1, start + width) - max(r0, start)) for r0, r1 in runs)
+
+    centred = 0.5 * (a + b - width)
+    starts = [centred, a, b - width] + [x for r0, r1 in runs for x in (r0, r1 - width)]
+    starts = [min(max(x, a), b - width) for x in starts]
+    return max(starts, key=lambda x: (round(covered(x) / width, 9), -abs(x - centred)))
 
 
 def _inside(a: float, n: int, length: float, points: tuple[float, ...]) -> float:
