@@ -28,6 +28,13 @@ def test_cable_spec_has_world_anchor_box_and_si_offsets(scene):
     assert_close(bb.scene_to_spec(finger)["cables"][0]["anchor_box"][1][0], 0.0, 1e-9)
 
 
+def test_the_template_choice_reaches_the_spec(scene):
+    finger = ex.finger()
+    assert bb.scene_to_spec(finger)["options"]["template_choice"] == "similarity"
+    finger.bendit.template_choice = "WIRE"
+    assert bb.scene_to_spec(finger)["options"]["template_choice"] == "wire"  # and it validates
+
+
 def test_remove_cable_drops_its_tensions_and_anchor():
     finger = ex.finger()
     assert all("flexor" in p.tensions for p in finger.bendit.poses)

@@ -120,6 +120,7 @@ class BENDIT_PT_design(_Sidebar, bpy.types.Panel):
         col = layout.column(align=True)
         col.prop(settings, "max_iterations")
         col.prop(settings, "tolerance")
+        col.prop(settings, "template_choice")
         if not _draw_job(layout):
             layout.operator("bendit.design", icon="PLAY")
 

@@ -172,6 +172,11 @@ class BenditSettings(PropertyGroup):
     max_iterations: IntProperty(name="Max iterations", default=500, min=1)
     tolerance: FloatProperty(name="Tolerance", default=1e-6, min=0.0, precision=8)
     cable_weight: FloatProperty(name="Cable weight", default=1e-6, min=0.0, precision=8)
+    template_choice: EnumProperty(
+        name="Templates", default="SIMILARITY",
+        items=[("SIMILARITY", "Retrieved", "Stage 3 takes the database's best matches"),
+               ("WIRE", "Also in the wire", "Stage 3 also tries every template type in the wire and "
+                "keeps the better result (slower: about three times Stage 3's time)")])
     stage_material: BoolProperty(name="Material", default=True)
     stage_generic: BoolProperty(name="Generic", default=True)
     stage_fabricable: BoolProperty(name="Fabricable", default=True)

@@ -71,7 +71,8 @@ def _options(settings: Any) -> dict[str, Any]:
     stages = [name for name in ("material", "generic", "fabricable")
               if getattr(settings, f"stage_{name}")]
     options = {"max_iterations": settings.max_iterations, "tolerance": settings.tolerance,
-               "cable_weight": settings.cable_weight, "stages": stages}
+               "cable_weight": settings.cable_weight, "stages": stages,
+               "template_choice": settings.template_choice.lower()}
     rods = {r.name for r in settings.rods}
     pins = [{"rod": p.rod, "slot": p.slot, "type": p.type} for p in settings.template_pins
             if p.rod in rods]

@@ -152,7 +152,8 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     if "fabricable" in requested and go_on() and generic is not None:
         source = generic
         notes += unmatched_pins(spec, generic.slots)
-        fabricable = _fabricable_stage(built, source, {**kwargs, "database": database()}, notes)
+        fabricable = _fabricable_stage(built, source, {**kwargs, "database": database()}, notes,
+                                       in_wire=spec["options"]["template_choice"] == "wire")
         if fabricable is not None:
             shape = fabricable
             outcomes.append(shape.stage)
@@ -246,7 +247,8 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
                           values=s["values"]) for s in g["slots"]])
     notes = unmatched_pins(spec, generic.slots)
     shape = _fabricable_stage(built, generic, {"threads": threads, "progress": progress, "cancel": cancel,
-                                               "database": _database(spec)}, notes, raises=True)
+                                               "database": _database(spec)}, notes, raises=True,
+                              in_wire=spec["options"]["template_choice"] == "wire")
     if shape is None:  # cancelled before the first try had a start: the result as it was
         return {**copy.deepcopy(result), "status": "cancelled"}
     refined = _result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
@@ -277,7 +279,28 @@ def _shape_stage(run: Callable[[], ShapeOutcome], notes: list[str]) -> ShapeOutc
 
 
 def _fabricable_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], notes: list[str],
-                      raises: bool = False) -> ShapeOutcome | None:
+                      raises: bool = False, in_wire: bool = False) -> ShapeOutcome | None:
+    """Stage 3 from the retrieved matches (_retrieved_stage); ``in_wire`` (options.template_choice
+    "wire") also from picks swept over every type in the wire (wire_choice.py), keeping the
+    better: fabricable first, then the lower worst error."""
+    retrieved = _retrieved_stage(built, generic, kwargs, notes, raises)
+    cancel = kwargs.get("cancel")
+    if not in_wire or retrieved is None or (cancel is not None and cancel.is_set()):
+        return retrieved
+    try:
+        wire = run_fabricable(built, generic, junctions=False, in_wire=True, **kwargs)
+    except RuntimeError:
+        return retrieved
+    better = min((retrieved, wire), key=lambda s: (not _buildable(s), _worst(s)))
+    better.stage.seconds = retrieved.stage.seconds + wire.stage.seconds
+    kept = "the picks chosen in the wire" if better is wire else "the retrieved picks"
+    notes.append(f"fabricable: {kept} were kept (max error {_worst(wire) * 1e3:.2f} mm chosen in the wire, "
+                 f"{_worst(retrieved) * 1e3:.2f} mm retrieved)")
+    return better
+
+
+def _retrieved_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], notes: list[str],
+                     raises: bool = False) -> ShapeOutcome | None:
     """Stage 3 with the best matches in score order first; where that wire cannot be made, its
     start fails, or it loses most of what the generic templates reached (_lost_to_matches),
     again with the matches that meet their junction bends first (fabricable_stage), keeping

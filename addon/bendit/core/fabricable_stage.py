@@ -16,6 +16,8 @@ Three repairs keep the result buildable and its reported errors true:
   lets the rest hold, else all do; where that does not help, the first picks are refined
   from slack cables; picks that hold but whose wire starts far off the generic one are
   rescued slot by slot from their next candidates (_rescue_start);
+  with ``in_wire`` (options.template_choice "wire"), the picks are then swept over every type
+  by their wire's start objective (wire_choice.py);
 - a refined template that loses what its pick had returns to its retrieved instance;
 - bends closer than d_min across a template's ends are straightened out, joined into one or
   pushed d_min apart (polyline_bends).
@@ -26,6 +28,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -49,6 +52,7 @@ from .template_stages import (
     template_machine,
     templated_model,
 )
+from .wire_choice import best_of_each_type, buildable_end, sweep
 
 ALTERNATIVES = 6  # L of method.md §5
 CANDIDATES = 40  # matches checked at a time (in score order) for one that can meet the junctions
@@ -158,6 +162,29 @@ def _usable(found: list[Any], machine: dict[str, Any], junction: tuple[float, fl
     return usable, keys
 
 
+def _every_type(db: Any, choices: list[_Choice]) -> None:
+    """Each unpinned slot's buildable candidates also get the best buildable instance of every
+    type retrieval left out (wire_choice.py)."""
+    from ..templates import best_matches
+
+    for c in choices:
+        if c.pinned:
+            continue
+        end = buildable_end(c)
+        found = best_matches(db, {k: v for k, v in c.generic.values.items() if k != "theta"}, L=len(db.fabricable))
+        meets = partial(_buildable_instance, machine=c.machine, junction=c.junctions, series=c.in_series)
+        c.candidates[end:end] = best_of_each_type(found, meets, {m.type for m in c.candidates[:end]})
+
+
+def _buildable_instance(match: Any, machine: dict[str, Any], junction: tuple[float, float], series: bool) -> bool:
+    """Whether a match passes its own check and can meet the slot's junction bends."""
+    from ..templates import get_template
+
+    template = get_template(match.type)
+    values = dict(match.values)
+    return template.is_fabricable(values, machine) and not _rank(template, values, machine, junction, series)[0]
+
+
 def _rank(template: Any, values: dict[str, float], machine: dict[str, Any], junction: tuple[float, float],
           series: bool) -> tuple[bool, bool]:
     return (bool(end_problems(template, values, machine, junction)),
@@ -242,17 +269,22 @@ def _next_candidates(built0: BuiltModel, choices: list[_Choice], generic: ShapeO
 
 def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, progress: Callable | None = None,
                    cancel: threading.Event | None = None, database: Any = None,
-                   junctions: bool = True) -> ShapeOutcome:
+                   junctions: bool = True, in_wire: bool = False) -> ShapeOutcome:
     """``junctions``: candidates that can meet their slot's junction bends (template_ends.py)
     before those that cannot, and refined so that they still can; else the junctions are left
-    to the repairs after refining (polyline_bends), which build most of them."""
+    to the repairs after refining (polyline_bends), which build most of them. ``in_wire``: the
+    picks are swept over every type by their wire's start objective (wire_choice.py)."""
     from ..templates import load_database
 
     spec = built0.spec
     db = database if database is not None else load_database(spec["material"], template_machine(spec))
     choices = _choices(built0, generic, db, junctions)
+    if in_wire:
+        _every_type(db, choices)
     _next_candidates(built0, choices, generic, cancel)
     _rescue_start(built0, choices, generic, threads, cancel)
+    if in_wire:
+        sweep(choices, lambda: _start(built0, choices, generic, threads)[0], cancel)
     start = [c.index for c in choices]
     for round_ in range(PROBE_ROUNDS + 1):
         try:

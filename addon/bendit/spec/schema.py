@@ -142,6 +142,7 @@ STAGES = ("material", "generic", "fabricable")
 TEMPLATE_TYPES = tuple(f"T{i}" for i in range(12))
 ALGORITHMS = ("auto", "mma", "ccsaq", "slsqp")
 STAGE1_STIFFNESS = ("shared", "per_pose")
+TEMPLATE_CHOICES = ("similarity", "wire")
 SUPPORT_TYPES = ("clamp", "pin")
 ROD_ENDS = ("start", "end")
 GCODE_AXES = ("X", "Y", "Z", "A", "B", "C", "U", "V", "W")
@@ -269,6 +270,8 @@ OPTIONS = Object(
         # auto: SLSQP for stages of up to 200 variables, MMA above (native/design/optimizer.cpp)
         "algorithm": optional(String(ALGORITHMS), "mma"),
         "template_pins": optional(Array(TEMPLATE_PIN), []),
+        # Stage 3: the retrieved matches, or also picks chosen in the wire (core/wire_choice.py)
+        "template_choice": optional(String(TEMPLATE_CHOICES), "similarity"),
         "label_threshold": optional(POSITIVE, 0.2),
         # stop a stage after this many evaluations without a 1e-3 relative gain (0: never)
         "stall_evaluations": optional(Number(integer=True, ge=0), 40),
