@@ -1,6 +1,6 @@
 """Issue 4's acceptance on the three example specs, run with their own options (all stages,
 default iterations): fabricable, within yield, every stage recorded, and the final max error at
-most a quarter of the input baseline's. The finger (47.0 -> ~4.9 mm) and the lamp (9.1 -> ~0.6 mm)
+most a quarter of the input baseline's. The finger (47.0 -> ~4.9 mm) and the lamp (9.1 -> ~0.3 mm)
 meet it; the dinosaur leg does not (strict xfail: a pass is reported, so the marker must then
 go)."""
 

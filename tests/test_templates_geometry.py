@@ -14,6 +14,7 @@ from bendit.templates import (
     load_template_file,
     template_names,
 )
+from bendit.templates.definition import COIL_POINTS_PER_TURN
 from bendit.templates.library import polygon_definition
 
 L = 0.020
@@ -109,8 +110,14 @@ def test_coil_simulation_polyline_is_a_true_helix_with_the_declared_wire_length(
     radial = np.hypot(helix[:, 1] - c["radius"], helix[:, 2])
     assert np.allclose(radial, c["radius"], rtol=1e-9)
     assert np.ptp(p[:, 2]) == pytest.approx(2 * c["radius"], rel=1e-2)
+    # The helix as simulated: COIL_POINTS_PER_TURN chords per turn, each spanning 2π/n of the
+    # circle and p/n along the axis; its wire is the true helix's within the chord-to-arc ratio.
+    n = COIL_POINTS_PER_TURN
+    chord = np.hypot(2 * c["radius"] * np.sin(np.pi / n), c["pitch"] / n)
     length = np.linalg.norm(np.diff(p, axis=0), axis=1).sum()
-    assert length == pytest.approx(L + c["extra_wire_length"], rel=2e-3)
+    assert length == pytest.approx(L - c["axial_length"] + c["turns"] * n * chord, rel=1e-9)
+    true_length = L + c["extra_wire_length"]
+    assert np.sin(np.pi / n) / (np.pi / n) * true_length < length < true_length
 
 
 def test_tunable_bounds_box_is_fabricable_and_contains_the_instance():

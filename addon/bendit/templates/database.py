@@ -41,7 +41,7 @@ import numpy as np
 
 from ..io_atomic import write_bytes_atomic
 from . import similarity as sim
-from .definition import TemplateDef
+from .definition import COIL_POINTS_PER_TURN, TemplateDef
 from .library import GENERIC_NAME, fabricable_templates, get_template
 
 MAGIC = b"BENDITDB"
@@ -119,6 +119,7 @@ def database_settings(material: dict[str, Any], machine: dict[str, Any], generic
         "loads": {"deflection": sim.LOAD_DEFLECTION, "directions": sim.LOAD_DIRECTIONS.tolist(),
                   "magnitude_N": sim.load_magnitude(material, float(machine["template_length"]))},
         "segments_per_template": sim.SEGMENTS_PER_TEMPLATE,
+        "coil_points_per_turn": COIL_POINTS_PER_TURN,
         "solver": {"tolerance": sim.SOLVER_TOLERANCE, "iterations": sim.SOLVER_ITERATIONS,
                    "convex_beyond_residual": sim.CONVEX_BEYOND_RESIDUAL, "turn_edges": sim.TURN_EDGES},
         "generic_levels": list(generic_levels or [p.levels for p in get_template(GENERIC_NAME).params]),

@@ -27,7 +27,9 @@ from .expressions import Expression, ExpressionError, ExpressionTuple
 
 THETA_BOUNDS = (-math.pi, math.pi)
 KINDS = ("fixed", "tunable")  # red: held during refinement; green: refined
-COIL_POINTS_PER_TURN = 40
+# A coil's end responses move by at most 0.53 % from 40 points per turn (1.5 % at 16), and a
+# design wire with coils is lighter: each helix point is a node of it.
+COIL_POINTS_PER_TURN = 24
 # Hand-tool range for coils (mandrel on a lead screw), in units of the wire radius r and of l:
 COIL_RADIUS_RANGE = ("2*r", "0.3*l")  # mandrel radius + r; below 2r the wire cannot wrap
 COIL_PITCH_RANGE = ("2.5*r", "0.5*l")  # pitch >= 2.5 r keeps a gap between turns
