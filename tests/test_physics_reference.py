@@ -263,6 +263,43 @@ def test_a_long_wire_hanging_under_its_weight_matches_the_heavy_elastica(length,
 
 
 # ---------------------------------------------------------------------------------------
+# a curved cantilever: rest curvature, and bending coupled to twist
+
+
+def quarter_circle_tip_displacement(radius: float, force: np.ndarray) -> np.ndarray:
+    """Tip displacement of a quarter-circle cantilever (Castigliano, as in Roark's formulas for
+    curved beams): the arc (R sin p, R (1 - cos p), 0), p in [0, pi/2], clamped at p = 0 along
+    +x, a small force at the tip. In the plane the tip load bends (M = r x F) and pulls along the
+    wire (N = F.t); out of it the moment splits into bending F R cos p and torsion F R (1 - sin p):
+        delta_z = F R^3 (pi / (4 EI) + (3 pi / 4 - 2) / GJ).
+    """
+    fx, fy, fz = force
+    r3 = radius**3
+    # in-plane: M_z = r_x F_y - r_y F_x with r = tip - p = R (1 - sin p, cos p); integrals over p
+    dx = (fx * math.pi / 4 - fy / 2) * r3 / EI + (fx * math.pi / 4 + fy / 2) * radius / EA
+    dy = (-fx / 2 + fy * (3 * math.pi / 4 - 2)) * r3 / EI + (fx / 2 + fy * math.pi / 4) * radius / EA
+    dz = fz * r3 * (math.pi / (4 * EI) + (3 * math.pi / 4 - 2) / GJ)
+    return np.array([dx, dy, dz])
+
+
+@pytest.mark.parametrize("direction", [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+                         ids=["in-plane-x", "in-plane-y", "out-of-plane"])
+def test_a_quarter_circle_cantilever_matches_castigliano(direction):
+    """A wire with rest curvature: 100 edges on a 30 mm quarter circle, a small tip load
+    (linear response). Out of the plane a fifth of the deflection is twist, so this checks the
+    twist of a curved rest shape as well as its bending (measured 2.7e-4 off, falling as h^2:
+    4.1e-3 at 25 edges, 6.5e-5 at 200; in the plane 1.2e-4 along x, 4.6e-4 along y)."""
+    radius, n_edges = 0.03, 100
+    phi = np.linspace(0.0, math.pi / 2, n_edges + 1)
+    pts = np.c_[radius * np.sin(phi), radius * (1 - np.cos(phi)), np.zeros_like(phi)]
+    model = _native.Model(MATERIAL, [pts], [], [(0, 0, "clamp")], [])
+    force = 1e-4 * EI / radius**2 * np.asarray(direction, float)
+    _, x = solve_converged(model, tip_loaded_params(model, force))
+    moved, reference = x[-1] - pts[-1], quarter_circle_tip_displacement(radius, force)
+    assert np.linalg.norm(moved - reference) < 1e-3 * np.linalg.norm(reference), (moved, reference)
+
+
+# ---------------------------------------------------------------------------------------
 # prescribed clamp motion: pure bending and pure torsion
 
 
