@@ -29,3 +29,21 @@ def test_a_hessian_without_scale_ends_as_not_converged():
     worker.join(timeout=30)
     assert reports, "the solve did not end"
     assert not reports[0].converged and reports[0].message
+
+
+def test_loads_beyond_double_range_fail_instead_of_converging_at_rest():
+    # A weight of 1e300 m/s^2 overflows the force scale to inf, which scaled the residual to 0:
+    # every pose came back "converged" in 0 iterations, at rest.
+    from bendit.pipeline import simulate_spec
+
+    spec = {"bendit_spec": 1, "gravity": [0, 0, -1e300],
+            "material": {"youngs_modulus": 2.09e11, "shear_modulus": 8e10, "yield_strength": 1.6e9,
+                         "radius": 0.0005, "density": 7850},
+            "rods": [{"name": "w", "points": [[0, 0, 0], [0.1, 0, 0]]}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "markers": [{"name": "tip", "rod": "w", "s": 1.0}],
+            "poses": [{"name": "p"}]}
+    result = simulate_spec(spec)
+    assert result["status"] == "failed"
+    assert not result["poses"][0]["converged"]
+    assert any("not finite" in note for note in result["notes"]), result["notes"]

@@ -42,6 +42,8 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
     notes = [f"pose '{p['name']}': the equilibrium found is not stable (a wire under compression past "
              "its buckling load, say, held straight by symmetry); a slightly imperfect rest shape or "
              "load finds the stable one" for p in poses if p["converged"] and not p["stable"]]
+    notes += [f"pose '{p['name']}': no equilibrium found ({s.report.message}); its markers and stresses "
+              "are those of the last iterate" for p, s in zip(poses, solutions, strict=True) if not p["converged"]]
     return {
         "bendit_result": 1,
         "status": "converged" if converged else "failed",

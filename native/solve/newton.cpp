@@ -296,6 +296,11 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
 
 SolveReport StaticSolver::solve(const PoseParams& params, State& state, const SolveOptions& o) {
   SolveReport report;
+  // Loads beyond double range would scale the residual to zero: "converged" at rest.
+  if (!std::isfinite(force_scale(params))) {
+    report.message = "the loads are not finite: forces, weights or tensions overflow";
+    return report;
+  }
   report.load_steps = 1;
   State work = state;
   bool ok = newton(params, work, o, report);
