@@ -90,6 +90,11 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
     ("nan_target", put("poses.0.targets.tip", [math.nan, 0, 0]), "poses[0].targets.tip[0]",
      "must be finite"),
     ("short_vector", put("gravity", [0, -9.81]), "gravity", "must be 3 numbers, got 2"),
+    # a target this far out overflowed the marker error to inf: the result could not be written
+    ("far_target", put("poses.0.targets.tip", [1e308, 0, 0]), "poses[0].targets.tip[0]",
+     "must be within ±1000 m of the origin"),
+    ("far_point", put("rods.0.points.1", [0, 2e3, 0]), "rods[0].points[1][1]", "within ±1000 m"),
+    ("far_anchor", put("cables.0.anchor", [0, 0, -1e4]), "cables[0].anchor[2]", "within ±1000 m"),
     ("long_offset", put("cables.0.attach.offset", [0, 0, 0, 0]), "cables[0].attach.offset",
      "must be 3 numbers, got 4"),
     ("spec_version", put("bendit_spec", 2), "bendit_spec", "must be 1"),
@@ -383,6 +388,20 @@ def test_duplicate_json_key_is_reported(tmp_path: Path) -> None:
     result = run_validate(tmp_path, text)
     assert result.returncode == 2
     assert has_problem(result.stderr.splitlines(), "material.radius", "duplicate key")
+
+
+@pytest.mark.parametrize(("old", "new", "path"), [
+    ('"tensions": {"flexor": 1.0}', '"tensions": {"flexor": 1.0, "flexor": 2.0}', "poses[0].tensions.flexor"),
+    ('"targets": {"tip": [0.09, 0, -0.03]}', '"targets": {"tip": [0.09, 0, -0.03], "tip": [0, 0, 0]}',
+     "poses[0].targets.tip"),
+])
+def test_a_key_repeated_in_a_map_is_reported(old: str, new: str, path: str, tmp_path: Path) -> None:
+    # Maps (targets, tensions, servos) were read without the repeated-key check objects have.
+    text = MINIMAL.read_text()
+    assert old in text
+    result = run_validate(tmp_path, text.replace(old, new, 1))
+    assert result.returncode == 2
+    assert has_problem(result.stderr.splitlines(), path, "duplicate key"), result.stderr
 
 
 def test_json_syntax_error_gives_line_and_column(tmp_path: Path) -> None:

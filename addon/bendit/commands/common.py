@@ -77,13 +77,16 @@ def write_result(result: dict[str, Any], path: str, quiet: bool) -> int:
     except OSError as exc:
         print(f"{path}: cannot write the result ({exc.strerror or exc})", file=sys.stderr)
         return 2
+    except ValueError as exc:  # a number JSON cannot hold: an overflow the checks let through
+        print(f"{path}: cannot write the result ({exc})", file=sys.stderr)
+        return 1
     if not quiet:
         for note in result.get("notes", []):
             print(f"note: {note}", file=sys.stderr)
         s = result["summary"]
         print(f"{result['status']}: max error {1000 * s['error_max']:.2f} mm, "
               f"max stress ratio {s['max_stress_ratio']:.3f} -> {path}", file=sys.stderr)
-    return 0 if result["status"] in ("converged", "max_iterations") else 1
+    return 0 if result["status"] == "converged" else 1  # spec-v1: 1 on a failure to converge
 
 
 def register_job(sub: argparse._SubParsersAction, name: str, help_text: str, job_name: str) -> None:

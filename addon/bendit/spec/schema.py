@@ -77,9 +77,10 @@ class Ref:
 
 @dataclass(frozen=True)
 class Vector:
-    """Exactly ``length`` finite numbers."""
+    """Exactly ``length`` finite numbers, each at most ``limit`` in magnitude if one is set."""
 
     length: int = 3
+    limit: float | None = None
 
 
 @dataclass(frozen=True)
@@ -136,6 +137,9 @@ POSITIVE = Number(gt=0)
 NON_NEGATIVE = Number(ge=0)
 ARC_FRACTION = Number(ge=0, le=1)  # s: 0 at a rod's first point, 1 at its last
 VEC3 = Vector(3)
+# Positions (m): a wire character fits in a kilometre; beyond, errors and lengths overflow.
+MAX_COORDINATE_M = 1e3
+POSITION = Vector(3, limit=MAX_COORDINATE_M)
 INDEX = Number(integer=True, ge=0)  # channels, slots: 0-based
 
 STAGES = ("material", "generic", "fabricable")
@@ -152,7 +156,7 @@ ON_ROD = {"rod": required(Ref("rod")), "s": required(ARC_FRACTION)}
 LOAD = Object({**ON_ROD, "force": required(VEC3)})  # newtons, world frame, dead load
 MASS = Object({**ON_ROD, "mass": required(NON_NEGATIVE)})  # kilograms, weight under gravity
 # The offset is a rigid arm (world coordinates in the rest shape) to the pulley or eyelet.
-CABLE_POINT = Object({**ON_ROD, "offset": optional(VEC3, [0.0, 0.0, 0.0])})
+CABLE_POINT = Object({**ON_ROD, "offset": optional(POSITION, [0.0, 0.0, 0.0])})
 ROD_END = Object({"rod": required(Ref("rod")), "end": required(String(ROD_ENDS))})
 
 MATERIAL = Object(
@@ -197,7 +201,7 @@ MACHINE = Object(
 ROD = Object(
     {
         "name": required(Name("rod")),
-        "points": required(Array(VEC3, min_items=2, noun="points")),  # m, rest polyline
+        "points": required(Array(POSITION, min_items=2, noun="points")),  # m, rest polyline
         "segment_length": optional(POSITIVE),  # m, target edge length after resampling
         "corner_angle_deg": optional(Number(ge=0, le=180), 15.0),
     }
@@ -212,9 +216,9 @@ CABLE = Object(
         "name": required(Name("cable")),
         "attach": required(CABLE_POINT),
         "guides": optional(Array(CABLE_POINT), []),
-        "anchor": required(VEC3),  # m, the external pulley
+        "anchor": required(POSITION),  # m, the external pulley
         # [[lo], [hi]]: the anchor is optimised inside this box; without it the anchor is fixed.
-        "anchor_box": optional(Array(VEC3, min_items=2, max_items=2, noun="corners [lo, hi]")),
+        "anchor_box": optional(Array(POSITION, min_items=2, max_items=2, noun="corners [lo, hi]")),
         "max_tension": optional(NON_NEGATIVE),  # N; absent means unbounded
     }
 )
@@ -227,7 +231,7 @@ MARKER = Object({"name": required(Name("marker")), **ON_ROD, "chord": optional(C
 POSE = Object(
     {
         "name": required(Name("pose")),
-        "targets": optional(Map("marker", VEC3), {}),  # m
+        "targets": optional(Map("marker", POSITION), {}),  # m
         "tensions": optional(Map("cable", NON_NEGATIVE), {}),  # N; missing cables get 0
         "loads": optional(Array(LOAD), []),  # in this pose only, on top of the top-level loads
     }

@@ -128,6 +128,9 @@ class _SchemaWalk:
         else:
             for i, item in enumerate(value):
                 self._number(Number(), item, index_path(path, i))
+                if node.limit is not None and _is_finite(item) and abs(item) > node.limit:
+                    self.report(index_path(path, i), f"must be within ±{node.limit:g} m of the origin, "
+                                                     f"got {item:g}")
 
     def _array(self, node: Array, value: object, path: str) -> None:
         if not isinstance(value, list):
@@ -146,17 +149,21 @@ class _SchemaWalk:
         if not isinstance(value, dict):
             self.report(path, f"must be an object, got {_json_type(value)}")
             return
+        self._duplicates(value, path)
         for key, item in value.items():
             item_path = key_path(path, key)
             self.refs.append((item_path, node.key_kind, key))
             self.node(node.value, item, item_path)
 
+    def _duplicates(self, value: dict[str, object], path: str) -> None:
+        for key in getattr(value, "duplicate_keys", ()):
+            self.report(key_path(path, key), "duplicate key (JSON keeps only the last value)")
+
     def _object(self, node: Object, value: object, path: str) -> None:
         if not isinstance(value, dict):
             self.report(path, f"must be an object, got {_json_type(value)}")
             return
-        for key in getattr(value, "duplicate_keys", ()):
-            self.report(key_path(path, key), "duplicate key (JSON keeps only the last value)")
+        self._duplicates(value, path)
         for key, member in node.fields.items():
             if key in value:
                 self.node(member.node, value[key], key_path(path, key))

@@ -1,0 +1,51 @@
+"""Exit status of the job commands (spec-v1): 0 on success, 1 on a failure to converge with the
+result still written and marked, 2 on invalid input with nothing written."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from bendit.cli import main
+
+SPEC = Path(__file__).parent / "data" / "minimal_finger.json"
+
+
+def _spec_file(tmp_path: Path, **changes: object) -> Path:
+    spec = json.loads(SPEC.read_text())
+    spec.update(changes)
+    path = tmp_path / "spec.json"
+    path.write_text(json.dumps(spec))
+    return path
+
+
+def test_a_design_out_of_iterations_exits_1_with_its_result_written(tmp_path):
+    spec = _spec_file(tmp_path, options={"stages": [], "max_iterations": 2})
+    out = tmp_path / "r.json"
+    assert main(["design", str(spec), "-o", str(out), "--quiet"]) == 1
+    assert json.loads(out.read_text())["status"] == "max_iterations"
+
+
+def test_a_converged_design_exits_0(tmp_path):
+    out = tmp_path / "r.json"
+    assert main(["design", str(_spec_file(tmp_path, options={"stages": []})), "-o", str(out), "--quiet"]) == 0
+    assert json.loads(out.read_text())["status"] == "converged"
+
+
+def test_loads_beyond_double_range_exit_1_with_the_poses_marked(tmp_path):
+    out = tmp_path / "r.json"
+    assert main(["simulate", str(_spec_file(tmp_path, gravity=[0, 0, -1e300])), "-o", str(out), "--quiet"]) == 1
+    result = json.loads(out.read_text())
+    assert result["status"] == "failed" and not any(p["converged"] for p in result["poses"])
+
+
+def test_a_target_too_far_to_hold_its_error_is_invalid_input(tmp_path, capsys):
+    # Its marker error overflowed to inf: the result could not be written, with a traceback.
+    spec = json.loads(SPEC.read_text())
+    spec["poses"][0]["targets"]["tip"] = [1e308, 1e308, 0]
+    path = tmp_path / "spec.json"
+    path.write_text(json.dumps(spec))
+    out = tmp_path / "r.json"
+    assert main(["simulate", str(path), "-o", str(out), "--quiet"]) == 2
+    assert "poses[0].targets.tip[0]: must be within" in capsys.readouterr().err
+    assert not out.exists()
