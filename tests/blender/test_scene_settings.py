@@ -35,6 +35,18 @@ def test_the_template_choice_reaches_the_spec(scene):
     assert bb.scene_to_spec(finger)["options"]["template_choice"] == "wire"  # and it validates
 
 
+def test_each_new_cable_gets_its_own_servo_channel(scene):
+    # All had channel 0, so `servo` refused every scene with two cables ("two cables share a channel").
+    leg = ex.dino_leg()
+    channels = [c["channel"] for c in bb.scene_to_spec(leg)["servos"].values()]
+    assert sorted(channels) == list(range(len(leg.bendit.cables))) and len(channels) == 3
+    first = leg.bendit.cables[0].name
+    bb.remove_cable(leg, first)
+    rod = leg.bendit.rods[0].name
+    bb.add_cable(leg, rod, 0.5, name="extra")
+    assert leg.bendit.cables["extra"].servo_channel == 0  # the lowest free one
+
+
 def test_remove_cable_drops_its_tensions_and_anchor():
     finger = ex.finger()
     assert all("flexor" in p.tensions for p in finger.bendit.poses)

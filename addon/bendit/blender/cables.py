@@ -30,8 +30,10 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
     for rod_name in [rod, *(g[0] for g in guides)]:
         if rod_name not in settings.rods:
             raise ValueError(f"No rod named {rod_name}")
+    used = {c.servo_channel for c in settings.cables}
     cable = settings.cables.add()
     cable.name = selection.unique_name(name, settings.cables)
+    cable.servo_channel = min(set(range(len(settings.cables))) - used)  # one controller output each
     cable.rod, cable.s, cable.offset, cable.max_tension = rod, s, offset, max_tension
     for g_rod, g_s, g_offset in guides:
         guide = cable.guides.add()
