@@ -81,3 +81,21 @@ def test_machine_limits_default_from_the_wire_radius(tmp_path):
     assert max(angles) <= 100.0 + 1e-6  # the 115° corner was rounded to fit alpha_max
     assert len(angles) == 5  # 4 bends and the end: the corner became two
     assert sum(angles) == pytest.approx(56.3099 + 115.3462 + 80.8377, abs=1e-3)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_a_non_finite_rest_point_is_refused_naming_it(tmp_path, capsys, bad):
+    # A NaN on a straight was dropped silently; an infinite corner raised from the SVD.
+    points = sampled(ZIGZAG)
+    points[3] = [bad, 0.0, 0.0]
+    result = result_with([{"name": "zig", "rest_points": points, "templates": []}])
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "rods[0].rest_points: point 3 is not finite" in capsys.readouterr().err
+    assert not list(tmp_path.glob("o*"))
+
+
+def test_machine_limits_of_the_embedded_spec_are_checked(tmp_path, capsys):
+    result = result_with([{"name": "zig", "rest_points": sampled(ZIGZAG), "templates": []}],
+                         machine={"d_min": -0.001})
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "spec.machine.d_min: must be > 0" in capsys.readouterr().err

@@ -128,6 +128,24 @@ def test_cli_info_reports_the_cached_database_and_a_missing_one(tmp_path, monkey
     assert info["current"] is False  # built with test sample counts, not the defaults
 
 
+@pytest.mark.parametrize(("content", "message"), [
+    (None, "cannot read it"), ('{"name": ', "Expecting value"), ('{"x": 1}', "missing field 'name'")])
+def test_cli_reports_a_user_template_file_it_cannot_use_in_one_line(content, message, tmp_path, monkeypatch,
+                                                                      capsys):
+    # These were tracebacks (FileNotFoundError, JSONDecodeError, TemplateError) with exit 1.
+    from bendit.cli import main
+
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path / "cache"))
+    path = tmp_path / "mine.json"
+    if content is not None:
+        path.write_text(content)
+    for action in ("build", "info"):
+        assert main(["templates", action, "--templates", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"{path}: ") and message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "cache").exists()  # nothing was built
+
+
 @pytest.mark.parametrize("radius", ["0.001", "0", "-1", "nan", "25", "half"])
 def test_cli_refuses_a_radius_no_bender_takes_and_names_the_unit(radius, tmp_path, monkeypatch, capsys):
     from bendit.cli import main

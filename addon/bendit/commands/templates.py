@@ -9,6 +9,7 @@ import time
 from typing import Any
 
 from ..spec import machine_defaults
+from .common import positive_int
 
 SPRING_STEEL = {"youngs_modulus": 209e9, "shear_modulus": 80e9, "yield_strength": 1.6e9, "density": 7850.0}
 # Wire radii (mm) a desktop bender takes, with room; outside, the number is taken for a slip of
@@ -41,7 +42,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         p.add_argument("--templates", metavar="JSON", action="append", default=[],
                        help="also load user templates from this file (repeatable)")
     build.add_argument("--force", action="store_true", help="rebuild even if a valid database is cached")
-    build.add_argument("--threads", type=int, default=None, help="solver threads (default: all cores)")
+    build.add_argument("--threads", type=positive_int, default=None, help="solver threads (default: all cores)")
     build.add_argument("--quiet", action="store_true", help="no progress on stderr")
     info.add_argument("--json", action="store_true", help="print the information as JSON")
     build.set_defaults(func=run_build)
@@ -53,17 +54,28 @@ def settings_for(radius_mm: float) -> tuple[dict[str, Any], dict[str, float]]:
     return {**SPRING_STEEL, "radius": radius}, machine_defaults(radius)
 
 
-def _load_user(paths: list[str]) -> None:
+def _load_user(paths: list[str]) -> bool:
+    """Register the user template files; False (the problem printed) if one cannot be used."""
     from ..templates import load_user_templates
+    from ..templates.definition import TemplateError
 
     for path in paths:
-        load_user_templates(path, replace=True)
+        try:
+            load_user_templates(path, replace=True)
+        except OSError as exc:
+            print(f"{path}: cannot read it ({exc.strerror or exc})", file=sys.stderr)
+            return False
+        except (TemplateError, ValueError) as exc:  # json.JSONDecodeError is a ValueError
+            print(f"{path}: {exc}", file=sys.stderr)
+            return False
+    return True
 
 
 def run_build(args: argparse.Namespace) -> int:
     from ..templates.database import load_database
 
-    _load_user(args.templates)
+    if not _load_user(args.templates):
+        return 2
     material, machine = settings_for(args.radius)
     last = [0.0]
 
@@ -85,7 +97,8 @@ def run_build(args: argparse.Namespace) -> int:
 def run_info(args: argparse.Namespace) -> int:
     from ..templates.database import DatabaseError, database_path, database_settings, file_info
 
-    _load_user(args.templates)
+    if not _load_user(args.templates):
+        return 2
     material, machine = settings_for(args.radius)
     path = database_path(material)
     if not path.exists():

@@ -15,6 +15,9 @@ def as_points(points: object) -> Points:
     array = np.asarray(points, dtype=float)
     if array.ndim != 2 or array.shape[1] != 3 or len(array) < 2:
         raise ValueError("a polyline needs at least 2 points of 3 coordinates")
+    bad = np.flatnonzero(~np.isfinite(array).all(axis=1))
+    if bad.size:
+        raise ValueError(f"point {bad[0]} is not finite ({array[bad[0]].tolist()})")
     return array
 
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..spec.defaults import machine_defaults
+from ..spec.validate import validate_field
 from .errors import FabricationError
 
 # Documented defaults when the spec leaves them out (docs/fabrication.md, "Summary").
@@ -37,6 +38,9 @@ def machine_from_result(result: dict[str, Any]) -> Machine:
         defaults = machine_defaults(radius)
     except (KeyError, TypeError, ValueError):
         raise FabricationError("spec.material.radius: missing or not a number > 0") from None
+    problems = validate_field("machine", spec.get("machine", {}), "spec.machine")
+    if problems:  # a hand-edited result: its limits would make a wrong program
+        raise FabricationError("\n".join(problems))
     machine = {**defaults, **spec.get("machine", {})}
     return Machine(
         d_min=float(machine["d_min"]),

@@ -58,6 +58,13 @@ def validate_spec(spec: object) -> list[str]:
     return walk.problems
 
 
+def validate_field(name: str, value: object, path: str) -> list[str]:
+    """Problems of one top-level spec field on its own (e.g. a result's ``spec.machine``)."""
+    walk = _SchemaWalk()
+    walk.node(SPEC.fields[name].node, value, path)
+    return walk.problems
+
+
 @dataclass
 class _SchemaWalk:
     problems: list[str] = field(default_factory=list)

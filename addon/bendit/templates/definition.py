@@ -69,7 +69,8 @@ class TemplateDef:
             self._parse(definition)
         except (KeyError, TypeError, ExpressionError) as exc:
             name = definition.get("name", "?") if isinstance(definition, dict) else "?"
-            raise TemplateError(f"template {name}: {exc}") from None
+            reason = f"missing field {exc}" if isinstance(exc, KeyError) else str(exc)
+            raise TemplateError(f"template {name}: {reason}") from None
         self._validate()
 
     # ---- definition -----------------------------------------------------------------------
