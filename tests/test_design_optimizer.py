@@ -61,6 +61,17 @@ def test_slsqp_by_name_is_refused_on_a_stage_too_large_for_a_dense_method():
     assert result.status == "failed" and "slsqp is dense and limited to 200 variables" in result.message
 
 
+def test_a_refused_stage_says_why_in_the_notes():
+    # The reason was only in stages[*].message; stderr said "failed" and nothing more.
+    spec = variant()
+    spec["rods"][0]["segment_length"] = 0.0004
+    spec["options"] = {"stages": ["material"], "algorithm": "slsqp", "max_iterations": 2}
+    result = design_spec(spec)
+    assert result["status"] == "failed"
+    reason = "material: failed: slsqp is dense and limited to 200 variables"
+    assert any(n.startswith(reason) for n in result["notes"]), result["notes"]
+
+
 def test_slsqp_recovers_a_known_softening_in_stage1():
     # Targets from the cantilever with bending and twist softened 10x over 40-60 % of its
     # length: Stage 1 without the sparsity prior has that exact answer. Tensions cost enough
