@@ -200,3 +200,28 @@ def test_halt_resets_even_when_the_hold_is_not_confirmed():
         port.close()
         device.stop()
     assert device.received.startswith(b"!") and device.received.endswith(b"\x18")
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--baud", "0", "argument --baud: 0 is not >= 1"),
+    ("--baud", "-1", "argument --baud: -1 is not >= 1"),
+    ("--baud", "9600.5", "argument --baud: '9600.5' is not an integer"),
+    ("--timeout", "-1", "argument --timeout: '-1': must be a finite number of seconds > 0"),
+    ("--timeout", "0", "argument --timeout: '0': must be a finite number of seconds > 0"),
+    ("--timeout", "nan", "argument --timeout: 'nan': must be a finite number of seconds > 0"),
+    ("--timeout", "inf", "argument --timeout: 'inf': must be a finite number of seconds > 0"),
+])
+def test_send_gcode_refuses_a_bad_option_before_opening_the_port(tmp_path, capsys, monkeypatch,
+                                                                 option, value, message):
+    from bendit.commands import send_gcode
+
+    def refuse(*_args, **_kwargs):
+        raise AssertionError("the port was opened although an option is bad")
+
+    monkeypatch.setattr(send_gcode.serial, "serial_for_url", refuse)
+    program = tmp_path / "piece.gcode"
+    program.write_text(PROGRAM)
+    with pytest.raises(SystemExit) as caught:
+        main(["send-gcode", str(program), "--port", "loop://", option, value])
+    assert caught.value.code == 2
+    assert message in capsys.readouterr().err

@@ -113,7 +113,7 @@ def test_an_unreadable_trajectory_file_is_one_line_and_exit_2(tmp_path, capsys, 
     ("--speed-us-s", "1e7", "argument --speed-us-s: '1e7': must be 0 (unlimited) to 409575 us/s"),
     ("--speed-us-s", "-5", "argument --speed-us-s"),
     ("--speed-us-s", "nan", "argument --speed-us-s"),
-    ("--baud", "0", "argument --baud: '0': must be a whole number > 0"),
+    ("--baud", "0", "argument --baud: 0 is not >= 1"),
 ])
 def test_an_option_out_of_range_is_an_argparse_error(tmp_path, capsys, no_port, option, value,
                                                      message):
@@ -192,3 +192,14 @@ def test_detect_baud_sends_a_whole_pololu_get_errors_first(tmp_path):
     finally:
         device.stop()
     assert device.received.startswith(bytes([0xAA, 0x0C, 0x21, 0x87, 0x00]))
+
+
+def test_a_cable_without_a_servo_is_refused_by_name_before_opening_the_port(tmp_path, capsys,
+                                                                         no_port):
+    samples = _samples([[1500.0, 1500.0]])
+    samples[1] = ServoSample(1, 0.0, "thumb", 1.0, 0.1, None)  # as `servo` writes it: no servo
+    path = _file(tmp_path, samples)
+    assert main(["stream", path, "--port", "loop://", "--protocol", "maestro"]) == 2
+    assert capsys.readouterr().err == (
+        f"{path}: line 3: cable 'thumb' has no pulse_us: the spec gives it no servo (add "
+        "servos.thumb and run servo again)\n")

@@ -6,11 +6,15 @@ import json
 import sys
 import types
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 from bendit.cli import main
 from bendit.servo.mapping import ServoConfig, ServoConfigError, map_frames, servos_from_spec
 from bendit.servo.trajectory_csv import HEADER, read_trajectory_csv, trajectory_csv_text
+from bendit.spec import normalize_spec
+
+SPEC = json.loads((Path(__file__).parent / "data" / "minimal_finger.json").read_text())
 
 
 @dataclass
@@ -63,43 +67,35 @@ def test_trajectory_csv_round_trips_with_its_extra_columns(tmp_path):
     assert [s.pulse_us for s in back] == pytest.approx([s.pulse_us for s in samples], abs=0.01)
 
 
-def test_servo_config_errors_name_the_path():
-    with pytest.raises(ServoConfigError, match=r"servos\.flexor: no servo"):
-        servos_from_spec({"servos": {}}, ["flexor"])
-    with pytest.raises(ServoConfigError, match=r"servos\.flexor\.spool_radius: missing"):
-        servos_from_spec({"servos": {"flexor": {"channel": 0}}}, ["flexor"])
-    with pytest.raises(ServoConfigError, match="share a channel"):
-        servos_from_spec({"servos": {"a": {"channel": 0, "spool_radius": 0.01},
-                                     "b": {"channel": 0, "spool_radius": 0.01}}}, ["a", "b"])
+def test_a_cable_without_a_servo_gets_rows_without_a_pulse():
+    solutions = [Solution(1, {"a": 1.0, "b": 2.0}, {"a": 0.1, "b": 0.2}),
+                 Solution(2, {"a": 1.5, "b": 2.5}, {"a": 0.08, "b": 0.19}, converged=False)]
+    samples = map_frames(solutions, {"a": SERVO, "b": None}, fps=24)
+    bare = [s for s in samples if s.cable == "b"]
+    assert [(s.tension_n, s.length_m) for s in bare] == [(2.0, 0.2), (2.5, 0.19)]
+    assert {(s.pulse_us, s.channel, s.min_us, s.max_us) for s in bare} == {(None, None, None, None)}
+    assert [s.flags for s in bare] == [(), ("not_converged",)]
+    assert samples[2].flags == ("clamped_max", "speed", "not_converged")  # cable a is unaffected
+    row = trajectory_csv_text(samples).splitlines()[2]
+    assert row == "1,0.000000,b,2,0.200000000,,,,,"
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("min_us", "abc", "must be a number"),
-    ("max_us", float("nan"), "must be a number"),
-    ("neutral_us", None, "must be a number"),
-    ("us_per_rad", 0, "must be > 0"),
-    ("spool_radius", -0.01, "must be > 0"),
-    ("max_speed_rad_s", True, "must be a number"),
-    ("channel", 1.5, "must be a whole number >= 0"),
-    ("channel", -1, "must be a whole number >= 0"),
-    ("direction", 2, "must be 1 or -1"),
-])
-def test_a_servo_field_of_the_wrong_type_or_range_is_named(field, value, message):
-    entry = {"channel": 0, "spool_radius": 0.01, field: value}
-    with pytest.raises(ServoConfigError, match=rf"^servos\.flexor\.{field}: {message}$"):
-        servos_from_spec({"servos": {"flexor": entry}}, ["flexor"])
+def test_servos_come_from_the_normalised_spec_and_cables_without_one_get_none():
+    spec = normalize_spec({**SPEC, "servos": {"flexor": {"channel": 2, "spool_radius": 0.01}}})
+    assert servos_from_spec(spec, ["flexor"]) == {"flexor": ServoConfig(channel=2, spool_radius=0.01)}
+    assert servos_from_spec(normalize_spec(SPEC), ["flexor"]) == {"flexor": None}
 
 
-def test_servos_that_are_not_objects_are_named():
-    with pytest.raises(ServoConfigError, match=r"^servos: must be an object"):
-        servos_from_spec({"servos": ["flexor"]}, ["flexor"])
-    with pytest.raises(ServoConfigError, match=r"^servos\.flexor: must be an object"):
-        servos_from_spec({"servos": {"flexor": 3}}, ["flexor"])
+def test_two_servos_on_one_channel_name_the_second_ones_channel():
+    servos = {"a": {"channel": 0, "spool_radius": 0.01}, "b": {"channel": 0, "spool_radius": 0.01}}
+    with pytest.raises(ServoConfigError) as caught:
+        servos_from_spec({"servos": servos}, ["a", "b"])
+    assert str(caught.value) == "servos.b.channel: channel 0 is already used by servos.a"
 
 
 def _files(tmp_path):
-    result = {"spec": {"cables": [{"name": "flexor"}],
-                       "servos": {"flexor": {"channel": 1, "spool_radius": 0.008}}}}
+    result = {"bendit_result": 1,
+              "spec": {**SPEC, "servos": {"flexor": {"channel": 1, "spool_radius": 0.008}}}}
     frames = {"fps": 24, "frames": [{"frame": 1, "targets": {}}, {"frame": 2, "targets": {}}]}
     (tmp_path / "r.json").write_text(json.dumps(result))
     (tmp_path / "f.json").write_text(json.dumps(frames))
@@ -110,7 +106,7 @@ def _files(tmp_path):
 def test_servo_command_writes_the_trajectory_from_fit_frames(tmp_path, monkeypatch):
     calls = []
 
-    def fit_frames(result, frames, progress=None):
+    def fit_frames(result, frames, progress=None, threads=1):
         calls.append(len(frames))
         return [Solution(1, {"flexor": 1.0}, {"flexor": 0.1}),
                 Solution(2, {"flexor": 2.0}, {"flexor": 0.099}, converged=False)]
@@ -148,7 +144,7 @@ def test_servo_command_with_a_non_numeric_servo_field_exits_2_naming_it(tmp_path
     result["spec"]["servos"]["flexor"]["min_us"] = "abc"
     (tmp_path / "r.json").write_text(json.dumps(result))
     assert main(["servo", *args]) == 2
-    assert capsys.readouterr().err == "servos.flexor.min_us: must be a number\n"
+    assert capsys.readouterr().err == "servos.flexor.min_us: must be a number, got string\n"
 
 
 @pytest.mark.parametrize(("document", "message"), [

@@ -8,20 +8,33 @@ before exiting 130, so the machine does not finish its queued moves on its own.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 import serial
 
 from ..hardware.errors import HardwareError
 from ..hardware.grbl import GrblStreamer, program_lines
+from .common import positive_int
+
+
+def _seconds(text: str) -> float:
+    """argparse type: a finite number of seconds > 0 (NaN would never time out)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number of seconds > 0")
+    return value
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("send-gcode", help="stream G-code to GRBL (send-response)")
     parser.add_argument("program", help="G-code file, e.g. from `export --format gcode`")
     parser.add_argument("--port", required=True, help="serial port or pyserial URL")
-    parser.add_argument("--baud", type=int, default=115200, help="baud rate (default 115200)")
-    parser.add_argument("--timeout", type=float, default=5.0,
+    parser.add_argument("--baud", type=positive_int, default=115200, help="baud rate (default 115200)")
+    parser.add_argument("--timeout", type=_seconds, default=5.0,
                         help="seconds of device silence before giving up (default 5)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     parser.set_defaults(func=run)

@@ -1,63 +1,184 @@
 """``servo RESULT --frames FRAMES -o TRAJ.csv``: servo pulses for every animation frame.
 
+RESULT is a result of ``simulate`` or ``design`` (its embedded spec is the wire to drive);
 FRAMES.json is ``{"fps": 24, "frames": [{"frame": 1, "targets": {"tip": [x, y, z]}}, ...]}``.
 Each frame's equilibrium comes from ``bendit.tracking.fit_frames``; servo/mapping.py turns its
-cable lengths into pulses. Exit 2 on invalid input (every problem of the frames file on its own
-line, with its JSON path: ``frames[3].targets.tip: unknown marker``), 1 when some frame did not converge (the
-file is still written, those rows flagged ``not_converged``) or the solver is unavailable.
+cable lengths into pulses. A cable without a servo in the spec's ``servos`` gets its rows with
+pulse_us empty, and a note says so. Exit 2 on invalid input (every problem of both files on its
+own line, with its JSON path: ``frames[3].targets.tip: unknown marker``), 1 when some frame did
+not converge (the file is still written, those rows flagged ``not_converged``) or the solver is
+unavailable.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from ..io_atomic import write_text_atomic
-from ..servo.mapping import ServoConfigError, map_frames, servos_from_spec
+from ..servo.mapping import ServoConfig, ServoConfigError, map_frames, servos_from_spec
 from ..servo.trajectory_csv import trajectory_csv_text
-from .common import output_problem
+from ..spec import SpecError, json_object, normalize_spec
+from ..spec.errors import ROOT, index_path, key_path
+from .common import output_problem, positive_int
+
+FRAMES_KEYS = ("fps", "frames")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("servo", help="per-frame servo trajectory (CSV)")
-    parser.add_argument("result", help="result file (JSON) from design")
+    parser.add_argument("result", help="result file (JSON) from design or simulate")
     parser.add_argument("--frames", required=True, help="FRAMES.json: fps and marker targets")
     parser.add_argument("-o", "--output", required=True, help="trajectory file (CSV)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    # Frames are solved in order, each from the previous one's equilibrium, and each is a
+    # one-pose problem: the optimiser's pose parallelism has one pose to run.
+    parser.add_argument("--threads", type=positive_int, default=1,
+                        help="threads for each frame's solve (default 1; a frame is one pose, "
+                             "so more do not make it faster)")
     parser.set_defaults(func=run)
 
 
+@dataclass(frozen=True)
+class _Job:
+    result: dict[str, Any]
+    fps: float
+    frames: list[Any]
+    servos: dict[str, ServoConfig | None]
+
+
 def _load_json(path: str) -> Any:
+    """The document at ``path``; its objects record repeated keys (bendit.spec's reader)."""
     try:
-        with open(path, encoding="utf-8") as handle:
-            return json.load(handle)
+        with open(path, encoding="utf-8-sig") as handle:  # -sig: as load_spec, tolerate a BOM
+            return json.loads(handle.read(), object_pairs_hook=json_object)
     except OSError as exc:
         raise ValueError(f"{path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (byte {exc.object[exc.start]:#04x})") from None
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
+    except (ValueError, RecursionError) as exc:  # a number too long to parse; absurd nesting
+        raise ValueError(f"{path}: not JSON ({exc})") from None
 
 
-def _frames(document: Any) -> tuple[float, list[dict[str, Any]]]:
+def _duplicate_keys(value: Any, path: str) -> list[str]:
+    """A problem for every key repeated in one object, anywhere in ``value``."""
+    problems = [f"{key_path(path, key)}: duplicate key (JSON keeps only the last value)"
+                for key in getattr(value, "duplicate_keys", ())]
+    if isinstance(value, dict):
+        children = [(key_path(path, key), item) for key, item in value.items()]
+    elif isinstance(value, list):
+        children = [(index_path(path, i), item) for i, item in enumerate(value)]
+    else:
+        children = []
+    for child_path, item in children:
+        problems += _duplicate_keys(item, child_path)
+    return problems
+
+
+def _in_result(problem: str) -> str:
+    """A problem of the embedded spec with its path in the result, ``spec.rods[0]...``: the
+    result has rods and poses of its own. Only the spec has servos, so their paths stay
+    ``servos.<cable>.<field>``, as docs/spec.md writes them."""
+    if problem.startswith(("servos.", "servos:", "servos[")):
+        return problem
+    if problem.startswith(ROOT):
+        return "spec" + problem[len(ROOT):]
+    return "spec." + problem
+
+
+def _embedded_spec(result: Any, path: str) -> tuple[dict[str, Any] | None, list[str]]:
+    """The result's spec, normalised, or None and why it cannot be driven."""
+    if not isinstance(result, dict) or "bendit_result" not in result:
+        hint = ("; it is a design spec: run design (or simulate) on it and pass the result"
+                if isinstance(result, dict) and "bendit_spec" in result else "")
+        return None, [f"{path}: not a result of simulate or design (no bendit_result field){hint}"]
+    if isinstance(result["bendit_result"], bool) or result["bendit_result"] != 1:
+        return None, [f"bendit_result: must be 1, got {_describe(result['bendit_result'])}"]
+    if not isinstance(result.get("spec"), dict):
+        problem = "must be an object" if "spec" in result else "missing"
+        return None, [f"spec: {problem} (a result of simulate or design embeds its spec)"]
+    try:
+        spec = normalize_spec(result["spec"])
+    except SpecError as exc:
+        return None, [_in_result(problem) for problem in exc.problems]
+    if not spec["cables"]:
+        return None, ["spec.cables: the result has no cables to drive"]
+    return spec, []
+
+
+def _describe(value: Any) -> str:
+    """A value as the JSON it was written as (NaN, Infinity, "24", true), or its kind."""
+    if isinstance(value, dict | list):
+        return "an object" if isinstance(value, dict) else "an array"
+    return json.dumps(value)
+
+
+def _fps_problem(document: dict[str, Any]) -> str | None:
+    if "fps" not in document:
+        return "fps: missing"
+    fps = document["fps"]
+    try:
+        usable = (isinstance(fps, int | float) and not isinstance(fps, bool)
+                  and math.isfinite(fps) and fps > 0)
+    except OverflowError:  # an integer beyond float range
+        usable = False
+    return None if usable else f"fps: must be a finite number > 0, got {_describe(fps)}"
+
+
+def _frames_document(document: Any) -> tuple[float, list[Any] | None, list[str]]:
+    """FRAMES.json's fps and frames array, and the problems of its top level and repeated keys
+    (validate_frames checks each frame)."""
     if not isinstance(document, dict):
-        raise ValueError("(root): FRAMES.json must be an object with fps and frames")
-    unknown = sorted(set(document) - {"fps", "frames"})
-    if unknown:  # a misspelt fps would otherwise be missed only if fps is absent too
-        raise ValueError(f"{unknown[0]}: unknown field (expected fps, frames)")
-    fps = document.get("fps")
-    if isinstance(fps, bool) or not isinstance(fps, int | float) or fps <= 0:
-        raise ValueError("fps: must be a number > 0")
+        return 0.0, None, ["(root): FRAMES.json must be an object with fps and frames"]
+    problems = [f"{key_path(ROOT, key)}: unknown field (expected fps, frames)"
+                for key in document if key not in FRAMES_KEYS]
+    problems += _duplicate_keys(document, ROOT)
+    fps_problem = _fps_problem(document)
+    if fps_problem is not None:
+        problems.append(fps_problem)
     frames = document.get("frames")
     if not isinstance(frames, list):
-        raise ValueError("frames: must be an array of {frame, targets}")
-    if not frames:
-        raise ValueError("frames: needs at least 1 frame")
-    for i, frame in enumerate(frames):
-        if not isinstance(frame, dict) or not isinstance(frame.get("frame"), int):
-            raise ValueError(f"frames[{i}].frame: must be an integer")
-    return float(fps), frames
+        problems.append("frames: " + ("missing" if "frames" not in document
+                                      else "must be an array of {frame, targets}"))
+        frames = None
+    return (0.0 if fps_problem else float(document["fps"])), frames, problems
+
+
+def _frame_problems(frames: list[Any], spec: dict[str, Any]) -> list[str]:
+    try:
+        from ..core.frame_tracking import validate_frames
+    except ImportError:
+        return []  # without the solver the command stops later, saying so
+    return validate_frames(frames, [marker["name"] for marker in spec["markers"]])
+
+
+def _job(args: argparse.Namespace) -> tuple[_Job | None, list[str]]:
+    """What to track, or every problem of the two input files."""
+    try:
+        result, document = _load_json(args.result), _load_json(args.frames)
+    except ValueError as exc:
+        return None, [str(exc)]
+    spec, problems = _embedded_spec(result, args.result)
+    fps, frames, frame_problems = _frames_document(document)
+    problems += frame_problems
+    if spec is None:
+        return None, problems
+    if frames is not None:
+        problems += _frame_problems(frames, spec)
+    try:
+        servos = servos_from_spec(spec, [cable["name"] for cable in spec["cables"]])
+    except ServoConfigError as exc:
+        problems += str(exc).splitlines()
+    if problems or frames is None:
+        return None, problems
+    return _Job(result, fps, frames, servos), []
 
 
 def _printer(quiet: bool) -> Callable[[int, int], None] | None:
@@ -72,20 +193,12 @@ def _printer(quiet: bool) -> Callable[[int, int], None] | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        result = _load_json(args.result)
-        fps, frames = _frames(_load_json(args.frames))
-        spec = result.get("spec", {}) if isinstance(result, dict) else {}
-        cables = [cable["name"] for cable in spec.get("cables", [])]
-        if not cables:
-            raise ValueError("spec.cables: the result has no cables to drive")
-        servos = servos_from_spec(spec, cables)
-    except (ValueError, ServoConfigError) as exc:
-        print(exc, file=sys.stderr)
-        return 2
-    problem = output_problem(args.output)
-    if problem is not None:
-        print(problem, file=sys.stderr)
+    job, problems = _job(args)
+    if job is not None:  # checked before the long fit, so that its trajectory is not lost
+        problem = output_problem(args.output)
+        problems = [] if problem is None else [problem]
+    if job is None or problems:
+        print("\n".join(problems), file=sys.stderr)
         return 2
     try:
         from ..core.frame_tracking import TrackingInputError
@@ -94,13 +207,17 @@ def run(args: argparse.Namespace) -> int:
         print("servo: the per-frame solver (bendit.tracking.fit_frames) is not available in "
               "this build", file=sys.stderr)
         return 1
+    if not args.quiet:
+        for cable in (c for c, servo in job.servos.items() if servo is None):
+            print(f"note: cable {cable!r} has no servo in spec.servos: pulse_us left empty",
+                  file=sys.stderr)
     try:
-        solutions = fit_frames(result, frames, progress=_printer(args.quiet))
+        solutions = fit_frames(job.result, job.frames, progress=_printer(args.quiet),
+                               threads=args.threads)
     except TrackingInputError as exc:
-        for problem in exc.problems:
-            print(problem, file=sys.stderr)
+        print("\n".join(exc.problems), file=sys.stderr)
         return 2
-    samples = map_frames(solutions, servos, fps)
+    samples = map_frames(solutions, job.servos, job.fps)
     try:
         write_text_atomic(args.output, trajectory_csv_text(samples))
     except OSError as exc:
@@ -108,6 +225,6 @@ def run(args: argparse.Namespace) -> int:
         return 2
     flagged = sorted({flag for sample in samples for flag in sample.flags})
     if not args.quiet:
-        print(f"{len(solutions)} frames x {len(servos)} cables -> {args.output}"
+        print(f"{len(solutions)} frames x {len(job.servos)} cables -> {args.output}"
               + (f" (flags: {', '.join(flagged)})" if flagged else ""), file=sys.stderr)
     return 0 if all(solution.converged for solution in solutions) else 1

@@ -1,9 +1,10 @@
 """``stream TRAJ.csv --port PORT --protocol maestro|ssc32``: play a servo trajectory live.
 
 Everything is checked before the port is opened: the file (exit 2, naming the line and
-column), every row and move against the controller's range (exit 2, naming the frame and
-cable), and the link's byte rate against the frame rate (SSC-32: exit 2 with a hint to raise
---baud; Maestro: a warning, since its USB command port is not limited by the baud rate).
+column, or the cable without a pulse because the spec gave it no servo), every row and move
+against the controller's range (exit 2, naming the frame and cable), and the link's byte rate
+against the frame rate (SSC-32: exit 2 with a hint to raise --baud; Maestro: a warning, since
+its USB command port is not limited by the baud rate).
 """
 
 from __future__ import annotations
@@ -27,19 +28,10 @@ from ..hardware.trajectory_player import (
     player_frames,
 )
 from ..servo.trajectory_csv import TrajectoryCsvError, read_trajectory_csv
+from .common import positive_int
 
 DEFAULT_BAUD = {"maestro": 9600, "ssc32": 9600}  # the Maestro's USB port ignores the baud
 LIMITS: dict[str, ControllerLimits] = {"maestro": maestro.LIMITS, "ssc32": ssc32.LIMITS}
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number > 0")
-    return value
 
 
 def _acceleration(text: str) -> int:
@@ -67,7 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("trajectory", help="TRAJ.csv written by `servo`")
     parser.add_argument("--port", required=True, help="serial port or pyserial URL")
     parser.add_argument("--protocol", required=True, choices=sorted(DEFAULT_BAUD))
-    parser.add_argument("--baud", type=_positive_int, help="baud rate (default 9600)")
+    parser.add_argument("--baud", type=positive_int, help="baud rate (default 9600)")
     parser.add_argument("--multi-target", action="store_true",
                         help="Maestro Mini 12/18/24: one multi-target command per frame")
     parser.add_argument("--speed-us-s", type=_speed, default=0.0,

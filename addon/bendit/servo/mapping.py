@@ -7,24 +7,24 @@ the first frame's pose and the servo at neutral. The spool turns Δθ = directio
 to [min_us, max_us]. Flags per row: ``clamped_min`` / ``clamped_max`` (the pulse was outside
 the limits), ``speed`` (the spool would turn faster than max_speed_rad_s between this frame and
 the previous one), ``not_converged`` (the frame's equilibrium solve did not converge). Without
-a max_speed_rad_s the limit is 60 % of an SG90's no-load 600 °/s (≈ 6.3 rad/s).
+a max_speed_rad_s the limit is 60 % of an SG90's no-load 600 °/s (≈ 6.3 rad/s). A cable with no
+servo in the spec gets rows without a pulse (and only the ``not_converged`` flag).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
+from ..spec.errors import key_path
+
 DEFAULT_MAX_SPEED_RAD_S = 0.6 * math.radians(600.0)
-SERVO_KEYS = ("channel", "spool_radius", "neutral_us", "us_per_rad", "min_us", "max_us",
-              "direction", "max_speed_rad_s")
-POSITIVE_KEYS = ("spool_radius", "us_per_rad", "max_speed_rad_s")  # us_per_rad divides, too
 
 
 class ServoConfigError(ValueError):
-    """The spec's ``servos`` cannot drive the cables; the message names the JSON path."""
+    """The spec's ``servos`` cannot drive the cables; one ``"<json path>: <message>"`` a line."""
 
 
 class FrameSolutionLike(Protocol):
@@ -45,106 +45,92 @@ class ServoConfig:
     direction: int = 1
     max_speed_rad_s: float = DEFAULT_MAX_SPEED_RAD_S
 
-    @classmethod
-    def from_spec(cls, cable: str, entry: Any) -> ServoConfig:
-        path = f"servos.{cable}"
-        if not isinstance(entry, Mapping):
-            raise ServoConfigError(f"{path}: must be an object with channel and spool_radius")
-        unknown = sorted(set(entry) - set(SERVO_KEYS))
-        if unknown:
-            raise ServoConfigError(f"{path}.{unknown[0]}: unknown field")
-        for key in ("channel", "spool_radius"):
-            if key not in entry:
-                raise ServoConfigError(f"{path}.{key}: missing")
-        for key, value in entry.items():
-            _check_field(f"{path}.{key}", key, value)
-        config = cls(**entry)
-        if config.min_us >= config.max_us:
-            raise ServoConfigError(f"{path}: needs min_us < max_us")
-        return config
-
     def pulse_us(self, length_change: float) -> float:
         """Unclamped pulse (µs) for a route length change (m)."""
         spool_angle = self.direction * length_change / self.spool_radius
         return self.neutral_us + self.us_per_rad * spool_angle
 
 
-def _check_field(path: str, key: str, value: Any) -> None:
-    """One servo field's type and range (JSON allows NaN, and a string here would only fail
-    later, mid-mapping, as a TypeError)."""
-    if key == "channel":
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ServoConfigError(f"{path}: must be a whole number >= 0")
-        return
-    if key == "direction":
-        if isinstance(value, bool) or value not in (1, -1):
-            raise ServoConfigError(f"{path}: must be 1 or -1")
-        return
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ServoConfigError(f"{path}: must be a number")
-    if key in POSITIVE_KEYS and value <= 0:
-        raise ServoConfigError(f"{path}: must be > 0")
-
-
 @dataclass(frozen=True)
 class ServoSample:
-    """One row of the servo trajectory (spec-v1 columns, then the added ones)."""
+    """One row of the servo trajectory (spec-v1 columns, then the added ones). A cable without a
+    servo has no pulse_us, channel or limits: its rows give tension and length only."""
 
     frame: int
     time_s: float
     cable: str
     tension_n: float
     length_m: float
-    pulse_us: float
+    pulse_us: float | None
     channel: int | None = None
     min_us: float | None = None
     max_us: float | None = None
     flags: tuple[str, ...] = ()
 
 
-def servos_from_spec(spec: Mapping[str, Any], cables: Sequence[str]) -> dict[str, ServoConfig]:
-    servos = spec.get("servos", {})
-    if not isinstance(servos, Mapping):
-        raise ServoConfigError("servos: must be an object mapping cable names to servos")
-    missing = [cable for cable in cables if cable not in servos]
-    if missing:
-        raise ServoConfigError(f"servos.{missing[0]}: no servo for this cable")
-    configs = {cable: ServoConfig.from_spec(cable, servos[cable]) for cable in cables}
-    channels = [config.channel for config in configs.values()]
-    if len(set(channels)) != len(channels):
-        raise ServoConfigError("servos: two cables share a channel")
-    return configs
+def servos_from_spec(spec: Mapping[str, Any], cables: Sequence[str]) -> dict[str, ServoConfig | None]:
+    """Each cable's servo, None for a cable the spec gives none (``servos`` is optional).
+
+    ``spec`` is normalised: bendit.spec has checked every servo field and filled the defaults.
+    Channels are checked here, since validate_spec does not: two servos on one channel would
+    both follow one signal.
+    """
+    servos = {cable: ServoConfig(**spec["servos"][cable]) if cable in spec["servos"] else None
+              for cable in cables}
+    problems = _shared_channels(servos)
+    if problems:
+        raise ServoConfigError("\n".join(problems))
+    return servos
 
 
-def map_frames(solutions: Sequence[FrameSolutionLike], servos: Mapping[str, ServoConfig],
+def _shared_channels(servos: Mapping[str, ServoConfig | None]) -> list[str]:
+    owner: dict[int, str] = {}
+    problems = []
+    for cable, servo in servos.items():
+        if servo is None:
+            continue
+        first = owner.setdefault(servo.channel, cable)
+        if first != cable:
+            problems.append(f"{key_path(key_path('servos', cable), 'channel')}: channel "
+                            f"{servo.channel} is already used by {key_path('servos', first)}")
+    return problems
+
+
+def map_frames(solutions: Sequence[FrameSolutionLike], servos: Mapping[str, ServoConfig | None],
                fps: float) -> list[ServoSample]:
-    """Servo rows for every frame and cable; time 0 is the first frame."""
+    """Rows for every frame and cable of ``servos`` (a None servo: no pulse); time 0 is the
+    first frame."""
     if not solutions:
         return []
     first = solutions[0]
     samples = []
-    previous: dict[str, float] = {}
+    previous: dict[str, float] = {}  # each cable's unclamped pulse in the previous frame
     for solution in solutions:
         time_s = (solution.frame - first.frame) / fps
         for cable, servo in servos.items():
             length = solution.cable_lengths[cable]
-            raw = servo.pulse_us(length - first.cable_lengths[cable])
-            flags = []
-            if raw < servo.min_us:
-                flags.append("clamped_min")
-            if raw > servo.max_us:
-                flags.append("clamped_max")
-            if cable in previous:
-                turn_rate = abs(raw - previous[cable]) / servo.us_per_rad * fps
-                if turn_rate > servo.max_speed_rad_s:
-                    flags.append("speed")
+            row = ServoSample(frame=solution.frame, time_s=time_s, cable=cable,
+                              tension_n=solution.tensions.get(cable, 0.0), length_m=length,
+                              pulse_us=None)
+            if servo is not None:
+                raw = servo.pulse_us(length - first.cable_lengths[cable])
+                row = _with_pulse(row, servo, raw, previous.get(cable), fps)
+                previous[cable] = raw
             if not solution.converged:
-                flags.append("not_converged")
-            previous[cable] = raw
-            samples.append(ServoSample(
-                frame=solution.frame, time_s=time_s, cable=cable,
-                tension_n=solution.tensions.get(cable, 0.0), length_m=length,
-                pulse_us=min(max(raw, servo.min_us), servo.max_us), channel=servo.channel,
-                min_us=servo.min_us, max_us=servo.max_us, flags=tuple(flags),
-            ))
+                row = replace(row, flags=(*row.flags, "not_converged"))
+            samples.append(row)
     return samples
+
+
+def _with_pulse(row: ServoSample, servo: ServoConfig, raw: float, before: float | None,
+                fps: float) -> ServoSample:
+    """``row`` with the clamped pulse of ``raw``, its servo's channel and limits, and flags."""
+    flags = []
+    if raw < servo.min_us:
+        flags.append("clamped_min")
+    if raw > servo.max_us:
+        flags.append("clamped_max")
+    if before is not None and abs(raw - before) / servo.us_per_rad * fps > servo.max_speed_rad_s:
+        flags.append("speed")
+    return replace(row, pulse_us=min(max(raw, servo.min_us), servo.max_us), channel=servo.channel,
+                   min_us=servo.min_us, max_us=servo.max_us, flags=tuple(flags))

@@ -1,8 +1,10 @@
 """The servo trajectory CSV of spec-v1: ``frame,time_s,cable,tension_n,length_m,pulse_us``,
 one row per frame and cable, followed by the added columns ``channel,min_us,max_us,flags``
-(flags joined with ``|``; see mapping.py). The reader accepts files with or without the added
-columns but insists on the six spec columns first, in order, on UTF-8 text and on finite
-numbers (a NaN pulse would pass every clamp); a bad field is named by line and column."""
+(flags joined with ``|``; see mapping.py). A cable without a servo has pulse_us, channel, min_us
+and max_us empty. The reader is for playing a trajectory: it accepts files with or without the
+added columns but insists on the six spec columns first, in order, on UTF-8 text, on finite
+numbers (a NaN pulse would pass every clamp) and on a pulse in every row (a cable without one
+cannot be played); a bad field is named by line and column."""
 
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
+from ..spec.errors import key_path
 from .mapping import ServoSample
 
 HEADER = ("frame", "time_s", "cable", "tension_n", "length_m", "pulse_us")
@@ -31,7 +34,8 @@ def trajectory_csv_text(samples: list[ServoSample]) -> str:
     for s in samples:
         writer.writerow([
             s.frame, f"{s.time_s:.6f}", s.cable, f"{s.tension_n:.6g}", f"{s.length_m:.9f}",
-            f"{s.pulse_us:.2f}", "" if s.channel is None else s.channel,
+            "" if s.pulse_us is None else f"{s.pulse_us:.2f}",
+            "" if s.channel is None else s.channel,
             "" if s.min_us is None else f"{s.min_us:g}",
             "" if s.max_us is None else f"{s.max_us:g}",
             "|".join(s.flags),
@@ -68,6 +72,9 @@ def _optional(row: dict[str, str], key: str, parse: Callable[[dict[str, str], st
 def _sample(row: dict[str, str]) -> ServoSample:
     if row.get("cable") is None:
         raise _BadField("the row has fewer columns than the header")
+    if row["pulse_us"] == "":  # what `servo` writes for a cable without a servo
+        raise _BadField(f"cable {row['cable']!r} has no pulse_us: the spec gives it no servo "
+                        f"(add {key_path('servos', row['cable'])} and run servo again)")
     return ServoSample(
         frame=_integer(row, "frame"), time_s=_finite(row, "time_s"), cable=row["cable"],
         tension_n=_finite(row, "tension_n"), length_m=_finite(row, "length_m"),

@@ -14,7 +14,7 @@ from .defaults import machine_defaults, normalize_spec
 from .errors import ROOT, SpecError
 from .validate import JsonObject, validate_spec
 
-__all__ = ["SpecError", "load_spec", "machine_defaults", "normalize_spec", "validate_spec"]
+__all__ = ["SpecError", "json_object", "load_spec", "machine_defaults", "normalize_spec", "validate_spec"]
 
 
 def load_spec(path: str | Path) -> dict[str, Any]:
@@ -28,7 +28,7 @@ def load_spec(path: str | Path) -> dict[str, Any]:
     except (OSError, UnicodeDecodeError) as exc:
         raise SpecError([f"{ROOT}: cannot read {str(path)!r}: {exc}"]) from exc
     try:
-        spec = json.loads(text, object_pairs_hook=_json_object)
+        spec = json.loads(text, object_pairs_hook=json_object)
     except json.JSONDecodeError as exc:
         raise SpecError(
             [f"{ROOT}: invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"]
@@ -38,7 +38,7 @@ def load_spec(path: str | Path) -> dict[str, Any]:
     return normalize_spec(spec)
 
 
-def _json_object(pairs: list[tuple[str, Any]]) -> JsonObject:
+def json_object(pairs: list[tuple[str, Any]]) -> JsonObject:
     """A JSON object that remembers repeated keys, which json.loads would silently collapse."""
     obj = JsonObject(pairs)
     if len(obj) < len(pairs):
