@@ -122,6 +122,7 @@ def test_frames_problems_name_their_path():
         {"frame": 3, "targets": {"tip": [0, 0]}},
         {"frame": "4", "target": {}},
         {"frame": 5, "targets": {"middle": [0, float("nan"), 0]}},
+        {"frame": 6, "targets": {"tip": [1e308, 0, 0]}},  # its error overflowed: not_converged
     ]
     assert validate_frames(frames, markers) == [
         "frames[1].frame: must be greater than the previous frame (1)",
@@ -131,6 +132,7 @@ def test_frames_problems_name_their_path():
         "frames[3].frame: must be an integer",
         "frames[3].targets: missing (use {} for a frame without targets)",
         "frames[4].targets.middle: must be [x, y, z], three finite numbers (m)",
+        "frames[5].targets.tip: must be within ±1000 m of the origin",
     ]
     assert validate_frames([], markers) == ["frames: needs at least 1 frame"]
     assert validate_frames(frames[:1], markers) == []

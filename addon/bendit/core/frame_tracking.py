@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import _native
 from ..spec.errors import index_path, key_path
+from ..spec.schema import MAX_COORDINATE_M
 from .design_setup import design_settings, optimizer_options
 from .equilibrium import solve_pose
 from .model_build import BuiltModel
@@ -116,6 +117,8 @@ def validate_frames(frames: object, markers: Collection[str], path: str = "frame
                 problems.append(f"{where}: unknown marker (markers: {known})")
             elif not _is_point(point):
                 problems.append(f"{where}: must be [x, y, z], three finite numbers (m)")
+            elif max(abs(v) for v in point) > MAX_COORDINATE_M:  # as a spec's targets
+                problems.append(f"{where}: must be within ±{MAX_COORDINATE_M:g} m of the origin")
     return problems
 
 
