@@ -161,6 +161,17 @@ def _curve(scene: bpy.types.Scene, name: str, kind: str, points: list, cyclic: b
     return ob
 
 
+def test_a_closed_poly_trajectory_walks_its_closing_segment_too(scene):
+    # A cyclic Bezier path closed; a cyclic POLY one stopped at its last point.
+    wire = ex.poly_curve(scene, "lamp", POINTS)
+    (rod,) = bb.wire_from_curves([wire])
+    marker = bb.add_marker(scene, rod, 1.0, name="bulb")
+    loop = _curve(scene, "loop", "POLY", [(0, 0, 0), (0.1, 0, 0), (0.1, 0.1, 0), (0, 0.1, 0)], cyclic=True)
+    names = bb.targets_from_trajectory(loop, marker, 5, scene=scene)
+    got = [scene.bendit.poses[n].targets["bulb"].position for n in names]
+    assert_close(got, [[0, 0, 0], [.1, 0, 0], [.1, .1, 0], [0, .1, 0], [0, 0, 0]], 1e-8)  # float32 points
+
+
 def test_an_unsupported_curve_anywhere_in_the_selection_adds_no_rod(scene):
     good = _curve(scene, "A_poly", "POLY", POINTS)
     bad = _curve(scene, "B_nurbs", "NURBS", POINTS)

@@ -47,6 +47,37 @@ def test_each_new_cable_gets_its_own_servo_channel(scene):
     assert leg.bendit.cables["extra"].servo_channel == 0  # the lowest free one
 
 
+def test_add_cable_refuses_what_it_would_clamp_and_changes_nothing(scene):
+    finger = ex.finger()
+    rod = finger.bendit.rods[0].name
+    before = (len(finger.bendit.cables), len(bpy.data.objects))
+    for kwargs, message in [({"s": 1.5}, r"s: s must be in \[0, 1\], got 1.5"),
+                            ({"guides": [(rod, 7.0, (0, 0, 0))]}, r"guides\[0\]: s must be in"),
+                            ({"max_tension": -5.0}, "max_tension must be a finite number >= 0")]:
+        with pytest.raises(ValueError, match=message):
+            bb.add_cable(finger, rod, **{"s": 1.0, **kwargs})
+        assert (len(finger.bendit.cables), len(bpy.data.objects)) == before
+
+
+def test_a_new_anchor_box_is_5_mm_in_any_unit_scale(scene):
+    finger = ex.finger()
+    finger.unit_settings.scale_length = 0.001
+    name = bb.add_cable(finger, finger.bendit.rods[0].name, 1.0, name="mm")
+    box = bb.scene_to_spec(finger, validate=False)["cables"][-1]["anchor_box"]
+    assert_close([hi - lo for lo, hi in zip(*box, strict=True)], [0.01] * 3, 1e-9)
+    assert finger.bendit.cables[name].anchor.empty_display_size == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize("fmt", ["lra", "diwire"])
+def test_export_bend_program_offers_what_the_command_line_does(scene, tmp_path, fmt):
+    from emulators.results import ZIGZAG, result_with, sampled
+
+    scene.bendit.result_json = json.dumps(result_with([{"name": "zig", "rest_points": sampled(ZIGZAG),
+                                                        "templates": []}]))
+    (path,) = bb.export_bend_program(scene, str(tmp_path), format=fmt)
+    assert path.endswith("zig." + {"lra": "csv", "diwire": "diwire"}[fmt])
+
+
 def test_remove_cable_drops_its_tensions_and_anchor():
     finger = ex.finger()
     assert all("flexor" in p.tensions for p in finger.bendit.poses)
@@ -64,6 +95,20 @@ def test_mass_empty_attaches_to_nearest_rod_point():
     assert spec["gravity"] == pytest.approx([0, 0, -9.81])
     lamp.bendit.use_gravity = False
     assert "gravity" not in bb.scene_to_spec(lamp)
+
+
+def test_gravity_is_converted_with_the_unit_scale_and_masses_read_as_typed():
+    # Blender shows scene.gravity times the unit scale: -9.81 m/s² typed in a millimetre scene
+    # is stored as -9810, which went into the spec as is, 1000 times too strong.
+    lamp = ex.lamp()
+    lamp.unit_settings.scale_length = 0.001
+    lamp.gravity = (0.0, 0.0, -9810.0)
+    for ob in lamp.objects:
+        if ob.bendit.mass > 0:
+            ob.bendit.mass = 0.01
+    spec = bb.scene_to_spec(lamp, validate=False)
+    assert spec["gravity"] == pytest.approx([0, 0, -9.81], rel=1e-12)
+    assert spec["masses"][0]["mass"] == 0.01  # not float32's 0.009999999776
 
 
 @pytest.mark.parametrize("build", sorted(ex.EXAMPLES))

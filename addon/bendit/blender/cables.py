@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from itertools import product
 from typing import Any
@@ -12,10 +13,11 @@ from mathutils import Vector
 from . import selection, units
 
 Guide = tuple[str, float, Sequence[float]]
+ANCHOR_HALF_WIDTH_M = 0.005  # default half-width of the box the optimiser may move an anchor in
 
 
 def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = (),
-              anchor_location: Sequence[float] = (0.0, 0.0, 0.0), anchor_size: float = 0.005,
+              anchor_location: Sequence[float] = (0.0, 0.0, 0.0), anchor_size: float | None = None,
               max_tension: float = 10.0, name: str = "cable",
               offset: Sequence[float] = (0.0, 0.0, 0.0)) -> str:
     """Add a cable pulled from an anchor through ``guides`` to ``s`` on ``rod``; return its name.
@@ -23,13 +25,12 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
     ``guides`` are ``(rod, s, offset)`` in route order from the anchor (the cable runs anchor,
     guides[0], guides[1], ..., attachment); lengths and locations are in scene units. The anchor
     is a new cube empty at ``anchor_location``: the optimiser may move the anchor anywhere
-    inside that cube (its display size is the half-width; scale it to reshape the box).
+    inside that cube (its display size is the half-width, in scene units; None: 5 mm; scale it to
+    reshape the box).
     """
     settings = scene.bendit
     guides = list(guides)
-    for rod_name in [rod, *(g[0] for g in guides)]:
-        if rod_name not in settings.rods:
-            raise ValueError(f"No rod named {rod_name}")
+    _check_cable_arguments(settings, rod, s, guides, max_tension)
     used = {c.servo_channel for c in settings.cables}
     cable = settings.cables.add()
     cable.name = selection.unique_name(name, settings.cables)
@@ -39,7 +40,8 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
         guide = cable.guides.add()
         guide.rod, guide.s, guide.offset = g_rod, g_s, g_offset
     anchor = bpy.data.objects.new(f"{cable.name}.anchor", None)
-    anchor.empty_display_type, anchor.empty_display_size = "CUBE", anchor_size
+    size = ANCHOR_HALF_WIDTH_M / units.metres_per_unit(scene) if anchor_size is None else anchor_size
+    anchor.empty_display_type, anchor.empty_display_size = "CUBE", size
     anchor.location = anchor_location
     scene.collection.objects.link(anchor)
     cable.anchor = anchor
@@ -47,6 +49,18 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
         tension = pose.tensions.add()
         tension.name, tension.value = cable.name, cable.initial_tension
     return cable.name
+
+
+def _check_cable_arguments(settings: Any, rod: str, s: float, guides: list[Guide], max_tension: float) -> None:
+    """Refuse what the properties would silently clamp (s = 1.5 became 1), before any change."""
+    for where, (rod_name, fraction) in [("s", (rod, s)),
+                                        *((f"guides[{i}]", (g[0], g[1])) for i, g in enumerate(guides))]:
+        if rod_name not in settings.rods:
+            raise ValueError(f"No rod named {rod_name}")
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"{where}: s must be in [0, 1], got {fraction}")
+    if not 0.0 <= max_tension < math.inf:
+        raise ValueError(f"max_tension must be a finite number >= 0, got {max_tension}")
 
 
 def remove_cable(scene: Any, name: str) -> None:

@@ -15,7 +15,9 @@ def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
     """World-space polyline of one spline, in scene units.
 
     POLY splines give their points exactly; BEZIER segments are sampled at the spline's
-    ``resolution_u`` (what the viewport draws). NURBS are refused: convert them first.
+    ``resolution_u`` (what the viewport draws); a cyclic spline ends where it starts. The points
+    are the spline's own: shape keys and modifiers are not applied. NURBS are refused: convert
+    them first.
     """
     splines = curve.data.splines
     if index >= len(splines):
@@ -23,6 +25,8 @@ def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
     spline, mw = splines[index], curve.matrix_world
     if spline.type == "POLY":
         local = [Vector(p.co[:3]) for p in spline.points]
+        if spline.use_cyclic_u and len(local) > 2:  # the closing segment, as the viewport draws it
+            local.append(local[0].copy())
     elif spline.type == "BEZIER":
         local = _bezier_points(spline)
     else:

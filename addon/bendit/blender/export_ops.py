@@ -39,12 +39,13 @@ class BENDIT_OT_export_bend_program(bpy.types.Operator, ExportHelper):
     bl_idname = "bendit.export_bend_program"
     bl_label = "Bend-It Bend Program"
     filename_ext = ".csv"
-    filter_glob: StringProperty(default="*.csv;*.gcode;*.svg", options={"HIDDEN"})
+    filter_glob: StringProperty(default="*.csv;*.gcode;*.svg;*.diwire", options={"HIDDEN"})
     format: EnumProperty(name="Format", default="lra", items=[
         ("lra", "LRA (CSV)", "Length, rotation, angle per bend"),
         ("ybc", "YBC (CSV)", "Feed, bend, rotation per bend"),
         ("gcode", "G-code", "For a G-code driven bender"),
-        ("svg", "SVG", "A drawing of each wire")])
+        ("svg", "SVG", "A drawing of each wire"),
+        ("diwire", "DIWire", "The original DIWire's binary bend stream")])
 
     def execute(self, context: Any) -> set[str]:
         directory = os.path.dirname(self.filepath) or os.getcwd()

@@ -11,17 +11,16 @@ import os
 import tempfile
 from typing import Any
 
+from ..io_atomic import write_json_atomic
 from . import targets
 from .scene_to_spec import scene_to_spec
 
-FORMATS = ("lra", "ybc", "gcode", "svg")
+FORMATS = ("lra", "ybc", "gcode", "svg", "diwire")
 
 
 def save_spec(scene: Any, filepath: str) -> str:
     """Write the scene's design spec as JSON; return the path."""
-    spec = scene_to_spec(scene)
-    with open(filepath, "w", encoding="utf-8") as f:
-        json.dump(spec, f, indent=1)
+    write_json_atomic(filepath, scene_to_spec(scene), indent=1)  # an old spec survives a failed write
     return filepath
 
 

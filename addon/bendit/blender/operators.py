@@ -133,9 +133,7 @@ class BENDIT_OT_add_cable(bpy.types.Operator):
         def work() -> str:
             scene = context.scene
             name = cables.add_cable(scene, _active_rod(context), self.s,
-                                    anchor_location=scene.cursor.location,
-                                    anchor_size=0.005 / scene.unit_settings.scale_length,
-                                    max_tension=self.max_tension)
+                                    anchor_location=scene.cursor.location, max_tension=self.max_tension)
             scene.bendit.cable_index = len(scene.bendit.cables) - 1
             return f"Cable {name}"
         return _guarded(self, work)

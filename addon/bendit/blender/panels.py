@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import bpy
 
-from . import compat, design_job, user_presets
+from . import compat, design_job, units, user_presets
 from .hardware_ops import BENDIT_PT_hardware
 
 # Incremented by every draw of the main panel: tests check the sidebar really drew it.
@@ -53,7 +54,11 @@ class BENDIT_PT_material(_Sidebar, bpy.types.Panel):
                      "yield_strength_gpa", "density", "template_length_mm", "h_max_mm",
                      "d_min_mm", "alpha_max_deg"):
             col.prop(settings, name)
-        layout.prop(settings, "use_gravity")
+        row = layout.row()
+        row.prop(settings, "use_gravity")
+        if settings.use_gravity:  # the scene's gravity in SI: a millimetre scene's default is 1000x weak
+            g = math.dist(units.acceleration_to_si(context.scene, context.scene.gravity), (0, 0, 0))
+            row.label(text=f"{g:.3g} m/s²", icon="ERROR" if not 1.0 <= g <= 100.0 else "NONE")
 
 
 class BENDIT_PT_poses(_Sidebar, bpy.types.Panel):

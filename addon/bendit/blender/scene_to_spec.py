@@ -54,7 +54,7 @@ def _masses(scene: Any, rods: list[dict[str, Any]]) -> list[dict[str, Any]]:
         where = units.to_si(scene, ob.matrix_world.translation)
         rod, (s, _) = min(((r["name"], polyline.nearest_fraction(r["points"], where))
                            for r in rods), key=lambda item: item[1][1])
-        out.append({"rod": rod, "s": s, "mass": ob.bendit.mass})
+        out.append({"rod": rod, "s": s, "mass": units.as_typed(ob.bendit.mass)})
     return out
 
 
@@ -112,7 +112,7 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
         "options": _options(settings),
     }
     if settings.use_gravity:
-        spec["gravity"] = list(scene.gravity)
+        spec["gravity"] = units.acceleration_to_si(scene, scene.gravity)
     if settings.cables:
         spec["servos"] = {c.name: cables.servo_spec(c) for c in settings.cables}
     problems = _validate(spec) if validate else []
