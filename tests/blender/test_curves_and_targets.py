@@ -172,6 +172,20 @@ def test_a_closed_poly_trajectory_walks_its_closing_segment_too(scene):
     assert_close(got, [[0, 0, 0], [.1, 0, 0], [.1, .1, 0], [0, .1, 0], [0, 0, 0]], 1e-8)  # float32 points
 
 
+def test_wire_from_curves_checks_its_scene_and_arguments_before_adding_anything(scene):
+    other = bpy.data.scenes.new("other")
+    wire = ex.poly_curve(other, "elsewhere", POINTS)
+    with pytest.raises(ValueError, match="elsewhere not in scene"):  # its rod went into this scene
+        bb.wire_from_curves([wire], scene=scene)
+    assert bb.wire_from_curves([wire], scene=other) == ["elsewhere"] and len(scene.bendit.rods) == 0
+    here = ex.poly_curve(scene, "here", POINTS)
+    for kwargs, message in [({"support": "clamp"}, "support must be one of"),
+                            ({"segment_length_mm": 0.0}, "segment_length_mm must be at least")]:
+        with pytest.raises(ValueError, match=message):
+            bb.wire_from_curves([here], **kwargs)
+    assert len(scene.bendit.rods) == 0
+
+
 def test_an_unsupported_curve_anywhere_in_the_selection_adds_no_rod(scene):
     good = _curve(scene, "A_poly", "POLY", POINTS)
     bad = _curve(scene, "B_nurbs", "NURBS", POINTS)

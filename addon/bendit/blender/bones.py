@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import bpy
@@ -18,20 +20,50 @@ _SAME_POINT = 1e-6
 JOINT_TOLERANCE_M = 5e-7
 
 
-_CHANNELS = ("location", "rotation_euler", "rotation_quaternion", "rotation_axis_angle", "scale")
-_TRANSFORMS = {f"{prefix}{channel}" for prefix in ("", "delta_") for channel in _CHANNELS}
+def _animated(ob: Any, with_bones: bool) -> bool:
+    """Whether an object has animation that plays: NLA strips (not looked into: at worst one
+    needless frame change), or keyed or driven properties; those of its bones only count
+    ``with_bones`` (a rig's pose does not move its own rest wire, but moves what hangs from it)."""
+    anim = ob.animation_data
+    if anim is None:
+        return False
+    if any(len(track.strips) > 0 for track in anim.nla_tracks if not track.mute):
+        return True
+    paths = [fc.data_path for fc in compat.fcurves_of(ob)] + [d.data_path for d in anim.drivers]
+    return any(with_bones or not path.startswith("pose.") for path in paths)
 
 
-def _moves(ob: Any) -> bool:
-    """Whether an object's world transform changes with the frame: keyed or driven transform
-    channels on it or on a parent (its bones' animation does not move the rest pose)."""
-    while ob is not None:
-        anim = ob.animation_data
-        if anim is not None and (any(fc.data_path in _TRANSFORMS for fc in compat.fcurves_of(ob))
-                                 or any(d.data_path in _TRANSFORMS for d in anim.drivers)):
-            return True
-        ob = ob.parent
-    return False
+def _hangs_from(ob: Any) -> Iterator[tuple[Any, str]]:
+    """``(object, bone or "")`` an object's world transform is taken from: its parent and the
+    targets of its constraints."""
+    if ob.parent is not None:
+        yield ob.parent, ob.parent_bone if ob.parent_type == "BONE" else ""
+    for constraint in ob.constraints:
+        if constraint.mute:
+            continue
+        if getattr(constraint, "target", None) is not None:
+            yield constraint.target, getattr(constraint, "subtarget", "")
+        for target in getattr(constraint, "targets", ()):  # the Armature constraint
+            if target.target is not None:
+                yield target.target, target.subtarget
+
+
+def _moves(ob: Any, seen: frozenset[str] = frozenset()) -> bool:
+    """Whether an object's world transform can change with the frame: it is animated, or it
+    hangs from something that moves (through a bone: that rig's pose animation, or any bone
+    constraint, counts too). Unsure cases count as moving: the cost is a frame change."""
+    if ob.name in seen:
+        return False
+    if _animated(ob, with_bones=False):
+        return True
+    seen = seen | {ob.name}
+    return any(_moves(other, seen) or (bone != "" and _pose_moves(other))
+               for other, bone in _hangs_from(ob))
+
+
+def _pose_moves(ob: Any) -> bool:
+    return _animated(ob, with_bones=True) or (
+        ob.pose is not None and any(len(pb.constraints) > 0 for pb in ob.pose.bones))
 
 
 def _points_keyed(ob: Any) -> bool:
@@ -44,8 +76,8 @@ def _points_keyed(ob: Any) -> bool:
 @contextlib.contextmanager
 def rest_frame(scene: Any, objects: Iterable[Any]) -> Iterator[None]:
     """The scene at its start frame while rest wires are read, where an armature or curve object
-    moves with the frame (or a curve's points are keyed), so the spec does not depend on the
-    frame shown; the frame restored."""
+    may move with the frame (_moves) or a curve's points are keyed, so the spec does not depend
+    on the frame shown; the frame restored."""
     if not any(ob is not None and (_moves(ob) or _points_keyed(ob)) for ob in objects):
         yield
         return
@@ -181,62 +213,166 @@ def joints_between(ends: Sequence[tuple[str, str, Sequence[float]]]) -> list[tup
     return joints
 
 
+_MARKER_MODES = ("TIP", "JOINTS", "NONE")
+
+
+def _tracked(chain: Sequence[str], markers: str) -> list[str]:
+    """The bones of a chain that get a marker in ``markers`` mode."""
+    return {"TIP": list(chain[-1:]), "JOINTS": list(chain), "NONE": []}[markers]
+
+
+def _rod_property(scene: Any, name: str) -> Any:
+    """A rod property's definition: the supports and the shortest segment allowed come from it."""
+    return scene.bendit.bl_rna.properties["rods"].fixed_type.properties[name]
+
+
+def check_options(scene: Any, segment_length_mm: float, support: str, markers: str) -> None:
+    """Refuse a bad option before the scene changes: Blender would clamp a short segment
+    silently and refuse an unknown support only once the rod is added."""
+    shortest = _rod_property(scene, "segment_length_mm").hard_min
+    if not (math.isfinite(segment_length_mm) and segment_length_mm >= shortest):
+        raise ValueError(f"segment_length_mm must be at least {shortest:g} (mm), got {segment_length_mm}")
+    supports = _rod_property(scene, "support").enum_items.keys()
+    if support not in supports:
+        raise ValueError(f"support must be one of {', '.join(supports)}, got {support!r}")
+    if markers not in _MARKER_MODES:
+        raise ValueError(f"markers must be one of {', '.join(_MARKER_MODES)}, got {markers!r}")
+
+
 def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
                     segment_length_mm: float = 2.0, support: str = "CLAMP",
-                    markers: str = "TIP") -> list[str]:
-    """Add one rod per bone chain of the given armatures; return the rod names.
+                    markers: str = "TIP", scene: Any = None) -> list[str]:
+    """Add one rod per bone chain of the given armatures to ``scene``; return the rod names.
 
     ``context_or_objects`` is a context (its selected armatures, and its selected pose bones
     when in pose mode) or armature objects (their deforming bones, deform_bones, unless
-    ``bones`` is given).
+    ``bones`` is given). ``scene`` defaults to the context's scene; an armature not in it is
+    refused.
     ``markers``: ``"TIP"`` puts a marker on the last tail of each chain, ``"JOINTS"`` on every
     bone tail, ``"NONE"`` adds none; each marker's targets come from its bone's tail.
+    Every argument is checked (ValueError) before the scene changes.
 
     Chains that meet (a branch starting at its parent chain's tail, or chain ends at one
     point) become separate rods joined in ``scene.bendit.joints`` (spec ``joints``); a branch
     whose start is joined is held through its joint, so only root chains get ``support``.
 
-    Run again on chains it made rods for, it refreshes those rods (segment length, support)
-    and adds no twins: their markers, joints and the cables on them stay.
+    Run again, it refreshes the rods it made (a chain grown, shortened or split since keeps
+    the rod sharing its root, else most of its bones) and adds no twins: their markers, joints
+    and the cables on them stay, markers that follow a bone move to its tail on the new rest
+    wire, and joints whose ends no longer meet go.
     """
-    scene, objects, picked = selection.armatures(context_or_objects)
+    if isinstance(bones, str):
+        raise ValueError("bones must be a list of bone names, not one string")
+    bones = list(bones) if bones is not None else None  # read once per armature
+    scene, objects, picked = selection.armatures(context_or_objects, scene)
+    check_options(scene, segment_length_mm, support, markers)
     with rest_frame(scene, objects):
-        return _wire_from_bones(scene, objects, picked, bones, segment_length_mm, support, markers)
+        planned, gone = _plan(scene.bendit, objects, picked, bones)
+        return _wire_from_bones(scene, planned, gone, segment_length_mm, support, markers)
 
 
-def _wire_from_bones(scene: Any, objects: list[Any], picked: dict[str, list[str]], bones: Iterable[str] | None,
-                     segment_length_mm: float, support: str, markers: str) -> list[str]:
-    settings = scene.bendit
-    names: list[str] = []
-    ends: list[tuple[str, str, list[float]]] = []
-    branches: set[str] = set()
+@dataclass
+class _Planned:
+    """A chain to make a rod of: ``rod`` names the rod it refreshes (None: a new one)."""
+
+    armature: Any
+    chain: list[str]
+    rod: str | None
+    branch: bool  # its root's parent is one of the chosen bones
+
+
+def _plan(settings: Any, objects: list[Any], picked: dict[str, list[str]],
+          bones: list[str] | None) -> tuple[list[_Planned], list[str]]:
+    """The chains with the rods they refresh, and the rods a refresh leaves with no chain of
+    their own (their bones now in another rod); raises before the scene changes."""
+    planned: list[_Planned] = []
+    gone: list[str] = []
     for armature in objects:
         own = bones if bones is not None else picked.get(armature.name)
         if own is None:
             own = deform_bones(armature)
         chosen = set(own)
-        for chain in chains(armature, own):
-            points = rest_points(armature, chain)
-            rod = _rod_of(settings, armature, chain)
-            if rod is None:
-                rod = settings.rods.add()
-                rod.name = selection.unique_name(f"{armature.name}.{chain[0]}", settings.rods)
-                rod.source, rod.armature, rod.bones = "BONES", armature, encode_chain(chain)
-            rod.segment_length_mm, rod.support = segment_length_mm, support
-            names.append(rod.name)
-            ends += [(rod.name, "START", units.to_si(scene, points[0])),
-                     (rod.name, "END", units.to_si(scene, points[-1]))]
+        found = chains(armature, chosen)
+        matched, leftover = _match_rods(settings, armature, found)
+        for chain, rod in zip(found, matched, strict=True):
             parent = armature.data.bones[chain[0]].parent
-            if parent is not None and parent.name in chosen:
-                branches.add(rod.name)
-            tracked = {"TIP": chain[-1:], "JOINTS": chain, "NONE": []}[markers]
-            for bone in tracked:
-                if any(m.rod == rod.name and m.armature == armature and m.bone == bone for m in settings.markers):
-                    continue
-                marker = settings.markers.add()
-                marker.name = selection.unique_name(bone, settings.markers)
-                marker.rod, marker.armature, marker.bone = rod.name, armature, bone
-                marker.s = rest_tail_fraction(armature, chain, bone)
+            planned.append(_Planned(armature, chain, rod, parent is not None and parent.name in chosen))
+        gone += leftover
+    _check_gone(settings, gone, planned)
+    return planned, gone
+
+
+def _likeness(old: Sequence[str], new: Sequence[str]) -> tuple[bool, bool, int]:
+    """How surely a rod made from chain ``old`` is the one chain ``new`` refreshes (higher is
+    surer): the same chain, the same root bone, then the number of bones shared."""
+    return list(old) == list(new), old[0] == new[0], len(set(old) & set(new))
+
+
+def _match_rods(settings: Any, armature: Any, found: list[list[str]]) -> tuple[list[str | None], list[str]]:
+    """The rod each chain refreshes (an earlier Wire from Bones rod of this armature sharing
+    bones with it, each rod used once, surest pairs first), and the rods left over that share
+    bones with a chain (keeping those would make twins) or lost a bone."""
+    rods = [r for r in settings.rods if r.source == "BONES" and r.armature == armature]
+    pairs = sorted(((_likeness(decode_chain(r.bones), chain), i, r.name)
+                    for i, chain in enumerate(found) for r in rods), key=lambda p: p[0], reverse=True)
+    matched: list[str | None] = [None] * len(found)
+    for (_, _, shared), i, name in pairs:
+        if shared and matched[i] is None and name not in matched:
+            matched[i] = name
+    covered = {bone for chain in found for bone in chain}
+    leftover = [r.name for r in rods if r.name not in matched
+                and (covered & set(decode_chain(r.bones)) or not _readable(armature, r))]
+    return matched, leftover
+
+
+def _readable(armature: bpy.types.Object, rod: Any) -> bool:
+    """Whether every bone of a rod's chain is still in the rig (one deleted: no wire can be read)."""
+    return all(bone in armature.data.bones for bone in decode_chain(rod.bones))
+
+
+def _check_gone(settings: Any, gone: list[str], planned: list[_Planned]) -> None:
+    """Refuse to drop a rod that carries something a refresh cannot move: cables, guides, and
+    markers other than those following a bone now in another rod or deleted (_orphan)."""
+    held = {(p.armature.name, bone) for p in planned for bone in p.chain}
+    for rod in gone:
+        users = [c.name for c in settings.cables if c.rod == rod or any(g.rod == rod for g in c.guides)]
+        users += [m.name for m in settings.markers if m.rod == rod and not _orphan(m)
+                  and (m.armature is None or (m.armature.name, m.bone) not in held)]
+        if users:
+            raise ValueError(f"Rod {rod}'s bones now belong to another wire, so the rod goes: "
+                             f"first remove or move {', '.join(users)} on it")
+
+
+def _orphan(marker: Any) -> bool:
+    """A marker following a bone deleted from its rig: it has no tail to sit at or take targets from."""
+    return marker.armature is not None and bool(marker.bone) and marker.bone not in marker.armature.data.bones
+
+
+def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segment_length_mm: float,
+                     support: str, markers: str) -> list[str]:
+    settings = scene.bendit
+    for rod in gone:
+        settings.rods.remove(settings.rods.find(rod))
+    for i in reversed(range(len(settings.markers))):
+        if settings.markers[i].rod in gone and _orphan(settings.markers[i]):
+            settings.markers.remove(i)
+    names: list[str] = []
+    ends: list[tuple[str, str, list[float]]] = []
+    branches: set[str] = set()
+    for p in planned:
+        rod = settings.rods[p.rod] if p.rod is not None else _new_rod(settings, p.armature, p.chain)
+        rod.bones, rod.segment_length_mm, rod.support = encode_chain(p.chain), segment_length_mm, support
+        names.append(rod.name)
+        points = rest_points(p.armature, p.chain)
+        ends += [(rod.name, "START", units.to_si(scene, points[0])),
+                 (rod.name, "END", units.to_si(scene, points[-1]))]
+        if p.branch:
+            branches.add(rod.name)
+    follow_rig(settings, [p.armature for p in planned])
+    for p, rod_name in zip(planned, names, strict=True):
+        for bone in _tracked(p.chain, markers):
+            _ensure_marker(settings, rod_name, p.armature, p.chain, bone)
+    _drop_undone_joints(settings, ends, set(gone))
     for hub, other in joints_between(ends):
         if _joined(settings, ends[hub][:2], ends[other][:2]):
             continue
@@ -248,13 +384,69 @@ def _wire_from_bones(scene: Any, objects: list[Any], picked: dict[str, list[str]
     return names
 
 
-def _rod_of(settings: Any, armature: bpy.types.Object, chain: Sequence[str]) -> Any:
-    """The rod an earlier Wire from Bones made from this chain: running it again refreshes
-    that rod (its markers, joints and the cables on it stay) instead of adding a twin."""
-    for rod in settings.rods:
-        if rod.source == "BONES" and rod.armature == armature and decode_chain(rod.bones) == list(chain):
-            return rod
+def _new_rod(settings: Any, armature: bpy.types.Object, chain: Sequence[str]) -> Any:
+    rod = settings.rods.add()
+    rod.name = selection.unique_name(f"{armature.name}.{chain[0]}", settings.rods)
+    rod.source, rod.armature = "BONES", armature
+    return rod
+
+
+def _ensure_marker(settings: Any, rod: str, armature: bpy.types.Object, chain: Sequence[str], bone: str) -> None:
+    """A marker on ``rod`` following ``bone``, unless there is one (a refresh keeps it)."""
+    if any(m.rod == rod and m.armature == armature and m.bone == bone for m in settings.markers):
+        return
+    marker = settings.markers.add()
+    marker.name = selection.unique_name(bone, settings.markers)
+    marker.rod, marker.armature, marker.bone = rod, armature, bone
+    marker.s = rest_tail_fraction(armature, chain, bone)
+
+
+def _drop_undone_joints(settings: Any, ends: Sequence[tuple[str, str, Sequence[float]]], gone: set[str]) -> None:
+    """Remove the joints a refresh undid: on a rod that went, or between refreshed rod ends
+    that no longer meet (a joint holds its ends together, so a stale one bends the wire)."""
+    where = {(rod, end): point for rod, end, point in ends}
+    for i in reversed(range(len(settings.joints))):
+        joint = settings.joints[i]
+        a, b = where.get((joint.rod_a, joint.end_a)), where.get((joint.rod_b, joint.end_b))
+        apart = a is not None and b is not None and math.dist(a, b) > JOINT_TOLERANCE_M
+        if apart or {joint.rod_a, joint.rod_b} & gone:
+            settings.joints.remove(i)
+
+
+def _home(settings: Any, marker: Any) -> tuple[Any, list[str]] | None:
+    """The rod (and its chain) a marker following a bone sits on: its own rod where that rod's
+    chain holds the bone, else the rod of the same rig whose chain now does. None for a
+    marker on any other rod (a curve's, another rig's): there its ``s`` is the user's."""
+    own = settings.rods.get(marker.rod)
+    if marker.armature is None or not marker.bone or (
+            own is not None and not (own.source == "BONES" and own.armature == marker.armature)):
+        return None
+    for rod in ([own] if own is not None else []) + list(settings.rods):
+        if rod.source == "BONES" and rod.armature == marker.armature:
+            chain = decode_chain(rod.bones)
+            if marker.bone in chain and all(b in marker.armature.data.bones for b in chain):
+                return rod, chain
     return None
+
+
+def marker_spec(settings: Any, marker: Any) -> dict[str, Any]:
+    """A marker as the spec has it. One following a bone of a bone rod sits at that bone's
+    tail on the rig as it is now, not where it was when the marker was made; read it at the
+    rest frame (rest_frame), like the rods."""
+    home = _home(settings, marker)
+    if home is None:
+        return {"name": marker.name, "rod": marker.rod, "s": marker.s}
+    rod, chain = home
+    return {"name": marker.name, "rod": rod.name, "s": rest_tail_fraction(rod.armature, chain, marker.bone)}
+
+
+def follow_rig(settings: Any, armatures: Iterable[bpy.types.Object]) -> None:
+    """Move the markers following bones of ``armatures`` to their bones' tails (marker_spec)."""
+    names = {ob.name for ob in armatures}
+    for marker in settings.markers:
+        if marker.armature is not None and marker.armature.name in names:
+            place = marker_spec(settings, marker)
+            marker.rod, marker.s = place["rod"], place["s"]
 
 
 def _joined(settings: Any, a: tuple[str, str], b: tuple[str, str]) -> bool:

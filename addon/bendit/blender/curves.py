@@ -8,7 +8,7 @@ from typing import Any
 import bpy
 from mathutils import Vector, geometry
 
-from . import polyline, selection
+from . import bones, polyline, selection
 
 
 def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
@@ -59,16 +59,18 @@ def rod_spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
 
 
 def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
-                     support: str = "CLAMP") -> list[str]:
+                     support: str = "CLAMP", scene: Any = None) -> list[str]:
     """Add one rod per spline of the given curve objects (or the selected ones); return names.
 
     The rod's rest shape is the spline as drawn (at the start frame where the curve is
     animated, like bone chains); its first point gets ``support``. Every spline of every curve
     is checked first, so an unsupported one (NURBS, cyclic, one point) adds nothing. Run again
     on a curve, it refreshes the rods it made from it (segment length, support) and adds no
-    twins: their markers and the cables on them stay.
+    twins: their markers and the cables on them stay. ``scene`` defaults to the context's; a
+    curve not in it is refused, and every argument is checked before the scene changes.
     """
-    scene, objects = selection.curves(context_or_objects)
+    scene, objects = selection.curves(context_or_objects, scene)
+    bones.check_options(scene, segment_length_mm, support, "NONE")
     for ob in objects:
         for index in range(len(ob.data.splines)):
             rod_spline_points(ob, index)

@@ -3,14 +3,39 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import bpy
 
 from . import units
 
+# Files from before results were kept per scene hold one collection of this name, shared by
+# every scene that applied a result; each scene's own is now "Bend-It Results (<scene>)".
 COLLECTION = "Bend-It Results"
+# The scene's own results collection, by reference (custom ID property): a name can be taken,
+# renamed or shared by another scene.
+RESULTS_KEY = "bendit_results"
+BASIS = "rest"
+# Shape-key names hold 63 bytes of UTF-8 (object names, 255 since Blender 5.0, are longer).
+KEY_NAME_BYTES = 63
+
+
+@dataclass
+class _Staged:
+    """Objects built for a result but not yet in any scene, with the names they are meant to
+    have once the previous result (which may hold those names) is gone."""
+
+    objects: list[tuple[Any, str]] = field(default_factory=list)
+
+    def add(self, ob: Any, rod: str, name: str) -> Any:
+        ob.bendit.result_of = rod
+        self.objects.append((ob, name))
+        return ob
+
+    def discard(self) -> None:
+        _remove_objects([ob for ob, _ in self.objects])
 
 
 def _actions_of(ob: Any) -> list[Any]:
@@ -20,11 +45,11 @@ def _actions_of(ob: Any) -> list[Any]:
             if o is not None and o.animation_data is not None and o.animation_data.action]
 
 
-def _clear_previous(scene: Any) -> None:
-    """Remove the earlier result objects with their curves and actions (no 0-user leftovers
-    piling up in the file on every re-apply)."""
+def _remove_objects(objects: Sequence[Any]) -> None:
+    """Remove result objects with their curves and actions (no 0-user leftovers piling up in
+    the file on every re-apply)."""
     actions: list[Any] = []
-    for ob in [ob for ob in scene.objects if ob.bendit.result_of]:
+    for ob in objects:
         data = ob.data
         actions += _actions_of(ob)
         bpy.data.objects.remove(ob)
@@ -35,21 +60,98 @@ def _clear_previous(scene: Any) -> None:
             bpy.data.actions.remove(action)
 
 
-def _collection(scene: Any) -> bpy.types.Collection:
-    coll = bpy.data.collections.get(COLLECTION) or bpy.data.collections.new(COLLECTION)
-    if coll.name not in scene.collection.children:
-        scene.collection.children.link(coll)
-    return coll
+def _scenes_showing(coll: Any) -> list[Any]:
+    return [s for s in bpy.data.scenes if coll in s.collection.children_recursive]
 
 
-def _link(coll: Any, ob: Any, rod: str) -> Any:
-    ob.bendit.result_of = rod
-    coll.objects.link(ob)
-    return ob
+def _only_in(scene: Any, scenes: Sequence[Any]) -> bool:
+    return all(s == scene for s in scenes)
 
 
-def _wire(scene: Any, coll: Any, rod: dict[str, Any], radius_m: float) -> bpy.types.Object:
-    curve = bpy.data.curves.new(f"{rod['name']}.wire", "CURVE")
+def _claimed(coll: Any, scene: Any) -> bool:
+    """Another scene refers to ``coll`` as its results collection."""
+    return any(s.get(RESULTS_KEY) == coll for s in bpy.data.scenes if s != scene)
+
+
+def _own_collection(scene: Any) -> bpy.types.Collection | None:
+    """The scene's results collection: the one it refers to or, in a file from before results
+    were per scene, the shared one once no other scene shows it. Never one another scene shows
+    (a copied scene copies the reference too)."""
+    for coll in (scene.get(RESULTS_KEY), bpy.data.collections.get(COLLECTION)):
+        if (isinstance(coll, bpy.types.Collection) and not _claimed(coll, scene)
+                and _only_in(scene, _scenes_showing(coll))):
+            return coll
+    return None
+
+
+def _is_results(coll: Any) -> bool:
+    return coll.name == COLLECTION or any(s.get(RESULTS_KEY) == coll for s in bpy.data.scenes)
+
+
+def _results_collection(scene: Any) -> bpy.types.Collection:
+    """The scene's own results collection, made and linked if needed; results collections
+    other scenes show (the old shared one) are unlinked from this scene, left to them."""
+    own = _own_collection(scene)
+    for child in list(scene.collection.children):
+        if child != own and _is_results(child) and not _only_in(scene, _scenes_showing(child)):
+            scene.collection.children.unlink(child)
+    if own is None:
+        own = bpy.data.collections.new(f"{COLLECTION} ({scene.name})")
+    if not _scenes_showing(own):
+        scene.collection.children.link(own)
+    scene[RESULTS_KEY] = own
+    return own
+
+
+def _clear_previous(scene: Any, own: Any) -> None:
+    """Remove the earlier results this scene alone shows; one another scene also shows (an
+    object the user linked there too) is theirs, only taken out of this scene's collection."""
+    for ob in [ob for ob in scene.objects if ob.bendit.result_of]:
+        if not _only_in(scene, ob.users_scene) and ob.name in own.objects:
+            own.objects.unlink(ob)
+    _remove_objects([ob for ob in scene.objects
+                     if ob.bendit.result_of and _only_in(scene, ob.users_scene)])
+
+
+def _commit(scene: Any, staged: _Staged) -> None:
+    """Replace the previous result by the staged objects (nothing here depends on the result's
+    data, so nothing here fails on it)."""
+    own = _results_collection(scene)
+    _clear_previous(scene, own)
+    for ob, name in staged.objects:
+        own.objects.link(ob)
+        ob.name = name
+        if ob.data is not None:
+            ob.data.name = name
+
+
+def _fit(text: str, suffix: str = "") -> str:
+    """``text`` cut to a shape-key name with ``suffix``, never through a UTF-8 character."""
+    room = KEY_NAME_BYTES - len(suffix.encode())
+    return text.encode()[:room].decode(errors="ignore") + suffix
+
+
+def _key_names(poses: Sequence[str]) -> list[str]:
+    """A shape-key name per pose, in order: the pose's name where it fits and is not the
+    basis's, else cut to fit and numbered (" #2", ...) apart from the basis and every other key."""
+    exact = [name != BASIS and _fit(name) == name for name in poses]
+    taken = {BASIS} | {name for name, ok in zip(poses, exact, strict=True) if ok}
+    names = []
+    for name, ok in zip(poses, exact, strict=True):
+        if not ok:
+            n = 2
+            while _fit(name, f" #{n}") in taken:
+                n += 1
+            name = _fit(name, f" #{n}")
+            taken.add(name)
+        names.append(name)
+    return names
+
+
+def _wire(scene: Any, staged: _Staged, rod: dict[str, Any], radius_m: float) -> bpy.types.Object:
+    name = f"{rod['name']}.wire"
+    curve = bpy.data.curves.new(name, "CURVE")
+    ob = staged.add(bpy.data.objects.new(name, curve), rod["name"], name)
     curve.dimensions = "3D"
     curve.bevel_depth = radius_m / units.metres_per_unit(scene)
     curve.bevel_resolution, curve.use_fill_caps = 4, True
@@ -57,7 +159,7 @@ def _wire(scene: Any, coll: Any, rod: dict[str, Any], radius_m: float) -> bpy.ty
     spline.points.add(len(rod["rest_points"]) - 1)
     for point, p in zip(spline.points, rod["rest_points"], strict=True):
         point.co = (*units.from_si(scene, p), 1.0)
-    return _link(coll, bpy.data.objects.new(curve.name, curve), rod["name"])
+    return ob
 
 
 def _pose_keys(scene: Any, wire: Any, rod: str, poses: Sequence[dict[str, Any]],
@@ -65,31 +167,33 @@ def _pose_keys(scene: Any, wire: Any, rod: str, poses: Sequence[dict[str, Any]],
     """One shape key per pose, keyed to 1 at its frame and 0 at the other poses' frames.
 
     Where poses share a frame, only the first listed is shown there: two keys at 1 would add
-    their deformations into a shape no pose has.
+    their deformations into a shape no pose has. Keys are found by position, not by name: a
+    pose's name may have been cut or numbered to make a key name.
     """
-    wire.shape_key_add(name="rest")
+    wire.shape_key_add(name=BASIS)
     keyed = [(p, frames[p["name"]]) for p in poses
              if rod in p.get("points", {}) and p["name"] in frames]
-    shown: dict[int, str] = {}
-    for pose, frame in keyed:
-        shown.setdefault(frame, pose["name"])
-        key = wire.shape_key_add(name=pose["name"], from_mix=False)
+    shown: dict[int, int] = {}
+    names = _key_names([pose["name"] for pose, _ in keyed])
+    for i, ((pose, frame), name) in enumerate(zip(keyed, names, strict=True)):
+        shown.setdefault(frame, i)
+        key = wire.shape_key_add(name=name, from_mix=False)
         for item, p in zip(key.data, pose["points"][rod], strict=True):
             item.co = units.from_si(scene, p)
-    for pose, _ in keyed:
-        key = wire.data.shape_keys.key_blocks[pose["name"]]
-        for frame, name in shown.items():
-            key.value = 1.0 if name == pose["name"] else 0.0
+    for i, key in enumerate(wire.data.shape_keys.key_blocks[1:]):
+        for frame, first in shown.items():
+            key.value = 1.0 if first == i else 0.0
             key.keyframe_insert("value", frame=frame)
 
 
-def _marker_empties(scene: Any, coll: Any, poses: Sequence[dict[str, Any]],
+def _marker_empties(scene: Any, staged: _Staged, poses: Sequence[dict[str, Any]],
                     frames: dict[str, int]) -> None:
     """Per marker a target (axes) and an achieved (sphere) empty, keyed at each pose frame."""
     settings = scene.bendit
     for marker in settings.markers:
         for kind, shape in (("target", "PLAIN_AXES"), ("achieved", "SPHERE")):
-            ob = _link(coll, bpy.data.objects.new(f"{marker.name}.{kind}", None), marker.rod)
+            name = f"{marker.name}.{kind}"
+            ob = staged.add(bpy.data.objects.new(name, None), marker.rod, name)
             ob.empty_display_type = shape
             ob.empty_display_size = 2.0 * settings.radius_mm * 1e-3 / units.metres_per_unit(scene)
             for pose in poses:
@@ -103,51 +207,102 @@ def _marker_empties(scene: Any, coll: Any, poses: Sequence[dict[str, Any]],
                     ob.keyframe_insert("location", frame=frames[pose["name"]])
 
 
-def _pose_errors(settings: Any, poses: Sequence[dict[str, Any]]) -> None:
-    for pose in poses:
-        stored = settings.poses.get(pose["name"])
-        if stored is None:
-            continue
-        stored.converged = bool(pose.get("converged", False))
-        errors = pose.get("error", {})
-        stored.error_max = max(errors.values(), default=-1.0)
-        for target in stored.targets:
-            target.error = errors.get(target.name, -1.0)
-            target.achieved = pose.get("markers", {}).get(target.name, (0.0, 0.0, 0.0))
-
-
-def _templates(settings: Any, rods: Sequence[dict[str, Any]]) -> None:
-    settings.templates.clear()
-    for rod in rods:
-        for t in rod.get("templates", []):
-            item = settings.templates.add()
-            item.name = f"{rod['name']} {t['type']} {t['s_start']:.2f}–{t['s_end']:.2f}"
-            item.rod, item.type, item.score = rod["name"], t["type"], t.get("score", 0.0)
-            item.s_start, item.s_end = t["s_start"], t["s_end"]
-            item.params_json = json.dumps(t.get("params", {}))
-            for alt in t.get("alternatives", []):
-                a = item.alternatives.add()
-                a.name = a.type = alt["type"]
-                a.score, a.params_json = alt.get("score", 0.0), json.dumps(alt.get("params", {}))
-
-
-def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Object]:
-    """Replace earlier results with this one; return the wire object of each rod by rod name.
-
-    The result is also kept as JSON in ``scene.bendit.result_json`` for the exports.
-    """
+def _build(scene: Any, staged: _Staged, result: dict[str, Any]) -> dict[str, bpy.types.Object]:
+    """The result's wires and marker empties, staged outside the scene."""
     settings = scene.bendit
-    _clear_previous(scene)
-    coll = _collection(scene)
     frames = {p.name: p.frame for p in settings.poses}
     radius = result.get("spec", {}).get("material", {}).get("radius", settings.radius_mm * 1e-3)
     poses = result.get("poses", [])
     wires = {}
     for rod in result.get("rods", []):
-        wires[rod["name"]] = _wire(scene, coll, rod, radius)
+        wires[rod["name"]] = _wire(scene, staged, rod, radius)
         _pose_keys(scene, wires[rod["name"]], rod["name"], poses, frames)
-    _marker_empties(scene, coll, poses, frames)
-    _pose_errors(settings, poses)
-    _templates(settings, result.get("rods", []))
-    settings.result_json = json.dumps(result)
+    _marker_empties(scene, staged, poses, frames)
+    return wires
+
+
+Values = dict[str, Any]
+
+
+def _vector(value: Sequence[float]) -> tuple[float, float, float]:
+    x, y, z = (float(c) for c in value)
+    return x, y, z
+
+
+def _pose_errors(settings: Any, poses: Sequence[dict[str, Any]]) -> list[tuple[Any, Values]]:
+    """(stored pose or target, values) for each pose's convergence and errors."""
+    writes: list[tuple[Any, Values]] = []
+    for pose in poses:
+        stored = settings.poses.get(pose["name"])
+        if stored is None:
+            continue
+        errors = {name: float(e) for name, e in pose.get("error", {}).items()}
+        markers = pose.get("markers", {})
+        writes.append((stored, {"converged": bool(pose.get("converged", False)),
+                                "error_max": max(errors.values(), default=-1.0)}))
+        writes += [(t, {"error": errors.get(t.name, -1.0),
+                        "achieved": _vector(markers.get(t.name, (0.0, 0.0, 0.0)))})
+                   for t in stored.targets]
+    return writes
+
+
+def _templates(rods: Sequence[dict[str, Any]]) -> list[tuple[Values, list[Values]]]:
+    """(template values, alternatives' values) for each template of each rod."""
+    rows = []
+    for rod in rods:
+        for t in rod.get("templates", []):
+            s_start, s_end = float(t["s_start"]), float(t["s_end"])
+            item = {"name": f"{rod['name']} {t['type']} {s_start:.2f}–{s_end:.2f}",
+                    "rod": str(rod["name"]), "type": str(t["type"]),
+                    "score": float(t.get("score", 0.0)), "s_start": s_start, "s_end": s_end,
+                    "params_json": json.dumps(t.get("params", {}))}
+            alternatives = [{"name": str(a["type"]), "type": str(a["type"]),
+                             "score": float(a.get("score", 0.0)),
+                             "params_json": json.dumps(a.get("params", {}))}
+                            for a in t.get("alternatives", [])]
+            rows.append((item, alternatives))
+    return rows
+
+
+def _assign(group: Any, values: Values) -> None:
+    for name, value in values.items():
+        setattr(group, name, value)
+
+
+def _settings_writer(settings: Any, result: dict[str, Any]) -> Callable[[], None]:
+    """A function writing the result into the scene settings, its values read (and so checked)
+    now: called once the result's objects are in, it has nothing left to fail on."""
+    errors = _pose_errors(settings, result.get("poses", []))
+    templates = _templates(result.get("rods", []))
+    stored = json.dumps(result)
+
+    def write() -> None:
+        for group, values in errors:
+            _assign(group, values)
+        settings.templates.clear()
+        for item, alternatives in templates:
+            added = settings.templates.add()
+            _assign(added, item)
+            for alternative in alternatives:
+                _assign(added.alternatives.add(), alternative)
+        settings.result_json = stored
+    return write
+
+
+def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Object]:
+    """Replace earlier results with this one; return the wire object of each rod by rod name.
+
+    All or nothing: everything is built (outside the scene) and checked before the previous
+    result is removed; on any error what was built is removed and the scene is as it was.
+    The result is also kept as JSON in ``scene.bendit.result_json`` for the exports.
+    """
+    staged = _Staged()
+    try:
+        wires = _build(scene, staged, result)
+        write = _settings_writer(scene.bendit, result)
+    except Exception:
+        staged.discard()
+        raise
+    _commit(scene, staged)
+    write()
     return wires

@@ -95,6 +95,7 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
                                   for r in settings.rods]):
         rods = [{"name": r.name, "points": rod_points(scene, r),
                  "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
+        markers = [bones.marker_spec(settings, m) for m in settings.markers]  # on the rig as it is now
     spec: dict[str, Any] = {
         "bendit_spec": 1,
         "material": _material(settings),
@@ -107,7 +108,7 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
                      for r in settings.rods if r.support != "NONE"],
         "masses": _masses(scene, rods),
         "cables": [cables.cable_spec(scene, c) for c in settings.cables],
-        "markers": [{"name": m.name, "rod": m.rod, "s": m.s} for m in settings.markers],
+        "markers": markers,
         "poses": _poses(settings),
         "options": _options(settings),
     }

@@ -8,20 +8,33 @@ from typing import Any
 import bpy
 
 
-def _scene_and_objects(context_or_objects: Any) -> tuple[Any, list[Any], bool]:
+def _scene_and_objects(context_or_objects: Any, scene: Any = None) -> tuple[Any, list[Any], bool]:
+    """``(scene, objects, from a context)``: ``scene`` defaults to the context's scene."""
     if isinstance(context_or_objects, bpy.types.Context):
-        return context_or_objects.scene, list(context_or_objects.selected_objects), True
+        chosen = scene if scene is not None else context_or_objects.scene
+        return chosen, list(context_or_objects.selected_objects), True
+    scene = scene if scene is not None else bpy.context.scene
     if isinstance(context_or_objects, bpy.types.Object):
-        return bpy.context.scene, [context_or_objects], False
-    return bpy.context.scene, list(context_or_objects), False
+        return scene, [context_or_objects], False
+    return scene, list(context_or_objects), False
 
 
-def armatures(context_or_objects: Any) -> tuple[Any, list[Any], dict[str, list[str]]]:
-    """``(scene, armatures, selected bone names per armature)``; raises ValueError if none."""
-    scene, objects, from_context = _scene_and_objects(context_or_objects)
+def check_in_scene(scene: Any, objects: Iterable[Any]) -> None:
+    """Refuse objects that are not in ``scene``: what is made from them goes into it."""
+    outside = [ob.name for ob in objects if scene.objects.get(ob.name) != ob]
+    if outside:
+        raise ValueError(f"{', '.join(outside)} not in scene {scene.name!r}: "
+                         "pass the scene it is in as scene=, or link it to this one")
+
+
+def armatures(context_or_objects: Any, scene: Any = None) -> tuple[Any, list[Any], dict[str, list[str]]]:
+    """``(scene, armatures, selected bone names per armature)``; raises ValueError if none, or
+    if one is not in ``scene`` (default: the context's)."""
+    scene, objects, from_context = _scene_and_objects(context_or_objects, scene)
     arms = [ob for ob in objects if ob.type == "ARMATURE"]
     if not arms:
         raise ValueError("Select an armature (its bone chains become wires)")
+    check_in_scene(scene, arms)
     picked: dict[str, list[str]] = {}
     if from_context:
         if context_or_objects.mode == "EDIT_ARMATURE":
@@ -34,12 +47,14 @@ def armatures(context_or_objects: Any) -> tuple[Any, list[Any], dict[str, list[s
     return scene, arms, picked
 
 
-def curves(context_or_objects: Any) -> tuple[Any, list[Any]]:
-    """``(scene, curve objects)``; raises ValueError if none was given."""
-    scene, objects, _ = _scene_and_objects(context_or_objects)
+def curves(context_or_objects: Any, scene: Any = None) -> tuple[Any, list[Any]]:
+    """``(scene, curve objects)``; raises ValueError if none was given, or if one is not in
+    ``scene`` (default: the context's)."""
+    scene, objects, _ = _scene_and_objects(context_or_objects, scene)
     found = [ob for ob in objects if ob.type == "CURVE"]
     if not found:
         raise ValueError("Select a curve object (each spline becomes a wire)")
+    check_in_scene(scene, found)
     return scene, found
 
 
