@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import bones, cables, curves, masses, polyline, units
+from .rest_frame import rest_frame
 
 
 class SpecError(ValueError):
@@ -91,7 +92,7 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     refresh(scene)
     if not settings.rods:
         raise SpecError("No wire yet: use Wire from Bones or Wire from Curves")
-    with bones.rest_frame(scene, [r.armature if r.source == "BONES" else r.curve
+    with rest_frame(scene, [r.armature if r.source == "BONES" else r.curve
                                   for r in settings.rods]):
         rods = [{"name": r.name, "points": rod_points(scene, r),
                  "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]

@@ -1,0 +1,79 @@
+"""The frame rest wires are read at: the scene's start frame where an armature or curve may
+move with the frame, so a spec does not depend on the frame shown."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+from . import compat
+
+
+def _animated(ob: Any, with_bones: bool) -> bool:
+    """Whether an object has animation that plays: NLA strips (not looked into: at worst one
+    needless frame change), or keyed or driven properties; those of its bones only count
+    ``with_bones`` (a rig's pose does not move its own rest wire, but moves what hangs from it)."""
+    anim = ob.animation_data
+    if anim is None:
+        return False
+    if any(len(track.strips) > 0 for track in anim.nla_tracks if not track.mute):
+        return True
+    paths = [fc.data_path for fc in compat.fcurves_of(ob)] + [d.data_path for d in anim.drivers]
+    return any(with_bones or not path.startswith("pose.") for path in paths)
+
+
+def _hangs_from(ob: Any) -> Iterator[tuple[Any, str]]:
+    """``(object, bone or "")`` an object's world transform is taken from: its parent and the
+    targets of its constraints."""
+    if ob.parent is not None:
+        yield ob.parent, ob.parent_bone if ob.parent_type == "BONE" else ""
+    for constraint in ob.constraints:
+        if constraint.mute:
+            continue
+        if getattr(constraint, "target", None) is not None:
+            yield constraint.target, getattr(constraint, "subtarget", "")
+        for target in getattr(constraint, "targets", ()):  # the Armature constraint
+            if target.target is not None:
+                yield target.target, target.subtarget
+
+
+def _moves(ob: Any, seen: frozenset[str] = frozenset()) -> bool:
+    """Whether an object's world transform can change with the frame: it is animated, or it
+    hangs from something that moves (through a bone: that rig's pose animation, or any bone
+    constraint, counts too). Unsure cases count as moving: the cost is a frame change."""
+    if ob.name in seen:
+        return False
+    if _animated(ob, with_bones=False):
+        return True
+    seen = seen | {ob.name}
+    return any(_moves(other, seen) or (bone != "" and _pose_moves(other))
+               for other, bone in _hangs_from(ob))
+
+
+def _pose_moves(ob: Any) -> bool:
+    return _animated(ob, with_bones=True) or (
+        ob.pose is not None and any(len(pb.constraints) > 0 for pb in ob.pose.bones))
+
+
+def _points_keyed(ob: Any) -> bool:
+    """Whether a curve's own points are keyed or driven: animation writes them into the spline
+    data a rod is read from (an armature's rest bones never change with the frame)."""
+    anim = ob.data.animation_data if ob.type == "CURVE" else None
+    return anim is not None and (any(compat.fcurves_of(ob.data)) or len(anim.drivers) > 0)
+
+
+@contextlib.contextmanager
+def rest_frame(scene: Any, objects: Iterable[Any]) -> Iterator[None]:
+    """The scene at its start frame while rest wires are read, where an armature or curve object
+    may move with the frame (_moves) or a curve's points are keyed, so the spec does not depend
+    on the frame shown; the frame restored."""
+    if not any(ob is not None and (_moves(ob) or _points_keyed(ob)) for ob in objects):
+        yield
+        return
+    start = (scene.frame_current, scene.frame_subframe)
+    scene.frame_set(scene.frame_start)
+    try:
+        yield
+    finally:
+        scene.frame_set(start[0], subframe=start[1])
