@@ -161,6 +161,20 @@ def _curve(scene: bpy.types.Scene, name: str, kind: str, points: list, cyclic: b
     return ob
 
 
+def test_a_trajectory_run_again_with_fewer_poses_leaves_none_of_the_old_spacing(scene):
+    wire = ex.poly_curve(scene, "lamp", POINTS)
+    (rod,) = bb.wire_from_curves([wire])
+    marker = bb.add_marker(scene, rod, 1.0, name="bulb")
+    path = ex.poly_curve(scene, "path", [(0, 0, 0), (0.25, 0, 0)])
+    keyed = scene.bendit.poses.add()
+    keyed.name, keyed.frame = "path.keyed", 50  # not a sample of this curve: it stays
+    bb.targets_from_trajectory(path, marker, 6, scene=scene)
+    names = bb.targets_from_trajectory(path, marker, 3, scene=scene)
+    assert sorted(p.name for p in scene.bendit.poses) == sorted([*names, "path.keyed"])
+    got = [scene.bendit.poses[n].targets["bulb"].position[0] for n in names]
+    assert_close(got, [0.0, 0.125, 0.25], 1e-8)
+
+
 def test_a_closed_poly_trajectory_walks_its_closing_segment_too(scene):
     # A cyclic Bezier path closed; a cyclic POLY one stopped at its last point.
     wire = ex.poly_curve(scene, "lamp", POINTS)

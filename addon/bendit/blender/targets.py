@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -107,11 +108,22 @@ def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
         raise ValueError("A trajectory needs at least one pose")
     refresh(scene)
     names = [f"{curve.name}.{i:03d}" for i in range(n)]
+    _drop_earlier_samples(scene, curve.name, keep=names)
     frames = free_frames(scene, scene.frame_start, n, replacing=names)
     for name, frame, point in zip(names, frames, curves.sample_path(curve, n), strict=True):
         pose = _pose(scene, name, frame)
         _set_target(pose, marker, units.to_si(scene, point))
     return names
+
+
+def _drop_earlier_samples(scene: Any, curve: str, keep: list[str]) -> None:
+    """Remove the poses an earlier run on this curve made beyond ``keep`` (a run with a smaller
+    n left them, their targets from the old spacing)."""
+    poses = scene.bendit.poses
+    made_here = re.compile(re.escape(curve) + r"\.\d{3}")
+    for name in [p.name for p in poses if made_here.fullmatch(p.name) and p.name not in keep]:
+        poses.remove(poses.find(name))
+    scene.bendit.pose_index = min(scene.bendit.pose_index, len(poses) - 1)
 
 
 def free_frames(scene: Any, first: int, n: int, replacing: Iterable[str] = ()) -> list[int]:
