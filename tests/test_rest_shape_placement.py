@@ -86,7 +86,7 @@ def test_final_check_judges_a_template_at_its_placing_scale():
     assert any("h_max" in p or "bounds" in p for p in template_problems(spec, [slot(1.0)]))
 
 
-def test_a_location_inside_a_template_maps_to_its_end_nodes_and_chord_fraction():
+def test_a_location_inside_a_template_maps_to_its_nearest_point_and_chord_fraction():
     template, length = get_template("T3"), MACHINE["template_length"]
     values = template.initial_values(MACHINE)
     names = list(template.tunable_names)
@@ -98,11 +98,16 @@ def test_a_location_inside_a_template_maps_to_its_end_nodes_and_chord_fraction()
     total = shape.arc[0][-1]
     assert shape.chord(0, 0.025 / total) == (first, last, pytest.approx(0.25))  # 5 mm into 20 mm
     assert shape.chord(0, 0.01 / total) is None and shape.chord(0, 0.05 / total) is None
-    assert shape.locate(0, 0.025 / total) == first  # the node a guide would move to
+    # A guide there takes the template point nearest to it along the chord, not the template's
+    # start (up to l/2 away: that shifted the cable's pull).
+    node = shape.locate(0, 0.025 / total)
+    along = shape.fractions[0]
+    assert first < node < last and node - first == int(np.argmin(np.abs(along - 0.25)))
+    assert abs(along[node - first] - 0.25) <= 0.5 * np.max(np.diff(along))
 
 
-def test_guides_moved_onto_one_template_end_leave_the_wire_solvable():
-    # Two guides of one cable, 5 and 8 mm into a 20 mm template, both move to its start.
+def test_guides_moved_onto_one_template_point_leave_the_wire_solvable():
+    # Two guides of one cable 0.4 mm apart, 7 mm into a 20 mm template, take one template point.
     from bendit import _native
     from bendit.core.design_setup import DESIGN_ITERATIONS, DESIGN_TOLERANCE, design_poses
     from bendit.core.equilibrium import NEWTON
@@ -112,14 +117,15 @@ def test_guides_moved_onto_one_template_end_leave_the_wire_solvable():
     from design_cases import CANTILEVER
 
     spec = copy.deepcopy(CANTILEVER)
-    spec["cables"][0]["guides"] = [{"rod": "beam", "s": s, "offset": [0, 0, -0.004]} for s in (0.35, 0.38)]
+    spec["cables"][0]["guides"] = [{"rod": "beam", "s": s, "offset": [0, 0, -0.004]} for s in (0.37, 0.374)]
     built0 = build_model(normalize_spec(spec))
     template = get_template("T0")
     slot = Slot(rod=0, a=0.03, length=built0.spec["machine"]["template_length"], template="T0",
                 vertices=template.simulation_polyline, names=[], held={"theta": 0.0})
     built, shape = templated_model(built0, [slot], np.zeros(0))
     guides = {built.global_node("beam", g["s"]) for g in spec["cables"][0]["guides"]}
-    assert guides == {built.model.rod_nodes(0)[shape.slot_nodes(0)[0]]}
+    first, last = shape.slot_nodes(0)
+    assert len(guides) == 1 and built.model.rod_nodes(0)[first] < guides.pop() < built.model.rod_nodes(0)[last]
     solver = _native.StaticSolver(built.model)
     for pose in design_poses(built, [{"flexor": 1.0}] * len(spec["poses"]), None):
         report = solver.solve(pose.base, built.model.rest_state(), DESIGN_ITERATIONS, DESIGN_TOLERANCE,

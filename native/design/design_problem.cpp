@@ -229,7 +229,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   Eigen::MatrixX3d moments = stress_moments(*model_, state, params), moved = moments;
   const Eigen::MatrixX3d ks_slope = stress_ks_moment_gradient(*model_, moments, settings_.ks_rho);
   const int ns_stencils = static_cast<int>(moments.rows());
-  Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs());
+  Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs()), cable_g(model_->num_dofs());
   // A changed stencil's strains and their gradients are the state's: computed once per pose.
   std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());
   std::vector<Eigen::Vector3d> combined;  // per changed stencil: sum_i weight_i / h * moment_i
@@ -267,6 +267,11 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
                                          m.voronoi_length()[k];
           moved.row(k) = moment.transpose();
           combined[n] += weight * moment;  // the stencils' KS term at the end
+        }
+        if (change.cable_arms) {  // a guide on the template: its arm turns with the frame there
+          cable_g.setZero();
+          add_cable_gradient(m, state, params, cable_g);
+          dg += weight * cable_g;
         }
       } else {
         const State s = models[i].same_supports ? state : with_supports_of(m, models[i].rest, state);
@@ -362,9 +367,10 @@ DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeMo
       const auto& pa = a.cables()[cable].points;
       const auto& pb = b.cables()[cable].points;
       c.whole = pa.size() != pb.size();
-      for (size_t k = 0; k < pa.size() && !c.whole; ++k)
-        c.whole = pa[k].node != pb[k].node || pa[k].frame_edge != pb[k].frame_edge ||
-                   (pa[k].arm - pb[k].arm).norm() > tol * (pa[k].arm.norm() + 1e-300);
+      for (size_t k = 0; k < pa.size() && !c.whole; ++k) {
+        c.whole = pa[k].node != pb[k].node || pa[k].frame_edge != pb[k].frame_edge;
+        c.cable_arms = c.cable_arms || (pa[k].arm - pb[k].arm).norm() > tol * (pa[k].arm.norm() + 1e-300);
+      }
     }
   }
   if (!c.whole) add_support_changes(models, base, base_rest, c);

@@ -130,6 +130,7 @@ class DesignProblem {
   struct ShapeChange {
     std::vector<int> edges, stencils;
     bool whole = false;
+    bool cable_arms = false;  // only the arms of cable points on the template move
   };
   static ShapeChange shape_change(const std::vector<ShapeModel>& models, const Model& base, const State& base_rest);
   static void add_support_changes(const std::vector<ShapeModel>& models, const Model& base, const State& base_rest,

@@ -7,12 +7,11 @@ while growing merge and grow jointly. Lengths are arc lengths along the rest sha
 (or a piece of it between corners, below) holds at most floor(length / l + FIT) templates
 (squeezed by micrometres at most), so one shorter than l gets no region.
 
-A cable guide or attachment inside a template moves to the template's nearer end (it cannot
-sit on the template's bent wire), which changes the cable's lever arms from what Stage 1
-optimised: on curved test wires a guide 10 mm inside left the generic stage at 6.6 mm where
-Stage 1 had 1.9 mm (1.4 mm with the guide outside). So each region is then shifted, by whole
-slack or with one more template, to put a template end at such a point (``pinned``) where
-that still covers its labelled edges.
+A cable guide or attachment inside a template sits on the template point nearest to it
+(rest_shape.py), on bent wire that moves with the template's shape; on straight wire it is
+simpler to fit and stays where Stage 1 had it. So each region is then shifted, by whole slack
+or with one more template, to put a template end at such a point (``pinned``) where that
+still covers its labelled edges.
 
 A template never straddles a corner of the rest shape (a node turning by CORNER_DEG or more and
 by most of the turning within l/2, with room for a template on either side: corner_nodes):

@@ -8,7 +8,8 @@ the world z axis perpendicular to u otherwise. Every template segment is subdivi
 number of edges fixed when the shape is set up (from the longest that segment gets over the
 parameter box, at edges up to TEMPLATE_EDGE_FACTOR times the rod's segment length), so all
 shapes of one stage share one topology and one model layout.
-Spec locations map to the nearest kept original node, or inside a slot to its nearer end.
+Spec locations map to the nearest kept original node, or inside a slot to the template point
+nearest to them along the chord.
 """
 
 from __future__ import annotations
@@ -101,6 +102,7 @@ class TemplatedShape:
             self.frames.append((pa, u, n0, np.cross(u, n0), np.linalg.norm(pb - pa) / s.length))
         self.counts = [self._segment_counts(i, initial, segment_length) for i in range(len(self.slots))]
         self.blend = [self._subdivision(i) for i in range(len(self.slots))]
+        self.fractions = [self._chord_fractions(i, initial) for i in range(len(self.slots))]
         self._layout()
         self._slot_nodes: dict[int, tuple[int, int]] = {}
         self._sizes = []  # nodes per rod (fixed: the counts do not change with the shape)
@@ -109,8 +111,7 @@ class TemplatedShape:
             self._sizes.append(ranges[-1][4] + 1)
             for kind, a, _, first, last in ranges:
                 if kind == "slot":
-                    self._slot_nodes[next(i for i, s in enumerate(self.slots)
-                                          if s.rod == rod and abs(s.a - a) < 1e-15)] = (first, last)
+                    self._slot_nodes[self._slot_at(rod, a)] = (first, last)
 
     def _at(self, rod: int, arc: float) -> np.ndarray:
         return point_at_arc(self.base[rod], self.arc[rod], arc)
@@ -144,6 +145,16 @@ class TemplatedShape:
         return [max(1 if x < segment_length else 2, math.ceil(x / (TEMPLATE_EDGE_FACTOR * segment_length)))
                 for x in longest]
 
+    def _chord_fractions(self, i: int, initial: np.ndarray) -> np.ndarray | None:
+        """Where slot i's points lie along its chord (0 at its start, 1 at its end) in the
+        ``initial`` shape, which fixes which point a location inside the slot takes; None
+        without a shape (a layout only)."""
+        if len(initial) < self.offsets[-1]:
+            return None
+        slot = self.slots[i]
+        local = self.blend[i] @ slot.vertices(self.values_of(i, initial), slot.length)
+        return np.clip(local[:, 0] / slot.length, 0.0, 1.0)
+
     def _layout(self) -> None:
         """Which original nodes survive, per rod."""
         self.kept = [self._kept_nodes(arcs, [(s.a, s.a + s.length) for s in self.slots if s.rod == rod])
@@ -158,6 +169,9 @@ class TemplatedShape:
             if all(not (a - m < x < b + m) for a, b in spans):
                 kept.append(j)
         return kept
+
+    def _slot_at(self, rod: int, a: float) -> int:
+        return next(i for i, s in enumerate(self.slots) if s.rod == rod and abs(s.a - a) < 1e-15)
 
     def slot_nodes(self, i: int) -> tuple[int, int]:
         """Local node indices of slot i's two end points in its rod."""
@@ -263,12 +277,18 @@ class TemplatedShape:
         return None
 
     def locate(self, rod: int, s: float) -> int:
-        """Local node of the location at arc-length fraction s of the original rod."""
+        """Local node of the location at arc-length fraction s of the original rod: inside a
+        slot, the template point nearest to it along the chord (a cable guide moved to the
+        template's end shifted the cable's pull by up to l/2: the finger's generic stage ended
+        at 5.8 mm instead of 1.6)."""
         arc = s * self.arc[rod][-1]
         best, best_node = math.inf, 0
         for kind, a, b, first, last in self._node_ranges(rod):
             if kind == "slot" and a <= arc <= b:
-                return first if arc - a <= b - arc else last
+                fractions = self.fractions[self._slot_at(rod, a)]
+                if fractions is None:
+                    return first if arc - a <= b - arc else last
+                return first + int(np.argmin(np.abs(fractions - (arc - a) / (b - a))))
             for end, node in ((a, first), (b, last)):
                 if abs(arc - end) < best:
                     best, best_node = abs(arc - end), node
