@@ -6,25 +6,17 @@ from __future__ import annotations
 import json
 import sys
 import types
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 from bendit.cli import main
+from emulators.frame_solutions import Solution
 
 SPEC_PATH = Path(__file__).parent / "data" / "minimal_finger.json"
 SPEC = json.loads(SPEC_PATH.read_text())
 SERVO = {"channel": 1, "spool_radius": 0.008}
 FRAMES = {"fps": 24, "frames": [{"frame": 1, "targets": {"tip": [0.09, 0, -0.03]}},
                                 {"frame": 2, "targets": {"tip": [0.08, 0, -0.045]}}]}
-
-
-@dataclass
-class Solution:
-    frame: int
-    tensions: dict[str, float]
-    cable_lengths: dict[str, float]
-    converged: bool = True
 
 
 @pytest.fixture

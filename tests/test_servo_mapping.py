@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import sys
 import types
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -13,17 +12,9 @@ from bendit.cli import main
 from bendit.servo.mapping import ServoConfig, ServoConfigError, map_frames, servos_from_spec
 from bendit.servo.trajectory_csv import HEADER, read_trajectory_csv, trajectory_csv_text
 from bendit.spec import normalize_spec
+from emulators.frame_solutions import Solution
 
 SPEC = json.loads((Path(__file__).parent / "data" / "minimal_finger.json").read_text())
-
-
-@dataclass
-class Solution:
-    frame: int
-    tensions: dict[str, float]
-    cable_lengths: dict[str, float]
-    converged: bool = True
-    error_max: float = 0.0
 
 
 SERVO = ServoConfig(channel=3, spool_radius=0.008, neutral_us=1500, us_per_rad=636.6,
