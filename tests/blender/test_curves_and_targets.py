@@ -119,6 +119,20 @@ def test_keyed_frames_reads_the_assigned_slot_only(scene):
     assert targets.keyed_frames(other) == [40]
 
 
+def test_keyed_frames_of_a_rig_played_from_an_nla_strip(scene):
+    # An NLA-only rig gave "no keyframes": the keys of its strips count, at the scene frames
+    # the strip plays them (start 20, twice as slow, two repeats).
+    rig = ex.chain_rig(scene, "nla", [(0, 0, 0), (0.01, 0, 0)])
+    for frame, angle in ((1, 0.0), (5, 0.2), (9, 0.0)):
+        ex.key_rotation(rig, "nla.0", frame, (0, 1, 0), angle)
+    anim = rig.animation_data
+    action = anim.action
+    strip = anim.nla_tracks.new().strips.new("walk", 20, action)
+    strip.scale, strip.repeat = 2.0, 2.0
+    anim.action = None
+    assert targets.keyed_frames(rig) == [20, 28, 36, 44, 52]
+
+
 def test_keys_between_frames_count_for_the_nearest_frame_halves_up(scene):
     rig = ex.chain_rig(scene, "sub", [(0, 0, 0), (0.01, 0, 0)])
     for frame in (2.5, 3.5, 7.4, 9.6):

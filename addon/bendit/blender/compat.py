@@ -20,15 +20,26 @@ HAS_LAYOUT_PROGRESS = "progress" in {f.identifier for f in bpy.types.UILayout.bl
 def fcurves_of(id_data: Any) -> Iterable[Any]:
     """F-curves animating ``id_data`` through its assigned action (and slot, on 4.4+)."""
     anim = getattr(id_data, "animation_data", None)
-    if anim is None or anim.action is None:
+    if anim is None:
+        return ()
+    return _action_fcurves(anim.action, getattr(anim, "action_slot", None))
+
+
+def strip_fcurves(strip: Any) -> Iterable[Any]:
+    """F-curves an NLA strip plays (its action, and its slot on 4.4+)."""
+    return _action_fcurves(strip.action, getattr(strip, "action_slot", None))
+
+
+def _action_fcurves(action: Any, slot: Any) -> Iterable[Any]:
+    if action is None:
         return ()
     if not HAS_SLOTTED_ACTIONS:
-        return anim.action.fcurves
+        return action.fcurves
     from bpy_extras import anim_utils
 
-    if anim.action_slot is None:
+    if slot is None:
         return ()
-    channelbag = anim_utils.action_get_channelbag_for_slot(anim.action, anim.action_slot)
+    channelbag = anim_utils.action_get_channelbag_for_slot(action, slot)
     return () if channelbag is None else channelbag.fcurves
 
 

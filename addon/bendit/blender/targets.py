@@ -15,13 +15,25 @@ from .scene_to_spec import refresh
 
 
 def keyed_frames(ob: bpy.types.Object) -> list[int]:
-    """Every frame holding a keyframe of the object's action (its slot on 4.4+), sorted. A key
-    between frames (a retimed action) counts for the nearest frame, halves rounding up (Python's
-    round() would send 2.5 down and 3.5 up)."""
-    frames: set[int] = set()
-    for fc in compat.fcurves_of(ob):
-        frames.update(math.floor(kp.co[0] + 0.5) for kp in fc.keyframe_points)
-    return sorted(frames)
+    """Every frame holding a keyframe of the object's action (its slot on 4.4+) or of an NLA
+    strip it plays (mapped to scene frames through the strip's start, scale and repeats),
+    sorted. A key between frames (a retimed action) counts for the nearest frame, halves
+    rounding up (Python's round() would send 2.5 down and 3.5 up)."""
+    keys = [kp.co[0] for fc in compat.fcurves_of(ob) for kp in fc.keyframe_points]
+    anim = ob.animation_data
+    for track in (anim.nla_tracks if anim is not None else ()):
+        for strip in (s for s in track.strips if not (track.mute or s.mute)):
+            keys += _strip_keys(strip)
+    return sorted({math.floor(k + 0.5) for k in keys})
+
+
+def _strip_keys(strip: Any) -> list[float]:
+    """Scene frames of a strip's keys, every repeat, within the strip."""
+    first, span = strip.action_frame_start, strip.action_frame_end - strip.action_frame_start
+    local = [kp.co[0] - first for fc in compat.strip_fcurves(strip) for kp in fc.keyframe_points]
+    repeats = max(1, math.ceil(strip.repeat - 1e-9))
+    frames = [strip.frame_start + (x + r * span) * strip.scale for r in range(repeats) for x in local]
+    return [f for f in frames if strip.frame_start - 1e-6 <= f <= strip.frame_end + 1e-6]
 
 
 def sample_bone_markers(scene: Any, armature: bpy.types.Object,
