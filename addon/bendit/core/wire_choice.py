@@ -3,8 +3,9 @@
 Retrieval ranks a slot's fabricable instances by their similarity to the generic template
 (method.md §5): end displacements under transverse loads on a lone template. In the wire what
 counts is how the pick behaves under the cables' pull, along the wire as well as across it,
-which the score does not see: on the finger, coils in every slot (retrieved nowhere) end at
-3.1 mm where the retrieved polygons and trapezoids end at 4.9 mm. So each slot may also take
+which the score does not see: on the finger this choice ends at 2.3 mm where the retrieved
+polygons end at 3.2 mm (before guides kept their place inside templates: coils in every slot,
+retrieved nowhere, 3.1 mm against 4.9). So each slot may also take
 the best-scoring instance of every other type, and a greedy sweep over the slots keeps, per
 slot, the type whose wire starts with the lowest design objective (the others held). The start
 objective predicts the refined one only roughly, so design_run keeps this try only where it
