@@ -152,20 +152,9 @@ def _tracked(chain: Sequence[str], markers: str) -> list[str]:
     return {"TIP": list(chain[-1:]), "JOINTS": list(chain), "NONE": []}[markers]
 
 
-def _rod_property(scene: Any, name: str) -> Any:
-    """A rod property's definition: the supports and the shortest segment allowed come from it."""
-    return scene.bendit.bl_rna.properties["rods"].fixed_type.properties[name]
-
-
 def check_options(scene: Any, segment_length_mm: float, support: str, markers: str) -> None:
-    """Refuse a bad option before the scene changes: Blender would clamp a short segment
-    silently and refuse an unknown support only once the rod is added."""
-    shortest = _rod_property(scene, "segment_length_mm").hard_min
-    if not (math.isfinite(segment_length_mm) and segment_length_mm >= shortest):
-        raise ValueError(f"segment_length_mm must be at least {shortest:g} (mm), got {segment_length_mm}")
-    supports = _rod_property(scene, "support").enum_items.keys()
-    if support not in supports:
-        raise ValueError(f"support must be one of {', '.join(supports)}, got {support!r}")
+    """Refuse a bad option before the scene changes (selection.check_rod_options)."""
+    selection.check_rod_options(scene, segment_length_mm, support)
     if markers not in _MARKER_MODES:
         raise ValueError(f"markers must be one of {', '.join(_MARKER_MODES)}, got {markers!r}")
 

@@ -8,7 +8,7 @@ from typing import Any
 import bpy
 from mathutils import Vector, geometry
 
-from . import bones, polyline, selection
+from . import polyline, selection
 
 
 def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
@@ -70,7 +70,7 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
     curve not in it is refused, and every argument is checked before the scene changes.
     """
     scene, objects = selection.curves(context_or_objects, scene)
-    bones.check_options(scene, segment_length_mm, support, "NONE")
+    selection.check_rod_options(scene, segment_length_mm, support)
     for ob in objects:
         for index in range(len(ob.data.splines)):
             rod_spline_points(ob, index)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from typing import Any
 
@@ -25,6 +26,22 @@ def check_in_scene(scene: Any, objects: Iterable[Any]) -> None:
     if outside:
         raise ValueError(f"{', '.join(outside)} not in scene {scene.name!r}: "
                          "pass the scene it is in as scene=, or link it to this one")
+
+
+def _rod_property(scene: Any, name: str) -> Any:
+    """A rod property's definition: the supports and the shortest segment allowed come from it."""
+    return scene.bendit.bl_rna.properties["rods"].fixed_type.properties[name]
+
+
+def check_rod_options(scene: Any, segment_length_mm: float, support: str) -> None:
+    """Refuse a rod option before the scene changes: Blender would clamp a short segment
+    silently and refuse an unknown support only once the rod is added."""
+    shortest = _rod_property(scene, "segment_length_mm").hard_min
+    if not (math.isfinite(segment_length_mm) and segment_length_mm >= shortest):
+        raise ValueError(f"segment_length_mm must be at least {shortest:g} (mm), got {segment_length_mm}")
+    supports = _rod_property(scene, "support").enum_items.keys()
+    if support not in supports:
+        raise ValueError(f"support must be one of {', '.join(supports)}, got {support!r}")
 
 
 def armatures(context_or_objects: Any, scene: Any = None) -> tuple[Any, list[Any], dict[str, list[str]]]:
