@@ -27,6 +27,7 @@ def test_evaluations_without_equilibrium_in_a_row_stop_the_optimiser():
     settings = design_settings(built, False)
     # One Newton step and no load stepping: only the warm-started initial point converges.
     settings.set_solver(1, 1e-10, max_load_steps=1)
+    settings.warm_max_iterations = settings.warm_max_load_steps = 1
     problem = _native.DesignProblem(built.model, poses, settings)
     problem.set_warm_states(states)
     options = optimizer_options(built, "input", 1)

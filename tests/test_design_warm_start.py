@@ -58,3 +58,25 @@ def test_the_predicted_start_finds_the_cold_start_equilibrium(make):
 def test_a_rest_shape_step_takes_fewer_newton_steps_from_the_predicted_start():
     after, _, plain = after_a_step(template_problem)
     assert plain.ok and after.newton_iterations.sum() < plain.newton_iterations.sum()
+
+
+def test_warm_solves_get_the_warm_budget_and_cold_ones_the_full_one():
+    """A pose with an equilibrium (accepted or set) is solved within warm_max_iterations; the
+    first solve from rest keeps the full budget."""
+    built = build_model(normalize_spec(variant(gravity=True)))
+
+    def problem(warm_iterations):
+        settings = design_settings(built, True)
+        settings.warm_max_iterations, settings.warm_max_load_steps = warm_iterations, 1
+        return _native.DesignProblem(built.model, design_poses(built), settings)
+
+    starved, roomy = problem(1), problem(100)
+    z0 = starved.initial_point()
+    first = starved.evaluate(z0, 1)
+    assert first.ok and first.newton_iterations.max() > 1  # from rest: more than the warm budget
+    roomy.accept(roomy.evaluate(z0, 1))
+    starved.set_warm_states(list(first.states))  # no tangent: the step needs several iterations
+    roomy.set_warm_states(list(first.states))
+    z1 = np.clip(z0 + 0.2 * np.random.default_rng(5).standard_normal(z0.size), 0.0, 1.0)
+    assert roomy.evaluate(z1, 1).newton_iterations.max() > 1
+    assert not starved.evaluate(z1, 1).ok

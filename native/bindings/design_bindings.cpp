@@ -56,7 +56,9 @@ void register_design_bindings(py::module_& m) {
           py::arg("max_load_steps") = SolveOptions{}.max_load_steps,
           py::arg("convex_beyond_residual") = SolveOptions{}.convex_beyond_residual,
           py::arg("turn_edges") = SolveOptions{}.turn_edges,
-          py::arg("round_off_factor") = SolveOptions{}.round_off_factor);
+          py::arg("round_off_factor") = SolveOptions{}.round_off_factor)
+      .def_readwrite("warm_max_iterations", &DesignSettings::warm_max_iterations)
+      .def_readwrite("warm_max_load_steps", &DesignSettings::warm_max_load_steps);
 
   py::class_<DesignEvaluation>(m, "DesignEvaluation")
       .def_readonly("ok", &DesignEvaluation::ok)

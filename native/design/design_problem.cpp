@@ -127,7 +127,16 @@ DesignProblem::DesignProblem(const Model& model, std::vector<DesignPose> poses, 
 void DesignProblem::set_warm_states(std::vector<State> states) {
   if (states.size() != poses_.size()) throw std::invalid_argument("one warm state per pose");
   warm_ = std::move(states);
+  warm_known_ = true;
   accepted_serial_ = -1;  // the tangents are not these states'
+}
+
+SolveOptions DesignProblem::solve_options() const {
+  SolveOptions o = settings_.solve;
+  if (!warm_known_) return o;
+  if (settings_.warm_max_iterations > 0) o.max_iterations = settings_.warm_max_iterations;
+  if (settings_.warm_max_load_steps > 0) o.max_load_steps = settings_.warm_max_load_steps;
+  return o;
 }
 
 void DesignProblem::layout_variables() {
@@ -468,6 +477,7 @@ std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) con
 
 void DesignProblem::accept(const DesignEvaluation& e) {
   warm_ = e.states;
+  warm_known_ = true;
   const bool latest = e.serial == serial_ && pending_.size() == warm_.size();
   if (latest) tangents_ = std::move(pending_);
   pending_.clear();
@@ -496,7 +506,7 @@ DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& 
       if (from_predicted < from_warm) state = std::move(*predicted);
     }
   }
-  const SolveReport report = solver.solve(params, state, settings_.solve);
+  const SolveReport report = solver.solve(params, state, solve_options());
   r.newton_iterations = report.iterations;
   if (!report.converged) return r;
   const DesignPose& pose = poses_[t];

@@ -42,6 +42,11 @@ struct DesignSettings {
   Eigen::VectorXd max_tension;       // per cable
   Eigen::MatrixX3d anchor_lo, anchor_hi;  // per cable; equal bounds fix a coordinate
   SolveOptions solve;
+  // Once a pose has an equilibrium (a warm start from an accepted design), its solves get this
+  // budget instead of `solve`'s: a warm start that fails is a step the optimiser rejects
+  // anyway, and on the leg such failures had cost 60 % of the time (16 load steps each).
+  int warm_max_iterations = 0;  // per load step; 0: solve's
+  int warm_max_load_steps = 0;  // 0: solve's
   // Stages 2 and 3: rest-shape parameters shared by all poses. shape_rods maps their physical
   // values to the rest polylines of every rod, with a fixed number of points per rod.
   Eigen::VectorXd shape_lo, shape_hi, shape_initial;
@@ -109,6 +114,7 @@ class DesignProblem {
  private:
   struct PoseResult;
   void layout_variables();
+  SolveOptions solve_options() const;  // settings_.solve, or its warm budget once warm_known_
   PoseResult evaluate_pose(int t, const PoseParams& params, State state, const StaticSolver* previous,
                            const Eigen::VectorXd& shape) const;
   std::shared_ptr<const Model> model_with_shape(const Eigen::VectorXd& values) const;
@@ -170,6 +176,7 @@ class DesignProblem {
   double objective_scale_ = 1;
   bool scale_set_ = false;
   std::vector<State> warm_;
+  bool warm_known_ = false;  // warm_ holds equilibria (else the rest state: a cold solve)
   // The equilibrium's first-order change per pose, at the last evaluation: the next one starts
   // Newton from q - H^-1 (dg/dy dy + dg/ds ds) where that has the lower residual (the solver
   // still holds that H). A warm start had cost the finger's shape stages 5.4 Newton steps a solve.

@@ -22,6 +22,12 @@ DESIGN_LOAD_STEPS = 16
 # design solve only chases noise (a third of the finger's iterations), and the gradient's error
 # from a 1e-9 residual is far below the optimiser's tolerance.
 DESIGN_ROUND_OFF = 4.0
+# A pose warm-started from an accepted design gets this smaller budget: a solve that needs more
+# is a step the optimiser rejects anyway, and these rejects (16 load steps of up to 100
+# iterations, 0.3-1 s each) had taken 60 % of the leg's time. Its accepted warm solves took 1-5
+# iterations; of the few that converged only by load stepping, most took 3 steps of ~13.
+WARM_ITERATIONS = 30
+WARM_LOAD_STEPS = 6
 
 
 def design_poses(built: BuiltModel, tensions: list[dict[str, float]] | None = None,
@@ -37,7 +43,9 @@ def design_poses(built: BuiltModel, tensions: list[dict[str, float]] | None = No
     return poses
 
 
-def design_settings(built: BuiltModel, optimize_stiffness: bool) -> Any:
+def design_settings(built: BuiltModel, optimize_stiffness: bool, probe: bool = False) -> Any:
+    """``probe``: every solve gets the warm budget, also the first from rest (candidates that
+    are only scored: one that fails scores inf)."""
     options = built.spec["options"]
     s = _native.DesignSettings()
     s.optimize_stiffness = optimize_stiffness
@@ -53,8 +61,10 @@ def design_settings(built: BuiltModel, optimize_stiffness: bool) -> Any:
     hi = [c.get("anchor_box", [c["anchor"], c["anchor"]])[1] for c in cables]
     s.anchor_lo = np.array(lo, float).reshape(-1, 3)
     s.anchor_hi = np.array(hi, float).reshape(-1, 3)
-    s.set_solver(DESIGN_ITERATIONS, DESIGN_TOLERANCE, DESIGN_LOAD_STEPS, **NEWTON,
-                 round_off_factor=DESIGN_ROUND_OFF)
+    s.set_solver(WARM_ITERATIONS if probe else DESIGN_ITERATIONS, DESIGN_TOLERANCE,
+                 WARM_LOAD_STEPS if probe else DESIGN_LOAD_STEPS, **NEWTON, round_off_factor=DESIGN_ROUND_OFF)
+    s.warm_max_iterations = WARM_ITERATIONS
+    s.warm_max_load_steps = WARM_LOAD_STEPS
     return s
 
 

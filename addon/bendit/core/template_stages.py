@@ -115,7 +115,7 @@ def start_evaluation(built0: BuiltModel, slots: list[Slot], initial: np.ndarray,
     except ValueError:
         return float("inf"), float("inf")
     poses = design_poses(built, tensions, anchors)
-    problem = _native.DesignProblem(built.model, poses, design_settings(built, False))
+    problem = _native.DesignProblem(built.model, poses, design_settings(built, False, probe=True))
     problem.objective_scale = 1.0
     evaluation = problem.evaluate(problem.initial_point(), threads)
     if not evaluation.ok:
