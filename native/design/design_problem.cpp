@@ -530,8 +530,10 @@ DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& 
   const int ne = model_->num_edges(), nc = model_->num_cables();
   const int n_local = 4 * ne + 4 * nc;
   std::vector<Eigen::Triplet<double>> triplets;
-  add_stretch_stiffness_jacobian(*model_, state, triplets, 0);
-  add_bend_twist_stiffness_jacobian(*model_, state, triplets, 0);
+  if (settings_.optimize_stiffness) {  // else the stiffness columns are never read: left zero
+    add_stretch_stiffness_jacobian(*model_, state, triplets, 0);
+    add_bend_twist_stiffness_jacobian(*model_, state, triplets, 0);
+  }
   add_cable_tension_jacobian(*model_, state, params, triplets, 4 * ne);
   add_cable_anchor_jacobian(*model_, state, params, triplets, 4 * ne + nc);
   Eigen::SparseMatrix<double> dg_dy(model_->num_dofs(), n_local);
