@@ -47,3 +47,21 @@ def test_loads_beyond_double_range_fail_instead_of_converging_at_rest():
     assert result["status"] == "failed"
     assert not result["poses"][0]["converged"]
     assert any("not finite" in note for note in result["notes"]), result["notes"]
+
+
+def test_a_line_search_without_backtracks_left_fails_the_solve():
+    # max_backtracks bounds the step halvings of each Newton iteration; with none allowed no
+    # step is ever tried and the solve fails instead of returning its start.
+    rod = np.c_[np.linspace(0.0, 0.1, 21), np.zeros(21), np.zeros(21)]
+    material = {"youngs_modulus": 2.09e11, "shear_modulus": 8e10, "yield_strength": 1.6e9,
+                "density": 7850.0, "radius": 0.0005}
+    model = _native.Model(material, [rod], [], [(0, 0, "clamp")], [])
+    params = model.default_params()
+    forces = np.zeros((model.num_nodes, 3))
+    forces[-1] = [0.0, -0.5, 0.0]  # a large deflection: Newton needs many steps from rest
+    params.node_forces = forces
+    solved, starved = model.rest_state(), model.rest_state()
+    assert _native.StaticSolver(model).solve(params, solved, 100, 1e-9).converged
+    report = _native.StaticSolver(model).solve(params, starved, 100, 1e-9, max_load_steps=2, max_backtracks=0)
+    assert not report.converged
+    assert np.abs(np.subtract(starved.q, model.rest_state().q)).max() == 0  # left as it was

@@ -58,7 +58,8 @@ void register_design_bindings(py::module_& m) {
           py::arg("turn_edges") = SolveOptions{}.turn_edges,
           py::arg("round_off_factor") = SolveOptions{}.round_off_factor)
       .def_readwrite("warm_max_iterations", &DesignSettings::warm_max_iterations)
-      .def_readwrite("warm_max_load_steps", &DesignSettings::warm_max_load_steps);
+      .def_readwrite("warm_max_load_steps", &DesignSettings::warm_max_load_steps)
+      .def_readwrite("warm_max_backtracks", &DesignSettings::warm_max_backtracks);
 
   py::class_<DesignEvaluation>(m, "DesignEvaluation")
       .def_readonly("ok", &DesignEvaluation::ok)

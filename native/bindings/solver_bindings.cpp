@@ -22,8 +22,10 @@ void register_solver_bindings(py::module_& m) {
       .def(py::init<const Model&>(), py::keep_alive<1, 2>())
       .def("solve",
            [](StaticSolver& s, const PoseParams& p, State& state, int max_iterations, double tolerance,
-              int max_load_steps, double convex_beyond_residual, bool turn_edges, double round_off_factor) {
+              int max_load_steps, double convex_beyond_residual, bool turn_edges, double round_off_factor,
+              int max_backtracks) {
              SolveOptions o;
+             o.max_backtracks = max_backtracks;
              o.convex_beyond_residual = convex_beyond_residual;
              o.turn_edges = turn_edges;
              o.round_off_factor = round_off_factor;
@@ -37,7 +39,8 @@ void register_solver_bindings(py::module_& m) {
            py::arg("tolerance") = 1e-9, py::arg("max_load_steps") = SolveOptions{}.max_load_steps,
            py::arg("convex_beyond_residual") = SolveOptions{}.convex_beyond_residual,
            py::arg("turn_edges") = SolveOptions{}.turn_edges,
-           py::arg("round_off_factor") = SolveOptions{}.round_off_factor)
+           py::arg("round_off_factor") = SolveOptions{}.round_off_factor,
+           py::arg("max_backtracks") = SolveOptions{}.max_backtracks)
       .def("solve_with_hessian", &StaticSolver::solve_with_hessian);
 }
 

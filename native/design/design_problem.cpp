@@ -136,6 +136,7 @@ SolveOptions DesignProblem::solve_options() const {
   if (!warm_known_) return o;
   if (settings_.warm_max_iterations > 0) o.max_iterations = settings_.warm_max_iterations;
   if (settings_.warm_max_load_steps > 0) o.max_load_steps = settings_.warm_max_load_steps;
+  if (settings_.warm_max_backtracks > 0) o.max_backtracks = settings_.warm_max_backtracks;
   return o;
 }
 

@@ -47,6 +47,7 @@ struct DesignSettings {
   // anyway, and on the leg such failures had cost 60 % of the time (16 load steps each).
   int warm_max_iterations = 0;  // per load step; 0: solve's
   int warm_max_load_steps = 0;  // 0: solve's
+  int warm_max_backtracks = 0;  // 0: solve's
   // Stages 2 and 3: rest-shape parameters shared by all poses. shape_rods maps their physical
   // values to the rest polylines of every rod, with a fixed number of points per rod.
   Eigen::VectorXd shape_lo, shape_hi, shape_initial;

@@ -268,7 +268,7 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
 
     double alpha = 1;
     bool accepted = false;
-    for (int ls = 0; ls < 40 && !accepted; ++ls, alpha *= 0.5) {
+    for (int ls = 0; ls < o.max_backtracks && !accepted; ++ls, alpha *= 0.5) {
       State trial = model_.moved_state(
           state, o.turn_edges ? turned_step(model_, state.q, step, alpha) : Eigen::VectorXd(state.q + alpha * step));
       const double e = total_energy(model_, trial, p);

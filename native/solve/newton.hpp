@@ -22,6 +22,9 @@ struct SolveOptions {
   int max_iterations = 100;  // per load step
   double tolerance = 1e-9;   // on the scaled gradient norm (see residual_scale)
   int max_load_steps = 64;
+  // Step halvings a line search may try before the Newton iteration fails (a step of 2^-40 of
+  // Newton's barely moves the wire; a solve stuck there fails after many such iterations).
+  int max_backtracks = 40;
   // Where the exact Hessian is indefinite and the scaled residual exceeds this, Newton steps on
   // the Hessian's convex part (HessianKind::Convex) instead of shifting the exact one (0: at
   // every indefinite iterate; infinity: never). One factorisation instead of a shift search.

@@ -28,6 +28,10 @@ DESIGN_ROUND_OFF = 4.0
 # iterations; of the few that converged only by load stepping, most took 3 steps of ~13.
 WARM_ITERATIONS = 30
 WARM_LOAD_STEPS = 6
+# ... and a Newton iteration whose line search has halved the step 12 times (to 2.4e-4) fails:
+# such steps came in runs of hopeless iterations (a short finger run: 14 % fewer instructions,
+# the same result).
+WARM_BACKTRACKS = 12
 
 
 def design_poses(built: BuiltModel, tensions: list[dict[str, float]] | None = None,
@@ -65,6 +69,7 @@ def design_settings(built: BuiltModel, optimize_stiffness: bool, probe: bool = F
                  WARM_LOAD_STEPS if probe else DESIGN_LOAD_STEPS, **NEWTON, round_off_factor=DESIGN_ROUND_OFF)
     s.warm_max_iterations = WARM_ITERATIONS
     s.warm_max_load_steps = WARM_LOAD_STEPS
+    s.warm_max_backtracks = WARM_BACKTRACKS
     return s
 
 
