@@ -74,9 +74,21 @@ def test_warm_solves_get_the_warm_budget_and_cold_ones_the_full_one():
     z0 = starved.initial_point()
     first = starved.evaluate(z0, 1)
     assert first.ok and first.newton_iterations.max() > 1  # from rest: more than the warm budget
-    roomy.accept(roomy.evaluate(z0, 1))
-    starved.set_warm_states(list(first.states))  # no tangent: the step needs several iterations
-    roomy.set_warm_states(list(first.states))
+    roomy.evaluate(z0, 1)  # sets the objective scale, as the first evaluation does
+    for p in (starved, roomy):
+        p.set_warm_states(list(first.states))  # no tangent: the step needs several iterations
     z1 = np.clip(z0 + 0.2 * np.random.default_rng(5).standard_normal(z0.size), 0.0, 1.0)
-    assert roomy.evaluate(z1, 1).newton_iterations.max() > 1
+    within = roomy.evaluate(z1, 1)
+    assert within.ok and within.newton_iterations.max() > 1
     assert not starved.evaluate(z1, 1).ok
+
+
+def test_an_accepted_evaluation_also_gives_the_warm_budget():
+    built = build_model(normalize_spec(variant(gravity=True)))
+    settings = design_settings(built, True)
+    settings.warm_max_iterations = settings.warm_max_load_steps = settings.warm_max_backtracks = 1
+    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    z0 = problem.initial_point()
+    problem.accept(problem.evaluate(z0, 1))
+    z1 = np.clip(z0 + 0.2 * np.random.default_rng(5).standard_normal(z0.size), 0.0, 1.0)
+    assert not problem.evaluate(z1, 1).ok  # a full step or nothing, once, from the tangent

@@ -61,7 +61,7 @@ def test_a_line_search_without_backtracks_left_fails_the_solve():
     forces[-1] = [0.0, -0.5, 0.0]  # a large deflection: Newton needs many steps from rest
     params.node_forces = forces
     solved, starved = model.rest_state(), model.rest_state()
-    assert _native.StaticSolver(model).solve(params, solved, 100, 1e-9).converged
+    assert _native.StaticSolver(model).solve(params, solved, 100, 1e-9, max_load_steps=2).converged
     report = _native.StaticSolver(model).solve(params, starved, 100, 1e-9, max_load_steps=2, max_backtracks=0)
     assert not report.converged
     assert np.abs(np.subtract(starved.q, model.rest_state().q)).max() == 0  # left as it was

@@ -531,7 +531,9 @@ DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& 
   const int ne = model_->num_edges(), nc = model_->num_cables();
   const int n_local = 4 * ne + 4 * nc;
   std::vector<Eigen::Triplet<double>> triplets;
-  if (settings_.optimize_stiffness) {  // else the stiffness columns are never read: left zero
+  // Without stiffness variables the stiffness stays the pose's own: scatter skips its columns
+  // and the tangent's dy is zero there, so they are left zero (exact, not an approximation).
+  if (settings_.optimize_stiffness) {
     add_stretch_stiffness_jacobian(*model_, state, triplets, 0);
     add_bend_twist_stiffness_jacobian(*model_, state, triplets, 0);
   }

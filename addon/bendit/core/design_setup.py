@@ -13,10 +13,10 @@ from .model_build import BuiltModel
 # The optimiser works on normalised variables, so every tension needs an upper bound; a cable
 # without max_tension gets this one (ten times the paper's 10 N motors).
 DEFAULT_MAX_TENSION = 100.0
-DESIGN_ITERATIONS = 100  # Newton iterations per load step in every design evaluation
+DESIGN_ITERATIONS = 100  # Newton iterations per load step of a design's first solve from rest
 DESIGN_TOLERANCE = 1e-10  # Newton's scaled residual in every design evaluation
-# Load steps of a failing Newton solve: a design step whose equilibrium needs more is rejected
-# (the optimiser backtracks), rather than costing seconds per pose.
+# Load steps of that first solve (and of Stage 3's "do the picks hold" check, whose verdict
+# changes the picks as the refinement's start would): a design whose equilibrium needs more fails.
 DESIGN_LOAD_STEPS = 16
 # Newton stops within this factor of the residual round-off leaves (SolveOptions): below it a
 # design solve only chases noise (a third of the finger's iterations), and the gradient's error
@@ -48,8 +48,9 @@ def design_poses(built: BuiltModel, tensions: list[dict[str, float]] | None = No
 
 
 def design_settings(built: BuiltModel, optimize_stiffness: bool, probe: bool = False) -> Any:
-    """``probe``: every solve gets the warm budget, also the first from rest (candidates that
-    are only scored: one that fails scores inf)."""
+    """``probe``: also the first solve from rest gets the warm iterations and load steps (not its
+    backtracks): for starts that are only scored, where one that fails scores inf instead of
+    costing up to 16 load steps (the leg's Stage-3 rescue: 7 of its 28 s)."""
     options = built.spec["options"]
     s = _native.DesignSettings()
     s.optimize_stiffness = optimize_stiffness

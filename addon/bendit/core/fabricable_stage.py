@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from .. import _native
-from .design_setup import DESIGN_TOLERANCE, WARM_ITERATIONS, WARM_LOAD_STEPS, design_poses
+from .design_setup import DESIGN_ITERATIONS, DESIGN_LOAD_STEPS, DESIGN_TOLERANCE, design_poses
 from .equilibrium import NEWTON
 from .model_build import BuiltModel
 from .rest_shape import SHARED_END, Slot, TemplatedShape, chord_scale, placed_limits
@@ -248,8 +248,8 @@ def _equilibria_hold(built0: BuiltModel, slots: list[tuple[Slot, list[float]]], 
     solver = _native.StaticSolver(built.model)
     for pose in design_poses(built, generic.stage.tensions, generic.stage.anchors):
         state = built.model.rest_state()
-        if not solver.solve(pose.base, state, WARM_ITERATIONS, DESIGN_TOLERANCE,
-                            max_load_steps=WARM_LOAD_STEPS, **NEWTON).converged:
+        if not solver.solve(pose.base, state, DESIGN_ITERATIONS, DESIGN_TOLERANCE,
+                            max_load_steps=DESIGN_LOAD_STEPS, **NEWTON).converged:
             return False
     return True
 
