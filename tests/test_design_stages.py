@@ -40,6 +40,7 @@ def test_stage1_softens_near_the_clamp_and_stays_sparse():
         result = design_spec(spec)
         material = result["stages"][-1]
         assert material["name"] == "material"
+        assert any(note.startswith("the result is Stage 1's") for note in result["notes"])
         assert material["error_max"] < 0.25 * result["stages"][0]["error_max"]
         regions = result["rods"][0]["regions"]
         assert regions, "Stage 1 labelled nothing"

@@ -192,6 +192,15 @@ def _printer(quiet: bool) -> Callable[[int, int], None] | None:
     return report
 
 
+def ended_at_stage1(result: dict[str, Any]) -> bool:
+    """Whether the result's poses are Stage 1's (a design asked for no template stage): their
+    per-edge softening is not in result.spec, whose wire is the input's, stiffer one."""
+    stages = result.get("stages")
+    options = result.get("spec", {}).get("options", {})
+    return (isinstance(stages, list) and bool(stages) and isinstance(stages[-1], dict)
+            and stages[-1].get("name") == "material" and "fabricable" not in options.get("stages", ()))
+
+
 def run(args: argparse.Namespace) -> int:
     job, problems = _job(args)
     if job is not None:  # checked before the long fit, so that its trajectory is not lost
@@ -211,6 +220,10 @@ def run(args: argparse.Namespace) -> int:
         for cable in (c for c, servo in job.servos.items() if servo is None):
             print(f"note: cable {cable!r} has no servo in spec.servos: pulse_us left empty",
                   file=sys.stderr)
+        if ended_at_stage1(job.result):
+            print("note: the design ended at Stage 1 (material), whose per-edge softening is not part of "
+                  "the wire: these frames are for result.spec's wire, which misses the design's targets "
+                  "by more", file=sys.stderr)
     try:
         solutions = fit_frames(job.result, job.frames, progress=_printer(args.quiet),
                                threads=args.threads)

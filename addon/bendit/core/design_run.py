@@ -168,6 +168,9 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
         final, final_built, shape = outcomes[0], built, None
     elif final.name == "fabricable" and generic is not None and generic.stage.evaluation is not None:
         notes += _lost_to_matches(generic.stage, shape)
+    if final.name == "material":
+        notes.append("the result is Stage 1's: its per-edge softening is not part of spec, whose wire is "
+                     "the input's (simulate and servo on this result use that wire)")
     # Why a stage failed (NLopt's SLSQP refused above 200 variables, say) is in stages[*].message;
     # the notes are what a user reads.
     notes += [f"{o.name}: failed: {o.message}" for o in outcomes if o.status == "failed" and o.message]
