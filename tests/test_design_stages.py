@@ -40,6 +40,7 @@ def test_stage1_softens_near_the_clamp_and_stays_sparse():
         result = design_spec(spec)
         material = result["stages"][-1]
         assert material["name"] == "material"
+        assert result["summary"]["stage"] == "material"
         assert any(note.startswith("the result is Stage 1's") for note in result["notes"])
         assert material["error_max"] < 0.25 * result["stages"][0]["error_max"]
         regions = result["rods"][0]["regions"]
@@ -159,6 +160,7 @@ def test_a_pin_for_a_slot_the_rod_does_not_get_is_reported_not_dropped_silently(
     assert f"options.template_pins[0]: rod 'beam' has {count} template slot(s), so slot 7 was not pinned to T9" \
         in result["notes"]
     assert result["summary"]["fabricable"], result["notes"]
+    assert result["summary"]["stage"] == "fabricable"
 
 
 def test_a_coil_in_a_design_result_spans_its_helix_and_exports_as_a_manual_step():

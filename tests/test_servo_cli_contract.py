@@ -136,12 +136,10 @@ def test_a_result_without_servos_gives_lengths_and_empty_pulses(tmp_path, capsys
     assert all(float(r[3]) > 0 and 0.05 < float(r[4]) < 0.2 and r[5:9] == [""] * 4 for r in rows)
 
 
-@pytest.mark.parametrize(("stages", "noted"), [(["input", "material"], True),
-                                               (["input", "material", "generic", "fabricable"], False)])
-def test_a_design_that_ended_at_stage1_is_noted(tmp_path, capsys, fits, stages, noted):
+@pytest.mark.parametrize(("stage", "noted"), [("material", True), ("fabricable", False), ("input", False)])
+def test_a_design_that_ended_at_stage1_is_noted(tmp_path, capsys, fits, stage, noted):
     # Stage 1's softening lives in its poses, not in result.spec: the frames are for a stiffer wire.
-    spec = {**SPEC, "servos": {"flexor": SERVO}, "options": {"stages": stages[1:]}}
-    result = {"bendit_result": 1, "spec": spec, "stages": [{"name": name} for name in stages]}
+    result = {"bendit_result": 1, "spec": {**SPEC, "servos": {"flexor": SERVO}}, "summary": {"stage": stage}}
     args = [a for a in _args(tmp_path, result=result) if a != "--quiet"]
     assert main(args) == 0
     assert ("ended at Stage 1 (material)" in capsys.readouterr().err) == noted

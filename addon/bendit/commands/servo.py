@@ -193,12 +193,10 @@ def _printer(quiet: bool) -> Callable[[int, int], None] | None:
 
 
 def ended_at_stage1(result: dict[str, Any]) -> bool:
-    """Whether the result's poses are Stage 1's (a design asked for no template stage): their
-    per-edge softening is not in result.spec, whose wire is the input's, stiffer one."""
-    stages = result.get("stages")
-    options = result.get("spec", {}).get("options", {})
-    return (isinstance(stages, list) and bool(stages) and isinstance(stages[-1], dict)
-            and stages[-1].get("name") == "material" and "fabricable" not in options.get("stages", ()))
+    """Whether the result's poses are Stage 1's (summary.stage): their per-edge softening is not
+    in result.spec, whose wire is the input's, stiffer one."""
+    summary = result.get("summary")
+    return isinstance(summary, dict) and summary.get("stage") == "material"
 
 
 def run(args: argparse.Namespace) -> int:

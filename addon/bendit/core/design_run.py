@@ -443,7 +443,8 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
         "rods": rods,
         "poses": poses,
         "anchors": final.anchors,
-        "summary": {**summary(poses), "fabricable": _fabricable(built, shape, final, notes)},
+        # stage: whose wire and poses these are (the input's where the templates gave way to it)
+        "summary": {**summary(poses), "fabricable": _fabricable(built, shape, final, notes), "stage": final.name},
         "stages": [o.record() for o in outcomes],
         "notes": notes,
         "spec": result_spec,
