@@ -278,7 +278,8 @@ def test_modal_operator_in_a_real_window_follows_the_timeline(tmp_path):
     report = run_in_window("hardware_playback.py", tmp_path, str(serial_dir), timeout=120,
                            blender_args=("--enable-event-simulate",))
     assert "error" not in report, report.get("error")
-    assert report["invoke"] == ["RUNNING_MODAL"] and report["started"]["playing"]
+    # The shortcut started a session and the timeline.
+    assert report["started"]["sessions"] == 1 and report["started"]["playing"]
     playing = report["playing"]
     assert playing["sessions"] == 1 and playing["frame"] > 2  # the timeline advanced (slowly, under Xvfb)
     pulses = [p for _, p in playing["received"]]
@@ -287,7 +288,7 @@ def test_modal_operator_in_a_real_window_follows_the_timeline(tmp_path):
     # Esc: session over, port closed, the playback it started cancelled, frame restored.
     assert report["after_esc"] == {**report["after_esc"], "sessions": 0, "playing": False,
                                    "frame": 1}
-    assert report["invoke_again"] == ["RUNNING_MODAL"]
+    assert report["started_again"]["sessions"] == 1 and report["started_again"]["playing"]
     # Unplugged mid-play: reported (no traceback), session ended, scene back at its frame.
     assert report["after_unplug"]["sessions"] == 0 and not report["after_unplug"]["playing"]
     assert report["after_unplug"]["frame"] == 1

@@ -31,21 +31,16 @@ def installed_package_dir(tmp_path: Path) -> Path:
     return where
 
 
-# Debian's Blender 3.4 now and then dies of a signal (SIGSEGV, a crash file without Python
-# frames) in these event-simulated sessions (about one run in six of the hardware script; the
-# cause is not found); such a run is repeated, up to this many times in all. A script error
-# never is.
-WINDOW_ATTEMPTS = 3
-
-
 def run_in_window(script: str, tmp_path: Path, *args: str, timeout: float = 180,
                   blender_args: tuple[str, ...] = ()) -> dict:
-    """Run ``window/<script>`` in Blender on a fresh Xvfb display; return its JSON report."""
-    for attempt in range(1, WINDOW_ATTEMPTS + 1):
-        run, report = _window_run(script, tmp_path / f"attempt{attempt}", args, timeout, blender_args)
-        if run.returncode >= 0:
-            break
-    assert run.returncode == 0, f"attempt {attempt}: " + run.stdout[-3000:] + run.stderr[-3000:]
+    """Run ``window/<script>`` in Blender on a fresh Xvfb display; return its JSON report.
+
+    A crash fails the test: the scripts invoke operators by shortcut (harness.py), not under
+    ``temp_override``, which made Debian's Blender 3.4 crash in 4 of 10 runs of the hardware
+    script (and in all 3 tries of one CI run).
+    """
+    run, report = _window_run(script, tmp_path, args, timeout, blender_args)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     data = json.loads(report.read_text())
     # The window ran the installed package, not the source tree.
     assert Path(data["bendit"]).resolve().parent == Path(bendit.__file__).resolve().parent
@@ -54,7 +49,6 @@ def run_in_window(script: str, tmp_path: Path, *args: str, timeout: float = 180,
 
 def _window_run(script: str, tmp_path: Path, args: tuple[str, ...], timeout: float,
                 blender_args: tuple[str, ...]) -> tuple[subprocess.CompletedProcess, Path]:
-    tmp_path.mkdir()
     report = tmp_path / "report.json"
     read, write = os.pipe()
     xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0", "1280x800x24",
@@ -92,7 +86,7 @@ def test_sidebar_tab_is_drawn_in_a_real_window(tmp_path):
 def test_modal_design_runs_on_window_events_and_esc_cancels(tmp_path):
     report = run_in_window("modal_design.py", tmp_path, blender_args=("--enable-event-simulate",))
     assert "error" not in report, report.get("error")
-    assert report["invoke"] == ["RUNNING_MODAL"] and report["running"]
+    assert report["running"]  # Design's shortcut started a modal design
     # Timer events reached the modal handler, which drained the worker's progress.
     assert report["polled_iteration"] > 0
     assert not report["worker_touched_main"]  # the core ran on the worker thread
@@ -101,7 +95,7 @@ def test_modal_design_runs_on_window_events_and_esc_cancels(tmp_path):
     assert report["cancel_seen"] and report["active_after_cancel"] == 0
     assert report["after_cancel"] == report["before"]
     # A second run finishes through timer events and writes its results back.
-    assert report["invoke_again"] == ["RUNNING_MODAL"] and report["active_after_finish"] == 0
+    assert report["active_after_finish"] == 0
     assert "finger.finger.0.wire" in report["results"]
 
 
@@ -111,16 +105,16 @@ def test_file_load_stops_a_modal_design_and_use_alternative_refines_modally(tmp_
     assert "error" not in report, report.get("error")
     # Opening a file mid-design stops the job, forgets it and applies nothing to the new file;
     # Design runs again there.
-    assert report["invoke"] == ["RUNNING_MODAL"] and report["active_before_load"] == 1
+    assert report["active_before_load"] == 1
     assert report["active_after_load"] == 0 and not report["worker_alive"]
     assert report["objects_after_load"] == []
-    assert report["invoke_after_load"] == ["RUNNING_MODAL"] and report["designed_after_load"]
+    assert report["designed_after_load"]
     # Use Alternative after a full design refines on the worker with progress; the scene is
     # untouched while it runs and after Esc; a finished run swaps the template in and pins it.
-    assert report["invoke_refine"] == ["RUNNING_MODAL"] and report["refine_label"] == "Refinement"
+    assert report["refine_label"] == "Refinement"
     assert report["refine_iteration"] > 0
     assert report["while_refining"] == report["before_refine"]
     assert report["active_after_esc"] == 0 and report["after_esc"] == report["before_refine"]
-    assert report["invoke_refine_again"] == ["RUNNING_MODAL"] and report["active_after_refine"] == 0
+    assert report["active_after_refine"] == 0
     assert report["after_refine"][2] == [["T7", ["T3"]]]  # (type, alternatives), as JSON
     assert report["after_refine"][3] == [["finger.finger.0", 0, "T7"]]

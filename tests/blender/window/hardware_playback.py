@@ -17,13 +17,14 @@ sys.path[:0] = [pkgs, serial_dir, f"{root}/tests", f"{root}/tests/blender/window
 
 import bendit  # noqa: E402
 from emulators.servo_controllers import MaestroEmulator  # noqa: E402
-from harness import guarded, press_esc, window_context  # noqa: E402
+from harness import guarded, invoke_by_shortcut, press_esc, window_context  # noqa: E402
 
 bpy.context.preferences.view.show_splash = False
 bendit.register()
 
 report: dict = {"bendit": bendit.__file__, "version": bpy.app.version_string}
 PLAY_SECONDS = 20.0  # at most, before Esc
+INVOKE_SECONDS = 5.0  # at most, for a pressed shortcut to start a session
 device = MaestroEmulator().start()
 
 
@@ -59,9 +60,21 @@ def _state(key):
                    "received": [[r.channel, r.pulse_us] for r in device.targets]}
 
 
-def _invoke():
-    with bpy.context.temp_override(**window_context()[1]):
-        return sorted(bpy.ops.bendit.play_on_hardware("INVOKE_DEFAULT"))
+def _invoke_then(key, then):
+    """Press Play on Hardware's shortcut; once a session runs (or after INVOKE_SECONDS),
+    record state ``key`` and go on with ``then`` half a second later."""
+    from bendit.blender import hardware_playback
+
+    invoke_by_shortcut("bendit.play_on_hardware")
+    deadline = time.monotonic() + INVOKE_SECONDS
+
+    def poll():
+        if not hardware_playback.SESSIONS and time.monotonic() < deadline:
+            return 0.05
+        _state(key)
+        bpy.app.timers.register(_guarded(then), first_interval=0.5)
+        return None
+    bpy.app.timers.register(_guarded(poll), first_interval=0.05)
 
 
 def _start():
@@ -80,10 +93,12 @@ def _start():
         f.write(trajectory_csv_text(rows))
     settings = scene.bendit.hardware
     settings.custom_port, settings.trajectory_path = device.path, path
-    report["invoke"] = _invoke()
-    _state("started")
+    _invoke_then("started", _play)
+
+
+def _play():
     deadline = time.monotonic() + PLAY_SECONDS
-    bpy.app.timers.register(_guarded(lambda: _press_esc(deadline)), first_interval=1.0)
+    bpy.app.timers.register(_guarded(lambda: _press_esc(deadline)), first_interval=0.5)
 
 
 def _press_esc(deadline):
@@ -100,8 +115,7 @@ def _press_esc(deadline):
 def _after_esc():
     _state("after_esc")
     device.targets.clear()
-    report["invoke_again"] = _invoke()
-    bpy.app.timers.register(_guarded(_unplug), first_interval=0.5)
+    _invoke_then("started_again", _unplug)
 
 
 def _unplug():

@@ -19,7 +19,7 @@ root, pkgs, report_path = sys.argv[sys.argv.index("--") + 1:][:3]
 sys.path[:0] = [pkgs, f"{root}/scripts", f"{root}/tests/blender/window"]
 
 import bendit  # noqa: E402
-from harness import guarded, press_esc, window_context  # noqa: E402
+from harness import guarded, invoke_by_shortcut, press_esc  # noqa: E402
 
 bpy.context.preferences.view.show_splash = False
 bendit.register()
@@ -85,11 +85,6 @@ def _later(step, seconds, persistent=False):
                             persistent=persistent)
 
 
-def _invoke(op, **props):
-    with bpy.context.temp_override(**window_context()[1]):
-        return sorted(op("INVOKE_DEFAULT", **props))
-
-
 def _finish():
     with open(report_path, "w") as f:
         json.dump(report, f)
@@ -101,7 +96,7 @@ def _start():
 
     example_scenes.finger(fresh=False)
     _use_core(design_spec=slow)
-    report["invoke"] = _invoke(bpy.ops.bendit.design)
+    invoke_by_shortcut("bendit.design")
     _later(_load, 1.0, persistent=True)
 
 
@@ -119,7 +114,7 @@ def _after_load():
     report["objects_after_load"] = sorted(bpy.data.objects.keys())
     example_scenes.finger(fresh=False)
     _use_core(design_spec=quick_design)
-    report["invoke_after_load"] = _invoke(bpy.ops.bendit.design)
+    invoke_by_shortcut("bendit.design")
     _later(_refine, 1.5)
 
 
@@ -130,8 +125,7 @@ def _refine():
     bb.apply_result(bpy.context.scene, designed(bb.scene_to_spec(bpy.context.scene), "T3", "T7"))
     report["before_refine"] = _state()
     _use_core(refine_spec=slow)
-    report["invoke_refine"] = _invoke(bpy.ops.bendit.choose_template_alternative,
-                                      template=0, alternative=0)
+    invoke_by_shortcut("bendit.choose_template_alternative", template=0, alternative=0)
     _later(_esc_refine, 1.5)
 
 
@@ -148,8 +142,7 @@ def _after_esc():
     report["active_after_esc"] = len(_active())
     report["after_esc"] = _state()
     _use_core(refine_spec=quick_refine)
-    report["invoke_refine_again"] = _invoke(bpy.ops.bendit.choose_template_alternative,
-                                            template=0, alternative=0)
+    invoke_by_shortcut("bendit.choose_template_alternative", template=0, alternative=0)
     _later(_after_refine, 1.5)
 
 

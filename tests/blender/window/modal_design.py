@@ -3,8 +3,8 @@
 ``blender --factory-startup --enable-event-simulate --python-exit-code 1 --python
 modal_design.py -- ROOT PKGS REPORT``. The core is replaced by stand-ins (a slow one that
 runs until cancelled, then a quick one) so the timing does not depend on the solver. Esc
-is a real window event (``Window.event_simulate``), handled by Blender's event loop and
-passed to the operator's modal handler like a key press. Writes REPORT (JSON).
+and Design's shortcut are real window events (``Window.event_simulate``), handled by
+Blender's event loop like key presses. Writes REPORT (JSON).
 """
 
 import json
@@ -19,7 +19,7 @@ root, pkgs, report_path = sys.argv[sys.argv.index("--") + 1:][:3]
 sys.path[:0] = [pkgs, f"{root}/scripts", f"{root}/tests/blender/window"]
 
 import bendit  # noqa: E402
-from harness import guarded, press_esc, window_context  # noqa: E402
+from harness import guarded, invoke_by_shortcut, press_esc, window_context  # noqa: E402
 
 bpy.context.preferences.view.show_splash = False
 bendit.register()
@@ -80,12 +80,11 @@ def _start():
     import example_scenes
 
     example_scenes.finger(fresh=False)
-    window, override = window_context()
+    window, _ = window_context()
     max(window.screen.areas, key=lambda a: a.width * a.height).type = "VIEW_3D"
     report["before"] = _state()
     _use_core(slow_core)
-    with bpy.context.temp_override(**window_context()[1]):
-        report["invoke"] = sorted(bpy.ops.bendit.design("INVOKE_DEFAULT"))
+    invoke_by_shortcut("bendit.design")
     bpy.app.timers.register(_guarded(_press_esc), first_interval=1.5)
 
 
@@ -105,8 +104,7 @@ def _after_cancel():
     report["active_after_cancel"] = len(design_job.ACTIVE)
     report.update(seen)
     _use_core(quick_core)
-    with bpy.context.temp_override(**window_context()[1]):
-        report["invoke_again"] = sorted(bpy.ops.bendit.design("INVOKE_DEFAULT"))
+    invoke_by_shortcut("bendit.design")
     bpy.app.timers.register(_guarded(_after_finish), first_interval=1.5)
 
 
