@@ -80,6 +80,11 @@ def placed_limits(machine: dict[str, float], scale: float) -> dict[str, float]:
     return {**machine, **{k: machine[k] / scale for k in ("d_min", "h_max", "wire_radius") if k in machine}}
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors (np.cross's arithmetic, a tenth of its overhead)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 class TemplatedShape:
     """Rest polylines of all rods as a function of the slots' shape vector."""
 
@@ -192,9 +197,11 @@ class TemplatedShape:
         """Template-plane coordinates (scaled to the chord) to world points; no translation."""
         _, u, n0, b0, scale = self.frames[i]
         normal = math.cos(theta) * n0 + math.sin(theta) * b0
-        out = np.outer(local[:, 0], u) + np.outer(local[:, 1], normal)
+        # Broadcast products, not np.outer / np.cross: the same arithmetic, and the shape
+        # stages call this a dozen times an evaluation, where numpy's overhead dominated.
+        out = local[:, 0, None] * u + local[:, 1, None] * normal
         if local.shape[1] == 3:  # a coil's helix leaves the template plane
-            out += np.outer(local[:, 2], np.cross(u, normal))
+            out += local[:, 2, None] * _cross(u, normal)
         return scale * out
 
     def slot_points(self, i: int, shape: np.ndarray) -> np.ndarray:

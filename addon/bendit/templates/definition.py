@@ -168,7 +168,8 @@ class TemplateDef:
         (x0 + p t / 2π, R (1 − cos t), R sin t), t ∈ [0, 2π N]; N whole turns bring it back to
         the chord's end. K is fixed for the template (COIL_POINTS_PER_TURN per turn)."""
         v2 = self.vertices(values, l)
-        pts = np.c_[v2, np.zeros(len(v2))]
+        pts = np.zeros((len(v2), 3))
+        pts[:, :2] = v2
         c = self.coil(values, l)
         if c is None:
             return pts
@@ -176,8 +177,8 @@ class TemplateDef:
         n = max(1, int(round(c["turns"] * COIL_POINTS_PER_TURN)))
         t = np.linspace(0.0, 2 * math.pi * c["turns"], n + 1)
         x0 = pts[i]
-        helix = np.c_[x0[0] + c["pitch"] * t / (2 * math.pi),
-                      x0[1] + c["radius"] * (1 - np.cos(t)), c["radius"] * np.sin(t)]
+        helix = np.column_stack((x0[0] + c["pitch"] * t / (2 * math.pi),
+                                 x0[1] + c["radius"] * (1 - np.cos(t)), c["radius"] * np.sin(t)))
         helix[-1] = pts[i + 1]  # exact end: the chord's end vertex
         return np.vstack([pts[: i + 1], helix[1:-1], pts[i + 1:]])
 
