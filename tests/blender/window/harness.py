@@ -27,8 +27,9 @@ SHORTCUT = "F19"
 
 
 def invoke_by_shortcut(idname: str, **properties) -> None:
-    """Invoke operator ``idname`` (with ``properties``) as a user's shortcut does: a temporary add-on keymap item
-    and a simulated key press over the 3D view, handled by the next event loop.
+    """Invoke operator ``idname`` (with ``properties``) as a user's shortcut does: a temporary
+    add-on keymap item and a simulated key press over the 3D view, handled by the next event
+    loop.
 
     Not ``bpy.ops`` under ``temp_override`` when other Python threads live (a streaming
     worker, a design job, a device emulator): Blender 3.4 then reads the override's context
