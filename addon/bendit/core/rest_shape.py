@@ -80,6 +80,17 @@ def placed_limits(machine: dict[str, float], scale: float) -> dict[str, float]:
     return {**machine, **{k: machine[k] / scale for k in ("d_min", "h_max", "wire_radius") if k in machine}}
 
 
+CORNER_DEG = 1.0  # a node where the rest polyline turns more than this is a corner
+
+
+def _corners(points: np.ndarray) -> np.ndarray:
+    """Per node: whether the polyline turns there by more than CORNER_DEG."""
+    d = np.diff(points, axis=0)
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    turn = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", d[:-1], d[1:]), -1.0, 1.0)))
+    return np.r_[False, turn > CORNER_DEG, False]
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b of two 3-vectors (np.cross's arithmetic, a tenth of its overhead)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
@@ -162,15 +173,18 @@ class TemplatedShape:
 
     def _layout(self) -> None:
         """Which original nodes survive, per rod."""
-        self.kept = [self._kept_nodes(arcs, [(s.a, s.a + s.length) for s in self.slots if s.rod == rod])
+        self.kept = [self._kept_nodes(arcs, [(s.a, s.a + s.length) for s in self.slots if s.rod == rod],
+                                      _corners(self.base[rod]))
                      for rod, arcs in enumerate(self.arc)]
 
-    def _kept_nodes(self, arcs: np.ndarray, spans: list[tuple[float, float]]) -> list[int]:
+    def _kept_nodes(self, arcs: np.ndarray, spans: list[tuple[float, float]], corners: np.ndarray) -> list[int]:
+        """Nodes outside every span by the clearance; a corner of the rest shape only needs to
+        be outside the span (dropping it would cut the corner and move what sits beyond)."""
         tiny = 0.25 * float(np.min(np.diff(arcs)))
         last = len(arcs) - 1
         kept = []
         for j, x in enumerate(arcs):
-            m = tiny if j in (0, last) else max(self.clearance, tiny)  # the rod's ends stay
+            m = tiny if j in (0, last) or corners[j] else max(self.clearance, tiny)  # the rod's ends stay
             if all(not (a - m < x < b + m) for a, b in spans):
                 kept.append(j)
         return kept
