@@ -53,3 +53,16 @@ def test_a_marker_on_the_corner_stays_on_it():
     placed = shape.rods(np.array([0.003, 0.0, 0.0, 0.0]))[0]
     node = shape.locate(0, CORNER / shape.arc[0][-1])
     assert np.allclose(placed[node], rod[int(np.argmin(np.abs(shape.arc[0] - CORNER)))], atol=1e-15)
+
+
+def test_a_marker_on_a_dropped_straight_node_stays_where_it_was():
+    rod = _bone_chain()
+    shape = _shape(rod)
+    placed = shape.rods(np.array([0.003, 0.0, 0.0, 0.0]))[0]
+    arcs = shape.arc[0]
+    dropped = int(np.argmin(np.abs(arcs - 0.022)))  # 2 mm past the slot's end, within d_min
+    assert dropped not in shape.kept[0]
+    first, last, w = shape.chord(0, arcs[dropped] / arcs[-1] + 1e-4)  # nearest is still that node
+    assert np.allclose((1 - w) * placed[first] + w * placed[last], rod[dropped], atol=1e-15)
+    # On a kept node there is no chord: the marker is that node.
+    assert shape.chord(0, CORNER / arcs[-1]) is None

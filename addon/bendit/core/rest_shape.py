@@ -290,11 +290,22 @@ class TemplatedShape:
 
     def chord(self, rod: int, s: float) -> tuple[int, int, float] | None:
         """For a location strictly inside a slot: the slot's end nodes (local) and the location's
-        fraction along it (its chord, as the slot stands for a straight stretch); else None."""
+        fraction along it (its chord, as the slot stands for a straight stretch). Where the
+        original node nearest the location (the untemplated model's marker node) was dropped
+        beside a slot: the nodes on either side of the gap and that node's fraction between
+        them, which puts it where it was (the gap is straight: corners stay). Else None."""
         arc = s * self.arc[rod][-1]
-        for kind, a, b, first, last in self._node_ranges(rod):
+        ranges = self._node_ranges(rod)
+        for kind, a, b, first, last in ranges:
             if kind == "slot" and a < arc < b:
                 return first, last, (arc - a) / (b - a)
+        nearest = int(np.argmin(np.abs(self.arc[rod] - arc)))
+        if nearest in self.kept[rod]:
+            return None
+        x = self.arc[rod][nearest]
+        for before, after in zip(ranges, ranges[1:]):
+            if before[2] < x < after[1]:
+                return before[4], after[3], (x - before[2]) / (after[1] - before[2])
         return None
 
     def locate(self, rod: int, s: float) -> int:
