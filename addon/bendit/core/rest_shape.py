@@ -303,7 +303,7 @@ class TemplatedShape:
         if nearest in self.kept[rod]:
             return None
         x = self.arc[rod][nearest]
-        for before, after in zip(ranges, ranges[1:]):
+        for before, after in zip(ranges, ranges[1:], strict=False):
             if before[2] < x < after[1]:
                 return before[4], after[3], (x - before[2]) / (after[1] - before[2])
         return None
