@@ -63,15 +63,20 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return runs
 
 
+def turns_deg(points: np.ndarray) -> np.ndarray:
+    """Turning angle (degrees) of a polyline at each of its interior nodes."""
+    d = np.diff(points, axis=0)
+    u = d / np.linalg.norm(d, axis=1)[:, None]
+    return np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0)))
+
+
 def corner_nodes(points: np.ndarray, template_length: float) -> tuple[int, ...]:
     """Interior nodes of a polyline where it turns by at least CORNER_DEG, and by at least
     CORNER_SHARE of all its turning within l/2 of the node (a corner), sharpest first, each
     taken only if it leaves at least l of wire on either side up to the corners already taken:
     a zigzag's corners every few millimetres would otherwise leave no room for any template."""
-    d = np.diff(points, axis=0)
-    length = np.linalg.norm(d, axis=1)
-    u = d / length[:, None]
-    turn = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0)))
+    length = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    turn = turns_deg(points)
     arc = np.concatenate([[0.0], np.cumsum(length)])
     taken = [0, len(points) - 1]
     # A corner holds most of the turning within l/2 of it: a smooth curve given by coarse

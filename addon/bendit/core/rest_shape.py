@@ -17,8 +17,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
+
+from .regions import turns_deg
 
 TEMPLATE_EDGE_FACTOR = 2.0
 SHARED_END = 2e-4  # relative to l: slots whose end and start are this close share the point (2 regions.FIT)
@@ -80,15 +83,12 @@ def placed_limits(machine: dict[str, float], scale: float) -> dict[str, float]:
     return {**machine, **{k: machine[k] / scale for k in ("d_min", "h_max", "wire_radius") if k in machine}}
 
 
-CORNER_DEG = 1.0  # a node where the rest polyline turns more than this is a corner
+KEPT_CORNER_DEG = 1.0  # a node where the rest polyline turns more than this stays beside a slot
 
 
 def _corners(points: np.ndarray) -> np.ndarray:
-    """Per node: whether the polyline turns there by more than CORNER_DEG."""
-    d = np.diff(points, axis=0)
-    d /= np.linalg.norm(d, axis=1)[:, None]
-    turn = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", d[:-1], d[1:]), -1.0, 1.0)))
-    return np.r_[False, turn > CORNER_DEG, False]
+    """Per node: whether the polyline turns there by more than KEPT_CORNER_DEG."""
+    return np.r_[False, turns_deg(points) > KEPT_CORNER_DEG, False]
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -303,9 +303,9 @@ class TemplatedShape:
         if nearest in self.kept[rod]:
             return None
         x = self.arc[rod][nearest]
-        for before, after in zip(ranges, ranges[1:], strict=False):
-            if before[2] < x < after[1]:
-                return before[4], after[3], (x - before[2]) / (after[1] - before[2])
+        for (_, _, gap_start, _, before), (_, gap_end, _, after, _) in pairwise(ranges):
+            if gap_start < x < gap_end:
+                return before, after, (x - gap_start) / (gap_end - gap_start)
         return None
 
     def locate(self, rod: int, s: float) -> int:
