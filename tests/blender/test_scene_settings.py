@@ -221,6 +221,15 @@ def test_apply_result_writes_wire_shape_keys_markers_and_templates():
     assert sum(1 for ob in scene.objects if ob.bendit.result_of) == 3
 
 
+def test_a_result_whose_templates_have_no_score_applies():
+    """A design without the fabricable stage ends on generic templates: their score is null."""
+    scene = ex.finger()
+    result = _fake_result(scene)
+    result["rods"][0]["templates"][0] |= {"type": "TG", "score": None, "alternatives": []}
+    bb.apply_result(scene, result)
+    assert [(t.type, t.score) for t in scene.bendit.templates] == [("TG", -1.0)]
+
+
 def test_cancelled_job_leaves_the_scene_exactly_as_before():
     scene = ex.finger()
     before = (bb.scene_to_spec(scene), sorted(bpy.data.objects.keys()), scene.frame_current)

@@ -246,6 +246,12 @@ def _pose_errors(settings: Any, poses: Sequence[dict[str, Any]]) -> list[tuple[A
     return writes
 
 
+def _score(entry: dict[str, Any]) -> float:
+    """A template's similarity score; -1 where it has none (null: a generic template, a pinned one)."""
+    score = entry.get("score")
+    return -1.0 if score is None else float(score)
+
+
 def _templates(rods: Sequence[dict[str, Any]]) -> list[tuple[Values, list[Values]]]:
     """(template values, alternatives' values) for each template of each rod."""
     rows = []
@@ -254,10 +260,10 @@ def _templates(rods: Sequence[dict[str, Any]]) -> list[tuple[Values, list[Values
             s_start, s_end = float(t["s_start"]), float(t["s_end"])
             item = {"name": f"{rod['name']} {t['type']} {s_start:.2f}–{s_end:.2f}",
                     "rod": str(rod["name"]), "type": str(t["type"]),
-                    "score": float(t.get("score", 0.0)), "s_start": s_start, "s_end": s_end,
+                    "score": _score(t), "s_start": s_start, "s_end": s_end,
                     "params_json": json.dumps(t.get("params", {}))}
             alternatives = [{"name": str(a["type"]), "type": str(a["type"]),
-                             "score": float(a.get("score", 0.0)),
+                             "score": _score(a),
                              "params_json": json.dumps(a.get("params", {}))}
                             for a in t.get("alternatives", [])]
             rows.append((item, alternatives))

@@ -51,16 +51,20 @@ class BENDIT_UL_poses(_Row, bpy.types.UIList):
         layout.label(text=f"f{item.frame}  err {error}")
 
 
+def _score(score: float) -> str:
+    return f"{score:.3g}" if score >= 0 else "–"  # -1: no similarity score (a generic template)
+
+
 class BENDIT_UL_templates(_Row, bpy.types.UIList):
     def draw_row(self, layout: Any, item: Any) -> None:
         layout.label(text=item.name, icon="MOD_CURVE")
-        layout.label(text=f"{item.score:.3g} (+{len(item.alternatives)})")
+        layout.label(text=f"{_score(item.score)} (+{len(item.alternatives)})")
 
 
 class BENDIT_UL_alternatives(_Row, bpy.types.UIList):
     def draw_row(self, layout: Any, item: Any) -> None:
         layout.label(text=item.type)
-        layout.label(text=f"{item.score:.3g}")
+        layout.label(text=_score(item.score))
 
 
 CLASSES = (BENDIT_UL_rods, BENDIT_UL_markers, BENDIT_UL_cables, BENDIT_UL_guides,
