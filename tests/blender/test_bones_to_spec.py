@@ -172,3 +172,36 @@ def test_joined_rig_spec_simulates_under_gravity(scene, tmp_path):
     rest = {r["name"]: r["points"] for r in spec["rods"]}
     for rod, end in (("rig.side", -1), ("rig.rig.1", -1), ("rig.rig.0", -1)):
         assert math.dist(shape[rod][end], rest[rod][end]) > 1e-6
+
+
+def test_a_rig_a_script_just_moved_is_read_where_it_now_is(scene):
+    # World matrices are stale until the scene updates: B's root was read at the origin, so
+    # A's start and B's start were joined 0.1 m apart, and A's tip and B's root were not.
+    a = ex.chain_rig(scene, "A", [(0, 0, 0), (0, 0, 0.1)])
+    b = ex.chain_rig(scene, "B", [(0, 0, 0), (0.05, 0, 0)])
+    b.location = (0, 0, 0.1)  # B's root onto A's tip
+    rod_a, rod_b = bb.wire_from_bones([a, b], scene=scene)
+    assert [(j.rod_a, j.end_a, j.rod_b, j.end_b) for j in scene.bendit.joints] == [(rod_a, "END", rod_b, "START")]
+    spec = bb.scene_to_spec(scene, validate=False)
+    assert_close(spec["rods"][1]["points"][0], [0, 0, 0.1], 1e-7)
+
+
+def test_an_armature_listed_twice_gives_one_rod_per_chain(scene):
+    rig = ex.chain_rig(scene, "R", [(0, 0, 0), (0.02, 0, 0), (0.04, 0, 0)])
+    assert len(bb.wire_from_bones([rig, rig], scene=scene)) == 1
+    assert len(scene.bendit.rods) == 1 and len(scene.bendit.joints) == 0
+
+
+def test_the_rest_wire_of_a_moving_rig_the_scene_does_not_evaluate_is_refused(scene):
+    # Its transform would be whatever was last computed, not the start frame's.
+    rig = ex.chain_rig(scene, "R", [(0, 0, 0), (0.02, 0, 0)])
+    rig.keyframe_insert("location", frame=1)
+    rig.location = (0, 0.1, 0)
+    rig.keyframe_insert("location", frame=10)
+    bb.wire_from_bones([rig], scene=scene)
+    scene.frame_set(10)
+    rig.hide_viewport = True
+    with pytest.raises(bb.SpecError, match="not evaluated"):
+        bb.scene_to_spec(scene, validate=False)
+    rig.hide_viewport = False
+    assert_close(bb.scene_to_spec(scene, validate=False)["rods"][0]["points"][0], [0, 0, 0], 1e-7)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import bpy
 import example_scenes as ex
 import pytest
@@ -314,3 +315,96 @@ def test_servo_frames_are_evaluated_in_the_given_scene(scene):
     other.frame_start, other.frame_end = 1, 25
     frames = {f["frame"]: f["targets"]["tip"] for f in exports.servo_frames(other)["frames"]}
     assert_close([frames[1], frames[25]], [_rigid_tip(rig, 0.0), _rigid_tip(rig, 1.0)], 1e-6)
+
+
+def _rig_on_two_nla_tracks(scene: bpy.types.Scene) -> tuple[bpy.types.Object, list]:
+    """Keys at 1, 3, 10 played by a strip from frame 20 on one track and from 50 on another."""
+    rig = ex.chain_rig(scene, "nla", [(0, 0, 0), (0.01, 0, 0)])
+    for frame, angle in ((1, 0.0), (3, 0.5), (10, 1.0)):
+        ex.key_rotation(rig, "nla.0", frame, (0, 1, 0), angle)
+    anim = rig.animation_data
+    action, slot = anim.action, getattr(anim, "action_slot", None)
+    anim.action = None
+    tracks = []
+    for start in (20, 50):
+        track = anim.nla_tracks.new()
+        strip = track.strips.new(f"from {start}", start, action)
+        if slot is not None and getattr(strip, "action_slot", None) is None:
+            strip.action_slot = slot
+        tracks.append(track)
+    return rig, tracks
+
+
+def test_keyed_frames_are_where_the_nla_plays_them(scene):
+    rig, tracks = _rig_on_two_nla_tracks(scene)
+    assert targets.keyed_frames(rig) == [20, 22, 29, 50, 52, 59]
+    tracks[0].strips[0].use_reverse = True  # plays its action from the strip's end back
+    assert targets.keyed_frames(rig) == [20, 27, 29, 50, 52, 59]
+    tracks[1].is_solo = True  # only the soloed track plays
+    assert targets.keyed_frames(rig) == [50, 52, 59]
+    rig.animation_data.use_nla = False  # nothing plays but the (empty) active action
+    assert targets.keyed_frames(rig) == []
+
+
+def test_reversed_strip_poses_hold_the_keyed_angles(scene):
+    rig, tracks = _rig_on_two_nla_tracks(scene)
+    tracks[0].strips[0].use_reverse = True
+    tracks[1].mute = True
+    (rod,) = bb.wire_from_bones([rig], scene=scene)
+    bb.targets_from_keyframes(rig, scene=scene)
+    tips = {p.frame: p.targets[0].position[:] for p in scene.bendit.poses}
+    length = 0.01
+    for frame, angle in ((20, 1.0), (27, 0.5), (29, 0.0)):  # rotation about +y takes +x to -z
+        np.testing.assert_allclose(tips[frame], [length * np.cos(angle), 0, -length * np.sin(angle)], atol=1e-7)
+
+
+@pytest.mark.parametrize("disable", ["hide_viewport", "excluded"])
+def test_poses_of_a_rig_the_scene_does_not_evaluate_are_refused(scene, disable):
+    # Blender does not evaluate such a rig: its poses read as the rest pose, or a stale frame.
+    rig = ex.chain_rig(scene, "off", [(0, 0, 0), (0.01, 0, 0)])
+    for frame, angle in ((1, 0.0), (10, 1.0)):
+        ex.key_rotation(rig, "off.0", frame, (0, 1, 0), angle)
+    bb.wire_from_bones([rig], scene=scene)
+    if disable == "hide_viewport":
+        rig.hide_viewport = True
+    else:
+        hidden = bpy.data.collections.new("rigs")
+        scene.collection.children.link(hidden)
+        hidden.objects.link(rig)
+        scene.collection.objects.unlink(rig)
+        bpy.context.view_layer.layer_collection.children["rigs"].exclude = True
+    with pytest.raises(ValueError, match="not evaluated"):
+        bb.targets_from_keyframes(rig, scene=scene)
+    assert len(scene.bendit.poses) == 0
+
+
+def test_a_trajectory_that_cannot_be_walked_changes_nothing(scene):
+    wire = ex.poly_curve(scene, "lamp", POINTS)
+    (rod,) = bb.wire_from_curves([wire])
+    marker = bb.add_marker(scene, rod, 1.0, name="bulb")
+    path = ex.poly_curve(scene, "path", [(0, 0, 0), (0.25, 0, 0), (0.25, 0.25, 0)])
+    before = bb.targets_from_trajectory(path, marker, 5, scene=scene)
+    path.data.splines[0].type = "NURBS"
+    with pytest.raises(ValueError, match="NURBS"):
+        bb.targets_from_trajectory(path, marker, 3, scene=scene)  # would drop path.003 and .004
+    assert [p.name for p in scene.bendit.poses] == before
+    rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0.01, 0, 0)])
+    with pytest.raises(ValueError, match="not a curve"):
+        bb.targets_from_trajectory(rig, marker, 3, scene=scene)
+
+
+def test_wire_from_curves_again_drops_the_rods_of_deleted_splines(scene):
+    ob = ex.poly_curve(scene, "two", POINTS)
+    second = ob.data.splines.new("POLY")
+    second.points.add(1)
+    for p, co in zip(second.points, [(0, 0.1, 0, 1), (0.05, 0.1, 0, 1)], strict=True):
+        p.co = co
+    first, gone = bb.wire_from_curves([ob])
+    marker = bb.add_marker(scene, gone, 0.5, name="on the second")
+    ob.data.splines.remove(ob.data.splines[1])
+    with pytest.raises(ValueError, match="on the second"):
+        bb.wire_from_curves([ob])  # a marker sits on the rod that would go
+    assert [r.name for r in scene.bendit.rods] == [first, gone]
+    scene.bendit.markers.remove(scene.bendit.markers.find(marker))
+    assert bb.wire_from_curves([ob]) == [first]
+    assert [r["name"] for r in bb.scene_to_spec(scene, validate=False)["rods"]] == [first]

@@ -319,3 +319,73 @@ def test_picking_an_alternative_after_a_full_design_refines_the_wire_in_the_scen
     assert after != before
     assert_close(after, stored["rods"][0]["rest_points"], 1e-7)
     assert sum(1 for ob in scene.objects if ob.bendit.result_of) == 3  # replaced, not added
+
+
+def _cables_state(scene: bpy.types.Scene) -> tuple:
+    return (len(scene.bendit.cables), sorted(bpy.data.objects.keys()))
+
+
+@pytest.mark.parametrize("bad", [{"offset": (0, 0)}, {"anchor_location": (0, 0)}, {"anchor_size": -1.0},
+                                 {"guides": [("finger.finger.0", 0.5, (0, 1))]}, {"guides": ["finger.finger.0"]}])
+def test_add_cable_refuses_malformed_vectors_before_any_change(bad):
+    scene = ex.finger()
+    before = _cables_state(scene)
+    with pytest.raises(ValueError):
+        bb.add_cable(scene, "finger.finger.0", 1.0, **bad)
+    assert _cables_state(scene) == before
+    bb.scene_to_spec(scene)  # still a valid scene (a half-added cable had no anchor)
+
+
+def test_a_guide_given_without_offset_is_on_the_centreline():
+    scene = ex.finger()
+    name = bb.add_cable(scene, "finger.finger.0", 1.0, guides=[("finger.finger.0", 0.5)])
+    (cable,) = [c for c in bb.scene_to_spec(scene)["cables"] if c["name"] == name]
+    assert cable["guides"] == [{"rod": "finger.finger.0", "s": 0.5}]
+
+
+def test_add_guide_without_a_picked_wire_changes_nothing():
+    scene = ex.finger()
+    scene.bendit.cable_index, scene.bendit.rod_index = 0, -1
+    with pytest.raises(RuntimeError, match="Pick a wire"):
+        bpy.ops.bendit.add_guide()
+    assert len(scene.bendit.cables[0].guides) == 2
+
+
+@pytest.mark.parametrize("mass", [0.0, -1.0, float("nan"), float("inf")])
+def test_add_mass_refuses_what_is_not_a_positive_finite_mass(mass):
+    scene = ex.finger()
+    before = sorted(bpy.data.objects.keys())
+    with pytest.raises(ValueError, match="finite number > 0"):
+        bb.add_mass(scene, (0.05, 0, 0), mass)
+    assert sorted(bpy.data.objects.keys()) == before
+
+
+@pytest.mark.parametrize("not_a_result", [{}, {"bendit_result": 1}, [], {"bendit_spec": 1, "rods": []}])
+def test_apply_result_refuses_what_is_not_a_result(not_a_result):
+    scene = ex.finger()
+    bb.apply_result(scene, _fake_result(scene))
+    stored, objects = scene.bendit.result_json, sorted(bpy.data.objects.keys())
+    with pytest.raises(ValueError, match="Not a Bend-It result"):
+        bb.apply_result(scene, not_a_result)
+    assert (scene.bendit.result_json, sorted(bpy.data.objects.keys())) == (stored, objects)
+
+
+def test_masses_and_anchors_hanging_from_a_moving_rig_are_read_at_the_start_frame():
+    scene = ex.empty_scene()
+    rig = ex.chain_rig(scene, "B", [(0, 0, 0), (0.02, 0, 0), (0.04, 0, 0)])
+    for frame, (location, turn) in ((1, ((0, 0, 0), 0.0)), (20, ((0, 0.1, 0), 3.0))):
+        rig.location, rig.rotation_euler = location, (0, 0, turn)
+        rig.keyframe_insert("location", frame=frame)
+        rig.keyframe_insert("rotation_euler", frame=frame)
+    scene.frame_start, scene.frame_end = 1, 20
+    scene.frame_set(1)
+    (rod,) = bb.wire_from_bones([rig], scene=scene)
+    bb.add_mass(scene, (0.03, 0, 0), 0.01).parent = rig
+    bb.add_cable(scene, rod, 1.0, anchor_location=(-0.01, 0, 0), name="c")
+    scene.bendit.cables[0].anchor.parent = rig
+    at_start = bb.scene_to_spec(scene, validate=False)
+    scene.frame_set(20)
+    shown = bb.scene_to_spec(scene, validate=False)
+    assert shown["masses"] == at_start["masses"] and shown["masses"][0]["s"] == pytest.approx(0.75)
+    assert_close(shown["cables"][0]["anchor"], [-0.01, 0, 0], 1e-7)
+    assert shown["cables"][0]["anchor_box"] == at_start["cables"][0]["anchor_box"]

@@ -22,15 +22,19 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
               offset: Sequence[float] = (0.0, 0.0, 0.0)) -> str:
     """Add a cable pulled from an anchor through ``guides`` to ``s`` on ``rod``; return its name.
 
-    ``guides`` are ``(rod, s, offset)`` in route order from the anchor (the cable runs anchor,
-    guides[0], guides[1], ..., attachment); lengths and locations are in scene units. The anchor
+    ``guides`` are ``(rod, s, offset)`` (or ``(rod, s)``: on the centreline) in route order from
+    the anchor (the cable runs anchor, guides[0], guides[1], ..., attachment); lengths and
+    locations are in scene units. Every argument is checked (ValueError) before the scene changes. The anchor
     is a new cube empty at ``anchor_location``: the optimiser may move the anchor anywhere
     inside that cube (its display size is the half-width, in scene units; None: 5 mm; scale it to
     reshape the box).
     """
     settings = scene.bendit
-    guides = list(guides)
+    guides = [_guide(i, g) for i, g in enumerate(guides)]
     _check_cable_arguments(settings, rod, s, guides, max_tension)
+    offset, anchor_location = _vector3("offset", offset), _vector3("anchor_location", anchor_location)
+    if anchor_size is not None and not 0.0 < anchor_size < math.inf:
+        raise ValueError(f"anchor_size must be a finite number > 0, got {anchor_size}")
     used = {c.servo_channel for c in settings.cables}
     cable = settings.cables.add()
     cable.name = selection.unique_name(name, settings.cables)
@@ -49,6 +53,24 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
         tension = pose.tensions.add()
         tension.name, tension.value = cable.name, cable.initial_tension
     return cable.name
+
+
+def _vector3(where: str, value: Sequence[float]) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(c) for c in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: needs 3 numbers (x, y, z), got {value!r}") from None
+    if not all(math.isfinite(c) for c in (x, y, z)):
+        raise ValueError(f"{where}: needs finite numbers, got {value!r}")
+    return x, y, z
+
+
+def _guide(i: int, guide: Sequence[Any]) -> Guide:
+    """A guide as ``(rod, s, offset)``; ``(rod, s)`` is on the centreline."""
+    if isinstance(guide, str) or len(guide) not in (2, 3):
+        raise ValueError(f"guides[{i}]: needs (rod, s) or (rod, s, offset), got {guide!r}")
+    offset = guide[2] if len(guide) == 3 else (0.0, 0.0, 0.0)
+    return str(guide[0]), guide[1], _vector3(f"guides[{i}].offset", offset)
 
 
 def _check_cable_arguments(settings: Any, rod: str, s: float, guides: list[Guide], max_tension: float) -> None:

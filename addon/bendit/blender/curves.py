@@ -66,7 +66,8 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
     animated, like bone chains); its first point gets ``support``. Every spline of every curve
     is checked first, so an unsupported one (NURBS, cyclic, one point) adds nothing. Run again
     on a curve, it refreshes the rods it made from it (segment length, support) and adds no
-    twins: their markers and the cables on them stay. ``scene`` defaults to the context's; a
+    twins: their markers and the cables on them stay; the rods of splines deleted since go
+    (refused while a cable, guide or marker is on one). ``scene`` defaults to the context's; a
     curve not in it is refused, and every argument is checked before the scene changes.
     """
     scene, objects = selection.curves(context_or_objects, scene)
@@ -75,6 +76,11 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
         for index in range(len(ob.data.splines)):
             rod_spline_points(ob, index)
     rods = scene.bendit.rods
+    gone = [r.name for ob in objects for r in rods
+            if r.source == "CURVE" and r.curve == ob and r.spline_index >= len(ob.data.splines)]
+    _check_gone(scene.bendit, gone)
+    for name in gone:
+        rods.remove(rods.find(name))
     names: list[str] = []
     for ob in objects:
         for index in range(len(ob.data.splines)):
@@ -87,6 +93,16 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
             rod.segment_length_mm, rod.support = segment_length_mm, support
             names.append(rod.name)
     return names
+
+
+def _check_gone(settings: Any, gone: list[str]) -> None:
+    """Refuse to drop the rod of a deleted spline while something sits on it."""
+    for rod in gone:
+        users = [c.name for c in settings.cables if c.rod == rod or any(g.rod == rod for g in c.guides)]
+        users += [m.name for m in settings.markers if m.rod == rod]
+        if users:
+            raise ValueError(f"Rod {rod}'s spline was deleted, so the rod goes: first remove or move "
+                             f"{', '.join(users)} on it")
 
 
 def _rod_of(rods: Any, curve: bpy.types.Object, index: int) -> Any:

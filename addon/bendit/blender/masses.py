@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -11,8 +12,10 @@ import bpy
 def add_mass(scene: Any, location: Sequence[float], mass: float,
              name: str = "mass") -> bpy.types.Object:
     """Create a sphere empty at ``location`` (scene units) carrying ``mass`` kilograms."""
-    if mass <= 0.0:
-        raise ValueError("A mass must be positive (kg)")
+    if not 0.0 < mass < math.inf:
+        raise ValueError(f"A mass must be a finite number > 0 (kg), got {mass}")
+    if len(location) != 3 or not all(math.isfinite(c) for c in location):
+        raise ValueError(f"location: needs 3 finite numbers (scene units), got {location!r}")
     ob = bpy.data.objects.new(name, None)
     ob.empty_display_type = "SPHERE"
     ob.empty_display_size = 0.005 / scene.unit_settings.scale_length

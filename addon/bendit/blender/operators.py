@@ -171,8 +171,9 @@ class BENDIT_OT_add_guide(bpy.types.Operator):
             settings = context.scene.bendit
             if not 0 <= settings.cable_index < len(settings.cables):
                 raise ValueError("Pick a cable in the list first")
+            rod = _active_rod(context)  # checked before the guide is added
             guide = settings.cables[settings.cable_index].guides.add()
-            guide.rod, guide.s = _active_rod(context), self.s
+            guide.rod, guide.s = rod, self.s
             return "Guide added"
         return _guarded(self, work)
 

@@ -8,6 +8,7 @@ from collections.abc import Iterable, Iterator
 from typing import Any
 
 from . import compat
+from .evaluation import refresh, require_evaluated
 
 
 def _animated(ob: Any, with_bones: bool) -> bool:
@@ -65,12 +66,18 @@ def _points_keyed(ob: Any) -> bool:
 
 @contextlib.contextmanager
 def rest_frame(scene: Any, objects: Iterable[Any]) -> Iterator[None]:
-    """The scene at its start frame while rest wires are read, where an armature or curve object
-    may move with the frame (_moves) or a curve's points are keyed, so the spec does not depend
-    on the frame shown; the frame restored."""
-    if not any(ob is not None and (_moves(ob) or _points_keyed(ob)) for ob in objects):
+    """The scene at its start frame while rest wires (and what hangs on them: masses, anchors)
+    are read, where one of ``objects`` may move with the frame (_moves) or a curve's points are
+    keyed, so the spec does not depend on the frame shown; the frame restored. World matrices
+    are fresh either way. Changing frames re-evaluates animation, as scrubbing does: an unkeyed
+    edit of a keyed property is lost. A moving object the scene does not evaluate is refused."""
+    refresh(scene)
+    moving = [ob for ob in objects if ob is not None and (_moves(ob) or _points_keyed(ob))]
+    if not moving:
         yield
         return
+    for ob in moving:
+        require_evaluated(scene, ob, "its rest shape at the start frame")
     start = (scene.frame_current, scene.frame_subframe)
     scene.frame_set(scene.frame_start)
     try:

@@ -302,6 +302,9 @@ def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Obje
     result is removed; on any error what was built is removed and the scene is as it was.
     The result is also kept as JSON in ``scene.bendit.result_json`` for the exports.
     """
+    is_result = isinstance(result, dict) and result.get("bendit_result") == 1
+    if not (is_result and isinstance(result.get("rods"), list)):
+        raise ValueError('Not a Bend-It result: it needs "bendit_result": 1 and a "rods" list')
     staged = _Staged()
     try:
         wires = _build(scene, staged, result)

@@ -12,12 +12,6 @@ class SpecError(ValueError):
     """The scene cannot be turned into a valid spec; the message says what to fix."""
 
 
-def refresh(scene: Any) -> None:
-    """Recompute world matrices: a script may have moved objects since the last update."""
-    for view_layer in scene.view_layers:
-        view_layer.update()
-
-
 def rod_points(scene: Any, rod: Any) -> list[list[float]]:
     """SI world-space rest polyline of one rod."""
     if rod.source == "BONES":
@@ -49,9 +43,9 @@ def _machine(settings: Any) -> dict[str, float]:
             "alpha_max_deg": settings.alpha_max_deg}
 
 
-def _masses(scene: Any, rods: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def _masses(scene: Any, objects: list[Any], rods: list[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
-    for ob in masses.mass_objects(scene):
+    for ob in objects:
         where = units.to_si(scene, ob.matrix_world.translation)
         rod, (s, _) = min(((r["name"], polyline.nearest_fraction(r["points"], where))
                            for r in rods), key=lambda item: item[1][1])
@@ -89,14 +83,22 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     the core accepts; ``validate=False`` reads an unfinished scene (e.g. no poses yet).
     """
     settings = scene.bendit
-    refresh(scene)
     if not settings.rods:
         raise SpecError("No wire yet: use Wire from Bones or Wire from Curves")
-    with rest_frame(scene, [r.armature if r.source == "BONES" else r.curve
-                                  for r in settings.rods]):
-        rods = [{"name": r.name, "points": rod_points(scene, r),
-                 "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
-        markers = [bones.marker_spec(settings, m) for m in settings.markers]  # on the rig as it is now
+    mass_objects = masses.mass_objects(scene)
+    readers = [*(r.armature if r.source == "BONES" else r.curve for r in settings.rods),
+               *mass_objects, *(c.anchor for c in settings.cables)]
+    try:
+        with rest_frame(scene, readers):  # masses and anchors too: they may hang from the rig
+            rods = [{"name": r.name, "points": rod_points(scene, r),
+                     "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
+            markers = [bones.marker_spec(settings, m) for m in settings.markers]  # on the rig as it is now
+            found_masses = _masses(scene, mass_objects, rods)
+            found_cables = [cables.cable_spec(scene, c) for c in settings.cables]
+    except SpecError:
+        raise
+    except ValueError as exc:  # what the scene's objects cannot give (an anchor gone, a spline deleted)
+        raise SpecError(str(exc)) from exc
     spec: dict[str, Any] = {
         "bendit_spec": 1,
         "material": _material(settings),
@@ -107,8 +109,8 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
                    if j.rod_a in settings.rods and j.rod_b in settings.rods],
         "supports": [{"rod": r.name, "s": 0.0, "type": r.support.lower()}
                      for r in settings.rods if r.support != "NONE"],
-        "masses": _masses(scene, rods),
-        "cables": [cables.cable_spec(scene, c) for c in settings.cables],
+        "masses": found_masses,
+        "cables": found_cables,
         "markers": markers,
         "poses": _poses(settings),
         "options": _options(settings),

@@ -17,7 +17,7 @@ def _scene_and_objects(context_or_objects: Any, scene: Any = None) -> tuple[Any,
     scene = scene if scene is not None else bpy.context.scene
     if isinstance(context_or_objects, bpy.types.Object):
         return scene, [context_or_objects], False
-    return scene, list(context_or_objects), False
+    return scene, list(dict.fromkeys(context_or_objects)), False  # an object listed twice counts once
 
 
 def check_in_scene(scene: Any, objects: Iterable[Any]) -> None:

@@ -11,7 +11,7 @@ import bpy
 
 from . import compat, curves, units
 from .bones import posed_tail
-from .scene_to_spec import refresh
+from .evaluation import refresh, require_evaluated, scene_depsgraph
 
 
 def keyed_frames(ob: bpy.types.Object) -> list[int]:
@@ -20,19 +20,30 @@ def keyed_frames(ob: bpy.types.Object) -> list[int]:
     sorted. A key between frames (a retimed action) counts for the nearest frame, halves
     rounding up (Python's round() would send 2.5 down and 3.5 up)."""
     keys = [kp.co[0] for fc in compat.fcurves_of(ob) for kp in fc.keyframe_points]
-    anim = ob.animation_data
-    for track in (anim.nla_tracks if anim is not None else ()):
-        for strip in (s for s in track.strips if not (track.mute or s.mute)):
-            keys += _strip_keys(strip)
+    for strip in _playing_strips(ob):
+        keys += _strip_keys(strip)
     return sorted({math.floor(k + 0.5) for k in keys})
 
 
+def _playing_strips(ob: bpy.types.Object) -> list[Any]:
+    """The NLA strips Blender plays for the object: none with the NLA switched off, only the
+    solo track's where a track is soloed, never muted ones."""
+    anim = ob.animation_data
+    if anim is None or not anim.use_nla:
+        return []
+    tracks = [t for t in anim.nla_tracks if not t.mute]
+    solo = [t for t in tracks if t.is_solo]
+    return [s for t in (solo or tracks) for s in t.strips if not s.mute]
+
+
 def _strip_keys(strip: Any) -> list[float]:
-    """Scene frames of a strip's keys, every repeat, within the strip."""
+    """Scene frames of a strip's keys, every repeat, within the strip (a reversed strip plays
+    its action from the strip's end back)."""
     first, span = strip.action_frame_start, strip.action_frame_end - strip.action_frame_start
     local = [kp.co[0] - first for fc in compat.strip_fcurves(strip) for kp in fc.keyframe_points]
     repeats = max(1, math.ceil(strip.repeat - 1e-9))
-    frames = [strip.frame_start + (x + r * span) * strip.scale for r in range(repeats) for x in local]
+    offsets = [(x + r * span) * strip.scale for r in range(repeats) for x in local]
+    frames = [strip.frame_end - d if strip.use_reverse else strip.frame_start + d for d in offsets]
     return [f for f in frames if strip.frame_start - 1e-6 <= f <= strip.frame_end + 1e-6]
 
 
@@ -47,6 +58,7 @@ def sample_bone_markers(scene: Any, armature: bpy.types.Object,
     markers = [m for m in scene.bendit.markers if m.armature == armature and m.bone]
     if not markers:
         raise ValueError(f"No marker follows a bone of {armature.name}: run Wire from Bones")
+    require_evaluated(scene, armature, "its poses")
     start = (scene.frame_current, scene.frame_subframe)
     out: dict[int, dict[str, list[float]]] = {}
     try:
@@ -58,14 +70,6 @@ def sample_bone_markers(scene: Any, armature: bpy.types.Object,
     finally:
         scene.frame_set(start[0], subframe=start[1])
     return out
-
-
-def scene_depsgraph(scene: Any) -> Any:
-    """The evaluated depsgraph of ``scene``: the window's view layer for the context scene, else
-    its first view layer (``frame_set`` evaluates every view layer of the scene it is called on)."""
-    if bpy.context.scene == scene:
-        return bpy.context.evaluated_depsgraph_get()
-    return scene.view_layers[0].depsgraph
 
 
 def _pose(scene: Any, name: str, frame: int) -> Any:
@@ -118,11 +122,14 @@ def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
         raise ValueError(f"No marker named {marker}: add one first")
     if n < 1:
         raise ValueError("A trajectory needs at least one pose")
+    if getattr(curve, "type", None) != "CURVE":
+        raise ValueError(f"{getattr(curve, 'name', curve)} is not a curve object: pick the trajectory's curve")
     refresh(scene)
+    points = curves.sample_path(curve, n)  # before any change: a spline it cannot walk raises
     names = [f"{curve.name}.{i:03d}" for i in range(n)]
     _drop_earlier_samples(scene, curve.name, keep=names)
     frames = free_frames(scene, scene.frame_start, n, replacing=names)
-    for name, frame, point in zip(names, frames, curves.sample_path(curve, n), strict=True):
+    for name, frame, point in zip(names, frames, points, strict=True):
         pose = _pose(scene, name, frame)
         _set_target(pose, marker, units.to_si(scene, point))
     return names
