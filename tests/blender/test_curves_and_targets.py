@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
 import bpy
 import example_scenes as ex
+import numpy as np
 import pytest
 from bendit import blender as bb
 from bendit.blender import compat, targets
