@@ -9,23 +9,28 @@ Binary, 9600 baud. Each move is a marker byte followed by one signed 8-bit value
 - ``127`` (0x7F) end of program (no value).
 
 Values are kept within ±123, so a value byte (0x00–0x7B, or 0x85–0xFF for negatives) is never
-mistaken for a marker; a larger move is split into several. Rounding to whole units is carried
-forward, so the total of each axis stays within half a unit of the wanted total. The value
-units follow the DIWire sketches (mm and degrees) but are not documented by the project:
-check them on the machine. Rows come from lra.py: ``feed_mm``, ``command_deg``; a 180°
-rotation on a planar piece is a bend to the other side, any other rotation is a z-rotation.
+mistaken for a marker. Feeds and z-rotations are relative moves: a larger one is split into
+several, and their rounding to whole units is carried forward, so each axis's total stays within
+half a unit. A bend is not: the firmware turns its pin to the angle through its own calibrated
+angle-to-steps map (springback and pin contact included) and back home, so each bend is its
+wanted angle (``angle_deg``, not the springback-compensated ``command_deg``), rounded on its
+own, and one over 123° cannot be sent. The firmware stores at most 300 bytes before the end
+marker. A 180° rotation on a planar piece is a bend to the other side, any other rotation is a
+z-rotation. Rows come from lra.py.
 """
 
 from __future__ import annotations
 
+from ..fabrication.errors import FabricationError
 from ..fabrication.lra import ProgramRow
 
 FEED, BEND, Z_ROTATE, END = 126, 125, 124, 127
 MAX_VALUE = 123
+MAX_PROGRAM_BYTES = 300  # the firmware's int values[300]
 
 
 def _moves(marker: int, amount: int) -> bytes:
-    """``amount`` (whole units) as marker + int8 pairs of at most ±123 each."""
+    """``amount`` (whole units) of a relative move as marker + int8 pairs of at most ±123 each."""
     out = bytearray()
     while amount != 0:
         step = max(-MAX_VALUE, min(MAX_VALUE, amount))
@@ -48,12 +53,21 @@ class _Rounder:
         return step
 
 
+def _bend(index: int, row: ProgramRow, side: int) -> bytes:
+    angle = round(row.angle_deg)
+    if angle > MAX_VALUE:
+        raise FabricationError(f"row {index}: a bend of {row.angle_deg:.1f}° is more than the DIWire's "
+                               f"{MAX_VALUE}° in one move (each bend returns the pin home, so bends do not add)")
+    return bytes([BEND, (side * angle) & 0xFF]) if angle else b""
+
+
 def encode_program(rows: list[ProgramRow]) -> bytes:
-    """The DIWire byte stream for one rod's rows, ending with the end marker."""
-    feed, bend, turn = _Rounder(), _Rounder(), _Rounder()
+    """The DIWire byte stream for one rod's rows, ending with the end marker; raises
+    FabricationError for a bend over 123° or a program longer than the firmware holds."""
+    feed, turn = _Rounder(), _Rounder()
     side = 1
     out = bytearray()
-    for row in rows:
+    for index, row in enumerate(rows):
         out += _moves(FEED, feed.take(row.feed_mm))
         if row.kind != "bend":
             continue
@@ -62,6 +76,9 @@ def encode_program(rows: list[ProgramRow]) -> bytes:
         elif row.manual_rotation:
             out += _moves(Z_ROTATE, turn.take(row.rotation_deg))
         if row.angle_deg > 0.0:
-            out += _moves(BEND, side * bend.take(row.command_deg))
+            out += _bend(index, row, side)
+    if len(out) > MAX_PROGRAM_BYTES:
+        raise FabricationError(f"the DIWire program is {len(out)} bytes; the firmware holds {MAX_PROGRAM_BYTES} "
+                               "(split the piece, or bend it in parts)")
     out.append(END)
     return bytes(out)
