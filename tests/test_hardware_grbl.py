@@ -225,3 +225,43 @@ def test_send_gcode_refuses_a_bad_option_before_opening_the_port(tmp_path, capsy
         main(["send-gcode", str(program), "--port", "loop://", option, value])
     assert caught.value.code == 2
     assert message in capsys.readouterr().err
+
+
+def test_a_grbl_reset_mid_job_is_an_error_not_an_endless_wait():
+    # It reboots and answers "?" with Idle: every reply had renewed the silence timeout.
+    device = GrblEmulator(reset_on_line="G1 Z62.5 F5400")
+    start = time.monotonic()
+    with pytest.raises(HardwareError, match=r"was reset while waiting for line 5 .* the job lost"):
+        _run(device, timeout_s=5.0)
+    assert time.monotonic() - start < 2.0
+
+
+def test_a_lost_ok_while_grbl_stands_idle_is_an_error():
+    device = GrblEmulator(lose_ok_on_line="G91")
+    start = time.monotonic()
+    with pytest.raises(HardwareError, match=r"stands idle but has not acknowledged line 3 \('G91'\) for 0.5 s"):
+        _run(device, timeout_s=0.5)
+    assert time.monotonic() - start < 2.0
+    assert device.lines == ["G21", "G91"]
+
+
+def test_a_dwell_gets_its_time_before_a_missing_ok_counts_as_lost():
+    device = GrblEmulator(lose_ok_on_line="G4 P0.6")
+    start = time.monotonic()
+    with pytest.raises(HardwareError, match=r"not acknowledged line 1 \('G4 P0.6'\) for 0.9 s"):
+        _run(device, program="G4 P0.6\nM2\n", timeout_s=0.3)
+    assert time.monotonic() - start >= 0.9
+
+
+@pytest.mark.parametrize("command", ["G1 X1 ! F100", "G1 X1?", "G1 ~X1", "G1 X1\x18", "G1\x07 X1"])
+def test_real_time_and_control_characters_in_a_command_are_refused(command):
+    with pytest.raises(HardwareError, match="line 2: character .* real-time command or a control character"):
+        program_lines(f"G21\n{command}\n")
+    assert [line.text for line in program_lines("G1 X1 (why? stop!)\n")] == ["G1 X1"]
+
+
+def test_a_limit_alarm_asks_for_a_reset_and_homing():
+    from bendit.hardware.grbl import _alarm_message
+
+    assert "reset GRBL (Ctrl-X), then home ($H)" in _alarm_message("ALARM:1", "line 4")
+    assert "send $X or $H" in _alarm_message("ALARM:9", "line 4")

@@ -1,6 +1,7 @@
 """Emulated GRBL 1.1: banner, ``ok`` per line, ``error:N`` for a chosen bad line, ``?``
 status (``Run`` for a few polls after each motion line, then ``Idle``), optional vanishing
-after a number of lines, or silence."""
+after a number of lines, or silence; a reset (banner again, nothing acknowledged) on a chosen
+line, or a lost ``ok`` for one."""
 
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ BANNER = b"Grbl 1.1h ['$' for help]\r\n"
 class GrblEmulator(PtyDevice):
     def __init__(self, bad_line: str | None = None, error_code: int = 20,
                  vanish_after: int | None = None, banner_on_start: bool = True,
-                 silent: bool = False, busy_polls: int = 2, banner_delay_s: float = 0.0) -> None:
+                 silent: bool = False, busy_polls: int = 2, banner_delay_s: float = 0.0,
+                 reset_on_line: str | None = None, lose_ok_on_line: str | None = None) -> None:
         super().__init__()
         self.bad_line = bad_line
         self.error_code = error_code
@@ -23,6 +25,8 @@ class GrblEmulator(PtyDevice):
         self.silent = silent
         self.busy_polls = busy_polls
         self.banner_delay_s = banner_delay_s  # lets a command open the port first
+        self.reset_on_line = reset_on_line
+        self.lose_ok_on_line = lose_ok_on_line
         self.lines: list[str] = []
         self.status_queries = 0
         self.soft_resets = 0
@@ -61,6 +65,11 @@ class GrblEmulator(PtyDevice):
         self.lines.append(line)
         if self.vanish_after is not None and len(self.lines) >= self.vanish_after:
             self.vanish()
+            return
+        if line == self.reset_on_line:  # a brown-out or the reset button: it reboots
+            self.reply(b"\r\n" + BANNER)
+            return
+        if line == self.lose_ok_on_line:
             return
         if line == self.bad_line:
             self.reply(f"error:{self.error_code}\r\n".encode())

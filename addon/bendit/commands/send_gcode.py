@@ -35,7 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--port", required=True, help="serial port or pyserial URL")
     parser.add_argument("--baud", type=positive_int, default=115200, help="baud rate (default 115200)")
     parser.add_argument("--timeout", type=_seconds, default=5.0,
-                        help="seconds of device silence before giving up (default 5)")
+                        help="seconds of device silence, or of standing idle without acknowledging "
+                             "a line, before giving up (default 5)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     parser.set_defaults(func=run)
 

@@ -8,7 +8,12 @@ second and the ``<...>`` status kept; after the last ``ok`` the job is done when
 reads ``Idle``. An ``error:N`` or ``ALARM:N`` stops the stream and names the program line.
 Every wait has a silence timeout: a live GRBL answers ``?`` within milliseconds even while it
 moves or holds at ``M0``, so only a device that says nothing for ``timeout_s`` times out. A
-serial exception or end of file (device unplugged) becomes a HardwareError.
+GRBL that answers but stands ``Idle`` for ``timeout_s`` (plus a ``G4`` line's dwell) without
+acknowledging the line it was sent has lost that ``ok``: an error, not an endless wait. Its
+banner coming again means it was reset (power, reset button), its queue gone: the job is lost.
+A serial exception or end of file (device unplugged) becomes a HardwareError. Lines holding a
+real-time command character (``?``, ``!``, ``~``, ``0x18``) or another control character are
+refused before anything is sent: GRBL would act on it mid-line.
 
 ``halt`` stops a job that is cut short (Ctrl-C): ``ok`` only means a line is queued, so GRBL
 would go on through its planner queue. It sends feed hold ``!`` (a controlled stop that keeps
@@ -44,6 +49,10 @@ _COMMENT = re.compile(r"\([^)]*\)|;.*")
 # GRBL ends a line at CR or LF only; str.splitlines would also split a comment at VT, FF,
 # NEL or U+2028 and send the rest of it as a command.
 _LINE_END = re.compile(r"\r\n|\r|\n")
+_REAL_TIME = re.compile(r"[?!~\x00-\x08\x0a-\x1f\x7f]")  # real-time commands, control characters
+_DWELL = re.compile(r"G0*4(?![0-9.]).*?P([0-9.]+)", re.IGNORECASE)
+# Alarms after which GRBL takes only a soft reset (limits: the position is lost, home again).
+RESET_ALARMS = {1: "hard limit", 2: "soft limit", 3: "reset while in motion"}
 
 
 @dataclass(frozen=True)
@@ -66,8 +75,25 @@ def program_lines(text: str) -> list[ProgramLine]:
             odd = next(ch for ch in stripped if not ch.isascii())
             raise HardwareError(f"line {number}: non-ASCII character {odd!r} in a command "
                                 "(only comments may have them)")
+        if odd := _REAL_TIME.search(stripped):
+            raise HardwareError(f"line {number}: character {odd.group()!r} in a command is a GRBL real-time "
+                                "command or a control character (only comments may have it)")
         lines.append(ProgramLine(number, stripped))
     return lines
+
+
+def _dwell_s(line: ProgramLine | None) -> float:
+    """Seconds a ``G4 P..`` line dwells before its ``ok`` (GRBL stands Idle meanwhile)."""
+    found = _DWELL.search(line.text) if line is not None else None
+    return float(found.group(1)) if found else 0.0
+
+
+def _alarm_message(reply: str, where: str) -> str:
+    code = int(reply[6:]) if reply[6:].isdigit() else -1
+    if code in RESET_ALARMS:
+        return (f"GRBL raised {reply} ({RESET_ALARMS[code]}) while {where} was the last line sent (a move "
+                "queued before it may have tripped it); the position is lost: reset GRBL (Ctrl-X), then home ($H)")
+    return f"GRBL raised {reply} while {where} was the last line sent; send $X or $H to unlock"
 
 
 class GrblStreamer:
@@ -115,18 +141,25 @@ class GrblStreamer:
                     return line
             if attempt == 0:
                 self._write(SOFT_RESET, "during a soft reset")
-        raise HardwareError(f"{self._name()}: no 'Grbl ...' banner within "
-                            f"{2 * self.banner_timeout_s:g} s; is it a GRBL controller?")
+        raise HardwareError(f"{self._name()}: no 'Grbl ...' banner within {2 * self.banner_timeout_s:g} s "
+                            f"at {self.port.baudrate} baud; is it a GRBL controller, and is --baud its rate "
+                            "(GRBL 1.1: 115200)?")
 
     def _await(self, until: Callable[[str], bool], during: str, line: ProgramLine | None) -> str:
         """Poll status and read until ``until(reply)``; errors and alarms raise."""
         silence_deadline = time.monotonic() + self.timeout_s
         next_poll = time.monotonic() + self.poll_interval_s
+        idle_limit = self.timeout_s + _dwell_s(line)
+        idle_since: float | None = None
+        where = f"line {line.number} ({line.text!r})" if line else "after the last line"
         while True:
             now = time.monotonic()
             if now >= silence_deadline:
                 raise HardwareError(f"GRBL on {self._name()} silent for {self.timeout_s:g} s "
                                     f"{during}")
+            if line is not None and idle_since is not None and now - idle_since >= idle_limit:
+                raise HardwareError(f"GRBL on {self._name()} stands idle but has not acknowledged {where} "
+                                    f"for {idle_limit:g} s: its reply was lost; check the wiring and start again")
             if now >= next_poll:
                 self._write(STATUS_QUERY, during)
                 next_poll = now + self.poll_interval_s
@@ -136,13 +169,16 @@ class GrblStreamer:
             silence_deadline = time.monotonic() + self.timeout_s
             if reply.startswith("<"):
                 self.last_status = reply
-            where = f"line {line.number} ({line.text!r})" if line else "after the last line"
+                idle_since = (idle_since or time.monotonic()) if reply.startswith("<Idle") else None
+            if reply.startswith("Grbl "):
+                raise HardwareError(f"GRBL on {self._name()} was reset while waiting for {where} (its banner "
+                                    "came again): its queue is gone and the job lost; home it and start again")
             if reply.startswith("error:"):
                 code = int(reply.split(":", 1)[1]) if reply[6:].isdigit() else -1
                 meaning = ERROR_MEANINGS.get(code, "see the GRBL error codes")
                 raise HardwareError(f"GRBL rejected {where}: {reply} ({meaning})")
             if reply.startswith("ALARM:"):
-                raise HardwareError(f"GRBL raised {reply} at {where}; send $X or $H to unlock")
+                raise HardwareError(_alarm_message(reply, where))
             if until(reply):
                 return reply
 
