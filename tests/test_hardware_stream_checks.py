@@ -203,3 +203,11 @@ def test_a_cable_without_a_servo_is_refused_by_name_before_opening_the_port(tmp_
     assert capsys.readouterr().err == (
         f"{path}: line 3: cable 'thumb' has no pulse_us: the spec gives it no servo (add "
         "servos.thumb and run servo again)\n")
+
+
+def test_two_cables_on_one_channel_are_refused_not_merged(tmp_path, capsys, no_port):
+    # Grouped by channel, the last row of a frame had silently replaced the other cable's.
+    path = _file(tmp_path, _samples([[1200.0, 1800.0]], channels=[0, 0]))
+    assert main(["stream", path, "--port", "loop://", "--protocol", "ssc32", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err == "frame 1: cables c0 and c1 are both on channel 0 (give each cable its own servo)\n"

@@ -44,13 +44,20 @@ def clamped_pulse(sample: ServoSample) -> float:
 
 
 def player_frames(samples: list[ServoSample]) -> list[PlayerFrame]:
-    """Group rows by frame and clamp each pulse to its limits."""
+    """Group rows by frame and clamp each pulse to its limits; two rows of a frame on one
+    channel are an error."""
     grouped: dict[int, PlayerFrame] = {}
+    owners: dict[tuple[int, int], str] = {}
     for sample in samples:
         if sample.channel is None or sample.min_us is None or sample.max_us is None:
             raise HardwareError(f"frame {sample.frame}, cable {sample.cable}: the row has no "
                                 "channel/min_us/max_us (write the file with `bendit servo`)")
         frame = grouped.setdefault(sample.frame, PlayerFrame(sample.frame, sample.time_s, {}))
+        if sample.channel in frame.targets:  # two cables on one servo: one row would be lost
+            other = owners[(sample.frame, sample.channel)]
+            raise HardwareError(f"frame {sample.frame}: cables {other} and {sample.cable} are both on "
+                                f"channel {sample.channel} (give each cable its own servo)")
+        owners[(sample.frame, sample.channel)] = sample.cable
         frame.targets[sample.channel] = clamped_pulse(sample)
     return sorted(grouped.values(), key=lambda f: f.time_s)
 
