@@ -33,6 +33,16 @@ def test_pulse_follows_the_length_change_over_the_spool_radius():
     assert samples[1].flags == ("speed",)  # 0.5 rad in 1/24 s = 12 rad/s > 6 rad/s
 
 
+def test_speed_is_over_the_time_between_frames_however_far_apart():
+    # 0.375 rad over frames 1 -> 49 at 24 fps is 0.19 rad/s, not 9 (one frame period); then
+    # 0.3125 rad in one frame, 7.5 rad/s.
+    solutions = [Solution(1, {"flexor": 0.5}, {"flexor": 0.100}),
+                 Solution(49, {"flexor": 1.5}, {"flexor": 0.097}),
+                 Solution(50, {"flexor": 1.5}, {"flexor": 0.0945})]
+    samples = map_frames(solutions, {"flexor": SERVO}, fps=24)
+    assert [s.flags for s in samples] == [(), (), ("speed",)]
+
+
 def test_pulses_beyond_the_limits_are_clamped_and_flagged():
     lengths = [0.100, 0.099, 0.110, 0.085]
     solutions = [Solution(k + 1, {}, {"c": length}, converged=k != 3)

@@ -104,7 +104,7 @@ def map_frames(solutions: Sequence[FrameSolutionLike], servos: Mapping[str, Serv
         return []
     first = solutions[0]
     samples = []
-    previous: dict[str, float] = {}  # each cable's unclamped pulse in the previous frame
+    previous: dict[str, tuple[float, float]] = {}  # each cable's unclamped pulse and time, previous frame
     for solution in solutions:
         time_s = (solution.frame - first.frame) / fps
         for cable, servo in servos.items():
@@ -114,23 +114,27 @@ def map_frames(solutions: Sequence[FrameSolutionLike], servos: Mapping[str, Serv
                               pulse_us=None)
             if servo is not None:
                 raw = servo.pulse_us(length - first.cable_lengths[cable])
-                row = _with_pulse(row, servo, raw, previous.get(cable), fps)
-                previous[cable] = raw
+                row = _with_pulse(row, servo, raw, previous.get(cable))
+                previous[cable] = (raw, time_s)
             if not solution.converged:
                 row = replace(row, flags=(*row.flags, "not_converged"))
             samples.append(row)
     return samples
 
 
-def _with_pulse(row: ServoSample, servo: ServoConfig, raw: float, before: float | None,
-                fps: float) -> ServoSample:
-    """``row`` with the clamped pulse of ``raw``, its servo's channel and limits, and flags."""
+def _with_pulse(row: ServoSample, servo: ServoConfig, raw: float,
+                before: tuple[float, float] | None) -> ServoSample:
+    """``row`` with the clamped pulse of ``raw``, its servo's channel and limits, and flags;
+    ``before`` is the previous frame's (pulse, time): the speed is over the time between them,
+    however many frame numbers apart."""
     flags = []
     if raw < servo.min_us:
         flags.append("clamped_min")
     if raw > servo.max_us:
         flags.append("clamped_max")
-    if before is not None and abs(raw - before) / servo.us_per_rad * fps > servo.max_speed_rad_s:
-        flags.append("speed")
+    if before is not None and row.time_s > before[1]:
+        speed = abs(raw - before[0]) / servo.us_per_rad / (row.time_s - before[1])
+        if speed > servo.max_speed_rad_s:
+            flags.append("speed")
     return replace(row, pulse_us=min(max(raw, servo.min_us), servo.max_us), channel=servo.channel,
                    min_us=servo.min_us, max_us=servo.max_us, flags=tuple(flags))
