@@ -212,6 +212,11 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
     ("pin_twice", put("options", {"template_pins": [{"rod": "finger", "slot": 1, "type": "T1"},
                                                     {"rod": "finger", "slot": 1, "type": "T2"}]}),
      "options.template_pins[1]", "pins the same slot as template_pins[0]"),
+    # sizes whose machine defaults underflow or whose edges exhaust memory (simulate crashed)
+    ("radius_denormal", put("material.radius", 5e-324), "material.radius", "must be >= 1e-06 m"),
+    ("radius_tiny", put("material.radius", 5e-8), "material.radius", "must be >= 1e-06 m"),
+    ("segment_tiny", put("rods.0.segment_length", 1e-8), "rods[0].segment_length",
+     "gives 1e+07 edges over all rods; at most 100000"),
     # machine
     ("machine_negative", put("machine", {"d_min": -0.001}), "machine.d_min", "must be > 0"),
     ("springback_type", put("machine", {"springback_table": 5}), "machine.springback_table",
@@ -466,6 +471,18 @@ def test_normalize_keeps_given_values_and_does_not_touch_its_input() -> None:
     assert normal["servos"]["flexor"] == {"channel": 1, "spool_radius": 0.01, "max_us": 2100,
                                           "neutral_us": 1500.0, "us_per_rad": 636.6,
                                           "min_us": 1000.0, "direction": 1}
+
+
+def test_the_default_segment_of_a_thin_wire_counts_towards_the_edge_limit() -> None:
+    spec = minimal_spec()
+    spec["material"]["radius"] = 2e-6  # l = 80 um: 8 um edges, 12,500 over the 0.1 m finger
+    spec.pop("machine", None)
+    spec["rods"][0].pop("segment_length", None)
+    assert validate_spec(spec) == []
+    spec["rods"] = [{**spec["rods"][0], "name": f"r{k}"} for k in range(9)]
+    spec["rods"][0]["name"] = "finger"
+    problems = [p for p in validate_spec(spec) if "edges" in p]
+    assert problems and problems[0].startswith("rods[0]: the default segment length"), problems
 
 
 def test_short_rod_gets_ten_segments() -> None:

@@ -141,6 +141,8 @@ VEC3 = Vector(3)
 MAX_COORDINATE_M = 1e3
 POSITION = Vector(3, limit=MAX_COORDINATE_M)
 INDEX = Number(integer=True, ge=0)  # channels, slots: 0-based
+# A micrometre: the machine defaults scale with the radius (defaults.py) and underflow far below.
+MIN_WIRE_RADIUS_M = 1e-6
 
 STAGES = ("material", "generic", "fabricable")
 TEMPLATE_TYPES = tuple(f"T{i}" for i in range(12))
@@ -165,7 +167,7 @@ MATERIAL = Object(
         "shear_modulus": required(POSITIVE),  # Pa
         "yield_strength": required(POSITIVE),  # Pa
         "density": required(NON_NEGATIVE),  # kg/m^3
-        "radius": required(POSITIVE),  # m
+        "radius": required(POSITIVE),  # m (at least MIN_WIRE_RADIUS_M: validate.py)
     }
 )
 

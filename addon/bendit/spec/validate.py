@@ -16,6 +16,7 @@ from itertools import pairwise
 
 from .errors import ROOT, index_path, key_path
 from .schema import (
+    MIN_WIRE_RADIUS_M,
     NO_DEFAULT,
     ROD_ENDS,
     SERVO,
@@ -34,6 +35,8 @@ from .schema import (
     Vector,
 )
 
+# Edges over all rods after resampling (a 1 m wire at 0.01 mm): each costs every solve.
+MAX_EDGES = 100_000
 # Consecutive rest points closer than this leave an edge without a tangent.
 DUPLICATE_POINT_TOLERANCE_M = 1e-9
 # Joined ends must meet: the joint transfers force and torque at one shared node.
@@ -191,6 +194,8 @@ class _SchemaWalk:
 
 def _check_relations(spec: dict[str, object], report: Report) -> None:
     polylines = _check_rods(spec, report)
+    _check_radius(spec, report)
+    _check_edge_count(spec, report)
     _check_joints(spec, polylines, report)
     _check_held(spec, report)
     _check_cables(spec, report)
@@ -231,6 +236,54 @@ def _check_rods(spec: dict[str, object], report: Report) -> dict[str, list[tuple
         if isinstance(name, str):
             polylines.setdefault(name, usable)
     return polylines
+
+
+def _check_radius(spec: dict[str, object], report: Report) -> None:
+    material = spec.get("material")
+    radius = material.get("radius") if isinstance(material, dict) else None
+    if _is_finite(radius) and 0 < radius < MIN_WIRE_RADIUS_M:
+        report("material.radius", f"must be >= {MIN_WIRE_RADIUS_M:g} m (the machine defaults and the edges "
+                                  "scale with it)")
+
+
+def _template_length(spec: dict[str, object]) -> float | None:
+    """The machine's template length l (given, or the radius's default), None if unknowable."""
+    from .defaults import machine_defaults  # defaults validates with this module
+
+    machine, material = spec.get("machine"), spec.get("material")
+    if isinstance(machine, dict) and _is_finite(machine.get("template_length")):
+        return float(machine["template_length"])
+    radius = material.get("radius") if isinstance(material, dict) else None
+    if not (_is_finite(radius) and radius >= MIN_WIRE_RADIUS_M):
+        return None
+    return machine_defaults(float(radius))["template_length"]
+
+
+def _check_edge_count(spec: dict[str, object], report: Report) -> None:
+    """The resampled wire's edges over all rods, at most MAX_EDGES: each costs memory and time
+    in every solve, and a segment a millionth of the rod would exhaust both."""
+    from .defaults import default_segment_length
+
+    length = _template_length(spec)
+    counts: list[tuple[float, int, bool]] = []  # (edges, rod index, segment_length given)
+    for i, rod in _objects(spec, "rods"):
+        raw = rod.get("points")
+        points = [_vector(p) for p in raw] if isinstance(raw, list) else []
+        if len(points) < 2 or any(p is None for p in points):
+            continue
+        segment, given = rod.get("segment_length"), "segment_length" in rod
+        if not given and length is not None and length > 0:
+            segment = default_segment_length(points, length)
+        if _is_finite(segment) and segment > 0:
+            counts.append((sum(math.dist(a, b) for a, b in pairwise(points)) / segment, i, given))
+    total = sum(edges for edges, _, _ in counts)
+    if total <= MAX_EDGES:
+        return
+    _, i, given = max(counts, key=lambda c: c[0])  # the first of the longest
+    where = key_path(index_path("rods", i), "segment_length") if given else index_path("rods", i)
+    what = "its segment_length" if given else "the default segment length (from the machine's template_length)"
+    report(where, f"{what} gives {total:.3g} edges over all rods; at most {MAX_EDGES} (choose a longer "
+                  "segment_length)")
 
 
 def _check_joints(
