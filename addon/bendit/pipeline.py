@@ -44,13 +44,16 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
              "load finds the stable one" for p in poses if p["converged"] and not p["stable"]]
     notes += [f"pose '{p['name']}': no equilibrium found ({s.report.message}); its markers and stresses "
               "are those of the last iterate" for p, s in zip(poses, solutions, strict=True) if not p["converged"]]
+    from .core.design_run import wire_fabricable
+
+    fabricable = wire_fabricable(built, [], notes)  # the rest wire as given, corners and all
     return {
         "bendit_result": 1,
         "status": "converged" if converged else "failed",
         "rods": rods_entry(built),
         "poses": poses,
         "anchors": {c["name"]: list(c["anchor"]) for c in spec["cables"]},
-        "summary": {**summary(poses), "fabricable": False},
+        "summary": {**summary(poses), "fabricable": fabricable},
         "stages": [],
         "notes": notes,
         "spec": result_spec,

@@ -86,14 +86,20 @@ def template_problems(spec: dict[str, Any], slots: list[SlotResult]) -> list[str
 def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, final: StageOutcome, notes: list[str]) -> bool:
     """Whether the final wire can be made: the fabricable stage's, or the input's as it is (a
     material or generic result softens the wire in ways no bender makes)."""
+    if final.name not in ("input", "fabricable") or (final.name == "fabricable" and shape is None):
+        return False
+    return wire_fabricable(built, shape.slots if shape is not None else [], notes)
+
+
+def wire_fabricable(built: BuiltModel, slots: list[SlotResult], notes: list[str]) -> bool:
+    """Whether a bender makes the model's rest wire with these templates in it: every
+    template's own checks, then every bend and straight against the machine (a coil's stretch
+    as its chord); each problem goes to ``notes``."""
     from ..fabrication.coils import collapse_coils, rod_coils
     from ..fabrication.errors import FabricationError
     from ..fabrication.polyline_bends import check_fabricable, merge_collinear
 
-    if final.name not in ("input", "fabricable") or (final.name == "fabricable" and shape is None):
-        return False
     machine = template_machine(built.spec)
-    slots = shape.slots if shape is not None else []
     problems = template_problems(built.spec, slots)
     notes += problems
     ok = not problems
