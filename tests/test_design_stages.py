@@ -257,3 +257,15 @@ def test_without_templates_the_result_is_the_input_wire_and_it_is_fabricable():
     assert any("input wire" in n for n in result["notes"])
     assert result["summary"]["error_max"] == pytest.approx(result["stages"][0]["error_max"])
     assert result["summary"]["error_max"] < 1e-6
+
+
+def test_a_design_beyond_its_stress_limit_says_so():
+    # Its self-weight alone stresses the wire past the limit: no tensions can bring it within.
+    spec = _deeper_tip_cantilever([])
+    spec["options"]["stress_limit"] = 1e-6
+    result = design_spec(spec)
+    ratio = result["poses"][0]["max_stress_ratio"]
+    assert ratio > 1e-6
+    assert f"pose 'a': max stress ratio {ratio:.3g} exceeds options.stress_limit 1e-06" in " ".join(result["notes"])
+    spec["options"]["stress_limit"] = 1.0
+    assert not any("stress_limit" in note for note in design_spec(spec)["notes"])

@@ -423,6 +423,16 @@ def _template_entry(spec: dict[str, Any], slot: SlotResult) -> dict[str, Any]:
             "scale": slot.scale, "score": slot.score, "alternatives": slot.alternatives or []}
 
 
+def _over_stress_limit(spec: dict[str, Any], poses: list[dict[str, Any]]) -> list[str]:
+    """A note for each pose of the final design stressed beyond options.stress_limit (no stage
+    found a design within it: self-weight alone may exceed it), and yield beyond 1."""
+    limit = spec["options"]["stress_limit"]
+    return [f"pose '{p['name']}': max stress ratio {p['max_stress_ratio']:.3g} exceeds options.stress_limit "
+            f"{limit:g}" + (" and the yield strength: the wire would bend for good" if p["max_stress_ratio"] > 1
+                            else "") + " (no design within the limit was found)"
+            for p in poses if p["max_stress_ratio"] > limit * (1 + 1e-9)]
+
+
 def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome],
             material: StageOutcome | None, shape: ShapeOutcome | None, notes: list[str],
             final: StageOutcome) -> dict[str, Any]:
@@ -443,6 +453,7 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
         rod["templates"] = [_template_entry(built.spec, s) for s in (shape.slots if shape else [])
                             if s.rod == rod["name"]]
     result_spec = designed_spec(spec, built, final.anchors, final.tensions)
+    notes += _over_stress_limit(spec, poses)
     return {
         "bendit_result": 1,
         "status": final.status,
