@@ -266,6 +266,7 @@ def test_a_design_beyond_its_stress_limit_says_so():
     result = design_spec(spec)
     ratio = result["poses"][0]["max_stress_ratio"]
     assert ratio > 1e-6
-    assert f"pose 'a': max stress ratio {ratio:.3g} exceeds options.stress_limit 1e-06" in " ".join(result["notes"])
+    expected = f"pose 'a': max stress ratio {ratio:.3g} exceeds options.stress_limit 1e-06"
+    assert expected in " ".join(result["notes"])
     spec["options"]["stress_limit"] = 1.0
     assert not any("stress_limit" in note for note in design_spec(spec)["notes"])
