@@ -653,6 +653,28 @@ def test_an_unstable_equilibrium_is_noted_in_the_simulate_result():
     assert "'past'" in note and "not stable" in note
 
 
+@pytest.mark.parametrize("supports", [[("pin", 0.0), ("pin", 1.0)], [("pin", 0.0)]])
+def test_a_spin_about_the_pins_is_neutral_not_unstable(supports):
+    """A straight wire between two pins under a transverse load, or hanging from one pin, can
+    spin about the line through its pins at no cost: its Hessian is singular, not indefinite.
+    It had been reported unstable, with a note blaming compression past buckling."""
+    from bendit.pipeline import simulate_spec
+
+    hanging = len(supports) == 1
+    force = [0, 0, -1e-3 * EI / LENGTH**2]
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [0, 0, -LENGTH] if hanging else [LENGTH, 0, 0]]}],
+            "supports": [{"rod": "w", "s": s, "type": kind} for kind, s in supports],
+            "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0 if hanging else 0.5, "force": force}]}]}
+    result = simulate_spec(spec)
+    (pose,) = result["poses"]
+    assert pose["converged"] and pose["stable"] and pose["neutral"]
+    assert result["notes"] == []
+    if not hanging:  # and the deflection is the simply supported beam's, P L^3 / (48 EI)
+        sag = -min(z for _, _, z in pose["points"]["w"])
+        assert sag == pytest.approx(-force[2] * LENGTH**3 / (48 * EI), rel=5e-3)
+
+
 def test_a_tendon_through_guides_listed_from_the_anchor_side_bends_the_wire_evenly():
     """A tendon on standoffs d below a straight cantilever, from an anchor at the root through
     guides listed from the anchor side (the spec's order) to the tip: it runs parallel to the

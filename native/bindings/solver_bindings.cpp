@@ -13,6 +13,7 @@ void register_solver_bindings(py::module_& m) {
   py::class_<SolveReport>(m, "SolveReport")
       .def_readonly("converged", &SolveReport::converged)
       .def_readonly("stable", &SolveReport::stable)
+      .def_readonly("neutral", &SolveReport::neutral)
       .def_readonly("iterations", &SolveReport::iterations)
       .def_readonly("load_steps", &SolveReport::load_steps)
       .def_readonly("residual", &SolveReport::residual)

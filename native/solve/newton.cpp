@@ -99,6 +99,7 @@ namespace {
 constexpr double kStepFloor = 1e-14, kFloorResidual = 1e-6;
 constexpr double kNoiseStep = 1e-12, kNoiseResidual = 1e-5;
 constexpr int kStalledSteps = 5;
+constexpr double kNeutralPivot = 1e-12;  // of the Hessian's largest diagonal entry
 
 PoseParams scaled_loads(const PoseParams& p, double lambda) {
   PoseParams s = p;
@@ -189,6 +190,14 @@ bool StaticSolver::factorize(double shift) {
   ldlt_.factorize(a);
   if (ldlt_.info() != Eigen::Success) return false;
   return (ldlt_.vectorD().array() > 0).all();
+}
+
+bool StaticSolver::semi_definite() const {
+  if (ldlt_.info() != Eigen::Success) return false;
+  // A zero-energy motion leaves pivots at round-off (1e-22 to 1e-17 of the Hessian's scale in
+  // the pinned beams); a column 10 % past its Euler load, -2e-8: a relative 1e-12 tells them apart.
+  const double scale = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
+  return (ldlt_.vectorD().array() >= -kNeutralPivot * scale).all();
 }
 
 Eigen::VectorXd StaticSolver::solve_with_hessian(const Eigen::VectorXd& rhs) const {
@@ -340,6 +349,7 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   }
   assemble(state, params);
   report.stable = factorize(0);
+  report.neutral = !report.stable && semi_definite();
   if (report.stable) remember_factorization(state, params);
   if (!report.stable) {
     report.message = ldlt_.info() != Eigen::Success

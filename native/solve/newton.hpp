@@ -44,6 +44,9 @@ struct SolveOptions {
 struct SolveReport {
   bool converged = false;
   bool stable = false;  // the unregularised Hessian at the solution is positive definite
+  // Not stable, but only through pivots at round-off level: positive semi-definite, a motion
+  // that costs no energy (a straight wire spinning about the line through its pins).
+  bool neutral = false;
   int iterations = 0;
   int load_steps = 0;
   double residual = 0;
@@ -79,6 +82,8 @@ class StaticSolver {
  private:
   bool newton(const PoseParams& params, State& state, const SolveOptions& options, SolveReport& report);
   bool factorize(double shift);
+  // The last factorisation's pivots are all positive or at round-off level (report.neutral).
+  bool semi_definite() const;
   // After the exact Hessian failed to factorise: factorises `kind` (Convex: assembled here)
   // at (state, params), adding a diagonal shift only if that still fails (last_shift_ then
   // remembers it).

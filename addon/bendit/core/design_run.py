@@ -34,6 +34,7 @@ class _Accepted:
 
     converged = True
     stable = True
+    neutral = False
     iterations = 0
     residual = 0.0
 

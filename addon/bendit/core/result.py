@@ -26,7 +26,9 @@ def pose_entry(built: BuiltModel, pose: dict[str, Any], sol: PoseSolution) -> di
     return {
         "name": pose["name"],
         "converged": bool(sol.report.converged),
-        "stable": bool(sol.report.stable),
+        # A zero-energy motion (a spin about the line through two pins) is no instability.
+        "stable": bool(sol.report.stable or sol.report.neutral),
+        "neutral": bool(sol.report.neutral),
         "iterations": int(sol.report.iterations),
         "residual": float(sol.report.residual),
         "tensions": tensions,
