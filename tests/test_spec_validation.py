@@ -485,9 +485,9 @@ def test_the_default_segment_of_a_thin_wire_counts_towards_the_edge_limit() -> N
     assert problems and problems[0].startswith("rods[0]: the default segment length"), problems
 
 
-def test_short_rod_gets_ten_segments() -> None:
+def test_short_rod_gets_thirty_segments() -> None:
     spec = minimal_spec()
-    spec["rods"][0]["points"] = [[0, 0, 0], [0.01, 0, 0]]
+    spec["rods"][0]["points"] = [[0, 0, 0], [0.03, 0, 0]]
     assert normalize_spec(spec)["rods"][0]["segment_length"] == pytest.approx(0.001)
 
 

@@ -25,9 +25,11 @@ _MACHINE_TABLE: tuple[tuple[float, dict[str, float]], ...] = (
     (0.002, {"template_length": 0.072, "h_max": 0.144, "d_min": 0.025}),
 )
 ALPHA_MAX_DEG = 120.0
-# At least this many edges per template length and per rod, so templates and bends resolve.
+# At least this many edges per template length and per rod, so templates and bends resolve:
+# a cantilever's tip deflection errs by about 235 % / n^2 with n edges (-2.35 % with ten,
+# -0.26 % with thirty).
 SEGMENTS_PER_TEMPLATE = 10
-SEGMENTS_PER_ROD = 10
+SEGMENTS_PER_ROD = 30
 
 
 def machine_defaults(radius_m: float) -> dict[str, float]:
@@ -55,7 +57,7 @@ def machine_defaults(radius_m: float) -> dict[str, float]:
 
 
 def default_segment_length(points: list[list[float]], template_length: float) -> float:
-    """min(l / 10, rod length / 10): ten edges per template and at least ten per rod."""
+    """min(l / 10, rod length / 30): ten edges per template and at least thirty per rod."""
     rod_length = sum(math.dist(a, b) for a, b in pairwise(points))
     return min(template_length / SEGMENTS_PER_TEMPLATE, rod_length / SEGMENTS_PER_ROD)
 
