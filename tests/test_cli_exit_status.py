@@ -49,3 +49,27 @@ def test_a_target_too_far_to_hold_its_error_is_invalid_input(tmp_path, capsys):
     assert main(["simulate", str(path), "-o", str(out), "--quiet"]) == 2
     assert "poses[0].targets.tip[0]: must be within" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_ctrl_c_during_a_design_writes_its_best_result_as_cancelled(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "r.json"
+    finger = Path(__file__).parent / "data" / "finger.json"
+    job = subprocess.Popen([sys.executable, "-m", "bendit", "design", str(finger), "-o", str(out)],
+                           stderr=subprocess.PIPE, text=True)  # the bendit under test
+    assert job.stderr is not None
+    for line in job.stderr:  # progress: the material stage is running
+        if line.startswith("[material]"):
+            break
+    time.sleep(0.3)
+    job.send_signal(signal.SIGINT)
+    _, err = job.communicate(timeout=60)
+    assert job.returncode == 130, err
+    assert "cancelling" in err
+    result = json.loads(out.read_text())
+    assert result["status"] == "cancelled"
+    assert result["stages"][-1]["name"] == "material" and result["poses"]

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -89,8 +93,31 @@ def write_result(result: dict[str, Any], path: str, quiet: bool) -> int:
     return 0 if result["status"] == "converged" else 1  # spec-v1: 1 on a failure to converge
 
 
-def register_job(sub: argparse._SubParsersAction, name: str, help_text: str, job_name: str) -> None:
-    """A command that reads a spec, runs ``bendit.pipeline.<job_name>`` and writes a result."""
+@contextlib.contextmanager
+def interrupt_cancels(cancel: threading.Event) -> Iterator[None]:
+    """The first Ctrl-C sets ``cancel``: the job stops at its next evaluation and returns its
+    best result so far (status "cancelled"), which is written; a second one aborts at once."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(_signum: int, _frame: Any) -> None:
+        if cancel.is_set():
+            raise KeyboardInterrupt
+        cancel.set()
+        print("cancelling: the best result so far will be written (Ctrl-C again to abort)", file=sys.stderr)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def register_job(sub: argparse._SubParsersAction, name: str, help_text: str, job_name: str,
+                 cancellable: bool = False) -> None:
+    """A command that reads a spec, runs ``bendit.pipeline.<job_name>`` and writes a result;
+    a ``cancellable`` one writes its best result so far on Ctrl-C (exit 130)."""
     parser = sub.add_parser(name, help=help_text)
     add_job_arguments(parser)
 
@@ -105,11 +132,14 @@ def register_job(sub: argparse._SubParsersAction, name: str, help_text: str, job
             print(problem, file=sys.stderr)
             return 2
         job = getattr(pipeline, job_name)
+        cancel = threading.Event()
         try:
-            result = job(spec, progress=progress_printer(args.quiet), threads=args.threads)
+            with interrupt_cancels(cancel) if cancellable else contextlib.nullcontext():
+                result = job(spec, progress=progress_printer(args.quiet), cancel=cancel, threads=args.threads)
         except ValueError as exc:  # a spec the model cannot hold that validation let through
             print(f"{args.spec}: {exc}", file=sys.stderr)
             return 2
-        return write_result(result, args.output, args.quiet)
+        written = write_result(result, args.output, args.quiet)
+        return 130 if cancel.is_set() and written in (0, 1) else written
 
     parser.set_defaults(func=run)
