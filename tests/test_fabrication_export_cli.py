@@ -99,3 +99,10 @@ def test_machine_limits_of_the_embedded_spec_are_checked(tmp_path, capsys):
                          machine={"d_min": -0.001})
     assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "o"), "--quiet"]) == 2
     assert "spec.machine.d_min: must be > 0" in capsys.readouterr().err
+
+
+def test_a_spec_given_for_a_result_says_what_to_run(tmp_path, capsys):
+    spec = tmp_path / "spec.json"
+    spec.write_text(json.dumps({"bendit_spec": 1, "rods": []}))
+    assert main(["export", str(spec), "--format", "lra", "-o", str(tmp_path / "out")]) == 2
+    assert "this is a design spec, not a result: run simulate or design" in capsys.readouterr().err

@@ -143,6 +143,8 @@ def test_fit_frames_rejects_invalid_frames_and_results(finger):
         fit_frames(finger["result"], [{"frame": 1, "targets": {"thumb": [0, 0, 0]}}])
     with pytest.raises(TrackingInputError, match=r"^spec: the result embeds no spec"):
         fit_frames({}, finger["frames"])
+    with pytest.raises(TrackingInputError, match=r"this is a design spec, not a result"):
+        fit_frames(_finger_spec(), finger["frames"])
     bad = _finger_spec()
     bad["rods"][0]["points"] = [[0, 0, 0]]
     with pytest.raises(TrackingInputError, match=r"spec\.rods\[0\]\.points"):

@@ -34,6 +34,8 @@ __all__ = ["FrameSolution", "TrackingInputError", "fit_frames", "tracking_model"
 def tracking_model(result: dict[str, Any]) -> BuiltModel:
     """The native model of ``result["spec"]`` with every cable's anchor fixed where it is."""
     spec = result.get("spec") if isinstance(result, dict) else None
+    if isinstance(result, dict) and "bendit_spec" in result and "bendit_result" not in result:
+        raise TrackingInputError(["(root): this is a design spec, not a result: run simulate or design first"])
     if not isinstance(spec, dict):
         raise TrackingInputError(["spec: the result embeds no spec (run design or simulate first)"])
     try:

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "model/energy.hpp"
@@ -339,7 +340,9 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   }
   report.converged = ok;
   if (!ok) {
-    report.message = "Newton did not converge (scaled residual " + std::to_string(report.residual) + ")";
+    char residual[32];
+    std::snprintf(residual, sizeof residual, "%.3g", report.residual);  // to_string printed 1e-9 as 0.000000
+    report.message = std::string("Newton did not converge (scaled residual ") + residual + ")";
     return report;
   }
   state = std::move(work);

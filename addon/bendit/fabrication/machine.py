@@ -31,6 +31,8 @@ def machine_from_result(result: dict[str, Any]) -> Machine:
     """The machine of ``result["spec"]`` (``machine`` and ``material.radius``); limits the
     spec leaves out come from the wire radius (bendit.spec.defaults.machine_defaults)."""
     spec = result.get("spec")
+    if "bendit_spec" in result and "bendit_result" not in result:
+        raise FabricationError("(root): this is a design spec, not a result: run simulate or design on it first")
     if not isinstance(spec, dict):
         raise FabricationError("spec: the result embeds no spec (needed for the machine limits)")
     try:
