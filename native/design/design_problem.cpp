@@ -13,6 +13,7 @@
 #include "rod/bend_twist_energy.hpp"
 #include "rod/cable_energy.hpp"
 #include "rod/stretch_energy.hpp"
+#include "solve/stress.hpp"
 
 namespace bendit {
 
@@ -50,12 +51,12 @@ State with_supports_of(const Model& m, const State& rest, const State& s) {
   return m.moved_state(out, out.q);
 }
 
-// The KS at moments `moved` (of model m, with its walls) to first order from where `slope`
-// (d KS / d entry moment, stencils then walls) was taken, over the stencil `rows` that differ
-// and the walls, up to a constant that a difference over models cancels. A difference of the
-// KS value itself is off where an entry's moment crosses zero, the kink of its ratio: a clamp
-// that a shape parameter moves under an unloaded span (the sign of the KS gradient wrong).
-double ks_first_order(const Model& m, const Eigen::MatrixX3d& moved, const Eigen::MatrixX3d& slope,
+// The KS at section loads `moved` (of model m, with its walls) to first order from where
+// `slope` (d KS / d entry load, stencils then walls) was taken, over the stencil `rows` that
+// differ and the walls, up to a constant that a difference over models cancels. A difference of
+// the KS value itself is off where an entry's moment crosses zero, the kink of its ratio: a
+// clamp that a shape parameter moves under an unloaded span (the sign of the KS gradient wrong).
+double ks_first_order(const Model& m, const Eigen::MatrixX4d& moved, const Eigen::MatrixX4d& slope,
                       const std::vector<int>& rows) {
   const int ns = static_cast<int>(moved.rows());
   double out = 0;
@@ -234,15 +235,15 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   r.d_target_shape = Eigen::VectorXd::Zero(ns);
   r.d_ks_shape = Eigen::VectorXd::Zero(ns);
   r.dg_shape.resize(model_->num_dofs(), ns);
-  // model_'s stencil moments, d KS / d entry moment there, and a copy of the moments whose
+  // model_'s stencil section loads, d KS / d entry load there, and a copy of the loads whose
   // changed rows a model overwrites and restores; gradient buffers shared by all models.
-  Eigen::MatrixX3d moments = stress_moments(*model_, state, params), moved = moments;
-  const Eigen::MatrixX3d ks_slope = stress_ks_moment_gradient(*model_, moments, settings_.ks_rho);
+  Eigen::MatrixX4d moments = stress_loads(*model_, state, params), moved = moments;
+  const Eigen::MatrixX4d ks_slope = stress_ks_load_gradient(*model_, moments, settings_.ks_rho);
   const int ns_stencils = static_cast<int>(moments.rows());
   Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs()), cable_g(model_->num_dofs());
   // A changed stencil's strains and their gradients are the state's: computed once per pose.
   std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());
-  std::vector<Eigen::Vector3d> combined;  // per changed stencil: sum_i weight_i / h * moment_i
+  std::vector<Eigen::Vector4d> combined;  // per changed stencil: sum_i weight_i / h * load_i
   std::vector<int> all_stencils(static_cast<size_t>(ns_stencils));  // the KS rows of a whole change
   std::iota(all_stencils.begin(), all_stencils.end(), 0);
   const std::vector<int> none;  // a local change's stencils come in through `combined`
@@ -255,7 +256,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     for (const ShapeModel& sm : models) local = local && sm.same_supports;
     dg.setZero();
     double dks = 0;
-    combined.assign(change.stencils.size(), Eigen::Vector3d::Zero());
+    combined.assign(change.stencils.size(), Eigen::Vector4d::Zero());
     // The KS's part goes through its moment gradient (below); a model whose clamps differ from
     // model_'s (a shape that moves a support to another node; never a local one, whose
     // supports are model_'s) has no slope for its walls.
@@ -273,10 +274,11 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
           const int k = change.stencils[n];
           if (!strains[k]) strains[k] = stencil_strain_gradient(*model_, state, params, k);
           const Eigen::Vector3d rest(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
-          const Eigen::Vector3d moment = strains[k]->stiffness.cwiseProduct(strains[k]->strain - rest) /
-                                         m.voronoi_length()[k];
-          moved.row(k) = moment.transpose();
-          combined[n] += weight * moment;  // the stencils' KS term at the end
+          Eigen::Vector4d load;  // the moments from the state's strains, the axial force at m's rest lengths
+          load << strains[k]->stiffness.cwiseProduct(strains[k]->strain - rest) / m.voronoi_length()[k],
+              stencil_axial(m, state, params, k).force;
+          moved.row(k) = load.transpose();
+          combined[n] += weight * load;  // the stencils' KS term at the end
         }
         if (change.cable_arms) {  // a guide on the template: its arm turns with the frame there
           cable_g.setZero();
@@ -287,15 +289,15 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
         const State s = models[i].same_supports ? state : with_supports_of(m, models[i].rest, state);
         if (change.whole) {
           g = total_gradient(m, s, params);
-          moved = stress_moments(m, s, params);
+          moved = stress_loads(m, s, params);
         } else {  // node forces cancel in the difference; cables are cheap in full
           add_stretch_gradient(m, s, params, g, &change.edges);
           add_bend_twist_gradient(m, s, params, g, &change.stencils);
           add_cable_gradient(m, s, params, g);
-          for (const int k : change.stencils) moved.row(k) = stress_moment(m, s, params, k).transpose();
+          for (const int k : change.stencils) moved.row(k) = stress_load(m, s, params, k).transpose();
         }
       }
-      dks += weight * (by_value ? stress_ks_of_moments(m, moved, settings_.ks_rho)
+      dks += weight * (by_value ? stress_ks_of_loads(m, moved, settings_.ks_rho)
                                 : ks_first_order(m, moved, ks_slope, rows));
       if (change.whole) {
         moved = moments;
@@ -360,8 +362,12 @@ DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeMo
       changed = differs(a.rest_edge_length()[e], models[i].model->rest_edge_length()[e], a.rest_edge_length()[e]);
     if (changed) c.edges.push_back(e);
   }
+  std::vector<bool> edge_changed(static_cast<size_t>(a.num_edges()), false);
+  for (const int e : c.edges) edge_changed[static_cast<size_t>(e)] = true;
   for (int k = 0; k < static_cast<int>(a.stencils().size()); ++k) {
-    bool changed = false;
+    // A stencil's axial force is its edges' (stress.hpp): a changed rest length changes it.
+    const BendTwistStencil& st = a.stencils()[k];
+    bool changed = edge_changed[static_cast<size_t>(st.e.edge)] || edge_changed[static_cast<size_t>(st.f.edge)];
     for (int i = 1; i < n && !changed; ++i) {
       const Model& b = *models[i].model;
       changed = differs(a.rest_curvature()(k, 0), b.rest_curvature()(k, 0), 1.0) ||

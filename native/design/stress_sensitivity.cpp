@@ -31,56 +31,57 @@ double ks_of(const Eigen::VectorXd& ratio, double rho) {
   return max + std::log((rho * (ratio.array() - max)).exp().sum()) / rho;
 }
 
-// The KS entries: one ratio per stencil, then one per clamp wall (its extrapolated moment).
-Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::MatrixX3d& moment) {
-  const int ns = static_cast<int>(moment.rows());
+// The KS entries: one ratio per stencil, then one per clamp wall (its extrapolated load).
+Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::MatrixX4d& load) {
+  const int ns = static_cast<int>(load.rows());
   const auto& walls = m.clamp_walls();
   Eigen::VectorXd ratio(ns + static_cast<int>(walls.size()));
-  for (int k = 0; k < ns; ++k) ratio[k] = vm.ratio(moment.row(k).transpose());
+  for (int k = 0; k < ns; ++k) ratio[k] = vm.ratio(load.row(k).transpose());
   for (size_t i = 0; i < walls.size(); ++i)
-    ratio[ns + static_cast<int>(i)] = vm.ratio(walls[i].moment(moment));
+    ratio[ns + static_cast<int>(i)] = vm.ratio(walls[i].moment(load));
   return ratio;
 }
 
 }  // namespace
 
-Eigen::Vector3d stress_moment(const Model& m, const State& s, const PoseParams& p, int k) {
+Eigen::Vector4d stress_load(const Model& m, const State& s, const PoseParams& p, int k) {
   Eigen::Vector2d kappa;
   double twist = 0;
   stencil_strains(stencil_config(m, s, k), kappa, twist);
-  return stencil_stiffness(m, p, k).cwiseProduct(stencil_strain(m, k, kappa, twist));
+  Eigen::Vector4d out;
+  out.head<3>() = stencil_stiffness(m, p, k).cwiseProduct(stencil_strain(m, k, kappa, twist));
+  out[3] = stencil_axial(m, s, p, k).force;
+  return out;
 }
 
-Eigen::MatrixX3d stress_moments(const Model& m, const State& s, const PoseParams& p) {
-  Eigen::MatrixX3d moment(static_cast<int>(m.stencils().size()), 3);
-  for (int k = 0; k < moment.rows(); ++k) moment.row(k) = stress_moment(m, s, p, k).transpose();
-  return moment;
+Eigen::MatrixX4d stress_loads(const Model& m, const State& s, const PoseParams& p) {
+  Eigen::MatrixX4d load(static_cast<int>(m.stencils().size()), 4);
+  for (int k = 0; k < load.rows(); ++k) load.row(k) = stress_load(m, s, p, k).transpose();
+  return load;
 }
 
-double stress_ks_of_moments(const Model& m, const Eigen::MatrixX3d& moment, double rho) {
-  if (moment.rows() == 0) return 0;
-  return ks_of(entry_ratios(m, VonMises(m.material()), moment), rho);
+double stress_ks_of_loads(const Model& m, const Eigen::MatrixX4d& load, double rho) {
+  if (load.rows() == 0) return 0;
+  return ks_of(entry_ratios(m, VonMises(m.material()), load), rho);
 }
 
-Eigen::MatrixX3d stress_ks_moment_gradient(const Model& m, const Eigen::MatrixX3d& moment, double rho) {
+Eigen::MatrixX4d stress_ks_load_gradient(const Model& m, const Eigen::MatrixX4d& load, double rho) {
   const VonMises vm(m.material());
   const auto& walls = m.clamp_walls();
-  const int ns = static_cast<int>(moment.rows());
-  Eigen::MatrixX3d entry(ns + static_cast<int>(walls.size()), 3);
-  entry.topRows(ns) = moment;
-  for (size_t i = 0; i < walls.size(); ++i) entry.row(ns + static_cast<int>(i)) = walls[i].moment(moment).transpose();
-  const Eigen::VectorXd ratio = entry_ratios(m, vm, moment);
+  const int ns = static_cast<int>(load.rows());
+  Eigen::MatrixX4d entry(ns + static_cast<int>(walls.size()), 4);
+  entry.topRows(ns) = load;
+  for (size_t i = 0; i < walls.size(); ++i) entry.row(ns + static_cast<int>(i)) = walls[i].moment(load).transpose();
+  const Eigen::VectorXd ratio = entry_ratios(m, vm, load);
   const Eigen::ArrayXd w = (rho * (ratio.array() - ratio.maxCoeff())).exp();
   const Eigen::ArrayXd share = w / w.sum();  // d KS / d ratio
-  Eigen::MatrixX3d out = Eigen::MatrixX3d::Zero(entry.rows(), 3);
-  for (int e = 0; e < entry.rows(); ++e)
-    if (ratio[e] > 0)  // d ratio / d moment = (a M1, a M2, b M3) / ratio
-      out.row(e) = share[e] / ratio[e] * Eigen::RowVector3d(vm.a * entry(e, 0), vm.a * entry(e, 1), vm.b * entry(e, 2));
+  Eigen::MatrixX4d out(entry.rows(), 4);
+  for (int e = 0; e < entry.rows(); ++e) out.row(e) = share[e] * vm.gradient(entry.row(e).transpose()).transpose();
   return out;
 }
 
 double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho) {
-  return stress_ks_of_moments(m, stress_moments(m, s, p), rho);
+  return stress_ks_of_loads(m, stress_loads(m, s, p), rho);
 }
 
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho) {
@@ -92,18 +93,22 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
   if (ns == 0) return out;
 
   std::vector<StencilKinematics> kin(ns);
-  Eigen::MatrixX3d moment(ns, 3), strain(ns, 3), stiff(ns, 3);
+  std::vector<StencilAxial> axial(ns);
+  Eigen::MatrixX4d load(ns, 4);
+  Eigen::MatrixX3d strain(ns, 3), stiff(ns, 3);
   for (int k = 0; k < ns; ++k) {
     kin[k] = stencil_kinematics(stencil_config(m, s, k), false);
     strain.row(k) = stencil_strain(m, k, kin[k].kappa, kin[k].twist).transpose();
     stiff.row(k) = stencil_stiffness(m, p, k).transpose();
-    moment.row(k) = stiff.row(k).cwiseProduct(strain.row(k));
+    axial[k] = stencil_axial(m, s, p, k);
+    load.row(k) << stiff.row(k).cwiseProduct(strain.row(k)), axial[k].force;
   }
-  const Eigen::VectorXd ratio = entry_ratios(m, vm, moment);
+  const Eigen::VectorXd ratio = entry_ratios(m, vm, load);
   out.max_ratio = ratio.maxCoeff();
   out.ks = ks_of(ratio, rho);
-  // d ks / d M_k = g (per moment component): chain to q (via kappa, twist) and to B_c.
-  const auto add = [&](int k, const Eigen::Vector3d& g) {
+  // d ks / d load_k = g (per component): the moments chain to q (via kappa, twist) and to B_c,
+  // the axial force, a mean of k_s (|e| / |e_rest| - 1) over its edges, to their nodes and k_s.
+  const auto add = [&](int k, const Eigen::Vector4d& g) {
     const BendTwistStencil& st = m.stencils()[k];
     const double l = m.voronoi_length()[k];
     Vec11 local = (g[0] * stiff(k, 0) * kin[k].dkappa[0] + g[1] * stiff(k, 1) * kin[k].dkappa[1] +
@@ -115,12 +120,23 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
       out.d_stiffness(st.e.edge, 1 + c) += 0.5 * g[c] * strain(k, c);
       out.d_stiffness(st.f.edge, 1 + c) += 0.5 * g[c] * strain(k, c);
     }
+    for (int i = 0; i < axial[k].count; ++i) {
+      const int e = axial[k].edges[i];
+      const double share = g[3] / axial[k].count;
+      const auto& n = m.edge_nodes()[e];
+      const Vec3 d = s.q.segment<3>(3 * n[1]) - s.q.segment<3>(3 * n[0]);
+      const double rest = m.rest_edge_length()[e];
+      const Vec3 dn = share * p.edge_stiffness(e, 0) / rest * d.normalized();  // d N / d x of its second node
+      out.d_q.segment<3>(3 * n[1]) += dn;
+      out.d_q.segment<3>(3 * n[0]) -= dn;
+      out.d_stiffness(e, 0) += share * (d.norm() / rest - 1);
+    }
   };
-  const Eigen::MatrixX3d slope = stress_ks_moment_gradient(m, moment, rho);
+  const Eigen::MatrixX4d slope = stress_ks_load_gradient(m, load, rho);
   for (int k = 0; k < ns; ++k) add(k, slope.row(k).transpose());
   const auto& walls = m.clamp_walls();
-  for (size_t i = 0; i < walls.size(); ++i) {  // a wall's moment extrapolates two stencils'
-    const Eigen::Vector3d g = slope.row(ns + static_cast<int>(i)).transpose();
+  for (size_t i = 0; i < walls.size(); ++i) {  // a wall's load extrapolates two stencils'
+    const Eigen::Vector4d g = slope.row(ns + static_cast<int>(i)).transpose();
     add(walls[i].near, walls[i].a * g);
     add(walls[i].next, walls[i].b * g);
   }

@@ -1,7 +1,8 @@
 // Kreisselmeier-Steinhauser aggregate of the von Mises stress ratio over all stencils and every
 // clamp's wall (model.hpp, ClampWall),
 // KS = max_k r_k + ln(sum_k exp(rho (r_k - max))) / rho >= max_k r_k (conservative by at
-// most ln(N) / rho), with its derivatives for the yield constraint's adjoint.
+// most ln(N) / rho), with its derivatives for the yield constraint's adjoint. An entry's ratio
+// is that of its section load (M_1, M_2, M_t, N): solve/stress.hpp.
 #pragma once
 #include <Eigen/Core>
 #include <vector>
@@ -20,14 +21,14 @@ struct StressAggregate {
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho);
 // The same KS value without derivatives (the shape stages' finite differences need only it).
 double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho);
-// Its pieces, for differences that recompute only some stencils: every stencil's internal
-// moment, and the KS of given moments with m's walls.
-Eigen::MatrixX3d stress_moments(const Model& m, const State& s, const PoseParams& p);
-Eigen::Vector3d stress_moment(const Model& m, const State& s, const PoseParams& p, int k);  // stencil k's
-double stress_ks_of_moments(const Model& m, const Eigen::MatrixX3d& moment, double rho);
-// d KS / d moment of each entry at these moments, one row per stencil, then per clamp wall:
-// a shape difference of the KS goes through it and the moments' difference (a difference of
-// the KS value itself, with two points, was 2.6 % off at a sharp generic template).
-Eigen::MatrixX3d stress_ks_moment_gradient(const Model& m, const Eigen::MatrixX3d& moment, double rho);
+// Its pieces, for differences that recompute only some stencils: every stencil's section load,
+// and the KS of given loads with m's walls.
+Eigen::MatrixX4d stress_loads(const Model& m, const State& s, const PoseParams& p);
+Eigen::Vector4d stress_load(const Model& m, const State& s, const PoseParams& p, int k);  // stencil k's
+double stress_ks_of_loads(const Model& m, const Eigen::MatrixX4d& load, double rho);
+// d KS / d load of each entry at these loads, one row per stencil, then per clamp wall: a
+// shape difference of the KS goes through it and the loads' difference (a difference of the KS
+// value itself, with two points, was 2.6 % off at a sharp generic template).
+Eigen::MatrixX4d stress_ks_load_gradient(const Model& m, const Eigen::MatrixX4d& load, double rho);
 
 }  // namespace bendit

@@ -36,9 +36,11 @@ struct ClampWall {
   int node = 0;            // the clamp node
   int near = 0, next = 0;  // stencil indices
   double a = 1, b = 0;     // wall moment = a M(near) + b M(next)
-  // The wall's moment from the stencils' moments (one row per stencil).
-  Eigen::Vector3d moment(const Eigen::MatrixX3d& stencil_moments) const {
-    return a * stencil_moments.row(near).transpose() + b * stencil_moments.row(next).transpose();
+  // The wall's section load from the stencils' (one row per stencil: moments, or moments and
+  // the axial force).
+  template <int Cols>
+  Eigen::Matrix<double, Cols, 1> moment(const Eigen::Matrix<double, Eigen::Dynamic, Cols>& stencil_loads) const {
+    return a * stencil_loads.row(near).transpose() + b * stencil_loads.row(next).transpose();
   }
 };
 

@@ -8,19 +8,65 @@ namespace bendit {
 
 VonMises::VonMises(const Material& mat) {
   const double inertia = 3.141592653589793 * std::pow(mat.radius, 4) / 4;
-  a = std::pow(mat.radius / inertia / mat.yield_strength, 2);
-  b = 3 * std::pow(mat.radius / (2 * inertia) / mat.yield_strength, 2);
+  bend = mat.radius / inertia / mat.yield_strength;
+  twist = std::sqrt(3.0) * mat.radius / (2 * inertia) / mat.yield_strength;
+  axial = 1 / (mat.area() * mat.yield_strength);
+}
+
+Eigen::Vector4d VonMises::gradient(const Eigen::Vector4d& load) const {
+  const double r = ratio(load);
+  if (r <= 0) return Eigen::Vector4d::Zero();
+  const double n = normal(load), mb = std::hypot(load[0], load[1]);
+  Eigen::Vector4d d_normal = Eigen::Vector4d::Zero();  // d sigma_n / d load
+  if (mb > 0) d_normal.head<2>() = bend / mb * load.head<2>();
+  d_normal[3] = axial * ((load[3] > 0) - (load[3] < 0));
+  Eigen::Vector4d out = n / r * d_normal;
+  out[2] += twist * twist * load[2] / r;
+  return out;
+}
+
+namespace {
+
+bool rigid(const Model& m, int edge) {
+  for (const int node : m.edge_nodes()[edge])
+    for (int c = 0; c < 3; ++c)
+      if (!m.fixed_dofs()[3 * node + c]) return false;
+  return true;
+}
+
+}  // namespace
+
+StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, int k) {
+  const BendTwistStencil& st = m.stencils()[k];
+  StencilAxial out;
+  for (const int e : {st.e.edge, st.f.edge})
+    if (!rigid(m, e)) out.edges[out.count++] = e;
+  for (int i = 0; i < out.count; ++i) {
+    const int e = out.edges[i];
+    const auto& n = m.edge_nodes()[e];
+    const double length = (s.q.segment<3>(3 * n[1]) - s.q.segment<3>(3 * n[0])).norm();
+    out.force += p.edge_stiffness(e, 0) * (length / m.rest_edge_length()[e] - 1) / out.count;
+  }
+  return out;
+}
+
+Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams& p) {
+  const Eigen::MatrixX3d moments = stencil_moments(m, s, p);
+  Eigen::MatrixX4d loads(moments.rows(), 4);
+  loads.leftCols<3>() = moments;
+  for (int k = 0; k < loads.rows(); ++k) loads(k, 3) = stencil_axial(m, s, p, k).force;
+  return loads;
 }
 
 Eigen::VectorXd node_stress_ratio(const Model& m, const State& s, const PoseParams& p) {
   const VonMises vm(m.material());
-  const Eigen::MatrixX3d moments = stencil_moments(m, s, p);
+  const Eigen::MatrixX4d loads = section_loads(m, s, p);
   Eigen::VectorXd node = Eigen::VectorXd::Zero(m.num_nodes());
-  for (int k = 0; k < moments.rows(); ++k) {
+  for (int k = 0; k < loads.rows(); ++k) {
     const int n = m.stencils()[k].nodes[1];
-    node[n] = std::max(node[n], vm.ratio(moments.row(k).transpose()));
+    node[n] = std::max(node[n], vm.ratio(loads.row(k).transpose()));
   }
-  for (const ClampWall& w : m.clamp_walls()) node[w.node] = std::max(node[w.node], vm.ratio(w.moment(moments)));
+  for (const ClampWall& w : m.clamp_walls()) node[w.node] = std::max(node[w.node], vm.ratio(w.moment(loads)));
   return node;
 }
 

@@ -1,23 +1,44 @@
-// Von Mises stress from the internal moments (issue 2): sigma_b = r |M_b| / I,
-// tau_t = r |M_t| / J, sigma_v = sqrt(sigma_b^2 + 3 tau_t^2), with the round wire's I and J,
-// so a softened region reports the stress of a template carrying the same moment.
+// Von Mises stress of the round wire from its section loads: the internal moments (issue 2) and
+// the axial force. The largest normal stress is sigma_n = |N| / A + r |M_b| / I (where bending
+// and the axial stress add), the torsional shear tau_t = r |M_t| / J, and
+// sigma_v = sqrt(sigma_n^2 + 3 tau_t^2), with the round wire's A, I and J = 2I, so a softened
+// region reports the stress of a template carrying the same loads.
 #pragma once
 #include <Eigen/Core>
+#include <array>
 #include <cmath>
 
 #include "model/model.hpp"
 
 namespace bendit {
 
-// sigma_v / sigma_yield of an internal moment (M_1, M_2, M_t):
-// ratio^2 = a (M1^2 + M2^2) + b Mt^2 with the round wire's I and J = 2I.
+// sigma_v / sigma_yield of a section load (M_1, M_2, M_t, N).
 struct VonMises {
-  double a, b;
+  double bend, twist, axial;  // yield ratio per unit bending moment, sqrt(3) x per torque, per force
   explicit VonMises(const Material& mat);
-  double ratio(const Eigen::Vector3d& moment) const {
-    return std::sqrt(a * (moment[0] * moment[0] + moment[1] * moment[1]) + b * moment[2] * moment[2]);
+  double ratio(const Eigen::Vector4d& load) const {
+    return std::hypot(normal(load), twist * load[2]);
+  }
+  // d ratio / d load; zero at an unloaded section (the ratio's kink).
+  Eigen::Vector4d gradient(const Eigen::Vector4d& load) const;
+
+ private:
+  double normal(const Eigen::Vector4d& load) const {
+    return axial * std::abs(load[3]) + bend * std::hypot(load[0], load[1]);
   }
 };
+
+// The axial force (tension > 0) a stencil's section carries: the mean of its two edges', or
+// the one edge's beside a clamp's rigid edge (both nodes fixed: no strain, whatever the force).
+struct StencilAxial {
+  double force = 0;
+  std::array<int, 2> edges{};
+  int count = 0;  // edges[0..count) share the force equally
+};
+StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, int k);
+
+// Every stencil's section load (M_1, M_2, M_t, N), one row each.
+Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams& p);
 
 // The largest stencil ratio at each node (0 where no stencil is centred); at a clamp node, its
 // wall's (model.hpp, ClampWall).

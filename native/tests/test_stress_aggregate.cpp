@@ -6,6 +6,7 @@
 #include <random>
 
 #include "design/stress_sensitivity.hpp"
+#include "solve/stress.hpp"
 #include "test_support.hpp"
 
 namespace bendit {
@@ -29,6 +30,57 @@ TEST(StressAggregate, ValueOnlyKsMatchesTheOneWithDerivatives) {
       EXPECT_LE(full.ks, full.max_ratio + std::log(n) / rho + 1e-12);
     }
   }
+}
+
+// d KS / d q and d KS / d stiffness against central differences of the KS value, on a state
+// whose axial forces and moments both count (strains of ~0.1 % and bends of a few degrees).
+TEST(StressAggregate, DerivativesMatchFiniteDifferencesWithAxialForces) {
+  const Model m(testing::joined_rods_with_cable());
+  PoseParams p = m.default_params();
+  const State s = testing::perturbed(m, m.rest_state(), 0.002, 0.02, 5);
+  const double rho = 2;  // every entry's share counts
+  const StressAggregate full = stress_aggregate(m, s, p, rho);
+  const Eigen::MatrixX4d loads = stress_loads(m, s, p);
+  const VonMises vm(m.material());
+  ASSERT_GT((vm.axial * loads.col(3).cwiseAbs()).maxCoeff(), 0.1 * full.max_ratio);  // axial matters
+  for (unsigned seed = 1; seed <= 3; ++seed) {
+    const Eigen::VectorXd d = testing::random_direction(m, seed);
+    const double h = 1e-7;
+    const double fd = (stress_ks(m, m.moved_state(s, s.q + h * d), p, rho) -
+                       stress_ks(m, m.moved_state(s, s.q - h * d), p, rho)) / (2 * h);
+    EXPECT_NEAR(full.d_q.dot(d), fd, 1e-5 * std::abs(fd) + 1e-9);
+  }
+  for (const int e : {3, 9}) {
+    for (int c = 0; c < 4; ++c) {
+      const double h = 1e-6 * p.edge_stiffness(e, c);
+      PoseParams up = p, down = p;
+      up.edge_stiffness(e, c) += h;
+      down.edge_stiffness(e, c) -= h;
+      const double fd = (stress_ks(m, s, up, rho) - stress_ks(m, s, down, rho)) / (2 * h);
+      ASSERT_GT(std::abs(fd) * h, 1e-12 * full.ks);  // far above the difference's round-off
+      EXPECT_NEAR(full.d_stiffness(e, c), fd, 1e-5 * std::abs(fd)) << "edge " << e << " column " << c;
+    }
+  }
+}
+
+// A straight wire pulled along its axis: sigma_v = N / A.
+TEST(StressAggregate, PureTensionIsForceOverArea) {
+  ModelInput in;
+  in.material.radius = 0.0005;
+  Eigen::MatrixX3d line(11, 3);
+  for (int i = 0; i < 11; ++i) line.row(i) << 0.01 * i, 0, 0;
+  in.rods.push_back(line);
+  in.supports.push_back({0, 0, SupportType::Pin});
+  const Model m(in);
+  const PoseParams p = m.default_params();
+  const double strain = 1e-3;
+  State s = m.moved_state(m.rest_state(), [&] {
+    Eigen::VectorXd q = m.rest_state().q;
+    for (int i = 0; i < m.num_nodes(); ++i) q[3 * i] *= 1 + strain;
+    return q;
+  }());
+  const double expected = p.edge_stiffness(0, 0) * strain / (m.material().area() * m.material().yield_strength);
+  EXPECT_NEAR(stress_aggregate(m, s, p, 1e6).max_ratio, expected, 1e-9 * expected);
 }
 
 }  // namespace
