@@ -635,6 +635,42 @@ def test_a_cantilevers_root_stress_is_read_at_the_wall(length):
     assert pose["max_stress_ratio"] == pytest.approx(root, rel=1e-3)
 
 
+@pytest.mark.parametrize("pull", [100.0, -1.0])
+def test_an_axial_force_gives_force_over_area(pull):
+    """A wire pulled (or pushed, below its buckling load) along its axis: sigma_v = |F| / A.
+    The ratio counted bending and torsion only and read 0."""
+    from bendit.pipeline import simulate_spec
+
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [LENGTH, 0, 0]]}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": [pull, 0, 0]}]}]}
+    pose = simulate_spec(spec)["poses"][0]
+    expected = abs(pull) / AREA / MATERIAL["yield_strength"]
+    assert pose["stable"]
+    assert pose["max_stress_ratio"] == pytest.approx(expected, rel=1e-6)
+    assert min(pose["stress_ratio"]["w"][1:-1]) == pytest.approx(expected, rel=1e-6)  # all along
+
+
+def test_bending_and_tension_add_where_they_share_a_sign():
+    """A cantilever pulled by P along its axis with a small transverse tip load F (a beam-tie):
+    the root moment is F tanh(kL) / k, k = sqrt(P / EI), and the root's normal stress
+    P / A + M r / I, here half of it from each. Without the axial term it read half."""
+    from bendit.pipeline import simulate_spec
+
+    pull = 2.0
+    k = math.sqrt(pull / EI)
+    transverse = pull * RADIUS / 4 * k / math.tanh(k * LENGTH)  # M r / I = P / A
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [LENGTH, 0, 0]]}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": [pull, 0, -transverse]}]}]}
+    pose = simulate_spec(spec)["poses"][0]
+    moment = transverse * math.tanh(k * LENGTH) / k
+    root = (pull / AREA + moment * RADIUS / (EI / E_YOUNG)) / MATERIAL["yield_strength"]
+    assert pose["max_stress_ratio"] == pytest.approx(root, rel=2e-3)
+
+
 def test_an_unstable_equilibrium_is_noted_in_the_simulate_result():
     """A perfectly straight column past its buckling load stays straight by symmetry: Newton
     converges, the equilibrium is a saddle, and the result says so."""
