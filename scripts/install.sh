@@ -23,6 +23,12 @@ PYTHON="$py" bash scripts/install_blender_deps.sh  # bpy wheel, X/GL libs, Xvfb,
 cmake -S . -B build/native -G Ninja -DCMAKE_BUILD_TYPE=Release -DBENDIT_PYTHON=OFF >/dev/null
 cmake --build build/native -j"$(nproc)"
 
-# The main job on a bundled example.
+# The main job on a bundled example. Exit 1 is spec-v1's "did not converge, result written and
+# marked" (a stage that used its whole iteration budget: status max_iterations), a design all
+# the same; anything else, or a result marked failed, fails the install.
 mkdir -p artifacts
-"$py" -m bendit design tests/data/finger.json -o artifacts/finger_result.json
+status=0
+"$py" -m bendit design tests/data/finger.json -o artifacts/finger_result.json || status=$?
+[ "$status" -le 1 ]
+"$py" -c 'import json, sys; r = json.load(open(sys.argv[1])); sys.exit(r["status"] == "failed")' \
+  artifacts/finger_result.json
