@@ -79,8 +79,10 @@ def finger_both_ways() -> tuple[dict, dict]:
 def test_on_the_finger_the_wire_choice_ends_better_and_says_so(finger_both_ways):
     retrieved, wire = finger_both_ways
     assert wire["summary"]["fabricable"] and wire["summary"]["max_stress_ratio"] <= 1
-    # Kept only where better, so never worse; on the finger the coils it finds win clearly.
-    assert wire["summary"]["error_max"] < 0.8 * retrieved["summary"]["error_max"]
+    # Kept only where better: it ends below the retrieved design (2.49 against 2.56 mm since the
+    # yield constraint counts the axial force, whose retrieved design improved from 3.16 mm;
+    # 2.33 mm for the wire choice then).
+    assert wire["summary"]["error_max"] < retrieved["summary"]["error_max"]
     assert any("picks chosen in the wire were kept" in n for n in wire["notes"]), wire["notes"]
     types = [t["type"] for t in wire["rods"][0]["templates"]]
     assert types != [t["type"] for t in retrieved["rods"][0]["templates"]]
