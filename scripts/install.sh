@@ -27,6 +27,7 @@ cmake --build build/native -j"$(nproc)"
 # marked" (a stage that used its whole iteration budget: status max_iterations), a design all
 # the same; anything else, or a result marked failed, fails the install.
 mkdir -p artifacts
+rm -f artifacts/finger_result.json  # the check below must read this run's result
 status=0
 "$py" -m bendit design tests/data/finger.json -o artifacts/finger_result.json || status=$?
 [ "$status" -le 1 ]

@@ -191,3 +191,24 @@ def test_a_clamp_moved_under_an_unloaded_span_keeps_the_yield_gradient_right():
 
     settings.shape_rods = rods
     assert_bump_gradients(_native.DesignProblem(built.model, design_poses(built), settings))
+
+
+def test_template_gradients_where_the_axial_force_is_a_large_part_of_the_stress():
+    """A wire pulled hard along its axis through a T_G: the yield constraint's shape gradient
+    carries the axial force's change with the rest lengths (large at a fixed state, cancelled
+    mostly by the equilibrium's response: an error in either would show)."""
+    spec = variant(cables=False)
+    spec["loads"] = [{"rod": "beam", "s": 1.0, "force": [150.0, 0, -0.3]}]
+    spec["poses"] = [{"name": "a", "targets": {"tip": [0.1, 0.0, -0.01]}}]
+    spec["markers"] = [{"name": "tip", "rod": "beam", "s": 1.0}]
+    initial = np.array([0.004, 1e-4, -1e-4, 0.2])  # heights of 0.1 mm: the tension bends it little
+    problem = generic_template_problem(spec, (0.03,), initial)
+    z = problem.initial_point()
+    base = problem.evaluate(z)
+    axial = 150.0 / (np.pi * 0.0005**2) / 1.6e9
+    assert axial > 0.3 * base.max_stress_ratio[0]  # a large part of the worst stress
+    n = problem.num_variables
+    for i in range(n - len(initial), n):
+        _, fd_c = central_difference(problem, z, i)
+        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
+                                   atol=1e-6 * np.abs(base.constraint_gradients).max())

@@ -62,7 +62,7 @@ double ks_first_order(const Model& m, const Eigen::MatrixX4d& moved, const Eigen
   double out = 0;
   for (const int k : rows) out += slope.row(k).dot(moved.row(k));
   for (size_t w = 0; w < m.clamp_walls().size(); ++w)
-    out += slope.row(ns + static_cast<int>(w)).dot(m.clamp_walls()[w].moment(moved));
+    out += slope.row(ns + static_cast<int>(w)).dot(m.clamp_walls()[w].load(moved));
   return out;
 }
 
@@ -225,7 +225,7 @@ std::shared_ptr<const Model> DesignProblem::model_with_rods(std::vector<Eigen::M
 // equilibrium solves), combined with the adjoint vectors of the objective and the KS. Where all
 // models hold their supports where model_ does and no cable arm moves, only the edges and
 // stencils the parameter changes are differenced (the rest cancels), the KS recomputes only
-// their moments, and with two models the stretch and weight terms are exact.
+// their section loads, and with two models the stretch and weight terms are exact.
 void DesignProblem::shape_sensitivity(const PoseParams& params, const State& state,
                                       const Eigen::VectorXd& lambda, const Eigen::VectorXd& mu,
                                       PoseResult& r) const {
@@ -237,9 +237,9 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   r.dg_shape.resize(model_->num_dofs(), ns);
   // model_'s stencil section loads, d KS / d entry load there, and a copy of the loads whose
   // changed rows a model overwrites and restores; gradient buffers shared by all models.
-  Eigen::MatrixX4d moments = stress_loads(*model_, state, params), moved = moments;
-  const Eigen::MatrixX4d ks_slope = stress_ks_load_gradient(*model_, moments, settings_.ks_rho);
-  const int ns_stencils = static_cast<int>(moments.rows());
+  Eigen::MatrixX4d loads = section_loads(*model_, state, params), moved = loads;
+  const Eigen::MatrixX4d ks_slope = stress_ks_load_gradient(*model_, loads, settings_.ks_rho);
+  const int ns_stencils = static_cast<int>(loads.rows());
   Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs()), cable_g(model_->num_dofs());
   // A changed stencil's strains and their gradients are the state's: computed once per pose.
   std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());
@@ -289,20 +289,20 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
         const State s = models[i].same_supports ? state : with_supports_of(m, models[i].rest, state);
         if (change.whole) {
           g = total_gradient(m, s, params);
-          moved = stress_loads(m, s, params);
+          moved = section_loads(m, s, params);
         } else {  // node forces cancel in the difference; cables are cheap in full
           add_stretch_gradient(m, s, params, g, &change.edges);
           add_bend_twist_gradient(m, s, params, g, &change.stencils);
           add_cable_gradient(m, s, params, g);
-          for (const int k : change.stencils) moved.row(k) = stress_load(m, s, params, k).transpose();
+          for (const int k : change.stencils) moved.row(k) = section_load(m, s, params, k).transpose();
         }
       }
       dks += weight * (by_value ? stress_ks_of_loads(m, moved, settings_.ks_rho)
                                 : ks_first_order(m, moved, ks_slope, rows));
       if (change.whole) {
-        moved = moments;
+        moved = loads;
       } else {
-        for (const int k : change.stencils) moved.row(k) = moments.row(k);
+        for (const int k : change.stencils) moved.row(k) = loads.row(k);
       }
       if (!exact_lengths) {
         if (!settings_.gravity.isZero()) subtract_forces(m.self_weight(settings_.gravity), g);

@@ -38,27 +38,11 @@ Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::Ma
   Eigen::VectorXd ratio(ns + static_cast<int>(walls.size()));
   for (int k = 0; k < ns; ++k) ratio[k] = vm.ratio(load.row(k).transpose());
   for (size_t i = 0; i < walls.size(); ++i)
-    ratio[ns + static_cast<int>(i)] = vm.ratio(walls[i].moment(load));
+    ratio[ns + static_cast<int>(i)] = vm.ratio(walls[i].load(load));
   return ratio;
 }
 
 }  // namespace
-
-Eigen::Vector4d stress_load(const Model& m, const State& s, const PoseParams& p, int k) {
-  Eigen::Vector2d kappa;
-  double twist = 0;
-  stencil_strains(stencil_config(m, s, k), kappa, twist);
-  Eigen::Vector4d out;
-  out.head<3>() = stencil_stiffness(m, p, k).cwiseProduct(stencil_strain(m, k, kappa, twist));
-  out[3] = stencil_axial(m, s, p, k).force;
-  return out;
-}
-
-Eigen::MatrixX4d stress_loads(const Model& m, const State& s, const PoseParams& p) {
-  Eigen::MatrixX4d load(static_cast<int>(m.stencils().size()), 4);
-  for (int k = 0; k < load.rows(); ++k) load.row(k) = stress_load(m, s, p, k).transpose();
-  return load;
-}
 
 double stress_ks_of_loads(const Model& m, const Eigen::MatrixX4d& load, double rho) {
   if (load.rows() == 0) return 0;
@@ -71,7 +55,7 @@ Eigen::MatrixX4d stress_ks_load_gradient(const Model& m, const Eigen::MatrixX4d&
   const int ns = static_cast<int>(load.rows());
   Eigen::MatrixX4d entry(ns + static_cast<int>(walls.size()), 4);
   entry.topRows(ns) = load;
-  for (size_t i = 0; i < walls.size(); ++i) entry.row(ns + static_cast<int>(i)) = walls[i].moment(load).transpose();
+  for (size_t i = 0; i < walls.size(); ++i) entry.row(ns + static_cast<int>(i)) = walls[i].load(load).transpose();
   const Eigen::VectorXd ratio = entry_ratios(m, vm, load);
   const Eigen::ArrayXd w = (rho * (ratio.array() - ratio.maxCoeff())).exp();
   const Eigen::ArrayXd share = w / w.sum();  // d KS / d ratio
@@ -81,7 +65,7 @@ Eigen::MatrixX4d stress_ks_load_gradient(const Model& m, const Eigen::MatrixX4d&
 }
 
 double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho) {
-  return stress_ks_of_loads(m, stress_loads(m, s, p), rho);
+  return stress_ks_of_loads(m, section_loads(m, s, p), rho);
 }
 
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho) {

@@ -21,10 +21,8 @@ struct StressAggregate {
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho);
 // The same KS value without derivatives (the shape stages' finite differences need only it).
 double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho);
-// Its pieces, for differences that recompute only some stencils: every stencil's section load,
-// and the KS of given loads with m's walls.
-Eigen::MatrixX4d stress_loads(const Model& m, const State& s, const PoseParams& p);
-Eigen::Vector4d stress_load(const Model& m, const State& s, const PoseParams& p, int k);  // stencil k's
+// Its pieces, for differences that recompute only some stencils' section loads (solve/stress.hpp):
+// the KS of given loads with m's walls.
 double stress_ks_of_loads(const Model& m, const Eigen::MatrixX4d& load, double rho);
 // d KS / d load of each entry at these loads, one row per stencil, then per clamp wall: a
 // shape difference of the KS goes through it and the loads' difference (a difference of the KS

@@ -29,17 +29,15 @@ struct BendTwistStencil {
   EdgeUse e, f;                // e: x0->x1, f: x1->x2
 };
 
-// A clamp's wall: the moment there, extrapolated linearly from the two stencils nearest to it.
+// A clamp's wall: the section load there, extrapolated linearly from the two stencils nearest to it.
 // A stencil's moment is the wire's at its node, and the nearest sits at the far end of the
 // clamp's rigid edge, an edge from the wall: read there, a cantilever's root stress was h/L low.
 struct ClampWall {
   int node = 0;            // the clamp node
   int near = 0, next = 0;  // stencil indices
-  double a = 1, b = 0;     // wall moment = a M(near) + b M(next)
-  // The wall's section load from the stencils' (one row per stencil: moments, or moments and
-  // the axial force).
-  template <int Cols>
-  Eigen::Matrix<double, Cols, 1> moment(const Eigen::Matrix<double, Eigen::Dynamic, Cols>& stencil_loads) const {
+  double a = 1, b = 0;     // wall load = a L(near) + b L(next)
+  // The wall's section load (M_1, M_2, M_t, N) from the stencils' (one row per stencil).
+  Eigen::Vector4d load(const Eigen::MatrixX4d& stencil_loads) const {
     return a * stencil_loads.row(near).transpose() + b * stencil_loads.row(next).transpose();
   }
 };

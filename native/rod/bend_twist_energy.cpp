@@ -97,20 +97,14 @@ StencilStrainGradient stencil_strain_gradient(const Model& m, const State& s, co
   return out;
 }
 
-Eigen::MatrixX3d stencil_moments(const Model& m, const State& s, const PoseParams& p) {
-  const int ns = static_cast<int>(m.stencils().size());
-  Eigen::MatrixX3d moments(ns, 3);
-  for (int k = 0; k < ns; ++k) {
-    Eigen::Vector2d kappa;
-    double twist;
-    stencil_strains(stencil_config(m, s, k), kappa, twist);
-    const StencilStiffness ks = stencil_stiffness(p, m.stencils()[k]);
-    const double l = m.voronoi_length()[k];
-    moments(k, 0) = ks.b1 * (kappa[0] - m.rest_curvature()(k, 0)) / l;
-    moments(k, 1) = ks.b2 * (kappa[1] - m.rest_curvature()(k, 1)) / l;
-    moments(k, 2) = ks.t * (twist - m.rest_twist()[k]) / l;
-  }
-  return moments;
+Eigen::Vector3d stencil_moment(const Model& m, const State& s, const PoseParams& p, int k) {
+  Eigen::Vector2d kappa;
+  double twist;
+  stencil_strains(stencil_config(m, s, k), kappa, twist);
+  const StencilStiffness ks = stencil_stiffness(p, m.stencils()[k]);
+  const double l = m.voronoi_length()[k];
+  return Eigen::Vector3d(ks.b1 * (kappa[0] - m.rest_curvature()(k, 0)), ks.b2 * (kappa[1] - m.rest_curvature()(k, 1)),
+                         ks.t * (twist - m.rest_twist()[k])) / l;
 }
 
 }  // namespace bendit

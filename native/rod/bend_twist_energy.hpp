@@ -34,7 +34,7 @@ struct StencilStrainGradient {
 };
 StencilStrainGradient stencil_strain_gradient(const Model& m, const State& s, const PoseParams& p, int k);
 
-// Internal moments per stencil in the material frame: (M_1, M_2, M_twist), N m.
-Eigen::MatrixX3d stencil_moments(const Model& m, const State& s, const PoseParams& p);
+// Stencil k's internal moment in the material frame: (M_1, M_2, M_twist), N m.
+Eigen::Vector3d stencil_moment(const Model& m, const State& s, const PoseParams& p, int k);
 
 }  // namespace bendit

@@ -100,7 +100,7 @@ namespace {
 constexpr double kStepFloor = 1e-14, kFloorResidual = 1e-6;
 constexpr double kNoiseStep = 1e-12, kNoiseResidual = 1e-5;
 constexpr int kStalledSteps = 5;
-constexpr double kNeutralPivot = 1e-12;  // of the Hessian's largest diagonal entry
+constexpr double kNeutralPivot = 1e-10;  // of the pivot's own diagonal entry
 
 PoseParams scaled_loads(const PoseParams& p, double lambda) {
   PoseParams s = p;
@@ -195,10 +195,11 @@ bool StaticSolver::factorize(double shift) {
 
 bool StaticSolver::semi_definite() const {
   if (ldlt_.info() != Eigen::Success) return false;
-  // A zero-energy motion leaves pivots at round-off (1e-22 to 1e-17 of the Hessian's scale in
-  // the pinned beams); a column 10 % past its Euler load, -2e-8: a relative 1e-12 tells them apart.
-  const double scale = assembler_.matrix().diagonal().cwiseAbs().maxCoeff();
-  return (ldlt_.vectorD().array() >= -kNeutralPivot * scale).all();
+  // A zero-energy motion leaves pivots at round-off, about -1e-15 of their own diagonal entry in
+  // the pinned beams; a column 10 % past its Euler load, -1.4e-6: each pivot against its own row
+  // (the assembled matrix is already in the factorisation's order), so a soft twist dof counts too.
+  const Eigen::VectorXd diagonal = assembler_.matrix().diagonal().cwiseAbs();
+  return (ldlt_.vectorD().array() >= -kNeutralPivot * diagonal.array()).all();
 }
 
 Eigen::VectorXd StaticSolver::solve_with_hessian(const Eigen::VectorXd& rhs) const {
@@ -354,7 +355,7 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   report.stable = factorize(0);
   report.neutral = !report.stable && semi_definite();
   if (report.stable) remember_factorization(state, params);
-  if (!report.stable) {
+  if (!report.stable && !report.neutral) {
     report.message = ldlt_.info() != Eigen::Success
                          ? "singular Hessian at the solution (an unsupported rigid motion?)"
                          : "equilibrium is not a stable minimum (the Hessian is indefinite)";

@@ -50,11 +50,15 @@ StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, 
   return out;
 }
 
+Eigen::Vector4d section_load(const Model& m, const State& s, const PoseParams& p, int k) {
+  Eigen::Vector4d load;
+  load << stencil_moment(m, s, p, k), stencil_axial(m, s, p, k).force;
+  return load;
+}
+
 Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams& p) {
-  const Eigen::MatrixX3d moments = stencil_moments(m, s, p);
-  Eigen::MatrixX4d loads(moments.rows(), 4);
-  loads.leftCols<3>() = moments;
-  for (int k = 0; k < loads.rows(); ++k) loads(k, 3) = stencil_axial(m, s, p, k).force;
+  Eigen::MatrixX4d loads(static_cast<int>(m.stencils().size()), 4);
+  for (int k = 0; k < loads.rows(); ++k) loads.row(k) = section_load(m, s, p, k).transpose();
   return loads;
 }
 
@@ -66,7 +70,7 @@ Eigen::VectorXd node_stress_ratio(const Model& m, const State& s, const PosePara
     const int n = m.stencils()[k].nodes[1];
     node[n] = std::max(node[n], vm.ratio(loads.row(k).transpose()));
   }
-  for (const ClampWall& w : m.clamp_walls()) node[w.node] = std::max(node[w.node], vm.ratio(w.moment(loads)));
+  for (const ClampWall& w : m.clamp_walls()) node[w.node] = std::max(node[w.node], vm.ratio(w.load(loads)));
   return node;
 }
 

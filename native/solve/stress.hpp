@@ -37,7 +37,8 @@ struct StencilAxial {
 };
 StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, int k);
 
-// Every stencil's section load (M_1, M_2, M_t, N), one row each.
+// Stencil k's section load (M_1, M_2, M_t, N), and every stencil's, one row each.
+Eigen::Vector4d section_load(const Model& m, const State& s, const PoseParams& p, int k);
 Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams& p);
 
 // The largest stencil ratio at each node (0 where no stencil is centred); at a clamp node, its

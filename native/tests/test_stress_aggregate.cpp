@@ -40,7 +40,7 @@ TEST(StressAggregate, DerivativesMatchFiniteDifferencesWithAxialForces) {
   const State s = testing::perturbed(m, m.rest_state(), 0.002, 0.02, 5);
   const double rho = 2;  // every entry's share counts
   const StressAggregate full = stress_aggregate(m, s, p, rho);
-  const Eigen::MatrixX4d loads = stress_loads(m, s, p);
+  const Eigen::MatrixX4d loads = section_loads(m, s, p);
   const VonMises vm(m.material());
   ASSERT_GT((vm.axial * loads.col(3).cwiseAbs()).maxCoeff(), 0.1 * full.max_ratio);  // axial matters
   for (unsigned seed = 1; seed <= 3; ++seed) {
@@ -79,7 +79,7 @@ TEST(StressAggregate, PureTensionIsForceOverArea) {
     for (int i = 0; i < m.num_nodes(); ++i) q[3 * i] *= 1 + strain;
     return q;
   }());
-  const double expected = p.edge_stiffness(0, 0) * strain / (m.material().area() * m.material().yield_strength);
+  const double expected = m.material().youngs_modulus * strain / m.material().yield_strength;  // E eps / sigma_y
   EXPECT_NEAR(stress_aggregate(m, s, p, 1e6).max_ratio, expected, 1e-9 * expected);
 }
 

@@ -340,6 +340,8 @@ def test_keyed_frames_are_where_the_nla_plays_them(scene):
     assert targets.keyed_frames(rig) == [20, 22, 29, 50, 52, 59]
     tracks[0].strips[0].use_reverse = True  # plays its action from the strip's end back
     assert targets.keyed_frames(rig) == [20, 27, 29, 50, 52, 59]
+    tracks[0].strips[0].repeat = 1.5  # each repeat backwards from its own end: 29, then 38 cut at 33.5
+    assert targets.keyed_frames(rig) == [20, 27, 29, 50, 52, 59]
     tracks[1].is_solo = True  # only the soloed track plays
     assert targets.keyed_frames(rig) == [50, 52, 59]
     rig.animation_data.use_nla = False  # nothing plays but the (empty) active action

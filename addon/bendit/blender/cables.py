@@ -33,7 +33,7 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
     guides = [_guide(i, g) for i, g in enumerate(guides)]
     _check_cable_arguments(settings, rod, s, guides, max_tension)
     offset, anchor_location = _vector3("offset", offset), _vector3("anchor_location", anchor_location)
-    if anchor_size is not None and not 0.0 < anchor_size < math.inf:
+    if anchor_size is not None and not 0.0 < _number("anchor_size", anchor_size) < math.inf:
         raise ValueError(f"anchor_size must be a finite number > 0, got {anchor_size}")
     used = {c.servo_channel for c in settings.cables}
     cable = settings.cables.add()
@@ -67,10 +67,17 @@ def _vector3(where: str, value: Sequence[float]) -> tuple[float, float, float]:
 
 def _guide(i: int, guide: Sequence[Any]) -> Guide:
     """A guide as ``(rod, s, offset)``; ``(rod, s)`` is on the centreline."""
-    if isinstance(guide, str) or len(guide) not in (2, 3):
+    if isinstance(guide, str) or not hasattr(guide, "__len__") or len(guide) not in (2, 3):
         raise ValueError(f"guides[{i}]: needs (rod, s) or (rod, s, offset), got {guide!r}")
     offset = guide[2] if len(guide) == 3 else (0.0, 0.0, 0.0)
     return str(guide[0]), guide[1], _vector3(f"guides[{i}].offset", offset)
+
+
+def _number(where: str, value: Any) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: must be a number, got {value!r}") from None
 
 
 def _check_cable_arguments(settings: Any, rod: str, s: float, guides: list[Guide], max_tension: float) -> None:
@@ -79,9 +86,9 @@ def _check_cable_arguments(settings: Any, rod: str, s: float, guides: list[Guide
                                         *((f"guides[{i}]", (g[0], g[1])) for i, g in enumerate(guides))]:
         if rod_name not in settings.rods:
             raise ValueError(f"No rod named {rod_name}")
-        if not 0.0 <= fraction <= 1.0:
+        if not 0.0 <= _number(where, fraction) <= 1.0:
             raise ValueError(f"{where}: s must be in [0, 1], got {fraction}")
-    if not 0.0 <= max_tension < math.inf:
+    if not 0.0 <= _number("max_tension", max_tension) < math.inf:
         raise ValueError(f"max_tension must be a finite number >= 0, got {max_tension}")
 
 

@@ -12,14 +12,18 @@ import bpy
 def add_mass(scene: Any, location: Sequence[float], mass: float,
              name: str = "mass") -> bpy.types.Object:
     """Create a sphere empty at ``location`` (scene units) carrying ``mass`` kilograms."""
+    try:
+        mass, point = float(mass), [float(c) for c in location]
+    except (TypeError, ValueError):
+        raise ValueError(f"add_mass needs a mass in kg and 3 numbers, got {mass!r}, {location!r}") from None
     if not 0.0 < mass < math.inf:
         raise ValueError(f"A mass must be a finite number > 0 (kg), got {mass}")
-    if len(location) != 3 or not all(math.isfinite(c) for c in location):
+    if len(point) != 3 or not all(math.isfinite(c) for c in point):
         raise ValueError(f"location: needs 3 finite numbers (scene units), got {location!r}")
     ob = bpy.data.objects.new(name, None)
     ob.empty_display_type = "SPHERE"
     ob.empty_display_size = 0.005 / scene.unit_settings.scale_length
-    ob.location = location
+    ob.location = point
     ob.bendit.mass = mass
     scene.collection.objects.link(ob)
     return ob

@@ -38,12 +38,13 @@ def _playing_strips(ob: bpy.types.Object) -> list[Any]:
 
 def _strip_keys(strip: Any) -> list[float]:
     """Scene frames of a strip's keys, every repeat, within the strip (a reversed strip plays
-    its action from the strip's end back)."""
+    each repeat of its action from the repeat's end back, as Blender's NLA evaluates it)."""
     first, span = strip.action_frame_start, strip.action_frame_end - strip.action_frame_start
     local = [kp.co[0] - first for fc in compat.strip_fcurves(strip) for kp in fc.keyframe_points]
     repeats = max(1, math.ceil(strip.repeat - 1e-9))
-    offsets = [(x + r * span) * strip.scale for r in range(repeats) for x in local]
-    frames = [strip.frame_end - d if strip.use_reverse else strip.frame_start + d for d in offsets]
+    offsets = [((r + 1) * span - x if strip.use_reverse else r * span + x) * strip.scale
+               for r in range(repeats) for x in local]
+    frames = [strip.frame_start + d for d in offsets]
     return [f for f in frames if strip.frame_start - 1e-6 <= f <= strip.frame_end + 1e-6]
 
 

@@ -96,14 +96,18 @@ def write_result(result: dict[str, Any], path: str, quiet: bool) -> int:
 @contextlib.contextmanager
 def interrupt_cancels(cancel: threading.Event) -> Iterator[None]:
     """The first Ctrl-C sets ``cancel``: the job stops at its next evaluation and returns its
-    best result so far (status "cancelled"), which is written; a second one aborts at once."""
+    best result so far (status "cancelled"), which is written; a second one ends the process at
+    once (exit 130; results are written atomically, so no file is left half-written), without
+    waiting for the optimiser's thread to reach its next evaluation."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def handler(_signum: int, _frame: Any) -> None:
         if cancel.is_set():
-            raise KeyboardInterrupt
+            print("aborted: nothing written", file=sys.stderr)
+            sys.stderr.flush()
+            os._exit(130)
         cancel.set()
         print("cancelling: the best result so far will be written (Ctrl-C again to abort)", file=sys.stderr)
 
@@ -140,6 +144,6 @@ def register_job(sub: argparse._SubParsersAction, name: str, help_text: str, job
             print(f"{args.spec}: {exc}", file=sys.stderr)
             return 2
         written = write_result(result, args.output, args.quiet)
-        return 130 if cancel.is_set() and written in (0, 1) else written
+        return 130 if result.get("status") == "cancelled" and written in (0, 1) else written
 
     parser.set_defaults(func=run)

@@ -424,13 +424,15 @@ def _template_entry(spec: dict[str, Any], slot: SlotResult) -> dict[str, Any]:
             "scale": slot.scale, "score": slot.score, "alternatives": slot.alternatives or []}
 
 
-def _over_stress_limit(spec: dict[str, Any], poses: list[dict[str, Any]]) -> list[str]:
-    """A note for each pose of the final design stressed beyond options.stress_limit (no stage
-    found a design within it: self-weight alone may exceed it), and yield beyond 1."""
+def _over_stress_limit(spec: dict[str, Any], poses: list[dict[str, Any]], final: StageOutcome) -> list[str]:
+    """A note for each pose of the final design stressed beyond options.stress_limit (and the
+    yield strength beyond 1), with why the design ended there."""
     limit = spec["options"]["stress_limit"]
+    why = {"cancelled": "the design was cancelled", "max_iterations": "its last stage ran out of iterations",
+           "failed": "its last stage failed"}.get(final.status, "no design within it was found")
     return [f"pose '{p['name']}': max stress ratio {p['max_stress_ratio']:.3g} exceeds options.stress_limit "
             f"{limit:g}" + (" and the yield strength: the wire would bend for good" if p["max_stress_ratio"] > 1
-                            else "") + " (no design within the limit was found)"
+                            else "") + f" ({why})"
             for p in poses if p["max_stress_ratio"] > limit * (1 + 1e-9)]
 
 
@@ -454,7 +456,7 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
         rod["templates"] = [_template_entry(built.spec, s) for s in (shape.slots if shape else [])
                             if s.rod == rod["name"]]
     result_spec = designed_spec(spec, built, final.anchors, final.tensions)
-    notes += _over_stress_limit(spec, poses)
+    notes += _over_stress_limit(spec, poses, final)
     return {
         "bendit_result": 1,
         "status": final.status,

@@ -50,7 +50,7 @@ _COMMENT = re.compile(r"\([^)]*\)|;.*")
 # NEL or U+2028 and send the rest of it as a command.
 _LINE_END = re.compile(r"\r\n|\r|\n")
 _REAL_TIME = re.compile(r"[?!~\x00-\x08\x0a-\x1f\x7f]")  # real-time commands, control characters
-_DWELL = re.compile(r"G0*4(?![0-9.]).*?P([0-9.]+)", re.IGNORECASE)
+_DWELL = re.compile(r"G0*4(?![0-9.]).*?P(\d+(?:\.\d*)?|\.\d+)", re.IGNORECASE)
 # Alarms after which GRBL takes only a soft reset (limits: the position is lost, home again).
 RESET_ALARMS = {1: "hard limit", 2: "soft limit", 3: "reset while in motion"}
 
@@ -170,17 +170,21 @@ class GrblStreamer:
             if reply.startswith("<"):
                 self.last_status = reply
                 idle_since = (idle_since or time.monotonic()) if reply.startswith("<Idle") else None
-            if reply.startswith("Grbl "):
-                raise HardwareError(f"GRBL on {self._name()} was reset while waiting for {where} (its banner "
-                                    "came again): its queue is gone and the job lost; home it and start again")
-            if reply.startswith("error:"):
-                code = int(reply.split(":", 1)[1]) if reply[6:].isdigit() else -1
-                meaning = ERROR_MEANINGS.get(code, "see the GRBL error codes")
-                raise HardwareError(f"GRBL rejected {where}: {reply} ({meaning})")
-            if reply.startswith("ALARM:"):
-                raise HardwareError(_alarm_message(reply, where))
+            self._check_reply(reply, where)
             if until(reply):
                 return reply
+
+    def _check_reply(self, reply: str, where: str) -> None:
+        """Raise for a reply that ends the job: GRBL's banner again (a reset), an error, an alarm."""
+        if reply.startswith("Grbl "):
+            raise HardwareError(f"GRBL on {self._name()} was reset while waiting for {where} (its banner "
+                                "came again): its queue is gone and the job lost; home it and start again")
+        if reply.startswith("error:"):
+            code = int(reply.split(":", 1)[1]) if reply[6:].isdigit() else -1
+            meaning = ERROR_MEANINGS.get(code, "see the GRBL error codes")
+            raise HardwareError(f"GRBL rejected {where}: {reply} ({meaning})")
+        if reply.startswith("ALARM:"):
+            raise HardwareError(_alarm_message(reply, where))
 
     def stream(self, lines: list[ProgramLine],
                progress: Callable[[int, int], None] | None = None) -> None:
