@@ -410,3 +410,39 @@ def test_wire_from_curves_again_drops_the_rods_of_deleted_splines(scene):
     scene.bendit.markers.remove(scene.bendit.markers.find(marker))
     assert bb.wire_from_curves([ob]) == [first]
     assert [r["name"] for r in bb.scene_to_spec(scene, validate=False)["rods"]] == [first]
+
+
+def _curve_of_three(scene: bpy.types.Scene) -> bpy.types.Object:
+    ob = ex.poly_curve(scene, "three", [(0, 0, 0), (0.05, 0, 0)])
+    for y in (0.1, 0.2):
+        spline = ob.data.splines.new("POLY")
+        spline.points.add(1)
+        for p, co in zip(spline.points, [(0, y, 0, 1), (0.05, y, 0, 1)], strict=True):
+            p.co = co
+    return ob
+
+
+def test_a_deleted_middle_spline_takes_its_own_rod_not_the_next(scene):
+    # Blender renumbers the splines after a deleted one: the rod of spline 2 had silently
+    # moved onto spline 1's successor's place, taking spline 1's rod with its marker along.
+    ob = _curve_of_three(scene)
+    first, middle, last = bb.wire_from_curves([ob])
+    bb.add_marker(scene, last, 1.0, name="on the last")
+    ob.data.splines.remove(ob.data.splines[1])
+    assert bb.wire_from_curves([ob]) == [first, last]
+    spec = bb.scene_to_spec(scene, validate=False)
+    assert [r["name"] for r in spec["rods"]] == [first, last]
+    assert_close(spec["rods"][1]["points"][0], [0, 0.2, 0], 1e-7)  # still the y = 0.2 spline
+    assert [m["rod"] for m in spec["markers"]] == [last]
+
+
+def test_splines_that_cannot_be_told_apart_after_a_deletion_are_refused(scene):
+    ob = _curve_of_three(scene)
+    rods = bb.wire_from_curves([ob])
+    for spline in ob.data.splines:  # all alike now: which one went cannot be known
+        for p in spline.points:
+            p.co = (p.co[0], 0.0, 0.0, 1.0)
+    ob.data.splines.remove(ob.data.splines[1])
+    with pytest.raises(ValueError, match="cannot be told apart"):
+        bb.wire_from_curves([ob])
+    assert [r.name for r in scene.bendit.rods] == rods

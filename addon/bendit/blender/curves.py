@@ -76,11 +76,14 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
         for index in range(len(ob.data.splines)):
             rod_spline_points(ob, index)
     rods = scene.bendit.rods
-    gone = [r.name for ob in objects for r in rods
-            if r.source == "CURVE" and r.curve == ob and r.spline_index >= len(ob.data.splines)]
+    follow = {name: index for ob in objects for name, index in _follow_splines(rods, ob).items()}
+    gone = [name for name, index in follow.items() if index is None]
     _check_gone(scene.bendit, gone)
     for name in gone:
         rods.remove(rods.find(name))
+    for name, index in follow.items():
+        if index is not None:
+            rods[name].spline_index = index
     names: list[str] = []
     for ob in objects:
         for index in range(len(ob.data.splines)):
@@ -91,8 +94,35 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
                 rod.name = selection.unique_name(base, rods)
                 rod.source, rod.curve, rod.spline_index = "CURVE", ob, index
             rod.segment_length_mm, rod.support = segment_length_mm, support
+            rod.spline_key, rod.spline_count = spline_key(ob, index), len(ob.data.splines)
             names.append(rod.name)
     return names
+
+
+def spline_key(curve: bpy.types.Object, index: int) -> str:
+    """A spline as Wire from Curves saw it: type, point count, first point (object space)."""
+    spline = curve.data.splines[index]
+    points = spline.bezier_points if spline.type == "BEZIER" else spline.points
+    x, y, z = points[0].co[:3]
+    return f"{spline.type}:{len(points)}:{x:.6g},{y:.6g},{z:.6g}"
+
+
+def _follow_splines(rods: Any, curve: bpy.types.Object) -> dict[str, int | None]:
+    """The spline index of each of the curve's rods now (None: its spline is gone). Blender
+    renumbers the splines after a deleted one, so where splines were deleted since the last run
+    each rod finds its spline by what it saw of it; edits with no deletion keep the numbering.
+    Raises ValueError where that cannot tell the splines apart."""
+    n = len(curve.data.splines)
+    mine = [r for r in rods if r.source == "CURVE" and r.curve == curve]
+    if not any(r.spline_count > n for r in mine):
+        return {r.name: (r.spline_index if r.spline_index < n else None) for r in mine}
+    keys = [spline_key(curve, i) for i in range(n)]
+    found = {r.name: [i for i, key in enumerate(keys) if key == r.spline_key] for r in mine}
+    picked = [hits[0] for hits in found.values() if hits]
+    if any(len(hits) > 1 for hits in found.values()) or len(picked) != len(set(picked)):
+        raise ValueError(f"{curve.name} lost splines since Wire from Curves, and its rods cannot be told "
+                         "apart from what is left: remove the rods of the deleted splines first")
+    return {name: (hits[0] if hits else None) for name, hits in found.items()}
 
 
 def _check_gone(settings: Any, gone: list[str]) -> None:

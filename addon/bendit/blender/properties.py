@@ -71,6 +71,10 @@ class BenditRod(PropertyGroup):
     bones: StringProperty(name="Bones", description="Chain from root to tip, comma separated")
     curve: PointerProperty(type=Object, poll=_is_curve)
     spline_index: IntProperty(min=0)
+    # What Wire from Curves last saw: its spline (type, points, first point) and the curve's
+    # spline count, to follow the rods when Blender renumbers splines after a deletion.
+    spline_key: StringProperty()
+    spline_count: IntProperty(min=0)
     segment_length_mm: FloatProperty(name="Segment (mm)", default=2.0, min=0.01)
     support: EnumProperty(
         name="Start support", default="CLAMP",
