@@ -227,22 +227,18 @@ def test_send_gcode_refuses_a_bad_option_before_opening_the_port(tmp_path, capsy
     assert message in capsys.readouterr().err
 
 
-def test_a_grbl_reset_mid_job_is_an_error_not_an_endless_wait():
+@pytest.mark.parametrize("fault, timeout_s, message, sent", [
     # It reboots and answers "?" with Idle: every reply had renewed the silence timeout.
-    device = GrblEmulator(reset_on_line="G1 Z62.5 F5400")
+    ({"reset_on_line": "G1 Z62.5 F5400"}, 5.0, r"was reset while waiting for line 5 .* the job lost", 4),
+    ({"lose_ok_on_line": "G91"}, 0.5, r"stands idle but has not acknowledged line 3 \('G91'\) for 0.5 s", 2),
+])
+def test_a_grbl_that_will_never_acknowledge_is_an_error_not_an_endless_wait(fault, timeout_s, message, sent):
+    device = GrblEmulator(**fault)
     start = time.monotonic()
-    with pytest.raises(HardwareError, match=r"was reset while waiting for line 5 .* the job lost"):
-        _run(device, timeout_s=5.0)
+    with pytest.raises(HardwareError, match=message):
+        _run(device, timeout_s=timeout_s)
     assert time.monotonic() - start < 2.0
-
-
-def test_a_lost_ok_while_grbl_stands_idle_is_an_error():
-    device = GrblEmulator(lose_ok_on_line="G91")
-    start = time.monotonic()
-    with pytest.raises(HardwareError, match=r"stands idle but has not acknowledged line 3 \('G91'\) for 0.5 s"):
-        _run(device, timeout_s=0.5)
-    assert time.monotonic() - start < 2.0
-    assert device.lines == ["G21", "G91"]
+    assert len(device.lines) == sent  # nothing after the line left waiting
 
 
 def test_a_dwell_gets_its_time_before_a_missing_ok_counts_as_lost():
