@@ -106,3 +106,13 @@ def test_a_spec_given_for_a_result_says_what_to_run(tmp_path, capsys):
     spec.write_text(json.dumps({"bendit_spec": 1, "rods": []}))
     assert main(["export", str(spec), "--format", "lra", "-o", str(tmp_path / "out")]) == 2
     assert "this is a design spec, not a result: run simulate or design" in capsys.readouterr().err
+
+
+def test_every_unmakeable_bend_of_every_rod_is_one_line(tmp_path, capsys):
+    short = [[0, 0, 0], [0.02, 0, 0], [0.025, 0.003, 0], [0.05, 0.003, 0], [0.053, 0.0, 0], [0.08, 0.0, 0]]
+    result = result_with([{"name": "bad", "rest_points": short}, {"name": "worse", "rest_points": short}])
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "out")]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split(": ")[0:2] for line in lines] == [["rod 'bad'", "bend 2"], ["rod 'bad'", "bend 4"],
+                                                      ["rod 'worse'", "bend 2"], ["rod 'worse'", "bend 4"]], lines
+    assert all("shorter than d_min" in line for line in lines)

@@ -74,7 +74,14 @@ def _render_all(args: argparse.Namespace, result: dict[str, Any]) -> tuple[Files
     """The rods' files and the sheets (the svg overview); raises FabricationError."""
     machine = machine_from_result(result)
     springback = machine_springback(machine)
-    programs = [bend_program(rod, i, machine) for i, rod in enumerate(result["rods"])]
+    programs, problems = [], []
+    for i, rod in enumerate(result["rods"]):  # every rod's problems, not only the first rod's
+        try:
+            programs.append(bend_program(rod, i, machine))
+        except FabricationError as exc:
+            problems.append(str(exc))
+    if problems:
+        raise FabricationError("\n".join(problems))
     rods = []
     for program in programs:
         rows = program_rows(program, springback, machine.pin_radius)

@@ -25,7 +25,7 @@ from .machine import Machine
 from .polyline_bends import (
     STRAIGHT_ANGLE,
     bend_angles,
-    check_fabricable,
+    fabrication_problems,
     merge_collinear,
     round_corners,
 )
@@ -113,9 +113,11 @@ def bend_program(rod: dict[str, Any], rod_index: int, machine: Machine) -> BendP
     angles_before = bend_angles(points)
     try:
         points, outgoing = round_corners(points, machine.alpha_max, machine.d_min)
-        check_fabricable(points, machine.alpha_max, machine.d_min, machine.pin_radius)
     except FabricationError as exc:
         raise FabricationError(f"rod {name!r}: {exc}") from None
+    problems = fabrication_problems(points, machine.alpha_max, machine.d_min, machine.pin_radius)
+    if problems:  # one line each, as the CLI reports invalid input
+        raise FabricationError("\n".join(f"rod {name!r}: {message}" for _, message in problems))
     steps = _steps(points, is_planar(points))
     for coil, start in sorted(zip(coils, coil_starts, strict=True), key=lambda c: -c[1]):
         edge = outgoing[start]
