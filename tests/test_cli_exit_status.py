@@ -73,3 +73,10 @@ def test_ctrl_c_during_a_design_writes_its_best_result_as_cancelled(tmp_path):
     result = json.loads(out.read_text())
     assert result["status"] == "cancelled"
     assert result["stages"][-1]["name"] == "material" and result["poses"]
+
+
+def test_progress_before_the_first_evaluation_shows_no_error(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert main(["simulate", str(_spec_file(tmp_path)), "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "[simulate] started" in err and "max error 0.00 mm" not in err

@@ -68,6 +68,9 @@ def progress_printer(quiet: bool):
         return None
 
     def report(p: dict[str, Any]) -> None:
+        if p["iteration"] == 0:  # nothing evaluated yet: no error or stress to show
+            print(f"[{p['stage']}] started", file=sys.stderr)
+            return
         print(f"[{p['stage']}] iteration {p['iteration']}: objective {p['objective']:.4g}, "
               f"max error {1000 * p['error_max']:.2f} mm, stress {p['stress_ratio']:.2f}",
               file=sys.stderr)
