@@ -191,3 +191,13 @@ def test_poses_sharing_a_frame_show_one_shape_key_there():
         scene.frame_set(pose.frame)
         shown = [k.name for k in keys[1:] if k.value > 0.5]
         assert shown == [poses[0].name if pose.frame == poses[0].frame else pose.name]
+
+
+@pytest.mark.parametrize("status, words", [
+    ("converged", "Design converged"), ("failed", "Design failed"),
+    ("max_iterations", "Design done (its last stage used all its iterations)")])
+def test_the_status_bar_says_how_a_design_ended_and_its_error(status, words):
+    from bendit.blender.design_op import design_message
+
+    result = {"status": status, "summary": {"error_max": 0.00255}}
+    assert design_message(result) == f"{words}: max error 2.55 mm"

@@ -132,8 +132,9 @@ class BENDIT_OT_design(JobModal, bpy.types.Operator):
     def execute(self, context: Any) -> set[str]:
         # Without a window (scripts, ``blender -b``) timers never fire, so run synchronously.
         def run() -> str:
-            results.apply_result(context.scene, core.design(context.scene))
-            return "Design finished"
+            result = core.design(context.scene)
+            results.apply_result(context.scene, result)
+            return design_message(result)
 
         return _reported(self, run)
 
@@ -152,7 +153,17 @@ class BENDIT_OT_design(JobModal, bpy.types.Operator):
 
     def _apply(self, context: Any, result: dict[str, Any]) -> str:
         results.apply_result(context.scene, result)
-        return f"Design {result.get('status', 'finished')}"
+        return design_message(result)
+
+
+def design_message(result: dict[str, Any]) -> str:
+    """What the status bar says when a design is in: its status in words, and its worst error."""
+    status = result.get("status", "finished")
+    words = {"converged": "Design converged",
+             "max_iterations": "Design done (its last stage used all its iterations)",
+             "failed": "Design failed"}.get(status, f"Design {status}")
+    error = result.get("summary", {}).get("error_max")
+    return words + (f": max error {error * 1e3:.2f} mm" if isinstance(error, int | float) else "")
 
 
 def refine_job(choice: templates.Choice) -> design_job.DesignJob:
