@@ -32,7 +32,8 @@ def db(cache):
 
 
 def test_database_is_built_in_the_cache_dir_with_all_samples_and_scores(db, cache):
-    assert db.path == cache / "templates_r500um.bdb" and db.path.exists()
+    assert db.path == database.database_path(MATERIAL, MACHINE) and db.path.exists()
+    assert db.path.parent == cache and db.path.name.startswith("templates_r500um_")
     assert db.num_generic == 27 and db.generic_response.shape == (27, 20, 3)
     types = db.counts_by_type()
     assert types["T0"] == 1 and types["T1"] == 2 and types["T6"] == 1  # θ ∈ {0, π}; T0, T6 only θ = 0
@@ -70,16 +71,22 @@ def test_damaged_file_fails_its_checksum_and_is_rebuilt(db):
     db.path.write_bytes(truncated)
     with pytest.raises(database.DatabaseError):
         database.read_database(db.path)
+    database.load_database(MATERIAL, MACHINE, **SMALL)  # the cache valid again for the tests after
 
 
-def test_changed_settings_rebuild_the_database(db):
+def test_another_wire_gets_its_own_file_and_changed_settings_rebuild(db, tmp_path):
     stiffer = {**MATERIAL, "youngs_modulus": 2 * MATERIAL["youngs_modulus"],
                "shear_modulus": 2 * MATERIAL["shear_modulus"]}
     other = database.load_database(stiffer, MACHINE, **SMALL)
     assert other.settings["material"]["youngs_modulus"] == 2 * MATERIAL["youngs_modulus"]
-    assert database.read_database(db.path).settings == other.settings
+    # Its own file: designs alternating between two machines had rebuilt one file each time.
+    assert other.path != db.path and database.read_database(db.path).settings == db.settings
     # Scores are dimensionless and the loads scale with E I: scaling E and G scores the same.
     assert np.allclose(other.scores, db.scores, rtol=1e-3, atol=1e-5)
+    copy = tmp_path / "copy.bdb"
+    copy.write_bytes(db.path.read_bytes())
+    fewer = database.load_database(MATERIAL, MACHINE, path=copy, **{**SMALL, "templates": ["T0", "T1"]})
+    assert database.read_database(copy).settings == fewer.settings != db.settings  # rebuilt in place
 
 
 def test_interpolation_weights_follow_the_k2_formula():
@@ -158,3 +165,33 @@ def test_cli_refuses_a_radius_no_bender_takes_and_names_the_unit(radius, tmp_pat
         err = capsys.readouterr().err
         assert "--radius" in err and "mm" in err
     assert list(tmp_path.iterdir()) == []  # nothing was built
+
+
+def test_a_cache_that_cannot_be_written_builds_for_the_run_and_says_why(tmp_path, monkeypatch):
+    blocker = tmp_path / "a file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(blocker / "cache"))
+    db = database.load_database(MATERIAL, MACHINE, **SMALL)  # had raised NotADirectoryError after the build
+    assert db.path is None and "is a file, not a directory" in db.cache_problem
+    assert db.num_generic == 27
+
+
+def test_build_refuses_an_uncachable_database_before_building(tmp_path, monkeypatch, capsys):
+    from bendit.cli import main
+
+    blocker = tmp_path / "a file"
+    blocker.write_text("")
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(blocker))
+    monkeypatch.setattr(database, "build_database", lambda *a, **k: pytest.fail("built before refusing"))
+    assert main(["templates", "build", "--radius", "0.5", "--quiet"]) == 1
+    assert "cannot cache the database" in capsys.readouterr().err
+
+
+def test_info_on_a_directory_where_the_file_should_be_is_one_line(tmp_path, monkeypatch, capsys):
+    from bendit.cli import main
+    from bendit.commands.templates import settings_for
+
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path))
+    database.database_path(*settings_for(0.5)).mkdir()
+    assert main(["templates", "info", "--radius", "0.5"]) == 1
+    assert capsys.readouterr().err.count("\n") == 1

@@ -72,11 +72,16 @@ def _load_user(paths: list[str]) -> bool:
 
 
 def run_build(args: argparse.Namespace) -> int:
-    from ..templates.database import load_database
+    from ..templates.database import cache_problem, database_path, load_database
 
     if not _load_user(args.templates):
         return 2
     material, machine = settings_for(args.radius)
+    problem = cache_problem(database_path(material, machine))
+    if problem is not None:  # said before the build, not after it
+        print(f"cannot cache the database: {problem} (set BENDIT_CACHE_DIR to a writable directory)",
+              file=sys.stderr)
+        return 1
     last = [0.0]
 
     def progress(done: int, total: int) -> None:
@@ -100,7 +105,7 @@ def run_info(args: argparse.Namespace) -> int:
     if not _load_user(args.templates):
         return 2
     material, machine = settings_for(args.radius)
-    path = database_path(material)
+    path = database_path(material, machine)
     if not path.exists():
         print(f"{path}: no database yet (run: python -m bendit templates build --radius {args.radius})",
               file=sys.stderr)
@@ -109,6 +114,13 @@ def run_info(args: argparse.Namespace) -> int:
         info = file_info(path)
     except DatabaseError as exc:
         print(f"{exc} (run: python -m bendit templates build --force)", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"{path}: cannot read it ({exc.strerror or exc})", file=sys.stderr)
+        return 1
+    except (ValueError, KeyError, TypeError) as exc:  # a header that checks out but does not parse
+        print(f"{path}: not a usable database ({exc}) (run: python -m bendit templates build --force)",
+              file=sys.stderr)
         return 1
     wanted = database_settings(material, machine, None, info["settings"]["max_per_template"])
     info["current"] = json.dumps(wanted, sort_keys=True) == json.dumps(info["settings"], sort_keys=True)

@@ -13,10 +13,11 @@ File format (version ``FORMAT_VERSION``), little endian:
     float32   scores               (nG, nI)     s(p_G, p_I)
     32 bytes  SHA-256 of everything above
 
-The file lives in the per-user cache directory (``cache_dir()``) and is named for the wire
-radius; ``load_database`` rebuilds it when it is missing, damaged (bad magic, version, length or
-checksum) or built for other settings (material, radius, machine, loads, resolution, sample
-counts, or any template definition).
+The file lives in the per-user cache directory (``cache_dir()``), named for the wire radius
+and a digest of the material and machine (``database_path``); ``load_database`` rebuilds it
+when it is missing, damaged (bad magic, version, length or checksum) or built for other
+settings (material, radius, machine, loads, resolution, sample counts, or any template
+definition).
 """
 
 # ruff: noqa: E741  (l is the paper's template length, method.md §4)
@@ -58,8 +59,14 @@ def cache_dir() -> Path:
     return Path(base) / "bendit"
 
 
-def database_path(material: dict[str, Any]) -> Path:
-    return cache_dir() / f"templates_r{float(material['radius']) * 1e6:.0f}um.bdb"
+def database_path(material: dict[str, Any], machine: dict[str, Any]) -> Path:
+    """The cache file for this wire and machine: named for the radius and a digest of the
+    material and machine settings, so designs with other machine limits do not rebuild (57 s)
+    over each other's database."""
+    wire = {k: float(material[k]) for k in ("youngs_modulus", "shear_modulus", "radius")}
+    digest = hashlib.sha256(json.dumps({"material": wire, "machine": _machine(machine)},
+                                       sort_keys=True).encode()).hexdigest()[:8]
+    return cache_dir() / f"templates_r{wire['radius'] * 1e6:.0f}um_{digest}.bdb"
 
 
 @dataclass
@@ -76,8 +83,9 @@ class Database:
     solves: int = 0
     unconverged: int = 0
     cpu_seconds: float = 0.0  # process CPU time of the build (all threads)
-    path: Path | None = None
+    path: Path | None = None  # where it is cached; None: built for this run only (cache_problem says why)
     generic_bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    cache_problem: str | None = None
 
     @property
     def num_generic(self) -> int:
@@ -156,8 +164,11 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
                    generic_levels: tuple[int, ...] | None = None,
                    max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None,
                    templates: list[str] | None = None) -> Database:
-    """Simulate every sample (native solver on Python threads; it releases the GIL) and score."""
+    """Simulate every sample (native solver on Python threads; it releases the GIL) and score.
+    The samples are checked at the material's wire radius, whoever asks (a design passes it in
+    the machine, `templates build` did not: its checks had used l / 40)."""
     start, cpu_start = time.perf_counter(), time.process_time()
+    machine = {**machine, "wire_radius": float(material["radius"])}
     settings = database_settings(material, machine, generic_levels, max_per_template, templates)
     l = float(machine["template_length"])
     mat = sim.rod_material(material)
@@ -334,19 +345,41 @@ def load_database(material: dict[str, Any], machine: dict[str, Any], progress: P
     missing, damaged or built for other settings. ``generic_levels`` (w, h1, h2 levels) and
     ``max_per_template`` set the sample counts, ``templates`` the fabricable types (default: all
     registered; small values for tests)."""
-    path = Path(path) if path is not None else database_path(material)
+    path = Path(path) if path is not None else database_path(material, machine)
     wanted = database_settings(material, machine, generic_levels, max_per_template, templates)
-    if not force and path.exists():
+    if not force and path.is_file():
         try:
             db = read_database(path)
-        except (DatabaseError, ValueError, KeyError, OSError):
+        except (DatabaseError, ValueError, KeyError, TypeError, OSError):
             db = None
         if db is not None and json.dumps(db.settings, sort_keys=True) == json.dumps(wanted, sort_keys=True):
             return db
+    problem = cache_problem(path)  # known before the build, not after its 30 s
     db = build_database(material, machine, progress, generic_levels, max_per_template, threads, templates)
+    if problem is not None:
+        db.cache_problem = problem
+        return db
+    if path.exists() and not os.access(path, os.R_OK):
+        path.unlink()  # a new file, not one with the unreadable file's mode (rebuilt every run)
     save_database(db, path)
     db.path = path
     return db
+
+
+def cache_problem(path: Path) -> str | None:
+    """Why the database cannot be cached at ``path``; None if it can."""
+    if path.is_dir():
+        return f"{path}: is a directory"
+    blocking = next((p for p in path.parents if p.exists()), None)
+    if blocking is not None and not blocking.is_dir():
+        return f"{path}: {blocking} is a file, not a directory"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"{path}: cannot make its directory ({exc.strerror or exc})"
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        return f"{path}: its directory is not writable"
+    return None
 
 
 def file_info(path: str | Path) -> dict[str, Any]:
