@@ -148,6 +148,19 @@ def test_a_user_json_template_loads_and_behaves_like_the_builtin(tmp_path):
     assert user.tunable_bounds(MACHINE, values) == builtin.tunable_bounds(MACHINE, values)
 
 
+def test_the_example_in_the_docs_loads_and_is_fabricable_at_its_start(tmp_path):
+    from pathlib import Path
+
+    page = (Path(__file__).parents[1] / "docs" / "templates.md").read_text()
+    example = page.split("## Adding a template", 1)[1].split("```json", 1)[1].split("```", 1)[0]
+    path = tmp_path / "u1.json"
+    path.write_text(example)
+    (u1,) = load_template_file(path)
+    start = u1.initial_values(MACHINE)
+    assert u1.vertices(start, L).shape == (6, 2)
+    assert u1.check(start, MACHINE) == []
+
+
 def test_a_malformed_user_template_is_rejected_with_its_name(tmp_path):
     path = tmp_path / "bad.json"
     path.write_text(json.dumps({"name": "B", "params": [], "vertices": [["0", "0"], ["0.9*l", "0"]]}))
