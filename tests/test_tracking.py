@@ -91,6 +91,19 @@ def test_warm_start_needs_fewer_iterations_than_cold(finger):
     assert warm_total < cold_total, (warm_total, cold_total)
 
 
+def test_a_frame_that_goes_slack_does_not_sink_the_frames_after_it():
+    """A wire held by two pins (a random design of the audit, r = 0.75 mm, two cables): the
+    frame between its poses a and b wants the cables slack, where the wire may spin about the
+    line through its pins. Every later frame had started from that frame and none converged;
+    they start from a converged frame now, or from the nearest pose of the spec."""
+    case = json.loads((DATA / "pinned_arm_tracking.json").read_text())
+    solutions = fit_frames(case, case["frames"]["frames"])
+    assert [s.converged for s in solutions] == [True] * 4
+    # The design's poses b and c, reached about as well as the design did (0.5 and 1.5 mm).
+    assert max(s.error_max for s in solutions[2:]) < 2e-3
+    assert min(max(s.tensions.values()) for s in solutions[2:]) > 0.5  # pulled, not slack
+
+
 def test_unlisted_markers_are_unconstrained(finger):
     # Only the tip in frame 2: the fit still matches the tip; the other markers go where they go.
     frames = copy.deepcopy(finger["frames"][:3])

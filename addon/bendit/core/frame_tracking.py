@@ -200,10 +200,18 @@ class FrameTracker:
         if not _usable(result) and self.state is not None:
             result = self._optimise(frame, tensions, None, self.max_tension)  # cold, from rest
             iterations += int(result.iterations)
+        if self.warm_start and not _converged(result):
+            # From the nearest spec pose instead: a frame that went slack (a pinned wire free to
+            # spin) had been every later frame's start, and none of them converged.
+            self.start_near(frame)
+            assert self.tensions is not None
+            retry = self._optimise(frame, self.tensions, self.state, self.max_tension)
+            iterations += int(retry.iterations)
+            result = retry if _converged(retry) or not _usable(result) else result
         solution = self._solution(frame, result)
         solution.iterations = iterations
         solution.seconds = time.perf_counter() - start
-        if _usable(result):
+        if _converged(result):  # only a converged frame starts the next one
             self.start_from(solution.tensions, result.best.states[0])
         self.previous = solution
         return solution
@@ -271,6 +279,10 @@ def _usable(result: Any) -> bool:
     if not result.z.size or not result.best.params:
         return False
     return bool(np.all(np.isfinite(result.best.params[0].tensions)))
+
+
+def _converged(result: Any) -> bool:
+    return _usable(result) and result.status == "converged" and bool(result.feasible)
 
 
 def _on_window(result: Any, window: np.ndarray, limit: np.ndarray) -> np.ndarray:
