@@ -3,6 +3,7 @@
 import itertools
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from bendit.templates import (
     template_names,
 )
 from bendit.templates.definition import COIL_POINTS_PER_TURN
-from bendit.templates.library import polygon_definition
+from bendit.templates.library import polygon_definition, register_template
 
 L = 0.020
 MACHINE = {"template_length": L, "h_max": 0.040, "d_min": 0.007, "alpha_max_deg": 120.0, "wire_radius": 0.0005}
@@ -166,6 +167,30 @@ def test_a_malformed_user_template_is_rejected_with_its_name(tmp_path):
     path.write_text(json.dumps({"name": "B", "params": [], "vertices": [["0", "0"], ["0.9*l", "0"]]}))
     with pytest.raises(TemplateError, match="B: vertices must run from"):
         load_template_file(path)
+
+
+BUMP = {"name": "U2", "params": [{"name": "h", "lower": "d_min", "upper": "h_max", "initial": "d_min"}],
+        "vertices": [["0", "0"], ["0.4*l", "h"], ["l", "0"]]}
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"constraints": [{"expr": "l - hh", "message": "fit"}]}, "constraint 'fit' uses unknown name(s) hh"),
+    ({"thetas": ["h"]}, "theta 'h' uses unknown name(s) h"),
+    ({"vertices": [["0", "0"], ["0.4*l", "h + d_min"], ["l", "0"]]}, "vertex 1 uses unknown name(s) d_min"),
+    ({"max_samples": -1}, "max_samples must be >= 1"),
+    ({"constraint": [{"expr": "1"}]}, "unknown field(s) constraint"),
+    ({"params": [{"name": "h", "lower": "0", "upper": "1", "initial": "0", "level": 3}]},
+     "unknown field(s) level"),
+    ({"params": {"h": 1}}, "params must be a list"),
+    ({"name": "T2"}, "a built-in's name"),
+    ({"name": "TG"}, "a built-in's name"),
+])
+def test_a_user_template_that_would_fail_later_is_refused_when_loaded(change, message, tmp_path):
+    path = tmp_path / "bump.json"
+    path.write_text(json.dumps({**BUMP, **change}))
+    with pytest.raises(TemplateError, match=re.escape(message)):
+        for template in load_template_file(path):
+            register_template(template)
 
 
 @pytest.mark.parametrize("source", [

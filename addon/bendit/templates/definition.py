@@ -54,6 +54,13 @@ class Param:
     description: str = ""
 
 
+MACHINE_SYMBOLS = ("h_max", "d_min", "alpha_max", "r")  # bounds and constraints may use them
+MAX_LEVELS = 50  # database sampling levels of one parameter
+TEMPLATE_FIELDS = {"name", "description", "offset", "params", "vertices", "coil", "constraints", "thetas",
+                   "generic", "max_samples"}
+PARAM_FIELDS = {"name", "lower", "upper", "initial", "kind", "levels", "description"}
+
+
 def machine_env(machine: dict[str, float]) -> dict[str, float]:
     l = float(machine["template_length"])
     return {"l": l, "h_max": float(machine.get("h_max", 2 * l)), "d_min": float(machine["d_min"]),
@@ -77,6 +84,11 @@ class TemplateDef:
     def _parse(self, d: dict[str, Any]) -> None:
         self.definition = json.loads(json.dumps(d))  # a plain copy, for hashing and saving
         self.name: str = str(d["name"])
+        _refuse_unknown_fields(d, TEMPLATE_FIELDS, f"template {self.name}")
+        if not isinstance(d.get("params", []), list) or not all(isinstance(p, dict) for p in d.get("params", [])):
+            raise TemplateError(f"template {self.name}: params must be a list of parameter objects")
+        for p in d.get("params", []):
+            _refuse_unknown_fields(p, PARAM_FIELDS, f"template {self.name}: parameter {p.get('name', '?')}")
         self.description: str = str(d.get("description", ""))
         self.offset_note: str = str(d.get("offset", ""))
         self.params: list[Param] = []
@@ -101,9 +113,16 @@ class TemplateDef:
 
     def _validate(self) -> None:
         names = [p.name for p in self.params]
-        reserved = {"l", "pi", "h_max", "d_min", "alpha_max", "r"}
+        reserved = {"l", "pi", *MACHINE_SYMBOLS}
         if len(set(names)) != len(names) or reserved & set(names):
             raise TemplateError(f"template {self.name}: parameter names must be unique and not {sorted(reserved)}")
+        self._validate_names(set(names))
+        if self.max_samples is not None and self.max_samples < 1:
+            raise TemplateError(f"template {self.name}: max_samples must be >= 1, got {self.max_samples}")
+        for p in self.params:
+            if not 1 <= p.levels <= MAX_LEVELS:
+                raise TemplateError(f"template {self.name}: parameter {p.name}: levels must be 1..{MAX_LEVELS}, "
+                                    f"got {p.levels}")
         if len(self.vertex_exprs) < 2:
             raise TemplateError(f"template {self.name}: needs at least two vertices")
         if self.coil_exprs and not 0 <= self.coil_exprs["segment"] < len(self.vertex_exprs) - 1:
@@ -113,6 +132,24 @@ class TemplateDef:
         if np.abs(v[0]).max() > 1e-9 or abs(v[-1, 0] - 1) > 1e-9 or abs(v[-1, 1]) > 1e-9:
             raise TemplateError(f"template {self.name}: vertices must run from (0, 0) to (l, 0); got "
                                 f"{v[0].tolist()} .. {v[-1].tolist()} at the initial values, l = 1")
+
+    def _validate_names(self, params: set[str]) -> None:
+        """Every name an expression uses is one it may see: a typo would only fail (or silently
+        leave the template without samples) once a database build evaluates it."""
+        machine = params | {"l", *MACHINE_SYMBOLS}
+        uses: list[tuple[str, Expression, set[str]]] = []
+        for p in self.params:
+            uses += [(f"parameter {p.name} {what}", e, machine) for what, e in
+                     (("lower", p.lower), ("upper", p.upper), ("initial", p.initial))]
+        uses += [(f"vertex {i}", e, params | {"l"}) for i, xy in enumerate(self.vertex_exprs) for e in xy]
+        uses += [(f"coil {k}", e, params | {"l"}) for k, e in (self.coil_exprs or {}).items() if k != "segment"]
+        uses += [(f"constraint {c!r}", e, machine) for e, c in self.constraints]
+        uses += [(f"theta {e.source!r}", e, set()) for e in self.theta_samples]
+        for where, expression, allowed in uses:
+            unknown = sorted(expression.names - allowed)
+            if unknown:
+                raise TemplateError(f"template {self.name}: {where} uses unknown name(s) {', '.join(unknown)} "
+                                    f"(it may use {', '.join(sorted(allowed)) or 'numbers and pi only'})")
 
     @property
     def is_coil(self) -> bool:
@@ -441,6 +478,13 @@ def segment_distances(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
     return np.where(crossing, 0.0, d)
 
 
+def _refuse_unknown_fields(d: dict[str, Any], known: set[str], where: str) -> None:
+    """A misspelt field (``constraint`` for ``constraints``) would be silently ignored."""
+    unknown = sorted(set(d) - known)
+    if unknown:
+        raise TemplateError(f"{where}: unknown field(s) {', '.join(unknown)}")
+
+
 def load_template_file(path: str | Path) -> list[TemplateDef]:
     """Template definitions from a JSON file: one definition object, or a list of them, or
     ``{"templates": [...]}``."""
@@ -449,4 +493,6 @@ def load_template_file(path: str | Path) -> list[TemplateDef]:
         data = data["templates"]
     if isinstance(data, dict):
         data = [data]
+    if not isinstance(data, list) or not all(isinstance(d, dict) for d in data):
+        raise TemplateError(f"{path}: needs a template object, a list of them, or {{\"templates\": [...]}}")
     return [TemplateDef(d) for d in data]

@@ -212,6 +212,8 @@ def register_template(template: TemplateDef | dict[str, Any], replace: bool = Fa
     """Add a user template (a TemplateDef or a definition dict) to the registry."""
     _ensure_builtins()
     t = template if isinstance(template, TemplateDef) else TemplateDef(template)
+    if t.name == GENERIC_NAME or t.name in {d["name"] for d in builtin_definitions()}:
+        raise TemplateError(f"template {t.name}: a built-in's name; give the user template another")
     if t.name in _REGISTRY and not replace:
         raise TemplateError(f"template {t.name} already exists (pass replace=True)")
     if t.generic:
