@@ -96,3 +96,21 @@ def _non_finite_path(value: Any, path: str) -> str | None:
         if found is not None:
             return found
     return None
+
+
+def write_problem(path: str | Path) -> str | None:
+    """Make ``path``'s directory and say what stops a file being written there, else None:
+    asked before a long run or build, so that its work is not lost at the end."""
+    target = Path(path)
+    if target.is_dir():
+        return f"{path}: is a directory"
+    blocking = next((p for p in target.parents if p.exists()), None)
+    if blocking is not None and not blocking.is_dir():
+        return f"{path}: {blocking} is a file, not a directory"
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"{path}: cannot make its directory ({exc.strerror or exc})"
+    if not os.access(target.parent, os.W_OK):
+        return f"{path}: its directory is not writable"
+    return None

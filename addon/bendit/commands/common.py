@@ -9,10 +9,9 @@ import signal
 import sys
 import threading
 from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
-from ..io_atomic import write_json_atomic
+from ..io_atomic import write_json_atomic, write_problem
 from ..spec import SpecError, load_spec
 
 
@@ -45,22 +44,10 @@ def load_or_report(path: str) -> dict[str, Any] | None:
 
 
 def output_problem(path: str) -> str | None:
-    """Make the output file's directory (as ``export`` does) and say what stops the file being
-    written there, else None: checked before a long run, so that its result is not lost at the
-    end."""
-    target = Path(path)
-    if target.is_dir():
-        return f"{path}: is a directory (give a file name)"
-    blocking = next((p for p in target.parents if p.exists()), None)
-    if blocking is not None and not blocking.is_dir():
-        return f"{path}: {blocking} is a file, not a directory"
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        return f"{path}: cannot make its directory ({exc.strerror or exc})"
-    if not os.access(target.parent, os.W_OK):
-        return f"{path}: its directory is not writable"
-    return None
+    """What stops the result being written to ``path`` (its directory is made, as ``export``
+    does), else None: checked before a long run, so that its result is not lost at the end."""
+    problem = write_problem(path)
+    return f"{problem} (give a file name)" if problem and problem.endswith("is a directory") else problem
 
 
 def progress_printer(quiet: bool):

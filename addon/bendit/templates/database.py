@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io_atomic import write_bytes_atomic
+from ..io_atomic import write_bytes_atomic, write_problem
 from . import similarity as sim
 from .definition import COIL_POINTS_PER_TURN, TemplateDef
 from .library import GENERIC_NAME, fabricable_templates, get_template
@@ -368,18 +368,7 @@ def load_database(material: dict[str, Any], machine: dict[str, Any], progress: P
 
 def cache_problem(path: Path) -> str | None:
     """Why the database cannot be cached at ``path``; None if it can."""
-    if path.is_dir():
-        return f"{path}: is a directory"
-    blocking = next((p for p in path.parents if p.exists()), None)
-    if blocking is not None and not blocking.is_dir():
-        return f"{path}: {blocking} is a file, not a directory"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        return f"{path}: cannot make its directory ({exc.strerror or exc})"
-    if not os.access(path.parent, os.W_OK | os.X_OK):
-        return f"{path}: its directory is not writable"
-    return None
+    return write_problem(path)
 
 
 def file_info(path: str | Path) -> dict[str, Any]:
