@@ -80,3 +80,15 @@ def test_progress_before_the_first_evaluation_shows_no_error(tmp_path, capsys):
     assert main(["simulate", str(_spec_file(tmp_path)), "-o", str(out)]) == 0
     err = capsys.readouterr().err
     assert "[simulate] started" in err and "max error 0.00 mm" not in err
+
+
+def test_a_template_database_build_shows_its_progress(tmp_path, monkeypatch, capsys):
+    from bendit.commands.common import progress_printer
+
+    report = progress_printer(quiet=False)
+    for done in range(0, 101):
+        report({"stage": "templates", "iteration": done, "total": 100, "objective": 0.0,
+                "error_max": 0.0, "stress_ratio": 0.0})
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[-1] == "[templates] building the similarity database: 100/100 samples"
+    assert 10 <= len(lines) <= 12 and not any("max error" in line for line in lines)

@@ -201,3 +201,14 @@ def test_the_status_bar_says_how_a_design_ended_and_its_error(status, words):
 
     result = {"status": status, "summary": {"error_max": 0.00255}}
     assert design_message(result) == f"{words}: max error 2.55 mm"
+
+
+def test_a_jobs_status_while_the_templates_build_counts_samples_and_shows_no_error():
+    from bendit.blender.design_job import DesignJob
+
+    job = DesignJob({"options": {"stages": ["material", "generic", "fabricable"], "max_iterations": 500}},
+                    lambda spec, progress=None, cancel=None: {})
+    job._update({"stage": "templates", "iteration": 50, "total": 200, "error_max": 0.0})
+    assert job.status.fraction == pytest.approx(0.25 / 3) and job.status.error_text() == "no error yet"
+    job._update({"stage": "generic", "iteration": 250, "error_max": 0.002})
+    assert job.status.fraction == pytest.approx(1.5 / 3) and job.status.error_text() == "max error 2.000 mm"

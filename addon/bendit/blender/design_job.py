@@ -6,6 +6,7 @@ nothing but Blender's main thread ever touches bpy.
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 from collections.abc import Callable
@@ -21,8 +22,11 @@ class Status:
 
     stage: str = "starting"
     iteration: int = 0
-    error_max: float = float("nan")
+    error_max: float = float("nan")  # NaN: nothing measured yet (starting, building the templates)
     fraction: float = 0.0
+
+    def error_text(self) -> str:
+        return f"max error {self.error_max * 1e3:.3f} mm" if math.isfinite(self.error_max) else "no error yet"
 
 
 @dataclass
@@ -71,11 +75,12 @@ class DesignJob:
         stages = self.spec.get("options", {}).get("stages", []) or ["design"]
         stage = str(progress.get("stage", self.status.stage))
         index = stages.index(stage) if stage in stages else 0
-        iterations = max(1, int(self.spec.get("options", {}).get("max_iterations", 500)))
-        within = min(1.0, int(progress.get("iteration", 0)) / iterations)
-        self.status = Status(stage, int(progress.get("iteration", 0)),
-                             float(progress.get("error_max", float("nan"))),
-                             (index + within) / len(stages))
+        # A stage's iterations count against the budget; the template database's samples
+        # (stage "templates", built once before Stage 2) against their total.
+        total = int(progress.get("total") or self.spec.get("options", {}).get("max_iterations", 500))
+        within = min(1.0, int(progress.get("iteration", 0)) / max(1, total))
+        error = float("nan") if stage == "templates" else float(progress.get("error_max", float("nan")))
+        self.status = Status(stage, int(progress.get("iteration", 0)), error, (index + within) / len(stages))
 
     def stop(self, timeout: float = 5.0) -> None:
         """Ask the core to stop and wait for the thread (threads must end before Blender)."""

@@ -73,8 +73,8 @@ class JobModal:
         done = job.poll()
         s = job.status
         context.workspace.status_text_set(
-            f"Bend-It {job.label}: {s.stage}, iteration {s.iteration}, max error "
-            f"{s.error_max * 1e3:.3f} mm ({s.fraction:.0%}) — Esc to cancel")
+            f"Bend-It {job.label}: {s.stage}, iteration {s.iteration}, {s.error_text()} "
+            f"({s.fraction:.0%}) — Esc to cancel")
         _redraw(context)
         return self._ended(context, job) if done else {"RUNNING_MODAL"}
 

@@ -109,7 +109,7 @@ def _draw_job(layout: Any) -> bool:
     job = design_job.ACTIVE[0]
     s = job.status
     compat.draw_progress(layout, s.fraction, f"{job.label}: {s.stage} #{s.iteration}")
-    layout.label(text=f"max error {s.error_max * 1e3:.3f} mm — Esc cancels")
+    layout.label(text=f"{s.error_text()} — Esc cancels")
     return True
 
 

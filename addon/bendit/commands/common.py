@@ -55,6 +55,12 @@ def progress_printer(quiet: bool):
         return None
 
     def report(p: dict[str, Any]) -> None:
+        if p["stage"] == "templates":  # the similarity database, built once per wire and machine
+            done, total = p["iteration"], p["total"]
+            if done == total or done % max(1, total // 10) == 0:
+                print(f"[templates] building the similarity database: {done}/{total} samples",
+                      file=sys.stderr)
+            return
         if p["iteration"] == 0:  # nothing evaluated yet: no error or stress to show
             print(f"[{p['stage']}] started", file=sys.stderr)
             return
