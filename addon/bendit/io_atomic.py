@@ -98,12 +98,13 @@ def _non_finite_path(value: Any, path: str) -> str | None:
     return None
 
 
-def write_problem(path: str | Path) -> str | None:
+def write_problem(path: str | Path, directory_hint: str = "") -> str | None:
     """Make ``path``'s directory and say what stops a file being written there, else None:
-    asked before a long run or build, so that its work is not lost at the end."""
+    asked before a long run or build, so that its work is not lost at the end. ``directory_hint``
+    follows the message where ``path`` is a directory."""
     target = Path(path)
     if target.is_dir():
-        return f"{path}: is a directory"
+        return f"{path}: is a directory{directory_hint}"
     blocking = next((p for p in target.parents if p.exists()), None)
     if blocking is not None and not blocking.is_dir():
         return f"{path}: {blocking} is a file, not a directory"

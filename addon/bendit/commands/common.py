@@ -46,8 +46,7 @@ def load_or_report(path: str) -> dict[str, Any] | None:
 def output_problem(path: str) -> str | None:
     """What stops the result being written to ``path`` (its directory is made, as ``export``
     does), else None: checked before a long run, so that its result is not lost at the end."""
-    problem = write_problem(path)
-    return f"{problem} (give a file name)" if problem and problem.endswith("is a directory") else problem
+    return write_problem(path, directory_hint=" (give a file name)")
 
 
 def progress_printer(quiet: bool):
