@@ -11,7 +11,7 @@ from typing import Any
 import bpy
 from mathutils import Vector
 
-from . import polyline, selection, units
+from . import cables, polyline, selection, units
 from .rest_frame import rest_frame
 
 # A child's head this close to its parent's tail (relative to the parent's length) is at it.
@@ -255,7 +255,7 @@ def _check_gone(settings: Any, gone: list[str], planned: list[_Planned]) -> None
     markers other than those following a bone now in another rod or deleted (_orphan)."""
     held = {(p.armature.name, bone) for p in planned for bone in p.chain}
     for rod in gone:
-        users = [c.name for c in settings.cables if c.rod == rod or any(g.rod == rod for g in c.guides)]
+        users = cables.cables_on(settings, rod)
         users += [m.name for m in settings.markers if m.rod == rod and not _orphan(m)
                   and (m.armature is None or (m.armature.name, m.bone) not in held)]
         if users:

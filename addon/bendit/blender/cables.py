@@ -92,6 +92,11 @@ def _check_cable_arguments(settings: Any, rod: str, s: float, guides: list[Guide
         raise ValueError(f"max_tension must be a finite number >= 0, got {max_tension}")
 
 
+def cables_on(settings: Any, rod: str) -> list[str]:
+    """The cables attached to, or guided along, ``rod``."""
+    return [c.name for c in settings.cables if c.rod == rod or any(g.rod == rod for g in c.guides)]
+
+
 def remove_cable(scene: Any, name: str) -> None:
     """Remove a cable, its tensions in every pose, and its anchor if no other cable uses it."""
     settings = scene.bendit

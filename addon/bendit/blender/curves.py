@@ -8,7 +8,7 @@ from typing import Any
 import bpy
 from mathutils import Vector, geometry
 
-from . import polyline, selection
+from . import cables, polyline, selection
 
 
 def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
@@ -128,7 +128,7 @@ def _follow_splines(rods: Any, curve: bpy.types.Object) -> dict[str, int | None]
 def _check_gone(settings: Any, gone: list[str]) -> None:
     """Refuse to drop the rod of a deleted spline while something sits on it."""
     for rod in gone:
-        users = [c.name for c in settings.cables if c.rod == rod or any(g.rod == rod for g in c.guides)]
+        users = cables.cables_on(settings, rod)
         users += [m.name for m in settings.markers if m.rod == rod]
         if users:
             raise ValueError(f"Rod {rod}'s spline was deleted, so the rod goes: first remove or move "

@@ -32,8 +32,7 @@ def require_evaluated(scene: Any, ob: Any, what: str) -> None:
     """Raise ValueError unless ``scene`` evaluates ``ob`` with its animation: one disabled in
     viewports (itself or every collection it is in) or outside the view layer (an excluded
     collection) would give the rest pose, or a stale frame when another object depends on it,
-    silently. Updates the scene first: a visibility changed since is not in the depsgraph yet."""
-    refresh(scene)
+    silently. Call it after ``refresh``: a visibility changed since is not in the depsgraph yet."""
     enabled = (ob.name in _view_layer(scene).objects and not ob.hide_viewport
                and any(not c.hide_viewport for c in ob.users_collection))
     if not (enabled and ob.evaluated_get(scene_depsgraph(scene)).is_evaluated):

@@ -59,6 +59,7 @@ def sample_bone_markers(scene: Any, armature: bpy.types.Object,
     markers = [m for m in scene.bendit.markers if m.armature == armature and m.bone]
     if not markers:
         raise ValueError(f"No marker follows a bone of {armature.name}: run Wire from Bones")
+    refresh(scene)
     require_evaluated(scene, armature, "its poses")
     start = (scene.frame_current, scene.frame_subframe)
     out: dict[int, dict[str, list[float]]] = {}
