@@ -1,5 +1,6 @@
 """Template database: build, round trip, cache, rebuild on damage or changed settings; retrieval."""
 
+import json
 import math
 
 import numpy as np
@@ -151,6 +152,55 @@ def test_cli_reports_a_user_template_file_it_cannot_use_in_one_line(content, mes
         err = capsys.readouterr().err
         assert err.startswith(f"{path}: ") and message in err and len(err.splitlines()) == 1
     assert not (tmp_path / "cache").exists()  # nothing was built
+
+
+@pytest.fixture
+def user_template_file(tmp_path):
+    """Write a user template file; unregister what the CLI registered from it afterwards."""
+    from bendit.templates.library import unregister_template
+
+    names = []
+
+    def write(**changes):
+        definition = {"name": "UX", "params": [{"name": "h", "lower": "d_min", "upper": "h_max",
+                                                "initial": "d_min"}],
+                      "vertices": [["0", "0"], ["0.4*l", "h"], ["l", "0"]], **changes}
+        names.append(definition["name"])
+        path = tmp_path / "mine.json"
+        path.write_text(json.dumps(definition))
+        return path
+
+    yield write
+    for name in names:
+        unregister_template(name)
+
+
+def test_build_names_a_user_parameter_whose_bounds_cross_for_this_wire(user_template_file, tmp_path,
+                                                                       monkeypatch, capsys):
+    # 39 r <= l at r = 0.5 mm (and at load), > l at r = 2 mm: it had built without the template.
+    from bendit.cli import main
+
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path / "cache"))
+    path = user_template_file(params=[{"name": "h", "lower": "39*r", "upper": "l", "initial": "39*r"}])
+    assert main(["templates", "build", "--radius", "2", "--quiet", "--templates", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "template UX: parameter h: lower 0.078 > upper 0.072" in err and len(err.splitlines()) == 1
+    assert not any((tmp_path / "cache").glob("*.bdb"))
+
+
+def test_build_says_which_template_no_shape_of_passes_its_checks(user_template_file, tmp_path, monkeypatch,
+                                                                 capsys):
+    from bendit.cli import main
+
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path))
+    path = user_template_file(constraints=[{"expr": "-1", "message": "never"}])
+    real = database.load_database
+    monkeypatch.setattr(database, "load_database", lambda material, machine, **k: real(
+        material, machine, progress=k["progress"], generic_levels=(3, 3, 3), max_per_template=1,
+        templates=["T0", "UX"]))
+    assert main(["templates", "build", "--quiet", "--templates", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert "template UX: no shape in its box passes its checks" in err and "T0" not in err
 
 
 @pytest.mark.parametrize("radius", ["0.001", "0", "-1", "nan", "25", "half"])

@@ -184,6 +184,8 @@ BUMP = {"name": "U2", "params": [{"name": "h", "lower": "d_min", "upper": "h_max
     ({"params": {"h": 1}}, "params must be a list"),
     ({"name": "T2"}, "a built-in's name"),
     ({"name": "TG"}, "a built-in's name"),
+    ({"params": [{"name": "h", "lower": "h_max", "upper": "d_min", "initial": "d_min"}]},
+     "parameter h: lower 2 > upper 0.35"),  # had loaded, and left the template without samples
 ])
 def test_a_user_template_that_would_fail_later_is_refused_when_loaded(change, message, tmp_path):
     path = tmp_path / "bump.json"

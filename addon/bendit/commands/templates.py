@@ -73,6 +73,7 @@ def _load_user(paths: list[str]) -> bool:
 
 def run_build(args: argparse.Namespace) -> int:
     from ..templates.database import cache_problem, database_path, load_database
+    from ..templates.definition import TemplateError
 
     if not _load_user(args.templates):
         return 2
@@ -92,10 +93,19 @@ def run_build(args: argparse.Namespace) -> int:
                   file=sys.stderr, flush=True)
 
     start = time.perf_counter()
-    db = load_database(material, machine, progress=progress, force=args.force, threads=args.threads)
+    try:
+        db = load_database(material, machine, progress=progress, force=args.force, threads=args.threads)
+    except TemplateError as exc:  # a user template's box that is empty for this radius's machine
+        print(f"cannot build the database: {exc}", file=sys.stderr)
+        return 2
     took = time.perf_counter() - start
     print(f"{db.path}: {db.num_generic} generic, {db.num_fabricable} fabricable samples; "
           f"built in {db.build_seconds:.1f} s ({'cached' if took < 0.5 * db.build_seconds else 'new'})")
+    counts = db.counts_by_type()
+    for name in db.settings["templates"][1:]:  # [0] is the generic template
+        if not counts.get(name):
+            print(f"template {name}: no shape in its box passes its checks for this machine; "
+                  "it is never retrieved", file=sys.stderr)
     return 0
 
 

@@ -128,6 +128,7 @@ class TemplateDef:
         if self.coil_exprs and not 0 <= self.coil_exprs["segment"] < len(self.vertex_exprs) - 1:
             raise TemplateError(f"template {self.name}: coil segment out of range")
         machine = {"template_length": 1.0, "h_max": 2.0, "d_min": 0.35, "alpha_max_deg": 120.0}
+        self.bounds(machine)  # a swapped pair of bounds is refused at load, not at a build
         v = self.vertices(self.initial_values(machine), 1.0)
         if np.abs(v[0]).max() > 1e-9 or abs(v[-1, 0] - 1) > 1e-9 or abs(v[-1, 1]) > 1e-9:
             raise TemplateError(f"template {self.name}: vertices must run from (0, 0) to (l, 0); got "
@@ -227,7 +228,12 @@ class TemplateDef:
     def bounds(self, machine: dict[str, float]) -> dict[str, tuple[float, float]]:
         """Declared bounds of every parameter for this machine (the database samples this box)."""
         env = machine_env(machine)
-        return {p.name: (p.lower(env), p.upper(env)) for p in self.params}
+        box = {p.name: (p.lower(env), p.upper(env)) for p in self.params}
+        empty = [f"{n}: lower {lo:.6g} > upper {hi:.6g}" for n, (lo, hi) in box.items() if not lo <= hi]
+        if empty:  # an empty box would leave the template without samples, silently
+            raise TemplateError(f"template {self.name}: parameter {'; '.join(empty)} for the machine "
+                                f"l = {env['l']:g}, h_max = {env['h_max']:g}, d_min = {env['d_min']:g} m")
+        return box
 
     def initial_values(self, machine: dict[str, float]) -> dict[str, float]:
         env = machine_env(machine)
