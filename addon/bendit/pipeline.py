@@ -64,9 +64,11 @@ def design_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: 
                 threads: int | None = None) -> dict[str, Any]:
     """Input baseline, then the stages of ``options.stages`` (material, generic, fabricable)."""
     from .core.design_run import run_design
+    from .templates import templates_registered
 
     spec = normalize_spec(spec)
-    return run_design(spec, progress=progress, cancel=cancel, threads=job_threads(spec, threads))
+    with templates_registered(spec["options"]["user_templates"]):
+        return run_design(spec, progress=progress, cancel=cancel, threads=job_threads(spec, threads))
 
 
 def refine_spec(result: dict[str, Any], pins: list[dict[str, Any]], progress: Progress | None = None,

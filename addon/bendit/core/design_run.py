@@ -240,6 +240,7 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
     """Stage 3 again from a design result, with slots pinned to chosen types (e.g. an alternative
     picked in Blender): same generic templates, tensions and anchors as the original run."""
     from ..spec import normalize_spec
+    from ..templates import templates_registered
 
     state = result.get("design_state", {})
     if "generic" not in state:
@@ -250,6 +251,12 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
             if not any(p["rod"] == q["rod"] and p["slot"] == q["slot"] for q in pins)]
     spec["options"]["template_pins"] = keep + list(pins)
     spec = normalize_spec(spec)
+    with templates_registered(spec["options"]["user_templates"]):
+        return _refine(result, spec, state, threads, progress, cancel)
+
+
+def _refine(result: dict[str, Any], spec: dict[str, Any], state: dict[str, Any], threads: int,
+            progress: Callable | None, cancel: threading.Event | None) -> dict[str, Any]:
     built = build_model(spec)
     g = state["generic"]
     generic = ShapeOutcome(

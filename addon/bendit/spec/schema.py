@@ -109,13 +109,18 @@ class Object:
 
 
 @dataclass(frozen=True)
+class TemplateDefinition:
+    """A user template in the declarative format of docs/templates.md, checked by bendit.templates."""
+
+
+@dataclass(frozen=True)
 class Either:
     """One of ``alternatives``, chosen by the value's JSON type (each type at most once)."""
 
     alternatives: tuple[Node, ...]
 
 
-Node = Number | Const | String | Name | Ref | Vector | Array | Map | Object | Either
+Node = Number | Const | String | Name | Ref | Vector | Array | Map | Object | Either | TemplateDefinition
 
 
 @dataclass(frozen=True)
@@ -257,7 +262,7 @@ TEMPLATE_PIN = Object(
     {
         "rod": required(Ref("rod")),
         "slot": required(INDEX),  # 0-based template slot along the rod, from its start
-        "type": required(String(TEMPLATE_TYPES)),
+        "type": required(String()),  # a built-in (TEMPLATE_TYPES) or one of options.user_templates
     }
 )
 
@@ -276,6 +281,8 @@ OPTIONS = Object(
         # auto: SLSQP for stages of up to 200 variables, MMA above (native/design/optimizer.cpp)
         "algorithm": optional(String(ALGORITHMS), "mma"),
         "template_pins": optional(Array(TEMPLATE_PIN), []),
+        # fabricable templates of the user's own, for this design (docs/templates.md)
+        "user_templates": optional(Array(TemplateDefinition()), []),
         # Stage 3: the retrieved matches, or also picks chosen in the wire (core/wire_choice.py)
         "template_choice": optional(String(TEMPLATE_CHOICES), "similarity"),
         "label_threshold": optional(POSITIVE, 0.2),

@@ -22,6 +22,7 @@ from .schema import (
     SERVO,
     SPEC,
     STAGES,
+    TEMPLATE_TYPES,
     Array,
     Const,
     Either,
@@ -32,6 +33,7 @@ from .schema import (
     Object,
     Ref,
     String,
+    TemplateDefinition,
     Vector,
 )
 
@@ -96,6 +98,8 @@ class _SchemaWalk:
                 self._object(node, value, path)
             case Either():
                 self._either(node, value, path)
+            case TemplateDefinition():
+                self._template(value, path)
 
     def check_references(self) -> None:
         for path, kind, name in self.refs:
@@ -182,6 +186,17 @@ class _SchemaWalk:
         for key in value:
             if key not in node.fields:
                 self.report(key_path(path, key), "unknown field" + _did_you_mean(key, node))
+
+    def _template(self, value: object, path: str) -> None:
+        from ..templates.definition import TemplateDef
+
+        if not isinstance(value, dict):
+            self.report(path, f"must be an object (a template definition), got {_json_type(value)}")
+            return
+        try:
+            TemplateDef(value)
+        except (ValueError, TypeError, KeyError, ArithmeticError) as exc:  # TemplateError is a ValueError
+            self.report(path, str(exc))
 
     def _either(self, node: Either, value: object, path: str) -> None:
         for alternative in node.alternatives:
@@ -402,6 +417,23 @@ def _check_servos(spec: dict[str, object], report: Report) -> None:
             )
 
 
+def _check_user_template_names(options: dict[str, object], report: Report) -> list[str]:
+    """The user templates' names; a built-in's name or one given twice is a problem."""
+    names: list[str] = []
+    for i, definition in _objects(options, "user_templates"):
+        name = definition.get("name")
+        if not isinstance(name, str):
+            continue
+        where = key_path(index_path("options.user_templates", i), "name")
+        if name in (*TEMPLATE_TYPES, "TG"):
+            report(where, f"{name!r} is a built-in template's name; give the user template another")
+        elif name in names:
+            report(where, f"duplicate user template name {name!r}")
+        else:
+            names.append(name)
+    return names
+
+
 def _check_options(spec: dict[str, object], report: Report) -> None:
     options = spec.get("options")
     if not isinstance(options, dict):
@@ -414,8 +446,14 @@ def _check_options(spec: dict[str, object], report: Report) -> None:
                 "options.stages",
                 "must name each stage at most once, in the order " + ", ".join(STAGES),
             )
+    user = _check_user_template_names(options, report)
     first_pin: dict[tuple[str, int], int] = {}
     for i, pin in _objects(options, "template_pins"):
+        kind = pin.get("type")
+        if isinstance(kind, str) and kind and kind not in (*TEMPLATE_TYPES, *user):
+            report(key_path(index_path("options.template_pins", i), "type"),
+                   "must be one of " + ", ".join(json.dumps(c) for c in (*TEMPLATE_TYPES, *user))
+                   + " (the built-ins and options.user_templates)")
         rod, slot = pin.get("rod"), pin.get("slot")
         if not (isinstance(rod, str) and _is_integer(slot)):
             continue

@@ -12,13 +12,14 @@ from .library import (
     load_user_templates,
     register_template,
     template_names,
+    templates_registered,
     unregister_template,
 )
 
 __all__ = ["GENERIC_NAME", "THETA_BOUNDS", "Expression", "ExpressionError", "Match", "TemplateDef",
            "TemplateError", "best_matches", "fabricable_templates", "get_template", "load_database",
            "load_template_file", "load_user_templates", "register_template", "template_names",
-           "unregister_template"]
+           "templates_registered", "unregister_template"]
 
 
 def __getattr__(name: str):  # the database pulls in the native module: import it lazily

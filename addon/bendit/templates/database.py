@@ -43,7 +43,7 @@ import numpy as np
 from ..io_atomic import write_bytes_atomic, write_problem
 from . import similarity as sim
 from .definition import COIL_POINTS_PER_TURN, TemplateDef
-from .library import GENERIC_NAME, fabricable_templates, get_template
+from .library import GENERIC_NAME, fabricable_templates, get_template, user_definitions
 
 MAGIC = b"BENDITDB"
 FORMAT_VERSION = 1
@@ -64,8 +64,11 @@ def database_path(material: dict[str, Any], machine: dict[str, Any]) -> Path:
     material and machine settings, so designs with other machine limits do not rebuild (57 s)
     over each other's database."""
     wire = {k: float(material[k]) for k in ("youngs_modulus", "shear_modulus", "radius")}
-    digest = hashlib.sha256(json.dumps({"material": wire, "machine": _machine(machine)},
-                                       sort_keys=True).encode()).hexdigest()[:8]
+    named = {"material": wire, "machine": _machine(machine)}
+    user = user_definitions()
+    if user:  # with user templates, a file apart from the built-ins' (each build replaced the other)
+        named["user_templates"] = user
+    digest = hashlib.sha256(json.dumps(named, sort_keys=True).encode()).hexdigest()[:8]
     return cache_dir() / f"templates_r{wire['radius'] * 1e6:.0f}um_{digest}.bdb"
 
 

@@ -9,6 +9,8 @@ expressions out, so every built-in goes through the same parser and checks as a 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -227,6 +229,26 @@ def unregister_template(name: str) -> None:
     if name == GENERIC_NAME or name in {d["name"] for d in builtin_definitions()}:
         raise TemplateError(f"cannot remove built-in template {name}")
     _REGISTRY.pop(name, None)
+
+
+@contextmanager
+def templates_registered(definitions: list[dict[str, Any]]) -> Iterator[list[TemplateDef]]:
+    """User templates registered for the length of a block (a spec's ``options.user_templates``);
+    the registry is as it was afterwards, so a long-lived process (Blender) keeps no design's."""
+    _ensure_builtins()
+    saved = dict(_REGISTRY)
+    try:
+        yield [register_template(d, replace=True) for d in definitions]
+    finally:
+        _REGISTRY.clear()
+        _REGISTRY.update(saved)
+
+
+def user_definitions() -> list[dict[str, Any]]:
+    """The registered user templates' definitions, by name (the built-ins left out)."""
+    builtin = {GENERIC_NAME, *(d["name"] for d in builtin_definitions())}
+    _ensure_builtins()
+    return [_REGISTRY[n].definition for n in sorted(_REGISTRY) if n not in builtin]
 
 
 def load_user_templates(path: str | Path, replace: bool = False) -> list[TemplateDef]:
