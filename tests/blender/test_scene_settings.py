@@ -35,6 +35,27 @@ def test_the_template_choice_reaches_the_spec(scene):
     assert bb.scene_to_spec(finger)["options"]["template_choice"] == "wire"  # and it validates
 
 
+USER_TEMPLATE = {"name": "U_bump",
+                 "params": [{"name": "h", "lower": "d_min", "upper": "h_max", "initial": "d_min"}],
+                 "vertices": [["0", "0"], ["0.3*l", "0"], ["0.3*l", "h"], ["0.65*l", "h"], ["0.65*l", "0"],
+                              ["l", "0"]]}
+
+
+def test_a_user_template_file_reaches_the_spec_and_a_bad_one_is_named(scene, tmp_path):
+    finger = ex.finger()
+    path = tmp_path / "mine.json"
+    path.write_text(json.dumps(USER_TEMPLATE))
+    finger.bendit.user_templates_file = str(path)
+    spec = bb.scene_to_spec(finger)  # and it validates
+    assert [t["name"] for t in spec["options"]["user_templates"]] == ["U_bump"]
+    path.write_text(json.dumps({**USER_TEMPLATE, "vertices": [["0", "0"], ["0.5*l", "0"]]}))
+    with pytest.raises(bb.SpecError, match="User templates: .*mine.json: template U_bump: vertices must run"):
+        bb.scene_to_spec(finger)
+    finger.bendit.user_templates_file = str(tmp_path / "gone.json")
+    with pytest.raises(bb.SpecError, match="User templates: cannot read .*gone.json"):
+        bb.scene_to_spec(finger)
+
+
 def test_each_new_cable_gets_its_own_servo_channel(scene):
     # All had channel 0, so `servo` refused every scene with two cables ("two cables share a channel").
     leg = ex.dino_leg()

@@ -126,6 +126,7 @@ class BENDIT_PT_design(_Sidebar, bpy.types.Panel):
         col.prop(settings, "max_iterations")
         col.prop(settings, "tolerance")
         col.prop(settings, "template_choice")
+        col.prop(settings, "user_templates_file")
         if not _draw_job(layout):
             layout.operator("bendit.design", icon="PLAY")
 

@@ -181,6 +181,10 @@ class BenditSettings(PropertyGroup):
         items=[("SIMILARITY", "Retrieved", "Stage 3 takes the database's best matches"),
                ("WIRE", "Also in the wire", "Stage 3 also tries every template type in the wire and "
                 "keeps the better result (slower: about three times Stage 3's time)")])
+    user_templates_file: StringProperty(
+        name="User templates", subtype="FILE_PATH",
+        description="A JSON file of your own fabricable templates (docs/templates.md); the design "
+        "retrieves and places them like the built-ins")
     stage_material: BoolProperty(name="Material", default=True)
     stage_generic: BoolProperty(name="Generic", default=True)
     stage_fabricable: BoolProperty(name="Fabricable", default=True)

@@ -73,7 +73,24 @@ def _options(settings: Any) -> dict[str, Any]:
             if p.rod in rods]
     if pins:
         options["template_pins"] = pins
+    if settings.user_templates_file:
+        options["user_templates"] = _user_templates(settings.user_templates_file)
     return options
+
+
+def _user_templates(path: str) -> list[dict[str, Any]]:
+    """The definitions of a user template file (a '//' path is relative to the .blend)."""
+    import bpy
+
+    from ..templates import TemplateError, load_template_file
+
+    where = bpy.path.abspath(path)
+    try:
+        return [t.definition for t in load_template_file(where)]
+    except OSError as exc:
+        raise SpecError(f"User templates: cannot read {where} ({exc.strerror or exc})") from None
+    except (TemplateError, ValueError) as exc:  # json.JSONDecodeError is a ValueError
+        raise SpecError(f"User templates: {where}: {exc}") from None
 
 
 def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
