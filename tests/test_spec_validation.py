@@ -443,7 +443,7 @@ def test_normalize_fills_every_default() -> None:
     assert normal["options"] == {
         "max_iterations": 500, "tolerance": 1e-6, "cable_weight": 1e-6,
         "stages": ["material", "generic", "fabricable"], "sparsity_weight": 4e-3, "stage1_stiffness": "shared",
-        "sparsity_alpha": 4.0, "stress_limit": 1.0, "algorithm": "mma", "template_pins": [],
+        "sparsity_alpha": 4.0, "stress_limit": 1.0, "algorithm": "mma", "template_pins": [], "user_templates": [],
         "label_threshold": 0.2, "stall_evaluations": 40, "template_choice": "similarity",
     }
     for key in ("joints", "loads", "masses"):
