@@ -103,3 +103,13 @@ def test_a_stage_whose_budget_went_on_repeated_points_reports_converged_not_max_
     result = design_spec(spec)
     stages = {s["name"]: s for s in result["stages"]}
     assert stages["material"]["iterations"] < 15 and stages["material"]["status"] == "converged", stages
+
+
+@pytest.mark.parametrize(("algorithm", "shape_stages"), [("by_stage", "mma, then slsqp"), ("mma", "mma")])
+def test_by_stage_runs_the_template_stages_on_mma_then_slsqp_and_the_others_on_mma(algorithm, shape_stages):
+    spec = variant()
+    spec["options"] = {"max_iterations": 40, **({} if algorithm == "by_stage" else {"algorithm": algorithm})}
+    ran = {s["name"]: s for s in design_spec(spec)["stages"]}
+    assert ran["input"]["algorithm"] == ran["material"]["algorithm"] == "mma"
+    assert ran["generic"]["algorithm"] == ran["fabricable"]["algorithm"] == shape_stages
+    assert all(s["iterations"] <= 40 for s in ran.values())  # the two legs share the budget

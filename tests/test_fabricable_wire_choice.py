@@ -68,12 +68,26 @@ def test_the_option_is_part_of_the_spec_and_checked():
         normalize_spec(spec)
 
 
-@pytest.fixture(scope="module")
-def finger_both_ways() -> tuple[dict, dict]:
+def _finger_both_ways(algorithm: str) -> tuple[dict, dict]:
     spec = json.loads((DATA / "finger.json").read_text())
+    spec["options"]["algorithm"] = algorithm
     wire = copy.deepcopy(spec)
     wire["options"]["template_choice"] = "wire"
     return design_spec(spec), design_spec(wire)
+
+
+@pytest.fixture(scope="module")
+def finger_both_ways() -> tuple[dict, dict]:
+    # MMA throughout: the case where the wire's picks were measured to win (with the default
+    # by_stage the retrieved design ends at 2.71 mm and the wire's picks do not beat it).
+    return _finger_both_ways("mma")
+
+
+def test_the_wire_choice_is_kept_only_where_it_ends_better():
+    retrieved, wire = _finger_both_ways("by_stage")
+    assert wire["summary"]["error_max"] <= retrieved["summary"]["error_max"]
+    kept = any("picks chosen in the wire were kept" in n for n in wire["notes"])
+    assert kept == (wire["summary"]["error_max"] < retrieved["summary"]["error_max"]), wire["notes"]
 
 
 def test_on_the_finger_the_wire_choice_ends_better_and_says_so(finger_both_ways):

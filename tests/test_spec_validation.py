@@ -206,7 +206,7 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
      "must be in (0, 1]"),
     ("threads_zero", put("options", {"threads": 0}), "options.threads", "must be >= 1"),
     ("algorithm", put("options", {"algorithm": "newton"}), "options.algorithm",
-     'must be one of "auto", "mma", "ccsaq", "slsqp"'),
+     'must be one of "by_stage", "auto", "mma", "ccsaq", "slsqp"'),
     ("pin_type", put("options", {"template_pins": [{"rod": "finger", "slot": 0, "type": "T12"}]}),
      "options.template_pins[0].type", "must be one of"),
     ("pin_twice", put("options", {"template_pins": [{"rod": "finger", "slot": 1, "type": "T1"},
@@ -443,7 +443,8 @@ def test_normalize_fills_every_default() -> None:
     assert normal["options"] == {
         "max_iterations": 500, "tolerance": 1e-6, "cable_weight": 1e-6,
         "stages": ["material", "generic", "fabricable"], "sparsity_weight": 4e-3, "stage1_stiffness": "shared",
-        "sparsity_alpha": 4.0, "stress_limit": 1.0, "algorithm": "mma", "template_pins": [], "user_templates": [],
+        "sparsity_alpha": 4.0, "stress_limit": 1.0, "algorithm": "by_stage", "template_pins": [],
+        "user_templates": [],
         "label_threshold": 0.2, "stall_evaluations": 40, "template_choice": "similarity",
     }
     for key in ("joints", "loads", "masses"):

@@ -78,7 +78,8 @@ def optimizer_options(built: BuiltModel, stage: str, threads: int) -> Any:
     options = built.spec["options"]
     o = _native.OptimizerOptions()
     o.stage = stage
-    o.algorithm = options["algorithm"]
+    # by_stage: MMA, and the template stages go on with SLSQP (template_stages._two_legs)
+    o.algorithm = "mma" if options["algorithm"] == "by_stage" else options["algorithm"]
     o.max_iterations = options["max_iterations"]
     o.tolerance = options["tolerance"]
     o.threads = threads

@@ -30,6 +30,8 @@ THETA = (-np.pi, np.pi)
 # The offset stays this fraction of l away from its bounds: at w = 0 (or l - 2b) a straight of
 # the template vanishes, and the rod would get zero-length edges.
 OFFSET_MARGIN = 0.05
+MMA_SHARE = 0.1  # of a template stage's budget run on MMA before SLSQP (algorithm by_stage)
+SLSQP_MAX_VARIABLES = 200  # native/design/optimizer.cpp refuses SLSQP above
 
 
 def offset_inside(bounds: tuple[float, float], length: float) -> tuple[float, float]:
@@ -133,7 +135,7 @@ def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndar
     options = optimizer_options(built, name, threads)
     if max_iterations is not None:
         options.max_iterations = max(1, max_iterations)
-    result = _run_native(problem, problem.initial_point(), options, progress, cancel)
+    result, used, algorithm = _two_legs(problem, options, built.spec["options"]["algorithm"], progress, cancel)
     if not result.z.size:
         raise RuntimeError(f"stage {name}: {result.message or 'equilibrium failed'}")
     values = np.asarray(problem.shape_values(result.z))
@@ -141,11 +143,36 @@ def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndar
     params = result.best.params
     out = StageOutcome(
         name=name, status=result.status, seconds=time.perf_counter() - start,
-        iterations=result.iterations, evaluation=result.best,
+        iterations=used, evaluation=result.best,
         tensions=[dict(zip(built.cable_names, map(float, p.tensions), strict=True)) for p in params],
         anchors={c: list(map(float, params[0].anchors[i])) for i, c in enumerate(built.cable_names)},
-        regions=[], labelled={}, message=result.message, algorithm=result.algorithm)
+        regions=[], labelled={}, message=result.message, algorithm=algorithm)
     return out, final, shape, values
+
+
+def _two_legs(problem: Any, options: Any, algorithm: str, progress: Callable | None,
+              cancel: threading.Event | None) -> tuple[Any, int, str]:
+    """The stage's run: its result, evaluations and the algorithms that ran. ``by_stage`` runs
+    MMA for MMA_SHARE of the budget, then SLSQP from its best point for the rest (MMA on,
+    above SLSQP's 200 variables). SLSQP's quasi-Newton steps converge in a fraction of MMA's
+    evaluations (the finger's generic stage: 116 against 500, still improving), but from a flat
+    start its first steps can leave for another basin (2.5 mm from a known answer that MMA, and
+    SLSQP after 30 MMA steps, reach: tests/test_generic_stage_known_answer.py)."""
+    if algorithm != "by_stage" or problem.num_variables > SLSQP_MAX_VARIABLES:
+        first = _run_native(problem, problem.initial_point(), options, progress, cancel)
+        return first, first.iterations, first.algorithm
+    total = options.max_iterations
+    options.algorithm, options.max_iterations = "mma", max(1, round(MMA_SHARE * total))
+    first = _run_native(problem, problem.initial_point(), options, progress, cancel)
+    left = total - first.iterations
+    if first.status in ("cancelled", "failed") or not first.z.size or left < 1:
+        return first, first.iterations, first.algorithm
+    problem.set_warm_states(list(first.best.states))
+    options.algorithm, options.max_iterations = "slsqp", left
+    second = _run_native(problem, first.z, options, progress, cancel)
+    if not second.z.size:
+        return first, first.iterations, first.algorithm
+    return second, first.iterations + second.iterations, f"{first.algorithm}, then {second.algorithm}"
 
 
 def slot_result(built: BuiltModel, shape: TemplatedShape, i: int, values: np.ndarray) -> SlotResult:

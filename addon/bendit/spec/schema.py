@@ -151,7 +151,7 @@ MIN_WIRE_RADIUS_M = 1e-6
 
 STAGES = ("material", "generic", "fabricable")
 TEMPLATE_TYPES = tuple(f"T{i}" for i in range(12))
-ALGORITHMS = ("auto", "mma", "ccsaq", "slsqp")
+ALGORITHMS = ("by_stage", "auto", "mma", "ccsaq", "slsqp")
 STAGE1_STIFFNESS = ("shared", "per_pose")
 TEMPLATE_CHOICES = ("similarity", "wire")
 SUPPORT_TYPES = ("clamp", "pin")
@@ -278,8 +278,9 @@ OPTIONS = Object(
         "stage1_stiffness": optional(String(STAGE1_STIFFNESS), "shared"),
         "stress_limit": optional(Number(gt=0, le=1), 1.0),  # fraction of the yield strength
         "threads": optional(Number(integer=True, ge=1)),  # absent: the CLI --threads or all cores
-        # auto: SLSQP for stages of up to 200 variables, MMA above (native/design/optimizer.cpp)
-        "algorithm": optional(String(ALGORITHMS), "mma"),
+        # auto: SLSQP for stages of up to 200 variables, MMA above (native/design/optimizer.cpp);
+        # by_stage: auto on the template stages, MMA on the others (core/design_setup.py)
+        "algorithm": optional(String(ALGORITHMS), "by_stage"),
         "template_pins": optional(Array(TEMPLATE_PIN), []),
         # fabricable templates of the user's own, for this design (docs/templates.md)
         "user_templates": optional(Array(TemplateDefinition()), []),
