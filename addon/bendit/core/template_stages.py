@@ -153,7 +153,7 @@ def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndar
 def _two_legs(problem: Any, options: Any, algorithm: str, progress: Callable | None,
               cancel: threading.Event | None) -> tuple[Any, int, str]:
     """The stage's run: its result, evaluations and the algorithms that ran. ``by_stage`` runs
-    MMA for MMA_SHARE of the budget, then SLSQP from its best point for the rest (MMA on,
+    MMA for MMA_SHARE of the budget, then SLSQP from its best point for the rest (MMA throughout
     above SLSQP's 200 variables). SLSQP's quasi-Newton steps converge in a fraction of MMA's
     evaluations (the finger's generic stage: 116 against 500, still improving), but from a flat
     start its first steps can leave for another basin (2.5 mm from a known answer that MMA, and

@@ -279,7 +279,7 @@ OPTIONS = Object(
         "stress_limit": optional(Number(gt=0, le=1), 1.0),  # fraction of the yield strength
         "threads": optional(Number(integer=True, ge=1)),  # absent: the CLI --threads or all cores
         # auto: SLSQP for stages of up to 200 variables, MMA above (native/design/optimizer.cpp);
-        # by_stage: auto on the template stages, MMA on the others (core/design_setup.py)
+        # by_stage: MMA, then SLSQP on the template stages (core/template_stages.py _two_legs)
         "algorithm": optional(String(ALGORITHMS), "by_stage"),
         "template_pins": optional(Array(TEMPLATE_PIN), []),
         # fabricable templates of the user's own, for this design (docs/templates.md)
