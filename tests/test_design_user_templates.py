@@ -31,23 +31,24 @@ def _with(**options) -> dict:
     return spec
 
 
+def _small_database(mp: pytest.MonkeyPatch, cache: Path) -> None:
+    """Designs use a small database in a fresh cache: the default one takes 40 s to build."""
+    mp.setenv("BENDIT_CACHE_DIR", str(cache))
+    real = database.load_database
+    mp.setattr(database, "load_database", lambda material, machine, progress=None, **_: real(
+        material, machine, progress, generic_levels=(3, 5, 5), max_per_template=4))
+
+
 @pytest.fixture
 def small_database(tmp_path, monkeypatch):
-    """Designs use a small database in a fresh cache: the default one takes 40 s to build."""
-    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path))
-    real = database.load_database
-    monkeypatch.setattr(database, "load_database", lambda material, machine, progress=None, **_: real(
-        material, machine, progress, generic_levels=(3, 5, 5), max_per_template=4))
+    _small_database(monkeypatch, tmp_path)
     return tmp_path
 
 
 @pytest.fixture(scope="module")
 def pinned(tmp_path_factory) -> dict:
     mp = pytest.MonkeyPatch()
-    mp.setenv("BENDIT_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
-    real = database.load_database
-    mp.setattr(database, "load_database", lambda material, machine, progress=None, **_: real(
-        material, machine, progress, generic_levels=(3, 5, 5), max_per_template=4))
+    _small_database(mp, tmp_path_factory.mktemp("cache"))
     try:
         yield design_spec(_with(user_templates=[BUMP], template_pins=[
             {"rod": "finger", "slot": 0, "type": "U_bump"}]))
@@ -82,7 +83,7 @@ def test_refining_a_result_pins_its_user_template_again(pinned, small_database):
     assert refined["rods"][0]["templates"][0]["type"] == "U_bump"
 
 
-def test_the_user_database_has_its_own_file(pinned, small_database):
+def test_the_user_database_has_its_own_file(small_database):
     design_spec(_with(stages=["material", "fabricable"], user_templates=[BUMP]))
     plain = design_spec(_with(stages=["material", "fabricable"]))
     files = sorted(p.name for p in small_database.glob("*.bdb"))
