@@ -24,8 +24,9 @@ void register_solver_bindings(py::module_& m) {
       .def("solve",
            [](StaticSolver& s, const PoseParams& p, State& state, int max_iterations, double tolerance,
               int max_load_steps, double convex_beyond_residual, bool turn_edges, double round_off_factor,
-              int max_backtracks) {
+              int max_backtracks, bool check_stability) {
              SolveOptions o;
+             o.check_stability = check_stability;
              o.max_backtracks = max_backtracks;
              o.convex_beyond_residual = convex_beyond_residual;
              o.turn_edges = turn_edges;
@@ -41,7 +42,8 @@ void register_solver_bindings(py::module_& m) {
            py::arg("convex_beyond_residual") = SolveOptions{}.convex_beyond_residual,
            py::arg("turn_edges") = SolveOptions{}.turn_edges,
            py::arg("round_off_factor") = SolveOptions{}.round_off_factor,
-           py::arg("max_backtracks") = SolveOptions{}.max_backtracks)
+           py::arg("max_backtracks") = SolveOptions{}.max_backtracks,
+           py::arg("check_stability") = SolveOptions{}.check_stability)
       .def("solve_with_hessian", &StaticSolver::solve_with_hessian);
 }
 

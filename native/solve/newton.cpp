@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <stdexcept>
 
 #include "model/energy.hpp"
 #include "solve/turned_step.hpp"
@@ -203,6 +204,7 @@ bool StaticSolver::semi_definite() const {
 }
 
 Eigen::VectorXd StaticSolver::solve_with_hessian(const Eigen::VectorXd& rhs) const {
+  if (skipped_stability_) throw std::logic_error("solve_with_hessian: the last solve ran without check_stability");
   const auto& index = assembler_.free_index();
   Eigen::VectorXd r(assembler_.num_free());
   for (size_t d = 0; d < index.size(); ++d)
@@ -307,6 +309,7 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
 
 SolveReport StaticSolver::solve(const PoseParams& params, State& state, const SolveOptions& o) {
   SolveReport report;
+  skipped_stability_ = !o.check_stability;
   // Loads beyond double range would scale the residual to zero: "converged" at rest.
   if (!std::isfinite(force_scale(params))) {
     report.message = "the loads are not finite: forces, weights or tensions overflow";
@@ -347,6 +350,7 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
     return report;
   }
   state = std::move(work);
+  if (!o.check_stability) return report;
   if (factorization_matches(state, params)) {
     report.stable = true;  // only positive definite factorisations are remembered
     return report;

@@ -39,6 +39,10 @@ struct SolveOptions {
   // converged, whatever the tolerance (0: off). The design's solves stop there: the finger's
   // warm solves spent a third of their iterations at 1e-9, the floor, on a tolerance of 1e-10.
   double round_off_factor = 0;
+  // Factorise the Hessian at the solution for SolveReport::stable / neutral and for
+  // solve_with_hessian. Off, both flags stay false and solve_with_hessian refuses until the
+  // next solve with it on: the template database needs neither, and saves a factorisation in 12.
+  bool check_stability = true;
 };
 
 struct SolveReport {
@@ -67,7 +71,8 @@ class StaticSolver {
   SolveReport solve(const PoseParams& params, State& state, const SolveOptions& options = {});
 
   // Solves H x = rhs on the free dofs with the factorisation of the last solution
-  // (rhs and result are full-length; fixed entries are ignored / zero).
+  // (rhs and result are full-length; fixed entries are ignored / zero). Throws std::logic_error
+  // after a solve without check_stability.
   Eigen::VectorXd solve_with_hessian(const Eigen::VectorXd& rhs) const;
 
   // max(|g_x|_inf / F, |g_theta|_inf / (F L)) over free dofs; F a force scale, L the wire length.
@@ -107,6 +112,7 @@ class StaticSolver {
   double last_shift_ = 0;  // regularisation of the last indefinite factorisation
   // What the current factorisation was computed at (valid only when cache_valid_).
   bool cache_valid_ = false;
+  bool skipped_stability_ = false;  // the last solve left ldlt_ at one of its Newton iterates
   State cached_state_;
   Eigen::MatrixX4d cached_stiffness_;
   Eigen::VectorXd cached_tensions_;

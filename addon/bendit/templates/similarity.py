@@ -45,6 +45,8 @@ SOLVER_ITERATIONS = 200
 # (SolveOptions). Same equilibria to 1e-8 as shifted, straight steps; together a third of the time.
 CONVEX_BEYOND_RESIDUAL = 0.0
 TURN_EDGES = True
+# Only the displacement is read, so the stability check's extra factorisation is skipped.
+CHECK_STABILITY = False
 
 R_MAT = np.diag([1.0, -1.0, -1.0])
 P_MAT = np.diag([-1.0, 1.0, 1.0])
@@ -146,7 +148,8 @@ def end_response(polyline: np.ndarray, l: float, material: dict[str, Any], end: 
         params.node_forces = forces
         state = model.rest_state()
         report = solver.solve(params, state, SOLVER_ITERATIONS, SOLVER_TOLERANCE,
-                              convex_beyond_residual=CONVEX_BEYOND_RESIDUAL, turn_edges=TURN_EDGES)
+                              convex_beyond_residual=CONVEX_BEYOND_RESIDUAL, turn_edges=TURN_EDGES,
+                              check_stability=CHECK_STABILITY)
         failures += not report.converged
         out[j] = turn @ (state.positions(n)[-1] - rod[-1])
     if planar:
