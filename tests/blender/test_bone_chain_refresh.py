@@ -148,8 +148,10 @@ def test_wire_from_bones_adds_to_the_scene_given_and_refuses_another_scenes_arma
 
 @pytest.mark.parametrize(("argument", "value", "allowed"), [
     ("markers", "tip", "TIP, JOINTS, NONE"), ("support", "clamp", "CLAMP, PIN, NONE"),
-    ("segment_length_mm", 0.0, "at least 0.01"), ("segment_length_mm", -3.0, "at least 0.01"),
-    ("segment_length_mm", math.nan, "at least 0.01")])
+    ("segment_length_mm", 0.0, "from 0.01 to 1000"), ("segment_length_mm", -3.0, "from 0.01 to 1000"),
+    ("segment_length_mm", math.nan, "from 0.01 to 1000"), ("segment_length_mm", 1e40, "from 0.01 to 1000"),
+    ("segment_length_mm", "2", "from 0.01 to 1000"), ("segment_length_mm", None, "from 0.01 to 1000"),
+    ("segment_length_mm", True, "from 0.01 to 1000")])
 def test_a_bad_argument_is_refused_by_name_before_the_scene_changes(scene, argument, value, allowed):
     rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.05, 0, 0)}])
     with pytest.raises(ValueError, match=f"{argument} must be .*{allowed}"):
@@ -199,3 +201,24 @@ def test_the_rest_wire_does_not_depend_on_the_frame_shown(scene, animate):
         wires[frame] = [c for p in bb.scene_to_spec(scene, validate=False)["rods"][0]["points"] for c in p]
     assert wires[15] == pytest.approx(wires[1], abs=1e-9)
     assert scene.frame_current == 15
+
+
+def test_a_rig_in_edit_mode_is_refused_by_name_since_its_bones_are_not_yet_stored(scene):
+    rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.05, 0, 0)}])
+    bpy.context.view_layer.objects.active = rig
+    with bpy.context.temp_override(active_object=rig, object=rig):
+        bpy.ops.object.mode_set(mode="EDIT")
+        rig.data.edit_bones["a"].tail = (0.1, 0, 0)  # not in rig.data.bones until edit mode ends
+        with pytest.raises(ValueError, match="rig in edit mode: leave edit mode first"):
+            bb.wire_from_bones([rig])
+        bpy.ops.object.mode_set(mode="OBJECT")
+    assert len(scene.bendit.rods) == 0
+    bb.wire_from_bones([rig])
+    assert bb.scene_to_spec(scene, validate=False)["rods"][0]["points"][-1] == pytest.approx([0.1, 0, 0])
+
+
+def test_an_empty_bone_list_is_refused_rather_than_making_nothing(scene):
+    rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.05, 0, 0)}])
+    with pytest.raises(ValueError, match="bones is empty"):
+        bb.wire_from_bones([rig], bones=[])
+    assert len(scene.bendit.rods) == 0

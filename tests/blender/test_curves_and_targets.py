@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from bendit import blender as bb
 from bendit.blender import compat, targets
+from bendit.spec import validate_spec
 from conftest import assert_close
 from mathutils import Matrix, Vector
 
@@ -51,6 +52,22 @@ def test_nurbs_and_non_curves_are_refused(scene):
     with pytest.raises(ValueError, match="Select a curve"):
         bb.wire_from_curves([bpy.data.objects.new("e", None)])
     assert len(scene.bendit.rods) == 0
+
+
+def test_a_repeated_point_is_dropped_and_a_spline_without_length_refused(scene):
+    doubled = ex.poly_curve(scene, "doubled", [POINTS[0], POINTS[1], POINTS[1], POINTS[2]])
+    bb.wire_from_curves([doubled])
+    spec = bb.scene_to_spec(scene, validate=False)
+    assert not [p for p in validate_spec(spec) if p.startswith("rods")]  # no zero-length segment
+    assert_close(spec["rods"][0]["points"], POINTS[:3], 1e-9)
+    flat = ex.poly_curve(scene, "flat", [POINTS[1], POINTS[1]])
+    with pytest.raises(ValueError, match="flat: spline 0 has zero length"):
+        bb.wire_from_curves([flat])
+    empty = bpy.data.objects.new("empty", bpy.data.curves.new("empty", "CURVE"))
+    scene.collection.objects.link(empty)
+    with pytest.raises(ValueError, match="empty has no splines"):
+        bb.wire_from_curves([empty])
+    assert [r.name for r in scene.bendit.rods] == ["doubled"]
 
 
 def _rigid_tip(rig: bpy.types.Object, angle: float) -> Vector:
@@ -110,6 +127,30 @@ def test_chosen_frames_and_missing_inputs(scene):
         bb.targets_from_keyframes(bare, scene=scene)
     with pytest.raises(ValueError, match="No marker follows"):
         bb.targets_from_keyframes(bare, frames=[1], scene=scene)
+
+
+def test_whole_float_frames_are_frames_and_other_values_are_refused_by_name(scene):
+    rig = _keyed_finger(scene)
+    assert bb.targets_from_keyframes(rig, frames=[12.0, 1], scene=scene) == ["finger.f1", "finger.f12"]
+    for bad in (2.5, "3", True, float("nan")):
+        with pytest.raises(ValueError, match="frames must hold whole frame numbers"):
+            bb.targets_from_keyframes(rig, frames=[1, bad], scene=scene)
+    assert sorted(p.name for p in scene.bendit.poses) == ["finger.f1", "finger.f12"]
+
+
+def test_a_pose_whose_keys_were_deleted_goes_when_the_targets_are_taken_again(scene):
+    rig = _keyed_finger(scene)
+    bb.targets_from_keyframes(rig, scene=scene)
+    bb.targets_from_keyframes(rig, frames=[30], scene=scene)  # chosen by hand: kept till a keyed run
+    for fc in compat.fcurves_of(rig):
+        for key in [k for k in fc.keyframe_points if k.co[0] == 25]:
+            fc.keyframe_points.remove(key)
+    other = ex.chain_rig(scene, "other", [(0, 0.1, 0), (0.05, 0.1, 0)])
+    ex.key_rotation(other, "other.0", 25, (0, 1, 0), 0.2)
+    bb.wire_from_bones([other])
+    bb.targets_from_keyframes(other, scene=scene)
+    assert bb.targets_from_keyframes(rig, scene=scene) == ["finger.f1", "finger.f12"]
+    assert sorted(p.name for p in scene.bendit.poses) == ["finger.f1", "finger.f12", "other.f25"]
 
 
 def test_keyed_frames_reads_the_assigned_slot_only(scene):
@@ -209,7 +250,8 @@ def test_wire_from_curves_checks_its_scene_and_arguments_before_adding_anything(
     assert bb.wire_from_curves([wire], scene=other) == ["elsewhere"] and len(scene.bendit.rods) == 0
     here = ex.poly_curve(scene, "here", POINTS)
     for kwargs, message in [({"support": "clamp"}, "support must be one of"),
-                            ({"segment_length_mm": 0.0}, "segment_length_mm must be at least")]:
+                            ({"segment_length_mm": 0.0}, "segment_length_mm must be a number from 0.01"),
+                            ({"segment_length_mm": "2"}, "segment_length_mm must be a number from 0.01")]:
         with pytest.raises(ValueError, match=message):
             bb.wire_from_curves([here], **kwargs)
     assert len(scene.bendit.rods) == 0

@@ -185,8 +185,12 @@ def _bad_marker(result: dict[str, Any]) -> None:
     result["poses"][1]["markers"]["ra.tip"] = [0.0, 0.0]
 
 
-@pytest.mark.parametrize("breaks", [_bad_points, _bad_template, _bad_marker],
-                         ids=["pose points", "template", "achieved marker"])
+def _no_rest_points(result: dict[str, Any]) -> None:
+    del result["rods"][0]["rest_points"]
+
+
+@pytest.mark.parametrize("breaks", [_bad_points, _bad_template, _bad_marker, _no_rest_points],
+                         ids=["pose points", "template", "achieved marker", "no rest points"])
 def test_a_result_that_fails_to_apply_leaves_the_previous_one(scene, breaks):
     _setup(scene, "ra", {"p": 1, "q": 10})
     bb.apply_result(scene, _result("ra", ["p", "q"]))
@@ -195,6 +199,6 @@ def test_a_result_that_fails_to_apply_leaves_the_previous_one(scene, breaks):
     for pose in broken["poses"]:
         pose["error"]["ra.tip"], pose["converged"] = 0.5, False
     breaks(broken)
-    with pytest.raises((KeyError, ValueError)):
+    with pytest.raises(ValueError):  # what a caller catches: never a bare KeyError
         bb.apply_result(scene, broken)
     assert _state(scene) == before

@@ -8,7 +8,8 @@ Batch scripts call these functions directly; each operator is a thin wrapper ove
 - :func:`scene_to_spec`: the spec-v1 dict (SI units, world space) of a scene.
 - :func:`design`, :func:`simulate`: synchronous calls into the core (scene untouched).
 - :func:`apply_result`: wires, pose shape keys, markers and templates into the scene.
-- :func:`save_spec`, :func:`export_bend_program`, :func:`export_servo`: files.
+- :func:`save_spec`, :func:`export_bend_program`, :func:`export_servo`: files
+  (:func:`unconverged_frames`: a servo file's frames flagged not converged).
 - :func:`choose_template_alternative`: the designer's pick of a bending template.
 - :func:`save_user_preset`, :func:`load_user_preset`, :func:`remove_user_preset`: the user's
   own wire and machine presets (Blender preset files).
@@ -23,7 +24,7 @@ from .bones import wire_from_bones
 from .cables import add_cable, remove_cable
 from .core import design, simulate
 from .curves import wire_from_curves
-from .exports import export_bend_program, export_servo, save_spec
+from .exports import export_bend_program, export_servo, save_spec, unconverged_frames
 from .hardware_playback import PlaybackError, play_on_hardware
 from .hardware_playback import stop_all as stop_hardware
 from .markers import add_marker
@@ -39,7 +40,7 @@ __all__ = [
     "choose_template_alternative", "design", "export_bend_program", "export_servo",
     "load_user_preset", "play_on_hardware", "remove_cable", "remove_user_preset", "save_spec",
     "save_user_preset", "scene_to_spec", "simulate", "stop_hardware", "targets_from_keyframes",
-    "targets_from_trajectory", "wire_from_bones", "wire_from_curves",
+    "targets_from_trajectory", "unconverged_frames", "wire_from_bones", "wire_from_curves",
 ]
 
 _CLASSES = (*operators.CLASSES, *ui_lists.CLASSES, *user_presets.CLASSES, *panels.CLASSES)

@@ -184,6 +184,8 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
     if isinstance(bones, str):
         raise ValueError("bones must be a list of bone names, not one string")
     bones = list(bones) if bones is not None else None  # read once per armature
+    if bones == []:
+        raise ValueError("bones is empty: name the bones to use, or pass None for every deforming bone")
     scene, objects, picked = selection.armatures(context_or_objects, scene)
     check_options(scene, segment_length_mm, support, markers)
     with rest_frame(scene, objects):

@@ -8,7 +8,8 @@ from typing import Any
 import bpy
 from mathutils import Vector, geometry
 
-from . import cables, polyline, selection
+from ..spec.validate import DUPLICATE_POINT_TOLERANCE_M
+from . import cables, polyline, selection, units
 
 
 def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
@@ -48,14 +49,23 @@ def _bezier_points(spline: Any) -> list[Vector]:
     return out
 
 
-def rod_spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
+def rod_spline_points(curve: bpy.types.Object, index: int, scene: Any) -> list[Vector]:
     """:func:`spline_points` of a spline that can be a rod: a cyclic one is refused, as reading
-    it open would drop its closing segment (POLY) or leave its ends apart but unjoined."""
+    it open would drop its closing segment (POLY) or leave its ends apart but unjoined. Points
+    that repeat the one before (a doubled vertex, a Bezier segment of zero length) are dropped:
+    a zero-length segment has no shape, and the spec refuses it."""
     points = spline_points(curve, index)
     if curve.data.splines[index].use_cyclic_u:
         raise ValueError(f"{curve.name}: spline {index} is cyclic; open it (Curve > Toggle Cyclic) "
                          "to make a wire of it")
-    return points
+    tolerance = DUPLICATE_POINT_TOLERANCE_M / units.metres_per_unit(scene)
+    kept = points[:1]
+    for p in points[1:]:
+        if (p - kept[-1]).length > tolerance:
+            kept.append(p)
+    if len(kept) < 2:
+        raise ValueError(f"{curve.name}: spline {index} has zero length")
+    return kept
 
 
 def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
@@ -73,8 +83,10 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
     scene, objects = selection.curves(context_or_objects, scene)
     selection.check_rod_options(scene, segment_length_mm, support)
     for ob in objects:
+        if not ob.data.splines:
+            raise ValueError(f"{ob.name} has no splines: draw one to make a wire of it")
         for index in range(len(ob.data.splines)):
-            rod_spline_points(ob, index)
+            rod_spline_points(ob, index, scene)
     rods = scene.bendit.rods
     follow = {name: index for ob in objects for name, index in _follow_splines(rods, ob).items()}
     gone = [name for name, index in follow.items() if index is None]

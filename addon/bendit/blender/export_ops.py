@@ -62,8 +62,15 @@ class BENDIT_OT_export_servo(bpy.types.Operator, ExportHelper):
     filter_glob: StringProperty(default="*.csv", options={"HIDDEN"})
 
     def execute(self, context: Any) -> set[str]:
-        return _guarded(self, lambda: "Wrote " + exports.export_servo(context.scene,
-                                                                      self.filepath))
+        def work() -> str:
+            path = exports.export_servo(context.scene, self.filepath)
+            missed = exports.unconverged_frames(path)
+            if missed:
+                self.report({"WARNING"}, f"{len(missed)} frames did not converge (first {missed[0]}): "
+                            "their rows are flagged not_converged")
+            return "Wrote " + path
+
+        return _guarded(self, work)
 
 
 CLASSES = (BENDIT_OT_save_spec, BENDIT_OT_export_bend_program, BENDIT_OT_export_servo)

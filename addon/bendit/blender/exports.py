@@ -6,6 +6,7 @@ in-process, so the add-on needs nothing of the exporters but their documented in
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import tempfile
@@ -30,15 +31,17 @@ def stored_result(scene: Any) -> dict[str, Any]:
     return json.loads(scene.bendit.result_json)
 
 
-def _run_cli(args: list[str]) -> None:
+def _run_cli(args: list[str], written_on: tuple[int, ...] = (0,)) -> int:
+    """Run a command; return its status if it is one of ``written_on`` (the output written)."""
     from ..cli import main
 
     try:
         status = main(args)
     except SystemExit as exc:  # argparse exits on bad arguments
         status = exc.code if isinstance(exc.code, int) else 2
-    if status != 0:
+    if status not in written_on:
         raise RuntimeError(f"bendit {args[0]} failed with status {status} (see the console)")
+    return status
 
 
 def export_bend_program(scene: Any, directory: str, format: str = "lra") -> list[str]:
@@ -77,12 +80,23 @@ def servo_frames(scene: Any) -> dict[str, Any]:
 
 
 def export_servo(scene: Any, filepath: str) -> str:
-    """Write the per-frame servo trajectory CSV for the stored result; return the path."""
+    """Write the per-frame servo trajectory CSV for the stored result; return the path.
+
+    Frames whose equilibrium did not converge are written all the same, flagged
+    ``not_converged`` (the command's status 1, spec-v1): :func:`unconverged_frames` lists them.
+    """
     with tempfile.TemporaryDirectory() as tmp:
         result_path, frames_path = os.path.join(tmp, "result.json"), os.path.join(tmp, "f.json")
         with open(result_path, "w", encoding="utf-8") as f:
             json.dump(stored_result(scene), f)
         with open(frames_path, "w", encoding="utf-8") as f:
             json.dump(servo_frames(scene), f)
-        _run_cli(["servo", result_path, "--frames", frames_path, "-o", filepath])
+        _run_cli(["servo", result_path, "--frames", frames_path, "-o", filepath], written_on=(0, 1))
     return filepath
+
+
+def unconverged_frames(filepath: str) -> list[int]:
+    """The frames of a servo trajectory CSV flagged ``not_converged``, sorted."""
+    with open(filepath, newline="", encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle))
+    return sorted({int(r["frame"]) for r in rows if "not_converged" in (r.get("flags") or "").split("|")})

@@ -75,7 +75,7 @@ class BenditRod(PropertyGroup):
     # spline count, to follow the rods when Blender renumbers splines after a deletion.
     spline_key: StringProperty()
     spline_count: IntProperty(min=0)
-    segment_length_mm: FloatProperty(name="Segment (mm)", default=2.0, min=0.01)
+    segment_length_mm: FloatProperty(name="Segment (mm)", default=2.0, min=0.01, max=1000.0)
     support: EnumProperty(
         name="Start support", default="CLAMP",
         items=[("CLAMP", "Clamp", "Position and orientation fixed"),

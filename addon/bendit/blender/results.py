@@ -309,6 +309,9 @@ def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Obje
     try:
         wires = _build(scene, staged, result)
         write = _settings_writer(scene.bendit, result)
+    except KeyError as exc:  # a field the result needs is missing (a hand-edited or truncated file)
+        staged.discard()
+        raise ValueError(f"Not a usable Bend-It result: it has no {exc} field") from exc
     except Exception:
         staged.discard()
         raise

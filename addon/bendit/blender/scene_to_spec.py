@@ -26,7 +26,7 @@ def rod_points(scene: Any, rod: Any) -> list[list[float]]:
     else:
         if rod.curve is None:
             raise SpecError(f"Rod {rod.name}: its curve is gone")
-        points = curves.rod_spline_points(rod.curve, rod.spline_index)
+        points = curves.rod_spline_points(rod.curve, rod.spline_index, scene)
     return [units.to_si(scene, p) for p in points]
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from numbers import Real
 from typing import Any
 
 import bpy
@@ -36,9 +37,12 @@ def _rod_property(scene: Any, name: str) -> Any:
 def check_rod_options(scene: Any, segment_length_mm: float, support: str) -> None:
     """Refuse a rod option before the scene changes: Blender would clamp a short segment
     silently and refuse an unknown support only once the rod is added."""
-    shortest = _rod_property(scene, "segment_length_mm").hard_min
-    if not (math.isfinite(segment_length_mm) and segment_length_mm >= shortest):
-        raise ValueError(f"segment_length_mm must be at least {shortest:g} (mm), got {segment_length_mm}")
+    prop = _rod_property(scene, "segment_length_mm")
+    shortest, longest = prop.hard_min, prop.hard_max
+    if not (isinstance(segment_length_mm, Real) and not isinstance(segment_length_mm, bool)
+            and math.isfinite(segment_length_mm) and shortest <= segment_length_mm <= longest):
+        raise ValueError(f"segment_length_mm must be a number from {shortest:g} to {longest:g} (mm), "
+                         f"got {segment_length_mm!r}")
     supports = _rod_property(scene, "support").enum_items.keys()
     if support not in supports:
         raise ValueError(f"support must be one of {', '.join(supports)}, got {support!r}")
@@ -52,10 +56,12 @@ def armatures(context_or_objects: Any, scene: Any = None) -> tuple[Any, list[Any
     if not arms:
         raise ValueError("Select an armature (its bone chains become wires)")
     check_in_scene(scene, arms)
+    editing = [ob.name for ob in arms if ob.mode == "EDIT"]
+    if editing:  # their bones are read from the armature data, which edit mode has not updated
+        raise ValueError(f"{', '.join(editing)} in edit mode: leave edit mode first "
+                         "(bones are read from the rest pose)")
     picked: dict[str, list[str]] = {}
     if from_context:
-        if context_or_objects.mode == "EDIT_ARMATURE":
-            raise ValueError("Leave edit mode first (bones are read from the rest pose)")
         if context_or_objects.mode == "POSE":
             for pb in context_or_objects.selected_pose_bones or ():
                 picked.setdefault(pb.id_data.name, []).append(pb.name)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterable, Sequence
+from numbers import Real
 from typing import Any
 
 import bpy
@@ -96,13 +97,18 @@ def targets_from_keyframes(armature: bpy.types.Object,
                            frames: Iterable[int] | None = None, scene: Any = None) -> list[str]:
     """One pose per keyed frame of the rig's action (or per given frame); return pose names.
 
-    A pose's targets are the evaluated tails of the bones its markers follow.
+    A pose's targets are the evaluated tails of the bones its markers follow. Run again without
+    ``frames``, the rig's poses at frames no longer keyed go (their keys were deleted since).
+    ``frames``: whole frame numbers (ints, or floats without a fraction).
     """
     scene = scene or bpy.context.scene
-    chosen = sorted(set(frames)) if frames is not None else keyed_frames(armature)
+    chosen = _frame_numbers(frames) if frames is not None else keyed_frames(armature)
     if not chosen:
         raise ValueError(f"{armature.name} has no keyframes: key some poses or give frames")
     sampled = sample_bone_markers(scene, armature, chosen)
+    if frames is None:
+        _drop_poses(scene, re.compile(re.escape(armature.name) + r"\.f-?\d+"),
+                    keep=[f"{armature.name}.f{frame}" for frame in chosen])
     names = []
     for frame in chosen:
         pose = _pose(scene, f"{armature.name}.f{frame}", frame)
@@ -110,6 +116,18 @@ def targets_from_keyframes(armature: bpy.types.Object,
             _set_target(pose, marker, position)
         names.append(pose.name)
     return names
+
+
+def _frame_numbers(frames: Iterable[Any]) -> list[int]:
+    """Sorted distinct frames; a ValueError names ``frames`` for anything but a whole number."""
+    out = set()
+    for frame in frames:
+        whole = isinstance(frame, Real) and not isinstance(frame, bool) and math.isfinite(frame) \
+            and frame == int(frame)
+        if not whole:
+            raise ValueError(f"frames must hold whole frame numbers, got {frame!r}")
+        out.add(int(frame))
+    return sorted(out)
 
 
 def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
@@ -129,7 +147,7 @@ def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
     refresh(scene)
     points = curves.sample_path(curve, n)  # before any change: a spline it cannot walk raises
     names = [f"{curve.name}.{i:03d}" for i in range(n)]
-    _drop_earlier_samples(scene, curve.name, keep=names)
+    _drop_poses(scene, re.compile(re.escape(curve.name) + r"\.\d{3}"), keep=names)
     frames = free_frames(scene, scene.frame_start, n, replacing=names)
     for name, frame, point in zip(names, frames, points, strict=True):
         pose = _pose(scene, name, frame)
@@ -137,11 +155,10 @@ def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
     return names
 
 
-def _drop_earlier_samples(scene: Any, curve: str, keep: list[str]) -> None:
-    """Remove the poses an earlier run on this curve made beyond ``keep`` (a run with a smaller
-    n left them, their targets from the old spacing)."""
+def _drop_poses(scene: Any, made_here: re.Pattern[str], keep: list[str]) -> None:
+    """Remove the poses an earlier run made (names matching ``made_here``) beyond ``keep``: a
+    trajectory run with a smaller n left them, or keys deleted since."""
     poses = scene.bendit.poses
-    made_here = re.compile(re.escape(curve) + r"\.\d{3}")
     for name in [p.name for p in poses if made_here.fullmatch(p.name) and p.name not in keep]:
         poses.remove(poses.find(name))
     scene.bendit.pose_index = min(scene.bendit.pose_index, len(poses) - 1)
