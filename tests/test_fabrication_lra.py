@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 import pytest
-from bendit.fabrication.coils import Coil
 from bendit.fabrication.errors import FabricationError
 from bendit.fabrication.lra import lra_csv, program_rows, ybc_csv
 from bendit.fabrication.machine import Machine
@@ -82,23 +81,34 @@ def test_command_column_is_the_springback_inverse():
             assert row.command_deg == 0.0
 
 
-def test_coil_template_becomes_a_manual_row_with_its_extra_wire():
-    rest = sampled([[0, 0, 0], [0.03, 0, 0], [0.05, 0.02, 0], [0.09, 0.02, 0]])
-    template = {"type": "T10", "s_start": 0.6, "s_end": 0.8,
-                "params": {"radius": 0.003, "turns": 4, "pitch": 0.0015}}
-    program = _program(rest, [template])
-    rows = program_rows(program, None)
-    coil_rows = [row for row in rows if row.kind == "coil"]
-    assert len(coil_rows) == 1
-    coil = Coil("T10", 0.6, 0.8, 0.003, 4, 0.0015)
-    chord_index = rows.index(coil_rows[0]) + 1
-    chord_mm = rows[chord_index].length_mm
-    assert coil_rows[0].length_mm == pytest.approx(coil.wire_length() * 1e3 - chord_mm, abs=1e-6)
-    assert "radius 3.00 mm, 4 turns, pitch 1.50 mm" in coil_rows[0].note
-    # The machine-made shape, coil rows skipped, is still the rest polyline.
-    rebuilt = rebuild(read_rows(lra_csv(rows)))
+def _coiled_rod(radius: float, turns: int, pitch: float) -> tuple[list[list[float]], dict, float]:
+    """A 30 mm straight, a 20 mm coil template (3 mm lead, the helix, the other lead), 30 mm
+    straight; returns the rest points, the template and the wire's true length."""
+    lead, length = 0.003, 0.020
+    t = np.linspace(0.0, 2 * math.pi * turns, 24 * turns + 1)
+    helix = np.c_[0.03 + lead + pitch * t / (2 * math.pi), radius * (1 - np.cos(t)), radius * np.sin(t)]
+    points = np.vstack([[[0, 0, 0], [0.03, 0, 0]], helix, [[0.05, 0, 0], [0.08, 0, 0]]])
+    arc = np.r_[0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    template = {"type": "T9", "s_start": float(arc[1] / arc[-1]), "s_end": float(arc[-2] / arc[-1]),
+                "params": {"radius": radius, "turns": turns, "pitch": pitch}}
+    true_length = 0.06 + (length - turns * pitch) + turns * math.hypot(2 * math.pi * radius, pitch)
+    return points.tolist(), template, true_length
+
+
+def test_a_coils_rows_feed_the_whole_wire_leads_and_helix():
+    points, template, true_length = _coiled_rod(0.002, 4, 0.0015)
+    rows = program_rows(_program(points, [template]), None)
+    (coil_row,) = [row for row in rows if row.kind == "coil"]
+    helix_mm = 4 * math.hypot(2 * math.pi * 2.0, 1.5)
+    assert coil_row.length_mm == pytest.approx(helix_mm - 4 * 1.5, abs=1e-9)  # beyond its axial run
+    assert "radius 2.00 mm, 4 turns, pitch 1.50 mm" in coil_row.note
+    # Every feed together is the designed wire (its polygonal helix is 0.3 % short of the true one).
+    assert sum(row.length_mm for row in rows) == pytest.approx(true_length * 1e3, abs=1e-6)
+    # The machine-made shape, coil rows skipped, is the rest polyline with the coil as its chord.
+    program = _program(points, [template])
+    rebuilt = rebuild(read_rows(lra_csv(program_rows(program, None))))
     assert kabsch_rms_max(rebuilt, program.points) < 1e-4
-    assert len(program.points) == 6  # the coil's ends split the last straight
+    assert program.points.tolist() == [[0, 0, 0], [0.03, 0, 0], [0.05, 0, 0], [0.08, 0, 0]]
 
 
 def test_coil_without_its_parameters_names_the_json_path():

@@ -68,6 +68,25 @@ def test_siblings_meeting_away_from_their_parent_keep_one_support(scene):
     assert sorted(s["rod"] for s in spec["supports"]) == ["rig.L", "rig.root"]
 
 
+def test_unparented_chains_drawn_end_to_start_are_held_once_not_clamped_mid_wire(scene):
+    rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.04, 0, 0)},
+                              {"name": "b", "head": (0.04, 0, 0), "tail": (0.08, 0, 0)}])
+    bb.wire_from_bones([rig])
+    spec = _spec(scene)
+    assert validate_spec(spec) == [] and len(spec["joints"]) == 1
+    assert [s["rod"] for s in spec["supports"]] == ["rig.a"]
+
+
+def test_unparented_chains_closing_a_loop_keep_one_support(scene):
+    corners = [(0, 0, 0), (0.04, 0, 0), (0.04, 0, 0.04), (0, 0, 0.04)]
+    rig = _rig(scene, "rig", [{"name": f"e{i}", "head": corners[i], "tail": corners[(i + 1) % 4]}
+                              for i in range(4)])
+    bb.wire_from_bones([rig])
+    spec = _spec(scene)
+    assert len(spec["joints"]) == 4
+    assert [s["rod"] for s in spec["supports"]] == ["rig.e0"]
+
+
 def test_bone_names_with_commas_survive_and_a_renamed_bone_is_named(scene):
     rig = _rig(scene, "rig", [{"name": "upper,L", "head": (0, 0, 0), "tail": (0.03, 0, 0)},
                               {"name": "lower,L", "head": (0.03, 0, 0), "tail": (0.05, 0, 0.01),

@@ -174,7 +174,8 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
 
     Chains that meet (a branch starting at its parent chain's tail, or chain ends at one
     point) become separate rods joined in ``scene.bendit.joints`` (spec ``joints``); a branch
-    whose start is joined is held through its joint, so only root chains get ``support``.
+    whose start is joined, or any chain whose start meets another's end, is held through its
+    joint (hung_rods), so only the other chains get ``support``.
 
     Run again, it refreshes the rods it made (a chain grown, shortened or split since keeps
     the rod sharing its root, else most of its bones) and adds no twins: their markers, joints
@@ -301,7 +302,7 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
         joint = settings.joints.add()
         (joint.rod_a, joint.end_a, _), (joint.rod_b, joint.end_b, _) = ends[hub], ends[other]
         joint.name = f"{joint.rod_a}.{joint.end_a.lower()}–{joint.rod_b}.{joint.end_b.lower()}"
-    for rod in hung_branches(ends, branches):
+    for rod in hung_rods(ends, branches):
         settings.rods[rod].support = "NONE"
     return names
 
@@ -375,13 +376,31 @@ def _joined(settings: Any, a: tuple[str, str], b: tuple[str, str]) -> bool:
     return any({(j.rod_a, j.end_a), (j.rod_b, j.end_b)} == {a, b} for j in settings.joints)
 
 
-def hung_branches(ends: Sequence[tuple[str, str, Sequence[float]]], branches: set[str]) -> set[str]:
-    """Branch rods whose start is joined to something that holds it: a chain's end (held through
-    that chain) or a root chain's start. Where only branch starts meet (two siblings off their
-    parent's tail), the first keeps its support, so the joint is held."""
+def hung_rods(ends: Sequence[tuple[str, str, Sequence[float]]], branches: set[str]) -> set[str]:
+    """Rods whose start is joined to something that holds it: a chain's end (held through that
+    chain, parented or not: two unparented bones drawn end to start are one wire) or, for a
+    branch, a root chain's start. Where only branch starts meet (two siblings off their
+    parent's tail), the first keeps its support, so the joint is held; and wherever that leaves
+    a set of joined rods with no support at all (chains closing a loop), its first root chain
+    keeps it."""
     hung: set[str] = set()
     for group in _end_groups(ends):
-        held = any(ends[i][1] == "END" or ends[i][0] not in branches for i in group)
-        starts = [ends[i][0] for i in group if ends[i][1] == "START" and ends[i][0] in branches]
+        at_end = any(ends[i][1] == "END" for i in group)
+        held = at_end or any(ends[i][0] not in branches for i in group)
+        starts = [ends[i][0] for i in group if ends[i][1] == "START" and (at_end or ends[i][0] in branches)]
         hung.update(starts if held else starts[1:])
+    for rods in _joined_rods(ends):
+        if rods <= hung:
+            order = [name for name, _, _ in ends if name in rods]
+            hung.discard(next((r for r in order if r not in branches), order[0]))
     return hung
+
+
+def _joined_rods(ends: Sequence[tuple[str, str, Sequence[float]]]) -> list[set[str]]:
+    """The rods of ``ends`` in sets that joints connect."""
+    sets: list[set[str]] = [{name} for name in dict.fromkeys(name for name, _, _ in ends)]
+    for group in _end_groups(ends):
+        names = {ends[i][0] for i in group}
+        merged = set().union(*(s for s in sets if s & names))
+        sets = [s for s in sets if not s & names] + [merged]
+    return sets

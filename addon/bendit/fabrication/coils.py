@@ -1,8 +1,9 @@
 """Helical-spring templates (T9–T11): coiled by hand after bending (method.md §5).
 
 The machine leaves the coil's stretch of wire straight: its chord (the template's end points,
-s_start to s_end on the rest polyline) plus the extra wire the helix needs. After bending, that
-straight is wound on a mandrel of the template's radius with its turns and pitch.
+s_start to s_end on the rest polyline: the straight leads and the helix's axial run) plus the
+extra wire the helix needs beyond its axial run. After bending, that straight is wound on a
+mandrel of the template's radius with its turns and pitch, the leads left straight.
 """
 
 from __future__ import annotations
@@ -32,6 +33,10 @@ class Coil:
     def wire_length(self) -> float:
         """Wire in the helix (m): turns · √((2πR)² + pitch²)."""
         return self.turns * math.hypot(2.0 * math.pi * self.radius, self.pitch)
+
+    def axial_length(self) -> float:
+        """Length of the helix along its axis, the chord (m): turns · pitch."""
+        return self.turns * self.pitch
 
 
 def rod_coils(rod: dict[str, Any], rod_index: int) -> list[Coil]:

@@ -121,8 +121,9 @@ def bend_program(rod: dict[str, Any], rod_index: int, machine: Machine) -> BendP
     steps = _steps(points, is_planar(points))
     for coil, start in sorted(zip(coils, coil_starts, strict=True), key=lambda c: -c[1]):
         edge = outgoing[start]
-        chord = float(np.linalg.norm(points[edge + 1] - points[edge]))
-        extra = max(0.0, coil.wire_length() - chord)
+        # The fed chord holds the coil's leads and its axial run: the helix needs its own wire
+        # beyond that run, not beyond the whole chord (that left out the leads).
+        extra = max(0.0, coil.wire_length() - coil.axial_length())
         steps.insert(edge, Step(extra, 0.0, 0.0, "coil", coil))
     rounded = sum(angle > machine.alpha_max + 1e-6 for angle in angles_before)
     return BendProgram(name, points, is_planar(points), tuple(steps), rounded)
