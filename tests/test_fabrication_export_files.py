@@ -27,6 +27,27 @@ def test_rods_whose_names_clean_to_the_same_file_get_numbered_files(tmp_path, ca
            "leg_1_2.csv" in capsys.readouterr().err
 
 
+def test_rods_with_names_too_long_for_a_file_name_get_distinct_shortened_files(tmp_path):
+    out = tmp_path / "long"
+    out.mkdir()  # an existing directory: its files were once checked with a name too long
+    names = ["a" * 300, "a" * 299 + "b"]
+    assert main(["export", _result(tmp_path, *names), "--format", "gcode", "-o", f"{out}/",
+                 "--quiet"]) == 0
+    files = sorted(p.name for p in out.iterdir())
+    assert len(files) == 2 and all(len(name) <= 160 for name in files)
+    assert files[0][:141] == files[1][:141] == "a" * 141 and files[0] != files[1]
+
+
+def test_a_prefix_too_long_for_a_file_name_is_one_line_and_exit_2(tmp_path, capsys):
+    out = tmp_path / "pre"
+    out.mkdir()
+    assert main(["export", _result(tmp_path, "zig"), "--format", "lra", "-o", str(out / ("p" * 300)),
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot write it (File name too long)" in err
+    assert list(out.iterdir()) == []
+
+
 def test_a_rod_named_overview_does_not_replace_the_overview_sheet(tmp_path):
     out = tmp_path / "svg"
     assert main(["export", _result(tmp_path, "overview"), "--format", "svg", "-o", f"{out}/",

@@ -99,8 +99,11 @@ def _render_all(args: argparse.Namespace, result: dict[str, Any]) -> tuple[Files
 def _write_problem(planned: list[PlannedFile]) -> str | None:
     """Why the files cannot be written, checked before any is (makes the directory)."""
     for item in planned:
-        if item.path.is_dir():
-            return f"{item.path}: is a directory, where this export would write a file"
+        try:
+            if item.path.is_dir():
+                return f"{item.path}: is a directory, where this export would write a file"
+        except OSError as exc:  # a name too long for the file system (a long prefix)
+            return f"{item.path}: cannot write it ({exc.strerror}); this export wrote no file"
     return output_problem(str(planned[0].path)) if planned else None
 
 

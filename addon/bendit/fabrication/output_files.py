@@ -6,7 +6,9 @@ or ``.``). A name keeps ``A-Za-z0-9_.-`` and turns anything else into ``_``, so 
 can map to the same file (``leg 1`` and ``leg/1``). Such a clash is resolved in file order, so
 the same result always gives the same names: a reserved name (the overview sheet) keeps its
 own, and each later clash gets the first free suffix ``_2``, ``_3``, … Names are compared
-without case, as on the file systems of macOS and Windows.
+without case, as on the file systems of macOS and Windows. A name's part of the file name is
+cut to 150 characters, the cut ending in 8 hex digits of the whole name's digest (file systems
+allow 255 bytes, and the temporary file beside the target adds 15).
 
 Writing: every file first goes to a temporary file beside its target (flushed and fsynced);
 only when all of them are written are they renamed over their targets. A failing rename puts
@@ -17,6 +19,7 @@ if there was none), so an export leaves all its files or none of them.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import re
 import stat
@@ -27,6 +30,15 @@ from pathlib import Path
 from ..io_atomic import fsync_directory, temporary_beside, write_temporary
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]")
+_LONGEST_NAME = 150  # characters of a rod's name kept in its file name (all ASCII by then)
+
+
+def _safe_name(name: str) -> str:
+    safe = _UNSAFE.sub("_", name)
+    if len(safe) <= _LONGEST_NAME:
+        return safe
+    digest = hashlib.sha256(name.encode()).hexdigest()[:8]
+    return f"{safe[:_LONGEST_NAME - 9]}_{digest}"
 
 
 @dataclass(frozen=True)
@@ -38,11 +50,19 @@ class PlannedFile:
 
 def _location(output: str) -> tuple[Path, str]:
     """The directory the files go to, and the prefix of their names."""
-    if output.endswith(("/", os.sep)) or Path(output).is_dir():
+    if output.endswith(("/", os.sep)) or _is_dir(Path(output)):
         return Path(output), ""
     base = Path(output)
     separator = "" if output.endswith(("_", "-", ".")) else "_"
     return base.parent, f"{base.name}{separator}"
+
+
+def _is_dir(path: Path) -> bool:
+    """False also where the path cannot be looked at (a name too long): writing reports it."""
+    try:
+        return path.is_dir()
+    except OSError:
+        return False
 
 
 def _free_stem(stem: str, extension: str, taken: set[str]) -> str:
@@ -61,7 +81,7 @@ def plan_files(output: str, names: Sequence[str], extension: str,
     taken: set[str] = set()
     planned = []
     for name in [*reserved, *names]:
-        stem = prefix + _UNSAFE.sub("_", name)
+        stem = prefix + _safe_name(name)
         free = _free_stem(stem, extension, taken)
         taken.add(f"{free}.{extension}".casefold())
         clash = directory / f"{stem}.{extension}" if free != stem else None
