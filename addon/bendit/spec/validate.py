@@ -41,6 +41,7 @@ from .schema import (
 MAX_EDGES = 100_000
 # Consecutive rest points closer than this leave an edge without a tangent.
 DUPLICATE_POINT_TOLERANCE_M = 1e-9
+ROUTE_POINT_TOLERANCE_M = 1e-6  # a micrometre: far below any pulley, far above round-off
 # Joined ends must meet: the joint transfers force and torque at one shared node.
 JOINT_TOLERANCE_M = 1e-6
 
@@ -214,6 +215,7 @@ def _check_relations(spec: dict[str, object], report: Report) -> None:
     _check_joints(spec, polylines, report)
     _check_held(spec, report)
     _check_cables(spec, report)
+    _check_cable_routes(spec, polylines, report)
     _check_tension_limits(spec, report)
     _check_servos(spec, report)
     _check_options(spec, report)
@@ -377,6 +379,43 @@ def _check_cables(spec: dict[str, object], report: Report) -> None:
             low <= x <= high for low, x, high in zip(lo, anchor, hi, strict=True)
         ):
             report(key_path(path, "anchor"), "outside anchor_box")
+
+
+def _check_cable_routes(spec: dict[str, object], polylines: dict[str, list[tuple[float, ...]]],
+                        report: Report) -> None:
+    """Consecutive route points (anchor, guides, attachment) must be apart: a cable segment of
+    no length has no direction to pull in. Points are taken on the rest polyline (the model's
+    node is the nearest one, so a warning-free spec can still put two within half a segment)."""
+    for i, cable in _objects(spec, "cables"):
+        path = index_path("cables", i)
+        guides = cable.get("guides", [])
+        guides = guides if isinstance(guides, list) else []
+        route = [("anchor", _vector(cable.get("anchor")))]
+        route += [(f"guides[{j}]", _cable_point(g, polylines)) for j, g in enumerate(guides)]
+        route.append(("attach", _cable_point(cable.get("attach"), polylines)))
+        for (before, a), (after, b) in pairwise(route):
+            if a is not None and b is not None and math.dist(a, b) <= ROUTE_POINT_TOLERANCE_M:
+                report(f"{path}.{after}", f"at the same point as {before}: the cable between "
+                       "them has no length, so no direction to pull in")
+
+
+def _cable_point(point: object, polylines: dict[str, list[tuple[float, ...]]]) -> tuple[float, ...] | None:
+    """Where a cable point (rod, s, offset) sits in the rest shape, or None if it is malformed."""
+    if not isinstance(point, dict) or not _is_finite(point.get("s")) or not isinstance(point.get("rod"), str):
+        return None
+    rod = polylines.get(point["rod"])
+    offset = _vector(point.get("offset", [0.0, 0.0, 0.0]))
+    if rod is None or offset is None:
+        return None
+    s = min(max(float(point["s"]), 0.0), 1.0)  # type: ignore[arg-type]
+    lengths = [math.dist(a, b) for a, b in pairwise(rod)]
+    left = s * sum(lengths)
+    for (a, b), length in zip(pairwise(rod), lengths, strict=True):
+        if left <= length or b is rod[-1]:
+            t = min(left / length, 1.0) if length > 0 else 0.0
+            return tuple(x + t * (y - x) + o for x, y, o in zip(a, b, offset, strict=True))
+        left -= length
+    return None
 
 
 def _check_tension_limits(spec: dict[str, object], report: Report) -> None:
