@@ -17,6 +17,10 @@ from .model_build import BuiltModel
 # 5.6 s instead of 12.7 s, to the same errors; a 1.7 m wire of r = 0.5 mm hanging under its
 # weight takes 18 iterations, where plain Newton's 100 per load step did not reach it.
 NEWTON = {"convex_beyond_residual": 0.0, "turn_edges": True}
+# A residual within this factor of what round-off leaves is converged (newton.hpp): far from the
+# origin the positions' own round-off (eps |x|) holds the residual above a fixed tolerance, and
+# a cantilever 700 m out failed where one at the origin converged to the same shape.
+ROUND_OFF_FACTOR = 4.0
 
 
 @dataclass
@@ -38,7 +42,7 @@ def solve_pose(built: BuiltModel, params: Any, state: Any | None = None,
     model = built.model
     solver = solver or _native.StaticSolver(model)
     state = state.copy() if state is not None else model.rest_state()
-    report = solver.solve(params, state, max_iterations, tolerance, **NEWTON)
+    report = solver.solve(params, state, max_iterations, tolerance, round_off_factor=ROUND_OFF_FACTOR, **NEWTON)
     positions = state.positions(model.num_nodes)
     return PoseSolution(state=state, params=params, report=report, positions=positions,
                         stress_ratio=_native.node_stress_ratio(model, state, params))
