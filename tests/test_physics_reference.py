@@ -217,6 +217,46 @@ def test_a_frame_with_a_sharp_corner_matches_castigliano(psi_deg):
     assert np.linalg.norm(moved - delta) / np.linalg.norm(delta) < 3e-3, (moved, delta)
 
 
+def frame_out_of_plane_deflection(a: float, b: float, psi: float, force: float) -> float:
+    """The frame of frame_tip_displacement under a tip force across its plane (-z): arm b only
+    bends, arm a bends under F (u + b cos psi) and twists under F b sin psi (Castigliano)."""
+    bend = b**3 + (a + b * math.cos(psi)) ** 3 - (b * math.cos(psi)) ** 3
+    return force * (bend / (3 * EI) + a * (b * math.sin(psi)) ** 2 / GJ)
+
+
+def out_of_plane_frame_error(psi_deg: float, segment: float) -> float:
+    from bendit.pipeline import simulate_spec
+    from bendit.spec import normalize_spec
+
+    a = b = 0.05
+    psi, force = math.radians(psi_deg), 1e-5
+    tip = [a + b * math.cos(psi), b * math.sin(psi), 0.0]
+    spec = normalize_spec({
+        "bendit_spec": 1, "material": MATERIAL,
+        "rods": [{"name": "w", "points": [[0, 0, 0], [a, 0, 0], tip], "segment_length": segment}],
+        "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+        "markers": [{"name": "tip", "rod": "w", "s": 1.0}],
+        "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": [0, 0, -force]}]}]})
+    moved = -simulate_spec(spec)["poses"][0]["markers"]["tip"][2]
+    return moved / frame_out_of_plane_deflection(a, b, psi, force) - 1
+
+
+@pytest.mark.parametrize("psi_deg", [90, 120])
+def test_a_sharp_corner_loaded_across_its_plane_converges_to_castigliano(psi_deg):
+    """At first order only (a known limit of the vertex-based bend-twist energy, next test):
+    1 % (90 degrees) and 2 % (120) too stiff at 2 mm edges, half that at 1 mm. A relative turn
+    of the arms about one arm's axis is twist on that arm's side of the corner and bending on
+    the other's; the corner's stencil counts it as twist plus a turn of its curvature vector."""
+    coarse, fine = out_of_plane_frame_error(psi_deg, 0.002), out_of_plane_frame_error(psi_deg, 0.001)
+    assert -0.025 < coarse < 0 and -0.6 * abs(coarse) < fine < 0, (coarse, fine)
+
+
+@pytest.mark.xfail(strict=True, reason="first order at a sharp corner loaded across its plane")
+def test_a_sharp_corner_loaded_across_its_plane_converges_at_second_order():
+    coarse, fine = out_of_plane_frame_error(120, 0.002), out_of_plane_frame_error(120, 0.001)
+    assert abs(fine) < 0.3 * abs(coarse), (coarse, fine)
+
+
 def heavy_elastica_tip(lam: float) -> tuple[float, float]:
     """Cantilever clamped at s = 0 along +x under its own weight q along -z, lam = q L^3/EI.
 
