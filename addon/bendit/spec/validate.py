@@ -384,8 +384,8 @@ def _check_cables(spec: dict[str, object], report: Report) -> None:
 def _check_cable_routes(spec: dict[str, object], polylines: dict[str, list[tuple[float, ...]]],
                         report: Report) -> None:
     """Consecutive route points (anchor, guides, attachment) must be apart: a cable segment of
-    no length has no direction to pull in. Points are taken on the rest polyline (the model's
-    node is the nearest one, so a warning-free spec can still put two within half a segment)."""
+    no length has no direction to pull in. Points are taken on the rest polyline at ``s``; the
+    model puts each on the nearest node, which can bring two closer still."""
     for i, cable in _objects(spec, "cables"):
         path = index_path("cables", i)
         guides = cable.get("guides", [])
@@ -410,12 +410,12 @@ def _cable_point(point: object, polylines: dict[str, list[tuple[float, ...]]]) -
     s = min(max(float(point["s"]), 0.0), 1.0)  # type: ignore[arg-type]
     lengths = [math.dist(a, b) for a, b in pairwise(rod)]
     left = s * sum(lengths)
-    for (a, b), length in zip(pairwise(rod), lengths, strict=True):
-        if left <= length or b is rod[-1]:
-            t = min(left / length, 1.0) if length > 0 else 0.0
-            return tuple(x + t * (y - x) + o for x, y, o in zip(a, b, offset, strict=True))
-        left -= length
-    return None
+    k = 0
+    while k < len(lengths) - 1 and left > lengths[k]:
+        left -= lengths[k]
+        k += 1
+    t = min(left / lengths[k], 1.0) if lengths[k] > 0 else 0.0
+    return tuple(x + t * (y - x) + o for x, y, o in zip(rod[k], rod[k + 1], offset, strict=True))
 
 
 def _check_tension_limits(spec: dict[str, object], report: Report) -> None:
