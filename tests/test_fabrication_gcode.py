@@ -38,7 +38,7 @@ def test_relative_moves_one_axis_per_line_in_configured_units():
         code = line.split(";")[0]
         assert len(re.findall(r"\b[XYZABCUVW]-?\d", code)) <= 1
         assert len(line) < 80
-    moves = _moves(lines)
+    moves = _moves(line for line in lines if "other side" not in line)
     feeds = [amount for axis, amount in moves if axis == "Y"]
     assert feeds == pytest.approx([2.0 * row.feed_mm for row in rows], abs=1e-3)
     bends = [amount for axis, amount in moves if axis == "X"]
@@ -47,11 +47,26 @@ def test_relative_moves_one_axis_per_line_in_configured_units():
     for row, side in zip(rows[:3], [1, -1, 1], strict=True):
         expected += [side * 0.5 * row.command_deg, -side * 0.5 * row.command_deg]
     assert bends == pytest.approx(expected, abs=1e-3)
-    assert lines.count("M9") == 2 and lines.count("M8") == 2  # two side changes
+    assert lines.count("M9") == 2 and lines.count("M8") == 3  # raised first, two side changes
     first_feed = next(line for line in lines if line.startswith("G1 Y"))
     assert first_feed.endswith(" F1200")  # 10 mm/s = 600 mm/min, at 2 units/mm
     first_bend = next(line for line in lines if line.startswith("G1 X"))
     assert " F1800 " in first_bend  # 60 °/s = 3600 °/min, at 0.5 units/°
+
+
+def test_the_pin_is_raised_first_and_crosses_the_wire_ducked_at_each_side_change():
+    rows, lines = _gcode(ZIGZAG, units_per_deg=0.5)
+    assert lines[1:4] == ["G21", "G91", "M8"]  # GRBL boots with the coolant pin (solenoid) off
+    changes = [i for i, line in enumerate(lines) if line == "M9"]
+    crossings = [_moves([lines[i + 1]]) for i in changes]
+    assert crossings == [[("Z", 30.0)], [("Z", -30.0)]]  # 60 deg at 0.5 units/deg, then back
+    assert all(lines[i + 2] == "M8" for i in changes)
+    # After a crossing, the bend pushes the other way: against the crossing's direction.
+    bend_after = _moves([next(line for line in lines[changes[0]:] if "; bend" in line)])
+    assert bend_after[0][1] < 0
+    _, by_firmware = _gcode(ZIGZAG, pin_cross_deg=0)
+    assert sum("other side of the wire (by the firmware)" in line for line in by_firmware) == 2
+    assert not [m for m in _moves(by_firmware) if m[0] == "Z" and abs(m[1]) == 60.0]
 
 
 def test_two_axis_machine_pauses_for_hand_rotations():

@@ -3,13 +3,16 @@
 There is no standard axis mapping for wire benders (notes-fabrication.md §2), so it comes from
 ``spec.machine.gcode``: ``feed_axis``, ``bend_axis``, ``rotate_axis`` (letters),
 ``units_per_mm`` (feed axis units per mm of wire), ``units_per_deg`` (bend and rotate axis
-units per degree), ``pin_up`` / ``pin_down`` (raw lines that raise and duck the bend pin).
+units per degree), ``pin_up`` / ``pin_down`` (raw lines that raise and duck the bend pin),
+``pin_cross_deg`` (bend-axis travel that takes the ducked pin across the wire).
 
-Each row becomes: feed ``feed_mm`` (pin-radius corrected); rotate; bend to ``command_deg``
+The program raises the pin first (a GRBL boots with the coolant pin, the solenoid, off). Each
+row becomes: feed ``feed_mm`` (pin-radius corrected); rotate; bend to ``command_deg``
 (springback compensated) and bring the pin back. Without a ``rotate_axis`` the machine is the
-two-axis kind: a 180° rotation is a bend the other way (duck the pin, raise it on the other
-side, bend with the opposite sign) and any other rotation is an ``M0`` pause for turning the
-wire by hand. Feed rates come from ``machine.feed_speed`` and ``machine.bend_speed_deg_s``.
+two-axis kind: a 180° rotation is a bend the other way (duck the pin, move it across the wire
+by ``pin_cross_deg``, raise it, bend with the opposite sign) and any other rotation is an
+``M0`` pause for turning the wire by hand. Feed rates come from ``machine.feed_speed`` and
+``machine.bend_speed_deg_s``.
 Lines stay below GRBL's 80 characters; comments start with ``;``. Names from the spec go into
 comments only through ``comment_text``, so a rod name with a line break cannot start a line
 that a streamer would send as a command.
@@ -26,7 +29,7 @@ from .lra import ProgramRow
 from .machine import Machine
 
 GCODE_KEYS = ("feed_axis", "bend_axis", "rotate_axis", "units_per_mm", "units_per_deg",
-              "pin_up", "pin_down")
+              "pin_up", "pin_down", "pin_cross_deg")
 MAX_LINE = 80
 
 
@@ -39,6 +42,9 @@ class AxisMapping:
     units_per_deg: float = 1.0
     pin_up: str = "M8"  # GRBL has no general outputs: the coolant pin drives the solenoid
     pin_down: str = "M9"
+    # From its rest on one side of the wire to the other, ducked: WireBenderSW parks the pin at
+    # ±30° (notes-fabrication §2). 0 where the firmware moves it across itself.
+    pin_cross_deg: float = 60.0
 
     @classmethod
     def from_machine(cls, gcode: dict[str, Any]) -> AxisMapping:
@@ -70,12 +76,21 @@ def _move(axis: str, amount: float, rate: float, comment: str = "") -> str:
     return f"{line} ; {comment}"[:MAX_LINE] if comment else line
 
 
+def _cross(mapping: AxisMapping, side: float, rate: float) -> list[str]:
+    """The ducked pin's move to the other side, against the coming bends' direction."""
+    if mapping.pin_cross_deg == 0:
+        return ["; pin to the other side of the wire (by the firmware)"]
+    travel = -side * mapping.pin_cross_deg * mapping.units_per_deg
+    return [_move(mapping.bend_axis, travel, rate, "pin to the other side of the wire")]
+
+
 def gcode_program(rod: str, rows: list[ProgramRow], machine: Machine) -> str:
     """The G-code text for one rod's rows."""
     mapping = AxisMapping.from_machine(machine.gcode)
     feed_rate = machine.feed_speed * 1e3 * 60.0 * mapping.units_per_mm  # units/min
     turn_rate = math.degrees(machine.bend_speed) * 60.0 * mapping.units_per_deg
-    lines = [f"; Bend-It bend program, rod {comment_text(rod)}"[:MAX_LINE], "G21", "G91"]
+    lines = [f"; Bend-It bend program, rod {comment_text(rod)}"[:MAX_LINE], "G21", "G91",
+             mapping.pin_up]
     side = 1.0
     for number, row in enumerate(rows, start=1):
         lines.append(f"; row {number}: {row.kind}")
@@ -94,7 +109,7 @@ def gcode_program(rod: str, rows: list[ProgramRow], machine: Machine) -> str:
             lines.append(f"M0 ; turn the wire {rotation:+.2f} deg by hand, then resume")
         elif abs(rotation) > 90.0:
             side = -side
-            lines += [mapping.pin_down, "; pin to the other side of the wire", mapping.pin_up]
+            lines += [mapping.pin_down, *_cross(mapping, side, turn_rate), mapping.pin_up]
         if row.angle_deg > 0.0:
             command = side * row.command_deg * mapping.units_per_deg
             lines.append(_move(mapping.bend_axis, command, turn_rate, f"bend {row.angle_deg:.2f}"))

@@ -185,6 +185,7 @@ GCODE = Object(
         "units_per_deg": optional(POSITIVE),
         "pin_up": optional(String()),
         "pin_down": optional(String()),
+        "pin_cross_deg": optional(NON_NEGATIVE),
     }
 )
 
