@@ -16,6 +16,7 @@ from .. import _native
 from .equilibrium import PoseSolution
 from .fabricable_stage import run_fabricable, unmatched_pins
 from .model_build import BuiltModel, build_model
+from .rest_locations import keep_locations
 from .rest_shape import placed_limits
 from .result import pose_entry, rods_entry, summary
 from .result_spec import designed_spec
@@ -54,19 +55,21 @@ def _space_bends(points: np.ndarray, d_min: float) -> np.ndarray:
 def _prepare_input(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
     """The rest shape a bender can make (method.md §6): corners sharper than alpha_max become
     chains of d_min segments, vertices of densely sampled curves are thinned to d_min apart, and
-    only those vertices bend."""
+    only those vertices bend. Markers, supports, loads and cable points keep their places."""
     from ..fabrication.errors import FabricationError
     from ..fabrication.polyline_bends import round_corners
 
     machine = spec["machine"]
     out = copy.deepcopy(spec)
     for rod in out["rods"]:
-        pts = np.asarray(rod["points"], float)
+        before = pts = np.asarray(rod["points"], float)
         try:
             pts, _ = round_corners(pts, math.radians(machine["alpha_max_deg"]), machine["d_min"])
         except FabricationError as exc:
             notes.append(f"rod '{rod['name']}': corners left unrounded: {exc}")
-        rod["points"] = _space_bends(np.asarray(pts, float), machine["d_min"]).tolist()
+        after = _space_bends(np.asarray(pts, float), machine["d_min"])
+        rod["points"] = after.tolist()
+        keep_locations(out, rod["name"], before, after)  # a cut corner shortens the wire
         # Bends only at these vertices: resampling keeps every one and subdivides the straights
         # (cutting corners would put bends at every node, closer than d_min).
         rod["corner_angle_deg"] = 0.0

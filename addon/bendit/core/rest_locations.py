@@ -1,0 +1,57 @@
+"""Locations on a rod (``rod`` + arc fraction ``s``) kept in place when its polyline changes.
+
+The rest shape a bender can make cuts corners sharper than alpha_max (design_run): the wire
+gets shorter, so the same fraction would name another point. Each location moves instead to
+the point of the new polyline nearest to where it was.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from ..fabrication.geometry import arc_fractions, point_at_fraction
+
+
+def nearest_fraction(points: np.ndarray, p: np.ndarray) -> float:
+    """Arc fraction of the point of polyline ``points`` nearest to ``p``."""
+    a, b = points[:-1], points[1:]
+    d = b - a
+    length2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / length2, 0.0, 1.0)
+    gaps = np.linalg.norm(a + t[:, None] * d - p, axis=1)
+    k = int(np.argmin(gaps))
+    fractions = arc_fractions(points)
+    return float(fractions[k] + t[k] * (fractions[k + 1] - fractions[k]))
+
+
+def _locations(spec: dict[str, Any]) -> Iterator[dict[str, Any]]:
+    """Every object of the spec that names a place on a rod (``rod`` and ``s``)."""
+    for key in ("supports", "loads", "masses", "markers"):
+        yield from spec.get(key, [])
+    for cable in spec.get("cables", []):
+        yield cable["attach"]
+        yield from cable.get("guides", [])
+    for pose in spec.get("poses", []):
+        yield from pose.get("loads", [])
+
+
+def keep_locations(spec: dict[str, Any], rod: str, before: np.ndarray, after: np.ndarray) -> None:
+    """Re-express, in place, the fractions of ``spec``'s locations on ``rod`` from polyline
+    ``before`` to ``after`` (a marker's chord point too). The ends stay ends."""
+    if before.shape == after.shape and np.array_equal(before, after):
+        return
+
+    def moved(s: float) -> float:
+        if s in (0.0, 1.0):
+            return s
+        return nearest_fraction(after, point_at_fraction(before, s))
+
+    for place in _locations(spec):
+        if place.get("rod") != rod:
+            continue
+        place["s"] = moved(float(place["s"]))
+        if "chord" in place:
+            place["chord"]["s"] = moved(float(place["chord"]["s"]))
