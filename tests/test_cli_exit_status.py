@@ -92,3 +92,20 @@ def test_a_template_database_build_shows_its_progress(tmp_path, monkeypatch, cap
     lines = capsys.readouterr().err.splitlines()
     assert lines[-1] == "[templates] building the similarity database: 100/100 samples"
     assert 10 <= len(lines) <= 12 and not any("max error" in line for line in lines)
+
+
+def test_ctrl_c_while_the_commands_import_exits_130_without_a_traceback(monkeypatch, capsys):
+    import runpy
+    import sys
+    import types
+
+    import pytest
+
+    class Importing(types.ModuleType):
+        def __getattr__(self, name: str) -> object:
+            raise KeyboardInterrupt  # as if Ctrl-C came while bendit.cli imported its commands
+
+    monkeypatch.setitem(sys.modules, "bendit.cli", Importing("bendit.cli"))
+    with pytest.raises(SystemExit) as stop:
+        runpy.run_module("bendit", run_name="__main__")
+    assert stop.value.code == 130 and capsys.readouterr().err == "interrupted\n"

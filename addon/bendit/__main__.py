@@ -1,3 +1,12 @@
-from .cli import main
+"""``python -m bendit``: the command line (cli.py)."""
 
-raise SystemExit(main())
+import sys
+
+try:
+    from .cli import main
+
+    status = main()
+except KeyboardInterrupt:  # Ctrl-C while the commands import, before main's own handler is set
+    print("interrupted", file=sys.stderr)
+    status = 130
+raise SystemExit(status)
