@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 import pytest
 from bendit.cli import main
 from bendit.hardware.errors import HardwareError
 from bendit.hardware.grbl import GrblStreamer, program_lines
-from emulators.grbl import GrblEmulator
+from emulators.grbl import BANNER, GrblEmulator
 
 PROGRAM = """; Bend-It bend program
 G21
@@ -166,11 +167,11 @@ def test_ctrl_c_sends_a_feed_hold_then_a_soft_reset_and_exits_130(tmp_path, caps
                                                                    monkeypatch):
     from bendit.commands import send_gcode
 
-    def interrupt_after_two(done, _total):
+    def interrupt_after_two(_self, done, _total):
         if done == 2:
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(send_gcode, "_progress", interrupt_after_two)
+    monkeypatch.setattr(send_gcode._ProgressLine, "__call__", interrupt_after_two)
     program = tmp_path / "piece.gcode"
     program.write_text(PROGRAM)
     device = HoldingGrbl(banner_delay_s=0.3).start()
@@ -261,3 +262,53 @@ def test_a_limit_alarm_asks_for_a_reset_and_homing():
 
     assert "reset GRBL (Ctrl-X), then home ($H)" in _alarm_message("ALARM:1", "line 4")
     assert "send $X or $H" in _alarm_message("ALARM:9", "line 4")
+
+
+def test_a_rejected_line_halts_the_moves_queued_before_it(tmp_path, capsys):
+    # ok only means queued: after error:N GRBL would run the lines before it to their end.
+    program = tmp_path / "piece.gcode"
+    program.write_text(PROGRAM)
+    device = HoldingGrbl(bad_line="G1 Z62.5 F5400", error_code=33, banner_delay_s=0.3).start()
+    try:
+        assert main(["send-gcode", str(program), "--port", device.path]) == 1
+        time.sleep(0.1)
+    finally:
+        device.stop()
+    after_error = device.received.split(b"G1 Z62.5 F5400\n", 1)[1]
+    assert after_error.lstrip(b"?").startswith(b"!") and after_error.endswith(b"\x18")
+    err = capsys.readouterr().err
+    assert "line 5 ('G1 Z62.5 F5400'): error:33" in err
+    assert "stopped: sent GRBL" in err and "a feed hold (!) and a soft reset (0x18)" in err
+    assert "\rline 3/6\n" in err  # the progress line ends before the message
+
+
+class LateBannerGrbl(GrblEmulator):
+    """Boots slowly: its banner crosses the streamer's soft reset, whose banner follows."""
+
+    def on_bytes(self, data: bytes, t: float) -> None:
+        if data == b"\x18" and not self.lines:
+            self.soft_resets += 1
+            self.reply(BANNER)  # the boot's, then the reset's
+            threading.Timer(0.1, self.reply, [BANNER]).start()
+            return
+        super().on_bytes(data, t)
+
+
+def test_a_boot_banner_crossing_the_soft_reset_is_not_taken_for_a_reset_mid_job():
+    streamer = _run(LateBannerGrbl(banner_on_start=False), banner_timeout_s=0.2)
+    assert streamer.banner.startswith("Grbl 1.1")
+
+
+def test_an_alarm_after_the_last_line_names_it():
+    device = AlarmAtEndGrbl()
+    with pytest.raises(HardwareError, match=r"GRBL raised ALARM:1 \(hard limit\) while line 9 \('M2'\) was "
+                                            r"the last line sent"):
+        _run(device)
+
+
+class AlarmAtEndGrbl(GrblEmulator):
+    def on_bytes(self, data: bytes, t: float) -> None:
+        if data == b"?" and self.lines and self.lines[-1] == "M2":
+            self.reply(b"ALARM:1\r\n")
+            return
+        super().on_bytes(data, t)

@@ -14,7 +14,7 @@ import sys
 import serial
 
 from ..hardware.errors import HardwareError
-from ..hardware.grbl import GrblStreamer, program_lines
+from ..hardware.grbl import GrblRejected, GrblStreamer, program_lines
 from .common import positive_int
 
 
@@ -57,18 +57,26 @@ def run(args: argparse.Namespace) -> int:
     except (serial.SerialException, ValueError) as exc:
         print(f"{args.port}: cannot open ({exc})", file=sys.stderr)
         return 1
+    progress = _ProgressLine()
     with port:
         streamer = GrblStreamer(port, timeout_s=args.timeout)
         try:
             banner = streamer.connect()
             if not args.quiet:
                 print(f"{args.port}: {banner}", file=sys.stderr)
-            streamer.stream(lines, progress=None if args.quiet else _progress)
+            streamer.stream(lines, progress=None if args.quiet else progress)
+        except GrblRejected as exc:  # the moves queued before the rejected line would run on
+            progress.end()
+            print(exc, file=sys.stderr)
+            _halt(streamer, args.port, "stopped")
+            return 1
         except HardwareError as exc:
+            progress.end()
             print(exc, file=sys.stderr)
             return 1
         except KeyboardInterrupt:
-            _halt(streamer, args.port)
+            progress.end()
+            _halt(streamer, args.port, "interrupted")
             return 130
     return 0
 
@@ -79,20 +87,32 @@ def _reason(exc: OSError | UnicodeDecodeError) -> str:
     return exc.strerror or str(exc)
 
 
-def _halt(streamer: GrblStreamer, port: str) -> None:
-    """Stop GRBL after Ctrl-C and say in what state it was left."""
+def _halt(streamer: GrblStreamer, port: str, why: str) -> None:
+    """Stop GRBL (after Ctrl-C or a rejected line) and say in what state it was left."""
     try:
         kept = streamer.halt()
     except HardwareError as exc:
-        print(f"interrupted; could not stop GRBL: {exc}", file=sys.stderr)
+        print(f"{why}; could not stop GRBL: {exc}", file=sys.stderr)
         return
     except KeyboardInterrupt:  # a second Ctrl-C: halt has sent the reset on its way out
         kept = False
     state = ("position kept" if kept else
              "the hold was not confirmed, so the position may be lost: home ($H) before the next job")
-    print(f"interrupted: sent GRBL on {port} a feed hold (!) and a soft reset (0x18); {state}",
+    print(f"{why}: sent GRBL on {port} a feed hold (!) and a soft reset (0x18); {state}",
           file=sys.stderr)
 
 
-def _progress(done: int, total: int) -> None:
-    print(f"\rline {done}/{total}", end="\n" if done == total else "", file=sys.stderr)
+class _ProgressLine:
+    """``line k/n`` rewritten in place on stderr; ``end`` finishes it before another message."""
+
+    def __init__(self) -> None:
+        self.open = False
+
+    def __call__(self, done: int, total: int) -> None:
+        print(f"\rline {done}/{total}", end="\n" if done == total else "", file=sys.stderr)
+        self.open = done != total
+
+    def end(self) -> None:
+        if self.open:
+            print(file=sys.stderr)
+            self.open = False

@@ -5,7 +5,8 @@ Open the port (which resets an Arduino), wait for the ``Grbl 1.1x ['$' for help]
 ``ok`` replies could be taken for a program line's), then send one line at a time
 and wait for its ``ok`` or ``error:N``. While waiting, ``?`` is polled at most 5 times a
 second and the ``<...>`` status kept; after the last ``ok`` the job is done when the status
-reads ``Idle``. An ``error:N`` or ``ALARM:N`` stops the stream and names the program line.
+reads ``Idle``. An ``error:N`` or ``ALARM:N`` stops the stream and names the program line (after
+an ``error:N`` the lines queued before it would still run: the caller halts them).
 Every wait has a silence timeout: a live GRBL answers ``?`` within milliseconds even while it
 moves or holds at ``M0``, so only a device that says nothing for ``timeout_s`` times out. A
 GRBL that answers but stands ``Idle`` for ``timeout_s`` (plus a ``G4`` line's dwell) without
@@ -35,6 +36,7 @@ import serial
 from .errors import SERIAL_FAILURES, HardwareError
 
 MAX_LINE = 80  # GRBL rejects longer lines with error:11
+BANNER_SETTLE_S = 0.5  # after a banner, a second one may follow (a slow boot crossing our reset)
 SOFT_RESET = b"\x18"
 FEED_HOLD = b"!"
 STATUS_QUERY = b"?"
@@ -53,6 +55,10 @@ _REAL_TIME = re.compile(r"[?!~\x00-\x08\x0a-\x1f\x7f]")  # real-time commands, c
 _DWELL = re.compile(r"G0*4(?![0-9.]).*?P(\d+(?:\.\d*)?|\.\d+)", re.IGNORECASE)
 # Alarms after which GRBL takes only a soft reset (limits: the position is lost, home again).
 RESET_ALARMS = {1: "hard limit", 2: "soft limit", 3: "reset while in motion"}
+
+
+class GrblRejected(HardwareError):
+    """GRBL answered ``error:N``: the lines queued before it still run (halt stops them)."""
 
 
 @dataclass(frozen=True)
@@ -132,26 +138,38 @@ class GrblStreamer:
         return line.decode("ascii", errors="replace").strip()
 
     def connect(self) -> str:
-        """Wait for the banner (soft-resetting once if none comes); returns it."""
+        """Wait for the banner (soft-resetting once if none comes); returns it. A banner that
+        comes just after the reset was sent may be the boot's, the reset's still to come: the
+        last banner within BANNER_SETTLE_S of the one before counts."""
         for attempt in range(2):
             deadline = time.monotonic() + self.banner_timeout_s
             while (line := self._read_line(deadline, "while waiting for its banner")) is not None:
                 if line.startswith("Grbl "):
-                    self.banner = line
-                    return line
+                    self.banner = self._last_banner(line)
+                    return self.banner
             if attempt == 0:
                 self._write(SOFT_RESET, "during a soft reset")
         raise HardwareError(f"{self._name()}: no 'Grbl ...' banner within {2 * self.banner_timeout_s:g} s "
                             f"at {self.port.baudrate} baud; is it a GRBL controller, and is --baud its rate "
                             "(GRBL 1.1: 115200)?")
 
-    def _await(self, until: Callable[[str], bool], during: str, line: ProgramLine | None) -> str:
-        """Poll status and read until ``until(reply)``; errors and alarms raise."""
+    def _last_banner(self, banner: str) -> str:
+        deadline = time.monotonic() + BANNER_SETTLE_S
+        while (line := self._read_line(deadline, "while waiting for its banner")) is not None:
+            if line.startswith("Grbl "):
+                banner, deadline = line, time.monotonic() + BANNER_SETTLE_S
+        return banner
+
+    def _await(self, until: Callable[[str], bool], during: str, line: ProgramLine | None,
+               last: ProgramLine | None = None) -> str:
+        """Poll status and read until ``until(reply)``; errors and alarms raise. ``line``: the
+        line whose ``ok`` is awaited (None: the job's end, ``last`` the line sent last)."""
         silence_deadline = time.monotonic() + self.timeout_s
         next_poll = time.monotonic() + self.poll_interval_s
         idle_limit = self.timeout_s + _dwell_s(line)
         idle_since: float | None = None
-        where = f"line {line.number} ({line.text!r})" if line else "after the last line"
+        sent = line or last
+        where = f"line {sent.number} ({sent.text!r})" if sent else "no line"
         while True:
             now = time.monotonic()
             if now >= silence_deadline:
@@ -170,19 +188,20 @@ class GrblStreamer:
             if reply.startswith("<"):
                 self.last_status = reply
                 idle_since = (idle_since or time.monotonic()) if reply.startswith("<Idle") else None
-            self._check_reply(reply, where)
+            self._check_reply(reply, where, "the job to finish" if line is None else where)
             if until(reply):
                 return reply
 
-    def _check_reply(self, reply: str, where: str) -> None:
-        """Raise for a reply that ends the job: GRBL's banner again (a reset), an error, an alarm."""
+    def _check_reply(self, reply: str, where: str, waiting_for: str) -> None:
+        """Raise for a reply that ends the job: GRBL's banner again (a reset), an error, an
+        alarm. ``where``: the line sent last."""
         if reply.startswith("Grbl "):
-            raise HardwareError(f"GRBL on {self._name()} was reset while waiting for {where} (its banner "
-                                "came again): its queue is gone and the job lost; home it and start again")
+            raise HardwareError(f"GRBL on {self._name()} was reset while waiting for {waiting_for} (its "
+                                "banner came again): its queue is gone and the job lost; home it and start again")
         if reply.startswith("error:"):
             code = int(reply.split(":", 1)[1]) if reply[6:].isdigit() else -1
             meaning = ERROR_MEANINGS.get(code, "see the GRBL error codes")
-            raise HardwareError(f"GRBL rejected {where}: {reply} ({meaning})")
+            raise GrblRejected(f"GRBL rejected {where}: {reply} ({meaning})")
         if reply.startswith("ALARM:"):
             raise HardwareError(_alarm_message(reply, where))
 
@@ -196,7 +215,7 @@ class GrblStreamer:
                 progress(index, len(lines))
         self.last_status = ""
         self._await(lambda reply: reply.startswith("<Idle"), "waiting for the job to finish",
-                    None)
+                    None, lines[-1] if lines else None)
 
     def _wait_until_stopped(self, timeout_s: float) -> bool:
         """Poll ``?`` until the status says the machine stands still; False on timeout."""
