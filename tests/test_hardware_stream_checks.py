@@ -211,3 +211,35 @@ def test_two_cables_on_one_channel_are_refused_not_merged(tmp_path, capsys, no_p
     assert main(["stream", path, "--port", "loop://", "--protocol", "ssc32", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err == "frame 1: cables c0 and c1 are both on channel 0 (give each cable its own servo)\n"
+
+
+def test_limits_the_wrong_way_round_are_refused_not_clamped(tmp_path, capsys, no_port):
+    path = _file(tmp_path, _samples([[1500.0]], low=2100.0, high=2000.0))
+    assert main(["stream", path, "--port", "loop://", "--protocol", "ssc32", "--quiet"]) == 2
+    assert capsys.readouterr().err == "frame 1, cable c0: min_us 2100 is above max_us 2000\n"
+
+
+def test_rows_of_one_frame_at_two_times_are_refused(tmp_path, capsys, no_port):
+    samples = _samples([[1500.0, 1600.0]])
+    first = samples[1]
+    samples[1] = ServoSample(first.frame, 0.5, first.cable, first.tension_n, first.length_m, first.pulse_us,
+                             first.channel, first.min_us, first.max_us)
+    assert main(["stream", _file(tmp_path, samples), "--port", "loop://", "--protocol", "maestro",
+                 "--quiet"]) == 2
+    assert capsys.readouterr().err == "frame 1: its rows give two times, 0 s and 0.5 s (cable c1)\n"
+
+
+@pytest.mark.parametrize("option", [["--multi-target"], ["--accel", "5"], ["--detect-baud"],
+                                    ["--speed-us-s", "100"]])
+def test_a_maestro_option_for_the_ssc32_is_refused_not_ignored(tmp_path, capsys, no_port, option):
+    path = _file(tmp_path, _samples([[1500.0]]))
+    assert main(["stream", path, "--port", "loop://", "--protocol", "ssc32", *option]) == 2
+    assert "is a Maestro option; --protocol ssc32 has none of it" in capsys.readouterr().err
+
+
+def test_a_trajectory_saved_with_a_byte_order_mark_is_read(tmp_path):
+    from bendit.servo.trajectory_csv import read_trajectory_csv
+
+    path = tmp_path / "traj.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + trajectory_csv_text(_samples([[1500.0]])).encode())
+    assert [s.pulse_us for s in read_trajectory_csv(path)] == [1500.0]

@@ -123,7 +123,23 @@ def _play(args: argparse.Namespace, port: serial.Serial, frames: list[PlayerFram
     play(frames, link, progress=None if args.quiet else _progress)
 
 
+MAESTRO_OPTIONS = ("multi_target", "speed_us_s", "accel", "detect_baud")
+
+
+def _misplaced_option(args: argparse.Namespace) -> str | None:
+    """A Maestro option given for another protocol: it would be ignored without a word."""
+    if args.protocol == "maestro":
+        return None
+    given = [name for name in MAESTRO_OPTIONS if getattr(args, name)]
+    if not given:
+        return None
+    return f"--{given[0].replace('_', '-')} is a Maestro option; --protocol {args.protocol} has none of it"
+
+
 def run(args: argparse.Namespace) -> int:
+    if (misplaced := _misplaced_option(args)) is not None:
+        print(misplaced, file=sys.stderr)
+        return 2
     baud = args.baud or DEFAULT_BAUD[args.protocol]
     frames = _checked_frames(args, baud)
     if frames is None:

@@ -45,14 +45,20 @@ def clamped_pulse(sample: ServoSample) -> float:
 
 def player_frames(samples: list[ServoSample]) -> list[PlayerFrame]:
     """Group rows by frame and clamp each pulse to its limits; two rows of a frame on one
-    channel are an error."""
+    channel, rows of a frame at different times and limits the wrong way round are errors."""
     grouped: dict[int, PlayerFrame] = {}
     owners: dict[tuple[int, int], str] = {}
     for sample in samples:
         if sample.channel is None or sample.min_us is None or sample.max_us is None:
             raise HardwareError(f"frame {sample.frame}, cable {sample.cable}: the row has no "
                                 "channel/min_us/max_us (write the file with `bendit servo`)")
+        if sample.min_us > sample.max_us:
+            raise HardwareError(f"frame {sample.frame}, cable {sample.cable}: min_us {sample.min_us:g} "
+                                f"is above max_us {sample.max_us:g}")
         frame = grouped.setdefault(sample.frame, PlayerFrame(sample.frame, sample.time_s, {}))
+        if sample.time_s != frame.time_s:
+            raise HardwareError(f"frame {sample.frame}: its rows give two times, {frame.time_s:g} s "
+                                f"and {sample.time_s:g} s (cable {sample.cable})")
         if sample.channel in frame.targets:  # two cables on one servo: one row would be lost
             other = owners[(sample.frame, sample.channel)]
             raise HardwareError(f"frame {sample.frame}: cables {other} and {sample.cable} are both on "

@@ -86,7 +86,7 @@ def _sample(row: dict[str, str]) -> ServoSample:
 
 def _rows(path: str | Path) -> list[dict[str, str]]:
     try:
-        with open(path, newline="", encoding="utf-8") as handle:
+        with open(path, newline="", encoding="utf-8-sig") as handle:  # a spreadsheet's BOM too
             reader = csv.DictReader(handle)
             if tuple(reader.fieldnames or ())[: len(HEADER)] != HEADER:
                 raise TrajectoryCsvError(f"{path}: header must start with {','.join(HEADER)}")
