@@ -58,3 +58,23 @@ def test_servo_tracking_of_the_design_poses_finds_the_designed_tensions(designed
     for solution, pose in zip(fit_frames(designed, frames), designed["poses"], strict=True):
         assert solution.tensions["flexor"] == pytest.approx(pose["tensions"]["flexor"], rel=2e-3)
         assert solution.error_max == pytest.approx(max(pose["error"].values()), abs=2e-5)
+
+
+@pytest.fixture(scope="module")
+def coiled() -> dict:
+    spec = copy.deepcopy(SPEC)
+    spec["options"] = {"template_pins": [{"rod": "finger", "slot": 0, "type": "T9"}], "max_iterations": 30}
+    return design_spec(spec)
+
+
+def test_the_embedded_spec_lists_the_coils_so_simulate_judges_the_wire_as_the_design_does(coiled):
+    coils = [t for t in coiled["rods"][0]["templates"] if t["type"] in ("T9", "T10", "T11")]
+    listed = coiled["spec"]["rods"][0]["coils"]
+    assert coils and [(c["type"], c["s_start"], c["s_end"]) for c in listed] == \
+        [(c["type"], c["s_start"], c["s_end"]) for c in coils]
+    again = simulate_spec(coiled["spec"])
+    assert again["summary"]["fabricable"] == coiled["summary"]["fabricable"] is True, again["notes"]
+    assert [t["type"] for t in again["rods"][0]["templates"]] == [c["type"] for c in listed]  # export sees them
+    without = copy.deepcopy(coiled["spec"])
+    del without["rods"][0]["coils"]
+    assert simulate_spec(without)["summary"]["fabricable"] is False  # the helix is no machine's bends

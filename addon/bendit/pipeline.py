@@ -47,10 +47,13 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
     from .core.design_run import wire_fabricable
 
     fabricable = wire_fabricable(built, [], notes)  # the rest wire as given, corners and all
+    rods = rods_entry(built)
+    for rod, given in zip(rods, spec["rods"], strict=True):
+        rod["templates"] = copy.deepcopy(given.get("coils", []))  # export makes them as coils
     return {
         "bendit_result": 1,
         "status": "converged" if converged else "failed",
-        "rods": rods_entry(built),
+        "rods": rods,
         "poses": poses,
         "anchors": {c["name"]: list(c["anchor"]) for c in spec["cables"]},
         "summary": {**summary(poses), "fabricable": fabricable},

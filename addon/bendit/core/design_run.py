@@ -95,10 +95,15 @@ def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, final: StageOutco
     return wire_fabricable(built, shape.slots if shape is not None else [], notes)
 
 
+def spec_coils(spec: dict[str, Any], rod: int) -> list[dict[str, Any]]:
+    """The hand-wound coils a spec lists on its rod (a design result's spec: rods[*].coils)."""
+    return list(spec["rods"][rod].get("coils", []))
+
+
 def wire_fabricable(built: BuiltModel, slots: list[SlotResult], notes: list[str]) -> bool:
-    """Whether a bender makes the model's rest wire with these templates in it: every
-    template's own checks, then every bend and straight against the machine (a coil's stretch
-    as its chord); each problem goes to ``notes``."""
+    """Whether a bender makes the model's rest wire with these templates in it (or, without
+    any, the coils its spec lists): every template's own checks, then every bend and straight
+    against the machine (a coil's stretch as its chord); each problem goes to ``notes``."""
     from ..fabrication.coils import collapse_coils, rod_coils
     from ..fabrication.errors import FabricationError
     from ..fabrication.polyline_bends import check_fabricable, merge_collinear
@@ -109,7 +114,8 @@ def wire_fabricable(built: BuiltModel, slots: list[SlotResult], notes: list[str]
     ok = not problems
     for r, (name, pts) in enumerate(zip(built.rod_names, built.rod_points, strict=True)):
         # The machine bends a coil's stretch as its straight chord; the helix is wound by hand.
-        coils = rod_coils({"templates": [_template_entry(built.spec, s) for s in slots if s.rod == name]}, r)
+        listed = [_template_entry(built.spec, s) for s in slots if s.rod == name] or spec_coils(built.spec, r)
+        coils = rod_coils({"templates": listed}, r)
         chords, _ = collapse_coils(np.asarray(pts, float), coils)
         merged, _ = merge_collinear(chords)
         try:
@@ -476,7 +482,8 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
         rod["labelled_edges"] = material.labelled.get(rod["name"], []) if material else []
         rod["templates"] = [_template_entry(built.spec, s) for s in (shape.slots if shape else [])
                             if s.rod == rod["name"]]
-    result_spec = designed_spec(spec, built, final.anchors, final.tensions)
+    result_spec = designed_spec(spec, built, final.anchors, final.tensions,
+                                {rod["name"]: rod["templates"] for rod in rods})
     notes += _over_stress_limit(spec, poses, final)
     return {
         "bendit_result": 1,

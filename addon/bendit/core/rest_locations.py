@@ -40,7 +40,7 @@ def _locations(spec: dict[str, Any]) -> Iterator[dict[str, Any]]:
 
 def keep_locations(spec: dict[str, Any], rod: str, before: np.ndarray, after: np.ndarray) -> None:
     """Re-express, in place, the fractions of ``spec``'s locations on ``rod`` from polyline
-    ``before`` to ``after`` (a marker's chord point too). The ends stay ends."""
+    ``before`` to ``after`` (a marker's chord point and the rod's coils too). The ends stay ends."""
     if before.shape == after.shape and np.array_equal(before, after):
         return
 
@@ -55,3 +55,5 @@ def keep_locations(spec: dict[str, Any], rod: str, before: np.ndarray, after: np
         place["s"] = moved(float(place["s"]))
         if "chord" in place:
             place["chord"]["s"] = moved(float(place["chord"]["s"]))
+    for coil in next(r for r in spec["rods"] if r["name"] == rod).get("coils", []):
+        coil["s_start"], coil["s_end"] = moved(float(coil["s_start"])), moved(float(coil["s_end"]))

@@ -15,14 +15,23 @@ from typing import Any
 
 import numpy as np
 
+from ..spec.schema import COIL_TYPES
 from .model_build import BuiltModel
 
 
 def designed_spec(spec: dict[str, Any], built: BuiltModel, anchors: dict[str, list[float]],
-                  tensions: list[dict[str, float]]) -> dict[str, Any]:
+                  tensions: list[dict[str, float]],
+                  templates: dict[str, list[dict[str, Any]]] | None = None) -> dict[str, Any]:
+    """The spec of the designed wire; ``templates``: the result's per rod, whose coils it lists
+    (rods[*].coils), so that simulate and export see them as the bender makes them."""
     out = copy.deepcopy(spec)
     for rod, pts in zip(out["rods"], built.rod_points, strict=True):
         rod["points"] = np.asarray(pts, float).tolist()
+        coils = [_coil(t) for t in (templates or {}).get(rod["name"], []) if t["type"] in COIL_TYPES]
+        if coils:
+            rod["coils"] = coils
+        else:
+            rod.pop("coils", None)
         rod["corner_angle_deg"] = 0.0  # every vertex kept,
         rod["segment_length"] = float(np.max(np.linalg.norm(np.diff(pts, axis=0), axis=1)))  # none added
     locations = [*out["supports"], *out["loads"], *out["masses"],
@@ -37,6 +46,12 @@ def designed_spec(spec: dict[str, Any], built: BuiltModel, anchors: dict[str, li
     for pose, t in zip(out["poses"], tensions, strict=True):
         pose["tensions"] = dict(t)
     return out
+
+
+def _coil(template: dict[str, Any]) -> dict[str, Any]:
+    params = template["params"]
+    return {"type": template["type"], "s_start": template["s_start"], "s_end": template["s_end"],
+            "params": {k: float(params[k]) for k in ("radius", "turns", "pitch")}}
 
 
 def _fraction(built: BuiltModel, rod: str, local: int) -> float:

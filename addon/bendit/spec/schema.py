@@ -206,12 +206,26 @@ MACHINE = Object(
 )
 
 # No numeric default for segment_length: it depends on the rod and the machine (defaults.py).
+COIL_TYPES = ("T9", "T10", "T11")
+# A helix of the rest polyline wound by hand after bending: the bender makes its stretch as the
+# chord (docs/fabrication.md). A design's result spec lists its coil templates so.
+COIL = Object(
+    {
+        "type": required(String(COIL_TYPES)),
+        "s_start": required(ARC_FRACTION),
+        "s_end": required(ARC_FRACTION),
+        "params": required(Object({"radius": required(POSITIVE), "turns": required(POSITIVE),
+                                   "pitch": required(POSITIVE)})),  # m, count, m per turn; as placed
+    }
+)
+
 ROD = Object(
     {
         "name": required(Name("rod")),
         "points": required(Array(POSITION, min_items=2, noun="points")),  # m, rest polyline
         "segment_length": optional(POSITIVE),  # m, target edge length after resampling
         "corner_angle_deg": optional(Number(ge=0, le=180), 15.0),
+        "coils": optional(Array(COIL)),  # extension
     }
 )
 

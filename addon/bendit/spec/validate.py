@@ -249,10 +249,29 @@ def _check_rods(spec: dict[str, object], report: Report) -> dict[str, list[tuple
                 key_path(path, "segment_length"),
                 f"must be <= half the rod length ({half_length:.6g} m) so the rod can bend",
             )
+        _check_coils(rod.get("coils"), key_path(path, "coils"), report)
         name = rod.get("name")
         if isinstance(name, str):
             polylines.setdefault(name, usable)
     return polylines
+
+
+def _check_coils(coils: object, path: str, report: Report) -> None:
+    """Each coil a stretch s_start < s_end, and no two overlapping."""
+    if not isinstance(coils, list):
+        return
+    spans = []
+    for j, coil in enumerate(coils):
+        if not (isinstance(coil, dict) and _is_finite(coil.get("s_start")) and _is_finite(coil.get("s_end"))):
+            continue
+        if coil["s_start"] >= coil["s_end"]:  # type: ignore[operator]
+            report(index_path(path, j), "s_start must be < s_end")
+        else:
+            spans.append((float(coil["s_start"]), float(coil["s_end"]), j))  # type: ignore[arg-type]
+    spans.sort()
+    for (_, end, i), (start, _, j) in pairwise(spans):
+        if start < end:
+            report(index_path(path, j), f"overlaps coil {i}")
 
 
 def _check_radius(spec: dict[str, object], report: Report) -> None:
