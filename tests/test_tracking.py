@@ -196,3 +196,43 @@ def test_servo_command_exits_2_on_invalid_frames(finger, tmp_path, capsys):
     assert "frames[3].targets.thumb: unknown marker (markers: knuckle, middle, tip)" in err
     assert "frames[2].targets.tip: must be [x, y, z], three finite numbers (m)" in err
     assert not (tmp_path / "traj.csv").exists()
+
+
+def _interpolated(start: dict[str, list[float]], poses: list[dict[str, Any]], steps: int) -> list[dict[str, Any]]:
+    """Frame 1 at ``start``, then ``steps`` frames along each straight line to the next pose's targets."""
+    frames, points = [{"frame": 1, "targets": start}], [start, *(p["targets"] for p in poses)]
+    for a, b in zip(points, points[1:], strict=False):
+        for k in range(1, steps + 1):
+            t = k / steps
+            frames.append({"frame": len(frames) + 1,
+                           "targets": {n: [(1 - t) * a[n][i] + t * b[n][i] for i in range(3)] for n in b}})
+    return frames
+
+
+def test_every_frame_of_the_pinned_arm_between_rest_and_its_poses_converges():
+    # SLSQP had failed five of these (one with NLopt's "more than iter SQP iterations"); MMA
+    # from its best point finishes them.
+    case = json.loads((DATA / "pinned_arm_tracking.json").read_text())
+    built = tracking_model(case)
+    rest = built.model.rest_state().positions(built.model.num_nodes)
+    start = {n: built.marker_position(rest, n).tolist() for n in built.marker_nodes}
+    solutions = fit_frames(case, _interpolated(start, case["spec"]["poses"], 6))
+    assert [s.frame for s in solutions if not s.converged] == []
+
+
+def test_a_frame_gets_the_tension_it_gets_alone_whatever_frame_came_before():
+    # SLSQP, warm-started from the frame before, ended "converged" on its first step that had
+    # no equilibrium: frame 3 kept frame 2's 2.58 N, 22 mm off, against 3.36 N solved alone.
+    from bendit.pipeline import design_spec
+
+    spec = json.loads((DATA / "minimal_finger.json").read_text())
+    spec["options"] = {"max_iterations": 60}
+    design = design_spec(spec)
+    a, b = (p["targets"] for p in design["spec"]["poses"][-2:])
+    half = {n: [(a[n][i] + b[n][i]) / 2 for i in range(3)] for n in b}
+    chained = fit_frames(design, [{"frame": 1, "targets": a}, {"frame": 2, "targets": half},
+                                  {"frame": 3, "targets": b}])
+    alone = fit_frames(design, [{"frame": 1, "targets": b}], algorithm="mma")[0]
+    assert chained[-1].converged and alone.converged
+    assert chained[-1].tensions["flexor"] == pytest.approx(alone.tensions["flexor"], rel=5e-3)
+    assert chained[-1].error_max == pytest.approx(alone.error_max, rel=5e-3)

@@ -39,6 +39,15 @@ DEFAULT_ALGORITHM = "slsqp"
 # that ends on this window, below its real limit, is solved again with the full range.
 WINDOW_GROWTH = 1.5
 WINDOW_MARGIN = 0.05
+# SLSQP can end "converged" where a step it tried had no equilibrium: the optimiser hands it the
+# last good point's gradient with a worse objective, and its line search gives up. Such an end
+# is checked: a step of STATIONARY_STEP of the box along the projected gradient must not gain
+# more than STATIONARY_GAIN of the objective, unless the yield constraint is within
+# ACTIVE_CONSTRAINT of binding (it may hold the optimum off a zero gradient). A frame of the
+# minimal finger had kept the previous frame's tension, 22 mm off, exit 0; MMA then finishes it.
+STATIONARY_STEP = 0.01
+STATIONARY_GAIN = 1e-3
+ACTIVE_CONSTRAINT = -5e-3
 
 
 class TrackingInputError(ValueError):
@@ -200,6 +209,12 @@ class FrameTracker:
         if not _usable(result) and self.state is not None:
             result = self._optimise(frame, tensions, None, self.max_tension)  # cold, from rest
             iterations += int(result.iterations)
+        if _converged(result) and not _stationary(result):
+            finished = self._optimise(frame, self._tensions_of(result), result.best.states[0],
+                                      self.max_tension, "mma")
+            iterations += int(finished.iterations)
+            if _converged(finished) and finished.best.objective <= result.best.objective:
+                result = finished
         if self.warm_start and not _converged(result):
             # From the nearest spec pose instead: a frame that went slack (a pinned wire free to
             # spin) had been every later frame's start, and none of them converged.
@@ -208,6 +223,13 @@ class FrameTracker:
             retry = self._optimise(frame, self.tensions, self.state, self.max_tension)
             iterations += int(retry.iterations)
             result = retry if _converged(retry) or not _usable(result) else result
+        if _usable(result) and not _converged(result):
+            # SLSQP's own failures (NLopt's "more than iter SQP iterations" on a slack pinned
+            # wire): MMA from its best point, kept only if it converges.
+            finished = self._optimise(frame, self._tensions_of(result), result.best.states[0],
+                                      self.max_tension, "mma")
+            iterations += int(finished.iterations)
+            result = finished if _converged(finished) else result
         solution = self._solution(frame, result)
         solution.iterations = iterations
         solution.seconds = time.perf_counter() - start
@@ -223,7 +245,7 @@ class FrameTracker:
         return dict(zip(self.built.cable_names, map(float, result.best.params[0].tensions), strict=True))
 
     def _optimise(self, frame: Frame, tensions: dict[str, float], state: Any | None,
-                  upper: np.ndarray) -> Any:
+                  upper: np.ndarray, algorithm: str | None = None) -> Any:
         built = self.built
         pose = _native.DesignPose()
         pose.base = built.pose_params({}, tensions)
@@ -234,7 +256,12 @@ class FrameTracker:
         problem = _native.DesignProblem(built.model, [pose], self.settings)
         if state is not None:
             problem.set_warm_states([state])
-        return _native.optimize_design(problem, problem.initial_point(), self.options, None)
+        default = self.options.algorithm
+        self.options.algorithm = algorithm or default
+        try:
+            return _native.optimize_design(problem, problem.initial_point(), self.options, None)
+        finally:
+            self.options.algorithm = default
 
     def _solution(self, frame: Frame, result: Any) -> FrameSolution:
         built = self.built
@@ -283,6 +310,19 @@ def _usable(result: Any) -> bool:
 
 def _converged(result: Any) -> bool:
     return _usable(result) and result.status == "converged" and bool(result.feasible)
+
+
+def _stationary(result: Any) -> bool:
+    """No first-order gain left inside the box (variables normalised to [0, 1]) at the result,
+    or the yield constraint close to binding (see STATIONARY_STEP)."""
+    best = result.best
+    constraints = np.asarray(best.constraints, float)
+    if constraints.size and constraints.max() > ACTIVE_CONSTRAINT:
+        return True
+    z, gradient = np.asarray(result.z, float), np.asarray(best.objective_gradient, float)
+    room = np.where(gradient < 0, 1.0 - z, z)  # to the bound the descent heads for
+    gain = float(np.sum(np.abs(gradient) * np.clip(room, 0.0, STATIONARY_STEP)))
+    return gain <= STATIONARY_GAIN * abs(float(best.objective))
 
 
 def _on_window(result: Any, window: np.ndarray, limit: np.ndarray) -> np.ndarray:
