@@ -49,6 +49,14 @@ def _refused(tmp_path, capsys, args) -> list[str]:
     return capsys.readouterr().err.splitlines()
 
 
+@pytest.mark.parametrize("fps", ["1e-320", "1e308", "0.0005", "20000"])
+def test_fps_must_be_a_frame_rate_whose_times_can_be_written(tmp_path, capsys, fits, fps):
+    text = json.dumps(FRAMES).replace('"fps": 24', f'"fps": {fps}')
+    lines = _refused(tmp_path, capsys, _args(tmp_path, {"flexor": SERVO}, text))
+    assert lines == [f"fps: must be from 0.001 to 10000 frames a second, got {json.loads(fps)}"]
+    assert not fits
+
+
 @pytest.mark.parametrize("fps", ["NaN", "Infinity", "-Infinity", "0", "-24", "true", '"24"', "null",
                                  pytest.param("1" + "0" * 400, id="beyond-float")])
 def test_fps_must_be_a_finite_number_above_zero(tmp_path, capsys, fits, fps):

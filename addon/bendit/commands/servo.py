@@ -28,6 +28,7 @@ from ..spec.errors import ROOT, index_path, key_path
 from .common import output_problem, positive_int
 
 FRAMES_KEYS = ("fps", "frames")
+FPS_RANGE = (1e-3, 1e4)  # time_s is written to the microsecond
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -129,7 +130,11 @@ def _fps_problem(document: dict[str, Any]) -> str | None:
                   and math.isfinite(fps) and fps > 0)
     except OverflowError:  # an integer beyond float range
         usable = False
-    return None if usable else f"fps: must be a finite number > 0, got {_describe(fps)}"
+    if not usable:
+        return f"fps: must be a finite number > 0, got {_describe(fps)}"
+    if not FPS_RANGE[0] <= fps <= FPS_RANGE[1]:  # a subnormal fps made time_s infinite
+        return f"fps: must be from {FPS_RANGE[0]:g} to {FPS_RANGE[1]:g} frames a second, got {_describe(fps)}"
+    return None
 
 
 def _frames_document(document: Any) -> tuple[float, list[Any] | None, list[str]]:
