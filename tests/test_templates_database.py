@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from bendit.templates import best_matches, database
+from bendit.templates import TemplateError, best_matches, database
 from bendit.templates.retrieval import estimated_scores, interpolation_weights
 
 MATERIAL = {"youngs_modulus": 209e9, "shear_modulus": 80e9, "yield_strength": 1.6e9, "density": 7850.0,
@@ -201,6 +201,27 @@ def test_build_says_which_template_no_shape_of_passes_its_checks(user_template_f
     assert main(["templates", "build", "--quiet", "--templates", str(path)]) == 0
     err = capsys.readouterr().err
     assert "template UX: no shape in its box passes its checks" in err and "T0" not in err
+
+
+def test_build_refuses_a_template_defined_in_two_files(user_template_file, tmp_path, monkeypatch, capsys):
+    from bendit.cli import main
+
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path / "cache"))
+    first = user_template_file()
+    second = tmp_path / "again.json"
+    second.write_text(first.read_text())
+    assert main(["templates", "build", "--quiet", "--templates", str(first), "--templates", str(second)]) == 2
+    assert f"template UX is also defined in {first}" in capsys.readouterr().err
+    assert not any((tmp_path / "cache").glob("*.bdb"))
+
+
+def test_a_database_of_templates_none_of_whose_shapes_passes_is_refused_by_name(user_template_file):
+    from bendit.templates import load_user_templates
+
+    load_user_templates(user_template_file(constraints=[{"expr": "-1", "message": "never"}]), replace=True)
+    with pytest.raises(TemplateError, match="no shape of UX passes its checks"):
+        database.build_database(MATERIAL, MACHINE, generic_levels=(2, 2, 3), max_per_template=2,
+                                templates=["UX"])
 
 
 @pytest.mark.parametrize("radius", ["0.001", "0", "-1", "nan", "25", "half"])

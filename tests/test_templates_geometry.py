@@ -15,8 +15,8 @@ from bendit.templates import (
     load_template_file,
     template_names,
 )
-from bendit.templates.definition import COIL_POINTS_PER_TURN
-from bendit.templates.library import polygon_definition, register_template
+from bendit.templates.definition import COIL_POINTS_PER_TURN, TemplateDef
+from bendit.templates.library import builtin_definitions, polygon_definition, register_template
 
 L = 0.020
 MACHINE = {"template_length": L, "h_max": 0.040, "d_min": 0.007, "alpha_max_deg": 120.0, "wire_radius": 0.0005}
@@ -186,6 +186,19 @@ BUMP = {"name": "U2", "params": [{"name": "h", "lower": "d_min", "upper": "h_max
     ({"name": "TG"}, "a built-in's name"),
     ({"params": [{"name": "h", "lower": "h_max", "upper": "d_min", "initial": "d_min"}]},
      "parameter h: lower 2 > upper 0.35"),  # had loaded, and left the template without samples
+    # Each named by its place (they had given the evaluator's message alone, or a traceback):
+    ({"vertices": [["0", "0"], ["0.4*l", "h/(h - 0.35*l)"], ["l", "0"]]},
+     "vertex 1 y at the initial values, l = 1: cannot evaluate 'h/(h - 0.35*l)': float division by zero"),
+    ({"vertices": [["0", "0"], ["0.4*l", "-" * 1500 + "h"], ["l", "0"]]},
+     "vertex 1 y: expression nested deeper than 100 levels"),
+    ({"vertices": [["0", "0", "0"], ["l", "0", "0"]]}, "vertices must be a list of [x, y] pairs"),
+    ({"params": [{"name": "h", "lower": "0", "upper": "1e308*10", "initial": "0"}]},
+     "parameter h: bounds 0..inf are not finite"),
+    ({"params": [{"name": "h", "lower": "0", "upper": "1", "initial": "0", "levels": 2.7}]},
+     "parameter h: levels: must be a whole number, got 2.7"),
+    ({"params": [{"name": "h", "lower": "0", "upper": "1", "initial": "g"},
+                 {"name": "g", "lower": "0", "upper": "1", "initial": "0"}]},
+     "parameter h initial uses unknown name(s) g"),  # only earlier parameters
 ])
 def test_a_user_template_that_would_fail_later_is_refused_when_loaded(change, message, tmp_path):
     path = tmp_path / "bump.json"
@@ -193,6 +206,29 @@ def test_a_user_template_that_would_fail_later_is_refused_when_loaded(change, me
     with pytest.raises(TemplateError, match=re.escape(message)):
         for template in load_template_file(path):
             register_template(template)
+
+
+def test_a_file_that_defines_a_template_twice_is_refused(tmp_path):
+    path = tmp_path / "twice.json"
+    path.write_text(json.dumps([BUMP, {**BUMP, "description": "the other"}]))
+    with pytest.raises(TemplateError, match="template U2 is defined twice"):
+        load_template_file(path)
+
+
+def test_bounds_and_coils_that_fail_only_at_the_build_machine_are_named_not_raised(tmp_path):
+    path = tmp_path / "late.json"
+    late = {**BUMP, "name": "U3", "params": [{"name": "h", "lower": "d_min", "upper": "h_max + 0/(l - 0.02)",
+                                              "initial": "d_min"}]}
+    path.write_text(json.dumps(late))
+    (template,) = load_template_file(path)  # fine at the reference machine, l = 1
+    with pytest.raises(TemplateError, match=r"U3: parameter h: bounds for the machine l = 0.02 m: .*division"):
+        template.bounds(MACHINE)
+    coil = next(d for d in builtin_definitions() if d["name"] == "T9")
+    broken = json.loads(json.dumps({**coil, "name": "C9"}))
+    broken["coil"]["radius"] = f"({broken['coil']['radius']}) + 0/(w - {0.3 * L})"
+    c9 = TemplateDef(broken)
+    values = {**c9.initial_values(MACHINE), "w": 0.3 * L}
+    assert [p for p in c9.check(values, MACHINE) if p.startswith("coil: cannot evaluate")]
 
 
 @pytest.mark.parametrize("source", [

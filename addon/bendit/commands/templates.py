@@ -59,9 +59,13 @@ def _load_user(paths: list[str]) -> bool:
     from ..templates import load_user_templates
     from ..templates.definition import TemplateError
 
+    seen: dict[str, str] = {}  # template name -> the file that defined it
     for path in paths:
         try:
-            load_user_templates(path, replace=True)
+            for template in load_user_templates(path, replace=True):
+                if template.name in seen:
+                    raise TemplateError(f"template {template.name} is also defined in {seen[template.name]}")
+                seen[template.name] = path
         except OSError as exc:
             print(f"{path}: cannot read it ({exc.strerror or exc})", file=sys.stderr)
             return False

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..io_atomic import write_bytes_atomic, write_problem
 from . import similarity as sim
-from .definition import COIL_POINTS_PER_TURN, TemplateDef
+from .definition import COIL_POINTS_PER_TURN, TemplateDef, TemplateError
 from .library import GENERIC_NAME, fabricable_templates, get_template, user_definitions
 
 MAGIC = b"BENDITDB"
@@ -188,6 +188,9 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
 
     canonical = [i for i, p in enumerate(gp) if p[1] > 0 or (p[1] == 0 and p[2] >= 0) or partner(p, "R") < 0]
     shapes = fabricable_samples(machine, max_per_template, settings["templates"][1:])
+    if not shapes:
+        raise TemplateError(f"no shape of {', '.join(settings['templates'][1:])} passes its checks for "
+                            f"this machine (l = {l:g} m): the database would have nothing to retrieve")
     jobs: list[tuple[str, int, str]] = [("G", i, "B") for i in canonical]
     jobs += [("G", i, "A") for i in range(len(gp)) if partner(gp[i], "P") < 0]
     jobs += [("F", k, e) for k in range(len(shapes)) for e in ("B", "A")]

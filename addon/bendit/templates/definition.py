@@ -74,11 +74,13 @@ class TemplateDef:
     def __init__(self, definition: dict[str, Any]):
         try:
             self._parse(definition)
-        except (KeyError, TypeError, ExpressionError) as exc:
+            self._validate()
+        except (KeyError, TypeError, ValueError) as exc:  # ExpressionError is a ValueError
+            if isinstance(exc, TemplateError):
+                raise
             name = definition.get("name", "?") if isinstance(definition, dict) else "?"
             reason = f"missing field {exc}" if isinstance(exc, KeyError) else str(exc)
             raise TemplateError(f"template {name}: {reason}") from None
-        self._validate()
 
     # ---- definition -----------------------------------------------------------------------
     def _parse(self, d: dict[str, Any]) -> None:
@@ -96,10 +98,18 @@ class TemplateDef:
             kind = p.get("kind", "tunable")
             if kind not in KINDS:
                 raise TemplateError(f"template {self.name}: parameter {p['name']}: kind must be one of {KINDS}")
-            self.params.append(Param(str(p["name"]), Expression(p["lower"]), Expression(p["upper"]),
-                                     Expression(p["initial"]), kind, int(p.get("levels", 3)),
+            where = f"template {self.name}: parameter {p['name']}"
+            self.params.append(Param(str(p["name"]), _expression(p["lower"], f"{where}: lower"),
+                                     _expression(p["upper"], f"{where}: upper"),
+                                     _expression(p["initial"], f"{where}: initial"), kind,
+                                     _whole(p.get("levels", 3), f"{where}: levels"),
                                      str(p.get("description", ""))))
-        self.vertex_exprs = [(Expression(x), Expression(y)) for x, y in d["vertices"]]
+        vertices = d["vertices"]
+        if not isinstance(vertices, list) or not all(isinstance(v, list) and len(v) == 2 for v in vertices):
+            raise TemplateError(f"template {self.name}: vertices must be a list of [x, y] pairs")
+        self.vertex_exprs = [(_expression(x, f"template {self.name}: vertex {i} x"),
+                              _expression(y, f"template {self.name}: vertex {i} y"))
+                             for i, (x, y) in enumerate(vertices)]
         self._vertices = ExpressionTuple([e for xy in self.vertex_exprs for e in xy])
         coil = d.get("coil")
         self.coil_exprs = None if coil is None else {
@@ -109,7 +119,8 @@ class TemplateDef:
                             for c in d.get("constraints", [])]
         self.theta_samples = [Expression(t) for t in d.get("thetas", ["0", "pi"])]
         self.generic = bool(d.get("generic", False))
-        self.max_samples = None if d.get("max_samples") is None else int(d["max_samples"])
+        self.max_samples = (None if d.get("max_samples") is None
+                            else _whole(d["max_samples"], f"template {self.name}: max_samples"))
 
     def _validate(self) -> None:
         names = [p.name for p in self.params]
@@ -129,7 +140,19 @@ class TemplateDef:
             raise TemplateError(f"template {self.name}: coil segment out of range")
         machine = {"template_length": 1.0, "h_max": 2.0, "d_min": 0.35, "alpha_max_deg": 120.0}
         self.bounds(machine)  # a swapped pair of bounds is refused at load, not at a build
-        v = self.vertices(self.initial_values(machine), 1.0)
+        initial = self.initial_values(machine)
+        try:
+            v = self.vertices(initial, 1.0)
+        except ExpressionError:  # name the coordinate that fails, not the whole vertex list
+            env = self._env(initial, 1.0)
+            for i, xy in enumerate(self.vertex_exprs):
+                for axis, expression in zip("xy", xy, strict=True):
+                    try:
+                        expression(env)
+                    except ExpressionError as exc:
+                        raise TemplateError(f"template {self.name}: vertex {i} {axis} at the initial "
+                                            f"values, l = 1: {exc}") from None
+            raise
         if np.abs(v[0]).max() > 1e-9 or abs(v[-1, 0] - 1) > 1e-9 or abs(v[-1, 1]) > 1e-9:
             raise TemplateError(f"template {self.name}: vertices must run from (0, 0) to (l, 0); got "
                                 f"{v[0].tolist()} .. {v[-1].tolist()} at the initial values, l = 1")
@@ -139,9 +162,12 @@ class TemplateDef:
         leave the template without samples) once a database build evaluates it."""
         machine = params | {"l", *MACHINE_SYMBOLS}
         uses: list[tuple[str, Expression, set[str]]] = []
-        for p in self.params:
-            uses += [(f"parameter {p.name} {what}", e, machine) for what, e in
-                     (("lower", p.lower), ("upper", p.upper), ("initial", p.initial))]
+        earlier: set[str] = set()
+        for p in self.params:  # an initial value may use the parameters before it (initial_values)
+            uses += [(f"parameter {p.name} {what}", e, allowed) for what, e, allowed in
+                     (("lower", p.lower, machine), ("upper", p.upper, machine),
+                      ("initial", p.initial, earlier | {"l", *MACHINE_SYMBOLS}))]
+            earlier = earlier | {p.name}
         uses += [(f"vertex {i}", e, params | {"l"}) for i, xy in enumerate(self.vertex_exprs) for e in xy]
         uses += [(f"coil {k}", e, params | {"l"}) for k, e in (self.coil_exprs or {}).items() if k != "segment"]
         uses += [(f"constraint {c!r}", e, machine) for e, c in self.constraints]
@@ -228,7 +254,16 @@ class TemplateDef:
     def bounds(self, machine: dict[str, float]) -> dict[str, tuple[float, float]]:
         """Declared bounds of every parameter for this machine (the database samples this box)."""
         env = machine_env(machine)
-        box = {p.name: (p.lower(env), p.upper(env)) for p in self.params}
+        box = {}
+        for p in self.params:
+            try:
+                box[p.name] = (p.lower(env), p.upper(env))
+            except ExpressionError as exc:
+                raise TemplateError(f"template {self.name}: parameter {p.name}: bounds for the machine "
+                                    f"l = {env['l']:g} m: {exc}") from None
+            if not all(math.isfinite(b) for b in box[p.name]):
+                raise TemplateError(f"template {self.name}: parameter {p.name}: bounds "
+                                    f"{box[p.name][0]:g}..{box[p.name][1]:g} are not finite")
         empty = [f"{n}: lower {lo:.6g} > upper {hi:.6g}" for n, (lo, hi) in box.items() if not lo <= hi]
         if empty:  # an empty box would leave the template without samples, silently
             raise TemplateError(f"template {self.name}: parameter {'; '.join(empty)} for the machine "
@@ -239,7 +274,11 @@ class TemplateDef:
         env = machine_env(machine)
         values: dict[str, float] = {}
         for p in self.params:  # an initial value may refer to earlier parameters
-            values[p.name] = p.initial({**env, **values})
+            try:
+                values[p.name] = p.initial({**env, **values})
+            except ExpressionError as exc:
+                raise TemplateError(f"template {self.name}: parameter {p.name}: initial value for the "
+                                    f"machine l = {env['l']:g} m: {exc}") from None
         return values
 
     def tunable_bounds(self, machine: dict[str, float], values: dict[str, float] | None = None,
@@ -364,7 +403,10 @@ class TemplateDef:
             problems.append(f"end points: the polyline must run from (0, 0) to (l, 0), got {v[0]} .. {v[-1]}")
         if quick and problems:
             return problems
-        coil = self.coil(values, l)
+        try:
+            coil = self.coil(values, l)
+        except ExpressionError as exc:
+            return [*problems, f"coil: {exc}"]
         problems += _polyline_problems(v, env, strict_ends, coil, quick)
         if coil is not None:
             r_lo, r_hi = (Expression(e)(env) for e in COIL_RADIUS_RANGE)
@@ -484,6 +526,20 @@ def segment_distances(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
     return np.where(crossing, 0.0, d)
 
 
+def _expression(source: Any, where: str) -> Expression:
+    try:
+        return Expression(source)
+    except ExpressionError as exc:
+        raise TemplateError(f"{where}: {exc}") from None
+
+
+def _whole(value: Any, where: str) -> int:
+    whole = isinstance(value, int) or (isinstance(value, float) and value.is_integer())
+    if isinstance(value, bool) or not whole:
+        raise TemplateError(f"{where}: must be a whole number, got {value!r}")
+    return int(value)
+
+
 def _refuse_unknown_fields(d: dict[str, Any], known: set[str], where: str) -> None:
     """A misspelt field (``constraint`` for ``constraints``) would be silently ignored."""
     unknown = sorted(set(d) - known)
@@ -501,4 +557,9 @@ def load_template_file(path: str | Path) -> list[TemplateDef]:
         data = [data]
     if not isinstance(data, list) or not all(isinstance(d, dict) for d in data):
         raise TemplateError(f"{path}: needs a template object, a list of them, or {{\"templates\": [...]}}")
-    return [TemplateDef(d) for d in data]
+    templates = [TemplateDef(d) for d in data]
+    names = [t.name for t in templates]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:  # registered one after the other, the second would silently replace the first
+        raise TemplateError(f"{path}: template {twice[0]} is defined twice")
+    return templates

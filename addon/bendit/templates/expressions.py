@@ -23,6 +23,7 @@ FUNCTIONS: dict[str, Callable[..., float]] = {
 }
 CONSTANTS: dict[str, float] = {"pi": math.pi}
 MAX_LENGTH = 2000  # characters; a definition is data, not a program
+MAX_DEPTH = 100  # nesting of operators and calls (1,500 unary minuses overflowed Python's stack)
 
 _BINARY = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)
 _UNARY = (ast.USub, ast.UAdd)
@@ -52,13 +53,15 @@ class Expression:
         if len(source) > MAX_LENGTH:
             raise ExpressionError(f"expression longer than {MAX_LENGTH} characters")
         self.source = source
+        self.names: set[str] = set()
         try:
             tree = ast.parse(source.strip(), mode="eval")
+            self.tree = self._checked(tree.body, 0)
+            self._code = _bytecode(self.tree)
         except SyntaxError as exc:
             raise ExpressionError(f"cannot parse {source!r}: {exc.msg}") from None
-        self.names: set[str] = set()
-        self.tree = self._checked(tree.body)
-        self._code = _bytecode(self.tree)
+        except (RecursionError, MemoryError):  # the parser's or the compiler's own limits
+            raise ExpressionError(f"expression nested deeper than {MAX_DEPTH} levels") from None
 
     def __call__(self, env: Env) -> float:
         return _number(_run(self._code, env, self.source), self.source)
@@ -66,8 +69,11 @@ class Expression:
     def __repr__(self) -> str:
         return f"Expression({self.source!r})"
 
-    def _checked(self, node: ast.AST) -> ast.expr:
+    def _checked(self, node: ast.AST, depth: int) -> ast.expr:
         """The node with its numbers as floats; ExpressionError at anything not allowed."""
+        if depth > MAX_DEPTH:
+            raise ExpressionError(f"expression nested deeper than {MAX_DEPTH} levels")
+        depth += 1
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, int | float):
                 raise ExpressionError(f"only numbers are allowed as constants, got {node.value!r}")
@@ -80,15 +86,15 @@ class Expression:
             self.names.add(node.id)  # looked up in the environment only, never in globals
             return ast.Subscript(ast.Name(_ENV, ast.Load()), ast.Constant(node.id), ast.Load())
         if isinstance(node, ast.BinOp) and isinstance(node.op, _BINARY):
-            return ast.BinOp(self._checked(node.left), node.op, self._checked(node.right))
+            return ast.BinOp(self._checked(node.left, depth), node.op, self._checked(node.right, depth))
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, _UNARY):
-            return ast.UnaryOp(node.op, self._checked(node.operand))
+            return ast.UnaryOp(node.op, self._checked(node.operand, depth))
         if isinstance(node, ast.Call):
             if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
                 raise ExpressionError(f"only calls of {sorted(FUNCTIONS)} are allowed")
             if node.keywords:
                 raise ExpressionError("keyword arguments are not allowed")
-            return ast.Call(ast.Name(node.func.id, ast.Load()), [self._checked(a) for a in node.args], [])
+            return ast.Call(ast.Name(node.func.id, ast.Load()), [self._checked(a, depth) for a in node.args], [])
         raise ExpressionError(f"{type(node).__name__} is not allowed in a template expression")
 
 
