@@ -210,11 +210,8 @@ class FrameTracker:
             result = self._optimise(frame, tensions, None, self.max_tension)  # cold, from rest
             iterations += int(result.iterations)
         if _converged(result) and not _stationary(result):
-            finished = self._optimise(frame, self._tensions_of(result), result.best.states[0],
-                                      self.max_tension, "mma")
-            iterations += int(finished.iterations)
-            if _converged(finished) and finished.best.objective <= result.best.objective:
-                result = finished
+            result, used = self._finished_by_mma(frame, result)
+            iterations += used
         if self.warm_start and not _converged(result):
             # From the nearest spec pose instead: a frame that went slack (a pinned wire free to
             # spin) had been every later frame's start, and none of them converged.
@@ -224,12 +221,9 @@ class FrameTracker:
             iterations += int(retry.iterations)
             result = retry if _converged(retry) or not _usable(result) else result
         if _usable(result) and not _converged(result):
-            # SLSQP's own failures (NLopt's "more than iter SQP iterations" on a slack pinned
-            # wire): MMA from its best point, kept only if it converges.
-            finished = self._optimise(frame, self._tensions_of(result), result.best.states[0],
-                                      self.max_tension, "mma")
-            iterations += int(finished.iterations)
-            result = finished if _converged(finished) else result
+            # SLSQP's own failures (NLopt's "more than iter SQP iterations" on a slack pinned wire).
+            result, used = self._finished_by_mma(frame, result)
+            iterations += used
         solution = self._solution(frame, result)
         solution.iterations = iterations
         solution.seconds = time.perf_counter() - start
@@ -237,6 +231,15 @@ class FrameTracker:
             self.start_from(solution.tensions, result.best.states[0])
         self.previous = solution
         return solution
+
+    def _finished_by_mma(self, frame: Frame, result: Any) -> tuple[Any, int]:
+        """MMA from ``result``'s point over the full range: its result where it converges and
+        ends no worse, else ``result``; and MMA's evaluations."""
+        finished = self._optimise(frame, self._tensions_of(result), result.best.states[0],
+                                  self.max_tension, "mma")
+        better = _converged(finished) and (not _converged(result)
+                                           or finished.best.objective <= result.best.objective)
+        return (finished if better else result), int(finished.iterations)
 
     def _vector(self, tensions: dict[str, float]) -> np.ndarray:
         return np.array([float(tensions.get(c, 0.0)) for c in self.built.cable_names])
