@@ -19,9 +19,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         try:
-            module = importlib.import_module(f"bendit.commands.{name}")
+            # Relative: installed as a Blender extension the package is bl_ext.<repo>.bendit.
+            module = importlib.import_module(f".commands.{name}", __package__)
         except ModuleNotFoundError as exc:
-            if exc.name != f"bendit.commands.{name}":
+            if exc.name != f"{__package__}.commands.{name}":
                 raise
             continue
         module.register(sub)

@@ -16,7 +16,7 @@ import stat
 from pathlib import Path
 from typing import Any
 
-from bendit.spec.errors import ROOT, index_path, key_path
+from .spec.errors import ROOT, index_path, key_path
 
 
 def write_json_atomic(path: str | Path, obj: Any, *, indent: int | None = 2) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bendit.spec import SpecError, load_spec
+from ..spec import SpecError, load_spec
 
 EXIT_INVALID = 2  # spec-v1.md: 2 on invalid input
 
