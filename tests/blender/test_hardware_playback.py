@@ -239,6 +239,15 @@ def test_pulses_the_ssc32_cannot_take_are_refused_before_opening(timeline):
         bb.play_on_hardware(timeline, "/nonexistent/port", "maestro", wide)
 
 
+def test_a_network_port_is_refused_while_online_access_is_off(timeline, monkeypatch):
+    sample = [ServoSample(1, 0.0, "c", 1.0, 0.1, 1500.0, 0, 1000.0, 2000.0)]
+    monkeypatch.setattr(hardware_playback, "online_access", lambda: False)
+    with pytest.raises(bb.PlaybackError, match="a network port, and Blender's online access is off"):
+        bb.play_on_hardware(timeline, "socket://localhost:9", "maestro", sample)
+    with pytest.raises(bb.PlaybackError, match="/nonexistent/port: cannot open"):  # a device: not asked
+        bb.play_on_hardware(timeline, "/nonexistent/port", "maestro", sample)
+
+
 @pytest.mark.parametrize("device", [MaestroEmulator], indirect=True)
 def test_port_menu_lists_the_controller(timeline, device, monkeypatch):
     settings = timeline.bendit.hardware

@@ -77,11 +77,23 @@ def load_trajectory(scene: Any, trajectory: str | os.PathLike | Sequence[ServoSa
     return list(trajectory)
 
 
+# pyserial URL schemes that open a network connection (the others are local devices or tests).
+NETWORK_SCHEMES = ("socket://", "rfc2217://")
+
+
+def online_access() -> bool:
+    """Blender's Preferences > System > Allow Online Access (4.2+; older Blenders have none)."""
+    return bool(getattr(bpy.app, "online_access", True))
+
+
 def _open(port: str, baud: int) -> serial.Serial:
     try:
         import serial
     except ImportError:
         raise PlaybackError(NO_PYSERIAL) from None
+    if port.lower().startswith(NETWORK_SCHEMES) and not online_access():
+        raise PlaybackError(f"{port}: a network port, and Blender's online access is off "
+                            "(Preferences > System > Allow Online Access)")
     try:
         return serial.serial_for_url(port, baudrate=baud, write_timeout=1.0)
     except (serial.SerialException, ValueError, OSError) as exc:
