@@ -132,6 +132,23 @@ def test_a_failed_refinement_leaves_the_scene_unchanged(designed, monkeypatch, e
     assert _state(designed) == before
 
 
+@pytest.mark.parametrize("stored, message", [
+    ("[1, 2]", "not a Bend-It result"), ("null", "not a Bend-It result"),
+    ('{"design_state": 5}', "not a Bend-It result"), ("not json", "not a Bend-It result"),
+    ('{"bendit_result": 1, "rods": []}', "has no alternative 0 of template 0")])
+def test_a_stored_result_that_cannot_take_the_pick_is_reported_and_changes_nothing(designed, stored, message):
+    # Its errors had escaped as Python errors, some after the template list was swapped.
+    designed.bendit.result_json = stored
+    before = _state(designed)
+    with pytest.raises(RuntimeError, match=message) as raised:
+        bpy.ops.bendit.choose_template_alternative(template=0, alternative=0)
+    assert "Traceback" not in str(raised.value)
+    assert _state(designed) == before
+    with pytest.raises(ValueError, match=message):
+        bb.choose_template_alternative(designed, 0, 0)
+    assert _state(designed) == before
+
+
 def test_the_refinement_runs_as_a_job_and_the_scene_changes_only_when_applied(designed, monkeypatch):
     calls = []
 

@@ -28,6 +28,8 @@ class Choice:
     pins: list[dict[str, Any]]
     # The stored result to re-run Stage 3 from (it came from a full design), else None.
     refine_from: dict[str, Any] | None
+    # The stored result (JSON) with the two types swapped, for a pick that is not refined.
+    swapped: str | None
 
 
 def plan_choice(scene: Any, template: int, alternative: int) -> Choice:
@@ -43,9 +45,39 @@ def plan_choice(scene: Any, template: int, alternative: int) -> Choice:
     pins = [{"rod": p.rod, "slot": p.slot, "type": p.type} for p in settings.template_pins
             if (p.rod, p.slot) != (item.rod, slot)]
     pins.append({"rod": item.rod, "slot": slot, "type": chosen})
-    result = json.loads(settings.result_json) if settings.result_json else None
-    refine_from = result if result and "generic" in result.get("design_state", {}) else None
-    return Choice(template, alternative, item.rod, slot, chosen, pins, refine_from)
+    result = _stored_result(settings)
+    state = result.get("design_state") if result else None
+    refine_from = result if isinstance(state, dict) and "generic" in state else None
+    swapped = _swapped(result, item.rod, slot, alternative) if result else None
+    return Choice(template, alternative, item.rod, slot, chosen, pins, refine_from, swapped)
+
+
+def _stored_result(settings: Any) -> dict[str, Any] | None:
+    """The scene's stored result, or None; ValueError if it is not a Bend-It result."""
+    if not settings.result_json:
+        return None
+    try:
+        result = json.loads(settings.result_json)
+    except json.JSONDecodeError:
+        result = None
+    if not isinstance(result, dict) or not isinstance(result.get("rods"), list):
+        raise ValueError("The stored result is not a Bend-It result: run Design again")
+    return result
+
+
+def _swapped(result: dict[str, Any], rod_name: str, slot: int, alternative: int) -> str:
+    """``result`` as JSON with template ``slot`` of ``rod_name`` and its alternative swapped."""
+    out = json.loads(json.dumps(result))
+    rod = next((r for r in out["rods"] if isinstance(r, dict) and r.get("name") == rod_name), None)
+    try:
+        entry = rod["templates"][slot]  # type: ignore[index]
+        picked = entry["alternatives"][alternative]
+        for key in ("type", "params", "score"):
+            entry[key], picked[key] = picked.get(key), entry.get(key)
+    except (TypeError, KeyError, IndexError, AttributeError):
+        raise ValueError(f"The stored result has no alternative {alternative} of template {slot} on "
+                         f"rod {rod_name}: run Design again") from None
+    return json.dumps(out)
 
 
 def refine(choice: Choice, progress: core.Progress | None = None, cancel: Any = None) -> dict[str, Any]:
@@ -83,15 +115,8 @@ def _swap(settings: Any, choice: Choice) -> None:
     item.score, alt.score = alt.score, item.score
     item.params_json, alt.params_json = alt.params_json, item.params_json
     alt.name = alt.type
-    if not settings.result_json:
-        return
-    result = json.loads(settings.result_json)
-    rod = next(r for r in result["rods"] if r["name"] == choice.rod)
-    entry = rod["templates"][choice.slot]
-    picked = entry["alternatives"][choice.alternative]
-    for key in ("type", "params", "score"):
-        entry[key], picked[key] = picked.get(key), entry.get(key)
-    settings.result_json = json.dumps(result)
+    if choice.swapped is not None:
+        settings.result_json = choice.swapped
 
 
 def choose_template_alternative(scene: Any, template: int, alternative: int) -> str:
