@@ -215,6 +215,11 @@ def test_a_rig_in_edit_mode_is_refused_by_name_since_its_bones_are_not_yet_store
     assert len(scene.bendit.rods) == 0
     bb.wire_from_bones([rig])
     assert bb.scene_to_spec(scene, validate=False)["rods"][0]["points"][-1] == pytest.approx([0.1, 0, 0])
+    with bpy.context.temp_override(active_object=rig, object=rig):  # and a spec is not made of it either
+        bpy.ops.object.mode_set(mode="EDIT")
+        with pytest.raises(bb.SpecError, match="rig is in edit mode; leave edit mode first"):
+            bb.scene_to_spec(scene, validate=False)
+        bpy.ops.object.mode_set(mode="OBJECT")
 
 
 def test_an_empty_bone_list_is_refused_rather_than_making_nothing(scene):
@@ -222,3 +227,13 @@ def test_an_empty_bone_list_is_refused_rather_than_making_nothing(scene):
     with pytest.raises(ValueError, match="bones is empty"):
         bb.wire_from_bones([rig], bones=[])
     assert len(scene.bendit.rods) == 0
+
+
+def test_a_chain_cut_short_drops_the_markers_of_the_bones_it_no_longer_holds(scene):
+    rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.03, 0, 0)},
+                              {"name": "b", "head": (0.03, 0, 0), "tail": (0.06, 0, 0), "parent": "a"},
+                              {"name": "c", "head": (0.06, 0, 0), "tail": (0.09, 0, 0), "parent": "b"}])
+    bb.wire_from_bones([rig])
+    assert [m.bone for m in scene.bendit.markers] == ["c"]
+    bb.wire_from_bones([rig], bones=["a", "b"])  # c's tail is off the wire now
+    assert [(m.bone, m.rod, m.s) for m in scene.bendit.markers] == [("b", "rig.a", 1.0)]

@@ -180,7 +180,7 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
     Run again, it refreshes the rods it made (a chain grown, shortened or split since keeps
     the rod sharing its root, else most of its bones) and adds no twins: their markers, joints
     and the cables on them stay, markers that follow a bone move to its tail on the new rest
-    wire, and joints whose ends no longer meet go.
+    wire (and go where no rod holds the bone any more), and joints whose ends no longer meet go.
     """
     if isinstance(bones, str):
         raise ValueError("bones must be a list of bone names, not one string")
@@ -292,6 +292,7 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
         if p.branch:
             branches.add(rod.name)
     follow_rig(settings, [p.armature for p in planned])
+    _drop_unwired_markers(settings, [p.armature for p in planned])
     for p, rod_name in zip(planned, names, strict=True):
         for bone in _tracked(p.chain, markers):
             _ensure_marker(settings, rod_name, p.armature, p.chain, bone)
@@ -370,6 +371,21 @@ def follow_rig(settings: Any, armatures: Iterable[bpy.types.Object]) -> None:
         if marker.armature is not None and marker.armature.name in names:
             place = marker_spec(settings, marker)
             marker.rod, marker.s = place["rod"], place["s"]
+
+
+def _drop_unwired_markers(settings: Any, armatures: Iterable[bpy.types.Object]) -> None:
+    """Remove markers following a bone of ``armatures`` that no rod of their rig holds now (a
+    chain cut short, say in pose mode): their tails are off the wire, their targets unreachable.
+    A marker the user put on another kind of rod keeps its place (_home)."""
+    names = {ob.name for ob in armatures}
+    for i in reversed(range(len(settings.markers))):
+        marker = settings.markers[i]
+        if marker.armature is None or marker.armature.name not in names or not marker.bone:
+            continue
+        own = settings.rods.get(marker.rod)
+        on_rig = own is None or (own.source == "BONES" and own.armature == marker.armature)
+        if on_rig and _home(settings, marker) is None:
+            settings.markers.remove(i)
 
 
 def _joined(settings: Any, a: tuple[str, str], b: tuple[str, str]) -> bool:

@@ -17,6 +17,8 @@ def rod_points(scene: Any, rod: Any) -> list[list[float]]:
     if rod.source == "BONES":
         if rod.armature is None:
             raise SpecError(f"Rod {rod.name}: its armature is gone")
+        if rod.armature.mode == "EDIT":  # its bones reach the armature data only when edit mode ends
+            raise SpecError(f"Rod {rod.name}: {rod.armature.name} is in edit mode; leave edit mode first")
         chain = bones.decode_chain(rod.bones)
         missing = [b for b in chain if b not in rod.armature.data.bones]
         if missing:
