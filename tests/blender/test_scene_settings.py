@@ -56,6 +56,20 @@ def test_a_user_template_file_reaches_the_spec_and_a_bad_one_is_named(scene, tmp
         bb.scene_to_spec(finger)
 
 
+def test_file_fields_take_blend_relative_paths_without_a_warning(scene):
+    import warnings
+
+    from bendit.blender import compat
+
+    if not compat.RELATIVE_PATH_OPTIONS:
+        pytest.skip(f"Blender {bpy.app.version_string} has no PATH_SUPPORTS_BLEND_RELATIVE")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # 5.0 warned: "does not support blend relative" paths
+        scene.bendit.user_templates_file = "//templates.json"
+        scene.bendit.hardware.trajectory_path = "//servo.csv"
+    assert scene.bendit.user_templates_file == "//templates.json"
+
+
 def test_each_new_cable_gets_its_own_servo_channel(scene):
     # All had channel 0, so `servo` refused every scene with two cables ("two cables share a channel").
     leg = ex.dino_leg()

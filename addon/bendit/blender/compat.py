@@ -15,6 +15,11 @@ VERSION: tuple[int, int, int] = tuple(bpy.app.version)  # type: ignore[assignmen
 # 4.4 introduced slotted actions; 5.0 removed the legacy ``Action.fcurves`` proxy.
 HAS_SLOTTED_ACTIONS = VERSION >= (4, 4, 0)
 HAS_LAYOUT_PROGRESS = "progress" in {f.identifier for f in bpy.types.UILayout.bl_rna.functions}
+# Options of a file path property that takes "//" paths (relative to the .blend): newer
+# Blenders warn when such a path is set without the option; older ones (4.2) lack it.
+RELATIVE_PATH_OPTIONS: set[str] = ({"PATH_SUPPORTS_BLEND_RELATIVE"}
+                                   if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties
+                                   else set())
 
 
 def fcurves_of(id_data: Any) -> Iterable[Any]:

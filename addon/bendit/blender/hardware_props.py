@@ -11,6 +11,8 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy.types import PropertyGroup
 
+from . import compat
+
 NO_PORT = "NONE"
 # Blender keeps only pointers to the item strings: they must stay referenced here.
 _PORT_ITEMS: list[tuple[str, str, str]] = []
@@ -56,7 +58,7 @@ class BenditHardwareSettings(PropertyGroup):
         ("maestro", "Maestro", "Pololu Maestro compact protocol (set target 0x84)"),
         ("ssc32", "SSC-32", "Lynxmotion SSC-32 group moves timed by the frame")])
     trajectory_path: StringProperty(
-        name="Trajectory", subtype="FILE_PATH", default="",
+        name="Trajectory", subtype="FILE_PATH", default="", options=compat.RELATIVE_PATH_OPTIONS,
         description="Servo trajectory CSV (bendit servo); empty: from the last design result")
     baud: IntProperty(name="Baud", default=9600, min=300,
                       description="Serial speed (the Maestro's USB port ignores it)")

@@ -18,7 +18,7 @@ from bpy.props import (
 )
 from bpy.types import Object, PropertyGroup
 
-from . import presets
+from . import compat, presets
 from .hardware_props import BenditHardwareSettings
 
 
@@ -182,7 +182,7 @@ class BenditSettings(PropertyGroup):
                ("WIRE", "Also in the wire", "Stage 3 also tries every template type in the wire and "
                 "keeps the better result (slower: about three times Stage 3's time)")])
     user_templates_file: StringProperty(
-        name="User templates", subtype="FILE_PATH",
+        name="User templates", subtype="FILE_PATH", options=compat.RELATIVE_PATH_OPTIONS,
         description="A JSON file of your own fabricable templates (docs/templates.md); the design "
         "retrieves and places them like the built-ins")
     stage_material: BoolProperty(name="Material", default=True)
