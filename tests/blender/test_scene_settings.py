@@ -156,6 +156,19 @@ def test_examples_give_valid_specs_that_round_trip(build, tmp_path):
     assert json.loads(open(path).read()) == json.loads(json.dumps(spec))
 
 
+def test_files_are_not_written_from_a_result_that_is_not_one_nor_to_a_name_that_is_none(tmp_path):
+    scene = ex.finger()
+    scene.bendit.result_json = "not json"  # a hand-edited or truncated scene property
+    for export in (lambda: bb.export_bend_program(scene, str(tmp_path), "lra"),
+                   lambda: bb.export_servo(scene, str(tmp_path / "servo.csv"))):
+        with pytest.raises(ValueError, match="The stored result is not a Bend-It result"):
+            export()
+    for name in ("", str(tmp_path) + "/"):
+        with pytest.raises(ValueError, match="Choose a file name for the spec"):
+            bb.save_spec(scene, name)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_presets_fill_the_paper_table(scene):
     settings = scene.bendit
     settings.preset = "STEEL_R2"

@@ -21,6 +21,8 @@ FORMATS = ("lra", "ybc", "gcode", "svg", "diwire")
 
 def save_spec(scene: Any, filepath: str) -> str:
     """Write the scene's design spec as JSON; return the path."""
+    if not filepath or os.path.basename(filepath) in ("", ".", ".."):
+        raise ValueError(f"Choose a file name for the spec (got {filepath!r})")
     write_json_atomic(filepath, scene_to_spec(scene), indent=1)  # an old spec survives a failed write
     return filepath
 
@@ -28,7 +30,13 @@ def save_spec(scene: Any, filepath: str) -> str:
 def stored_result(scene: Any) -> dict[str, Any]:
     if not scene.bendit.result_json:
         raise ValueError("No design result yet: run Design first")
-    return json.loads(scene.bendit.result_json)
+    try:
+        result = json.loads(scene.bendit.result_json)
+    except json.JSONDecodeError:
+        result = None
+    if not isinstance(result, dict):
+        raise ValueError("The stored result is not a Bend-It result: run Design again")
+    return result
 
 
 def _run_cli(args: list[str], written_on: tuple[int, ...] = (0,)) -> int:
