@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bendit.core.rest_locations import nearest_fraction
 from bendit.fabrication.geometry import point_at_fraction
 from bendit.pipeline import design_spec
+from bendit.polyline import nearest_fraction
 
 MINIMAL = Path(__file__).parent / "data" / "minimal_finger.json"
 # A zig-zag whose first corner turns by 146 degrees, past alpha_max (120): the cut corner makes
@@ -48,5 +48,5 @@ def test_locations_keep_their_places_on_a_wire_whose_corner_is_cut():
 
 def test_the_nearest_fraction_of_a_point_on_a_polyline_is_its_own():
     points = np.array([[0, 0, 0], [0.01, 0, 0], [0.01, 0.03, 0]], float)
-    assert nearest_fraction(points, np.array([0.005, 0.0, 0.0])) == pytest.approx(0.125)
-    assert nearest_fraction(points, np.array([0.02, 0.01, 0.0])) == pytest.approx(0.5)  # off the wire
+    assert nearest_fraction(points.tolist(), [0.005, 0.0, 0.0]) == pytest.approx((0.125, 0.0))
+    assert nearest_fraction(points.tolist(), [0.02, 0.01, 0.0]) == pytest.approx((0.5, 0.01))  # off the wire

@@ -11,7 +11,8 @@ from typing import Any
 import bpy
 from mathutils import Vector
 
-from . import cables, polyline, selection, units
+from .. import polyline
+from . import cables, selection, units
 from .rest_frame import rest_frame
 
 # A child's head this close to its parent's tail (relative to the parent's length) is at it.

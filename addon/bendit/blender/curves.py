@@ -8,8 +8,9 @@ from typing import Any
 import bpy
 from mathutils import Vector, geometry
 
+from .. import polyline
 from ..spec.validate import DUPLICATE_POINT_TOLERANCE_M
-from . import cables, polyline, selection, units
+from . import cables, selection, units
 
 
 def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from . import bones, cables, curves, masses, polyline, units
+from .. import polyline
+from . import bones, cables, curves, masses, units
 from .rest_frame import rest_frame
 
 

@@ -12,19 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..fabrication.geometry import arc_fractions, point_at_fraction
-
-
-def nearest_fraction(points: np.ndarray, p: np.ndarray) -> float:
-    """Arc fraction of the point of polyline ``points`` nearest to ``p``."""
-    a, b = points[:-1], points[1:]
-    d = b - a
-    length2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
-    t = np.clip(np.einsum("ij,ij->i", p - a, d) / length2, 0.0, 1.0)
-    gaps = np.linalg.norm(a + t[:, None] * d - p, axis=1)
-    k = int(np.argmin(gaps))
-    fractions = arc_fractions(points)
-    return float(fractions[k] + t[k] * (fractions[k + 1] - fractions[k]))
+from ..polyline import nearest_fraction, point_at_fraction
 
 
 def _locations(spec: dict[str, Any]) -> Iterator[dict[str, Any]]:
@@ -43,11 +31,12 @@ def keep_locations(spec: dict[str, Any], rod: str, before: np.ndarray, after: np
     ``before`` to ``after`` (a marker's chord point and the rod's coils too). The ends stay ends."""
     if before.shape == after.shape and np.array_equal(before, after):
         return
+    before_points, after_points = before.tolist(), after.tolist()
 
     def moved(s: float) -> float:
         if s in (0.0, 1.0):
             return s
-        return nearest_fraction(after, point_at_fraction(before, s))
+        return nearest_fraction(after_points, point_at_fraction(before_points, s))[0]
 
     for place in _locations(spec):
         if place.get("rod") != rod:

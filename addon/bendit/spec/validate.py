@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import pairwise
 
+from ..polyline import point_at_fraction
 from .errors import ROOT, index_path, key_path
 from .schema import (
     MIN_WIRE_RADIUS_M,
@@ -426,15 +427,8 @@ def _cable_point(point: object, polylines: dict[str, list[tuple[float, ...]]]) -
     offset = _vector(point.get("offset", [0.0, 0.0, 0.0]))
     if rod is None or offset is None:
         return None
-    s = min(max(float(point["s"]), 0.0), 1.0)  # type: ignore[arg-type]
-    lengths = [math.dist(a, b) for a, b in pairwise(rod)]
-    left = s * sum(lengths)
-    k = 0
-    while k < len(lengths) - 1 and left > lengths[k]:
-        left -= lengths[k]
-        k += 1
-    t = min(left / lengths[k], 1.0) if lengths[k] > 0 else 0.0
-    return tuple(x + t * (y - x) + o for x, y, o in zip(rod[k], rod[k + 1], offset, strict=True))
+    at = point_at_fraction(rod, float(point["s"]))  # type: ignore[arg-type]
+    return tuple(x + o for x, o in zip(at, offset, strict=True))
 
 
 def _check_tension_limits(spec: dict[str, object], report: Report) -> None:

@@ -1,4 +1,5 @@
-"""Arc-length geometry on polylines given as lists of 3-vectors (plain Python, no bpy)."""
+"""Arc-length geometry on polylines given as lists of 3-vectors (plain Python: the spec's
+validation and the Blender layer use it without numpy)."""
 
 from __future__ import annotations
 
@@ -35,6 +36,18 @@ def nearest_fraction(points: Sequence[Point], p: Point) -> tuple[float, float]:
         if d < best[1]:
             best = ((lengths[i] + t * (lengths[i + 1] - lengths[i])) / lengths[-1], d)
     return best
+
+
+def point_at_fraction(points: Sequence[Point], s: float) -> list[float]:
+    """The point at arc-length fraction ``s`` (clamped to [0, 1]) of the polyline."""
+    lengths = cumulative_lengths(points)
+    target = min(max(s, 0.0), 1.0) * lengths[-1]
+    k = 0
+    while k < len(points) - 2 and lengths[k + 1] < target:
+        k += 1
+    span = lengths[k + 1] - lengths[k]
+    t = min((target - lengths[k]) / span, 1.0) if span > 0.0 else 0.0
+    return [aj + t * (bj - aj) for aj, bj in zip(points[k], points[k + 1], strict=True)]
 
 
 def resample(points: Sequence[Point], n: int) -> list[list[float]]:
