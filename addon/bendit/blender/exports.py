@@ -6,13 +6,13 @@ in-process, so the add-on needs nothing of the exporters but their documented in
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import tempfile
 from typing import Any
 
 from ..io_atomic import write_json_atomic
+from ..servo.trajectory_csv import trajectory_rows
 from . import targets
 from .scene_to_spec import scene_to_spec
 
@@ -34,13 +34,13 @@ def stored_result(scene: Any) -> dict[str, Any]:
         result = json.loads(scene.bendit.result_json)
     except json.JSONDecodeError:
         result = None
-    if not isinstance(result, dict):
+    if not isinstance(result, dict) or not isinstance(result.get("rods"), list):
         raise ValueError("The stored result is not a Bend-It result: run Design again")
     return result
 
 
-def _run_cli(args: list[str], written_on: tuple[int, ...] = (0,)) -> int:
-    """Run a command; return its status if it is one of ``written_on`` (the output written)."""
+def _run_cli(args: list[str], written_on: tuple[int, ...] = (0,)) -> None:
+    """Run a command; RuntimeError unless its status is one of ``written_on`` (output written)."""
     from ..cli import main
 
     try:
@@ -49,7 +49,6 @@ def _run_cli(args: list[str], written_on: tuple[int, ...] = (0,)) -> int:
         status = exc.code if isinstance(exc.code, int) else 2
     if status not in written_on:
         raise RuntimeError(f"bendit {args[0]} failed with status {status} (see the console)")
-    return status
 
 
 def export_bend_program(scene: Any, directory: str, format: str = "lra") -> list[str]:
@@ -105,6 +104,5 @@ def export_servo(scene: Any, filepath: str) -> str:
 
 def unconverged_frames(filepath: str) -> list[int]:
     """The frames of a servo trajectory CSV flagged ``not_converged``, sorted."""
-    with open(filepath, newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
+    rows = trajectory_rows(filepath)
     return sorted({int(r["frame"]) for r in rows if "not_converged" in (r.get("flags") or "").split("|")})

@@ -12,7 +12,7 @@ import json
 from dataclasses import dataclass
 from typing import Any
 
-from . import core, results
+from . import core, exports, results
 
 
 @dataclass(frozen=True)
@@ -45,24 +45,11 @@ def plan_choice(scene: Any, template: int, alternative: int) -> Choice:
     pins = [{"rod": p.rod, "slot": p.slot, "type": p.type} for p in settings.template_pins
             if (p.rod, p.slot) != (item.rod, slot)]
     pins.append({"rod": item.rod, "slot": slot, "type": chosen})
-    result = _stored_result(settings)
+    result = exports.stored_result(scene) if settings.result_json else None
     state = result.get("design_state") if result else None
     refine_from = result if isinstance(state, dict) and "generic" in state else None
     swapped = _swapped(result, item.rod, slot, alternative) if result else None
     return Choice(template, alternative, item.rod, slot, chosen, pins, refine_from, swapped)
-
-
-def _stored_result(settings: Any) -> dict[str, Any] | None:
-    """The scene's stored result, or None; ValueError if it is not a Bend-It result."""
-    if not settings.result_json:
-        return None
-    try:
-        result = json.loads(settings.result_json)
-    except json.JSONDecodeError:
-        result = None
-    if not isinstance(result, dict) or not isinstance(result.get("rods"), list):
-        raise ValueError("The stored result is not a Bend-It result: run Design again")
-    return result
 
 
 def _swapped(result: dict[str, Any], rod_name: str, slot: int, alternative: int) -> str:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..spec.schema import COIL_TYPES
+from ..fabrication.coils import COIL_TYPES
 from .model_build import BuiltModel
 
 

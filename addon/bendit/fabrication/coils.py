@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from ..spec.schema import COIL_TYPES
 from .errors import FabricationError
 from .geometry import Points, arc_fractions, point_at_fraction
 
-COIL_TYPES = ("T9", "T10", "T11")
 COIL_PARAMS = ("radius", "turns", "pitch")  # m, count, m per turn
 
 

@@ -84,7 +84,8 @@ def _sample(row: dict[str, str]) -> ServoSample:
     )
 
 
-def _rows(path: str | Path) -> list[dict[str, str]]:
+def trajectory_rows(path: str | Path) -> list[dict[str, str]]:
+    """The file's rows as header -> text, its header checked (TrajectoryCsvError)."""
     try:
         with open(path, newline="", encoding="utf-8-sig") as handle:  # a spreadsheet's BOM too
             reader = csv.DictReader(handle)
@@ -103,7 +104,7 @@ def _rows(path: str | Path) -> list[dict[str, str]]:
 
 def read_trajectory_csv(path: str | Path) -> list[ServoSample]:
     samples = []
-    for line, row in enumerate(_rows(path), start=2):
+    for line, row in enumerate(trajectory_rows(path), start=2):
         try:
             samples.append(_sample(row))
         except _BadField as exc:
