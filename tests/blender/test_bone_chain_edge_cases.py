@@ -12,6 +12,7 @@ from bendit import blender as bb
 from bendit.blender import compat
 from bendit.blender.scene_to_spec import SpecError
 from bendit.spec import validate_spec
+from conftest import assert_close
 
 
 def _rig(scene: bpy.types.Scene, name: str, bones: list[dict]) -> bpy.types.Object:
@@ -161,3 +162,29 @@ def test_wire_from_bones_run_again_refreshes_its_rods_and_adds_no_twins(scene):
     spec = _spec(scene)
     assert validate_spec(spec) == []
     assert [s["rod"] for s in spec["supports"]] == ["rig.a"]  # b still hangs on its joint
+
+
+def test_a_child_off_to_the_side_of_its_parents_tail_is_bridged_in_one_rod(scene):
+    # The bridge turns 90° from the parent: a bend, not a fold back (it had been left floating
+    # as a rod of its own with a clamp in mid-air).
+    rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.03, 0, 0)},
+                              {"name": "b", "head": (0.03, 0.002, 0), "tail": (0.03, 0.03, 0), "parent": "a"}])
+    (rod,) = bb.wire_from_bones([rig])
+    assert_close(_spec(scene)["rods"][0]["points"],
+                 [[0, 0, 0], [0.03, 0, 0], [0.03, 0.002, 0], [0.03, 0.03, 0]], 1e-7)
+
+
+def test_a_branch_with_a_gap_starts_at_its_parents_tail_and_hangs_on_its_joint(scene):
+    rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0, 0, 0.03)},
+                              {"name": "b", "head": (0, 0, 0.03), "tail": (0.02, 0, 0.05), "parent": "a"},
+                              {"name": "c", "head": (0, 0, 0.035), "tail": (-0.02, 0, 0.055), "parent": "a"}])
+    bb.wire_from_bones([rig], markers="JOINTS")
+    spec = _spec(scene)
+    assert validate_spec(spec) == []
+    rods = {r["name"]: r["points"] for r in spec["rods"]}
+    assert_close(rods["rig.c"], [[0, 0, 0.03], [0, 0, 0.035], [-0.02, 0, 0.055]], 1e-7)
+    joined = sorted((j["a"]["rod"], j["b"]["rod"]) for j in spec["joints"])
+    assert joined == [("rig.a", "rig.b"), ("rig.a", "rig.c")]
+    assert [s["rod"] for s in spec["supports"]] == ["rig.a"]
+    marker = next(m for m in spec["markers"] if m["name"] == "c")
+    assert marker["rod"] == "rig.c" and marker["s"] == pytest.approx(1.0)

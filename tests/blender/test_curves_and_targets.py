@@ -291,7 +291,8 @@ def test_wire_from_curves_again_refreshes_its_rods_instead_of_adding_twins(scene
     bb.add_marker(scene, "Multi.1", 1.0, name="tip")
     again = bb.wire_from_curves([multi], segment_length_mm=1.0, support="PIN")
     assert again == first and [r.name for r in scene.bendit.rods] == first
-    assert [(r.segment_length_mm, r.support) for r in scene.bendit.rods] == [(1.0, "PIN")] * 2
+    # Both splines start at one point: joined there, the second hangs on the first's support.
+    assert [(r.segment_length_mm, r.support) for r in scene.bendit.rods] == [(1.0, "PIN"), (1.0, "NONE")]
     assert scene.bendit.markers["tip"].rod == "Multi.1"
 
 
@@ -488,3 +489,18 @@ def test_splines_that_cannot_be_told_apart_after_a_deletion_are_refused(scene):
     with pytest.raises(ValueError, match="cannot be told apart"):
         bb.wire_from_curves([ob])
     assert [r.name for r in scene.bendit.rods] == rods
+
+
+def test_splines_that_meet_are_joined_and_held_once(scene):
+    ob = ex.poly_curve(scene, "wire", [(0, 0, 0), (0.03, 0, 0)])
+    second = ob.data.splines.new("POLY")
+    second.points.add(1)
+    second.points[0].co, second.points[1].co = (0.03, 0, 0, 1), (0.03, 0.03, 0, 1)
+    bb.wire_from_curves([ob])
+    spec = bb.scene_to_spec(scene, validate=False)
+    assert spec["joints"] == [{"a": {"rod": "wire.0", "end": "end"}, "b": {"rod": "wire.1", "end": "start"}}]
+    assert spec["supports"] == [{"rod": "wire.0", "s": 0.0, "type": "clamp"}]
+    second.points[0].co = (0.03, 0.001, 0, 1)  # drawn apart again: the joint goes, the support comes back
+    bb.wire_from_curves([ob])
+    spec = bb.scene_to_spec(scene, validate=False)
+    assert spec["joints"] == [] and [s["rod"] for s in spec["supports"]] == ["wire.0", "wire.1"]

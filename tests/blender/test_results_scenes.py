@@ -33,7 +33,8 @@ def _result(rod: str, poses: Sequence[str]) -> dict[str, Any]:
                        "points": {rod: [[x, y, 0.001 * (i + 1)] for x, y, _ in rest]},
                        "markers": {f"{rod}.tip": [0.03, 0.0, 0.001 * (i + 1)]}}
                       for i, pose in enumerate(poses)],
-            "rods": [{"name": rod, "rest_points": rest, "templates": []}]}
+            "rods": [{"name": rod, "rest_points": rest, "templates": []}],
+            "spec": {"bendit_spec": 1, "rods": [{"name": rod, "points": rest}]}}
 
 
 def _shown(scene: bpy.types.Scene) -> set[str]:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -12,13 +11,11 @@ import bpy
 from mathutils import Vector
 
 from .. import polyline
-from . import cables, selection, units
+from . import cables, joints, selection, units
 from .rest_frame import rest_frame
 
 # A child's head this close to its parent's tail (relative to the parent's length) is at it.
 _SAME_POINT = 1e-6
-# Chain ends closer than this (metres) meet in one joint; the spec allows 1e-6 m.
-JOINT_TOLERANCE_M = 5e-7
 
 
 def _continues(armature: bpy.types.Object, parent: Any, child: Any) -> bool:
@@ -31,7 +28,25 @@ def _continues(armature: bpy.types.Object, parent: Any, child: Any) -> bool:
     gap = mw @ child.head_local - tail
     if gap.length <= _SAME_POINT * (tail - head).length:
         return True
-    return gap.dot(tail - head) > 0 and (mw @ child.tail_local - mw @ child.head_local).dot(gap) > 0
+    square = _SAME_POINT * gap.length * (tail - head).length  # a gap square to the parent turns, not back
+    return gap.dot(tail - head) >= -square and (mw @ child.tail_local - mw @ child.head_local).dot(gap) > 0
+
+
+def bridge_from(armature: bpy.types.Object, chain: Sequence[str]) -> str:
+    """The parent bone whose tail a branch's wire starts from, "" for none: a chain that does
+    not go on from its parent (a branch, _continues) but whose head is off the parent's tail
+    starts with a straight of wire from that tail, so it hangs on the parent's wire by a joint
+    instead of floating, unless that straight would fold back along the chain's first bone."""
+    first = armature.data.bones[chain[0]]
+    parent = first.parent
+    if parent is None:
+        return ""
+    mw = armature.matrix_world
+    tail = mw @ parent.tail_local
+    gap = mw @ first.head_local - tail
+    if gap.length <= _SAME_POINT * (tail - mw @ parent.head_local).length:
+        return ""  # at the tail: a joint holds it already
+    return parent.name if gap.dot(mw @ first.tail_local - mw @ first.head_local) > 0 else ""
 
 
 def deform_bones(armature: bpy.types.Object) -> list[str]:
@@ -94,55 +109,35 @@ def _chain_points(heads: Sequence[Vector], tails: Sequence[Vector]) -> tuple[lis
     return points, tail_index
 
 
-def _rest(armature: bpy.types.Object, chain: Sequence[str]) -> tuple[list[Vector], list[int]]:
+def _rest(armature: bpy.types.Object, chain: Sequence[str], bridge: str) -> tuple[list[Vector], list[int]]:
     mw = armature.matrix_world
     bones = [armature.data.bones[n] for n in chain]
-    return _chain_points([mw @ b.head_local for b in bones], [mw @ b.tail_local for b in bones])
+    points, tail_index = _chain_points([mw @ b.head_local for b in bones], [mw @ b.tail_local for b in bones])
+    if bridge and bridge in armature.data.bones:
+        return [mw @ armature.data.bones[bridge].tail_local, *points], [i + 1 for i in tail_index]
+    return points, tail_index
 
 
-def rest_points(armature: bpy.types.Object, chain: Sequence[str]) -> list[Vector]:
-    """World-space rest-pose polyline of a chain, in scene units."""
-    return _rest(armature, chain)[0]
+def rest_points(armature: bpy.types.Object, chain: Sequence[str], bridge: str = "") -> list[Vector]:
+    """World-space rest-pose polyline of a chain, in scene units, from the tail of bone
+    ``bridge`` if one is given (bridge_from)."""
+    return _rest(armature, chain, bridge)[0]
 
 
-def rest_tail_fraction(armature: bpy.types.Object, chain: Sequence[str], bone: str) -> float:
+def rest_tail_fraction(armature: bpy.types.Object, chain: Sequence[str], bone: str, bridge: str = "") -> float:
     """Arc-length fraction ``s`` of a bone's tail along the chain's rest polyline (measured along
     the chain, so a chain that touches itself still gives the bone's own tail)."""
-    points, tail_index = _rest(armature, chain)
+    points, tail_index = _rest(armature, chain, bridge)
     arc = polyline.cumulative_lengths([tuple(p) for p in points])
+    if not arc[-1] > 0:
+        raise ValueError(f"{armature.name}: the chain from bone {chain[0]} has no length in the scene "
+                         f"(an object scale of 0?)")
     return arc[tail_index[list(chain).index(bone)]] / arc[-1]
 
 
 def posed_tail(armature_eval: bpy.types.Object, bone: str) -> Vector:
     """World-space tail of a posed bone of an *evaluated* armature (constraints, drivers)."""
     return armature_eval.matrix_world @ armature_eval.pose.bones[bone].tail
-
-
-def _end_groups(ends: Sequence[tuple[str, str, Sequence[float]]]) -> list[list[int]]:
-    """Indices of ``(rod, end, SI point)`` entries grouped by where they are (joint clusters)."""
-    groups: list[list[int]] = []
-    for i, (_, _, p) in enumerate(ends):
-        home = next((g for g in groups if any(
-            sum((a - b) ** 2 for a, b in zip(p, ends[j][2], strict=True)) <= JOINT_TOLERANCE_M ** 2
-            for j in g)), None)
-        if home is None:
-            groups.append([i])
-        else:
-            home.append(i)
-    return [g for g in groups if len(g) > 1]
-
-
-def joints_between(ends: Sequence[tuple[str, str, Sequence[float]]]) -> list[tuple[int, int]]:
-    """Joints ``(hub, other)`` among rod ends given as ``(rod, "START"|"END", SI point)``.
-
-    Ends meeting at one point are joined to one hub each (a star, never a cycle): the tail of
-    the chain the others branch from when there is one, else the first end listed.
-    """
-    joints = []
-    for group in _end_groups(ends):
-        hub = next((i for i in group if ends[i][1] == "END"), group[0])
-        joints.extend((hub, i) for i in group if i != hub)
-    return joints
 
 
 _MARKER_MODES = ("TIP", "JOINTS", "NONE")
@@ -203,6 +198,7 @@ class _Planned:
     chain: list[str]
     rod: str | None
     branch: bool  # its root's parent is one of the chosen bones
+    bridge: str  # bridge_from, for a branch
 
 
 def _plan(settings: Any, objects: list[Any], picked: dict[str, list[str]],
@@ -218,9 +214,16 @@ def _plan(settings: Any, objects: list[Any], picked: dict[str, list[str]],
         chosen = set(own)
         found = chains(armature, chosen)
         matched, leftover = _match_rods(settings, armature, found)
-        for chain, rod in zip(found, matched, strict=True):
+        heads = [rest_points(armature, chain)[:2] for chain in found]
+        for chain, rod, (head, second) in zip(found, matched, heads, strict=True):
+            rest_tail_fraction(armature, chain, chain[-1])  # refuses a chain of no length
             parent = armature.data.bones[chain[0]].parent
-            planned.append(_Planned(armature, chain, rod, parent is not None and parent.name in chosen))
+            branch = parent is not None and parent.name in chosen
+            # Siblings meeting at their heads stay joined there (a bridge would strand the others).
+            near = _SAME_POINT * (second - head).length
+            shared = sum((h - head).length <= near for h, _ in heads) > 1
+            bridge = bridge_from(armature, chain) if branch and not shared else ""
+            planned.append(_Planned(armature, chain, rod, branch, bridge))
         gone += leftover
     _check_gone(settings, gone, planned)
     return planned, gone
@@ -286,8 +289,9 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
     for p in planned:
         rod = settings.rods[p.rod] if p.rod is not None else _new_rod(settings, p.armature, p.chain)
         rod.bones, rod.segment_length_mm, rod.support = encode_chain(p.chain), segment_length_mm, support
+        rod.bridge_from = p.bridge
         names.append(rod.name)
-        points = rest_points(p.armature, p.chain)
+        points = rest_points(p.armature, p.chain, p.bridge)
         ends += [(rod.name, "START", units.to_si(scene, points[0])),
                  (rod.name, "END", units.to_si(scene, points[-1]))]
         if p.branch:
@@ -296,16 +300,8 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
     _drop_unwired_markers(settings, [p.armature for p in planned])
     for p, rod_name in zip(planned, names, strict=True):
         for bone in _tracked(p.chain, markers):
-            _ensure_marker(settings, rod_name, p.armature, p.chain, bone)
-    _drop_undone_joints(settings, ends, set(gone))
-    for hub, other in joints_between(ends):
-        if _joined(settings, ends[hub][:2], ends[other][:2]):
-            continue
-        joint = settings.joints.add()
-        (joint.rod_a, joint.end_a, _), (joint.rod_b, joint.end_b, _) = ends[hub], ends[other]
-        joint.name = f"{joint.rod_a}.{joint.end_a.lower()}–{joint.rod_b}.{joint.end_b.lower()}"
-    for rod in hung_rods(ends, branches):
-        settings.rods[rod].support = "NONE"
+            _ensure_marker(settings, settings.rods[rod_name], p.chain, bone)
+    joints.connect(settings, ends, branches, set(gone))
     return names
 
 
@@ -316,26 +312,14 @@ def _new_rod(settings: Any, armature: bpy.types.Object, chain: Sequence[str]) ->
     return rod
 
 
-def _ensure_marker(settings: Any, rod: str, armature: bpy.types.Object, chain: Sequence[str], bone: str) -> None:
+def _ensure_marker(settings: Any, rod: Any, chain: Sequence[str], bone: str) -> None:
     """A marker on ``rod`` following ``bone``, unless there is one (a refresh keeps it)."""
-    if any(m.rod == rod and m.armature == armature and m.bone == bone for m in settings.markers):
+    if any(m.rod == rod.name and m.armature == rod.armature and m.bone == bone for m in settings.markers):
         return
     marker = settings.markers.add()
     marker.name = selection.unique_name(bone, settings.markers)
-    marker.rod, marker.armature, marker.bone = rod, armature, bone
-    marker.s = rest_tail_fraction(armature, chain, bone)
-
-
-def _drop_undone_joints(settings: Any, ends: Sequence[tuple[str, str, Sequence[float]]], gone: set[str]) -> None:
-    """Remove the joints a refresh undid: on a rod that went, or between refreshed rod ends
-    that no longer meet (a joint holds its ends together, so a stale one bends the wire)."""
-    where = {(rod, end): point for rod, end, point in ends}
-    for i in reversed(range(len(settings.joints))):
-        joint = settings.joints[i]
-        a, b = where.get((joint.rod_a, joint.end_a)), where.get((joint.rod_b, joint.end_b))
-        apart = a is not None and b is not None and math.dist(a, b) > JOINT_TOLERANCE_M
-        if apart or {joint.rod_a, joint.rod_b} & gone:
-            settings.joints.remove(i)
+    marker.rod, marker.armature, marker.bone = rod.name, rod.armature, bone
+    marker.s = rest_tail_fraction(rod.armature, chain, bone, rod.bridge_from)
 
 
 def _home(settings: Any, marker: Any) -> tuple[Any, list[str]] | None:
@@ -362,7 +346,8 @@ def marker_spec(settings: Any, marker: Any) -> dict[str, Any]:
     if home is None:
         return {"name": marker.name, "rod": marker.rod, "s": marker.s}
     rod, chain = home
-    return {"name": marker.name, "rod": rod.name, "s": rest_tail_fraction(rod.armature, chain, marker.bone)}
+    return {"name": marker.name, "rod": rod.name,
+            "s": rest_tail_fraction(rod.armature, chain, marker.bone, rod.bridge_from)}
 
 
 def follow_rig(settings: Any, armatures: Iterable[bpy.types.Object]) -> None:
@@ -387,37 +372,3 @@ def _drop_unwired_markers(settings: Any, armatures: Iterable[bpy.types.Object]) 
         on_rig = own is None or (own.source == "BONES" and own.armature == marker.armature)
         if on_rig and _home(settings, marker) is None:
             settings.markers.remove(i)
-
-
-def _joined(settings: Any, a: tuple[str, str], b: tuple[str, str]) -> bool:
-    return any({(j.rod_a, j.end_a), (j.rod_b, j.end_b)} == {a, b} for j in settings.joints)
-
-
-def hung_rods(ends: Sequence[tuple[str, str, Sequence[float]]], branches: set[str]) -> set[str]:
-    """Rods whose start is joined to something that holds it: a chain's end (held through that
-    chain, parented or not: two unparented bones drawn end to start are one wire) or, for a
-    branch, a root chain's start. Where only branch starts meet (two siblings off their
-    parent's tail), the first keeps its support, so the joint is held; and wherever that leaves
-    a set of joined rods with no support at all (chains closing a loop), its first root chain
-    keeps it."""
-    hung: set[str] = set()
-    for group in _end_groups(ends):
-        at_end = any(ends[i][1] == "END" for i in group)
-        held = at_end or any(ends[i][0] not in branches for i in group)
-        starts = [ends[i][0] for i in group if ends[i][1] == "START" and (at_end or ends[i][0] in branches)]
-        hung.update(starts if held else starts[1:])
-    for rods in _joined_rods(ends):
-        if rods <= hung:
-            order = [name for name, _, _ in ends if name in rods]
-            hung.discard(next((r for r in order if r not in branches), order[0]))
-    return hung
-
-
-def _joined_rods(ends: Sequence[tuple[str, str, Sequence[float]]]) -> list[set[str]]:
-    """The rods of ``ends`` in sets that joints connect."""
-    sets: list[set[str]] = [{name} for name in dict.fromkeys(name for name, _, _ in ends)]
-    for group in _end_groups(ends):
-        names = {ends[i][0] for i in group}
-        merged = set().union(*(s for s in sets if s & names))
-        sets = [s for s in sets if not s & names] + [merged]
-    return sets

@@ -10,7 +10,7 @@ from mathutils import Vector, geometry
 
 from .. import polyline
 from ..spec.validate import DUPLICATE_POINT_TOLERANCE_M
-from . import cables, selection, units
+from . import cables, joints, selection, units
 
 
 def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
@@ -74,7 +74,9 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
     """Add one rod per spline of the given curve objects (or the selected ones); return names.
 
     The rod's rest shape is the spline as drawn (at the start frame where the curve is
-    animated, like bone chains); its first point gets ``support``. Every spline of every curve
+    animated, like bone chains); its first point gets ``support``. Splines whose ends meet
+    (within 5e-7 m) are joined like bone chains: a spline starting where another ends hangs
+    on that joint (joints.connect). Every spline of every curve
     is checked first, so an unsupported one (NURBS, cyclic, one point) adds nothing. Run again
     on a curve, it refreshes the rods it made from it (segment length, support) and adds no
     twins: their markers and the cables on them stay; the rods of splines deleted since go
@@ -83,11 +85,12 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
     """
     scene, objects = selection.curves(context_or_objects, scene)
     selection.check_rod_options(scene, segment_length_mm, support)
+    points: dict[tuple[str, int], list[Any]] = {}
     for ob in objects:
         if not ob.data.splines:
             raise ValueError(f"{ob.name} has no splines: draw one to make a wire of it")
         for index in range(len(ob.data.splines)):
-            rod_spline_points(ob, index, scene)
+            points[ob.name, index] = rod_spline_points(ob, index, scene)
     rods = scene.bendit.rods
     follow = {name: index for ob in objects for name, index in _follow_splines(rods, ob).items()}
     gone = [name for name, index in follow.items() if index is None]
@@ -98,6 +101,7 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
         if index is not None:
             rods[name].spline_index = index
     names: list[str] = []
+    ends: list[tuple[str, str, list[float]]] = []
     for ob in objects:
         for index in range(len(ob.data.splines)):
             rod = _rod_of(rods, ob, index)
@@ -109,6 +113,9 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
             rod.segment_length_mm, rod.support = segment_length_mm, support
             rod.spline_key, rod.spline_count = spline_key(ob, index), len(ob.data.splines)
             names.append(rod.name)
+            ends += [(rod.name, "START", units.to_si(scene, points[ob.name, index][0])),
+                     (rod.name, "END", units.to_si(scene, points[ob.name, index][-1]))]
+    joints.connect(scene.bendit, ends, set(names), set(gone))  # any spline may hang on another
     return names
 
 

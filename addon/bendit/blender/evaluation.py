@@ -33,6 +33,9 @@ def require_evaluated(scene: Any, ob: Any, what: str) -> None:
     viewports (itself or every collection it is in) or outside the view layer (an excluded
     collection) would give the rest pose, or a stale frame when another object depends on it,
     silently. Call it after ``refresh``: a visibility changed since is not in the depsgraph yet."""
+    if ob.name not in scene.objects:
+        raise ValueError(f"{ob.name} is not in scene {scene.name} (unlinked since), so {what} cannot be "
+                         f"read: link it to the scene again")
     enabled = (ob.name in _view_layer(scene).objects and not ob.hide_viewport
                and any(not c.hide_viewport for c in ob.users_collection))
     if not (enabled and ob.evaluated_get(scene_depsgraph(scene)).is_evaluated):

@@ -13,7 +13,7 @@ from typing import Any
 
 from ..io_atomic import write_json_atomic
 from ..servo.trajectory_csv import trajectory_rows
-from . import targets
+from . import selection, targets
 from .scene_to_spec import scene_to_spec
 
 FORMATS = ("lra", "ybc", "gcode", "svg", "diwire")
@@ -28,6 +28,7 @@ def save_spec(scene: Any, filepath: str) -> str:
 
 
 def stored_result(scene: Any) -> dict[str, Any]:
+    scene = selection.scene_or_context(scene)
     if not scene.bendit.result_json:
         raise ValueError("No design result yet: run Design first")
     try:
@@ -81,7 +82,7 @@ def servo_frames(scene: Any) -> dict[str, Any]:
             per_frame.setdefault(frame, {}).update(found)
     if not rigs:
         for pose in scene.bendit.poses:
-            per_frame[pose.frame] = {t.name: list(t.position) for t in pose.targets}
+            per_frame[pose.frame] = targets.pose_targets(scene, pose)
     return {"fps": scene.render.fps / scene.render.fps_base,
             "frames": [{"frame": f, "targets": t} for f, t in sorted(per_frame.items())]}
 

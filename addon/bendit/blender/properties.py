@@ -69,6 +69,8 @@ class BenditRod(PropertyGroup):
     source: EnumProperty(items=[("BONES", "Bones", "A bone chain"), ("CURVE", "Curve", "A curve")])
     armature: PointerProperty(type=Object, poll=_is_armature)
     bones: StringProperty(name="Bones", description="Chain from root to tip, comma separated")
+    bridge_from: StringProperty(description="Bone whose tail the wire starts from: a branch bridged "
+                                "to its parent's tail across a gap (bones.bridge_from)")
     curve: PointerProperty(type=Object, poll=_is_curve)
     spline_index: IntProperty(min=0)
     # What Wire from Curves last saw: its spline (type, points, first point) and the curve's
@@ -117,6 +119,9 @@ class BenditTension(PropertyGroup):
 
 class BenditPose(PropertyGroup):
     frame: IntProperty(name="Frame")
+    # Metres per Blender unit when the targets were taken (0: files from before it was kept).
+    # Targets follow a later change of the unit scale, as the rods read from the rig do.
+    metres_per_unit: FloatProperty(default=0.0, min=0.0)
     targets: CollectionProperty(type=BenditTarget)
     tensions: CollectionProperty(type=BenditTension)
     converged: BoolProperty()

@@ -14,14 +14,23 @@ from .evaluation import refresh, require_evaluated
 def _animated(ob: Any, with_bones: bool) -> bool:
     """Whether an object has animation that plays: NLA strips (not looked into: at worst one
     needless frame change), or keyed or driven properties; those of its bones only count
-    ``with_bones`` (a rig's pose does not move its own rest wire, but moves what hangs from it)."""
+    ``with_bones`` (a rig's pose does not move its own rest wire, but moves what hangs from
+    it). Animation of its data counts too (a path's Evaluation Time moves what follows it)."""
     anim = ob.animation_data
+    if _data_animated(ob.data):
+        return True
     if anim is None:
         return False
     if any(len(track.strips) > 0 for track in anim.nla_tracks if not track.mute):
         return True
     paths = [fc.data_path for fc in compat.fcurves_of(ob)] + [d.data_path for d in anim.drivers]
     return any(with_bones or not path.startswith("pose.") for path in paths)
+
+
+def _data_animated(data: Any) -> bool:
+    anim = getattr(data, "animation_data", None)
+    return anim is not None and (any(compat.fcurves_of(data)) or len(anim.drivers) > 0
+                                 or any(len(t.strips) > 0 for t in anim.nla_tracks if not t.mute))
 
 
 def _hangs_from(ob: Any) -> Iterator[tuple[Any, str]]:
@@ -70,14 +79,16 @@ def rest_frame(scene: Any, objects: Iterable[Any]) -> Iterator[None]:
     are read, where one of ``objects`` may move with the frame (_moves) or a curve's points are
     keyed, so the spec does not depend on the frame shown; the frame restored. World matrices
     are fresh either way. Changing frames re-evaluates animation, as scrubbing does: an unkeyed
-    edit of a keyed property is lost. A moving object the scene does not evaluate is refused."""
+    edit of a keyed property is lost. An object the scene does not evaluate is refused: its
+    world matrix is whatever was last computed, not where a script may have moved it since."""
     refresh(scene)
-    moving = [ob for ob in objects if ob is not None and (_moves(ob) or _points_keyed(ob))]
+    objects = [ob for ob in objects if ob is not None]
+    for ob in objects:
+        require_evaluated(scene, ob, "where it is")
+    moving = [ob for ob in objects if _moves(ob) or _points_keyed(ob)]
     if not moving:
         yield
         return
-    for ob in moving:
-        require_evaluated(scene, ob, "its rest shape at the start frame")
     start = (scene.frame_current, scene.frame_subframe)
     scene.frame_set(scene.frame_start)
     try:

@@ -9,7 +9,7 @@ from typing import Any
 
 import bpy
 
-from . import units
+from . import selection, targets, units
 
 # Files from before results were kept per scene hold one collection of this name, shared by
 # every scene that applied a result; each scene's own is now "Bend-It Results (<scene>)".
@@ -198,9 +198,9 @@ def _marker_empties(scene: Any, staged: _Staged, poses: Sequence[dict[str, Any]]
             ob.empty_display_size = 2.0 * settings.radius_mm * 1e-3 / units.metres_per_unit(scene)
             for pose in poses:
                 stored = settings.poses.get(pose["name"])
-                target = stored.targets.get(marker.name) if stored else None
-                where = target.position if kind == "target" and target else None
-                if kind == "achieved":
+                if kind == "target":
+                    where = targets.pose_targets(scene, stored).get(marker.name) if stored else None
+                else:
                     where = pose.get("markers", {}).get(marker.name)
                 if where is not None and pose["name"] in frames:
                     ob.location = units.from_si(scene, where)
@@ -300,11 +300,14 @@ def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Obje
 
     All or nothing: everything is built (outside the scene) and checked before the previous
     result is removed; on any error what was built is removed and the scene is as it was.
-    The result is also kept as JSON in ``scene.bendit.result_json`` for the exports.
+    The result is also kept as JSON in ``scene.bendit.result_json`` for the exports, which
+    need the spec it embeds.
     """
+    scene = selection.scene_or_context(scene)
     is_result = isinstance(result, dict) and result.get("bendit_result") == 1
-    if not (is_result and isinstance(result.get("rods"), list)):
-        raise ValueError('Not a Bend-It result: it needs "bendit_result": 1 and a "rods" list')
+    if not (is_result and isinstance(result.get("rods"), list) and isinstance(result.get("spec"), dict)):
+        raise ValueError('Not a Bend-It result: it needs "bendit_result": 1, a "rods" list and the '
+                         '"spec" it came from')
     staged = _Staged()
     try:
         wires = _build(scene, staged, result)

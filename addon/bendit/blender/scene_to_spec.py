@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from .. import polyline
-from . import bones, cables, curves, masses, units
+from . import bones, cables, curves, masses, selection, targets, units
 from .rest_frame import rest_frame
 
 
@@ -25,7 +25,7 @@ def rod_points(scene: Any, rod: Any) -> list[list[float]]:
         if missing:
             raise SpecError(f"Rod {rod.name}: {rod.armature.name} has no bone {', '.join(map(repr, missing))} "
                             "(renamed or deleted since Wire from Bones? make the wire again)")
-        points = bones.rest_points(rod.armature, chain)
+        points = bones.rest_points(rod.armature, chain, rod.bridge_from)
     else:
         if rod.curve is None:
             raise SpecError(f"Rod {rod.name}: its curve is gone")
@@ -56,11 +56,12 @@ def _masses(scene: Any, objects: list[Any], rods: list[dict[str, Any]]) -> list[
     return out
 
 
-def _poses(settings: Any) -> list[dict[str, Any]]:
+def _poses(scene: Any) -> list[dict[str, Any]]:
+    settings = scene.bendit
     markers = {m.name for m in settings.markers}
     cable_names = {c.name for c in settings.cables}
     return [{"name": p.name,
-             "targets": {t.name: list(t.position) for t in p.targets if t.name in markers},
+             "targets": {k: v for k, v in targets.pose_targets(scene, p).items() if k in markers},
              "tensions": {t.name: t.value for t in p.tensions if t.name in cable_names}}
             for p in settings.poses]
 
@@ -102,6 +103,7 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     With ``validate`` the spec validator's problems are raised too, so a returned spec is one
     the core accepts; ``validate=False`` reads an unfinished scene (e.g. no poses yet).
     """
+    scene = selection.scene_or_context(scene)
     settings = scene.bendit
     if not settings.rods:
         raise SpecError("No wire yet: use Wire from Bones or Wire from Curves")
@@ -132,7 +134,7 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
         "masses": found_masses,
         "cables": found_cables,
         "markers": markers,
-        "poses": _poses(settings),
+        "poses": _poses(scene),
         "options": _options(settings),
     }
     if settings.use_gravity:

@@ -10,15 +10,34 @@ from typing import Any
 import bpy
 
 
+def scene_or_context(scene: Any) -> Any:
+    """``scene``, or the context's scene for None; a ValueError for anything else."""
+    if scene is None:
+        return bpy.context.scene
+    if not isinstance(scene, bpy.types.Scene):
+        raise ValueError(f"scene must be a bpy.types.Scene (or None for the context's), got {scene!r}")
+    return scene
+
+
+def require_object(ob: Any, kind: str, name: str) -> None:
+    """Refuse an argument ``name`` that is not an object of type ``kind`` (``ARMATURE``, ...)."""
+    if not isinstance(ob, bpy.types.Object) or ob.type != kind:
+        raise ValueError(f"{name} must be an object of type {kind}, got {ob!r}")
+
+
 def _scene_and_objects(context_or_objects: Any, scene: Any = None) -> tuple[Any, list[Any], bool]:
     """``(scene, objects, from a context)``: ``scene`` defaults to the context's scene."""
     if isinstance(context_or_objects, bpy.types.Context):
-        chosen = scene if scene is not None else context_or_objects.scene
+        chosen = scene_or_context(scene) if scene is not None else context_or_objects.scene
         return chosen, list(context_or_objects.selected_objects), True
-    scene = scene if scene is not None else bpy.context.scene
+    scene = scene_or_context(scene)
     if isinstance(context_or_objects, bpy.types.Object):
         return scene, [context_or_objects], False
-    return scene, list(dict.fromkeys(context_or_objects)), False  # an object listed twice counts once
+    listed = list(context_or_objects) if isinstance(context_or_objects, Iterable) \
+        and not isinstance(context_or_objects, str) else None
+    if listed is None or not all(isinstance(ob, bpy.types.Object) for ob in listed):
+        raise ValueError(f"objects must be a context, an object or a list of objects, got {context_or_objects!r}")
+    return scene, list(dict.fromkeys(listed)), False  # an object listed twice counts once
 
 
 def check_in_scene(scene: Any, objects: Iterable[Any]) -> None:

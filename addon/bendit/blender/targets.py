@@ -10,17 +10,22 @@ from typing import Any
 
 import bpy
 
-from . import compat, curves, units
+from . import compat, curves, selection, units
 from .bones import posed_tail
 from .evaluation import refresh, require_evaluated, scene_depsgraph
+
+MAX_FRAME = 1048574  # Blender's MAXFRAME: the scene's frame range ends there
 
 
 def keyed_frames(ob: bpy.types.Object) -> list[int]:
     """Every frame holding a keyframe of the object's action (its slot on 4.4+) or of an NLA
     strip it plays (mapped to scene frames through the strip's start, scale and repeats),
     sorted. A key between frames (a retimed action) counts for the nearest frame, halves
-    rounding up (Python's round() would send 2.5 down and 3.5 up)."""
-    keys = [kp.co[0] for fc in compat.fcurves_of(ob) for kp in fc.keyframe_points]
+    rounding up (Python's round() would send 2.5 down and 3.5 up). In NLA tweak mode the
+    action is the tweaked strip's: its keys play only where that strip maps them."""
+    anim = ob.animation_data
+    tweaking = anim is not None and anim.use_tweak_mode
+    keys = [] if tweaking else [kp.co[0] for fc in compat.fcurves_of(ob) for kp in fc.keyframe_points]
     for strip in _playing_strips(ob):
         keys += _strip_keys(strip)
     return sorted({math.floor(k + 0.5) for k in keys})
@@ -80,12 +85,21 @@ def _pose(scene: Any, name: str, frame: int) -> Any:
     poses = scene.bendit.poses
     pose = poses.get(name) or poses.add()
     pose.name, pose.frame = name, frame
+    pose.metres_per_unit = units.metres_per_unit(scene)
     pose.targets.clear()
     pose.tensions.clear()
     for cable in scene.bendit.cables:
         tension = pose.tensions.add()
         tension.name, tension.value = cable.name, cable.initial_tension
     return pose
+
+
+def pose_targets(scene: Any, pose: Any) -> dict[str, list[float]]:
+    """A pose's targets in metres at the scene's unit scale now: taken as world positions, they
+    scale with it (a rig drawn in millimetres keeps its targets when Unit Scale is set later)."""
+    taken = units.as_typed(pose.metres_per_unit)
+    k = units.metres_per_unit(scene) / taken if taken > 0 else 1.0
+    return {t.name: [float(c) * k for c in t.position] for t in pose.targets}
 
 
 def _set_target(pose: Any, marker: str, position: Iterable[float]) -> None:
@@ -101,7 +115,8 @@ def targets_from_keyframes(armature: bpy.types.Object,
     ``frames``, the rig's poses at frames no longer keyed go (their keys were deleted since).
     ``frames``: whole frame numbers (ints, or floats without a fraction).
     """
-    scene = scene or bpy.context.scene
+    scene = selection.scene_or_context(scene)
+    selection.require_object(armature, "ARMATURE", "armature")
     chosen = _frame_numbers(frames) if frames is not None else keyed_frames(armature)
     if not chosen:
         raise ValueError(f"{armature.name} has no keyframes: key some poses or give frames")
@@ -119,13 +134,17 @@ def targets_from_keyframes(armature: bpy.types.Object,
 
 
 def _frame_numbers(frames: Iterable[Any]) -> list[int]:
-    """Sorted distinct frames; a ValueError names ``frames`` for anything but a whole number."""
+    """Sorted distinct frames; a ValueError names ``frames`` for anything but whole numbers
+    Blender can show (``MAX_FRAME``)."""
+    if not isinstance(frames, Iterable) or isinstance(frames, str):
+        raise ValueError(f"frames must be a list of whole frame numbers, got {frames!r}")
     out = set()
     for frame in frames:
         whole = isinstance(frame, Real) and not isinstance(frame, bool) and math.isfinite(frame) \
-            and frame == int(frame)
+            and frame == int(frame) and abs(frame) <= MAX_FRAME
         if not whole:
-            raise ValueError(f"frames must hold whole frame numbers, got {frame!r}")
+            raise ValueError(f"frames must hold whole frame numbers from -{MAX_FRAME} to {MAX_FRAME}, "
+                             f"got {frame!r}")
         out.add(int(frame))
     return sorted(out)
 
@@ -137,7 +156,7 @@ def targets_from_trajectory(curve: bpy.types.Object, marker: str, n: int,
     The poses take the first ``n`` frames from ``frame_start`` on that no other pose holds, so
     scrubbing shows the sequence and no frame shows two poses (a keyframe pose keeps its frame).
     """
-    scene = scene or bpy.context.scene
+    scene = selection.scene_or_context(scene)
     if marker not in scene.bendit.markers:
         raise ValueError(f"No marker named {marker}: add one first")
     if n < 1:

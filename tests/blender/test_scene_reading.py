@@ -1,0 +1,134 @@
+"""What a spec reads from the scene is where the scene has it now: objects the scene does not
+evaluate are refused, whatever moves them is seen, targets follow the unit scale, and
+arguments of the wrong kind get a message naming them."""
+
+from __future__ import annotations
+
+import bpy
+import example_scenes as ex
+import pytest
+from bendit import blender as bb
+from bendit.blender import targets
+from conftest import assert_close
+
+
+def _rest_pose(scene: bpy.types.Scene) -> None:
+    scene.bendit.poses.add().name = "rest"
+
+
+@pytest.mark.parametrize("how", ["hide_viewport", "excluded", "unlinked"])
+def test_a_rig_the_scene_does_not_evaluate_is_refused_not_read_where_it_was(scene, how):
+    # Its world matrix stays where the depsgraph last put it: a script's move went unseen.
+    rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0, 0, 0.03)])
+    bb.wire_from_bones([rig])
+    _rest_pose(scene)
+    if how == "hide_viewport":
+        rig.hide_viewport = True
+    elif how == "excluded":
+        hidden = bpy.data.collections.new("hidden")
+        scene.collection.children.link(hidden)
+        hidden.objects.link(rig)
+        scene.collection.objects.unlink(rig)
+        bpy.context.view_layer.layer_collection.children["hidden"].exclude = True
+    else:
+        scene.collection.objects.unlink(rig)
+    rig.location = (0.1, 0, 0)
+    expected = "not in scene" if how == "unlinked" else "not evaluated"
+    with pytest.raises(ValueError, match=f"rig is {expected}"):
+        bb.scene_to_spec(scene, validate=False)
+
+
+def test_a_disabled_cable_anchor_is_refused(scene):
+    curve = ex.poly_curve(scene, "wire", [(0, 0, 0), (0.03, 0, 0)])
+    bb.wire_from_curves([curve])
+    bb.add_cable(scene, "wire", 1.0, anchor_location=(0, 0, -0.01))
+    _rest_pose(scene)
+    anchor = scene.bendit.cables[0].anchor
+    anchor.hide_viewport = True
+    with pytest.raises(ValueError, match=f"{anchor.name} is not evaluated"):
+        bb.scene_to_spec(scene, validate=False)
+
+
+def test_a_rig_on_a_path_animated_by_its_evaluation_time_is_read_at_the_start_frame(scene):
+    # Animate Path keys the curve data's eval_time, not the object: the rig still moves.
+    path = ex.poly_curve(scene, "path", [(0, 0, 0), (0.1, 0, 0)])
+    path.data.use_path, path.data.path_duration = True, 100
+    for frame, time in ((1, 0.0), (101, 100.0)):
+        path.data.eval_time = time
+        path.data.keyframe_insert("eval_time", frame=frame)
+    rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0, 0, 0.03)])
+    rig.constraints.new("FOLLOW_PATH").target = path
+    bb.wire_from_bones([rig])
+    _rest_pose(scene)
+    starts = []
+    for frame in (1, 51):
+        scene.frame_set(frame)
+        starts.append(bb.scene_to_spec(scene, validate=False)["rods"][0]["points"][0])
+    assert_close(starts[1], starts[0], 1e-9)
+    assert scene.frame_current == 51
+
+
+def test_targets_follow_a_unit_scale_set_after_they_were_taken(scene):
+    # A rig drawn in millimetres (70 units), its targets taken, then Unit Scale set to 0.001:
+    # the rod is read at 0.07 m, and its targets must be too, not left at 70 m.
+    rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0, 0, 35), (0, 0, 70)])
+    bb.wire_from_bones([rig])
+    bb.targets_from_keyframes(rig, frames=[1])
+    scene.unit_settings.scale_length = 0.001
+    spec = bb.scene_to_spec(scene, validate=False)
+    assert_close(spec["rods"][0]["points"][-1], [0, 0, 0.07], 1e-9)
+    (pose,) = spec["poses"]
+    assert_close(list(pose["targets"].values())[0], [0, 0, 0.07], 1e-9)
+
+
+def test_nla_tweak_mode_counts_the_tweaked_actions_keys_where_its_strip_plays_them(scene):
+    rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0, 0, 0.03)])
+    for frame, angle in ((1, 0.0), (6, 0.5), (11, 1.0)):
+        ex.key_rotation(rig, "rig.0", frame, (0, 1, 0), angle)
+    anim = rig.animation_data
+    action = anim.action
+    track = anim.nla_tracks.new()
+    track.strips.new("walk", 101, action).select = True
+    anim.action = None
+    anim.nla_tracks.active = track
+    anim.use_tweak_mode = True
+    assert targets.keyed_frames(rig) == [101, 106, 111]
+
+
+def test_a_rig_scaled_flat_is_refused_before_the_scene_changes(scene):
+    rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0, 0, 0.03), (0, 0, 0.06)])
+    rig.scale = (1, 1, 0)
+    with pytest.raises(ValueError, match="rig: the chain from bone rig.0 has no length"):
+        bb.wire_from_bones([rig])
+    assert len(scene.bendit.rods) == 0 and len(scene.bendit.markers) == 0
+
+
+def test_arguments_of_the_wrong_kind_are_named(scene):
+    rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0, 0, 0.03)])
+    bb.wire_from_bones([rig])
+    calls = {
+        "armature must be an object of type ARMATURE": [lambda: bb.targets_from_keyframes(None, frames=[1]),
+                                                        lambda: bb.targets_from_keyframes("rig", frames=[1])],
+        "frames must be a list": [lambda: bb.targets_from_keyframes(rig, frames=5)],
+        "frames must hold whole frame numbers from": [lambda: bb.targets_from_keyframes(rig, frames=[2 ** 40])],
+        "scene must be a bpy.types.Scene": [lambda: bb.targets_from_keyframes(rig, frames=[1], scene="Scene"),
+                                            lambda: bb.scene_to_spec("Scene"),
+                                            lambda: bb.wire_from_bones([rig], scene="Scene")],
+        "objects must be a context, an object or a list of objects": [
+            lambda: bb.wire_from_bones(None), lambda: bb.wire_from_bones([None]),
+            lambda: bb.wire_from_bones("rig"), lambda: bb.wire_from_curves(None)],
+    }
+    for message, tries in calls.items():
+        for call in tries:
+            with pytest.raises(ValueError, match=message):
+                call()
+
+
+def test_a_result_without_its_spec_is_refused_by_apply_result(scene):
+    curve = ex.poly_curve(scene, "wire", [(0, 0, 0), (0.03, 0, 0)])
+    bb.wire_from_curves([curve])
+    result = {"bendit_result": 1, "rods": [{"name": "wire", "rest_points": [[0, 0, 0], [0.03, 0, 0]],
+                                            "templates": []}]}
+    with pytest.raises(ValueError, match='"spec" it came from'):
+        bb.apply_result(scene, result)
+    assert scene.bendit.result_json == ""
