@@ -20,19 +20,22 @@ def _spec(pins: list | None = None) -> dict:
     return {"options": {"template_pins": pins or []}}
 
 
-@pytest.mark.parametrize(("final", "expected"), [
-    (_outcome(0.02, [0.05, 0.01]), True),   # worse in the mean and at the worst marker
-    (_outcome(0.02, [0.007, 0.006]), False),  # worse in the mean only
-    (_outcome(0.003, [0.05, 0.001]), False),  # worse at the worst marker only
-    (_outcome(0.002, [0.004, 0.003]), False),  # better
+@pytest.mark.parametrize(("final", "expected", "note"), [
+    (_outcome(0.02, [0.05, 0.01]), True, "max 50.00 mm against 8.00 mm"),  # worse in both
+    # Worse on one count only: kept, and said (it had been kept silently).
+    (_outcome(0.02, [0.007, 0.006]), False, "mean error (20.00 mm) is above the input wire's (4.00 mm)"),
+    (_outcome(0.003, [0.05, 0.001]), False, "max error (50.00 mm) is above the input wire's (8.00 mm)"),
+    (_outcome(0.002, [0.004, 0.003]), False, None),  # better
 ])
-def test_the_input_wire_wins_only_when_the_design_is_worse_in_both(final, expected):
+def test_the_input_wire_wins_only_when_the_design_is_worse_in_both(final, expected, note):
     notes: list[str] = []
     baseline = _outcome(0.004, [0.008, 0.002])
     assert _worse_than_input(_spec(), final, baseline, notes) is expected
-    assert bool(notes) is expected
-    if expected:
-        assert "max 50.00 mm against 8.00 mm" in notes[0]
+    if note is None:
+        assert notes == []
+    else:
+        (only,) = notes
+        assert note in only
 
 
 def test_template_pins_keep_the_design():

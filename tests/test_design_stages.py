@@ -270,3 +270,39 @@ def test_a_design_beyond_its_stress_limit_says_so():
     assert expected in " ".join(result["notes"])
     spec["options"]["stress_limit"] = 1.0
     assert not any("stress_limit" in note for note in design_spec(spec)["notes"])
+
+
+_STEEL = {"youngs_modulus": 2.09e11, "shear_modulus": 8.0e10, "yield_strength": 1.6e9, "density": 7850,
+          "radius": 0.0005}
+
+
+def _tail(points: list, supports: list, poses: list, stages: list[str]) -> dict:
+    offset = [0, 0, 0.004]
+    return {"bendit_spec": 1, "material": _STEEL, "rods": [{"name": "tail", "points": points}],
+            "supports": supports,
+            "cables": [{"name": "up", "attach": {"rod": "tail", "s": 1.0, "offset": offset},
+                        "guides": [{"rod": "tail", "s": 0.3, "offset": offset}],
+                        "anchor": [-0.004, 0, 0.004], "max_tension": 10.0}],
+            "markers": [{"name": "tip", "rod": "tail", "s": 1.0}], "poses": poses,
+            "options": {"stages": stages, "max_iterations": 60}}
+
+
+def test_a_design_whose_wire_turns_freely_about_its_pins_says_so():
+    # Between two pins the wire turns about their line at no cost: the optimiser had parked it at
+    # some turn the result called stable and not neutral, and simulate then found another.
+    spec = _tail([[0, 0, 0], [0.04, 0.01, 0], [0.07, 0.03, 0], [0.09, 0.05, 0]],
+                 [{"rod": "tail", "s": 0.0, "type": "pin"}, {"rod": "tail", "s": 0.2, "type": "pin"}],
+                 [{"name": "t1", "tensions": {"up": 0.5}, "targets": {"tip": [0.0909, 0.0457, -0.022]}}], [])
+    result = design_spec(spec)
+    assert [(p["stable"], p["neutral"]) for p in result["poses"]] == [(True, True)]
+    assert any("pose 't1': the wire can move at no cost here" in note for note in result["notes"])
+
+
+def test_a_wire_too_short_for_a_template_says_why_no_template_was_placed():
+    spec = _tail([[0, 0, 0], [0.008, 0.002, 0], [0.015, 0.004, 0]], [{"rod": "tail", "s": 0.0, "type": "clamp"}],
+                 [{"name": "t1", "tensions": {"up": 5.0}, "targets": {"tip": [0.01498, 0.00402, 0.0007]}}],
+                 ["material", "generic"])
+    result = design_spec(spec)
+    assert result["rods"][0]["labelled_edges"]  # Stage 1 softened it
+    (note,) = [n for n in result["notes"] if n.startswith("generic:")]
+    assert "no stretch it softened is in a piece long enough for a template (template_length 20 mm" in note

@@ -116,3 +116,53 @@ def test_every_unmakeable_bend_of_every_rod_is_one_line(tmp_path, capsys):
     assert [line.split(": ")[0:2] for line in lines] == [["rod 'bad'", "bend 2"], ["rod 'bad'", "bend 4"],
                                                       ["rod 'worse'", "bend 2"], ["rod 'worse'", "bend 4"]], lines
     assert all("shorter than d_min" in line for line in lines)
+
+
+def test_a_rest_point_that_is_not_three_numbers_is_named(tmp_path, capsys):
+    points = sampled(ZIGZAG)
+    points[3] = ["0.01", 0.0, 0.0]
+    result = result_with([{"name": "zig", "rest_points": points, "templates": []}])
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "o")]) == 2
+    assert "rods[0].rest_points: point 3 is not 3 numbers" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("version", [2, "1", True, None])
+def test_a_result_of_another_version_is_refused(tmp_path, capsys, version):
+    result = _two_rods()
+    result["bendit_result"] = version
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "o")]) == 2
+    assert "bendit_result: must be 1" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["export", "validate"])
+def test_every_command_takes_threads(tmp_path, command):
+    # spec-v1: --threads N sets parallelism; a script may pass it to every command.
+    if command == "export":
+        argv = ["export", _write(tmp_path, _two_rods()), "--format", "lra", "-o", str(tmp_path / "o")]
+    else:
+        spec = tmp_path / "spec.json"
+        spec.write_text(json.dumps(_two_rods()["spec"] | {"supports": [{"rod": "zig", "s": 0, "type": "clamp"},
+                                                                        {"rod": "twist", "s": 0, "type": "clamp"}],
+                                                           "poses": [{"name": "p"}]}))
+        argv = ["validate", str(spec)]
+    assert main([*argv, "--threads", "2", "--quiet"]) == 0
+
+
+def test_a_failed_result_and_rounded_corners_are_said_even_when_quiet(tmp_path, capsys):
+    result = result_with([{"name": "sharp", "rest_points": [[0, 0, 0], [0.03, 0, 0], [0.0, 0.01, 0]],
+                           "templates": []}])
+    result["status"] = "failed"
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "o"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "status: the result is 'failed'" in err
+    assert "sharp: rounded 1 corners sharper than alpha_max" in err
+
+
+def test_svg_of_a_rod_named_with_control_characters_is_well_formed_xml(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    result = result_with([{"name": "vt\x0bx\uffff", "rest_points": sampled(ZIGZAG), "templates": []}])
+    out = tmp_path / "svg"
+    assert main(["export", _write(tmp_path, result), "--format", "svg", "-o", f"{out}/", "--quiet"]) == 0
+    for sheet in out.iterdir():
+        ET.parse(sheet)  # raised "not well-formed (invalid token)"

@@ -99,3 +99,11 @@ def test_a_line_break_in_the_rod_name_stays_inside_the_header_comment(breaker):
     text = gcode_program(f"zig{breaker}G1 X500 F9000", rows, machine)
     assert text.splitlines()[:3] == ["; Bend-It bend program, rod zig G1 X500 F9000", "G21", "G91"]
     assert [line.text for line in program_lines(text)][:2] == ["G21", "G91"]
+
+
+def test_every_line_fits_grbls_80_byte_buffer_with_a_long_multibyte_name():
+    rows, _ = _gcode(ZIGZAG)
+    machine = Machine(d_min=0.007, alpha_max=math.radians(120), wire_radius=0.0005)
+    text = gcode_program("é" * 70, rows, machine)
+    assert max(len(line.encode()) for line in text.splitlines()) <= 79  # was 132 bytes
+    assert text.splitlines()[0].startswith("; Bend-It bend program, rod éé")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 
@@ -115,6 +116,23 @@ def test_coil_without_its_parameters_names_the_json_path():
     template = {"type": "T9", "s_start": 0.2, "s_end": 0.4, "params": {"radius": 0.003}}
     with pytest.raises(FabricationError, match=r"rods\[0\]\.templates\[0\]\.params\.turns"):
         _program(sampled(ZIGZAG), [template])
+
+
+@pytest.mark.parametrize("name, value", [("turns", float("nan")), ("turns", float("inf")), ("radius", 0.0),
+                                         ("pitch", True)])
+def test_a_coil_parameter_that_is_not_a_finite_positive_number_is_refused(name, value):
+    # NaN and infinite turns had given a coil row with no extra wire (and "nan turns" in its note).
+    params = {"radius": 0.002, "turns": 4, "pitch": 0.0015, name: value}
+    template = {"type": "T9", "s_start": 0.2, "s_end": 0.4, "params": params}
+    with pytest.raises(FabricationError, match=rf"rods\[0\]\.templates\[0\]\.params\.{name}: .*finite number > 0"):
+        _program(sampled(ZIGZAG), [template])
+
+
+def test_no_value_is_written_as_minus_zero():
+    rows = program_rows(_program(sampled(ZIGZAG)), None)
+    rows = [dataclasses.replace(rows[0], rotation_deg=-1e-9), *rows[1:]]
+    assert "-0.0000" not in lra_csv(rows)
+    assert lra_csv(rows).splitlines()[1].split(",")[1] == "0.0000"
 
 
 def test_pin_radius_feeds_add_up_to_the_developed_length():

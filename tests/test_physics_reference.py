@@ -299,6 +299,7 @@ def test_a_long_wire_hanging_under_its_weight_matches_the_heavy_elastica(length,
     tip = np.array(result["poses"][0]["markers"]["tip"])
     x, z = heavy_elastica_tip(DENSITY * AREA * 9.81 * length**3 / EI)
     assert z < -0.3  # far into the nonlinear range
+    assert result["poses"][0]["stable"] and not result["poses"][0]["neutral"]  # the softest stable wire here
     assert np.hypot(tip[0] / length - x, tip[2] / length - z) < 1e-3, (tip / length, (x, z))
 
 
@@ -749,6 +750,47 @@ def test_a_spin_about_the_pins_is_neutral_not_unstable(supports):
     if not hanging:  # and the deflection is the simply supported beam's, P L^3 / (48 EI)
         sag = -min(z for _, _, z in pose["points"]["w"])
         assert sag == pytest.approx(-force[2] * LENGTH**3 / (48 * EI), rel=5e-3)
+
+
+def _pinned_at_both_ends(points: list[list[float]], segment: float | None, loads: list | None = None) -> dict:
+    from bendit.pipeline import simulate_spec
+
+    rod = {"name": "w", "points": points, **({"segment_length": segment} if segment else {})}
+    spec = {"bendit_spec": 1, "material": MATERIAL, "rods": [rod],
+            "supports": [{"rod": "w", "s": 0.0, "type": "pin"}, {"rod": "w", "s": 1.0, "type": "pin"}],
+            "poses": [{"name": "p", "loads": loads or []}]}
+    return simulate_spec(spec)
+
+
+def _arc(turn: float, radius: float = 0.05, n: int = 201) -> list[list[float]]:
+    return [[radius * math.cos(a), radius * math.sin(a), 0.0] for a in np.linspace(0.0, turn, n)]
+
+
+@pytest.mark.parametrize("segment", [None, 0.0025, 0.0015, 0.001, 0.0007, 0.0005, 0.0003])
+@pytest.mark.parametrize("shape", ["semicircle", "L", "V"])
+def test_a_bent_wire_between_two_pins_turns_about_them_at_no_cost(shape, segment):
+    """Unloaded, a bent wire between two pins turns about the line through them freely: its
+    Hessian is semi-definite with one zero mode, whose pivot round-off leaves at up to 1e-6 of
+    its diagonal, of either sign. The pivots alone had called the semicircle unstable at some
+    edge lengths (with a note about buckling) and the L and V positive definite."""
+    points = {"semicircle": _arc(math.pi), "L": [[0, 0, 0], [0.05, 0, 0], [0.05, 0.05, 0]],
+              "V": [[0, 0, 0], [0.05, 0, 0], [0.05 - 0.025, 0.05 * math.sin(math.radians(60)), 0]]}[shape]
+    result = _pinned_at_both_ends(points, segment)
+    (pose,) = result["poses"]
+    assert pose["converged"] and pose["stable"] and pose["neutral"]
+    assert not [note for note in result["notes"] if "stable" in note]
+
+
+@pytest.mark.parametrize("down", [True, False])
+def test_an_arch_between_two_pins_tips_over_under_a_crown_load_and_stands_under_a_pull(down):
+    """Loaded at its crown, the semicircle's turn about its pins costs energy: a load towards
+    its chord (pushing the arch over, as on an upturned pendulum) makes it unstable, one away
+    from it (a hanging pendulum) stable; neither is neutral."""
+    force = [0.0, -1e-3 if down else 1e-3, 0.0]
+    result = _pinned_at_both_ends(_arc(math.pi), None, [{"rod": "w", "s": 0.5, "force": force}])
+    (pose,) = result["poses"]
+    assert pose["converged"] and not pose["neutral"]
+    assert pose["stable"] is (not down)
 
 
 def test_a_tendon_through_guides_listed_from_the_anchor_side_bends_the_wire_evenly():

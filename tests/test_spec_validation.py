@@ -212,6 +212,11 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
      "in the order material, generic, fabricable"),
     ("stage_repeat", put("options", {"stages": ["material", "material"]}), "options.stages",
      "at most once"),
+    # A template stage without Stage 1 had run nothing but the input baseline, exit 0.
+    ("stage_generic_alone", put("options", {"stages": ["generic"]}), "options.stages",
+     "generic needs material before it"),
+    ("stage_fabricable_alone", put("options", {"stages": ["fabricable"]}), "options.stages",
+     "fabricable needs material before it"),
     ("stage_unknown", put("options", {"stages": ["material", "magic"]}), "options.stages[1]",
      "must be one of"),
     ("max_iterations_zero", put("options", {"max_iterations": 0}), "options.max_iterations",

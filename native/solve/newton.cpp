@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "model/energy.hpp"
+#include "solve/rigid_motions.hpp"
 #include "solve/turned_step.hpp"
 
 namespace bendit {
@@ -101,7 +102,18 @@ namespace {
 constexpr double kStepFloor = 1e-14, kFloorResidual = 1e-6;
 constexpr double kNoiseStep = 1e-12, kNoiseResidual = 1e-5;
 constexpr int kStalledSteps = 5;
-constexpr double kNeutralPivot = 1e-10;  // of the pivot's own diagonal entry
+// Pivots (each against its own diagonal entry) above this leave no doubt: positive definite.
+// Below it the softest mode's Rayleigh quotient decides, since a motion that costs no energy
+// leaves its pivot anywhere within about 1e-6 of zero, of either sign (a semicircle between two
+// pins: -1.3e-8 at 1 mm edges, +9.5e-7 at 0.3 mm); a column 10 % past its Euler load has -1.4e-6.
+constexpr double kClearPivot = 1e-4;
+// |v' H v| / (v' D v) of the softest mode v, D = |diag H|, at most this: it costs no energy.
+// Such modes measure 1e-18 to 9e-17 (round-off: pinned arcs, L and V shapes, straight wires);
+// the softest stable wire of the tests, 1.7 m clamped and hanging in 2 mm edges, 1.7e-13 (a
+// long thin wire's bending against the stretch its positions' diagonal holds: some metres
+// more would read as neutral).
+constexpr double kNeutralQuotient = 1e-15;
+constexpr int kInverseIterations = 2;  // a zero mode dominates after one; the quotient bounds the least lambda above
 
 PoseParams scaled_loads(const PoseParams& p, double lambda) {
   PoseParams s = p;
@@ -112,12 +124,13 @@ PoseParams scaled_loads(const PoseParams& p, double lambda) {
 
 }  // namespace
 
-StaticSolver::StaticSolver(const Model& model) : model_(model), assembler_(reduced_hessian_assembler(model)) {
+StaticSolver::StaticSolver(const Model& model)
+    : model_(model), assembler_(reduced_hessian_assembler(model)), moves_rigidly_(admits_rigid_motion(model)) {
   wire_length_ = model.rest_edge_length().sum();
 }
 
 StaticSolver::StaticSolver(const Model& model, const StaticSolver& layout)
-    : model_(model), assembler_(layout.assembler_) {
+    : model_(model), assembler_(layout.assembler_), moves_rigidly_(admits_rigid_motion(model)) {
   const Model& old = layout.model_;
   // Counts only: the caller guarantees the connectivity (a design stage's fixed layout).
   if (model.num_nodes() != old.num_nodes() || model.num_edges() != old.num_edges() ||
@@ -194,13 +207,33 @@ bool StaticSolver::factorize(double shift) {
   return (ldlt_.vectorD().array() > 0).all();
 }
 
-bool StaticSolver::semi_definite() const {
-  if (ldlt_.info() != Eigen::Success) return false;
-  // A zero-energy motion leaves pivots at round-off, about -1e-15 of their own diagonal entry in
-  // the pinned beams; a column 10 % past its Euler load, -1.4e-6: each pivot against its own row
-  // (the assembled matrix is already in the factorisation's order), so a soft twist dof counts too.
-  const Eigen::VectorXd diagonal = assembler_.matrix().diagonal().cwiseAbs();
-  return (ldlt_.vectorD().array() >= -kNeutralPivot * diagonal.array()).all();
+StaticSolver::Stability StaticSolver::stability() const {
+  if (ldlt_.info() != Eigen::Success) return Stability::Unstable;
+  // Each pivot against its own row (the assembled matrix is already in the factorisation's
+  // order), so a soft twist dof counts as much as a stiff position.
+  const Eigen::ArrayXd diagonal = assembler_.matrix().diagonal().cwiseAbs().array().max(1e-300);
+  const Eigen::ArrayXd pivots = ldlt_.vectorD().array() / diagonal;
+  if (pivots.minCoeff() > kClearPivot) return Stability::Stable;
+  // Without a rigid motion the supports allow, no motion costs nothing: the pivots' signs hold.
+  if (!moves_rigidly_) return (pivots > 0).all() ? Stability::Stable : Stability::Unstable;
+  const double quotient = softest_quotient(diagonal);
+  // Inertia: one negative pivot may be a zero-energy mode's round-off, never two.
+  const int negative = static_cast<int>((pivots < 0).count());
+  if (std::abs(quotient) <= kNeutralQuotient) return negative <= 1 ? Stability::Neutral : Stability::Unstable;
+  return negative == 0 ? Stability::Stable : Stability::Unstable;
+}
+
+double StaticSolver::softest_quotient(const Eigen::ArrayXd& diagonal) const {
+  // Inverse iteration for H v = lambda D v: the mode of the smallest |lambda| (the factorisation
+  // of a matrix with a zero mode still solves; its answer is that mode, magnified).
+  Eigen::VectorXd v = Eigen::VectorXd::LinSpaced(diagonal.size(), 1.0, 2.0);  // any start holding every mode
+  for (int i = 0; i < kInverseIterations; ++i) {
+    v = ldlt_.solve((diagonal * v.array()).matrix());
+    const double norm = std::sqrt((diagonal * v.array().square()).sum());
+    if (!std::isfinite(norm) || norm == 0) return 0.0;  // an exact zero pivot: a zero-energy mode
+    v /= norm;
+  }
+  return v.dot(assembler_.matrix().selfadjointView<Eigen::Upper>() * v);  // v' D v = 1
 }
 
 Eigen::VectorXd StaticSolver::solve_with_hessian(const Eigen::VectorXd& rhs) const {
@@ -352,13 +385,19 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   state = std::move(work);
   if (!o.check_stability) return report;
   if (factorization_matches(state, params)) {
-    report.stable = true;  // only positive definite factorisations are remembered
+    report.stable = cached_stability_ == Stability::Stable;  // only definite factorisations are remembered
+    report.neutral = cached_stability_ == Stability::Neutral;
     return report;
   }
   assemble(state, params);
-  report.stable = factorize(0);
-  report.neutral = !report.stable && semi_definite();
-  if (report.stable) remember_factorization(state, params);
+  const bool definite = factorize(0);
+  const Stability found = stability();
+  report.stable = found == Stability::Stable;
+  report.neutral = found == Stability::Neutral;
+  if (definite) {
+    remember_factorization(state, params);
+    cached_stability_ = found;
+  }
   if (!report.stable && !report.neutral) {
     report.message = ldlt_.info() != Eigen::Success
                          ? "singular Hessian at the solution (an unsupported rigid motion?)"

@@ -48,8 +48,8 @@ struct SolveOptions {
 struct SolveReport {
   bool converged = false;
   bool stable = false;  // the unregularised Hessian at the solution is positive definite
-  // Not stable, but only through pivots at round-off level: positive semi-definite, a motion
-  // that costs no energy (a straight wire spinning about the line through its pins).
+  // Not stable, but positive semi-definite: a motion that costs no energy (a straight wire
+  // spinning about the line through its pins, a curved one turning about it).
   bool neutral = false;
   int iterations = 0;
   int load_steps = 0;
@@ -87,8 +87,13 @@ class StaticSolver {
  private:
   bool newton(const PoseParams& params, State& state, const SolveOptions& options, SolveReport& report);
   bool factorize(double shift);
-  // The last factorisation's pivots are all positive or at round-off level (report.neutral).
-  bool semi_definite() const;
+  enum class Stability { Stable, Neutral, Unstable };
+  // What the last factorisation (of the exact Hessian) says of the equilibrium: positive
+  // definite, semi-definite with a motion at no energy (report.neutral), or indefinite.
+  Stability stability() const;
+  // Rayleigh quotient of the generalised H v = lambda D v (D = |diag H|) at its mode of the
+  // smallest |lambda|, by inverse iteration with the last factorisation.
+  double softest_quotient(const Eigen::ArrayXd& diagonal) const;
   // After the exact Hessian failed to factorise: factorises `kind` (Convex: assembled here)
   // at (state, params), adding a diagonal shift only if that still fails (last_shift_ then
   // remembers it).
@@ -108,10 +113,12 @@ class StaticSolver {
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt_;
   Eigen::SparseMatrix<double> shifted_;
   bool analyzed_ = false;
+  bool moves_rigidly_ = false;  // admits_rigid_motion: only then can a mode cost no energy
   double wire_length_ = 0;
   double last_shift_ = 0;  // regularisation of the last indefinite factorisation
   // What the current factorisation was computed at (valid only when cache_valid_).
   bool cache_valid_ = false;
+  Stability cached_stability_ = Stability::Stable;
   bool skipped_stability_ = false;  // the last solve left ldlt_ at one of its Newton iterates
   State cached_state_;
   Eigen::MatrixX4d cached_stiffness_;

@@ -23,6 +23,13 @@ def add_job_arguments(parser: argparse.ArgumentParser) -> None:
                         help="parallel poses and models (default: the spec's options.threads, else all cores)")
 
 
+def add_threads_argument(parser: argparse.ArgumentParser) -> None:
+    """``--threads`` on a command that does its work on one thread: spec-v1 gives every command
+    the option, so a script may pass it to each."""
+    parser.add_argument("--threads", type=positive_int, default=None,
+                        help="accepted for a uniform command line; this command needs one thread")
+
+
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
     try:

@@ -27,7 +27,7 @@ from ..fabrication.springback import machine_springback
 from ..fabrication.summary import piece_summary
 from ..fabrication.svg_drawing import overview_svg, piece_svg
 from ..hardware.diwire import encode_program
-from .common import output_problem
+from .common import add_threads_argument, output_problem
 
 FORMATS = {"lra": "csv", "ybc": "ybc.csv", "gcode": "gcode", "svg": "svg", "diwire": "diwire"}
 OVERVIEW = "overview"
@@ -39,6 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--format", required=True, choices=sorted(FORMATS))
     parser.add_argument("-o", "--output", required=True, help="directory or file prefix")
     parser.add_argument("--quiet", action="store_true", help="no summary on stderr")
+    add_threads_argument(parser)
     parser.set_defaults(func=run)
 
 
@@ -89,7 +90,7 @@ def _render_all(args: argparse.Namespace, result: dict[str, Any]) -> tuple[Files
             rods.append((program.rod, _render(args.format, program, rows, machine)))
         if not args.quiet:
             print(piece_summary(program.rod, rows, machine).text(), file=sys.stderr)
-            _report_piece(program, args.format)
+        _report_piece(program, args.format, args.quiet)
     sheets = []
     if args.format == "svg":
         sheets.append((OVERVIEW, overview_svg(programs, 2e3 * machine.wire_radius).encode()))
@@ -130,19 +131,23 @@ def _write(planned: list[PlannedFile], contents: list[bytes], quiet: bool) -> in
 
 def run(args: argparse.Namespace) -> int:
     try:
-        rods, sheets = _render_all(args, _load(args.result))
+        result = _load(args.result)
+        rods, sheets = _render_all(args, result)
     except FabricationError as exc:
         print(exc, file=sys.stderr)
         return 2
     # The sheets keep their documented names: a rod called "overview" gets the suffix.
+    if result.get("status") in ("failed", "cancelled"):  # even with --quiet: a shape not meant to be made
+        print(f"status: the result is {result['status']!r}; its rest shape is exported as it is",
+              file=sys.stderr)
     planned = plan_files(args.output, [name for name, _ in rods], FORMATS[args.format],
                          reserved=[name for name, _ in sheets])
     return _write(planned, [data for _, data in sheets + rods], args.quiet)
 
 
-def _report_piece(program: BendProgram, fmt: str) -> None:
-    if program.rounded_corners:
+def _report_piece(program: BendProgram, fmt: str, quiet: bool) -> None:
+    if program.rounded_corners:  # even with --quiet: the piece is not the rest shape
         print(f"{program.rod}: rounded {program.rounded_corners} corners sharper than "
               "alpha_max; the piece differs from rest_points there", file=sys.stderr)
-    if fmt == "svg" and not program.planar:
+    if fmt == "svg" and not program.planar and not quiet:
         print(f"{program.rod}: spatial piece, drawn on the overview only", file=sys.stderr)

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from ..spec import SpecError, load_spec
+from .common import add_threads_argument
 
 EXIT_INVALID = 2  # spec-v1.md: 2 on invalid input
 
@@ -19,6 +20,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     parser.add_argument("spec", metavar="SPEC", help="design spec (JSON)")
     parser.add_argument("--quiet", action="store_true", help="print nothing if the spec is valid")
+    add_threads_argument(parser)
     parser.set_defaults(func=run)
 
 

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .. import _native
-from .equilibrium import PoseSolution
+from .equilibrium import PoseSolution, solve_pose
 from .fabricable_stage import run_fabricable, unmatched_pins
 from .model_build import BuiltModel, build_model
 from .rest_locations import keep_locations
@@ -30,14 +30,23 @@ from .template_stages import (
 )
 
 
+@dataclasses.dataclass
 class _Accepted:
-    """Report of an equilibrium the optimiser accepted (it keeps converged ones only)."""
+    """Report of an equilibrium the optimiser accepted (it keeps converged ones only), with
+    its stability as a solve from it finds."""
 
-    converged = True
-    stable = True
-    neutral = False
-    iterations = 0
-    residual = 0.0
+    stable: bool = True
+    neutral: bool = False
+    converged: bool = True
+    iterations: int = 0
+    residual: float = 0.0
+
+
+def _accepted(built: BuiltModel, state: Any, params: Any) -> _Accepted:
+    """The report of a pose the optimiser accepted: its equilibrium's stability, found by a
+    solve from it (the optimiser's own solves keep no report); its shape stays the accepted one."""
+    report = solve_pose(built, params, state=state).report
+    return _Accepted(stable=bool(report.stable), neutral=bool(report.neutral)) if report.converged else _Accepted()
 
 
 def _space_bends(points: np.ndarray, d_min: float) -> np.ndarray:
@@ -126,6 +135,17 @@ def wire_fabricable(built: BuiltModel, slots: list[SlotResult], notes: list[str]
     return ok
 
 
+def _no_regions(spec: dict[str, Any], material: StageOutcome | None) -> str:
+    """Why Stage 1 left no region for a template."""
+    if material is None:
+        return "Stage 1 did not run"
+    if any(material.labelled.values()):
+        length = spec["machine"]["template_length"]
+        return (f"Stage 1 softened the wire, but no stretch it softened is in a piece long enough for a "
+                f"template (template_length {length * 1e3:.4g} mm, between corners, joints and ends)")
+    return "Stage 1 softened no part of the wire (the input wire does as well there)"
+
+
 def run_design(spec: dict[str, Any], progress: Callable | None = None,
                cancel: threading.Event | None = None, threads: int = 2) -> dict[str, Any]:
     notes: list[str] = []
@@ -148,7 +168,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
         outcomes.append(material)
     if "generic" in requested and go_on():
         if material is None or not material.regions:
-            notes.append("generic: no Stage-1 regions, so no templates were placed")
+            notes.append(f"generic: {_no_regions(spec, material)}, so no templates were placed")
         else:
             stiffness = [np.asarray(p.edge_stiffness) for p in material.evaluation.params]
             shape = generic = _shape_stage(
@@ -160,7 +180,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
                 final_built = shape.built
     if "fabricable" in requested and "generic" not in requested and go_on():
         if material is None or not material.regions:
-            notes.append("fabricable: no Stage-1 regions, so no templates were placed")
+            notes.append(f"fabricable: {_no_regions(spec, material)}, so no templates were placed")
         else:  # stages 1 + 3: retrieval from the generic samples that match Stage 1
             stiffness = [np.asarray(p.edge_stiffness) for p in material.evaluation.params]
             generic = generic_without_optimising(built, material.regions, material, stiffness, threads,
@@ -204,7 +224,12 @@ def _worse_than_input(spec: dict[str, Any], final: StageOutcome, baseline: Stage
         return False
     worst = [float(np.max(s.evaluation.error_max, initial=0.0)) for s in (final, baseline)]
     means = [float(s.evaluation.error_mean) for s in (final, baseline)]
-    if not (worst[0] > worst[1] and means[0] > means[1]):
+    worse_max, worse_mean = worst[0] > worst[1], means[0] > means[1]
+    if worse_max != worse_mean:  # better on one count: kept, and said
+        kind, other, (ours, theirs) = ("mean", "max", means) if worse_mean else ("max", "mean", worst)
+        notes.append(f"the fabricable design's {kind} error ({1e3 * ours:.2f} mm) is above the input "
+                     f"wire's ({1e3 * theirs:.2f} mm); it is kept for its lower {other} error")
+    if not (worse_max and worse_mean):
         return False
     notes.append(f"the fabricable templates miss the targets by more than the input wire (max "
                  f"{1e3 * worst[0]:.2f} mm against {1e3 * worst[1]:.2f} mm): the result is the input wire "
@@ -470,7 +495,7 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
     poses = []
     for t, pose in enumerate(spec["poses"]):
         state, params = ev.states[t], ev.params[t]
-        sol = PoseSolution(state=state, params=params, report=_Accepted(),
+        sol = PoseSolution(state=state, params=params, report=_accepted(built, state, params),
                            positions=state.positions(built.model.num_nodes),
                            stress_ratio=_native.node_stress_ratio(built.model, state, params))
         poses.append(pose_entry(built, pose, sol))
@@ -485,6 +510,9 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
     result_spec = designed_spec(spec, built, final.anchors, final.tensions,
                                 {rod["name"]: rod["templates"] for rod in rods})
     notes += _over_stress_limit(spec, poses, final)
+    notes += [f"pose '{p['name']}': the wire can move at no cost here (a neutral equilibrium, such as a turn "
+              "about the line through its pins): its markers are one equilibrium of many, which simulate "
+              "need not find; a clamp, or a pin off that line, holds it" for p in poses if p["neutral"]]
     return {
         "bendit_result": 1,
         "status": final.status,

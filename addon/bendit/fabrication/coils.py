@@ -50,8 +50,9 @@ def rod_coils(rod: dict[str, Any], rod_index: int) -> list[Coil]:
         values = []
         for name in COIL_PARAMS:
             value = params.get(name)
-            if not isinstance(value, int | float) or value < 0:
-                raise FabricationError(f"{path}.params.{name}: missing or not a number >= 0")
+            if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value) \
+                    or value <= 0:
+                raise FabricationError(f"{path}.params.{name}: missing or not a finite number > 0")
             values.append(float(value))
         s_start, s_end = float(template["s_start"]), float(template["s_end"])
         if not 0.0 <= s_start < s_end <= 1.0:

@@ -30,7 +30,12 @@ from .machine import Machine
 
 GCODE_KEYS = ("feed_axis", "bend_axis", "rotate_axis", "units_per_mm", "units_per_deg",
               "pin_up", "pin_down", "pin_cross_deg")
-MAX_LINE = 80
+MAX_LINE_BYTES = 79  # GRBL's line buffer is 80 bytes with the terminator
+
+
+def _clip(line: str) -> str:
+    """``line`` cut to MAX_LINE_BYTES in UTF-8, never inside a character."""
+    return line.encode()[:MAX_LINE_BYTES].decode(errors="ignore")
 
 
 @dataclass(frozen=True)
@@ -73,7 +78,7 @@ def _number(value: float) -> str:
 
 def _move(axis: str, amount: float, rate: float, comment: str = "") -> str:
     line = f"G1 {axis}{_number(amount)} F{_number(rate)}"
-    return f"{line} ; {comment}"[:MAX_LINE] if comment else line
+    return _clip(f"{line} ; {comment}") if comment else line
 
 
 def _cross(mapping: AxisMapping, side: float, rate: float) -> list[str]:
@@ -89,7 +94,7 @@ def gcode_program(rod: str, rows: list[ProgramRow], machine: Machine) -> str:
     mapping = AxisMapping.from_machine(machine.gcode)
     feed_rate = machine.feed_speed * 1e3 * 60.0 * mapping.units_per_mm  # units/min
     turn_rate = math.degrees(machine.bend_speed) * 60.0 * mapping.units_per_deg
-    lines = [f"; Bend-It bend program, rod {comment_text(rod)}"[:MAX_LINE], "G21", "G91",
+    lines = [_clip(f"; Bend-It bend program, rod {comment_text(rod)}"), "G21", "G91",
              mapping.pin_up]
     side = 1.0
     for number, row in enumerate(rows, start=1):

@@ -12,6 +12,12 @@ PLANAR_TOLERANCE = 1e-5  # m
 
 
 def as_points(points: object) -> Points:
+    if isinstance(points, list):  # name the point numpy would only call inhomogeneous
+        for i, point in enumerate(points):
+            numbers = isinstance(point, list) and all(
+                isinstance(c, int | float) and not isinstance(c, bool) for c in point)
+            if not (numbers and len(point) == 3):
+                raise ValueError(f"point {i} is not 3 numbers ({point!r})")
     array = np.asarray(points, dtype=float)
     if array.ndim != 2 or array.shape[1] != 3 or len(array) < 2:
         raise ValueError("a polyline needs at least 2 points of 3 coordinates")

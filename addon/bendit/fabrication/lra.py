@@ -81,14 +81,20 @@ def program_rows(program: BendProgram, springback: SpringbackTable | None,
     return rows
 
 
+def _fixed(value: float) -> str:
+    """Four decimals, without the sign of a value that rounds to zero ("-0.0000")."""
+    text = f"{value:.4f}"
+    return text[1:] if text == "-0.0000" else text
+
+
 def _csv(header: tuple[str, ...], rows: list[ProgramRow]) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(header + EXTRA_HEADER)
     for row in rows:
-        writer.writerow([f"{row.length_mm:.4f}", f"{row.rotation_deg:.4f}",
-                         f"{row.angle_deg:.4f}", f"{row.command_deg:.4f}", row.kind,
-                         f"{row.feed_mm:.4f}", int(row.manual_rotation), row.note])
+        writer.writerow([_fixed(row.length_mm), _fixed(row.rotation_deg), _fixed(row.angle_deg),
+                         _fixed(row.command_deg), row.kind, _fixed(row.feed_mm),
+                         int(row.manual_rotation), row.note])
     return buffer.getvalue()
 
 

@@ -33,6 +33,10 @@ def machine_from_result(result: dict[str, Any]) -> Machine:
     spec = result.get("spec")
     if "bendit_spec" in result and "bendit_result" not in result:
         raise FabricationError("(root): this is a design spec, not a result: run simulate or design on it first")
+    version = result.get("bendit_result")
+    if isinstance(version, bool) or version != 1:
+        raise FabricationError(f"bendit_result: must be 1 (a result of simulate or design, spec v1), "
+                               f"got {version!r}")
     if not isinstance(spec, dict):
         raise FabricationError("spec: the result embeds no spec (needed for the machine limits)")
     try:

@@ -10,6 +10,7 @@ onto its best-fit plane (and gets no drawing of its own).
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -82,9 +83,13 @@ def _sheet(width: float, height: float) -> ET.Element:
                       viewBox=f"0 0 {width:.3f} {height:.3f}")
 
 
+# Characters XML 1.0 forbids (ElementTree writes them as they are): a rod name may hold them.
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
 def _serialise(root: ET.Element) -> str:
     ET.indent(root)
-    return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
+    return _NOT_XML.sub("\ufffd", ET.tostring(root, encoding="unicode", xml_declaration=True)) + "\n"
 
 
 def piece_svg(program: BendProgram, wire_diameter_mm: float) -> str:

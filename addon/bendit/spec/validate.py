@@ -498,6 +498,9 @@ def _check_options(spec: dict[str, object], report: Report) -> None:
                 "options.stages",
                 "must name each stage at most once, in the order " + ", ".join(STAGES),
             )
+        elif known and known[0] != STAGES[0]:  # templates go where Stage 1 softens the wire
+            report("options.stages", f"{known[0]} needs {STAGES[0]} before it (its templates go where "
+                   "Stage 1 softens the wire)")
     user = _check_user_template_names(options, report)
     first_pin: dict[tuple[str, int], int] = {}
     for i, pin in _objects(options, "template_pins"):
