@@ -166,3 +166,12 @@ def test_svg_of_a_rod_named_with_control_characters_is_well_formed_xml(tmp_path)
     assert main(["export", _write(tmp_path, result), "--format", "svg", "-o", f"{out}/", "--quiet"]) == 0
     for sheet in out.iterdir():
         ET.parse(sheet)  # raised "not well-formed (invalid token)"
+
+
+def test_a_bend_beyond_the_springback_table_is_named_by_rod_and_bend(tmp_path, capsys):
+    result = result_with([{"name": "hook", "rest_points": [[0, 0, 0], [0.03, 0, 0], [0.0, 0.0015, 0]],
+                           "templates": []}], machine={"d_min": 0.007, "alpha_max_deg": 179.0})
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "o")]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("rod 'hook': bend 1: springback table: a 177.14° bend is outside")
+    assert line.endswith("(spec.machine.springback_table)")

@@ -1,10 +1,16 @@
 #include "rod/resample.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <vector>
 
 namespace bendit {
+namespace {
+
+constexpr double kCollinear = 1e-9;  // rad: a vertex on a straight is no bend
+
+}  // namespace
 
 ResampledPolyline resample_polyline(const Eigen::MatrixX3d& points, double segment_length,
                                     double corner_angle) {
@@ -21,8 +27,12 @@ ResampledPolyline resample_polyline(const Eigen::MatrixX3d& points, double segme
   for (int i = 1; i + 1 < n; ++i) {
     const Eigen::Vector3d a = (points.row(i) - points.row(i - 1)).normalized();
     const Eigen::Vector3d b = (points.row(i + 1) - points.row(i)).normalized();
+    const double turn = std::atan2(a.cross(b).norm(), a.dot(b));
+    // A bend between two edges of a segment or more is drawn, not sampled: resampling would cut
+    // it into bends a segment apart, off the drawn line.
+    const bool drawn = turn > kCollinear && std::min(arc[i] - arc[i - 1], arc[i + 1] - arc[i]) >= segment_length;
     // >= so that corner_angle = 0 keeps every vertex (a designed shape reloads exactly).
-    if (std::atan2(a.cross(b).norm(), a.dot(b)) >= corner_angle) kept.push_back(i);
+    if (turn >= corner_angle || drawn) kept.push_back(i);
   }
   kept.push_back(n - 1);
 

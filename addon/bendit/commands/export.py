@@ -13,9 +13,11 @@ the rod and the bend) or the files cannot be written (nothing is written then).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 from ..fabrication.errors import FabricationError
 from ..fabrication.gcode import gcode_program
@@ -71,21 +73,31 @@ def _render(fmt: str, program: BendProgram, rows: list[ProgramRow], machine: Mac
 Files = list[tuple[str, bytes]]  # (rod or sheet name, content)
 
 
-def _render_all(args: argparse.Namespace, result: dict[str, Any]) -> tuple[Files, Files]:
-    """The rods' files and the sheets (the svg overview); raises FabricationError."""
-    machine = machine_from_result(result)
-    springback = machine_springback(machine)
-    programs, problems = [], []
-    for i, rod in enumerate(result["rods"]):  # every rod's problems, not only the first rod's
+T = TypeVar("T")
+
+
+def _every(makers: list[Callable[[], T]]) -> list[T]:
+    """Each maker's value, or one FabricationError listing every rod's problems (not only the
+    first rod's)."""
+    made, problems = [], []
+    for make in makers:
         try:
-            programs.append(bend_program(rod, i, machine))
+            made.append(make())
         except FabricationError as exc:
             problems.append(str(exc))
     if problems:
         raise FabricationError("\n".join(problems))
+    return made
+
+
+def _render_all(args: argparse.Namespace, result: dict[str, Any]) -> tuple[Files, Files]:
+    """The rods' files and the sheets (the svg overview); raises FabricationError."""
+    machine = machine_from_result(result)
+    springback = machine_springback(machine)
+    programs = _every([functools.partial(bend_program, rod, i, machine) for i, rod in enumerate(result["rods"])])
+    all_rows = _every([functools.partial(program_rows, p, springback, machine.pin_radius) for p in programs])
     rods = []
-    for program in programs:
-        rows = program_rows(program, springback, machine.pin_radius)
+    for program, rows in zip(programs, all_rows, strict=True):
         if args.format != "svg" or program.planar:
             rods.append((program.rod, _render(args.format, program, rows, machine)))
         if not args.quiet:

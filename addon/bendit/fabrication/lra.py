@@ -15,6 +15,7 @@ import io
 import math
 from dataclasses import dataclass
 
+from .errors import FabricationError
 from .pin_radius import feed_lengths
 from .program import BendProgram, Step
 from .springback import SpringbackTable
@@ -63,11 +64,15 @@ def program_rows(program: BendProgram, springback: SpringbackTable | None,
     feeds = iter(feed_lengths([s.length for s in machine_steps],
                               [s.angle for s in machine_steps], pin_radius))
     rows = []
-    for step in program.steps:
+    for number, step in enumerate(program.steps, start=1):
         feed = step.length if step.kind == "coil" else next(feeds)
         command = step.angle
         if springback is not None and step.angle > 0.0:
-            command = springback.command_for(step.angle)
+            try:
+                command = springback.command_for(step.angle)
+            except FabricationError as exc:  # name the piece and the bend, as the other checks do
+                raise FabricationError(f"rod '{program.rod}': bend {number}: {exc} "
+                                       "(spec.machine.springback_table)") from None
         rows.append(ProgramRow(
             length_mm=step.length * 1e3,
             rotation_deg=math.degrees(step.rotation),
