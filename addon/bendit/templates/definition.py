@@ -409,8 +409,8 @@ class TemplateDef:
             return [*problems, f"coil: {exc}"]
         problems += _polyline_problems(v, env, strict_ends, coil, quick)
         if coil is not None:
-            r_lo, r_hi = (Expression(e)(env) for e in COIL_RADIUS_RANGE)
-            p_lo, p_hi = (Expression(e)(env) for e in COIL_PITCH_RANGE)
+            r_lo, r_hi = (e(env) for e in _COIL_RADIUS_BOUNDS)
+            p_lo, p_hi = (e(env) for e in _COIL_PITCH_BOUNDS)
             if not r_lo - tol <= coil["radius"] <= r_hi + tol:
                 problems.append(f"coil radius: {coil['radius'] * 1e3:.3g} mm outside the hand tool's range "
                                 f"[{r_lo * 1e3:.3g}, {r_hi * 1e3:.3g}] mm")
@@ -428,6 +428,11 @@ class TemplateDef:
 
     def is_fabricable(self, values: dict[str, float], machine: dict[str, float]) -> bool:
         return not self.check(values, machine, quick=True)
+
+
+# Compiled once: compiling them in every check had cost a coil's check half its time.
+_COIL_RADIUS_BOUNDS = tuple(Expression(e) for e in COIL_RADIUS_RANGE)
+_COIL_PITCH_BOUNDS = tuple(Expression(e) for e in COIL_PITCH_RANGE)
 
 
 def bends_and_straights(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -507,16 +512,16 @@ def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
 
 def segment_distances(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
     """Pairwise distances between 2D segments (n, n); 0 where two cross."""
+    n = len(starts)
     p, r = starts[:, None, :], (ends - starts)[:, None, :]
     q, s = starts[None, :, :], (ends - starts)[None, :, :]
-
-    def point_to_segment(x: np.ndarray, a: np.ndarray, u: np.ndarray) -> np.ndarray:
-        uu = np.einsum("...k,...k->...", u, u)
-        t = np.clip(np.einsum("...k,...k->...", x - a, u) / np.where(uu > 0, uu, 1.0), 0.0, 1.0)
-        return np.linalg.norm(x - (a + t[..., None] * u), axis=-1)
-
-    d = np.minimum.reduce([point_to_segment(p, q, s), point_to_segment(p + r, q, s),
-                           point_to_segment(q, p, r), point_to_segment(q + s, p, r)])
+    # Every end point (starts, then starts + steps) against every segment, in one pass: the
+    # distance of segments i, j is the least of i's ends to j and j's ends to i.
+    x = np.concatenate([starts, starts + (ends - starts)])[:, None, :]
+    uu = np.einsum("...k,...k->...", s, s)
+    t = np.clip(np.einsum("...k,...k->...", x - q, s) / np.where(uu > 0, uu, 1.0), 0.0, 1.0)
+    to_segment = np.linalg.norm(x - (q + t[..., None] * s), axis=-1)  # (2n, n)
+    d = np.minimum.reduce([to_segment[:n], to_segment[n:], to_segment[:n].T, to_segment[n:].T])
     denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]
     w = q - p
     safe = np.where(np.abs(denom) > 1e-18, denom, 1.0)
