@@ -109,3 +109,26 @@ def test_ctrl_c_while_the_commands_import_exits_130_without_a_traceback(monkeypa
     with pytest.raises(SystemExit) as stop:
         runpy.run_module("bendit", run_name="__main__")
     assert stop.value.code == 130 and capsys.readouterr().err == "interrupted\n"
+
+
+def test_a_design_without_an_equilibrium_at_its_start_writes_a_failed_result(tmp_path, capsys):
+    # A tension guess of 1e308 (no max_tension) leaves no equilibrium for the input stage to
+    # start from: design had ended in a traceback, exit 1 and no file; spec-v1 wants the result
+    # written and marked.
+    spec = {"bendit_spec": 1, "material": {"youngs_modulus": 2.09e11, "shear_modulus": 8e10,
+                                           "yield_strength": 1.6e9, "density": 7850, "radius": 0.0005},
+            "rods": [{"name": "w", "points": [[0, 0, 0], [0.1, 0, 0]]}],
+            "supports": [{"rod": "w", "s": 0, "type": "clamp"}],
+            "cables": [{"name": "c", "attach": {"rod": "w", "s": 1, "offset": [0, 0, -0.003]},
+                        "guides": [{"rod": "w", "s": 0.5, "offset": [0, 0, -0.003]}],
+                        "anchor": [-0.01, 0, -0.003]}],
+            "markers": [{"name": "tip", "rod": "w", "s": 1}],
+            "poses": [{"name": "p", "targets": {"tip": [0.09, 0, -0.03]}, "tensions": {"c": 1e308}}],
+            "options": {"max_iterations": 5, "stages": ["material"]}}
+    path = tmp_path / "spec.json"
+    path.write_text(json.dumps(spec))
+    out = tmp_path / "r.json"
+    assert main(["design", str(path), "-o", str(out), "--quiet"]) == 1
+    result = json.loads(out.read_text())
+    assert result["status"] == "failed" and "no stage ran" in result["notes"][-1]
+    assert "Traceback" not in capsys.readouterr().err

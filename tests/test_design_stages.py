@@ -306,3 +306,20 @@ def test_a_wire_too_short_for_a_template_says_why_no_template_was_placed():
     assert result["rods"][0]["labelled_edges"]  # Stage 1 softened it
     (note,) = [n for n in result["notes"] if n.startswith("generic:")]
     assert "no stretch it softened is in a piece long enough for a template (template_length 20 mm" in note
+
+
+def test_a_design_whose_pose_is_past_buckling_says_it_is_not_stable():
+    # A straight column loaded 1.5 times past its Euler load stays straight by symmetry: the
+    # design's poses had all been reported stable, whatever their equilibrium.
+    length, radius = 0.1, 0.0005
+    ei = _STEEL["youngs_modulus"] * np.pi * radius**4 / 4
+    push = 1.5 * np.pi**2 * ei / (4 * length**2)
+    spec = {"bendit_spec": 1, "material": {**_STEEL, "density": 0.0},
+            "rods": [{"name": "w", "points": [[0, 0, 0], [length, 0, 0]]}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "markers": [{"name": "tip", "rod": "w", "s": 1.0}],
+            "poses": [{"name": "past", "loads": [{"rod": "w", "s": 1.0, "force": [-push, 0, 0]}],
+                       "targets": {"tip": [length, 0, 0]}}], "options": {"stages": []}}
+    result = design_spec(spec)
+    assert [(p["stable"], p["neutral"]) for p in result["poses"]] == [(False, False)]
+    assert any(note.startswith("pose 'past': the equilibrium found is not stable") for note in result["notes"])

@@ -175,3 +175,22 @@ def test_a_bend_beyond_the_springback_table_is_named_by_rod_and_bend(tmp_path, c
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith("rod 'hook': bend 1: springback table: a 177.14° bend is outside")
     assert line.endswith("(spec.machine.springback_table)")
+
+
+@pytest.mark.parametrize("far", [1e300, 10**400], ids=["1e300", "401 digits"])
+def test_a_rest_point_beyond_a_kilometre_is_refused(tmp_path, capsys, far):
+    # 1e300 had written G1 Xinf (and a traceback from diwire); a 401-digit integer an OverflowError.
+    points = sampled(ZIGZAG)
+    points[1] = [far, 0, 0]
+    result = result_with([{"name": "zig", "rest_points": points, "templates": []}])
+    for fmt in ("lra", "diwire"):
+        assert main(["export", _write(tmp_path, result), "--format", fmt, "-o", str(tmp_path / "o")]) == 2
+        assert "rods[0].rest_points: point 1 is beyond ±1000 m of the origin" in capsys.readouterr().err
+
+
+def test_a_springback_table_that_is_not_a_regular_file_is_refused(tmp_path, capsys):
+    result = result_with([{"name": "zig", "rest_points": sampled(ZIGZAG), "templates": []}],
+                         machine={"d_min": 0.007, "alpha_max_deg": 120.0, "springback_table": "/dev/zero"})
+    # It had hung, reading /dev/zero for ever.
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "o")]) == 2
+    assert "springback table /dev/zero: not a regular file" in capsys.readouterr().err

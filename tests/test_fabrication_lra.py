@@ -119,12 +119,13 @@ def test_coil_without_its_parameters_names_the_json_path():
 
 
 @pytest.mark.parametrize("name, value", [("turns", float("nan")), ("turns", float("inf")), ("radius", 0.0),
-                                         ("pitch", True)])
+                                         ("pitch", True), ("radius", 1e300)])
 def test_a_coil_parameter_that_is_not_a_finite_positive_number_is_refused(name, value):
     # NaN and infinite turns had given a coil row with no extra wire (and "nan turns" in its note).
     params = {"radius": 0.002, "turns": 4, "pitch": 0.0015, name: value}
     template = {"type": "T9", "s_start": 0.2, "s_end": 0.4, "params": params}
-    with pytest.raises(FabricationError, match=rf"rods\[0\]\.templates\[0\]\.params\.{name}: .*finite number > 0"):
+    where = rf"rods\[0\]\.templates\[0\]\.params\.{name}"
+    with pytest.raises(FabricationError, match=rf"{where}: missing or not a number in \(0, "):
         _program(sampled(ZIGZAG), [template])
 
 

@@ -102,3 +102,16 @@ def test_new_file_mode_follows_the_umask(tmp_path: Path) -> None:
     finally:
         os.umask(previous)
     assert stat.S_IMODE((tmp_path / "new.txt").stat().st_mode) == 0o644
+
+
+def test_a_fifo_is_written_through_not_replaced(tmp_path: Path) -> None:
+    # os.replace had put a plain file in its place (as root, -o /dev/null replaced the system's).
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)  # open first, so the writer never waits
+    try:
+        write_json_atomic(fifo, {"a": 1})
+        assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+        assert json.loads(os.read(reader, 1 << 16)) == {"a": 1}
+    finally:
+        os.close(reader)

@@ -151,3 +151,11 @@ def test_a_design_that_ended_at_stage1_is_noted(tmp_path, capsys, fits, stage, n
     args = [a for a in _args(tmp_path, result=result) if a != "--quiet"]
     assert main(args) == 0
     assert ("ended at Stage 1 (material)" in capsys.readouterr().err) == noted
+
+
+def test_a_target_coordinate_beyond_float_range_is_named(tmp_path, capsys, fits):
+    # A 401-digit integer had raised OverflowError from math.isfinite (a traceback, exit 1).
+    text = json.dumps(FRAMES).replace("0.09", "1" + "0" * 400, 1)
+    assert "1" + "0" * 400 in text
+    lines = _refused(tmp_path, capsys, _args(tmp_path, {"flexor": SERVO}, text))
+    assert any("targets.tip: must be [x, y, z], three finite numbers (m)" in line for line in lines), lines

@@ -240,7 +240,13 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
     ("radius_denormal", put("material.radius", 5e-324), "material.radius", "must be >= 1e-06 m"),
     ("radius_tiny", put("material.radius", 5e-8), "material.radius", "must be >= 1e-06 m"),
     ("segment_tiny", put("rods.0.segment_length", 1e-8), "rods[0].segment_length",
-     "gives 1e+07 edges over all rods; at most 100000"),
+     "gives 1e+07 edges over all rods; at most 20000"),
+    # beyond any wire's material: a stress ratio left double range and no result was written
+    ("yield_tiny", put("material.yield_strength", 1e-300), "material.yield_strength",
+     "must be from 1 to 1e+11"),
+    ("modulus_tiny", put("material.youngs_modulus", 1e-300), "material.youngs_modulus",
+     "must be from 1000 to 1e+13"),
+    ("surrogate_name", put("rods.0.name", "\ud800"), "rods[0].name", "lone surrogate"),
     # machine
     ("machine_negative", put("machine", {"d_min": -0.001}), "machine.d_min", "must be > 0"),
     ("springback_type", put("machine", {"springback_table": 5}), "machine.springback_table",

@@ -36,6 +36,11 @@ def write_text_atomic(path: str | Path, text: str, *, encoding: str = "utf-8") -
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     target = Path(path)
+    if _special(target):  # /dev/null, a FIFO: written through, as a shell's > does; never replaced
+        with open(target, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+        return
     temp = write_temporary(target, data)
     try:
         if target.exists():
@@ -45,6 +50,16 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
         temp.unlink(missing_ok=True)
         raise
     fsync_directory(target.parent)
+
+
+def _special(target: Path) -> bool:
+    """A device, FIFO or socket (through a symlink too): a rename would put a plain file in its
+    place (as root, -o /dev/null would have replaced the system's)."""
+    try:
+        mode = target.stat().st_mode
+    except OSError:
+        return False
+    return stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)
 
 
 def temporary_beside(target: Path, kind: str = "tmp") -> Path:

@@ -13,7 +13,7 @@ from typing import Any
 
 from .core.equilibrium import solve_poses
 from .core.model_build import build_model
-from .core.result import pose_entry, rods_entry, summary
+from .core.result import pose_entry, rods_entry, summary, unstable_notes
 from .spec import normalize_spec
 
 Progress = Callable[[dict[str, Any]], None]
@@ -39,9 +39,7 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
     poses = [pose_entry(built, p, s) for p, s in zip(spec["poses"], solutions, strict=True)]
     converged = all(p["converged"] for p in poses)
     result_spec = copy.deepcopy(spec)
-    notes = [f"pose '{p['name']}': the equilibrium found is not stable (a wire under compression past "
-             "its buckling load, say, held straight by symmetry); a slightly imperfect rest shape or "
-             "load finds the stable one" for p in poses if p["converged"] and not p["stable"]]
+    notes = unstable_notes([p for p in poses if p["converged"]])
     notes += [f"pose '{p['name']}': no equilibrium found ({s.report.message}); its markers and stresses "
               "are those of the last iterate" for p, s in zip(poses, solutions, strict=True) if not p["converged"]]
     from .core.design_run import wire_fabricable
@@ -67,11 +65,19 @@ def design_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: 
                 threads: int | None = None) -> dict[str, Any]:
     """Input baseline, then the stages of ``options.stages`` (material, generic, fabricable)."""
     from .core.design_run import run_design
+    from .core.stages import NoEquilibrium
     from .templates import templates_registered
 
     spec = normalize_spec(spec)
     with templates_registered(spec["options"]["user_templates"]):
-        return run_design(spec, progress=progress, cancel=cancel, threads=job_threads(spec, threads))
+        try:
+            return run_design(spec, progress=progress, cancel=cancel, threads=job_threads(spec, threads))
+        except NoEquilibrium as exc:  # spec-v1: a failed result, still written and marked
+            result = simulate_spec(spec, threads=threads)
+            result["status"] = "failed"
+            result["notes"].append(f"design: {exc}: no stage ran; the poses are the input wire's at the "
+                                   "spec's tensions")
+            return result
 
 
 def refine_spec(result: dict[str, Any], pins: list[dict[str, Any]], progress: Progress | None = None,

@@ -1,5 +1,7 @@
 #include "solve/newton.hpp"
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -7,7 +9,7 @@
 #include <stdexcept>
 
 #include "model/energy.hpp"
-#include "solve/rigid_motions.hpp"
+#include "solve/held_hessian.hpp"
 #include "solve/turned_step.hpp"
 
 namespace bendit {
@@ -103,17 +105,17 @@ constexpr double kStepFloor = 1e-14, kFloorResidual = 1e-6;
 constexpr double kNoiseStep = 1e-12, kNoiseResidual = 1e-5;
 constexpr int kStalledSteps = 5;
 // Pivots (each against its own diagonal entry) above this leave no doubt: positive definite.
-// Below it the softest mode's Rayleigh quotient decides, since a motion that costs no energy
-// leaves its pivot anywhere within about 1e-6 of zero, of either sign (a semicircle between two
-// pins: -1.3e-8 at 1 mm edges, +9.5e-7 at 0.3 mm); a column 10 % past its Euler load has -1.4e-6.
+// Below it, where the supports leave a rigid motion free, the pivots cannot tell a motion that
+// costs no energy (its pivot lands anywhere within about 1e-6 of zero, of either sign: a
+// semicircle between two pins, -1.3e-8 at 1 mm edges, +9.5e-7 at 0.3 mm) from a soft or an
+// unstable one (a column 10 % past its Euler load: -1.4e-6): the free rigid motions decide.
 constexpr double kClearPivot = 1e-4;
-// |v' H v| / (v' D v) of the softest mode v, D = |diag H|, at most this: it costs no energy.
-// Such modes measure 1e-18 to 9e-17 (round-off: pinned arcs, L and V shapes, straight wires);
-// the softest stable wire of the tests, 1.7 m clamped and hanging in 2 mm edges, 1.7e-13 (a
-// long thin wire's bending against the stretch its positions' diagonal holds: some metres
-// more would read as neutral).
+// A free rigid motion whose energy (the Schur complement's) is at most this of w' D w
+// (D = |diag H|) costs none. Such motions measure 1e-28 to 7e-17 (round-off: pinned arcs, L and
+// V shapes, straight wires, on one pin or two); a 10 cm semicircle of 0.5 mm steel swinging
+// under its weight between two pins 4e-10 at 2 mm edges, 6e-13 at 0.5 mm (D grows as the
+// edges shrink): at about 0.1 mm edges so light a pendulum would read as neutral.
 constexpr double kNeutralQuotient = 1e-15;
-constexpr int kInverseIterations = 2;  // a zero mode dominates after one; the quotient bounds the least lambda above
 
 PoseParams scaled_loads(const PoseParams& p, double lambda) {
   PoseParams s = p;
@@ -125,12 +127,12 @@ PoseParams scaled_loads(const PoseParams& p, double lambda) {
 }  // namespace
 
 StaticSolver::StaticSolver(const Model& model)
-    : model_(model), assembler_(reduced_hessian_assembler(model)), moves_rigidly_(admits_rigid_motion(model)) {
+    : model_(model), assembler_(reduced_hessian_assembler(model)), rigid_(model) {
   wire_length_ = model.rest_edge_length().sum();
 }
 
 StaticSolver::StaticSolver(const Model& model, const StaticSolver& layout)
-    : model_(model), assembler_(layout.assembler_), moves_rigidly_(admits_rigid_motion(model)) {
+    : model_(model), assembler_(layout.assembler_), rigid_(model) {
   const Model& old = layout.model_;
   // Counts only: the caller guarantees the connectivity (a design stage's fixed layout).
   if (model.num_nodes() != old.num_nodes() || model.num_edges() != old.num_edges() ||
@@ -207,33 +209,38 @@ bool StaticSolver::factorize(double shift) {
   return (ldlt_.vectorD().array() > 0).all();
 }
 
-StaticSolver::Stability StaticSolver::stability() const {
-  if (ldlt_.info() != Eigen::Success) return Stability::Unstable;
+StaticSolver::Stability StaticSolver::stability(const State& state) const {
+  const Eigen::SparseMatrix<double>& h = assembler_.matrix();
   // Each pivot against its own row (the assembled matrix is already in the factorisation's
   // order), so a soft twist dof counts as much as a stiff position.
-  const Eigen::ArrayXd diagonal = assembler_.matrix().diagonal().cwiseAbs().array().max(1e-300);
-  const Eigen::ArrayXd pivots = ldlt_.vectorD().array() / diagonal;
-  if (pivots.minCoeff() > kClearPivot) return Stability::Stable;
-  // Without a rigid motion the supports allow, no motion costs nothing: the pivots' signs hold.
-  if (!moves_rigidly_) return (pivots > 0).all() ? Stability::Stable : Stability::Unstable;
-  const double quotient = softest_quotient(diagonal);
-  // Inertia: one negative pivot may be a zero-energy mode's round-off, never two.
-  const int negative = static_cast<int>((pivots < 0).count());
-  if (std::abs(quotient) <= kNeutralQuotient) return negative <= 1 ? Stability::Neutral : Stability::Unstable;
-  return negative == 0 ? Stability::Stable : Stability::Unstable;
+  const Eigen::ArrayXd diagonal = h.diagonal().cwiseAbs().array().max(1e-300);
+  const bool factored = ldlt_.info() == Eigen::Success;
+  if (factored && (ldlt_.vectorD().array() / diagonal).minCoeff() > kClearPivot) return Stability::Stable;
+  // Without a rigid motion the supports allow, nothing is that soft but by physics: the signs hold.
+  if (rigid_.count() == 0) return factored && (ldlt_.vectorD().array() > 0).all() ? Stability::Stable : Stability::Unstable;
+  // The free rigid motions R, and the Hessian in the basis [R, the other dofs] (one dof held per
+  // motion, the one it moves most, so the basis spans all): by Sylvester's law its inertia is
+  // the Hessian's, that of the held Hessian plus that of the Schur complement on R. R is exact,
+  // so a motion at no cost gives a complement of round-off (H R ~ 0), never a pivot's.
+  const Eigen::MatrixXd r = free_rows(rigid_.fields(model_, state));
+  const Eigen::MatrixXd hr = h.selfadjointView<Eigen::Upper>() * r;
+  const HeldHessian held(h, r);
+  if (!held.definite()) return Stability::Unstable;
+  const Eigen::MatrixXd complement = r.transpose() * hr - held.coupling_solve(hr);
+  const Eigen::MatrixXd mass = r.transpose() * diagonal.matrix().asDiagonal() * r;
+  const Eigen::VectorXd mu = Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd>(
+                                 0.5 * (complement + complement.transpose()), mass, Eigen::EigenvaluesOnly)
+                                 .eigenvalues();
+  if (mu.minCoeff() < -kNeutralQuotient) return Stability::Unstable;
+  return mu.minCoeff() <= kNeutralQuotient ? Stability::Neutral : Stability::Stable;
 }
 
-double StaticSolver::softest_quotient(const Eigen::ArrayXd& diagonal) const {
-  // Inverse iteration for H v = lambda D v: the mode of the smallest |lambda| (the factorisation
-  // of a matrix with a zero mode still solves; its answer is that mode, magnified).
-  Eigen::VectorXd v = Eigen::VectorXd::LinSpaced(diagonal.size(), 1.0, 2.0);  // any start holding every mode
-  for (int i = 0; i < kInverseIterations; ++i) {
-    v = ldlt_.solve((diagonal * v.array()).matrix());
-    const double norm = std::sqrt((diagonal * v.array().square()).sum());
-    if (!std::isfinite(norm) || norm == 0) return 0.0;  // an exact zero pivot: a zero-energy mode
-    v /= norm;
-  }
-  return v.dot(assembler_.matrix().selfadjointView<Eigen::Upper>() * v);  // v' D v = 1
+Eigen::MatrixXd StaticSolver::free_rows(const Eigen::MatrixXd& full) const {
+  const auto& index = assembler_.free_index();
+  Eigen::MatrixXd out(assembler_.num_free(), full.cols());
+  for (size_t d = 0; d < index.size(); ++d)
+    if (index[d] >= 0) out.row(index[d]) = full.row(static_cast<Eigen::Index>(d));
+  return out;
 }
 
 Eigen::VectorXd StaticSolver::solve_with_hessian(const Eigen::VectorXd& rhs) const {
@@ -391,7 +398,7 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   }
   assemble(state, params);
   const bool definite = factorize(0);
-  const Stability found = stability();
+  const Stability found = stability(state);
   report.stable = found == Stability::Stable;
   report.neutral = found == Stability::Neutral;
   if (definite) {

@@ -15,6 +15,7 @@
 
 #include "model/model.hpp"
 #include "solve/hessian_assembler.hpp"
+#include "solve/rigid_motions.hpp"
 
 namespace bendit {
 
@@ -88,12 +89,12 @@ class StaticSolver {
   bool newton(const PoseParams& params, State& state, const SolveOptions& options, SolveReport& report);
   bool factorize(double shift);
   enum class Stability { Stable, Neutral, Unstable };
-  // What the last factorisation (of the exact Hessian) says of the equilibrium: positive
-  // definite, semi-definite with a motion at no energy (report.neutral), or indefinite.
-  Stability stability() const;
-  // Rayleigh quotient of the generalised H v = lambda D v (D = |diag H|) at its mode of the
-  // smallest |lambda|, by inverse iteration with the last factorisation.
-  double softest_quotient(const Eigen::ArrayXd& diagonal) const;
+  // What the exact Hessian assembled at `state` (and its factorisation) says of the equilibrium:
+  // positive definite, semi-definite with motions at no energy (report.neutral), or indefinite.
+  Stability stability(const State& state) const;
+  // The rows of free dofs, in the reduced system's order.
+  Eigen::MatrixXd free_rows(const Eigen::MatrixXd& full) const;
+
   // After the exact Hessian failed to factorise: factorises `kind` (Convex: assembled here)
   // at (state, params), adding a diagonal shift only if that still fails (last_shift_ then
   // remembers it).
@@ -113,7 +114,7 @@ class StaticSolver {
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> ldlt_;
   Eigen::SparseMatrix<double> shifted_;
   bool analyzed_ = false;
-  bool moves_rigidly_ = false;  // admits_rigid_motion: only then can a mode cost no energy
+  FreeRigidMotions rigid_;  // only through these can a mode cost no energy
   double wire_length_ = 0;
   double last_shift_ = 0;  // regularisation of the last indefinite factorisation
   // What the current factorisation was computed at (valid only when cache_valid_).

@@ -2,8 +2,8 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/QR>
+#include <algorithm>
 #include <numeric>
-#include <vector>
 
 namespace bendit {
 namespace {
@@ -22,52 +22,79 @@ std::vector<int> piece_of_node(const Model& model) {
   return piece;
 }
 
-// Rows: the fixed dofs of piece `p`; columns: how each of the 6 rigid motions moves them
-// (rotations scaled by the wire's length, so that both kinds of column weigh alike).
-Eigen::MatrixXd fixed_motions(const Model& model, const std::vector<int>& piece, int p, double length) {
-  const Eigen::MatrixX3d& x = model.rest_positions();
-  const auto& fixed = model.fixed_dofs();
-  std::vector<Eigen::Matrix<double, 1, 6>> rows;
-  for (int i = 0; i < model.num_nodes(); ++i) {
-    if (piece[i] != p) continue;
-    for (int c = 0; c < 3; ++c) {
-      if (!fixed[3 * i + c]) continue;
-      Eigen::Matrix<double, 1, 6> row = Eigen::Matrix<double, 1, 6>::Zero();
-      row[c] = 1.0;
-      const Eigen::Vector3d xi = x.row(i).transpose();
-      for (int k = 0; k < 3; ++k)  // (e_k x x_i)_c
-        row[3 + k] = Eigen::Vector3d(Eigen::Vector3d::Unit(k)).cross(xi)[c] / length;
-      rows.push_back(row);
-    }
-  }
-  for (int e = 0; e < model.num_edges(); ++e) {
-    const auto [a, b] = model.edge_nodes()[e];
-    if (piece[a] != p || !fixed[model.theta_dof(e)]) continue;
-    // A rigid turn w spins each material frame about its edge by w . t.
-    const Eigen::Vector3d t = (x.row(b) - x.row(a)).normalized();
-    Eigen::Matrix<double, 1, 6> row = Eigen::Matrix<double, 1, 6>::Zero();
-    row.tail<3>() = t.transpose();
-    rows.push_back(row);
-  }
-  Eigen::MatrixXd m(static_cast<Eigen::Index>(rows.size()), 6);
-  for (size_t r = 0; r < rows.size(); ++r) m.row(static_cast<Eigen::Index>(r)) = rows[r];
-  return m;
+using Row6 = Eigen::Matrix<double, 1, 6>;
+
+// How the 6 motions (v, w length) move position coordinate c of a node at offset r from the centre.
+Row6 position_row(const Eigen::Vector3d& r, int c, double length) {
+  Row6 row = Row6::Zero();
+  row[c] = 1.0;
+  for (int k = 0; k < 3; ++k) row[3 + k] = Eigen::Vector3d(Eigen::Vector3d::Unit(k)).cross(r)[c] / length;
+  return row;
+}
+
+// How they spin the material frame of an edge along unit tangent t.
+Row6 angle_row(const Eigen::Vector3d& t, double length) {
+  Row6 row = Row6::Zero();
+  row.tail<3>() = t.transpose() / length;
+  return row;
 }
 
 }  // namespace
 
-bool admits_rigid_motion(const Model& model) {
+FreeRigidMotions::FreeRigidMotions(const Model& model)
+    : length_(std::max(model.rest_edge_length().sum(), 1e-300)) {
   const std::vector<int> piece = piece_of_node(model);
-  const double length = std::max(model.rest_edge_length().sum(), 1e-300);
+  const Eigen::MatrixX3d& x = model.rest_positions();
+  const auto& fixed = model.fixed_dofs();
   for (int p = 0; p < model.num_nodes(); ++p) {
     if (piece[p] != p) continue;  // once per piece, at its root
-    const Eigen::MatrixXd m = fixed_motions(model, piece, p, length);
-    if (m.rows() < 6) return true;
-    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(m);
-    qr.setThreshold(1e-9);
-    if (qr.rank() < 6) return true;
+    Piece out;
+    for (int i = 0; i < model.num_nodes(); ++i)
+      if (piece[i] == p) out.nodes.push_back(i);
+    for (int e = 0; e < model.num_edges(); ++e)
+      if (piece[model.edge_nodes()[e][0]] == p) out.edges.push_back(e);
+    out.centre = Eigen::Vector3d::Zero();
+    for (const int i : out.nodes) out.centre += x.row(i).transpose() / static_cast<double>(out.nodes.size());
+    std::vector<Row6> rows;
+    for (const int i : out.nodes)
+      for (int c = 0; c < 3; ++c)
+        if (fixed[3 * i + c]) rows.push_back(position_row(x.row(i).transpose() - out.centre, c, length_));
+    for (const int e : out.edges) {
+      if (!fixed[model.theta_dof(e)]) continue;
+      const auto [a, b] = model.edge_nodes()[e];
+      rows.push_back(angle_row((x.row(b) - x.row(a)).normalized().transpose(), length_));
+    }
+    Eigen::MatrixXd held(static_cast<Eigen::Index>(rows.size()), 6);
+    for (size_t r = 0; r < rows.size(); ++r) held.row(static_cast<Eigen::Index>(r)) = rows[r];
+    // The free motions: the null space of the held rows (all six where nothing is held).
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(held.rows() > 0 ? held : Eigen::MatrixXd::Zero(1, 6));
+    lu.setThreshold(1e-9);
+    const Eigen::MatrixXd free = lu.kernel();
+    if (lu.rank() == 6) continue;
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(free);  // an orthonormal basis of it
+    out.basis = qr.householderQ() * Eigen::MatrixXd::Identity(6, free.cols());
+    count_ += static_cast<int>(out.basis.cols());
+    pieces_.push_back(std::move(out));
   }
-  return false;
+}
+
+Eigen::MatrixXd FreeRigidMotions::fields(const Model& model, const State& state) const {
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(model.num_dofs(), count_);
+  int column = 0;
+  for (const Piece& piece : pieces_) {
+    for (const int i : piece.nodes) {
+      const Eigen::Vector3d r = state.q.segment<3>(3 * i) - piece.centre;
+      for (int c = 0; c < 3; ++c)
+        out.block(3 * i + c, column, 1, piece.basis.cols()) = position_row(r, c, length_) * piece.basis;
+    }
+    for (const int e : piece.edges) {
+      const auto [a, b] = model.edge_nodes()[e];
+      const Eigen::Vector3d t = (state.q.segment<3>(3 * b) - state.q.segment<3>(3 * a)).normalized();
+      out.block(model.theta_dof(e), column, 1, piece.basis.cols()) = angle_row(t, length_) * piece.basis;
+    }
+    column += static_cast<int>(piece.basis.cols());
+  }
+  return out;
 }
 
 }  // namespace bendit

@@ -1,15 +1,35 @@
-// Whether the supports leave some piece of the wire free to move rigidly: the only way an
-// elastic rod's equilibrium can have a motion at no energy cost (a wire between two pins
-// turning about the line through them, one hanging from a single pin, one held by cables only).
+// The rigid motions the supports leave free: the only motions of an elastic wire's equilibrium
+// that can cost no energy (a wire between two pins turning about the line through them, one
+// hanging from a single pin, one held by cables only).
 #pragma once
+
+#include <Eigen/Core>
+#include <vector>
 
 #include "model/model.hpp"
 
 namespace bendit {
 
-// True if a connected piece (edges and joints) admits an infinitesimal rigid motion (6 of
-// them: translations, rotations about the origin) that keeps every fixed dof of it still;
-// judged at the rest shape, where the fixed dofs sit in every pose.
-bool admits_rigid_motion(const Model& model);
+class FreeRigidMotions {
+ public:
+  // Per connected piece (edges and joints), the infinitesimal rigid motions that keep every
+  // fixed dof of it still; judged at the rest shape, where the fixed dofs sit in every pose.
+  explicit FreeRigidMotions(const Model& model);
+
+  int count() const { return count_; }
+  // The free motions at `state` as full dof vectors, one column each: a node moves by
+  // v + w x (x - c), an edge's material frame spins by w . t about it.
+  Eigen::MatrixXd fields(const Model& model, const State& state) const;
+
+ private:
+  struct Piece {
+    std::vector<int> nodes, edges;
+    Eigen::Vector3d centre;
+    Eigen::Matrix<double, 6, Eigen::Dynamic> basis;  // (v, w length) per free motion
+  };
+  std::vector<Piece> pieces_;
+  double length_ = 1;  // the wire's: rotations scaled by it weigh like translations
+  int count_ = 0;
+};
 
 }  // namespace bendit

@@ -164,14 +164,14 @@ def test_wire_from_bones_run_again_refreshes_its_rods_and_adds_no_twins(scene):
     assert [s["rod"] for s in spec["supports"]] == ["rig.a"]  # b still hangs on its joint
 
 
-def test_a_child_off_to_the_side_of_its_parents_tail_is_bridged_in_one_rod(scene):
-    # The bridge turns 90° from the parent: a bend, not a fold back (it had been left floating
-    # as a rod of its own with a clamp in mid-air).
+@pytest.mark.parametrize("tail", [(0.03, 0.03, 0), (0.06, 0.002, 0)], ids=["turning", "jogging"])
+def test_a_child_off_to_the_side_of_its_parents_tail_is_bridged_in_one_rod(scene, tail):
+    # The bridge turns 90° from the parent (and, jogging, 90° back): bends, not a fold back (it
+    # had been left floating as a rod of its own with a clamp in mid-air).
     rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.03, 0, 0)},
-                              {"name": "b", "head": (0.03, 0.002, 0), "tail": (0.03, 0.03, 0), "parent": "a"}])
+                              {"name": "b", "head": (0.03, 0.002, 0), "tail": tail, "parent": "a"}])
     (rod,) = bb.wire_from_bones([rig])
-    assert_close(_spec(scene)["rods"][0]["points"],
-                 [[0, 0, 0], [0.03, 0, 0], [0.03, 0.002, 0], [0.03, 0.03, 0]], 1e-7)
+    assert_close(_spec(scene)["rods"][0]["points"], [[0, 0, 0], [0.03, 0, 0], [0.03, 0.002, 0], list(tail)], 1e-7)
 
 
 def test_a_branch_with_a_gap_starts_at_its_parents_tail_and_hangs_on_its_joint(scene):

@@ -161,18 +161,32 @@ def test_keyed_frames_reads_the_assigned_slot_only(scene):
     assert targets.keyed_frames(other) == [40]
 
 
+def _rig_on_a_strip(scene: bpy.types.Scene, keys: list[tuple[int, float]], start: int) -> tuple:
+    """A rig whose keyed action plays only from an NLA strip starting at ``start``: (rig, strip)."""
+    rig = ex.chain_rig(scene, "nla", [(0, 0, 0), (0.01, 0, 0)])
+    for frame, angle in keys:
+        ex.key_rotation(rig, "nla.0", frame, (0, 1, 0), angle)
+    anim = rig.animation_data
+    track = anim.nla_tracks.new()
+    strip = track.strips.new("walk", start, anim.action)
+    anim.action = None
+    anim.nla_tracks.active = track
+    return rig, strip
+
+
 def test_keyed_frames_of_a_rig_played_from_an_nla_strip(scene):
     # An NLA-only rig gave "no keyframes": the keys of its strips count, at the scene frames
     # the strip plays them (start 20, twice as slow, two repeats).
-    rig = ex.chain_rig(scene, "nla", [(0, 0, 0), (0.01, 0, 0)])
-    for frame, angle in ((1, 0.0), (5, 0.2), (9, 0.0)):
-        ex.key_rotation(rig, "nla.0", frame, (0, 1, 0), angle)
-    anim = rig.animation_data
-    action = anim.action
-    strip = anim.nla_tracks.new().strips.new("walk", 20, action)
+    rig, strip = _rig_on_a_strip(scene, [(1, 0.0), (5, 0.2), (9, 0.0)], 20)
     strip.scale, strip.repeat = 2.0, 2.0
-    anim.action = None
     assert targets.keyed_frames(rig) == [20, 28, 36, 44, 52]
+
+
+def test_nla_tweak_mode_counts_the_tweaked_actions_keys_where_its_strip_plays_them(scene):
+    rig, strip = _rig_on_a_strip(scene, [(1, 0.0), (6, 0.5), (11, 1.0)], 101)
+    strip.select = True
+    rig.animation_data.use_tweak_mode = True  # Tab in the NLA editor: the strip's action is assigned
+    assert targets.keyed_frames(rig) == [101, 106, 111]
 
 
 def test_keys_between_frames_count_for_the_nearest_frame_halves_up(scene):
@@ -504,3 +518,22 @@ def test_splines_that_meet_are_joined_and_held_once(scene):
     bb.wire_from_curves([ob])
     spec = bb.scene_to_spec(scene, validate=False)
     assert spec["joints"] == [] and [s["rod"] for s in spec["supports"]] == ["wire.0", "wire.1"]
+
+
+def test_curve_ends_are_compared_at_the_start_frame_and_with_curves_outside_the_call(scene):
+    first = ex.poly_curve(scene, "a", [(0, 0, 0), (0.03, 0, 0)])
+    second = ex.poly_curve(scene, "b", [(0.03, 0, 0), (0.03, 0.03, 0)])
+    second.location = (0, 0.01, 0)  # apart at the start frame, meeting at frame 10
+    second.keyframe_insert("location", frame=1)
+    second.location = (0, 0, 0)
+    second.keyframe_insert("location", frame=10)
+    scene.frame_set(10)
+    bb.wire_from_curves([first, second])
+    assert len(scene.bendit.joints) == 0  # read where the spec reads them, not at frame 10
+    scene.frame_set(1)
+    second.animation_data_clear()
+    second.location = (0, 0, 0)
+    bb.wire_from_curves([first, second])
+    assert [r.support for r in scene.bendit.rods] == ["CLAMP", "NONE"]
+    bb.wire_from_curves([second])  # again on b alone: it still hangs on a's end
+    assert [r.support for r in scene.bendit.rods] == ["CLAMP", "NONE"] and len(scene.bendit.joints) == 1

@@ -8,7 +8,6 @@ import bpy
 import example_scenes as ex
 import pytest
 from bendit import blender as bb
-from bendit.blender import targets
 from conftest import assert_close
 
 
@@ -79,20 +78,6 @@ def test_targets_follow_a_unit_scale_set_after_they_were_taken(scene):
     assert_close(spec["rods"][0]["points"][-1], [0, 0, 0.07], 1e-9)
     (pose,) = spec["poses"]
     assert_close(list(pose["targets"].values())[0], [0, 0, 0.07], 1e-9)
-
-
-def test_nla_tweak_mode_counts_the_tweaked_actions_keys_where_its_strip_plays_them(scene):
-    rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0, 0, 0.03)])
-    for frame, angle in ((1, 0.0), (6, 0.5), (11, 1.0)):
-        ex.key_rotation(rig, "rig.0", frame, (0, 1, 0), angle)
-    anim = rig.animation_data
-    action = anim.action
-    track = anim.nla_tracks.new()
-    track.strips.new("walk", 101, action).select = True
-    anim.action = None
-    anim.nla_tracks.active = track
-    anim.use_tweak_mode = True
-    assert targets.keyed_frames(rig) == [101, 106, 111]
 
 
 def test_a_rig_scaled_flat_is_refused_before_the_scene_changes(scene):

@@ -18,35 +18,43 @@ from .rest_frame import rest_frame
 _SAME_POINT = 1e-6
 
 
-def _continues(armature: bpy.types.Object, parent: Any, child: Any) -> bool:
-    """Whether a child bone goes on from its parent's tail along one wire: its head at the
-    tail, or across a gap the wire bridges without turning back (the bridge heads on from the
-    parent, and the child on from the bridge). A child whose head sits at its parent's head,
-    or a hair behind the tail, would fold the wire onto itself: it starts a rod of its own."""
+def _bridgeable(parent: Vector, gap: Vector, child: Vector) -> bool:
+    """Whether a straight of wire across ``gap`` leaves the parent bone's direction and enters
+    the child's each with a turn of 90° at most (a hair of round-off allowed): more would fold
+    the wire back on itself."""
+    return (gap.dot(parent) >= -_SAME_POINT * gap.length * parent.length
+            and child.dot(gap) >= -_SAME_POINT * gap.length * child.length)
+
+
+def _gap(armature: bpy.types.Object, parent: Any, child: Any) -> tuple[Vector, Vector, Vector] | None:
+    """(parent direction, gap from its tail to the child's head, child direction) in the world,
+    or None where the head is at the tail."""
     mw = armature.matrix_world
     head, tail = mw @ parent.head_local, mw @ parent.tail_local
     gap = mw @ child.head_local - tail
     if gap.length <= _SAME_POINT * (tail - head).length:
-        return True
-    square = _SAME_POINT * gap.length * (tail - head).length  # a gap square to the parent turns, not back
-    return gap.dot(tail - head) >= -square and (mw @ child.tail_local - mw @ child.head_local).dot(gap) > 0
+        return None
+    return tail - head, gap, mw @ child.tail_local - mw @ child.head_local
+
+
+def _continues(armature: bpy.types.Object, parent: Any, child: Any) -> bool:
+    """Whether a child bone goes on from its parent's tail along one wire: its head at the
+    tail, or across a gap the wire bridges without turning back (_bridgeable). A child whose
+    head sits at its parent's head, or a hair behind the tail, would fold the wire onto itself:
+    it starts a rod of its own."""
+    found = _gap(armature, parent, child)
+    return found is None or _bridgeable(*found)
 
 
 def bridge_from(armature: bpy.types.Object, chain: Sequence[str]) -> str:
-    """The parent bone whose tail a branch's wire starts from, "" for none: a chain that does
-    not go on from its parent (a branch, _continues) but whose head is off the parent's tail
-    starts with a straight of wire from that tail, so it hangs on the parent's wire by a joint
-    instead of floating, unless that straight would fold back along the chain's first bone."""
+    """The parent bone whose tail a branch's wire starts from, "" for none: a branch (a chain
+    that starts off its parent's chain, _continues) whose head is off the parent's tail starts
+    with a straight of wire from that tail, so it hangs on the parent's wire by a joint instead
+    of floating, unless that straight would fold the wire back (_bridgeable)."""
     first = armature.data.bones[chain[0]]
     parent = first.parent
-    if parent is None:
-        return ""
-    mw = armature.matrix_world
-    tail = mw @ parent.tail_local
-    gap = mw @ first.head_local - tail
-    if gap.length <= _SAME_POINT * (tail - mw @ parent.head_local).length:
-        return ""  # at the tail: a joint holds it already
-    return parent.name if gap.dot(mw @ first.tail_local - mw @ first.head_local) > 0 else ""
+    found = None if parent is None else _gap(armature, parent, first)
+    return parent.name if found is not None and _bridgeable(*found) else ""
 
 
 def deform_bones(armature: bpy.types.Object) -> list[str]:
@@ -171,7 +179,7 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
     Chains that meet (a branch starting at its parent chain's tail, or chain ends at one
     point) become separate rods joined in ``scene.bendit.joints`` (spec ``joints``); a branch
     whose start is joined, or any chain whose start meets another's end, is held through its
-    joint (hung_rods), so only the other chains get ``support``.
+    joint (joints.hung_rods), so only the other chains get ``support``.
 
     Run again, it refreshes the rods it made (a chain grown, shortened or split since keeps
     the rod sharing its root, else most of its bones) and adds no twins: their markers, joints

@@ -11,6 +11,8 @@ from mathutils import Vector, geometry
 from .. import polyline
 from ..spec.validate import DUPLICATE_POINT_TOLERANCE_M
 from . import cables, joints, selection, units
+from .evaluation import evaluated
+from .rest_frame import rest_frame
 
 
 def spline_points(curve: bpy.types.Object, index: int = 0) -> list[Vector]:
@@ -74,9 +76,9 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
     """Add one rod per spline of the given curve objects (or the selected ones); return names.
 
     The rod's rest shape is the spline as drawn (at the start frame where the curve is
-    animated, like bone chains); its first point gets ``support``. Splines whose ends meet
-    (within 5e-7 m) are joined like bone chains: a spline starting where another ends hangs
-    on that joint (joints.connect). Every spline of every curve
+    animated, like bone chains); its first point gets ``support``. Splines whose ends meet there
+    (within 5e-7 m, any curve rod's) are joined like bone chains: a spline starting where another
+    ends, or where another starts, hangs on that joint (joints.connect). Every spline of every curve
     is checked first, so an unsupported one (NURBS, cyclic, one point) adds nothing. Run again
     on a curve, it refreshes the rods it made from it (segment length, support) and adds no
     twins: their markers and the cables on them stay; the rods of splines deleted since go
@@ -85,12 +87,12 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
     """
     scene, objects = selection.curves(context_or_objects, scene)
     selection.check_rod_options(scene, segment_length_mm, support)
-    points: dict[tuple[str, int], list[Any]] = {}
-    for ob in objects:
-        if not ob.data.splines:
-            raise ValueError(f"{ob.name} has no splines: draw one to make a wire of it")
-        for index in range(len(ob.data.splines)):
-            points[ob.name, index] = rod_spline_points(ob, index, scene)
+    with rest_frame(scene, objects):
+        for ob in objects:
+            if not ob.data.splines:
+                raise ValueError(f"{ob.name} has no splines: draw one to make a wire of it")
+            for index in range(len(ob.data.splines)):
+                rod_spline_points(ob, index, scene)
     rods = scene.bendit.rods
     follow = {name: index for ob in objects for name, index in _follow_splines(rods, ob).items()}
     gone = [name for name, index in follow.items() if index is None]
@@ -101,7 +103,6 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
         if index is not None:
             rods[name].spline_index = index
     names: list[str] = []
-    ends: list[tuple[str, str, list[float]]] = []
     for ob in objects:
         for index in range(len(ob.data.splines)):
             rod = _rod_of(rods, ob, index)
@@ -113,10 +114,25 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
             rod.segment_length_mm, rod.support = segment_length_mm, support
             rod.spline_key, rod.spline_count = spline_key(ob, index), len(ob.data.splines)
             names.append(rod.name)
-            ends += [(rod.name, "START", units.to_si(scene, points[ob.name, index][0])),
-                     (rod.name, "END", units.to_si(scene, points[ob.name, index][-1]))]
-    joints.connect(scene.bendit, ends, set(names), set(gone))  # any spline may hang on another
+    curve_rods = [r for r in rods if r.source == "CURVE" and r.curve is not None and evaluated(scene, r.curve)]
+    with rest_frame(scene, {r.curve.name: r.curve for r in curve_rods}.values()):
+        ends = _ends(scene, curve_rods)
+    # Every curve rod's ends, not only this call's: one hanging on a curve outside it stays hung.
+    joints.connect(scene.bendit, ends, {r.name for r in curve_rods}, set(gone))  # any spline may hang
     return names
+
+
+def _ends(scene: Any, rods: list[Any]) -> list[tuple[str, str, list[float]]]:
+    """``(rod, "START"|"END", SI point)`` of the rods whose splines can be read (joints.connect)."""
+    out = []
+    for rod in rods:
+        try:
+            points = rod_spline_points(rod.curve, rod.spline_index, scene)
+        except (ValueError, IndexError):  # its spline gone or unreadable: scene_to_spec says so
+            continue
+        out += [(rod.name, "START", units.to_si(scene, points[0])),
+                (rod.name, "END", units.to_si(scene, points[-1]))]
+    return out
 
 
 def spline_key(curve: bpy.types.Object, index: int) -> str:

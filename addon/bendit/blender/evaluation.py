@@ -28,12 +28,21 @@ def scene_depsgraph(scene: Any) -> Any:
     return scene.view_layers[0].depsgraph
 
 
+def evaluated(scene: Any, ob: Any) -> bool:
+    """Whether ``scene`` evaluates ``ob`` (require_evaluated, without the error)."""
+    try:
+        require_evaluated(scene, ob, "")
+    except ValueError:
+        return False
+    return True
+
+
 def require_evaluated(scene: Any, ob: Any, what: str) -> None:
     """Raise ValueError unless ``scene`` evaluates ``ob`` with its animation: one disabled in
     viewports (itself or every collection it is in) or outside the view layer (an excluded
     collection) would give the rest pose, or a stale frame when another object depends on it,
     silently. Call it after ``refresh``: a visibility changed since is not in the depsgraph yet."""
-    if ob.name not in scene.objects:
+    if scene.objects.get(ob.name) != ob:
         raise ValueError(f"{ob.name} is not in scene {scene.name} (unlinked since), so {what} cannot be "
                          f"read: link it to the scene again")
     enabled = (ob.name in _view_layer(scene).objects and not ob.hide_viewport

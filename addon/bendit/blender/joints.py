@@ -71,12 +71,12 @@ def _joined(settings: Any, a: tuple[str, str], b: tuple[str, str]) -> bool:
 
 
 def hung_rods(ends: Ends, branches: set[str]) -> set[str]:
-    """Rods whose start is joined to something that holds it: a chain's end (held through that
-    chain, parented or not: two unparented bones drawn end to start are one wire) or, for a
-    branch, a root chain's start. Where only branch starts meet (two siblings off their
-    parent's tail), the first keeps its support, so the joint is held; and wherever that leaves
-    a set of joined rods with no support at all (chains closing a loop), its first root chain
-    keeps it."""
+    """Rods whose start is joined to something that holds it: another rod's end (held through
+    that rod: two unparented bones drawn end to start are one wire, so are two splines) or,
+    for a branch, a root rod's start. Where only branch starts meet (two siblings off their
+    parent's tail; for curves, where every rod counts as a branch, two splines starting at one
+    point), the first keeps its support, so the joint is held; and wherever that leaves a set
+    of joined rods with no support at all (rods closing a loop), its first root rod keeps it."""
     hung: set[str] = set()
     for group in _end_groups(ends):
         at_end = any(ends[i][1] == "END" for i in group)

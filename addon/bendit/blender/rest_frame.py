@@ -66,18 +66,11 @@ def _pose_moves(ob: Any) -> bool:
         ob.pose is not None and any(len(pb.constraints) > 0 for pb in ob.pose.bones))
 
 
-def _points_keyed(ob: Any) -> bool:
-    """Whether a curve's own points are keyed or driven: animation writes them into the spline
-    data a rod is read from (an armature's rest bones never change with the frame)."""
-    anim = ob.data.animation_data if ob.type == "CURVE" else None
-    return anim is not None and (any(compat.fcurves_of(ob.data)) or len(anim.drivers) > 0)
-
-
 @contextlib.contextmanager
 def rest_frame(scene: Any, objects: Iterable[Any]) -> Iterator[None]:
     """The scene at its start frame while rest wires (and what hangs on them: masses, anchors)
-    are read, where one of ``objects`` may move with the frame (_moves) or a curve's points are
-    keyed, so the spec does not depend on the frame shown; the frame restored. World matrices
+    are read, where one of ``objects`` may move with the frame (_moves, a curve's keyed points
+    included), so the spec does not depend on the frame shown; the frame restored. World matrices
     are fresh either way. Changing frames re-evaluates animation, as scrubbing does: an unkeyed
     edit of a keyed property is lost. An object the scene does not evaluate is refused: its
     world matrix is whatever was last computed, not where a script may have moved it since."""
@@ -85,7 +78,7 @@ def rest_frame(scene: Any, objects: Iterable[Any]) -> Iterator[None]:
     objects = [ob for ob in objects if ob is not None]
     for ob in objects:
         require_evaluated(scene, ob, "where it is")
-    moving = [ob for ob in objects if _moves(ob) or _points_keyed(ob)]
+    moving = [ob for ob in objects if _moves(ob)]  # a curve's keyed points: its data animated
     if not moving:
         yield
         return

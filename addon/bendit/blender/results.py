@@ -211,7 +211,7 @@ def _build(scene: Any, staged: _Staged, result: dict[str, Any]) -> dict[str, bpy
     """The result's wires and marker empties, staged outside the scene."""
     settings = scene.bendit
     frames = {p.name: p.frame for p in settings.poses}
-    radius = result.get("spec", {}).get("material", {}).get("radius", settings.radius_mm * 1e-3)
+    radius = result["spec"].get("material", {}).get("radius", settings.radius_mm * 1e-3)
     poses = result.get("poses", [])
     wires = {}
     for rod in result.get("rods", []):

@@ -148,10 +148,10 @@ def run(args: argparse.Namespace) -> int:
     except FabricationError as exc:
         print(exc, file=sys.stderr)
         return 2
-    # The sheets keep their documented names: a rod called "overview" gets the suffix.
     if result.get("status") in ("failed", "cancelled"):  # even with --quiet: a shape not meant to be made
         print(f"status: the result is {result['status']!r}; its rest shape is exported as it is",
               file=sys.stderr)
+    # The sheets keep their documented names: a rod called "overview" gets the suffix.
     planned = plan_files(args.output, [name for name, _ in rods], FORMATS[args.format],
                          reserved=[name for name, _ in sheets])
     return _write(planned, [data for _, data in sheets + rods], args.quiet)

@@ -18,7 +18,7 @@ from .fabricable_stage import run_fabricable, unmatched_pins
 from .model_build import BuiltModel, build_model
 from .rest_locations import keep_locations
 from .rest_shape import placed_limits
-from .result import pose_entry, rods_entry, summary
+from .result import pose_entry, rods_entry, summary, unstable_notes
 from .result_spec import designed_spec
 from .stages import StageOutcome, run_stage
 from .template_stages import (
@@ -40,13 +40,17 @@ class _Accepted:
     converged: bool = True
     iterations: int = 0
     residual: float = 0.0
+    checked: bool = True  # the solve from it converged, so stable and neutral are known
 
 
 def _accepted(built: BuiltModel, state: Any, params: Any) -> _Accepted:
     """The report of a pose the optimiser accepted: its equilibrium's stability, found by a
-    solve from it (the optimiser's own solves keep no report); its shape stays the accepted one."""
+    solve from it (the optimiser's own solves keep no report); its shape stays the accepted one.
+    Where that solve fails, nothing is known of it: not stable, and a note says why."""
     report = solve_pose(built, params, state=state).report
-    return _Accepted(stable=bool(report.stable), neutral=bool(report.neutral)) if report.converged else _Accepted()
+    return _Accepted(stable=bool(report.stable) and report.converged, neutral=bool(report.neutral),
+                     iterations=int(report.iterations), residual=float(report.residual),
+                     checked=bool(report.converged))
 
 
 def _space_bends(points: np.ndarray, d_min: float) -> np.ndarray:
@@ -492,10 +496,13 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
             material: StageOutcome | None, shape: ShapeOutcome | None, notes: list[str],
             final: StageOutcome) -> dict[str, Any]:
     ev = final.evaluation
-    poses = []
+    poses, unchecked = [], []
     for t, pose in enumerate(spec["poses"]):
         state, params = ev.states[t], ev.params[t]
-        sol = PoseSolution(state=state, params=params, report=_accepted(built, state, params),
+        report = _accepted(built, state, params)
+        if not report.checked:
+            unchecked.append(pose["name"])
+        sol = PoseSolution(state=state, params=params, report=report,
                            positions=state.positions(built.model.num_nodes),
                            stress_ratio=_native.node_stress_ratio(built.model, state, params))
         poses.append(pose_entry(built, pose, sol))
@@ -510,6 +517,9 @@ def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome
     result_spec = designed_spec(spec, built, final.anchors, final.tensions,
                                 {rod["name"]: rod["templates"] for rod in rods})
     notes += _over_stress_limit(spec, poses, final)
+    notes += [f"pose '{name}': its stability could not be checked (a solve from the design's equilibrium "
+              "did not converge); it is reported not stable" for name in unchecked]
+    notes += unstable_notes([p for p in poses if p["name"] not in unchecked])
     notes += [f"pose '{p['name']}': the wire can move at no cost here (a neutral equilibrium, such as a turn "
               "about the line through its pins): its markers are one equilibrium of many, which simulate "
               "need not find; a clamp, or a pin off that line, holds it" for p in poses if p["neutral"]]

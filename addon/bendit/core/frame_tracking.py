@@ -142,8 +142,12 @@ def parse_frames(frames: object, markers: Collection[str]) -> list[Frame]:
 
 def _is_point(value: object) -> bool:
     return (isinstance(value, list | tuple) and len(value) == 3
-            and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                    for v in value))
+            and all(isinstance(v, int | float) and not isinstance(v, bool) and _finite(v) for v in value))
+
+
+def _finite(v: float) -> bool:
+    """A float, or an int within double range (math.isfinite raises for a 400-digit int)."""
+    return abs(v) < 1e308 if isinstance(v, int) else math.isfinite(v)
 
 
 class FrameTracker:

@@ -42,6 +42,13 @@ def pose_entry(built: BuiltModel, pose: dict[str, Any], sol: PoseSolution) -> di
     }
 
 
+def unstable_notes(poses: list[dict[str, Any]]) -> list[str]:
+    """A note for each pose entry whose equilibrium is not stable."""
+    return [f"pose '{p['name']}': the equilibrium found is not stable (a wire under compression past "
+            "its buckling load, say, held straight by symmetry); a slightly imperfect rest shape or "
+            "load finds the stable one" for p in poses if not p["stable"]]
+
+
 def summary(poses: list[dict[str, Any]]) -> dict[str, Any]:
     errors = [e for p in poses for e in p["error"].values()]
     return {

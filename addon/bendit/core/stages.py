@@ -22,6 +22,10 @@ from .regions import Region, corner_nodes, grow_regions, labelled_edges
 FREE_LEG_SHARE = 0.3  # of Stage 1's iterations, spent without the sparsity prior
 
 
+class NoEquilibrium(RuntimeError):
+    """A stage found no equilibrium at its starting point: it has nothing to optimise from."""
+
+
 @dataclass
 class StageOutcome:
     name: str
@@ -91,7 +95,7 @@ def run_stage(built: BuiltModel, name: str, *, tensions: list[dict[str, float]] 
         result = _run_native(problem, problem.initial_point(), options, progress, cancel)
         used = result.iterations
     if result.status == "failed" and not result.z.size:
-        raise RuntimeError(f"stage {name}: {result.message or 'equilibrium failed'}")
+        raise NoEquilibrium(f"stage {name}: {result.message or 'equilibrium failed'}")
     params = result.best.params
     cables = built.cable_names
     out_tensions = [dict(zip(cables, map(float, p.tensions), strict=True)) for p in params]

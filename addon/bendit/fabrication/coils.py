@@ -14,11 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from ..spec.schema import COIL_TYPES
+from ..spec.schema import COIL_TYPES, MAX_COORDINATE_M
 from .errors import FabricationError
 from .geometry import Points, arc_fractions, point_at_fraction
 
 COIL_PARAMS = ("radius", "turns", "pitch")  # m, count, m per turn
+# Beyond these a coil's wire overflows (a 1e300 radius had left a coil row of no extra wire).
+COIL_LIMITS = {"radius": MAX_COORDINATE_M, "turns": 1e6, "pitch": MAX_COORDINATE_M}
 
 
 @dataclass(frozen=True)
@@ -50,9 +52,9 @@ def rod_coils(rod: dict[str, Any], rod_index: int) -> list[Coil]:
         values = []
         for name in COIL_PARAMS:
             value = params.get(name)
-            if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value) \
-                    or value <= 0:
-                raise FabricationError(f"{path}.params.{name}: missing or not a finite number > 0")
+            limit = COIL_LIMITS[name]
+            if not isinstance(value, int | float) or isinstance(value, bool) or not 0 < value <= limit:
+                raise FabricationError(f"{path}.params.{name}: missing or not a number in (0, {limit:g}]")
             values.append(float(value))
         s_start, s_end = float(template["s_start"]), float(template["s_end"])
         if not 0.0 <= s_start < s_end <= 1.0:

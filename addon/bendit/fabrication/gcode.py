@@ -13,9 +13,9 @@ two-axis kind: a 180° rotation is a bend the other way (duck the pin, move it a
 by ``pin_cross_deg``, raise it, bend with the opposite sign) and any other rotation is an
 ``M0`` pause for turning the wire by hand. Feed rates come from ``machine.feed_speed`` and
 ``machine.bend_speed_deg_s``.
-Lines stay below GRBL's 80 characters; comments start with ``;``. Names from the spec go into
-comments only through ``comment_text``, so a rod name with a line break cannot start a line
-that a streamer would send as a command.
+Lines stay within GRBL's 80-byte line buffer (79 bytes of UTF-8); comments start with ``;``.
+Names from the spec go into comments only through ``comment_text``, so a rod name with a line
+break cannot start a line that a streamer would send as a command.
 """
 
 from __future__ import annotations

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ..spec.schema import MAX_COORDINATE_M
+
 Points = NDArray[np.float64]
 
 # A piece counts as planar when every point lies within this distance of its best-fit plane.
@@ -18,12 +20,17 @@ def as_points(points: object) -> Points:
                 isinstance(c, int | float) and not isinstance(c, bool) for c in point)
             if not (numbers and len(point) == 3):
                 raise ValueError(f"point {i} is not 3 numbers ({point!r})")
+            if any(isinstance(c, int) and abs(c) > MAX_COORDINATE_M for c in point):
+                raise ValueError(f"point {i} is beyond ±{MAX_COORDINATE_M:g} m of the origin")
     array = np.asarray(points, dtype=float)
     if array.ndim != 2 or array.shape[1] != 3 or len(array) < 2:
         raise ValueError("a polyline needs at least 2 points of 3 coordinates")
     bad = np.flatnonzero(~np.isfinite(array).all(axis=1))
     if bad.size:
         raise ValueError(f"point {bad[0]} is not finite ({array[bad[0]].tolist()})")
+    far = np.flatnonzero(np.abs(array).max(axis=1) > MAX_COORDINATE_M)
+    if far.size:  # as a spec's: lengths of points beyond it overflow
+        raise ValueError(f"point {far[0]} is beyond ±{MAX_COORDINATE_M:g} m of the origin")
     return array
 
 

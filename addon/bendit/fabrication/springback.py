@@ -108,6 +108,8 @@ def table_from_pairs(pairs_deg: Sequence[Sequence[float]]) -> SpringbackTable:
 
 def load_springback_csv(path: str | Path, wire_radius: float | None = None) -> SpringbackTable:
     """Read a calibration CSV; a multi-radius file needs ``wire_radius`` (m) to pick a table."""
+    if Path(path).exists() and not Path(path).is_file():  # a device or a FIFO never ends
+        raise FabricationError(f"springback table {path}: not a regular file")
     try:
         with open(path, newline="", encoding="utf-8") as handle:
             lines = [line for line in handle if line.strip() and not line.startswith("#")]

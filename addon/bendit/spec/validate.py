@@ -39,7 +39,8 @@ from .schema import (
 )
 
 # Edges over all rods after resampling (a 1 m wire at 0.01 mm): each costs every solve.
-MAX_EDGES = 100_000
+# (20,000: a 10 m wire at 0.5 mm; a 25,000-edge solve had taken minutes.)
+MAX_EDGES = 20_000
 # Consecutive rest points closer than this leave an edge without a tangent.
 DUPLICATE_POINT_TOLERANCE_M = 1e-9
 ROUTE_POINT_TOLERANCE_M = 1e-6  # a micrometre: far below any pulley, far above round-off
@@ -125,6 +126,8 @@ class _SchemaWalk:
             self.report(path, f"must be a string, got {_json_type(value)}")
         elif not value:
             self.report(path, "must not be empty")
+        elif not _encodable(value):  # a lone surrogate (JSON "\ud800"): no file can hold it
+            self.report(path, "must be text UTF-8 can hold (it has a lone surrogate)")
         elif isinstance(node, String) and node.choices and value not in node.choices:
             self.report(path, "must be one of " + ", ".join(json.dumps(c) for c in node.choices))
         elif isinstance(node, Name):
@@ -275,12 +278,23 @@ def _check_coils(coils: object, path: str, report: Report) -> None:
             report(index_path(path, j), f"overlaps coil {i}")
 
 
+# What a wire's material can be (Pa, kg/m^3): rubber to diamond. Beyond, a stress ratio or a
+# stiffness leaves double range (a yield strength of 1e-300 Pa gave infinite ratios, and no
+# result could be written).
+MATERIAL_RANGES = {"youngs_modulus": (1e3, 1e13), "shear_modulus": (1e3, 1e13),
+                   "yield_strength": (1.0, 1e11), "density": (0.0, 1e5)}
+
+
 def _check_radius(spec: dict[str, object], report: Report) -> None:
     material = spec.get("material")
     radius = material.get("radius") if isinstance(material, dict) else None
     if _is_finite(radius) and 0 < radius < MIN_WIRE_RADIUS_M:
         report("material.radius", f"must be >= {MIN_WIRE_RADIUS_M:g} m (the machine defaults and the edges "
                                   "scale with it)")
+    for key, (low, high) in MATERIAL_RANGES.items():
+        value = material.get(key) if isinstance(material, dict) else None
+        if _is_finite(value) and value >= 0 and not low <= value <= high and not (key != "density" and value == 0):
+            report(f"material.{key}", f"must be from {low:g} to {high:g} (a wire's material)")
 
 
 def _template_length(spec: dict[str, object]) -> float | None:
@@ -314,7 +328,7 @@ def _check_edge_count(spec: dict[str, object], report: Report) -> None:
         if _is_finite(segment) and segment > 0:
             counts.append((sum(math.dist(a, b) for a, b in pairwise(points)) / segment, i, given))
     total = sum(edges for edges, _, _ in counts)
-    if total <= MAX_EDGES:
+    if total <= MAX_EDGES * (1 + 1e-9):  # 0.1 / 5e-6 is 20000.000000000004
         return
     _, i, given = max(counts, key=lambda c: c[0])  # the first of the longest
     where = key_path(index_path("rods", i), "segment_length") if given else index_path("rods", i)
@@ -569,6 +583,14 @@ def _vector(value: object) -> tuple[float, ...] | None:
     if isinstance(value, list) and len(value) == 3 and all(_is_finite(x) for x in value):
         return tuple(float(x) for x in value)
     return None
+
+
+def _encodable(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
 
 
 def _is_number(value: object) -> bool:
