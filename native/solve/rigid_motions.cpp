@@ -1,6 +1,7 @@
 #include "solve/rigid_motions.hpp"
 
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <Eigen/QR>
 #include <algorithm>
 #include <numeric>

@@ -214,7 +214,7 @@ class _SchemaWalk:
 
 def _check_relations(spec: dict[str, object], report: Report) -> None:
     polylines = _check_rods(spec, report)
-    _check_radius(spec, report)
+    _check_material(spec, report)
     _check_edge_count(spec, report)
     _check_joints(spec, polylines, report)
     _check_held(spec, report)
@@ -285,15 +285,19 @@ MATERIAL_RANGES = {"youngs_modulus": (1e3, 1e13), "shear_modulus": (1e3, 1e13),
                    "yield_strength": (1.0, 1e11), "density": (0.0, 1e5)}
 
 
-def _check_radius(spec: dict[str, object], report: Report) -> None:
+def _check_material(spec: dict[str, object], report: Report) -> None:
+    """Beyond the schema's signs: a wire's radius and material (zero and negative values the
+    schema refuses already)."""
     material = spec.get("material")
-    radius = material.get("radius") if isinstance(material, dict) else None
+    if not isinstance(material, dict):
+        return
+    radius = material.get("radius")
     if _is_finite(radius) and 0 < radius < MIN_WIRE_RADIUS_M:
         report("material.radius", f"must be >= {MIN_WIRE_RADIUS_M:g} m (the machine defaults and the edges "
                                   "scale with it)")
     for key, (low, high) in MATERIAL_RANGES.items():
-        value = material.get(key) if isinstance(material, dict) else None
-        if _is_finite(value) and value >= 0 and not low <= value <= high and not (key != "density" and value == 0):
+        value = material.get(key)
+        if _is_finite(value) and value > 0 and not low <= value <= high:
             report(f"material.{key}", f"must be from {low:g} to {high:g} (a wire's material)")
 
 
