@@ -250,25 +250,30 @@ def test_expression_evaluator_computes_allowed_forms():
         Expression("10.0**10**10")({})
 
 
-def test_segment_distances_match_dense_sampling_and_known_cases():
-    from bendit.templates.definition import segment_distances
+def test_close_pairs_of_a_path_match_dense_sampling_and_known_cases():
+    from bendit._native import first_close_pair
 
-    starts = np.array([[0.0, 0.0], [0.0, 1.0], [0.5, -1.0], [3.0, 0.0]])
-    ends = np.array([[2.0, 0.0], [2.0, 1.0], [0.5, 1.0], [4.0, 0.0]])
-    d = segment_distances(starts, ends)
-    assert d[0, 1] == pytest.approx(1.0)  # parallel, one apart
-    assert d[0, 2] == 0.0 and d[1, 2] == 0.0  # crossing, and touching at an end
-    assert d[0, 3] == pytest.approx(1.0)  # collinear, end to end
-    assert np.allclose(d, d.T)
+    # A U whose arms are one apart, closed by a step back along the first: pieces 0 and 2
+    # are joined by one piece (only a crossing counts), 0 and 3 lie on one line.
+    u = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0], [0.0, 0.5]])
+    assert first_close_pair(u, 0.4, 1e-12) is None
+    assert first_close_pair(u, 2.0, 1e-12) == (0, 3, pytest.approx(0.5))
+    assert first_close_pair(u, 2.0, 1.5) == (0, 2, pytest.approx(1.0))
+    bowtie = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 1.0], [2.0, 1.0], [1.0, -1.0]])
+    assert first_close_pair(bowtie, 1e-9, 1e-12) == (0, 3, 0.0)  # crossing at (1.5, 0): distance 0
+    assert first_close_pair(u[:3], 10.0, 10.0) is None  # two pieces: nothing to compare
+
     rng = np.random.default_rng(7)
-    a, b = rng.normal(size=(6, 2)), rng.normal(size=(6, 2))
-    t = np.linspace(0.0, 1.0, 201)
-    pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
-    dense = np.linalg.norm(pts[:, None, :, None, :] - pts[None, :, None, :, :], axis=-1).min(axis=(2, 3))
-    got = segment_distances(a, b)
-    off = ~np.eye(6, dtype=bool)
-    assert np.all(got[off] <= dense[off] + 1e-12)
-    assert np.all(dense[off] - got[off] < 2e-2)  # sampling resolution
+    t = np.linspace(0.0, 1.0, 401)
+    for _ in range(40):
+        path = rng.normal(size=(5, 2))
+        for (i, j), clearance, touching in (((0, 2), 0.0, np.inf), ((0, 3), np.inf, 0.0)):
+            a = path[i] + t[:, None] * (path[i + 1] - path[i])
+            b = path[j] + t[:, None] * (path[j + 1] - path[j])
+            dense = np.linalg.norm(a[:, None] - b[None], axis=-1).min()
+            first, second, d = first_close_pair(path, clearance, touching)
+            assert (first, second) == (i, j)
+            assert dense - 1e-2 < d <= dense + 1e-12, (d, dense)
 
 
 def test_strict_ends_ask_for_half_d_min_at_both_ends_even_where_an_end_is_empty():

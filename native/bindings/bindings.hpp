@@ -6,4 +6,5 @@ namespace bendit {
 void register_rod_bindings(pybind11::module_& m);
 void register_solver_bindings(pybind11::module_& m);
 void register_design_bindings(pybind11::module_& m);
+void register_template_bindings(pybind11::module_& m);
 }  // namespace bendit

@@ -7,4 +7,5 @@ PYBIND11_MODULE(_native, m) {
   bendit::register_rod_bindings(m);
   bendit::register_solver_bindings(m);
   bendit::register_design_bindings(m);
+  bendit::register_template_bindings(m);
 }

@@ -443,24 +443,15 @@ def bends_and_straights(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     to the first corner and straights[-1] from the last corner to the end point (the end
     pieces may be empty if a corner sits on an end point).
     """
-    v = np.asarray(v, float)
-    steps = np.diff(v, axis=0)
-    lengths = np.hypot(steps[:, 0], steps[:, 1])
-    keep = lengths > 1e-12
-    pts = np.vstack([v[:1], v[1:][keep]])
-    dirs = np.vstack([[1.0, 0.0], steps[keep] / lengths[keep, None], [1.0, 0.0]])
-    a, b = dirs[:-1], dirs[1:]
-    angles = np.arctan2(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), np.einsum("ij,ij->i", a, b))
-    bent = np.degrees(angles) > BEND_TOL_DEG
-    corners = pts[bent]
-    # Straights between consecutive corners; the first/last run from the template's end points.
-    stops = np.vstack([v[:1], corners, v[-1:]])
-    straights = np.linalg.norm(np.diff(stops, axis=0), axis=1)
-    return corners, angles[bent], straights
+    from .. import _native  # imported here: defining and drawing templates needs no core
+
+    return _native.planar_corners(np.asarray(v, float)[:, :2], BEND_TOL_DEG)
 
 
 def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
                        coil: dict[str, float] | None, quick: bool = False) -> list[str]:
+    from .. import _native
+
     problems = []
     l, d_min, alpha_max = env["l"], env["d_min"], env["alpha_max"]
     corners, angles, straights = bends_and_straights(v)
@@ -495,40 +486,13 @@ def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
     pts = np.vstack([[-l, 0.0], v, [2 * l, 0.0]])
     keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-12]
     pts = pts[keep]
-    n = len(pts) - 1
-    if n < 3:
-        return problems
-    d = segment_distances(pts[:-1], pts[1:])
-    i, j = np.triu_indices(n, k=2)
     # Pieces joined by one short piece are kept apart by α_max: only a crossing counts there.
-    limit = np.where(j > i + 2, 2 * env["r"], 1e-12 * l)
-    close = np.flatnonzero(d[i, j] < limit)
-    if close.size:
-        a, b = int(i[close[0]]), int(j[close[0]])
-        problems.append(f"self-intersection: wire pieces {a} and {b} come within {d[a, b] * 1e3:.2f} mm "
+    close = _native.first_close_pair(pts, 2 * env["r"], 1e-12 * l)
+    if close is not None:
+        a, b, d = close
+        problems.append(f"self-intersection: wire pieces {a} and {b} come within {d * 1e3:.2f} mm "
                         f"(< wire diameter {2 * env['r'] * 1e3:.2f} mm)")
     return problems
-
-
-def segment_distances(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
-    """Pairwise distances between 2D segments (n, n); 0 where two cross."""
-    n = len(starts)
-    p, r = starts[:, None, :], (ends - starts)[:, None, :]
-    q, s = starts[None, :, :], (ends - starts)[None, :, :]
-    # Every end point (starts, then starts + steps) against every segment, in one pass: the
-    # distance of segments i, j is the least of i's ends to j and j's ends to i.
-    x = np.concatenate([starts, starts + (ends - starts)])[:, None, :]
-    uu = np.einsum("...k,...k->...", s, s)
-    t = np.clip(np.einsum("...k,...k->...", x - q, s) / np.where(uu > 0, uu, 1.0), 0.0, 1.0)
-    to_segment = np.linalg.norm(x - (q + t[..., None] * s), axis=-1)  # (2n, n)
-    d = np.minimum.reduce([to_segment[:n], to_segment[n:], to_segment[:n].T, to_segment[n:].T])
-    denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]
-    w = q - p
-    safe = np.where(np.abs(denom) > 1e-18, denom, 1.0)
-    t = (w[..., 0] * s[..., 1] - w[..., 1] * s[..., 0]) / safe
-    u = (w[..., 0] * r[..., 1] - w[..., 1] * r[..., 0]) / safe
-    crossing = (np.abs(denom) > 1e-18) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
-    return np.where(crossing, 0.0, d)
 
 
 def _expression(source: Any, where: str) -> Expression:

@@ -77,24 +77,26 @@ class Expression:
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, int | float):
                 raise ExpressionError(f"only numbers are allowed as constants, got {node.value!r}")
-            return ast.Constant(float(node.value))
+            return ast.Constant(float(node.value), **_AT)
         if isinstance(node, ast.Name):
             if node.id in FUNCTIONS:
                 raise ExpressionError(f"function {node.id!r} used without a call")
             if node.id in CONSTANTS:
-                return ast.Constant(CONSTANTS[node.id])
+                return ast.Constant(CONSTANTS[node.id], **_AT)
             self.names.add(node.id)  # looked up in the environment only, never in globals
-            return ast.Subscript(ast.Name(_ENV, ast.Load()), ast.Constant(node.id), ast.Load())
+            key = ast.Constant(node.id, **_AT)
+            return ast.Subscript(ast.Name(_ENV, ast.Load(), **_AT), key, ast.Load(), **_AT)
         if isinstance(node, ast.BinOp) and isinstance(node.op, _BINARY):
-            return ast.BinOp(self._checked(node.left, depth), node.op, self._checked(node.right, depth))
+            return ast.BinOp(self._checked(node.left, depth), node.op, self._checked(node.right, depth), **_AT)
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, _UNARY):
-            return ast.UnaryOp(node.op, self._checked(node.operand, depth))
+            return ast.UnaryOp(node.op, self._checked(node.operand, depth), **_AT)
         if isinstance(node, ast.Call):
             if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
                 raise ExpressionError(f"only calls of {sorted(FUNCTIONS)} are allowed")
             if node.keywords:
                 raise ExpressionError("keyword arguments are not allowed")
-            return ast.Call(ast.Name(node.func.id, ast.Load()), [self._checked(a, depth) for a in node.args], [])
+            args = [self._checked(a, depth) for a in node.args]
+            return ast.Call(ast.Name(node.func.id, ast.Load(), **_AT), args, [], **_AT)
         raise ExpressionError(f"{type(node).__name__} is not allowed in a template expression")
 
 
@@ -104,7 +106,7 @@ class ExpressionTuple:
 
     def __init__(self, expressions: list[Expression]):
         self.expressions = list(expressions)
-        self._code = _bytecode(ast.Tuple([e.tree for e in self.expressions], ast.Load()))
+        self._code = _bytecode(ast.Tuple([e.tree for e in self.expressions], ast.Load(), **_AT))
         self._source = ", ".join(e.source for e in self.expressions)
 
     def __call__(self, env: Env) -> tuple[float, ...]:
@@ -116,11 +118,14 @@ class ExpressionTuple:
 
 
 _GLOBALS = {"__builtins__": {}, **FUNCTIONS}
+# Every node of a checked tree is new and placed at the start of line 1 (messages quote the
+# source, not positions): ast.fix_missing_locations had taken 60 % of loading the templates.
+_AT = {"lineno": 1, "col_offset": 0, "end_lineno": 1, "end_col_offset": 0}
 _ENV = "_env"  # the environment in the bytecode: every name in an expression is a key into it
 
 
 def _bytecode(tree: ast.expr) -> Any:
-    return compile(ast.fix_missing_locations(ast.Expression(tree)), "<template expression>", "eval")
+    return compile(ast.Expression(tree), "<template expression>", "eval")
 
 
 def _run(code: Any, env: Env, source: str) -> Any:

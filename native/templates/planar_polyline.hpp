@@ -1,0 +1,33 @@
+// Geometry of a template's planar rest polyline for its fabricability check: corners with
+// their bend angles and the straights between them, and the first two pieces of wire that
+// come too close. The check runs hundreds of times per design (refinement boxes), on polylines
+// of a few to a few dozen vertices, where numpy's per-call cost had dominated.
+#pragma once
+#include <Eigen/Core>
+#include <optional>
+
+namespace bendit {
+
+struct PlanarCorners {
+  Eigen::MatrixX2d points;    // (m, 2) corner positions
+  Eigen::VectorXd angles;     // (m) bend angles, rad, in [0, pi]
+  Eigen::VectorXd straights;  // (m + 1) lengths: start point to the first corner, ..., last to end
+};
+
+// Corners of the polyline v (k, 2) with straight wire along +x beyond both ends: zero-length
+// steps (<= 1e-12) are dropped and runs turning by at most min_turn_deg degrees merged.
+PlanarCorners planar_corners(const Eigen::MatrixX2d& v, double min_turn_deg);
+
+struct ClosePair {
+  int first;
+  int second;
+  double distance;
+};
+
+// The first pair of segments (i < j, j >= i + 2, in row order) of the path pts closer than
+// `clearance` (0 where two cross; or than `touching` when a single segment joins them: their angle keeps them
+// apart, only a crossing counts).
+std::optional<ClosePair> first_close_pair(const Eigen::MatrixX2d& pts, double clearance,
+                                          double touching);
+
+}  // namespace bendit
