@@ -107,3 +107,21 @@ def test_every_line_fits_grbls_80_byte_buffer_with_a_long_multibyte_name():
     text = gcode_program("é" * 70, rows, machine)
     assert max(len(line.encode()) for line in text.splitlines()) <= 79  # was 132 bytes
     assert text.splitlines()[0].startswith("; Bend-It bend program, rod éé")
+
+
+@pytest.mark.parametrize("rotate_axis", [None, "A"])
+def test_the_summarys_bending_time_is_the_gcodes_travel_at_its_rates(rotate_axis):
+    """ZIGZAG changes side at every bend: a two-axis bender's ducked pin crosses the wire by
+    pin_cross_deg there (it had been timed as a 180° turn), a bender with a rotation axis turns
+    the wire 180°."""
+    from bendit.fabrication.summary import piece_summary
+
+    gcode = {"rotate_axis": rotate_axis} if rotate_axis else {}
+    machine = Machine(d_min=0.007, alpha_max=math.radians(120), wire_radius=0.0005, gcode=gcode,
+                      feed_speed=0.01, bend_speed=math.radians(60))
+    rows = program_rows(bend_program({"name": "p", "rest_points": sampled(ZIGZAG)}, 0, machine), None)
+    timed = re.compile(r"G1 [A-Z](-?[\d.]+) F([\d.]+)")
+    minutes = sum(abs(float(m.group(1))) / float(m.group(2))
+                  for line in gcode_program("p", rows, machine).splitlines() if (m := timed.match(line)))
+    assert any(abs(row.rotation_deg) == 180.0 for row in rows)
+    assert piece_summary("p", rows, machine).bending_time_s == pytest.approx(60.0 * minutes, rel=1e-3)

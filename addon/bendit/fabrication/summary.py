@@ -3,7 +3,9 @@
 - Wire to cut: the sum of the rows' feeds, i.e. the developed length with the pin radius
   (pin_radius.py) plus every coil's extra wire.
 - Bending time: feed/feed_speed for every row, plus 2·command/bend_speed per bend (bend and
-  pin back), plus |rotation|/bend_speed per machine rotation. Manual steps (hand rotations,
+  pin back), plus per machine rotation |rotation|/bend_speed on a bender with a rotation axis
+  (``machine.gcode.rotate_axis``), or, on the two-axis kind, pin_cross_deg/bend_speed for a
+  side change (the ducked pin crossing the wire, gcode.py). Manual steps (hand rotations,
   coiling, cutting) are not timed. Defaults when the spec gives no speeds: feed 20 mm/s,
   bend 90 °/s (machine.py).
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .gcode import AxisMapping
 from .lra import ProgramRow
 from .machine import Machine
 
@@ -36,7 +39,7 @@ def piece_summary(rod: str, rows: list[ProgramRow], machine: Machine) -> PieceSu
     bend_speed_deg_s = math.degrees(machine.bend_speed)
     feed_time = sum(row.feed_mm for row in rows) * 1e-3 / machine.feed_speed
     bend_time = sum(2.0 * row.command_deg for row in rows if row.kind == "bend")
-    turn_time = sum(abs(row.rotation_deg) for row in rows
+    turn_time = sum(_turn_deg(row.rotation_deg, AxisMapping.from_machine(machine.gcode)) for row in rows
                     if row.kind == "bend" and not row.manual_rotation)
     return PieceSummary(
         rod=rod,
@@ -46,3 +49,10 @@ def piece_summary(rod: str, rows: list[ProgramRow], machine: Machine) -> PieceSu
         coils=sum(row.kind == "coil" for row in rows),
         bending_time_s=feed_time + (bend_time + turn_time) / bend_speed_deg_s,
     )
+
+
+def _turn_deg(rotation_deg: float, mapping: AxisMapping) -> float:
+    """Degrees of axis travel for a machine rotation (as gcode.py moves the axes)."""
+    if mapping.rotate_axis is not None:
+        return abs(rotation_deg)
+    return mapping.pin_cross_deg if abs(rotation_deg) > 90.0 else 0.0
