@@ -39,7 +39,8 @@ def piece_summary(rod: str, rows: list[ProgramRow], machine: Machine) -> PieceSu
     bend_speed_deg_s = math.degrees(machine.bend_speed)
     feed_time = sum(row.feed_mm for row in rows) * 1e-3 / machine.feed_speed
     bend_time = sum(2.0 * row.command_deg for row in rows if row.kind == "bend")
-    turn_time = sum(_turn_deg(row.rotation_deg, AxisMapping.from_machine(machine.gcode)) for row in rows
+    mapping = AxisMapping.from_machine(machine.gcode)
+    turn_time = sum(_turn_deg(row.rotation_deg, mapping) for row in rows
                     if row.kind == "bend" and not row.manual_rotation)
     return PieceSummary(
         rod=rod,
