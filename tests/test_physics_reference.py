@@ -468,6 +468,28 @@ def test_torsion_of_straight_rod(theta):
     assert np.allclose(np.diff(angles), theta * end_stencil_shares(n_edges) / n_edges, rtol=1e-6, atol=0)
 
 
+@pytest.mark.parametrize("segment", [0.002, 0.001])
+def test_a_torque_at_a_free_end_twists_the_wire_to_its_end(segment):
+    """A 30 mm cantilever twisted by a couple of two cables on ±5 mm standoffs at its free tip:
+    the tip turns by T L / GJ, read from the cables' lengths. The end edge's frame had turned as
+    the wire half an edge in: too stiff by h/(2L), 3.3 % at 2 mm edges, 1.7 % at 1 mm."""
+    from bendit.pipeline import simulate_spec
+
+    length, arm, far = 0.03, 0.005, 10.0
+    torque = 1e-3 * GJ / length
+    tension = torque / (2 * arm)
+    cables = [{"name": f"c{k}", "attach": {"rod": "w", "s": 1.0, "offset": [0, 0, side * arm]},
+               "anchor": [length, -side * far, side * arm]} for k, side in ((1, 1), (2, -1))]
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [length, 0, 0]], "segment_length": segment}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}], "cables": cables,
+            "poses": [{"name": "p", "tensions": {"c1": tension, "c2": tension}}]}
+    pose = simulate_spec(spec)["poses"][0]
+    for name in ("c1", "c2"):  # each standoff swings by arm * phi towards its far anchor
+        turned = (far - pose["cable_lengths"][name]) / arm
+        assert turned / (torque * length / GJ) - 1 == pytest.approx(0, abs=1e-5), name
+
+
 # ---------------------------------------------------------------------------------------
 # helical coil spring
 

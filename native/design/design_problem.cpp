@@ -275,7 +275,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
           if (!strains[k]) strains[k] = stencil_strain_gradient(*model_, state, params, k);
           const Eigen::Vector3d rest(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
           Eigen::Vector4d load;  // the moments from the state's strains, the axial force at m's rest lengths
-          load << strains[k]->stiffness.cwiseProduct(strains[k]->strain - rest) / m.voronoi_length()[k],
+          load << strains[k]->stiffness.cwiseProduct(strains[k]->strain - rest).cwiseQuotient(m.stencil_lengths(k)),
               stencil_axial(m, state, params, k).force;
           moved.row(k) = load.transpose();
           combined[n] += weight * load;  // the stencils' KS term at the end
@@ -373,7 +373,8 @@ DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeMo
       changed = differs(a.rest_curvature()(k, 0), b.rest_curvature()(k, 0), 1.0) ||
                 differs(a.rest_curvature()(k, 1), b.rest_curvature()(k, 1), 1.0) ||
                 differs(a.rest_twist()[k], b.rest_twist()[k], 1.0) ||
-                differs(a.voronoi_length()[k], b.voronoi_length()[k], a.voronoi_length()[k]);
+                differs(a.voronoi_length()[k], b.voronoi_length()[k], a.voronoi_length()[k]) ||
+                differs(a.stencil_lengths(k)[2], b.stencil_lengths(k)[2], a.stencil_lengths(k)[2]);
     }
     if (changed) c.stencils.push_back(k);
   }

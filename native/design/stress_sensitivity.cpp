@@ -13,9 +13,9 @@ namespace {
 
 // Stencil k's strains (bending per length, twist per length) from its curvature and twist.
 Eigen::Vector3d stencil_strain(const Model& m, int k, const Eigen::Vector2d& kappa, double twist) {
-  const double l = m.voronoi_length()[k];
   return Eigen::Vector3d(kappa[0] - m.rest_curvature()(k, 0), kappa[1] - m.rest_curvature()(k, 1),
-                         twist - m.rest_twist()[k]) / l;
+                         twist - m.rest_twist()[k])
+      .cwiseQuotient(m.stencil_lengths(k));
 }
 
 // Stencil k's bending and twisting stiffness: the mean of its two edges'.
@@ -94,9 +94,9 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
   // the axial force, a mean of k_s (|e| / |e_rest| - 1) over its edges, to their nodes and k_s.
   const auto add = [&](int k, const Eigen::Vector4d& g) {
     const BendTwistStencil& st = m.stencils()[k];
-    const double l = m.voronoi_length()[k];
-    Vec11 local = (g[0] * stiff(k, 0) * kin[k].dkappa[0] + g[1] * stiff(k, 1) * kin[k].dkappa[1] +
-                   g[2] * stiff(k, 2) * kin[k].dtwist) / l;
+    const Eigen::Vector3d l = m.stencil_lengths(k);
+    Vec11 local = g[0] * stiff(k, 0) / l[0] * kin[k].dkappa[0] + g[1] * stiff(k, 1) / l[1] * kin[k].dkappa[1] +
+                  g[2] * stiff(k, 2) / l[2] * kin[k].dtwist;
     apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
     for (int i = 0; i < 11; ++i) out.d_q[dofs[i]] += local[i];

@@ -200,6 +200,7 @@ void Model::build_supports(const ModelInput& input) {
     }
   }
   place_clamp_walls(clamp_node_of_edge);
+  place_free_ends(clamp_node_of_edge);
 }
 
 // A clamp holds its node and the edge beside it rigid, so the wire bends only from that edge's
@@ -226,6 +227,25 @@ void Model::place_clamp_walls(const std::vector<int>& clamp_node_of_edge) {
     if ((ce < 0) == (cf < 0) || ce == st.nodes[1] || cf == st.nodes[1]) continue;  // not a wall's near stencil
     walls_.push_back(clamp_wall(static_cast<int>(k), ce >= 0 ? st.e.edge : st.f.edge, clamp_node_of_edge));
   }
+}
+
+// A torque at a free end (a cable on a standoff there) twists the end edge's outer half too,
+// which no stencil's Voronoi length covers: the end edge's frame would turn as the wire half an
+// edge in, too stiff by h/(2L) (first order). The end stencil's twist counts that half as well.
+// Its bending is left alone: a free end's moment vanishes under forces, and an arc bent by an
+// end moment keeps its nodes on the circle. A clamped end edge, or one a joint's stencil
+// continues, is not free.
+void Model::place_free_ends(const std::vector<int>& clamp_node_of_edge) {
+  twist_length_ = voronoi_length_;
+  std::vector<int> stencil_of_edge(num_edges(), -1), uses(num_edges(), 0);
+  for (size_t k = 0; k < stencils_.size(); ++k)
+    for (const int edge : {stencils_[k].e.edge, stencils_[k].f.edge}) {
+      stencil_of_edge[edge] = static_cast<int>(k);
+      ++uses[edge];
+    }
+  for (int edge = 0; edge < num_edges(); ++edge)
+    if (uses[edge] == 1 && clamp_node_of_edge[edge] < 0)
+      twist_length_[stencil_of_edge[edge]] += 0.5 * rest_edge_length_[edge];
 }
 
 // The wall of the clamp whose rigid edge `rigid` stencil `near` shares: with the near stencil's

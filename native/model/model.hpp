@@ -15,8 +15,9 @@ namespace bendit {
 
 // Bumped whenever a change to the mechanics changes equilibria (caches of simulated responses,
 // such as the template database, name it and rebuild). 2: clamp walls at the clamp node;
-// 3: curvatures measure the turning angle (bend_twist_stencil.cpp).
-inline constexpr int kMechanicsRevision = 3;
+// 3: curvatures measure the turning angle (bend_twist_stencil.cpp); 4: a free end twists to
+// its end (Model::place_free_ends).
+inline constexpr int kMechanicsRevision = 4;
 
 // An edge as seen from a stencil: `sign` = -1 when the stencil traverses it backwards.
 struct EdgeUse {
@@ -95,6 +96,11 @@ class Model {
   const Eigen::Matrix<double, Eigen::Dynamic, 2>& rest_curvature() const { return rest_curvature_; }
   const Eigen::VectorXd& rest_twist() const { return rest_twist_; }
   const Eigen::VectorXd& voronoi_length() const { return voronoi_length_; }
+  // Lengths stencil k's bending and twisting strains are spread over: (l, l, l_twist). At a
+  // free end l_twist also counts the end edge's outer half (place_free_ends).
+  Eigen::Vector3d stencil_lengths(int k) const {
+    return Eigen::Vector3d(voronoi_length_[k], voronoi_length_[k], twist_length_[k]);
+  }
   const std::vector<bool>& fixed_dofs() const { return fixed_; }
   const std::vector<ClampWall>& clamp_walls() const { return walls_; }
 
@@ -116,6 +122,7 @@ class Model {
   void build_supports(const ModelInput& input);
   void place_clamp_walls(const std::vector<int>& clamp_node_of_edge);
   ClampWall clamp_wall(int near, int rigid, const std::vector<int>& clamp_node_of_edge) const;
+  void place_free_ends(const std::vector<int>& clamp_node_of_edge);
   void build_cables(const ModelInput& input);
 
   ModelInput input_;
@@ -128,7 +135,7 @@ class Model {
   Eigen::VectorXd rest_edge_length_;
   Eigen::Matrix<double, Eigen::Dynamic, 2> rest_curvature_;
   Eigen::VectorXd rest_twist_;
-  Eigen::VectorXd voronoi_length_;
+  Eigen::VectorXd voronoi_length_, twist_length_;
   Eigen::MatrixX3d rest_d1_;
   std::vector<bool> fixed_;
   std::vector<ClampWall> walls_;
