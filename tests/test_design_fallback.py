@@ -26,6 +26,8 @@ def _spec(pins: list | None = None) -> dict:
     (_outcome(0.02, [0.007, 0.006]), False, "mean error (20.00 mm) is above the input wire's (4.00 mm)"),
     (_outcome(0.003, [0.05, 0.001]), False, "max error (50.00 mm) is above the input wire's (8.00 mm)"),
     (_outcome(0.002, [0.004, 0.003]), False, None),  # better
+    # Worse by less than the note's 0.01 mm: "11.29 mm is above 11.29 mm" had been said.
+    (_outcome(0.003, [0.008000004, 0.001]), False, None),
 ])
 def test_the_input_wire_wins_only_when_the_design_is_worse_in_both(final, expected, note):
     notes: list[str] = []

@@ -229,10 +229,11 @@ def _worse_than_input(spec: dict[str, Any], final: StageOutcome, baseline: Stage
     worst = [float(np.max(s.evaluation.error_max, initial=0.0)) for s in (final, baseline)]
     means = [float(s.evaluation.error_mean) for s in (final, baseline)]
     worse_max, worse_mean = worst[0] > worst[1], means[0] > means[1]
-    if worse_max != worse_mean:  # better on one count: kept, and said
+    if worse_max != worse_mean:  # better on one count: kept, and said where the figures show it
         kind, other, (ours, theirs) = ("mean", "max", means) if worse_mean else ("max", "mean", worst)
-        notes.append(f"the fabricable design's {kind} error ({1e3 * ours:.2f} mm) is above the input "
-                     f"wire's ({1e3 * theirs:.2f} mm); it is kept for its lower {other} error")
+        if f"{1e3 * ours:.2f}" != f"{1e3 * theirs:.2f}":
+            notes.append(f"the fabricable design's {kind} error ({1e3 * ours:.2f} mm) is above the input "
+                         f"wire's ({1e3 * theirs:.2f} mm); it is kept for its lower {other} error")
     if not (worse_max and worse_mean):
         return False
     notes.append(f"the fabricable templates miss the targets by more than the input wire (max "
