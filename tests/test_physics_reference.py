@@ -814,6 +814,24 @@ def test_an_arch_between_two_pins_tips_over_under_a_crown_load_and_stands_under_
     (pose,) = result["poses"]
     assert pose["converged"] and not pose["neutral"]
     assert pose["stable"] is (not down)
+    # It tips over about its pins, not by buckling: the note had blamed compression.
+    assert pose["turns_about_supports"] is down
+    notes = [note for note in result["notes"] if "not stable" in note]
+    assert len(notes) == down and all("turn about its supports" in note for note in notes)
+
+
+def test_a_column_past_its_euler_load_is_noted_as_buckling_not_as_turning():
+    from bendit.pipeline import simulate_spec
+
+    critical = math.pi**2 * EI / (4 * LENGTH**2)
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [LENGTH, 0, 0]], "segment_length": LENGTH / 60}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": [-1.1 * critical, 0, 0]}]}]}
+    result = simulate_spec(spec)
+    (pose,) = result["poses"]
+    assert pose["converged"] and not pose["stable"] and not pose["turns_about_supports"]
+    assert any("buckling load" in note for note in result["notes"])
 
 
 def _simulated_pose(rods: list[tuple[str, list]], supports: list[tuple[str, float, str]],

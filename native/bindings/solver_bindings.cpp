@@ -14,6 +14,7 @@ void register_solver_bindings(py::module_& m) {
       .def_readonly("converged", &SolveReport::converged)
       .def_readonly("stable", &SolveReport::stable)
       .def_readonly("neutral", &SolveReport::neutral)
+      .def_readonly("turns", &SolveReport::turns)
       .def_readonly("iterations", &SolveReport::iterations)
       .def_readonly("load_steps", &SolveReport::load_steps)
       .def_readonly("residual", &SolveReport::residual)

@@ -230,7 +230,7 @@ StaticSolver::Stability StaticSolver::stability(const State& state) const {
   const Eigen::VectorXd mu = Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd>(
                                  0.5 * (complement + complement.transpose()), mass, Eigen::EigenvaluesOnly)
                                  .eigenvalues();
-  if (mu.minCoeff() < -kNeutralQuotient) return Stability::Unstable;
+  if (mu.minCoeff() < -kNeutralQuotient) return Stability::Turns;  // the held Hessian is definite
   return mu.minCoeff() <= kNeutralQuotient ? Stability::Neutral : Stability::Stable;
 }
 
@@ -393,6 +393,7 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   if (factorization_matches(state, params)) {
     report.stable = cached_stability_ == Stability::Stable;  // only definite factorisations are remembered
     report.neutral = cached_stability_ == Stability::Neutral;
+    report.turns = cached_stability_ == Stability::Turns;
     return report;
   }
   assemble(state, params);
@@ -400,11 +401,15 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   const Stability found = stability(state);
   report.stable = found == Stability::Stable;
   report.neutral = found == Stability::Neutral;
+  report.turns = found == Stability::Turns;
   if (definite) {
     remember_factorization(state, params);
     cached_stability_ = found;
   }
-  if (!report.stable && !report.neutral) {
+  if (report.turns) {
+    report.message =
+        "equilibrium is not a stable minimum (a rigid motion the supports leave free lowers the energy)";
+  } else if (!report.stable && !report.neutral) {
     report.message = ldlt_.info() != Eigen::Success
                          ? "singular Hessian at the solution (an unsupported rigid motion?)"
                          : "equilibrium is not a stable minimum (the Hessian is indefinite)";

@@ -52,6 +52,9 @@ struct SolveReport {
   // Not stable, but positive semi-definite: a motion that costs no energy (a straight wire
   // spinning about the line through its pins, a curved one turning about it).
   bool neutral = false;
+  // Not stable, and the wire deforms stably: a rigid motion the supports leave free lowers the
+  // energy, so it would turn about them (an arch between two pins pushed over at its crown).
+  bool turns = false;
   int iterations = 0;
   int load_steps = 0;
   double residual = 0;
@@ -88,7 +91,7 @@ class StaticSolver {
  private:
   bool newton(const PoseParams& params, State& state, const SolveOptions& options, SolveReport& report);
   bool factorize(double shift);
-  enum class Stability { Stable, Neutral, Unstable };
+  enum class Stability { Stable, Neutral, Unstable, Turns };
   // What the exact Hessian assembled at `state` (and its factorisation) says of the equilibrium:
   // positive definite, semi-definite with motions at no energy (report.neutral), or indefinite.
   Stability stability(const State& state) const;

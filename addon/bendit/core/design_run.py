@@ -37,6 +37,7 @@ class _Accepted:
 
     stable: bool = True
     neutral: bool = False
+    turns: bool = False
     converged: bool = True
     iterations: int = 0
     residual: float = 0.0
@@ -49,8 +50,8 @@ def _accepted(built: BuiltModel, state: Any, params: Any) -> _Accepted:
     Where that solve fails, nothing is known of it: not stable, and a note says why."""
     report = solve_pose(built, params, state=state).report
     return _Accepted(stable=bool(report.stable) and report.converged, neutral=bool(report.neutral),
-                     iterations=int(report.iterations), residual=float(report.residual),
-                     checked=bool(report.converged))
+                     turns=bool(report.turns), iterations=int(report.iterations),
+                     residual=float(report.residual), checked=bool(report.converged))
 
 
 def _space_bends(points: np.ndarray, d_min: float) -> np.ndarray:

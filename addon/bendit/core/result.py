@@ -29,6 +29,7 @@ def pose_entry(built: BuiltModel, pose: dict[str, Any], sol: PoseSolution) -> di
         # A zero-energy motion (a spin about the line through two pins) is no instability.
         "stable": bool(sol.report.stable or sol.report.neutral),
         "neutral": bool(sol.report.neutral),
+        "turns_about_supports": bool(sol.report.turns),
         "iterations": int(sol.report.iterations),
         "residual": float(sol.report.residual),
         "tensions": tensions,
@@ -44,9 +45,15 @@ def pose_entry(built: BuiltModel, pose: dict[str, Any], sol: PoseSolution) -> di
 
 def unstable_notes(poses: list[dict[str, Any]]) -> list[str]:
     """A note for each pose entry whose equilibrium is not stable."""
-    return [f"pose '{p['name']}': the equilibrium found is not stable (a wire under compression past "
-            "its buckling load, say, held straight by symmetry); a slightly imperfect rest shape or "
-            "load finds the stable one" for p in poses if not p["stable"]]
+    return [f"pose '{p['name']}': the equilibrium found is not stable ({_why_unstable(p)}); a slightly "
+            "imperfect rest shape or load finds the stable one" for p in poses if not p["stable"]]
+
+
+def _why_unstable(pose: dict[str, Any]) -> str:
+    if pose.get("turns_about_supports"):
+        return ("the wire would turn about its supports, which leave that motion free: an arch between "
+                "two pins pushed over at its crown, say")
+    return "a wire under compression past its buckling load, say, held straight by symmetry"
 
 
 def summary(poses: list[dict[str, Any]]) -> dict[str, Any]:
