@@ -109,19 +109,26 @@ def test_every_line_fits_grbls_80_byte_buffer_with_a_long_multibyte_name():
     assert text.splitlines()[0].startswith("; Bend-It bend program, rod éé")
 
 
+@pytest.mark.parametrize("corners", ["zigzag", "spatial"])
 @pytest.mark.parametrize("rotate_axis", [None, "A"])
-def test_the_summarys_bending_time_is_the_gcodes_travel_at_its_rates(rotate_axis):
+def test_the_summarys_bending_time_is_the_gcodes_travel_at_its_rates(rotate_axis, corners):
     """ZIGZAG changes side at every bend: a two-axis bender's ducked pin crosses the wire by
     pin_cross_deg there (it had been timed as a 180° turn), a bender with a rotation axis turns
-    the wire 180°."""
+    the wire 180°. SPATIAL's other turns are the hand's on a two-axis bender (untimed, counted)
+    and the rotation axis's otherwise (they had been left out of its time)."""
     from bendit.fabrication.summary import piece_summary
 
     gcode = {"rotate_axis": rotate_axis} if rotate_axis else {}
     machine = Machine(d_min=0.007, alpha_max=math.radians(120), wire_radius=0.0005, gcode=gcode,
                       feed_speed=0.01, bend_speed=math.radians(60))
-    rows = program_rows(bend_program({"name": "p", "rest_points": sampled(ZIGZAG)}, 0, machine), None)
+    shape = {"zigzag": ZIGZAG, "spatial": SPATIAL}[corners]
+    rows = program_rows(bend_program({"name": "p", "rest_points": sampled(shape)}, 0, machine), None)
+    text = gcode_program("p", rows, machine)
     timed = re.compile(r"G1 [A-Z](-?[\d.]+) F([\d.]+)")
-    minutes = sum(abs(float(m.group(1))) / float(m.group(2))
-                  for line in gcode_program("p", rows, machine).splitlines() if (m := timed.match(line)))
-    assert any(abs(row.rotation_deg) == 180.0 for row in rows)
-    assert piece_summary("p", rows, machine).bending_time_s == pytest.approx(60.0 * minutes, rel=1e-3)
+    moves = [m for line in text.splitlines() if (m := timed.match(line))]
+    minutes = sum(abs(float(m.group(1))) / float(m.group(2)) for m in moves)
+    summary = piece_summary("p", rows, machine)
+    assert summary.bending_time_s == pytest.approx(60.0 * minutes, rel=1e-3)
+    assert summary.manual_rotations == text.count("M0 ")
+    assert any(abs(row.rotation_deg) == 180.0 for row in rows) or corners == "spatial"
+    assert summary.manual_rotations > 0 or corners == "zigzag" or rotate_axis

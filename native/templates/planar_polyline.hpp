@@ -14,8 +14,8 @@ struct PlanarCorners {
   Eigen::VectorXd straights;  // (m + 1) lengths: start point to the first corner, ..., last to end
 };
 
-// Corners of the polyline v (k, 2) with straight wire along +x beyond both ends: zero-length
-// steps (<= 1e-12) are dropped and runs turning by at most min_turn_deg degrees merged.
+// Corners of the polyline v (k >= 1 rows, 2) with straight wire along +x beyond both ends:
+// zero-length steps (<= 1e-12) are dropped and runs turning by at most min_turn_deg merged.
 PlanarCorners planar_corners(const Eigen::MatrixX2d& v, double min_turn_deg);
 
 struct ClosePair {
@@ -24,9 +24,9 @@ struct ClosePair {
   double distance;
 };
 
-// The first pair of segments (i < j, j >= i + 2, in row order) of the path pts closer than
-// `clearance` (0 where two cross; or than `touching` when a single segment joins them: their angle keeps them
-// apart, only a crossing counts).
+// The first pair of segments i -> i + 1 and j -> j + 1 of the path pts (i < j, j >= i + 2, in
+// row order) closer than `clearance`, or than `touching` where one segment joins them (their
+// angle keeps them apart: only a crossing counts). Crossing segments are 0 apart.
 std::optional<ClosePair> first_close_pair(const Eigen::MatrixX2d& pts, double clearance,
                                           double touching);
 
