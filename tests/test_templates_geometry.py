@@ -262,6 +262,8 @@ def test_close_pairs_of_a_path_match_dense_sampling_and_known_cases():
     bowtie = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 1.0], [2.0, 1.0], [1.0, -1.0]])
     assert first_close_pair(bowtie, 1e-9, 1e-12) == (0, 3, 0.0)  # crossing at (1.5, 0): distance 0
     assert first_close_pair(u[:3], 10.0, 10.0) is None  # two pieces: nothing to compare
+    repeated = np.insert(u, [1, 3], u[[1, 3]], axis=0)  # repeated vertices are no pieces of wire
+    assert first_close_pair(repeated, 2.0, 1e-12) == (0, 3, pytest.approx(0.5))
 
     rng = np.random.default_rng(7)
     t = np.linspace(0.0, 1.0, 401)

@@ -18,14 +18,14 @@ void register_template_bindings(py::module_& m) {
         py::arg("vertices"), py::arg("min_turn_deg"),
         "Corners, bend angles and straights of a planar polyline, wire along +x beyond both ends");
   m.def("first_close_pair",
-        [](const Eigen::MatrixX2d& pts, double clearance, double touching) -> py::object {
-          const std::optional<ClosePair> pair = first_close_pair(pts, clearance, touching);
+        [](const Eigen::MatrixX2d& path, double clearance, double touching) -> py::object {
+          const std::optional<ClosePair> pair = first_close_pair(path, clearance, touching);
           if (!pair) return py::none();
           return py::make_tuple(pair->first, pair->second, pair->distance);
         },
-        py::arg("points"), py::arg("clearance"), py::arg("touching"),
-        "First pair of non-adjacent segments of a path closer than clearance (touching when one "
-        "segment joins them), or None");
+        py::arg("path"), py::arg("clearance"), py::arg("touching"),
+        "First pair of non-adjacent pieces of a path (empty steps dropped) closer than clearance "
+        "(touching when one piece joins them), or None");
 }
 
 }  // namespace bendit

@@ -373,8 +373,7 @@ DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeMo
       changed = differs(a.rest_curvature()(k, 0), b.rest_curvature()(k, 0), 1.0) ||
                 differs(a.rest_curvature()(k, 1), b.rest_curvature()(k, 1), 1.0) ||
                 differs(a.rest_twist()[k], b.rest_twist()[k], 1.0) ||
-                differs(a.voronoi_length()[k], b.voronoi_length()[k], a.voronoi_length()[k]) ||
-                differs(a.stencil_lengths(k)[2], b.stencil_lengths(k)[2], a.stencil_lengths(k)[2]);
+                differs(a.voronoi_length()[k], b.voronoi_length()[k], a.voronoi_length()[k]);
     }
     if (changed) c.stencils.push_back(k);
   }

@@ -83,12 +83,22 @@ PlanarCorners planar_corners(const Eigen::MatrixX2d& v, double min_turn_deg) {
   return out;
 }
 
-std::optional<ClosePair> first_close_pair(const Eigen::MatrixX2d& pts, double clearance,
+std::optional<ClosePair> first_close_pair(const Eigen::MatrixX2d& path, double clearance,
                                           double touching) {
-  const Eigen::Index n = pts.rows() - 1;
+  // The path's pieces, its empty steps dropped (a repeated vertex is no piece of wire).
+  std::vector<Eigen::Index> kept;
+  for (Eigen::Index i = 0; i < path.rows(); ++i) {
+    const double dx = i > 0 ? path(i, 0) - path(i - 1, 0) : 0.0;
+    const double dy = i > 0 ? path(i, 1) - path(i - 1, 1) : 0.0;
+    if (i == 0 || std::sqrt(dx * dx + dy * dy) > kZeroStep) kept.push_back(i);
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(kept.size()) - 1;
   if (n < 3) return std::nullopt;
-  const Eigen::MatrixX2d starts = pts.topRows(n);
-  const Eigen::MatrixX2d steps = pts.bottomRows(n) - starts;
+  Eigen::MatrixX2d starts(n, 2), steps(n, 2);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    starts.row(i) = path.row(kept[i]);
+    steps.row(i) = path.row(kept[i + 1]) - path.row(kept[i]);
+  }
   for (int i = 0; i < n; ++i) {
     for (int j = i + 2; j < n; ++j) {
       const double d = pair_distance(starts, steps, i, j);

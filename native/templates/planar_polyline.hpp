@@ -24,10 +24,10 @@ struct ClosePair {
   double distance;
 };
 
-// The first pair of segments i -> i + 1 and j -> j + 1 of the path pts (i < j, j >= i + 2, in
-// row order) closer than `clearance`, or than `touching` where one segment joins them (their
-// angle keeps them apart: only a crossing counts). Crossing segments are 0 apart.
-std::optional<ClosePair> first_close_pair(const Eigen::MatrixX2d& pts, double clearance,
+// The first pair of pieces i and j of the path (i < j, j >= i + 2, in row order; its empty
+// steps, <= 1e-12, dropped first) closer than `clearance`, or than `touching` where one piece
+// joins them (their angle keeps them apart: only a crossing counts). Crossing pieces are 0 apart.
+std::optional<ClosePair> first_close_pair(const Eigen::MatrixX2d& path, double clearance,
                                           double touching);
 
 }  // namespace bendit

@@ -484,8 +484,6 @@ def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
         return problems
     # Self-intersection (with a clearance of one wire diameter), against the neighbouring wire too.
     pts = np.vstack([[-l, 0.0], v, [2 * l, 0.0]])
-    keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-12]
-    pts = pts[keep]
     # Pieces joined by one short piece are kept apart by α_max: only a crossing counts there.
     close = _native.first_close_pair(pts, 2 * env["r"], 1e-12 * l)
     if close is not None:
