@@ -241,20 +241,55 @@ def out_of_plane_frame_error(psi_deg: float, segment: float) -> float:
     return moved / frame_out_of_plane_deflection(a, b, psi, force) - 1
 
 
-@pytest.mark.parametrize("psi_deg", [90, 120])
-def test_a_sharp_corner_loaded_across_its_plane_converges_to_castigliano(psi_deg):
-    """At first order only (a known limit of the vertex-based bend-twist energy, next test):
-    1 % (90 degrees) and 2 % (120) too stiff at 2 mm edges, half that at 1 mm. A relative turn
-    of the arms about one arm's axis is twist on that arm's side of the corner and bending on
-    the other's; the corner's stencil counts it as twist plus a turn of its curvature vector."""
+@pytest.mark.parametrize("psi_deg", [60, 90, 120, 150])
+def test_a_sharp_corner_loaded_across_its_plane_converges_at_second_order(psi_deg):
+    """A relative turn of the arms about one arm's axis is twist on that arm's side of the corner
+    and bending on the other's: the corner's stencil takes its two half edges in series, each in
+    its own frame (StencilHalves). Measured -5.2e-4 (90 degrees) and -1.7e-4 (120) at 2 mm edges,
+    a quarter of that at 1 mm. Taken as twist plus a turn of the curvature vector it had been
+    1 % and 2 % too stiff, halving with the edges."""
     coarse, fine = out_of_plane_frame_error(psi_deg, 0.002), out_of_plane_frame_error(psi_deg, 0.001)
-    assert -0.025 < coarse < 0 and -0.6 * abs(coarse) < fine < 0, (coarse, fine)
+    assert abs(coarse) < 1e-3 and abs(fine) < 0.3 * abs(coarse), (coarse, fine)
 
 
-@pytest.mark.xfail(strict=True, reason="first order at a sharp corner loaded across its plane")
-def test_a_sharp_corner_loaded_across_its_plane_converges_at_second_order():
-    coarse, fine = out_of_plane_frame_error(120, 0.002), out_of_plane_frame_error(120, 0.001)
-    assert abs(fine) < 0.3 * abs(coarse), (coarse, fine)
+def out_of_plane_frame_stress(psi_deg: float, first_arm: float) -> tuple[np.ndarray, float, float]:
+    """The frame of out_of_plane_frame_error (arms first_arm and 50 mm, 2 mm edges) under a tip
+    force across its plane: the per-node stress ratios, and beam theory's at the corner (arm b's
+    root: bending F b; arm a there bends by F b cos psi and twists by F b sin psi, less) and at the
+    wall (bending F (a + b cos psi), twist F b sin psi)."""
+    from bendit.pipeline import simulate_spec
+
+    a, b, force, psi = first_arm, 0.05, 1e-3, math.radians(psi_deg)
+    tip = [a + b * math.cos(psi), b * math.sin(psi), 0.0]
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], [a, 0, 0], tip], "segment_length": 0.002}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": [0, 0, -force]}]}]}
+    ratio = np.array(simulate_spec(spec)["poses"][0]["stress_ratio"]["w"])
+    unit = RADIUS / (EI / E_YOUNG) / MATERIAL["yield_strength"]  # r / (I sigma_y)
+    bend, twist = force * (a + b * math.cos(psi)), force * b * math.sin(psi)
+    return ratio, force * b * unit, math.sqrt(bend**2 + 0.75 * twist**2) * unit
+
+
+@pytest.mark.parametrize("psi_deg", [90, 120])
+def test_a_sharp_corner_loaded_across_its_plane_reads_its_peak_stress(psi_deg):
+    """The corner's moment is read on both its half edges, each in its own frame: arm b's root
+    carries pure bending F b, the largest stress. Read as the stencil's strains carry it, the
+    corner had shown 0.77 (90 degrees) and 0.56 (120) of it, the unsafe side."""
+    ratio, corner, wall = out_of_plane_frame_stress(psi_deg, 0.05)
+    assert ratio[25] == pytest.approx(corner, rel=1e-3)
+    assert ratio[0] == pytest.approx(wall, rel=1e-3)
+
+
+@pytest.mark.parametrize("psi_deg", [90, 120])
+def test_a_clamps_wall_a_node_from_a_sharp_corner_reads_near_its_stress(psi_deg):
+    """The wall's load is extrapolated from the two nearest stencils, both read on the edge they
+    share and turned into the rigid edge's frame; the lever turns at the corner, so it reads a
+    few per cent high (measured 3.9 % at 90 degrees, 6.5 % at 120). Mixing the corner's two
+    frames it reads 2.3 and 2.8 times the stress."""
+    ratio, corner, wall = out_of_plane_frame_stress(psi_deg, 0.002)
+    assert 1.0 <= ratio[0] / wall < 1.08
+    assert ratio[1] == pytest.approx(corner, rel=1e-3)
 
 
 def heavy_elastica_tip(lam: float) -> tuple[float, float]:

@@ -58,11 +58,11 @@ State with_supports_of(const Model& m, const State& rest, const State& s) {
 // clamp that a shape parameter moves under an unloaded span (the sign of the KS gradient wrong).
 double ks_first_order(const Model& m, const Eigen::MatrixX4d& moved, const Eigen::MatrixX4d& slope,
                       const std::vector<int>& rows) {
-  const int ns = static_cast<int>(moved.rows());
+  const int nr = static_cast<int>(moved.rows());  // two per stencil
   double out = 0;
-  for (const int k : rows) out += slope.row(k).dot(moved.row(k));
+  for (const int k : rows) out += slope.middleRows<2>(2 * k).cwiseProduct(moved.middleRows<2>(2 * k)).sum();
   for (size_t w = 0; w < m.clamp_walls().size(); ++w)
-    out += slope.row(ns + static_cast<int>(w)).dot(m.clamp_walls()[w].load(moved));
+    out += slope.row(nr + static_cast<int>(w)).dot(m.clamp_walls()[w].load(moved));
   return out;
 }
 
@@ -244,6 +244,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   // A changed stencil's strains and their gradients are the state's: computed once per pose.
   std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());
   std::vector<Eigen::Vector4d> combined;  // per changed stencil: sum_i weight_i / h * load_i
+  std::vector<HalfLoads> combined_halves;  // the same, read on its half edges (the KS's)
   std::vector<int> all_stencils(static_cast<size_t>(ns_stencils));  // the KS rows of a whole change
   std::iota(all_stencils.begin(), all_stencils.end(), 0);
   const std::vector<int> none;  // a local change's stencils come in through `combined`
@@ -257,6 +258,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     dg.setZero();
     double dks = 0;
     combined.assign(change.stencils.size(), Eigen::Vector4d::Zero());
+    combined_halves.assign(change.stencils.size(), HalfLoads::Zero());
     // The KS's part goes through its moment gradient (below); a model whose clamps differ from
     // model_'s (a shape that moves a support to another node; never a local one, whose
     // supports are model_'s) has no slope for its walls.
@@ -272,13 +274,14 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
         if (!exact_lengths) add_stretch_gradient(m, state, params, g, &change.edges);
         for (size_t n = 0; n < change.stencils.size(); ++n) {
           const int k = change.stencils[n];
-          if (!strains[k]) strains[k] = stencil_strain_gradient(*model_, state, params, k);
+          if (!strains[k]) strains[k] = stencil_strain_gradient(*model_, state, k);
           const Eigen::Vector3d rest(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
           Eigen::Vector4d load;  // the moments from the state's strains, the axial force at m's rest lengths
-          load << strains[k]->stiffness.cwiseProduct(strains[k]->strain - rest).cwiseQuotient(m.stencil_lengths(k)),
-              stencil_axial(m, state, params, k).force;
-          moved.row(k) = load.transpose();
-          combined[n] += weight * load;  // the stencils' KS term at the end
+          load << stencil_weight(m, params, k) * (strains[k]->strain - rest), stencil_axial(m, state, params, k).force;
+          const HalfLoads halves = half_loads(m, k, load);
+          moved.middleRows<2>(2 * k) = halves;
+          combined[n] += weight * load;  // the stencils' gradient and KS terms at the end
+          combined_halves[n] += weight * halves;
         }
         if (change.cable_arms) {  // a guide on the template: its arm turns with the frame there
           cable_g.setZero();
@@ -294,7 +297,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
           add_stretch_gradient(m, s, params, g, &change.edges);
           add_bend_twist_gradient(m, s, params, g, &change.stencils);
           add_cable_gradient(m, s, params, g);
-          for (const int k : change.stencils) moved.row(k) = section_load(m, s, params, k).transpose();
+          for (const int k : change.stencils) moved.middleRows<2>(2 * k) = section_load(m, s, params, k);
         }
       }
       dks += weight * (by_value ? stress_ks_of_loads(m, moved, settings_.ks_rho)
@@ -302,7 +305,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
       if (change.whole) {
         moved = loads;
       } else {
-        for (const int k : change.stencils) moved.row(k) = loads.row(k);
+        for (const int k : change.stencils) moved.middleRows<2>(2 * k) = loads.middleRows<2>(2 * k);
       }
       if (!exact_lengths) {
         if (!settings_.gravity.isZero()) subtract_forces(m.self_weight(settings_.gravity), g);
@@ -311,7 +314,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     }
     for (size_t n = 0; local && n < change.stencils.size(); ++n) {  // the local stencils' gradient difference
       const StencilStrainGradient& sg = *strains[change.stencils[n]];
-      dks += ks_slope.row(change.stencils[n]).dot(combined[n]);
+      dks += ks_slope.middleRows<2>(2 * change.stencils[n]).cwiseProduct(combined_halves[n]).sum();
       const Eigen::Matrix<double, 11, 1> local_dg =
           combined[n][0] * sg.grad[0] + combined[n][1] * sg.grad[1] + combined[n][2] * sg.grad[2];
       for (int a = 0; a < 11; ++a) dg[sg.dofs[a]] += local_dg[a];
@@ -541,7 +544,7 @@ DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& 
   // and the tangent's dy is zero there, so they are left zero (exact, not an approximation).
   if (settings_.optimize_stiffness) {
     add_stretch_stiffness_jacobian(*model_, state, triplets, 0);
-    add_bend_twist_stiffness_jacobian(*model_, state, triplets, 0);
+    add_bend_twist_stiffness_jacobian(*model_, state, params, triplets, 0);
   }
   add_cable_tension_jacobian(*model_, state, params, triplets, 4 * ne);
   add_cable_anchor_jacobian(*model_, state, params, triplets, 4 * ne + nc);

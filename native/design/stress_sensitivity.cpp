@@ -5,33 +5,20 @@
 
 #include "model/stencil_config.hpp"
 #include "solve/stress.hpp"
+#include "rod/bend_twist_energy.hpp"
 #include "rod/bend_twist_stencil.hpp"
 
 namespace bendit {
 
 namespace {
 
-// Stencil k's strains (bending per length, twist per length) from its curvature and twist.
-Eigen::Vector3d stencil_strain(const Model& m, int k, const Eigen::Vector2d& kappa, double twist) {
-  return Eigen::Vector3d(kappa[0] - m.rest_curvature()(k, 0), kappa[1] - m.rest_curvature()(k, 1),
-                         twist - m.rest_twist()[k])
-      .cwiseQuotient(m.stencil_lengths(k));
-}
-
-// Stencil k's bending and twisting stiffness: the mean of its two edges'.
-Eigen::Vector3d stencil_stiffness(const Model& m, const PoseParams& p, int k) {
-  const BendTwistStencil& st = m.stencils()[k];
-  Eigen::Vector3d out;
-  for (int c = 0; c < 3; ++c) out[c] = 0.5 * (p.edge_stiffness(st.e.edge, 1 + c) + p.edge_stiffness(st.f.edge, 1 + c));
-  return out;
-}
-
 double ks_of(const Eigen::VectorXd& ratio, double rho) {
   const double max = ratio.maxCoeff();
   return max + std::log((rho * (ratio.array() - max)).exp().sum()) / rho;
 }
 
-// The KS entries: one ratio per stencil, then one per clamp wall (its extrapolated load).
+// The KS entries: one ratio per section load row (two per stencil), then one per clamp wall
+// (its extrapolated load).
 Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::MatrixX4d& load) {
   const int ns = static_cast<int>(load.rows());
   const auto& walls = m.clamp_walls();
@@ -78,35 +65,54 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
 
   std::vector<StencilKinematics> kin(ns);
   std::vector<StencilAxial> axial(ns);
-  Eigen::MatrixX4d load(ns, 4);
-  Eigen::MatrixX3d strain(ns, 3), stiff(ns, 3);
+  std::vector<Eigen::Matrix3d> weight(ns);
+  Eigen::MatrixX4d load(2 * ns, 4);  // two rows per stencil, its half edges' (section_loads)
+  Eigen::MatrixX3d strain(ns, 3);     // from rest
   for (int k = 0; k < ns; ++k) {
     kin[k] = stencil_kinematics(stencil_config(m, s, k), false);
-    strain.row(k) = stencil_strain(m, k, kin[k].kappa, kin[k].twist).transpose();
-    stiff.row(k) = stencil_stiffness(m, p, k).transpose();
+    strain.row(k) << kin[k].kappa[0] - m.rest_curvature()(k, 0), kin[k].kappa[1] - m.rest_curvature()(k, 1),
+        kin[k].twist - m.rest_twist()[k];
+    weight[k] = stencil_weight(m, p, k);
     axial[k] = stencil_axial(m, s, p, k);
-    load.row(k) << stiff.row(k).cwiseProduct(strain.row(k)), axial[k].force;
+    Eigen::Vector4d stencil_load;
+    stencil_load << weight[k] * strain.row(k).transpose(), axial[k].force;
+    load.middleRows<2>(2 * k) = half_loads(m, k, stencil_load);
   }
   const Eigen::VectorXd ratio = entry_ratios(m, vm, load);
   out.max_ratio = ratio.maxCoeff();
   out.ks = ks_of(ratio, rho);
-  // d ks / d load_k = g (per component): the moments chain to q (via kappa, twist) and to B_c,
-  // the axial force, a mean of k_s (|e| / |e_rest| - 1) over its edges, to their nodes and k_s.
-  const auto add = [&](int k, const Eigen::Vector4d& g) {
+  // d ks / d (stencil k's moment M and axial force N) = g: a half edge's row is (G_h^T M, N).
+  // The moments S strain chain to q (via kappa, twist) and to the stiffness through S; the
+  // axial force, a mean of k_s (|e| / |e_rest| - 1) over its edges, to their nodes and k_s.
+  const Eigen::MatrixX4d slope = stress_ks_load_gradient(m, load, rho);
+  Eigen::MatrixX4d g = Eigen::MatrixX4d::Zero(ns, 4);
+  const auto to_stencil = [&](int row, const Eigen::Vector4d& d) {
+    const StencilHalves& h = m.stencil_halves(row / 2);
+    g.row(row / 2).head<3>() += ((row % 2 ? h.gf : h.ge) * d.head<3>()).transpose();
+    g(row / 2, 3) += d[3];
+  };
+  for (int row = 0; row < 2 * ns; ++row) to_stencil(row, slope.row(row).transpose());
+  const auto& walls = m.clamp_walls();
+  for (size_t i = 0; i < walls.size(); ++i) {  // a wall's load extrapolates two half edges'
+    const Eigen::Vector4d d = slope.row(2 * ns + static_cast<int>(i)).transpose();
+    to_stencil(walls[i].near, walls[i].a * d);
+    to_stencil(walls[i].next, walls[i].next_slope(d));
+  }
+  for (int k = 0; k < ns; ++k) {
     const BendTwistStencil& st = m.stencils()[k];
-    const Eigen::Vector3d l = m.stencil_lengths(k);
-    Vec11 local = g[0] * stiff(k, 0) / l[0] * kin[k].dkappa[0] + g[1] * stiff(k, 1) / l[1] * kin[k].dkappa[1] +
-                  g[2] * stiff(k, 2) / l[2] * kin[k].dtwist;
+    const Eigen::Vector3d gs = weight[k] * g.row(k).head<3>().transpose();  // S symmetric
+    Vec11 local = gs[0] * kin[k].dkappa[0] + gs[1] * kin[k].dkappa[1] + gs[2] * kin[k].dtwist;
     apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
     for (int i = 0; i < 11; ++i) out.d_q[dofs[i]] += local[i];
     for (int c = 0; c < 3; ++c) {
-      out.d_stiffness(st.e.edge, 1 + c) += 0.5 * g[c] * strain(k, c);
-      out.d_stiffness(st.f.edge, 1 + c) += 0.5 * g[c] * strain(k, c);
+      const double d = g.row(k).head<3>().dot(stencil_weight_slope(m, p, k, weight[k], c) * strain.row(k).transpose());
+      out.d_stiffness(st.e.edge, 1 + c) += d;
+      out.d_stiffness(st.f.edge, 1 + c) += d;
     }
     for (int i = 0; i < axial[k].count; ++i) {
       const int e = axial[k].edges[i];
-      const double share = g[3] / axial[k].count;
+      const double share = g(k, 3) / axial[k].count;
       const auto& n = m.edge_nodes()[e];
       const Vec3 d = s.q.segment<3>(3 * n[1]) - s.q.segment<3>(3 * n[0]);
       const double rest = m.rest_edge_length()[e];
@@ -115,14 +121,6 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
       out.d_q.segment<3>(3 * n[0]) -= dn;
       out.d_stiffness(e, 0) += share * (d.norm() / rest - 1);
     }
-  };
-  const Eigen::MatrixX4d slope = stress_ks_load_gradient(m, load, rho);
-  for (int k = 0; k < ns; ++k) add(k, slope.row(k).transpose());
-  const auto& walls = m.clamp_walls();
-  for (size_t i = 0; i < walls.size(); ++i) {  // a wall's load extrapolates two stencils'
-    const Eigen::Vector4d g = slope.row(ns + static_cast<int>(i)).transpose();
-    add(walls[i].near, walls[i].a * g);
-    add(walls[i].next, walls[i].b * g);
   }
   return out;
 }

@@ -16,6 +16,28 @@ int find_root(std::vector<int>& parent, int i) {
   return i;
 }
 
+// An edge's material components of a turn w: (w.m2, -w.m1, w.t), the order of its strains.
+Mat3 material_components(const Vec3& d1, const Vec3& d2, double theta, const Vec3& t) {
+  Vec3 m1, m2;
+  material_frame(d1, d2, theta, m1, m2);
+  Mat3 p;
+  p.row(0) = m2.transpose();
+  p.row(1) = -m1.transpose();
+  p.row(2) = t.transpose();
+  return p;
+}
+
+// G_e, G_f of StencilHalves at rest: J w is the strains' change as edge f and its material
+// frame turn by w about x1 (x2 moves by w x f, theta_f by w.t_f in the time-parallel chart).
+void half_edge_maps(const StencilConfig& c, const StencilKinematics& kin, StencilHalves& halves) {
+  const Vec3 f = c.x2 - c.x1, te = (c.x1 - c.x0).normalized(), tf = f.normalized();
+  const std::array<const Vec11*, 3> grad = {&kin.dkappa[0], &kin.dkappa[1], &kin.dtwist};
+  Mat3 j;
+  for (int r = 0; r < 3; ++r) j.row(r) = (f.cross(Vec3(grad[r]->segment<3>(6))) + (*grad[r])[10] * tf).transpose();
+  halves.ge = j * material_components(c.d1e, c.d2e, c.theta_e, te).transpose();
+  halves.gf = j * material_components(c.d1f, c.d2f, c.theta_f, tf).transpose();
+}
+
 // The edge at a rod end, oriented towards (into) or away from (out of) that end node.
 struct EndEdge {
   EdgeUse use;
@@ -120,14 +142,15 @@ void Model::build_rest_quantities() {
   rest_curvature_.resize(ns, 2);
   rest_twist_.resize(ns);
   voronoi_length_.resize(ns);
+  halves_.assign(ns, StencilHalves());
   for (int k = 0; k < ns; ++k) {
     rest.ref_twist[k] = reference_twist(*this, rest, k);
-    Eigen::Vector2d kappa;
-    double twist;
-    stencil_strains(stencil_config(*this, rest, k), kappa, twist);
-    rest_curvature_.row(k) = kappa.transpose();
-    rest_twist_[k] = twist;
+    const StencilConfig c = stencil_config(*this, rest, k);
+    const StencilKinematics kin = stencil_kinematics(c, false);
+    rest_curvature_.row(k) = kin.kappa.transpose();
+    rest_twist_[k] = kin.twist;
     voronoi_length_[k] = 0.5 * (rest_edge_length_[stencils_[k].e.edge] + rest_edge_length_[stencils_[k].f.edge]);
+    half_edge_maps(c, kin, halves_[k]);
   }
   rest_d1_ = rest.ref_d1;
 }
@@ -203,24 +226,8 @@ void Model::build_supports(const ModelInput& input) {
   place_free_ends(clamp_node_of_edge);
 }
 
-// A clamp holds its node and the edge beside it rigid, so the wire bends only from that edge's
-// far node on. With the usual Voronoi lengths (half of each edge) the half edge next to the
-// clamp node counts for nothing and the wall sits half an edge into the wire: a cantilever
-// comes out short by h/2, its tip deflection low by 3h/(2L). A stencil sharing a rigid edge
-// therefore counts that edge whole when it sits at the edge's far node (it stands for the
-// bending from the clamp on) and not at all when it sits at the clamp node (its other edge is
-// a cantilever from there): the wall is at the clamp node, and the error is O(h²).
+// A wall for each clamp: the stencil next to its rigid edge's far node reads the load there.
 void Model::place_clamp_walls(const std::vector<int>& clamp_node_of_edge) {
-  for (size_t k = 0; k < stencils_.size(); ++k) {
-    const auto& st = stencils_[k];
-    const auto share = [&](int edge) {
-      const int clamp = clamp_node_of_edge[edge];
-      if (clamp < 0) return 0.5 * rest_edge_length_[edge];
-      return clamp == st.nodes[1] ? 0.0 : rest_edge_length_[edge];
-    };
-    const double length = share(st.e.edge) + share(st.f.edge);
-    if (length > 0) voronoi_length_[k] = length;  // between two rigid edges nothing bends
-  }
   for (size_t k = 0; k < stencils_.size(); ++k) {
     const auto& st = stencils_[k];
     const int ce = clamp_node_of_edge[st.e.edge], cf = clamp_node_of_edge[st.f.edge];
@@ -229,23 +236,53 @@ void Model::place_clamp_walls(const std::vector<int>& clamp_node_of_edge) {
   }
 }
 
+// End edges no other stencil continues and no clamp holds (place_halves).
+void Model::place_free_ends(const std::vector<int>& clamp_node_of_edge) {
+  std::vector<int> uses(num_edges(), 0);
+  for (const auto& st : stencils_)
+    for (const int edge : {st.e.edge, st.f.edge}) ++uses[edge];
+  std::vector<bool> free_end(num_edges());
+  for (int edge = 0; edge < num_edges(); ++edge) free_end[edge] = uses[edge] == 1 && clamp_node_of_edge[edge] < 0;
+  place_halves(clamp_node_of_edge, free_end);
+}
+
+// Each stencil's half edges: the lengths its bending and twist spread over.
+//
+// A clamp holds its node and the edge beside it rigid, so the wire bends only from that edge's
+// far node on. With the usual Voronoi lengths (half of each edge) the half edge next to the
+// clamp node counts for nothing and the wall sits half an edge into the wire: a cantilever
+// comes out short by h/2, its tip deflection low by 3h/(2L). A stencil sharing a rigid edge
+// therefore counts that edge whole when it sits at the edge's far node (it stands for the
+// bending from the clamp on) and not at all when it sits at the clamp node (its other edge is
+// a cantilever from there): the wall is at the clamp node, and the error is O(h²).
+//
 // A torque at a free end (a cable on a standoff there) twists the end edge's outer half too,
 // which no stencil's Voronoi length covers: the end edge's frame would turn as the wire half an
 // edge in, too stiff by h/(2L) (first order). The end stencil's twist counts that half as well.
 // Its bending is left alone: a free end's moment vanishes under forces, and an arc bent by an
 // end moment keeps its nodes on the circle. A clamped end edge, or one a joint's stencil
 // continues, is not free.
-void Model::place_free_ends(const std::vector<int>& clamp_node_of_edge) {
-  twist_length_ = voronoi_length_;
-  std::vector<int> stencil_of_edge(num_edges(), -1), uses(num_edges(), 0);
-  for (size_t k = 0; k < stencils_.size(); ++k)
-    for (const int edge : {stencils_[k].e.edge, stencils_[k].f.edge}) {
-      stencil_of_edge[edge] = static_cast<int>(k);
-      ++uses[edge];
+void Model::place_halves(const std::vector<int>& clamp_node_of_edge, const std::vector<bool>& free_end) {
+  twist_length_.resize(voronoi_length_.size());
+  for (size_t k = 0; k < stencils_.size(); ++k) {
+    const auto& st = stencils_[k];
+    const auto share = [&](int edge) {
+      const int clamp = clamp_node_of_edge[edge];
+      if (clamp < 0) return 0.5 * rest_edge_length_[edge];
+      return clamp == st.nodes[1] ? 0.0 : rest_edge_length_[edge];
+    };
+    double be = share(st.e.edge), bf = share(st.f.edge);
+    if (be + bf <= 0) {  // between two rigid edges nothing bends
+      be = 0.5 * rest_edge_length_[st.e.edge];
+      bf = 0.5 * rest_edge_length_[st.f.edge];
     }
-  for (int edge = 0; edge < num_edges(); ++edge)
-    if (uses[edge] == 1 && clamp_node_of_edge[edge] < 0)
-      twist_length_[stencil_of_edge[edge]] += 0.5 * rest_edge_length_[edge];
+    const double te = be + (free_end[st.e.edge] ? 0.5 * rest_edge_length_[st.e.edge] : 0.0);
+    const double tf = bf + (free_end[st.f.edge] ? 0.5 * rest_edge_length_[st.f.edge] : 0.0);
+    halves_[k].len_e = Eigen::Vector3d(be, be, te);
+    halves_[k].len_f = Eigen::Vector3d(bf, bf, tf);
+    voronoi_length_[k] = be + bf;
+    twist_length_[k] = te + tf;
+  }
 }
 
 // The wall of the clamp whose rigid edge `rigid` stencil `near` shares: with the near stencil's
@@ -256,7 +293,10 @@ ClampWall Model::clamp_wall(int near, int rigid, const std::vector<int>& clamp_n
   const int other = st.e.edge == rigid ? st.f.edge : st.e.edge;
   ClampWall w;
   w.node = clamp_node_of_edge[rigid];
-  w.near = w.next = near;
+  const auto row = [](int stencil, const BendTwistStencil& sj, int edge) {
+    return 2 * stencil + (sj.e.edge == edge ? 0 : 1);  // its half edge on `edge`
+  };
+  w.near = w.next = row(near, st, rigid);
   for (size_t j = 0; j < stencils_.size(); ++j) {
     const auto& sj = stencils_[j];
     if (static_cast<int>(j) == near || (sj.e.edge != other && sj.f.edge != other) || sj.nodes[1] == st.nodes[1] ||
@@ -264,7 +304,12 @@ ClampWall Model::clamp_wall(int near, int rigid, const std::vector<int>& clamp_n
       continue;
     const double c1 = rest_edge_length_[rigid];
     const double c2 = c1 + rest_edge_length_[other];
-    w.next = static_cast<int>(j);
+    w.next = row(static_cast<int>(j), sj, other);
+    // A half edge reads the stencil's moment M as G_h^T M: from the shared edge's reading to
+    // the rigid edge's at the near stencil.
+    const StencilHalves& h = halves_[near];
+    const bool rigid_is_e = st.e.edge == rigid;
+    w.turn = (rigid_is_e ? h.ge : h.gf).transpose() * (rigid_is_e ? h.gf : h.ge).transpose().inverse();
     w.a = c2 / (c2 - c1);
     w.b = -c1 / (c2 - c1);
     break;

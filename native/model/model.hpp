@@ -16,8 +16,9 @@ namespace bendit {
 // Bumped whenever a change to the mechanics changes equilibria (caches of simulated responses,
 // such as the template database, name it and rebuild). 2: clamp walls at the clamp node;
 // 3: curvatures measure the turning angle (bend_twist_stencil.cpp); 4: a free end twists to
-// its end (Model::place_free_ends).
-inline constexpr int kMechanicsRevision = 4;
+// its end (Model::place_free_ends); 5: a stencil's stiffness is its two half edges' in series,
+// each in its own frame (StencilHalves).
+inline constexpr int kMechanicsRevision = 5;
 
 // An edge as seen from a stencil: `sign` = -1 when the stencil traverses it backwards.
 struct EdgeUse {
@@ -33,14 +34,40 @@ struct BendTwistStencil {
 // A clamp's wall: the section load there, extrapolated linearly from the two stencils nearest to it.
 // A stencil's moment is the wire's at its node, and the nearest sits at the far end of the
 // clamp's rigid edge, an edge from the wall: read there, a cantilever's root stress was h/L low.
+// Both are read on the edge the two stencils share and the result turned into the rigid edge's
+// frame: where the near node is a sharp corner, its moment read on the rigid edge and the next
+// one's on the shared edge differ by the corner's turn, not by the load: the wall of an L frame
+// a node from its clamp would read 2.3 times its stress.
 struct ClampWall {
   int node = 0;            // the clamp node
-  int near = 0, next = 0;  // stencil indices
-  double a = 1, b = 0;     // wall load = a L(near) + b L(next)
-  // The wall's section load (M_1, M_2, M_t, N) from the stencils' (one row per stencil).
+  int near = 0, next = 0;  // rows of the section loads (solve/stress.hpp: two per stencil)
+  double a = 1, b = 0;     // wall load = a L(near) + b turn L(next)
+  // From the shared edge's material components to the rigid edge's at the near stencil.
+  Eigen::Matrix3d turn = Eigen::Matrix3d::Identity();
+  // The wall's section load (M_1, M_2, M_t, N) from the stencils' half edges' (section_loads).
   Eigen::Vector4d load(const Eigen::MatrixX4d& stencil_loads) const {
-    return a * stencil_loads.row(near).transpose() + b * stencil_loads.row(next).transpose();
+    Eigen::Vector4d out = a * stencil_loads.row(near).transpose() + b * stencil_loads.row(next).transpose();
+    out.head<3>() = a * stencil_loads.row(near).head<3>().transpose() +
+                    b * turn * stencil_loads.row(next).head<3>().transpose();
+    return out;
   }
+  // d(wall load . d) / d L(next).
+  Eigen::Vector4d next_slope(const Eigen::Vector4d& d) const {
+    Eigen::Vector4d out;
+    out << b * turn.transpose() * d.head<3>(), b * d[3];
+    return out;
+  }
+};
+
+// A stencil's two half edges at rest, which its strains s = (kappa_1, kappa_2, twist) bend and
+// twist in series. A relative turn w of the edges' frames changes the strains by J w, and
+// turns half edge h by its share w_h in its own material components P_h w_h = (w.m2, -w.m1,
+// w.t); the shares carry one moment. The strains' stiffness is therefore
+// S = (sum_h G_h diag(len_h / k) G_h^T)^-1 with G_h = J P_h^T: diagonal (k / l) along a
+// straight wire, where G_h = I, but at a sharp corner one edge's twist is the other's bending.
+struct StencilHalves {
+  Eigen::Matrix3d ge = Eigen::Matrix3d::Identity(), gf = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d len_e = Eigen::Vector3d::Zero(), len_f = Eigen::Vector3d::Zero();  // bending, bending, twist
 };
 
 struct CablePoint {
@@ -101,6 +128,7 @@ class Model {
   Eigen::Vector3d stencil_lengths(int k) const {
     return Eigen::Vector3d(voronoi_length_[k], voronoi_length_[k], twist_length_[k]);
   }
+  const StencilHalves& stencil_halves(int k) const { return halves_[k]; }
   const std::vector<bool>& fixed_dofs() const { return fixed_; }
   const std::vector<ClampWall>& clamp_walls() const { return walls_; }
 
@@ -123,6 +151,7 @@ class Model {
   void place_clamp_walls(const std::vector<int>& clamp_node_of_edge);
   ClampWall clamp_wall(int near, int rigid, const std::vector<int>& clamp_node_of_edge) const;
   void place_free_ends(const std::vector<int>& clamp_node_of_edge);
+  void place_halves(const std::vector<int>& clamp_node_of_edge, const std::vector<bool>& free_end);
   void build_cables(const ModelInput& input);
 
   ModelInput input_;
@@ -136,6 +165,7 @@ class Model {
   Eigen::Matrix<double, Eigen::Dynamic, 2> rest_curvature_;
   Eigen::VectorXd rest_twist_;
   Eigen::VectorXd voronoi_length_, twist_length_;
+  std::vector<StencilHalves> halves_;
   Eigen::MatrixX3d rest_d1_;
   std::vector<bool> fixed_;
   std::vector<ClampWall> walls_;

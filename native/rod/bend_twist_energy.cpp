@@ -6,25 +6,44 @@
 namespace bendit {
 namespace {
 
-struct StencilStiffness {
-  double b1, b2, t;
-};
-
-StencilStiffness stencil_stiffness(const PoseParams& p, const BendTwistStencil& st) {
-  const auto ke = p.edge_stiffness.row(st.e.edge), kf = p.edge_stiffness.row(st.f.edge);
-  return {0.5 * (ke[1] + kf[1]), 0.5 * (ke[2] + kf[2]), 0.5 * (ke[3] + kf[3])};
-}
-
-// The stencil's energy weights: stiffness over the length each strain is spread over.
-Eigen::Vector3d weights(const Model& m, const StencilStiffness& ks, int k) {
-  return Eigen::Vector3d(ks.b1, ks.b2, ks.t).cwiseQuotient(m.stencil_lengths(k));
-}
-
 Eigen::Vector3d stencil_rest(const Model& m, int k) {
   return Eigen::Vector3d(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
 }
 
 }  // namespace
+
+Eigen::Vector3d stencil_stiffness(const Model& m, const PoseParams& p, int k) {
+  const BendTwistStencil& st = m.stencils()[k];
+  return 0.5 * (p.edge_stiffness.row(st.e.edge).tail<3>() + p.edge_stiffness.row(st.f.edge).tail<3>()).transpose();
+}
+
+Eigen::Matrix3d stencil_weight(const Model& m, const PoseParams& p, int k) {
+  const StencilHalves& h = m.stencil_halves(k);
+  const Eigen::Vector3d stiffness = stencil_stiffness(m, p, k);
+  // Without stiffness a strain has no compliance to put in series: it weighs nothing.
+  if (!(stiffness.minCoeff() > 0)) return stiffness.cwiseQuotient(m.stencil_lengths(k)).asDiagonal();
+  const Eigen::Matrix3d compliance = h.ge * h.len_e.cwiseQuotient(stiffness).asDiagonal() * h.ge.transpose() +
+                                     h.gf * h.len_f.cwiseQuotient(stiffness).asDiagonal() * h.gf.transpose();
+  return compliance.inverse();
+}
+
+Eigen::Matrix3d stencil_weight_slope(const Model& m, const PoseParams& p, int k, const Eigen::Matrix3d& weight,
+                                     int c) {
+  const StencilHalves& h = m.stencil_halves(k);
+  const Eigen::Vector3d all = stencil_stiffness(m, p, k);
+  if (!(all.minCoeff() > 0)) {  // stencil_weight's diagonal
+    Eigen::Matrix3d d = Eigen::Matrix3d::Zero();
+    d(c, c) = 0.5 / m.stencil_lengths(k)[c];
+    return d;
+  }
+  const double stiffness = all[c];
+  // dS = -S dC S, dC = -sum_h len_h,c / k_c^2 g_h,c g_h,c^T (g_h,c: column c of G_h); each
+  // edge's k_c enters the stencil's mean with 1/2.
+  const Eigen::Matrix3d d_compliance = (h.len_e[c] * h.ge.col(c) * h.ge.col(c).transpose() +
+                                        h.len_f[c] * h.gf.col(c) * h.gf.col(c).transpose()) /
+                                       (stiffness * stiffness);
+  return 0.5 * weight * d_compliance * weight;
+}
 
 double bend_twist_energy(const Model& m, const State& s, const PoseParams& p) {
   double energy = 0;
@@ -32,11 +51,8 @@ double bend_twist_energy(const Model& m, const State& s, const PoseParams& p) {
     Eigen::Vector2d kappa;
     double twist;
     stencil_strains(stencil_config(m, s, k), kappa, twist);
-    const StencilStiffness ks = stencil_stiffness(p, m.stencils()[k]);
-    const Eigen::Vector2d dk = kappa - m.rest_curvature().row(k).transpose();
-    const double dm = twist - m.rest_twist()[k];
-    const Eigen::Vector3d l = m.stencil_lengths(k);
-    energy += 0.5 * (ks.b1 * dk[0] * dk[0] / l[0] + ks.b2 * dk[1] * dk[1] / l[1] + ks.t * dm * dm / l[2]);
+    const Eigen::Vector3d d = Eigen::Vector3d(kappa[0], kappa[1], twist) - stencil_rest(m, k);
+    energy += 0.5 * d.dot(stencil_weight(m, p, k) * d);
   }
   return energy;
 }
@@ -47,9 +63,8 @@ void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p
   for (int i = 0; i < count; ++i) {
     const int k = only ? (*only)[i] : i;
     const BendTwistStencil& st = m.stencils()[k];
-    const StencilStiffness ks = stencil_stiffness(p, st);
     Vec11 local;
-    stencil_energy_derivatives(stencil_config(m, s, k), weights(m, ks, k), stencil_rest(m, k), &local, nullptr);
+    stencil_energy_derivatives(stencil_config(m, s, k), stencil_weight(m, p, k), stencil_rest(m, k), &local, nullptr);
     if (st.e.sign != 1 || st.f.sign != 1) apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
     for (int a = 0; a < 11; ++a) g[dofs[a]] += local[a];
@@ -61,8 +76,7 @@ void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p,
   Mat11 local;
   for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
     const BendTwistStencil& st = m.stencils()[k];
-    const StencilStiffness ks = stencil_stiffness(p, st);
-    stencil_energy_derivatives(stencil_config(m, s, k), weights(m, ks, k), stencil_rest(m, k), nullptr, &local,
+    stencil_energy_derivatives(stencil_config(m, s, k), stencil_weight(m, p, k), stencil_rest(m, k), nullptr, &local,
                                kind == HessianKind::Convex);
     if (st.e.sign != 1 || st.f.sign != 1) apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
@@ -70,33 +84,30 @@ void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p,
   }
 }
 
-void add_bend_twist_stiffness_jacobian(const Model& m, const State& s,
+void add_bend_twist_stiffness_jacobian(const Model& m, const State& s, const PoseParams& p,
                                        std::vector<Eigen::Triplet<double>>& out, int column0) {
   for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
     const BendTwistStencil& st = m.stencils()[k];
     const StencilKinematics kin = stencil_kinematics(stencil_config(m, s, k), false);
-    const Eigen::Vector2d dk = kin.kappa - m.rest_curvature().row(k).transpose();
-    const double dm = kin.twist - m.rest_twist()[k];
-    // Each edge's stiffness enters the stencil average with weight 1/2.
-    const Eigen::Vector3d w = 0.5 * m.stencil_lengths(k).cwiseInverse();
-    std::array<Vec11, 3> cols = {w[0] * dk[0] * kin.dkappa[0], w[1] * dk[1] * kin.dkappa[1],
-                                 w[2] * dm * kin.dtwist};
+    const Eigen::Vector3d d = Eigen::Vector3d(kin.kappa[0], kin.kappa[1], kin.twist) - stencil_rest(m, k);
+    const Eigen::Matrix3d weight = stencil_weight(m, p, k);
     const auto dofs = stencil_dofs(m, st);
     for (int kind = 0; kind < 3; ++kind) {
-      apply_angle_signs(st, cols[kind]);
+      // The gradient sum_c alpha_c grad s_c with alpha = S d changes by (dS/dk d)_c grad s_c.
+      const Eigen::Vector3d d_alpha = stencil_weight_slope(m, p, k, weight, kind) * d;
+      Vec11 col = d_alpha[0] * kin.dkappa[0] + d_alpha[1] * kin.dkappa[1] + d_alpha[2] * kin.dtwist;
+      apply_angle_signs(st, col);
       for (const int edge : {st.e.edge, st.f.edge})
-        for (int a = 0; a < 11; ++a) out.emplace_back(dofs[a], column0 + 4 * edge + 1 + kind, cols[kind][a]);
+        for (int a = 0; a < 11; ++a) out.emplace_back(dofs[a], column0 + 4 * edge + 1 + kind, col[a]);
     }
   }
 }
 
-StencilStrainGradient stencil_strain_gradient(const Model& m, const State& s, const PoseParams& p, int k) {
+StencilStrainGradient stencil_strain_gradient(const Model& m, const State& s, int k) {
   const BendTwistStencil& st = m.stencils()[k];
   const StencilKinematics kin = stencil_kinematics(stencil_config(m, s, k), false);
-  const StencilStiffness ks = stencil_stiffness(p, st);
   StencilStrainGradient out{Eigen::Vector3d(kin.kappa[0], kin.kappa[1], kin.twist),
-                            Eigen::Vector3d(ks.b1, ks.b2, ks.t), {kin.dkappa[0], kin.dkappa[1], kin.dtwist},
-                            stencil_dofs(m, st)};
+                            {kin.dkappa[0], kin.dkappa[1], kin.dtwist}, stencil_dofs(m, st)};
   for (Vec11& g : out.grad) apply_angle_signs(st, g);
   return out;
 }
@@ -105,10 +116,7 @@ Eigen::Vector3d stencil_moment(const Model& m, const State& s, const PoseParams&
   Eigen::Vector2d kappa;
   double twist;
   stencil_strains(stencil_config(m, s, k), kappa, twist);
-  const StencilStiffness ks = stencil_stiffness(p, m.stencils()[k]);
-  return Eigen::Vector3d(ks.b1 * (kappa[0] - m.rest_curvature()(k, 0)), ks.b2 * (kappa[1] - m.rest_curvature()(k, 1)),
-                         ks.t * (twist - m.rest_twist()[k]))
-      .cwiseQuotient(m.stencil_lengths(k));
+  return stencil_weight(m, p, k) * (Eigen::Vector3d(kappa[0], kappa[1], twist) - stencil_rest(m, k));
 }
 
 }  // namespace bendit

@@ -249,7 +249,7 @@ inline void scatter_edge_vector(const Vec8& v, Vec11& out) {
 
 }  // namespace
 
-void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Vector3d& w, const Eigen::Vector3d& rest,
+void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Matrix3d& w, const Eigen::Vector3d& rest,
                                 Vec11* gradient, Mat11* hessian, bool gauss_newton) {
   const Geometry g = geometry(c);
   const AngleScale& sc = g.scale;
@@ -275,15 +275,15 @@ void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Vector3d& w
   Gs.col(0) = sc.sigma * G.col(0) + k1 * sc.d1 * gc;
   Gs.col(1) = sc.sigma * G.col(1) + k2 * sc.d1 * gc;
   const Eigen::Vector3d strain(sc.sigma * k1, sc.sigma * k2, twist);
-  const Eigen::Vector3d alpha = w.cwiseProduct(strain - rest);  // dE/ds
+  const Eigen::Vector3d alpha = w * (strain - rest);  // dE/ds
 
   if (gradient) scatter_edge_vector(Gs * alpha, *gradient);
   if (!hessian) return;
 
-  // Gauss-Newton part sum_c w_c Gs_c Gs_c^T; then sum_c alpha_c d2 s_c: Bergou's closed form
+  // Gauss-Newton part Gs W Gs^T; then sum_c alpha_c d2 s_c: Bergou's closed form
   // of sum beta_c d2 k_c with beta = (sigma alpha_1, sigma alpha_2, alpha_3), plus the scale's
   // sigma' (dK dc^T + dc dK^T) + (alpha_1 k1 + alpha_2 k2)(sigma'' dc dc^T + sigma' d2c).
-  Mat8 h8 = Gs * w.asDiagonal() * Gs.transpose();
+  Mat8 h8 = Gs * w * Gs.transpose();
   if (!gauss_newton) {
     const Vec8 dK = alpha[0] * G.col(0) + alpha[1] * G.col(1);
     const double ak = alpha[0] * k1 + alpha[1] * k2;

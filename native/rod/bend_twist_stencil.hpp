@@ -36,12 +36,12 @@ StencilKinematics stencil_kinematics(const StencilConfig& c, bool with_hessian);
 // Curvature and twist only (no derivatives), for energies and stresses.
 void stencil_strains(const StencilConfig& c, Eigen::Vector2d& kappa, double& twist);
 
-// Derivatives of the stencil energy E = 1/2 sum_c w_c (s_c - rest_c)^2 over the strains
-// s = (kappa_1, kappa_2, twist) in the local variables (the same quantities as combining
+// Derivatives of the stencil energy E = 1/2 (s - rest)^T W (s - rest) over the strains
+// s = (kappa_1, kappa_2, twist), W symmetric, in the local variables (the same quantities as combining
 // stencil_kinematics by hand, computed on the edges e, f and the two angles and mapped to
 // the nodes once). The Hessian is exact, or with `gauss_newton` only its positive semi-definite
-// part sum_c w_c grad s_c grad s_c^T; `hessian` may be null.
-void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Vector3d& w, const Eigen::Vector3d& rest,
+// part grad s W grad s^T; `hessian` may be null.
+void stencil_energy_derivatives(const StencilConfig& c, const Eigen::Matrix3d& w, const Eigen::Vector3d& rest,
                                 Vec11* gradient, Mat11* hessian, bool gauss_newton = false);
 
 }  // namespace bendit

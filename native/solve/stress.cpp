@@ -50,15 +50,23 @@ StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, 
   return out;
 }
 
-Eigen::Vector4d section_load(const Model& m, const State& s, const PoseParams& p, int k) {
+HalfLoads half_loads(const Model& m, int k, const Eigen::Vector4d& stencil_load) {
+  const StencilHalves& h = m.stencil_halves(k);
+  HalfLoads out;
+  out.row(0) << (h.ge.transpose() * stencil_load.head<3>()).transpose(), stencil_load[3];
+  out.row(1) << (h.gf.transpose() * stencil_load.head<3>()).transpose(), stencil_load[3];
+  return out;
+}
+
+HalfLoads section_load(const Model& m, const State& s, const PoseParams& p, int k) {
   Eigen::Vector4d load;
   load << stencil_moment(m, s, p, k), stencil_axial(m, s, p, k).force;
-  return load;
+  return half_loads(m, k, load);
 }
 
 Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams& p) {
-  Eigen::MatrixX4d loads(static_cast<int>(m.stencils().size()), 4);
-  for (int k = 0; k < loads.rows(); ++k) loads.row(k) = section_load(m, s, p, k).transpose();
+  Eigen::MatrixX4d loads(2 * static_cast<int>(m.stencils().size()), 4);
+  for (int k = 0; 2 * k < loads.rows(); ++k) loads.middleRows<2>(2 * k) = section_load(m, s, p, k);
   return loads;
 }
 
@@ -66,9 +74,9 @@ Eigen::VectorXd node_stress_ratio(const Model& m, const State& s, const PosePara
   const VonMises vm(m.material());
   const Eigen::MatrixX4d loads = section_loads(m, s, p);
   Eigen::VectorXd node = Eigen::VectorXd::Zero(m.num_nodes());
-  for (int k = 0; k < loads.rows(); ++k) {
-    const int n = m.stencils()[k].nodes[1];
-    node[n] = std::max(node[n], vm.ratio(loads.row(k).transpose()));
+  for (int row = 0; row < loads.rows(); ++row) {
+    const int n = m.stencils()[row / 2].nodes[1];
+    node[n] = std::max(node[n], vm.ratio(loads.row(row).transpose()));
   }
   for (const ClampWall& w : m.clamp_walls()) node[w.node] = std::max(node[w.node], vm.ratio(w.load(loads)));
   return node;

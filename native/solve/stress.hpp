@@ -37,12 +37,19 @@ struct StencilAxial {
 };
 StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, int k);
 
-// Stencil k's section load (M_1, M_2, M_t, N), and every stencil's, one row each.
-Eigen::Vector4d section_load(const Model& m, const State& s, const PoseParams& p, int k);
+// Stencil k's section loads (M_1, M_2, M_t, N) on its two half edges (rows e, f): its moment
+// S (s - s_rest) read in each edge's material frame, G_h^T M (model.hpp, StencilHalves), and
+// its axial force. Along a straight wire both rows are the moment; at a sharp corner loaded
+// across its plane one edge's twist is the other's bending, and the larger stress was missed
+// (read 0.56 of it at 120 degrees). `stencil_load` is (M, N) as the stencil carries it.
+using HalfLoads = Eigen::Matrix<double, 2, 4, Eigen::RowMajor>;
+HalfLoads half_loads(const Model& m, int k, const Eigen::Vector4d& stencil_load);
+HalfLoads section_load(const Model& m, const State& s, const PoseParams& p, int k);
+// Every stencil's, rows 2k (edge e) and 2k + 1 (edge f).
 Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams& p);
 
-// The largest stencil ratio at each node (0 where no stencil is centred); at a clamp node, its
-// wall's (model.hpp, ClampWall).
+// The largest ratio of a stencil's half edges at each node (0 where no stencil is centred); at
+// a clamp node, its wall's (model.hpp, ClampWall).
 Eigen::VectorXd node_stress_ratio(const Model& m, const State& s, const PoseParams& p);
 
 }  // namespace bendit
