@@ -142,6 +142,8 @@ def test_a_pinned_slot_gets_the_pinned_type_in_a_design_and_in_a_refinement():
     refined = refine_spec(result, [{"rod": "beam", "slot": 0, "type": "T6"}])
     types = [t["type"] for t in refined["rods"][0]["templates"]]
     assert types[0] == "T6" and types[1:] == [t["type"] for t in result["rods"][0]["templates"]][1:]
+    # The other slots are held to their types for the refinement only: the result keeps the pick.
+    assert refined["spec"]["options"]["template_pins"] == [{"rod": "beam", "slot": 0, "type": "T6"}]
     assert [s["name"] for s in refined["stages"]] == ["input", "material", "generic", "fabricable"]
     assert refined["rods"][0]["regions"] == result["rods"][0]["regions"]
     assert refined["summary"]["max_stress_ratio"] <= 1 + 1e-3

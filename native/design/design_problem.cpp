@@ -239,7 +239,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   // changed rows a model overwrites and restores; gradient buffers shared by all models.
   Eigen::MatrixX4d loads = section_loads(*model_, state, params), moved = loads;
   const Eigen::MatrixX4d ks_slope = stress_ks_load_gradient(*model_, loads, settings_.ks_rho);
-  const int ns_stencils = static_cast<int>(loads.rows());
+  const int ns_stencils = static_cast<int>(model_->stencils().size());
   Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs()), cable_g(model_->num_dofs());
   // A changed stencil's strains and their gradients are the state's: computed once per pose.
   std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());

@@ -29,8 +29,13 @@ Mat3 material_components(const Vec3& d1, const Vec3& d2, double theta, const Vec
 
 // G_e, G_f of StencilHalves at rest: J w is the strains' change as edge f and its material
 // frame turn by w about x1 (x2 moves by w x f, theta_f by w.t_f in the time-parallel chart).
-void half_edge_maps(const StencilConfig& c, const StencilKinematics& kin, StencilHalves& halves) {
+// Where the wire runs straight (most nodes of a template's legs) both are I but for round-off.
+void half_edge_maps(const StencilConfig& c, StencilHalves& halves) {
   const Vec3 f = c.x2 - c.x1, te = (c.x1 - c.x0).normalized(), tf = f.normalized();
+  constexpr double kStraight = 1e-14;  // 1 - cos: a turn of 1.4e-7 rad, a weight off by 1e-14
+  halves.straight = 1 - te.dot(tf) < kStraight && 1 - c.d1e.dot(c.d1f) < kStraight && c.theta_e == c.theta_f;
+  if (halves.straight) return;
+  const StencilKinematics kin = stencil_kinematics(c, false);
   const std::array<const Vec11*, 3> grad = {&kin.dkappa[0], &kin.dkappa[1], &kin.dtwist};
   Mat3 j;
   for (int r = 0; r < 3; ++r) j.row(r) = (f.cross(Vec3(grad[r]->segment<3>(6))) + (*grad[r])[10] * tf).transpose();
@@ -146,11 +151,13 @@ void Model::build_rest_quantities() {
   for (int k = 0; k < ns; ++k) {
     rest.ref_twist[k] = reference_twist(*this, rest, k);
     const StencilConfig c = stencil_config(*this, rest, k);
-    const StencilKinematics kin = stencil_kinematics(c, false);
-    rest_curvature_.row(k) = kin.kappa.transpose();
-    rest_twist_[k] = kin.twist;
+    Eigen::Vector2d kappa;
+    double twist;
+    stencil_strains(c, kappa, twist);
+    rest_curvature_.row(k) = kappa.transpose();
+    rest_twist_[k] = twist;
     voronoi_length_[k] = 0.5 * (rest_edge_length_[stencils_[k].e.edge] + rest_edge_length_[stencils_[k].f.edge]);
-    half_edge_maps(c, kin, halves_[k]);
+    half_edge_maps(c, halves_[k]);
   }
   rest_d1_ = rest.ref_d1;
 }
@@ -306,10 +313,15 @@ ClampWall Model::clamp_wall(int near, int rigid, const std::vector<int>& clamp_n
     const double c2 = c1 + rest_edge_length_[other];
     w.next = row(static_cast<int>(j), sj, other);
     // A half edge reads the stencil's moment M as G_h^T M: from the shared edge's reading to
-    // the rigid edge's at the near stencil.
+    // the rigid edge's at the near stencil. A stencil that runs an edge backwards sees its frame
+    // as (m1, -m2, -t) and its moment turned round, so its M_2 flips: next's reading takes
+    // near's sense first.
     const StencilHalves& h = halves_[near];
     const bool rigid_is_e = st.e.edge == rigid;
-    w.turn = (rigid_is_e ? h.ge : h.gf).transpose() * (rigid_is_e ? h.gf : h.ge).transpose().inverse();
+    const auto sign_on = [&](const BendTwistStencil& s) { return s.e.edge == other ? s.e.sign : s.f.sign; };
+    const Eigen::Vector3d sense(1.0, sign_on(st) * sign_on(sj), 1.0);
+    w.turn = (rigid_is_e ? h.ge : h.gf).transpose() * (rigid_is_e ? h.gf : h.ge).transpose().inverse() *
+             sense.asDiagonal();
     w.a = c2 / (c2 - c1);
     w.b = -c1 / (c2 - c1);
     break;

@@ -66,6 +66,7 @@ struct ClampWall {
 // S = (sum_h G_h diag(len_h / k) G_h^T)^-1 with G_h = J P_h^T: diagonal (k / l) along a
 // straight wire, where G_h = I, but at a sharp corner one edge's twist is the other's bending.
 struct StencilHalves {
+  bool straight = true;  // collinear at rest, frames agreeing: G_e = G_f = I, S diagonal
   Eigen::Matrix3d ge = Eigen::Matrix3d::Identity(), gf = Eigen::Matrix3d::Identity();
   Eigen::Vector3d len_e = Eigen::Vector3d::Zero(), len_f = Eigen::Vector3d::Zero();  // bending, bending, twist
 };

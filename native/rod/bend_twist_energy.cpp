@@ -17,11 +17,25 @@ Eigen::Vector3d stencil_stiffness(const Model& m, const PoseParams& p, int k) {
   return 0.5 * (p.edge_stiffness.row(st.e.edge).tail<3>() + p.edge_stiffness.row(st.f.edge).tail<3>()).transpose();
 }
 
+namespace {
+
+// A zero stiffness component is floored at this fraction of the stencil's largest, so the series
+// weight tends to its limit (that strain weighing nothing) instead of dividing by zero.
+constexpr double kStiffnessFloor = 1e-12;
+
+Eigen::Vector3d floored(const Eigen::Vector3d& stiffness) {
+  return stiffness.cwiseMax(kStiffnessFloor * stiffness.maxCoeff());
+}
+
+}  // namespace
+
 Eigen::Matrix3d stencil_weight(const Model& m, const PoseParams& p, int k) {
   const StencilHalves& h = m.stencil_halves(k);
-  const Eigen::Vector3d stiffness = stencil_stiffness(m, p, k);
-  // Without stiffness a strain has no compliance to put in series: it weighs nothing.
-  if (!(stiffness.minCoeff() > 0)) return stiffness.cwiseQuotient(m.stencil_lengths(k)).asDiagonal();
+  const Eigen::Vector3d raw = stencil_stiffness(m, p, k);
+  // Along a straight wire the halves add up to the stencil's lengths; a stencil without any
+  // stiffness weighs nothing.
+  if (h.straight || !(raw.maxCoeff() > 0)) return raw.cwiseQuotient(m.stencil_lengths(k)).asDiagonal();
+  const Eigen::Vector3d stiffness = floored(raw);
   const Eigen::Matrix3d compliance = h.ge * h.len_e.cwiseQuotient(stiffness).asDiagonal() * h.ge.transpose() +
                                      h.gf * h.len_f.cwiseQuotient(stiffness).asDiagonal() * h.gf.transpose();
   return compliance.inverse();
@@ -30,12 +44,13 @@ Eigen::Matrix3d stencil_weight(const Model& m, const PoseParams& p, int k) {
 Eigen::Matrix3d stencil_weight_slope(const Model& m, const PoseParams& p, int k, const Eigen::Matrix3d& weight,
                                      int c) {
   const StencilHalves& h = m.stencil_halves(k);
-  const Eigen::Vector3d all = stencil_stiffness(m, p, k);
-  if (!(all.minCoeff() > 0)) {  // stencil_weight's diagonal
+  const Eigen::Vector3d raw = stencil_stiffness(m, p, k);
+  if (h.straight || !(raw.maxCoeff() > 0)) {  // stencil_weight's diagonal
     Eigen::Matrix3d d = Eigen::Matrix3d::Zero();
     d(c, c) = 0.5 / m.stencil_lengths(k)[c];
     return d;
   }
+  const Eigen::Vector3d all = floored(raw);
   const double stiffness = all[c];
   // dS = -S dC S, dC = -sum_h len_h,c / k_c^2 g_h,c g_h,c^T (g_h,c: column c of G_h); each
   // edge's k_c enters the stencil's mean with 1/2.

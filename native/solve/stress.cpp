@@ -53,6 +53,7 @@ StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, 
 HalfLoads half_loads(const Model& m, int k, const Eigen::Vector4d& stencil_load) {
   const StencilHalves& h = m.stencil_halves(k);
   HalfLoads out;
+  if (h.straight) return out.rowwise() = stencil_load.transpose(), out;
   out.row(0) << (h.ge.transpose() * stencil_load.head<3>()).transpose(), stencil_load[3];
   out.row(1) << (h.gf.transpose() * stencil_load.head<3>()).transpose(), stencil_load[3];
   return out;

@@ -82,5 +82,20 @@ TEST(StencilHalves, TheWeightsStiffnessSlopeMatchesFiniteDifferences) {
     }
 }
 
+// A component without stiffness weighs what a vanishing one does: the series weight's limit.
+TEST(StencilHalves, AZeroStiffnessIsTheLimitOfAVanishingOne) {
+  const Model m = right_angle();
+  for (int c = 1; c < 4; ++c) {
+    PoseParams zero = m.default_params(), tiny = zero;
+    zero.edge_stiffness.col(c).setZero();
+    tiny.edge_stiffness.col(c) *= 1e-9;
+    const Eigen::Matrix3d s0 = stencil_weight(m, zero, 0), s1 = stencil_weight(m, tiny, 0);
+    EXPECT_LT((s0 - s1).norm(), 1e-6 * s1.norm()) << "component " << c;
+  }
+  PoseParams none = m.default_params();
+  none.edge_stiffness.setZero();
+  EXPECT_EQ(stencil_weight(m, none, 0).norm(), 0.0);
+}
+
 }  // namespace
 }  // namespace bendit

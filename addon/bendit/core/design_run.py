@@ -289,14 +289,35 @@ def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progre
     spec["rods"] = copy.deepcopy(state["rods"])
     keep = [p for p in spec["options"].get("template_pins", [])
             if not any(p["rod"] == q["rod"] and p["slot"] == q["slot"] for q in pins)]
-    spec["options"]["template_pins"] = keep + list(pins)
+    chosen = keep + list(pins)
+    # The other slots keep the types the user saw: Stage 3's second try, ranked for the
+    # junctions, had swapped a coil for another beside a new pick. Held for this run only.
+    spec["options"]["template_pins"] = chosen + _held_types(result, state, chosen)
     spec = normalize_spec(spec)
     with templates_registered(spec["options"]["user_templates"]):
-        return _refine(result, spec, state, threads, progress, cancel)
+        return _refine(result, spec, state, threads, progress, cancel, chosen)
+
+
+def _held_types(result: dict[str, Any], state: dict[str, Any],
+                chosen: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Pins to the result's own types for the slots not chosen, on rods whose templates are still
+    the generic stage's slots one for one."""
+    slots: dict[str, int] = {}
+    for s in state["generic"]["slots"]:
+        slots[s["rod"]] = slots.get(s["rod"], 0) + 1
+    held = []
+    for rod in result["rods"]:
+        templates = rod.get("templates", [])
+        if len(templates) != slots.get(rod["name"], 0):
+            continue
+        held += [{"rod": rod["name"], "slot": i, "type": t["type"]} for i, t in enumerate(templates)
+                 if not any(p["rod"] == rod["name"] and p["slot"] == i for p in chosen)]
+    return held
 
 
 def _refine(result: dict[str, Any], spec: dict[str, Any], state: dict[str, Any], threads: int,
-            progress: Callable | None, cancel: threading.Event | None) -> dict[str, Any]:
+            progress: Callable | None, cancel: threading.Event | None,
+            chosen: list[dict[str, Any]]) -> dict[str, Any]:
     built = build_model(spec)
     g = state["generic"]
     generic = ShapeOutcome(
@@ -312,6 +333,7 @@ def _refine(result: dict[str, Any], spec: dict[str, Any], state: dict[str, Any],
     if shape is None:  # cancelled before the first try had a start: the result as it was
         return {**copy.deepcopy(result), "status": "cancelled"}
     refined = _result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
+    refined["spec"]["options"]["template_pins"] = copy.deepcopy(chosen)  # not the held ones
     refined["stages"] = [st for st in result["stages"] if st["name"] != "fabricable"] + refined["stages"]
     for new, old in zip(refined["rods"], result["rods"], strict=True):
         new["regions"], new["labelled_edges"] = old.get("regions", []), old.get("labelled_edges", [])
