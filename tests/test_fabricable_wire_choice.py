@@ -78,13 +78,14 @@ def _finger_both_ways(algorithm: str) -> tuple[dict, dict]:
 
 @pytest.fixture(scope="module")
 def finger_both_ways() -> tuple[dict, dict]:
-    # MMA throughout: the case where the wire's picks were measured to win (with the default
-    # by_stage the retrieved design ends at 2.71 mm and the wire's picks do not beat it).
-    return _finger_both_ways("mma")
+    # The default by_stage: the case where the wire's picks are measured to win under mechanics
+    # revision 5 (coils T9 and T10, 3.98 mm against the retrieved 5.23 mm). Which case wins moves
+    # with the optimiser's path: under revision 4 only MMA's did, and MMA's now ties (5.24 mm).
+    return _finger_both_ways("by_stage")
 
 
 def test_the_wire_choice_is_kept_only_where_it_ends_better():
-    retrieved, wire = _finger_both_ways("by_stage")
+    retrieved, wire = _finger_both_ways("mma")
     assert wire["summary"]["error_max"] <= retrieved["summary"]["error_max"]
     kept = any("picks chosen in the wire were kept" in n for n in wire["notes"])
     assert kept == (wire["summary"]["error_max"] < retrieved["summary"]["error_max"]), wire["notes"]
@@ -93,9 +94,8 @@ def test_the_wire_choice_is_kept_only_where_it_ends_better():
 def test_on_the_finger_the_wire_choice_ends_better_and_says_so(finger_both_ways):
     retrieved, wire = finger_both_ways
     assert wire["summary"]["fabricable"] and wire["summary"]["max_stress_ratio"] <= 1
-    # Kept only where better: it ends below the retrieved design (2.49 against 2.56 mm since the
-    # yield constraint counts the axial force, whose retrieved design improved from 3.16 mm;
-    # 2.33 mm for the wire choice then).
+    # Kept only where better: it ends below the retrieved design (3.98 against 5.23 mm; under
+    # revision 4, with MMA, 2.49 against 2.56 mm).
     assert wire["summary"]["error_max"] < retrieved["summary"]["error_max"]
     assert any("picks chosen in the wire were kept" in n for n in wire["notes"]), wire["notes"]
     types = [t["type"] for t in wire["rods"][0]["templates"]]

@@ -292,6 +292,32 @@ def test_a_clamps_wall_a_node_from_a_sharp_corner_reads_near_its_stress(psi_deg)
     assert ratio[1] == pytest.approx(corner, rel=1e-3)
 
 
+def test_a_corners_half_edges_carry_their_own_axial_force():
+    """An L frame, arm a 10 mm along x and arm b 40 mm along y, pulled along b with a small side
+    load: at the corner arm b's half edge carries the 1 N tension and its bending, arm a's no
+    tension. Each half edge reads its own edge's axial force; their mean had read the corner
+    46 % low whatever the edge length."""
+    from bendit.pipeline import simulate_spec
+
+    force = np.array([-0.005, 1.0, 0.0])
+    corner, tip = [0.01, 0.0, 0.0], [0.01, 0.04, 0.0]
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "w", "points": [[0, 0, 0], corner, tip], "segment_length": 0.002}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "poses": [{"name": "p", "loads": [{"rod": "w", "s": 1.0, "force": force.tolist()}]}]}
+    pose = simulate_spec(spec)["poses"][0]
+    x = np.array(pose["points"]["w"])
+    n = 5  # the corner node
+    t = (x[n + 1] - x[n]) / np.linalg.norm(x[n + 1] - x[n])
+    moment = np.cross(x[-1] - x[n], force)
+    twist = moment @ t
+    bend = np.linalg.norm(moment - twist * t)
+    inertia = EI / E_YOUNG
+    normal = bend * RADIUS / inertia + abs(force @ t) / AREA
+    sigma = math.hypot(normal, math.sqrt(3) * twist * RADIUS / (2 * inertia))
+    assert pose["stress_ratio"]["w"][n] == pytest.approx(sigma / MATERIAL["yield_strength"], rel=1e-3)
+
+
 def heavy_elastica_tip(lam: float) -> tuple[float, float]:
     """Cantilever clamped at s = 0 along +x under its own weight q along -z, lam = q L^3/EI.
 

@@ -243,7 +243,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
   Eigen::VectorXd g(model_->num_dofs()), dg(model_->num_dofs()), cable_g(model_->num_dofs());
   // A changed stencil's strains and their gradients are the state's: computed once per pose.
   std::vector<std::optional<StencilStrainGradient>> strains(model_->stencils().size());
-  std::vector<Eigen::Vector4d> combined;  // per changed stencil: sum_i weight_i / h * load_i
+  std::vector<Eigen::Vector3d> combined;  // per changed stencil: sum_i weight_i / h * moment_i
   std::vector<HalfLoads> combined_halves;  // the same, read on its half edges (the KS's)
   std::vector<int> all_stencils(static_cast<size_t>(ns_stencils));  // the KS rows of a whole change
   std::iota(all_stencils.begin(), all_stencils.end(), 0);
@@ -257,7 +257,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     for (const ShapeModel& sm : models) local = local && sm.same_supports;
     dg.setZero();
     double dks = 0;
-    combined.assign(change.stencils.size(), Eigen::Vector4d::Zero());
+    combined.assign(change.stencils.size(), Eigen::Vector3d::Zero());
     combined_halves.assign(change.stencils.size(), HalfLoads::Zero());
     // The KS's part goes through its moment gradient (below); a model whose clamps differ from
     // model_'s (a shape that moves a support to another node; never a local one, whose
@@ -276,11 +276,11 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
           const int k = change.stencils[n];
           if (!strains[k]) strains[k] = stencil_strain_gradient(*model_, state, k);
           const Eigen::Vector3d rest(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
-          Eigen::Vector4d load;  // the moments from the state's strains, the axial force at m's rest lengths
-          load << stencil_weight(m, params, k) * (strains[k]->strain - rest), stencil_axial(m, state, params, k).force;
-          const HalfLoads halves = half_loads(m, k, load);
+          // The moments from the state's strains, the axial forces at m's rest lengths.
+          const Eigen::Vector3d moment = stencil_weight(m, params, k) * (strains[k]->strain - rest);
+          const HalfLoads halves = half_loads(m, k, moment, stencil_axial(m, state, params, k).force);
           moved.middleRows<2>(2 * k) = halves;
-          combined[n] += weight * load;  // the stencils' gradient and KS terms at the end
+          combined[n] += weight * moment;  // the stencils' gradient and KS terms at the end
           combined_halves[n] += weight * halves;
         }
         if (change.cable_arms) {  // a guide on the template: its arm turns with the frame there

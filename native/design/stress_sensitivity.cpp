@@ -74,22 +74,21 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
         kin[k].twist - m.rest_twist()[k];
     weight[k] = stencil_weight(m, p, k);
     axial[k] = stencil_axial(m, s, p, k);
-    Eigen::Vector4d stencil_load;
-    stencil_load << weight[k] * strain.row(k).transpose(), axial[k].force;
-    load.middleRows<2>(2 * k) = half_loads(m, k, stencil_load);
+    load.middleRows<2>(2 * k) = half_loads(m, k, weight[k] * strain.row(k).transpose(), axial[k].force);
   }
   const Eigen::VectorXd ratio = entry_ratios(m, vm, load);
   out.max_ratio = ratio.maxCoeff();
   out.ks = ks_of(ratio, rho);
-  // d ks / d (stencil k's moment M and axial force N) = g: a half edge's row is (G_h^T M, N).
-  // The moments S strain chain to q (via kappa, twist) and to the stiffness through S; the
-  // axial force, a mean of k_s (|e| / |e_rest| - 1) over its edges, to their nodes and k_s.
+  // d ks / d (stencil k's moment M, its halves' axial forces N_h) = (g, gn): a half edge's row
+  // is (G_h^T M, N_h). The moments S strain chain to q (via kappa, twist) and to the stiffness
+  // through S; an axial force k_s (|e| / |e_rest| - 1) to its edge's nodes and k_s.
   const Eigen::MatrixX4d slope = stress_ks_load_gradient(m, load, rho);
-  Eigen::MatrixX4d g = Eigen::MatrixX4d::Zero(ns, 4);
+  Eigen::MatrixX3d g = Eigen::MatrixX3d::Zero(ns, 3);
+  Eigen::MatrixX2d gn = Eigen::MatrixX2d::Zero(ns, 2);
   const auto to_stencil = [&](int row, const Eigen::Vector4d& d) {
     const StencilHalves& h = m.stencil_halves(row / 2);
-    g.row(row / 2).head<3>() += ((row % 2 ? h.gf : h.ge) * d.head<3>()).transpose();
-    g(row / 2, 3) += d[3];
+    g.row(row / 2) += ((row % 2 ? h.gf : h.ge) * d.head<3>()).transpose();
+    gn(row / 2, row % 2) += d[3];
   };
   for (int row = 0; row < 2 * ns; ++row) to_stencil(row, slope.row(row).transpose());
   const auto& walls = m.clamp_walls();
@@ -100,19 +99,20 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
   }
   for (int k = 0; k < ns; ++k) {
     const BendTwistStencil& st = m.stencils()[k];
-    const Eigen::Vector3d gs = weight[k] * g.row(k).head<3>().transpose();  // S symmetric
+    const Eigen::Vector3d gs = weight[k] * g.row(k).transpose();  // S symmetric
     Vec11 local = gs[0] * kin[k].dkappa[0] + gs[1] * kin[k].dkappa[1] + gs[2] * kin[k].dtwist;
     apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
     for (int i = 0; i < 11; ++i) out.d_q[dofs[i]] += local[i];
     for (int c = 0; c < 3; ++c) {
-      const double d = g.row(k).head<3>().dot(stencil_weight_slope(m, p, k, weight[k], c) * strain.row(k).transpose());
+      const double d = g.row(k).dot(stencil_weight_slope(m, p, k, weight[k], c) * strain.row(k).transpose());
       out.d_stiffness(st.e.edge, 1 + c) += d;
       out.d_stiffness(st.f.edge, 1 + c) += d;
     }
-    for (int i = 0; i < axial[k].count; ++i) {
-      const int e = axial[k].edges[i];
-      const double share = g(k, 3) / axial[k].count;
+    for (int half = 0; half < 2; ++half) {
+      const int e = axial[k].edge[half];
+      if (e < 0) continue;
+      const double share = gn(k, half);
       const auto& n = m.edge_nodes()[e];
       const Vec3 d = s.q.segment<3>(3 * n[1]) - s.q.segment<3>(3 * n[0]);
       const double rest = m.rest_edge_length()[e];

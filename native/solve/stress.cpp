@@ -38,31 +38,34 @@ bool rigid(const Model& m, int edge) {
 
 StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, int k) {
   const BendTwistStencil& st = m.stencils()[k];
+  const std::array<int, 2> edges = {st.e.edge, st.f.edge};
   StencilAxial out;
-  for (const int e : {st.e.edge, st.f.edge})
-    if (!rigid(m, e)) out.edges[out.count++] = e;
-  for (int i = 0; i < out.count; ++i) {
-    const int e = out.edges[i];
-    const auto& n = m.edge_nodes()[e];
+  for (int h = 0; h < 2; ++h) {
+    const int own = edges[h], other = edges[1 - h];
+    out.edge[h] = !rigid(m, own) ? own : !rigid(m, other) ? other : -1;
+    if (out.edge[h] < 0) continue;
+    const auto& n = m.edge_nodes()[out.edge[h]];
     const double length = (s.q.segment<3>(3 * n[1]) - s.q.segment<3>(3 * n[0])).norm();
-    out.force += p.edge_stiffness(e, 0) * (length / m.rest_edge_length()[e] - 1) / out.count;
+    out.force[h] = p.edge_stiffness(out.edge[h], 0) * (length / m.rest_edge_length()[out.edge[h]] - 1);
   }
   return out;
 }
 
-HalfLoads half_loads(const Model& m, int k, const Eigen::Vector4d& stencil_load) {
+HalfLoads half_loads(const Model& m, int k, const Eigen::Vector3d& moment, const Eigen::Vector2d& axial) {
   const StencilHalves& h = m.stencil_halves(k);
   HalfLoads out;
-  if (h.straight) return out.rowwise() = stencil_load.transpose(), out;
-  out.row(0) << (h.ge.transpose() * stencil_load.head<3>()).transpose(), stencil_load[3];
-  out.row(1) << (h.gf.transpose() * stencil_load.head<3>()).transpose(), stencil_load[3];
+  if (h.straight) {
+    out.row(0) << moment.transpose(), axial[0];
+    out.row(1) << moment.transpose(), axial[1];
+    return out;
+  }
+  out.row(0) << (h.ge.transpose() * moment).transpose(), axial[0];
+  out.row(1) << (h.gf.transpose() * moment).transpose(), axial[1];
   return out;
 }
 
 HalfLoads section_load(const Model& m, const State& s, const PoseParams& p, int k) {
-  Eigen::Vector4d load;
-  load << stencil_moment(m, s, p, k), stencil_axial(m, s, p, k).force;
-  return half_loads(m, k, load);
+  return half_loads(m, k, stencil_moment(m, s, p, k), stencil_axial(m, s, p, k).force);
 }
 
 Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams& p) {

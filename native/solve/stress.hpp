@@ -28,12 +28,13 @@ struct VonMises {
   }
 };
 
-// The axial force (tension > 0) a stencil's section carries: the mean of its two edges', or
-// the one edge's beside a clamp's rigid edge (both nodes fixed: no strain, whatever the force).
+// The axial force (tension > 0) on each of a stencil's half edges (e, f): its own edge's, or
+// where a clamp holds that edge rigid (both nodes fixed: no strain, whatever the force) the other
+// edge's. A corner's two edges carry different forces (the mean had read a tie's stress at its
+// corner half).
 struct StencilAxial {
-  double force = 0;
-  std::array<int, 2> edges{};
-  int count = 0;  // edges[0..count) share the force equally
+  Eigen::Vector2d force = Eigen::Vector2d::Zero();
+  std::array<int, 2> edge{-1, -1};  // the edge whose force each half carries (-1: both rigid)
 };
 StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, int k);
 
@@ -41,9 +42,9 @@ StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, 
 // S (s - s_rest) read in each edge's material frame, G_h^T M (model.hpp, StencilHalves), and
 // its axial force. Along a straight wire both rows are the moment; at a sharp corner loaded
 // across its plane one edge's twist is the other's bending, and the larger stress was missed
-// (read 0.56 of it at 120 degrees). `stencil_load` is (M, N) as the stencil carries it.
+// (read 0.56 of it at 120 degrees). `moment` is M as the stencil carries it.
 using HalfLoads = Eigen::Matrix<double, 2, 4, Eigen::RowMajor>;
-HalfLoads half_loads(const Model& m, int k, const Eigen::Vector4d& stencil_load);
+HalfLoads half_loads(const Model& m, int k, const Eigen::Vector3d& moment, const Eigen::Vector2d& axial);
 HalfLoads section_load(const Model& m, const State& s, const PoseParams& p, int k);
 // Every stencil's, rows 2k (edge e) and 2k + 1 (edge f).
 Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams& p);
