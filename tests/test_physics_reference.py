@@ -318,6 +318,30 @@ def test_a_corners_half_edges_carry_their_own_axial_force():
     assert pose["stress_ratio"]["w"][n] == pytest.approx(sigma / MATERIAL["yield_strength"], rel=1e-3)
 
 
+@pytest.mark.parametrize("edges", [60, 120])
+def test_a_ring_closed_by_a_joint_matches_castigliano_under_a_diametral_load(edges):
+    """A 30 mm ring, its end joined to its start, clamped at the bottom and pushed down at the
+    top: by symmetry a free ring under two opposite forces, which shortens its diameter by
+    (pi/4 - 2/pi) F R^3 / EI (bending only; the axial part is ~1e-4 of it). Measured 0.30 % and
+    0.06 % off at 60 and 120 edges."""
+    from bendit.pipeline import simulate_spec
+
+    radius, force = 0.03, 1e-3
+    angles = np.linspace(-math.pi / 2, 1.5 * math.pi, edges + 1)
+    points = [[radius * math.cos(a), radius * (1 + math.sin(a)), 0.0] for a in angles]
+    points[-1] = points[0]
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "r", "points": points, "segment_length": 2 * math.pi * radius / edges}],
+            "joints": [{"a": {"rod": "r", "end": "end"}, "b": {"rod": "r", "end": "start"}}],
+            "supports": [{"rod": "r", "s": 0.0, "type": "clamp"}],
+            "markers": [{"name": "top", "rod": "r", "s": 0.5}],
+            "poses": [{"name": "p", "loads": [{"rod": "r", "s": 0.5, "force": [0, -force, 0]}]}]}
+    pose = simulate_spec(spec)["poses"][0]
+    shortening = 2 * radius - pose["markers"]["top"][1]
+    reference = (math.pi / 4 - 2 / math.pi) * force * radius**3 / EI
+    assert abs(shortening / reference - 1) < 4e-3 * (60 / edges) ** 2
+
+
 def heavy_elastica_tip(lam: float) -> tuple[float, float]:
     """Cantilever clamped at s = 0 along +x under its own weight q along -z, lam = q L^3/EI.
 
