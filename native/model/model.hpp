@@ -46,9 +46,9 @@ struct ClampWall {
   Eigen::Matrix3d turn = Eigen::Matrix3d::Identity();
   // The wall's section load (M_1, M_2, M_t, N) from the stencils' half edges' (section_loads).
   Eigen::Vector4d load(const Eigen::MatrixX4d& stencil_loads) const {
-    Eigen::Vector4d out = a * stencil_loads.row(near).transpose() + b * stencil_loads.row(next).transpose();
-    out.head<3>() = a * stencil_loads.row(near).head<3>().transpose() +
-                    b * turn * stencil_loads.row(next).head<3>().transpose();
+    Eigen::Vector4d out;
+    out << a * stencil_loads.row(near).head<3>().transpose() + b * turn * stencil_loads.row(next).head<3>().transpose(),
+        a * stencil_loads(near, 3) + b * stencil_loads(next, 3);
     return out;
   }
   // d(wall load . d) / d L(next).

@@ -10,15 +10,6 @@ Eigen::Vector3d stencil_rest(const Model& m, int k) {
   return Eigen::Vector3d(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
 }
 
-}  // namespace
-
-Eigen::Vector3d stencil_stiffness(const Model& m, const PoseParams& p, int k) {
-  const BendTwistStencil& st = m.stencils()[k];
-  return 0.5 * (p.edge_stiffness.row(st.e.edge).tail<3>() + p.edge_stiffness.row(st.f.edge).tail<3>()).transpose();
-}
-
-namespace {
-
 // A zero stiffness component is floored at this fraction of the stencil's largest, so the series
 // weight tends to its limit (that strain weighing nothing) instead of dividing by zero.
 constexpr double kStiffnessFloor = 1e-12;
@@ -28,6 +19,11 @@ Eigen::Vector3d floored(const Eigen::Vector3d& stiffness) {
 }
 
 }  // namespace
+
+Eigen::Vector3d stencil_stiffness(const Model& m, const PoseParams& p, int k) {
+  const BendTwistStencil& st = m.stencils()[k];
+  return 0.5 * (p.edge_stiffness.row(st.e.edge).tail<3>() + p.edge_stiffness.row(st.f.edge).tail<3>()).transpose();
+}
 
 Eigen::Matrix3d stencil_weight(const Model& m, const PoseParams& p, int k) {
   const StencilHalves& h = m.stencil_halves(k);

@@ -53,12 +53,7 @@ StencilAxial stencil_axial(const Model& m, const State& s, const PoseParams& p, 
 
 HalfLoads half_loads(const Model& m, int k, const Eigen::Vector3d& moment, const Eigen::Vector2d& axial) {
   const StencilHalves& h = m.stencil_halves(k);
-  HalfLoads out;
-  if (h.straight) {
-    out.row(0) << moment.transpose(), axial[0];
-    out.row(1) << moment.transpose(), axial[1];
-    return out;
-  }
+  HalfLoads out;  // a straight stencil's G_h are I exactly: both rows are M
   out.row(0) << (h.ge.transpose() * moment).transpose(), axial[0];
   out.row(1) << (h.gf.transpose() * moment).transpose(), axial[1];
   return out;

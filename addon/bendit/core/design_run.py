@@ -7,6 +7,7 @@ import dataclasses
 import functools
 import math
 import threading
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -302,13 +303,11 @@ def _held_types(result: dict[str, Any], state: dict[str, Any],
                 chosen: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Pins to the result's own types for the slots not chosen, on rods whose templates are still
     the generic stage's slots one for one."""
-    slots: dict[str, int] = {}
-    for s in state["generic"]["slots"]:
-        slots[s["rod"]] = slots.get(s["rod"], 0) + 1
+    slots = Counter(s["rod"] for s in state["generic"]["slots"])
     held = []
     for rod in result["rods"]:
         templates = rod.get("templates", [])
-        if len(templates) != slots.get(rod["name"], 0):
+        if len(templates) != slots[rod["name"]]:
             continue
         held += [{"rod": rod["name"], "slot": i, "type": t["type"]} for i, t in enumerate(templates)
                  if not any(p["rod"] == rod["name"] and p["slot"] == i for p in chosen)]
