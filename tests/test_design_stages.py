@@ -339,9 +339,10 @@ def test_a_pinned_slot_refined_from_its_initial_values_is_noted():
     from bendit.core.design_run import _unplaced_pins
     from bendit.core.template_stages import SlotResult
 
-    slots = [SlotResult("arm", 0.0, 0.2, "ZZ", {"theta": 0.0}),
-             SlotResult("arm", 0.2, 0.4, "T3", {"theta": 0.0}, score=0.1),
-             SlotResult("arm", 0.4, 0.6, "T0", {"theta": 0.0})]
+    slots = [SlotResult("arm", 0.0, 0.2, "ZZ", {"theta": 0.0}, pinned=True),
+             SlotResult("arm", 0.2, 0.4, "T3", {"theta": 0.0}, score=0.1, pinned=True),
+             SlotResult("arm", 0.4, 0.6, "T0", {"theta": 0.0}, pinned=True),
+             SlotResult("arm", 0.6, 0.8, "T4", {"theta": 0.0})]  # not pinned: no note
     assert _unplaced_pins(SimpleNamespace(slots=slots)) == [
         "rod 'arm': the slot at s = 0.00–0.20 is pinned to ZZ, but none of its database shapes could be "
         "placed there: it was refined from ZZ's initial values (no similarity score)"]

@@ -236,7 +236,7 @@ def _unplaced_pins(shape: ShapeOutcome) -> list[str]:
     none with an equilibrium in the wire) starts from its type's initial values: no score."""
     return [f"rod '{s.rod}': the slot at s = {s.s_start:.2f}–{s.s_end:.2f} is pinned to {s.template}, but "
             f"{UNPLACED}: it was refined from {s.template}'s initial values (no similarity score)"
-            for s in shape.slots if s.score is None and s.template not in ("T0", "TG")]
+            for s in shape.slots if s.pinned and s.score is None and s.template != "T0"]
 
 
 def _worse_than_input(spec: dict[str, Any], final: StageOutcome, baseline: StageOutcome,

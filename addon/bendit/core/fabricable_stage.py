@@ -383,6 +383,7 @@ def _refine(built0: BuiltModel, generic: ShapeOutcome, choices: list[_Choice], t
     for i, c in enumerate(choices):
         r = slot_result(built, shape, i, values)
         r.score = float(c.pick.score) if c.pick else None
+        r.pinned = c.pinned is not None
         r.alternatives = [{"type": m.type, "params": dict(m.values), "theta": float(m.theta),
                            "score": float(m.score)} for m in c.matches]
         results.append(r)

@@ -50,6 +50,7 @@ class SlotResult:
     alternatives: list[dict[str, Any]] | None = None
     rest_span: tuple[float, float] | None = None  # the same span as fractions of the final rest shape
     scale: float = 1.0  # chord / l: the template's size as placed on a curved stretch
+    pinned: bool = False  # its type forced by options.template_pins
 
 
 @dataclass
