@@ -374,7 +374,10 @@ def _cables_state(scene: bpy.types.Scene) -> tuple:
 
 
 @pytest.mark.parametrize("bad", [{"offset": (0, 0)}, {"anchor_location": (0, 0)}, {"anchor_size": -1.0},
-                                 {"guides": [("finger.finger.0", 0.5, (0, 1))]}, {"guides": ["finger.finger.0"]}])
+                                 {"guides": [("finger.finger.0", 0.5, (0, 1))]}, {"guides": ["finger.finger.0"]},
+                                 # text, which float() had read: "000" was the offset (0, 0, 0)
+                                 {"offset": "000"}, {"anchor_location": (0, "0.01", 0)},
+                                 {"guides": [("finger.finger.0", 0.5, ("0", 0, 0))]}, {"offset": (True, 0, 0)}])
 def test_add_cable_refuses_malformed_vectors_before_any_change(bad):
     scene = ex.finger()
     before = _cables_state(scene)
@@ -450,7 +453,7 @@ def test_masses_and_anchors_hanging_from_a_moving_rig_are_read_at_the_start_fram
     (lambda s: bb.add_cable(s, "finger.finger.0", "1"), "s: must be a number"),
     (lambda s: bb.add_mass("Scene", (0.05, 0, 0), 0.01), "scene must be a bpy.types.Scene"),
     (lambda s: bb.add_mass(s, (0.05, 0, 0), 0.01, name=""), "name: must be a non-empty name"),
-    (lambda s: bb.add_mass(s, (0.05, "0", 0), 0.01), "location: must be a number"),
+    (lambda s: bb.add_mass(s, (0.05, "0", 0), 0.01), "location: needs 3 finite numbers"),
     (lambda s: bb.add_mass(s, (0.05, 0, 0), "0.01"), "mass: must be a number"),
 ])
 def test_marker_cable_and_mass_arguments_of_the_wrong_kind_are_named_and_leave_no_data(call, message):

@@ -32,6 +32,15 @@ def count(where: str, value: Any, least: int = 1) -> int:
     return int(value)
 
 
+def vector3(where: str, value: Any, units: str = "") -> tuple[float, float, float]:
+    """Three finite real numbers (a Vector, a tuple, an array; not text)."""
+    items = [] if isinstance(value, str) or not hasattr(value, "__iter__") else list(value)
+    if len(items) != 3 or any(isinstance(c, bool) or not isinstance(c, Real) or not math.isfinite(c)
+                              for c in items):
+        raise ValueError(f"{where}: needs 3 finite numbers{units}, got {value!r}")
+    return float(items[0]), float(items[1]), float(items[2])
+
+
 def name(where: str, value: Any) -> str:
     """A non-empty name (Blender would make "" into ".001")."""
     if not isinstance(value, str) or not value:

@@ -34,7 +34,8 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
     name = arguments.name("name", name)
     guides = [_guide(i, g) for i, g in enumerate(guides)]
     _check_cable_arguments(settings, rod, s, guides, max_tension)
-    offset, anchor_location = _vector3("offset", offset), _vector3("anchor_location", anchor_location)
+    offset = arguments.vector3("offset", offset)
+    anchor_location = arguments.vector3("anchor_location", anchor_location)
     if anchor_size is not None and not 0.0 < arguments.number("anchor_size", anchor_size) < math.inf:
         raise ValueError(f"anchor_size must be a finite number > 0, got {anchor_size}")
     used = {c.servo_channel for c in settings.cables}
@@ -57,22 +58,12 @@ def add_cable(scene: Any, rod: str, s: float = 1.0, guides: Iterable[Guide] = ()
     return cable.name
 
 
-def _vector3(where: str, value: Sequence[float]) -> tuple[float, float, float]:
-    try:
-        x, y, z = (float(c) for c in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: needs 3 numbers (x, y, z), got {value!r}") from None
-    if not all(math.isfinite(c) for c in (x, y, z)):
-        raise ValueError(f"{where}: needs finite numbers, got {value!r}")
-    return x, y, z
-
-
 def _guide(i: int, guide: Sequence[Any]) -> Guide:
     """A guide as ``(rod, s, offset)``; ``(rod, s)`` is on the centreline."""
     if isinstance(guide, str) or not hasattr(guide, "__len__") or len(guide) not in (2, 3):
         raise ValueError(f"guides[{i}]: needs (rod, s) or (rod, s, offset), got {guide!r}")
     offset = guide[2] if len(guide) == 3 else (0.0, 0.0, 0.0)
-    return str(guide[0]), guide[1], _vector3(f"guides[{i}].offset", offset)
+    return str(guide[0]), guide[1], arguments.vector3(f"guides[{i}].offset", offset)
 
 
 def _check_cable_arguments(settings: Any, rod: str, s: float, guides: list[Guide], max_tension: float) -> None:

@@ -17,14 +17,9 @@ def add_mass(scene: Any, location: Sequence[float], mass: float,
     scene = selection.scene_or_context(scene)
     name = arguments.name("name", name)
     mass = arguments.number("mass", mass)
-    try:
-        point = [arguments.number("location", c) for c in location]
-    except TypeError:
-        raise ValueError(f"location: needs 3 finite numbers (scene units), got {location!r}") from None
+    point = arguments.vector3("location", location, " (scene units)")
     if not 0.0 < mass < math.inf:
         raise ValueError(f"A mass must be a finite number > 0 (kg), got {mass}")
-    if len(point) != 3 or not all(math.isfinite(c) for c in point):
-        raise ValueError(f"location: needs 3 finite numbers (scene units), got {location!r}")
     ob = bpy.data.objects.new(name, None)
     ob.empty_display_type = "SPHERE"
     ob.empty_display_size = 0.005 / scene.unit_settings.scale_length
