@@ -25,6 +25,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from emulators.servo_controllers import MaestroEmulator, Ssc32Emulator  # noqa: E402
 
 LOW, HIGH = 1000.0, 2000.0
+GET_ERRORS = bytes([maestro.GET_ERRORS])
 
 
 class RawMaestro(MaestroEmulator):
@@ -118,7 +119,7 @@ def test_maestro_gets_each_timeline_frame_clamped(timeline, device, multi_target
         frames = b"".join(maestro.set_target(ch, p) for f in range(1, 6)
                           for ch, p in enumerate(clamped(f)))
         assert frames[4:8] == bytes([0x84, 0x01, 0x70, 0x2E])  # 1500 µs on channel 1
-    assert device.raw == limits + frames
+    assert device.raw == GET_ERRORS + limits + frames + GET_ERRORS  # errors read before and after
     assert not session.port.is_open
 
 
@@ -224,6 +225,64 @@ def test_design_result_path_and_the_modal_steps(timeline, device, monkeypatch):
     state, message = hardware_ops.tick(session, playing=True)
     assert state == hardware_ops.STOPPED and "port closed" in message
     assert not session.port.is_open and not hardware_playback.SESSIONS
+
+
+def _stale_errors() -> MaestroEmulator:
+    return MaestroEmulator(errors=0b10)  # a serial overrun left from before
+
+
+def _error_on_the_fifth_target() -> MaestroEmulator:
+    return MaestroEmulator(error_after=(5, 0b10000))
+
+
+def _no_answer() -> MaestroEmulator:
+    return MaestroEmulator(silent=True)
+
+
+@pytest.mark.parametrize("device", [_stale_errors], indirect=True)
+def test_maestro_errors_from_before_are_noted_and_cleared(timeline, device):
+    session = bb.play_on_hardware(timeline, device.path, "maestro", samples())
+    assert session.notes == [f"The Maestro on {device.path} had serial overrun error from before this "
+                             "playback (now cleared)"]
+    timeline.frame_set(2)
+    assert session.wait_sent()
+    session.stop()
+    assert device.error_queries == 2 and session.device_errors is None
+
+
+@pytest.mark.parametrize("device", [_error_on_the_fifth_target], indirect=True)
+def test_a_maestro_error_during_playback_is_reported(timeline, device, tmp_path):
+    # The Maestro sends its servos home on an error: the motion was not what was played.
+    path = tmp_path / "traj.csv"
+    path.write_text(trajectory_csv_text(samples()))
+    settings = timeline.bendit.hardware
+    settings.custom_port, settings.trajectory_path = device.path, str(path)
+    with pytest.raises(RuntimeError, match=f"Play on hardware: Maestro on {device.path}: serial protocol "
+                                           "error during playback; on each error the Maestro sent its servos"):
+        bpy.ops.bendit.play_on_hardware()
+    assert len(device.targets) == 12 and device.error_queries == 2 and not hardware_playback.SESSIONS
+
+
+@pytest.mark.parametrize("device", [_error_on_the_fifth_target], indirect=True)
+def test_the_stop_button_reports_a_maestro_error(timeline, device):
+    session = bb.play_on_hardware(timeline, device.path, "maestro", samples())
+    for frame in (2, 3):
+        timeline.frame_set(frame)
+    assert session.wait_sent()
+    with pytest.raises(RuntimeError, match="serial protocol error during playback"):
+        bpy.ops.bendit.stop_hardware()
+    assert session.device_errors is not None and not session.port.is_open
+
+
+@pytest.mark.parametrize("device", [_no_answer], indirect=True)
+def test_a_maestro_that_does_not_answer_is_played_to_with_a_note(timeline, device):
+    session = bb.play_on_hardware(timeline, device.path, "maestro", samples())
+    assert "did not answer Get Errors" in session.notes[0]
+    timeline.frame_set(2)
+    assert session.wait_sent()
+    session.stop()
+    assert received(device, 4) == expected([1, 2])
+    assert device.error_queries == 1 and session.device_errors is None  # not asked again
 
 
 def test_design_result_is_needed_without_a_csv(timeline):

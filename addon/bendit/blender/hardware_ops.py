@@ -51,6 +51,11 @@ def _start(op: bpy.types.Operator, context: Any, send_current: bool) -> Hardware
         return None
 
 
+def _report_notes(op: bpy.types.Operator, session: HardwarePlayback) -> None:
+    for note in session.notes:
+        op.report({"WARNING"}, note)
+
+
 def _redraw(context: Any) -> None:
     for area in context.screen.areas if context.screen else ():
         if area.type == "VIEW_3D":
@@ -74,6 +79,7 @@ class BENDIT_OT_play_on_hardware(bpy.types.Operator):
         session = _start(self, context, send_current=False)
         if session is None:
             return {"CANCELLED"}
+        _report_notes(self, session)
         first, last = session.table.frame_range
         start = time.monotonic()
         try:
@@ -90,6 +96,9 @@ class BENDIT_OT_play_on_hardware(bpy.types.Operator):
             return {"CANCELLED"}
         finally:
             session.stop()
+        if session.device_errors is not None:
+            self.report({"ERROR"}, f"Play on hardware: {session.device_errors}")
+            return {"CANCELLED"}
         self.report({"INFO"}, f"Played frames {first}-{last} on {session.port_name}")
         return {"FINISHED"}
 
@@ -102,6 +111,7 @@ class BENDIT_OT_play_on_hardware(bpy.types.Operator):
         self._session = _start(self, context, send_current=True)
         if self._session is None:
             return {"CANCELLED"}
+        _report_notes(self, self._session)
         self._started_playback = not context.screen.is_animation_playing
         if self._started_playback:
             bpy.ops.screen.animation_play()
@@ -116,19 +126,20 @@ class BENDIT_OT_play_on_hardware(bpy.types.Operator):
         session = self._session
         assert session is not None
         if event.type == "ESC" and event.value == "PRESS":
-            self._finish(context)
-            self.report({"INFO"}, f"Stopped playing on {session.port_name}; port closed")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
+            state, message = STOPPED, f"Stopped playing on {session.port_name}; port closed"
+        elif event.type != "TIMER":
             return {"PASS_THROUGH"}
-        state, message = tick(session, bool(context.screen and
-                                            context.screen.is_animation_playing))
+        else:
+            state, message = tick(session, bool(context.screen and
+                                                context.screen.is_animation_playing))
         if state == RUNNING:
             context.workspace.status_text_set(message)
             return {"PASS_THROUGH"}
         self._finish(context)
+        if session.device_errors is not None:  # read as the port closed
+            state, message = FAILED, f"Play on hardware: {session.device_errors}"
         self.report({"ERROR"} if state == FAILED else {"INFO"}, message)
-        return {"CANCELLED"} if state == FAILED else {"FINISHED"}
+        return {"CANCELLED"} if state == FAILED or event.type == "ESC" else {"FINISHED"}
 
     def _finish(self, context: Any) -> None:
         if self._session is not None:
@@ -147,8 +158,12 @@ class BENDIT_OT_stop_hardware(bpy.types.Operator):
     bl_label = "Stop Hardware"
 
     def execute(self, _context: Any) -> set[str]:
-        ports = ", ".join(s.port_name for s in SESSIONS)
+        sessions = list(SESSIONS)
         stop_all()
+        for session in sessions:
+            if session.device_errors is not None:
+                self.report({"ERROR"}, f"Play on hardware: {session.device_errors}")
+        ports = ", ".join(s.port_name for s in sessions)
         self.report({"INFO"}, f"Closed {ports}" if ports else "Nothing was playing")
         return {"FINISHED"}
 

@@ -8,7 +8,10 @@ trajectory frames, nothing outside the trajectory): one SSC-32 group move timed 
 duration (``T`` = 1000 / fps ms), or Maestro set-target commands (one ``0x84`` per channel,
 or one ``0x9F`` with ``multi_target``). The serial writes run on a worker thread fed by a
 queue (:class:`~.hardware_stream.FrameStreamer`); only the main thread touches bpy, and the
-session never writes to the scene.
+session never writes to the scene. A Maestro's error register is read (Get Errors, which
+clears it) before the first frame and when the session stops, as ``bendit stream`` does:
+errors from before are in ``notes``, errors during playback in ``device_errors`` (each sent
+the servos home, so the motion was not what was played).
 
 A failed write (the device vanished) ends the worker and sets ``error``; the next frame
 change (or the operator's timer) stops the session and closes the port, and
@@ -114,13 +117,43 @@ class HardwarePlayback:
         self.duration_s = duration_s
         self.last_frame: int | None = None
         self._error: str | None = None
-        maestro, ssc32, _, _ = hardware()
+        self.notes: list[str] = []  # about the device, for the user (the errors it had before)
+        self.device_errors: str | None = None  # what the Maestro reported at the end
+        self._answers = self._stopped = False
+        maestro, ssc32, errors, _ = hardware()
+        self._error_names, self._hardware_error = maestro.error_names, errors.HardwareError
         if protocol == "maestro":
             link: Any = maestro.MaestroLink(serial_port, multi_target=multi_target)
-            link.set_limits(table.channels, speed_us_s, acceleration)  # HardwareError: caller
+            self._errors_before(link)  # HardwareError: caller
+            link.set_limits(table.channels, speed_us_s, acceleration)
         else:
             link = ssc32.Ssc32Link(serial_port)
+        self.link = link
         self.streamer = FrameStreamer(link, name=f"bendit-{protocol}")
+
+    def _errors_before(self, link: Any) -> None:
+        """Get Errors before playing (which clears them), as ``bendit stream`` does: a Maestro
+        sends its servos home on every error, so errors during playback are read at its end."""
+        errors = link.read_errors()
+        self._answers = errors is not None
+        if errors is None:
+            self.notes.append(f"The Maestro on {self.port_name} did not answer Get Errors (its TX not "
+                              "connected?): errors during playback cannot be reported")
+        elif errors:
+            self.notes.append(f"The Maestro on {self.port_name} had {', '.join(self._error_names(errors))} "
+                              "from before this playback (now cleared)")
+
+    def _errors_after(self) -> None:
+        if not self._answers or self.error is not None:
+            return
+        try:
+            errors = self.link.read_errors()
+        except self._hardware_error:  # the port failing now: the motion was sent; stopping must not raise
+            return
+        if errors:
+            self.device_errors = (f"Maestro on {self.port_name}: {', '.join(self._error_names(errors))} "
+                                  "during playback; on each error the Maestro sent its servos to their home "
+                                  "positions")
 
     @property
     def error(self) -> str | None:
@@ -151,12 +184,16 @@ class HardwarePlayback:
         return self.streamer.wait_idle(timeout)
 
     def stop(self) -> None:
-        """End the session: stop the worker, close the port. Safe to call twice."""
+        """End the session: stop the worker, read a Maestro's errors (``device_errors``), close
+        the port. Safe to call twice."""
         if self in SESSIONS:
             SESSIONS.remove(self)
         if not SESSIONS:
             _remove_handler()
         self.streamer.close()
+        if not self._stopped:
+            self._stopped = True
+            self._errors_after()
         try:
             self.port.close()
         except Exception:  # a vanished port may fail to close; it is gone either way
