@@ -132,6 +132,20 @@ def test_a_failed_refinement_leaves_the_scene_unchanged(designed, monkeypatch, e
     assert _state(designed) == before
 
 
+def test_a_stored_spec_the_core_refuses_is_reported_and_changes_nothing(designed, monkeypatch):
+    # The core's SpecError is not the scene reader's: Use Alternative had let it out as a Python error.
+    from bendit.spec import SpecError
+
+    def refine_spec(*_args: Any, **_kwargs: Any) -> dict:
+        raise SpecError(["rods[0].points: needs at least 2 points"])
+    _fake_pipeline(monkeypatch, refine_spec)
+    before = _state(designed)
+    with pytest.raises(RuntimeError, match=r"rods\[0\].points: needs at least 2 points") as raised:
+        bpy.ops.bendit.choose_template_alternative(template=0, alternative=0)
+    assert "Traceback" not in str(raised.value)
+    assert _state(designed) == before
+
+
 @pytest.mark.parametrize("stored, message", [
     ("[1, 2]", "not a Bend-It result"), ("null", "not a Bend-It result"),
     ('{"design_state": 5}', "not a Bend-It result"), ("not json", "not a Bend-It result"),

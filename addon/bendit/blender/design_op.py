@@ -7,7 +7,6 @@ operator (``cancel``), so a result is never applied to the file opened meanwhile
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import bpy
@@ -15,27 +14,7 @@ from bpy.app.handlers import persistent
 from bpy.props import IntProperty
 
 from . import core, design_job, results, templates
-from .scene_to_spec import SpecError
-
-# What a core run may raise that the user can act on (missing core, bad spec, failed solve).
-USER_ERRORS = (SpecError, core.CoreMissing, RuntimeError, ValueError, KeyError)
-
-
-def _reported(operator: Any, run: Callable[[], str]) -> set[str]:
-    """Runs a synchronous core job: its message as INFO, a user error as ERROR (nothing changed)."""
-    try:
-        message = run()
-    except USER_ERRORS as exc:
-        operator.report({"ERROR"}, str(exc))
-        return {"CANCELLED"}
-    operator.report({"INFO"}, message)
-    return {"FINISHED"}
-
-
-def _redraw(context: Any) -> None:
-    for area in context.screen.areas if context.screen else ():
-        if area.type == "VIEW_3D":
-            area.tag_redraw()
+from .reporting import USER_ERRORS, guarded, redraw_3d
 
 
 class JobModal:
@@ -75,7 +54,7 @@ class JobModal:
         context.workspace.status_text_set(
             f"Bend-It {job.label}: {s.stage}, iteration {s.iteration}, {s.error_text()} "
             f"({s.fraction:.0%}) — Esc to cancel")
-        _redraw(context)
+        redraw_3d(context)
         return self._ended(context, job) if done else {"RUNNING_MODAL"}
 
     def _ended(self, context: Any, job: design_job.DesignJob) -> set[str]:
@@ -112,7 +91,7 @@ class JobModal:
             context.workspace.status_text_set(None)
         if self._job in design_job.ACTIVE:
             design_job.ACTIVE.remove(self._job)
-        _redraw(context)
+        redraw_3d(context)
 
 
 def _busy(op: bpy.types.Operator) -> bool:
@@ -136,7 +115,7 @@ class BENDIT_OT_design(JobModal, bpy.types.Operator):
             results.apply_result(context.scene, result)
             return design_message(result)
 
-        return _reported(self, run)
+        return guarded(self, run)
 
     def invoke(self, context: Any, _event: Any) -> set[str]:
         if context.window is None:
@@ -203,7 +182,7 @@ class BENDIT_OT_choose_template_alternative(JobModal, bpy.types.Operator):
             refined = templates.refine(choice) if choice.refine_from is not None else None
             return "Template " + templates.apply_choice(context.scene, choice, refined)
 
-        return _reported(self, run)
+        return guarded(self, run)
 
     def invoke(self, context: Any, _event: Any) -> set[str]:
         if context.window is None:

@@ -10,15 +10,7 @@ from bpy.props import EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
 from . import exports
-
-
-def _guarded(op: bpy.types.Operator, work: Any) -> set[str]:
-    try:
-        op.report({"INFO"}, work())
-    except (ValueError, RuntimeError, OSError) as exc:
-        op.report({"ERROR"}, str(exc))
-        return {"CANCELLED"}
-    return {"FINISHED"}
+from .reporting import guarded
 
 
 class BENDIT_OT_save_spec(bpy.types.Operator, ExportHelper):
@@ -30,7 +22,7 @@ class BENDIT_OT_save_spec(bpy.types.Operator, ExportHelper):
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
 
     def execute(self, context: Any) -> set[str]:
-        return _guarded(self, lambda: "Saved " + exports.save_spec(context.scene, self.filepath))
+        return guarded(self, lambda: "Saved " + exports.save_spec(context.scene, self.filepath))
 
 
 class BENDIT_OT_export_bend_program(bpy.types.Operator, ExportHelper):
@@ -49,7 +41,7 @@ class BENDIT_OT_export_bend_program(bpy.types.Operator, ExportHelper):
 
     def execute(self, context: Any) -> set[str]:
         directory = os.path.dirname(self.filepath) or os.getcwd()
-        return _guarded(self, lambda: "Wrote " + ", ".join(exports.export_bend_program(
+        return guarded(self, lambda: "Wrote " + ", ".join(exports.export_bend_program(
             context.scene, directory, self.format)))
 
 
@@ -70,7 +62,7 @@ class BENDIT_OT_export_servo(bpy.types.Operator, ExportHelper):
                             "their rows are flagged not_converged")
             return "Wrote " + path
 
-        return _guarded(self, work)
+        return guarded(self, work)
 
 
 CLASSES = (BENDIT_OT_save_spec, BENDIT_OT_export_bend_program, BENDIT_OT_export_servo)

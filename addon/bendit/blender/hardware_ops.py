@@ -21,6 +21,7 @@ from bpy.app.handlers import persistent
 
 from . import hardware_props
 from .hardware_playback import SESSIONS, HardwarePlayback, PlaybackError, play_on_hardware, stop_all
+from .reporting import redraw_3d
 
 RUNNING, STOPPED, FAILED = "RUNNING", "STOPPED", "FAILED"
 
@@ -54,12 +55,6 @@ def _start(op: bpy.types.Operator, context: Any, send_current: bool) -> Hardware
 def _report_notes(op: bpy.types.Operator, session: HardwarePlayback) -> None:
     for note in session.notes:
         op.report({"WARNING"}, note)
-
-
-def _redraw(context: Any) -> None:
-    for area in context.screen.areas if context.screen else ():
-        if area.type == "VIEW_3D":
-            area.tag_redraw()
 
 
 class BENDIT_OT_play_on_hardware(bpy.types.Operator):
@@ -119,7 +114,7 @@ class BENDIT_OT_play_on_hardware(bpy.types.Operator):
         self._timer = wm.event_timer_add(0.1, window=context.window)
         wm.modal_handler_add(self)
         context.workspace.status_text_set(tick(self._session, True)[1])
-        _redraw(context)
+        redraw_3d(context)
         return {"RUNNING_MODAL"}
 
     def modal(self, context: Any, event: Any) -> set[str]:
@@ -148,7 +143,7 @@ class BENDIT_OT_play_on_hardware(bpy.types.Operator):
             bpy.ops.screen.animation_cancel(restore_frame=True)
         context.window_manager.event_timer_remove(self._timer)
         context.workspace.status_text_set(None)
-        _redraw(context)
+        redraw_3d(context)
 
 
 class BENDIT_OT_stop_hardware(bpy.types.Operator):
@@ -178,7 +173,7 @@ class BENDIT_OT_refresh_ports(bpy.types.Operator):
         found = hardware_props.refresh_ports()
         self.report({"INFO"}, f"{len(found)} serial port(s)" + (": " + ", ".join(found)
                                                                  if found else ""))
-        _redraw(context)
+        redraw_3d(context)
         return {"FINISHED"}
 
 

@@ -2,27 +2,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import bpy
 from bpy.props import EnumProperty, FloatProperty, IntProperty, StringProperty
 
 from . import bones, cables, curves, markers, targets
+from .reporting import guarded
 
 SUPPORTS = [("CLAMP", "Clamp", "Position and orientation fixed"),
             ("PIN", "Pin", "Position fixed"), ("NONE", "Free", "Not held")]
-
-
-def _guarded(op: bpy.types.Operator, work: Callable[[], str]) -> set[str]:
-    """Run ``work``; report its message, or the error a user can act on, never a traceback."""
-    try:
-        message = work()
-    except (ValueError, KeyError, RuntimeError) as exc:
-        op.report({"ERROR"}, str(exc))
-        return {"CANCELLED"}
-    op.report({"INFO"}, message)
-    return {"FINISHED"}
 
 
 def _active_rod(context: Any) -> str:
@@ -46,7 +35,7 @@ class BENDIT_OT_wire_from_bones(bpy.types.Operator):
         ("JOINTS", "Every joint", "A marker on every bone tail"), ("NONE", "None", "")])
 
     def execute(self, context: Any) -> set[str]:
-        return _guarded(self, lambda: "Wires: " + ", ".join(bones.wire_from_bones(
+        return guarded(self, lambda: "Wires: " + ", ".join(bones.wire_from_bones(
             context, segment_length_mm=self.segment_length_mm, support=self.support,
             markers=self.markers)))
 
@@ -62,7 +51,7 @@ class BENDIT_OT_wire_from_curves(bpy.types.Operator):
     support: EnumProperty(name="Start", items=SUPPORTS, default="CLAMP")
 
     def execute(self, context: Any) -> set[str]:
-        return _guarded(self, lambda: "Wires: " + ", ".join(curves.wire_from_curves(
+        return guarded(self, lambda: "Wires: " + ", ".join(curves.wire_from_curves(
             context, segment_length_mm=self.segment_length_mm, support=self.support)))
 
 
@@ -79,7 +68,7 @@ class BENDIT_OT_targets_from_keyframes(bpy.types.Operator):
             if ob is None or ob.type != "ARMATURE":
                 raise ValueError("Make the keyframed armature active")
             return f"{len(targets.targets_from_keyframes(ob, scene=context.scene))} poses"
-        return _guarded(self, work)
+        return guarded(self, work)
 
 
 class BENDIT_OT_targets_from_trajectory(bpy.types.Operator):
@@ -101,7 +90,7 @@ class BENDIT_OT_targets_from_trajectory(bpy.types.Operator):
             marker = settings.markers[settings.marker_index].name
             names = targets.targets_from_trajectory(ob, marker, self.count, scene=context.scene)
             return f"{len(names)} poses"
-        return _guarded(self, work)
+        return guarded(self, work)
 
 
 class BENDIT_OT_add_marker(bpy.types.Operator):
@@ -115,7 +104,7 @@ class BENDIT_OT_add_marker(bpy.types.Operator):
     marker_name: StringProperty(name="Name", default="")
 
     def execute(self, context: Any) -> set[str]:
-        return _guarded(self, lambda: "Marker " + markers.add_marker(
+        return guarded(self, lambda: "Marker " + markers.add_marker(
             context.scene, _active_rod(context), self.s, self.marker_name or None))
 
 
@@ -136,7 +125,7 @@ class BENDIT_OT_add_cable(bpy.types.Operator):
                                     anchor_location=scene.cursor.location, max_tension=self.max_tension)
             scene.bendit.cable_index = len(scene.bendit.cables) - 1
             return f"Cable {name}"
-        return _guarded(self, work)
+        return guarded(self, work)
 
 
 class BENDIT_OT_remove_cable(bpy.types.Operator):
@@ -154,7 +143,7 @@ class BENDIT_OT_remove_cable(bpy.types.Operator):
             name = settings.cables[settings.cable_index].name
             cables.remove_cable(context.scene, name)
             return f"Removed {name}"
-        return _guarded(self, work)
+        return guarded(self, work)
 
 
 class BENDIT_OT_add_guide(bpy.types.Operator):
@@ -175,7 +164,7 @@ class BENDIT_OT_add_guide(bpy.types.Operator):
             guide = settings.cables[settings.cable_index].guides.add()
             guide.rod, guide.s = rod, self.s
             return "Guide added"
-        return _guarded(self, work)
+        return guarded(self, work)
 
 
 CLASSES = (
