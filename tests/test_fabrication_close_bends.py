@@ -185,12 +185,6 @@ def test_a_coil_chord_extended_meets_the_next_templates_bend_and_both_neighbours
 
 
 
-def _straights(points: np.ndarray) -> list[float]:
-    bends = [0, *[k for k, a in enumerate(bend_angles(points), start=1) if a > 1e-4], len(points) - 1]
-    edges = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    return [float(edges[a:b].sum()) for a, b in zip(bends[:-1], bends[1:], strict=True)]
-
-
 def test_a_join_that_would_shorten_the_next_straight_below_d_min_is_not_made():
     # A bone chain's corner (28.5°) 2 mm before a template's first bend (60° the other way),
     # 8 mm on its 120° apex, 7 mm on its last bend: joined where the outer straights meet, the

@@ -33,7 +33,7 @@ COIL_POINTS_PER_TURN = 24
 # Hand-tool range for coils (mandrel on a lead screw), in units of the wire radius r and of l:
 COIL_RADIUS_RANGE = ("2*r", "0.3*l")  # mandrel radius + r; below 2r the wire cannot wrap
 COIL_PITCH_RANGE = ("2.5*r", "0.5*l")  # pitch >= 2.5 r keeps a gap between turns
-GEOMETRY_TOL = 1e-9  # relative to l, for "end point at (l, 0)" and collinearity
+GEOMETRY_TOL = 1e-9  # relative to l: how far a parameter, a straight, a vertex or the height may pass its limit
 BEND_TOL_DEG = 1e-6
 # Refinement-box bisections: the box's sides to 1/256 (all together), then 1/64 (each alone).
 BOX_BISECTIONS_TOGETHER, BOX_BISECTIONS_ALONE = 8, 6
@@ -197,10 +197,6 @@ class TemplateDef:
     @property
     def tunable_names(self) -> list[str]:
         return [p.name for p in self.params if p.kind == "tunable"]
-
-    @property
-    def fixed_names(self) -> list[str]:
-        return [p.name for p in self.params if p.kind == "fixed"]
 
     @property
     def num_vertices(self) -> int:
@@ -386,7 +382,7 @@ class TemplateDef:
         env = machine_env(machine)
         l = env["l"]
         problems: list[str] = []
-        tol = 1e-9 * l
+        tol = GEOMETRY_TOL * l
         for p in self.params:
             lo, hi = p.lower(env), p.upper(env)
             x = float(values[p.name])
@@ -470,23 +466,23 @@ def _polyline_problems(v: np.ndarray, env: dict[str, float], strict_ends: bool,
     for k, s in enumerate(straights):
         is_end = k == 0 or k == len(straights) - 1
         if is_end and len(straights) > 1:
-            if strict_ends and s < d_min / 2 - 1e-9 * l:
+            if strict_ends and s < d_min / 2 - GEOMETRY_TOL * l:
                 where = "start" if k == 0 else "end"
                 problems.append(f"end straight: {s * 1e3:.2f} mm at the template's {where} is shorter than "
                                 f"d_min/2 = {d_min / 2 * 1e3:.2f} mm")
             continue
         if len(straights) == 1:
             continue
-        if s < d_min - 1e-9 * l:
+        if s < d_min - GEOMETRY_TOL * l:
             problems.append(f"straight length: {s * 1e3:.2f} mm between bends is shorter than "
                             f"d_min = {d_min * 1e3:.2f} mm")
-    if v[:, 0].min() < -1e-9 * l or v[:, 0].max() > l * (1 + 1e-9):
+    if v[:, 0].min() < -GEOMETRY_TOL * l or v[:, 0].max() > l * (1 + GEOMETRY_TOL):
         problems.append(f"extent: the shape leaves its stretch 0 ≤ x ≤ l (x from {v[:, 0].min() * 1e3:.2f} "
                         f"to {v[:, 0].max() * 1e3:.2f} mm), so it would collide with a neighbour in series")
     height = float(np.abs(v[:, 1]).max())
     if coil is not None:
         height = max(height, float(np.abs(v[coil['segment'], 1])) + 2 * coil["radius"])
-    if height > env["h_max"] + 1e-9 * l:
+    if height > env["h_max"] + GEOMETRY_TOL * l:
         problems.append(f"height: {height * 1e3:.2f} mm exceeds h_max = {env['h_max'] * 1e3:.2f} mm")
     if quick and problems:
         return problems

@@ -8,7 +8,6 @@ expressions out, so every built-in goes through the same parser and checks as a 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -17,7 +16,6 @@ from typing import Any
 from .definition import TemplateDef, TemplateError, load_template_file
 
 GENERIC_NAME = "TG"
-DEG = math.pi / 180
 
 
 def _deg(x: float) -> str:

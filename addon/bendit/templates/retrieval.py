@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -27,9 +26,6 @@ class Match:
     values: dict[str, float]
     theta: float  # radians, in (−π, π]
     score: float  # estimated s(p_G, p_I), a fraction (0.025 = 2.5 %)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"type": self.type, "params": dict(self.values), "theta": self.theta, "score": self.score}
 
 
 def interpolation_weights(distances: np.ndarray) -> np.ndarray:
