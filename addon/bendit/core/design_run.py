@@ -9,7 +9,7 @@ import math
 import threading
 from collections import Counter
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from .template_stages import (
     run_generic,
     template_machine,
 )
+
+if TYPE_CHECKING:
+    from ..templates.database import Database
 
 
 @dataclasses.dataclass
@@ -340,7 +343,7 @@ def _refine(result: dict[str, Any], spec: dict[str, Any], state: dict[str, Any],
     generic = ShapeOutcome(
         stage=StageOutcome(name="generic", status="converged", seconds=0.0, iterations=0, evaluation=None,
                            tensions=g["tensions"], anchors=g["anchors"], regions=[], labelled={}),
-        built=built, shape=None,  # type: ignore[arg-type]
+        built=built, shape=None,
         slots=[SlotResult(rod=s["rod"], s_start=s["s_start"], s_end=s["s_end"], template=s["template"],
                           values=s["values"]) for s in g["slots"]])
     notes = unmatched_pins(spec, generic.slots)
@@ -363,7 +366,7 @@ def _refine(result: dict[str, Any], spec: dict[str, Any], state: dict[str, Any],
     return refined
 
 
-def _database(spec: dict[str, Any], notes: list[str], threads: int, progress: Callable | None = None) -> Any:
+def _database(spec: dict[str, Any], notes: list[str], threads: int, progress: Callable | None = None) -> Database:
     """The template database for the spec's wire and machine (built and cached if missing, on
     ``threads`` cores, the build's samples reported as stage "templates"; a note where it cannot
     be cached, so the next design builds it again)."""

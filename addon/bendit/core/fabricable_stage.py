@@ -29,7 +29,7 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -53,6 +53,11 @@ from .template_stages import (
     templated_model,
 )
 from .wire_choice import best_of_each_type, buildable_end, sweep
+
+if TYPE_CHECKING:
+    from ..templates.database import Database
+    from ..templates.definition import TemplateDef
+    from ..templates.retrieval import Match
 
 ALTERNATIVES = 6  # L of method.md §5
 CANDIDATES = 40  # matches checked at a time (in score order) for one that can meet the junctions
@@ -110,7 +115,7 @@ def slot_machine(built0: BuiltModel, slot: SlotResult) -> dict[str, Any]:
     return placed_limits(machine, chord_scale(built0.rod_points[rod], a, machine["template_length"]))
 
 
-def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Any, junctions: bool) -> list[_Choice]:
+def _choices(built0: BuiltModel, generic: ShapeOutcome, db: Database, junctions: bool) -> list[_Choice]:
     from ..templates import best_matches
 
     spec = built0.spec
@@ -162,7 +167,7 @@ def _usable(found: list[Any], machine: dict[str, Any], junction: tuple[float, fl
     return usable, keys
 
 
-def _every_type(db: Any, choices: list[_Choice]) -> None:
+def _every_type(db: Database, choices: list[_Choice]) -> None:
     """Each unpinned slot's buildable candidates also get the best buildable instance of every
     type retrieval left out (wire_choice.py)."""
     from ..templates import best_matches
@@ -176,7 +181,8 @@ def _every_type(db: Any, choices: list[_Choice]) -> None:
         c.candidates[end:end] = best_of_each_type(found, meets, {m.type for m in c.candidates[:end]})
 
 
-def _buildable_instance(match: Any, machine: dict[str, Any], junction: tuple[float, float], series: bool) -> bool:
+def _buildable_instance(match: Match, machine: dict[str, Any], junction: tuple[float, float],
+                        series: bool) -> bool:
     """Whether a match passes its own check and can meet the slot's junction bends."""
     from ..templates import get_template
 
@@ -185,13 +191,13 @@ def _buildable_instance(match: Any, machine: dict[str, Any], junction: tuple[flo
     return template.is_fabricable(values, machine) and not _rank(template, values, machine, junction, series)[0]
 
 
-def _rank(template: Any, values: dict[str, float], machine: dict[str, Any], junction: tuple[float, float],
+def _rank(template: TemplateDef, values: dict[str, float], machine: dict[str, Any], junction: tuple[float, float],
           series: bool) -> tuple[bool, bool]:
     return (bool(end_problems(template, values, machine, junction)),
             series and template.check(values, machine, strict_ends=True, quick=True) != [])
 
 
-def _keeps(choice: _Choice, template: Any, values: dict[str, float]) -> Callable[[dict[str, float]], bool]:
+def _keeps(choice: _Choice, template: TemplateDef, values: dict[str, float]) -> Callable[[dict[str, float]], bool]:
     """What refining this instance must keep: its check (with strict ends if it has them in series),
     and buildable junctions if it has them."""
     machine = choice.machine
@@ -268,7 +274,7 @@ def _next_candidates(built0: BuiltModel, choices: list[_Choice], generic: ShapeO
 
 
 def run_fabricable(built0: BuiltModel, generic: ShapeOutcome, threads: int, progress: Callable | None = None,
-                   cancel: threading.Event | None = None, database: Any = None,
+                   cancel: threading.Event | None = None, database: Database | None = None,
                    junctions: bool = True, in_wire: bool = False) -> ShapeOutcome:
     """``junctions``: candidates that can meet their slot's junction bends (template_ends.py)
     before those that cannot, and refined so that they still can; else the junctions are left

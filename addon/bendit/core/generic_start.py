@@ -15,13 +15,16 @@ its m1 makes the same angle with the template's height direction n0 (θ = 0) as 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..templates import similarity as sim
 from .model_build import BuiltModel
 from .rest_shape import plane_normal, reference_normal
+
+if TYPE_CHECKING:
+    from ..templates.database import Database
 
 SOFTENING_FLOOR = 1e-3  # mean relative change below which a pose asks for no softening there
 TIE = 1e-6  # relative: scores this close are equal up to the database's round-off
@@ -84,7 +87,7 @@ def weighted_scores(surrogate: np.ndarray, direction: np.ndarray, weights: np.nd
 
 
 def generic_starts(built: BuiltModel, edge_stiffness: list[np.ndarray], slots: list[tuple[int, float]],
-                   db: Any) -> list[list[dict[str, float]]]:
+                   db: Database) -> list[list[dict[str, float]]]:
     """Per slot (rod, arc start): the database's generic samples closest to the surrogates, all
     that tie with the best (empty where Stage 1 softened nothing measurable). Ties are real: a
     straight surrogate loaded alike at both ends cannot tell a template from its mirror image,

@@ -12,7 +12,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +23,9 @@ from .model_build import BuiltModel, build_model
 from .regions import Region
 from .rest_shape import Slot, TemplatedShape
 from .stages import StageOutcome, _run_native
+
+if TYPE_CHECKING:
+    from ..templates.database import Database
 
 GENERIC = "TG"
 CLEARANCE = 1.0  # original nodes kept at least this many d_min from a template's ends
@@ -57,7 +60,7 @@ class SlotResult:
 class ShapeOutcome:
     stage: StageOutcome
     built: BuiltModel
-    shape: TemplatedShape
+    shape: TemplatedShape | None  # None: no optimised shape (generic_without_optimising, a stored result)
     slots: list[SlotResult]
 
 
@@ -189,7 +192,8 @@ def slot_result(built: BuiltModel, shape: TemplatedShape, i: int, values: np.nda
                       scale=shape.scale(i))
 
 
-def _generic_start(built0: BuiltModel, regions: list[Region], stiffness: list[np.ndarray] | None, database: Any,
+def _generic_start(built0: BuiltModel, regions: list[Region], stiffness: list[np.ndarray] | None,
+                   database: Database,
                    tensions: list[dict[str, float]] | None, anchors: dict[str, list[float]] | None,
                    threads: int) -> tuple[list[Slot], np.ndarray]:
     """One T_G slot per template of the regions and their start: with Stage 1's ``stiffness``,
@@ -226,7 +230,7 @@ def _generic_start(built0: BuiltModel, regions: list[Region], stiffness: list[np
 def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[str, float]] | None,
                 threads: int, progress: Callable | None = None,
                 cancel: threading.Event | None = None, stiffness: list[np.ndarray] | None = None,
-                database: Any = None, anchors: dict[str, list[float]] | None = None) -> ShapeOutcome:
+                database: Database | None = None, anchors: dict[str, list[float]] | None = None) -> ShapeOutcome:
     """``stiffness``: Stage 1's per-pose edge stiffness; with it each slot starts from the generic
     sample that behaves most like it (generic_start.py), else from the straight T_G. Where the
     samples' wire has no equilibrium under the tensions (a soft start buckling), it starts from
@@ -244,7 +248,8 @@ def run_generic(built0: BuiltModel, regions: list[Region], tensions: list[dict[s
 
 
 def generic_without_optimising(built0: BuiltModel, regions: list[Region], stage1: StageOutcome,
-                               stiffness: list[np.ndarray], threads: int, database: Any = None) -> ShapeOutcome:
+                               stiffness: list[np.ndarray], threads: int,
+                               database: Database | None = None) -> ShapeOutcome:
     """Stage 3's input when the generic stage is skipped (the paper's "stages 1 + 3"): per slot
     the generic sample that matches Stage 1's softened wire (generic_start.py), θ = 0, with
     Stage 1's tensions and anchors."""
@@ -257,4 +262,4 @@ def generic_without_optimising(built0: BuiltModel, regions: list[Region], stage1
         k += len(slot.names)
         out.append(SlotResult(rod=built0.rod_names[slot.rod], s_start=slot.a / total,
                               s_end=min(1.0, (slot.a + slot.length) / total), template=GENERIC, values=values))
-    return ShapeOutcome(stage1, built0, None, out)  # type: ignore[arg-type]
+    return ShapeOutcome(stage1, built0, None, out)
