@@ -147,3 +147,29 @@ def test_file_names_are_unique_and_the_same_every_time(output, names, tmp_path, 
     planned = output_files.plan_files(output, ["a", "A"], "csv")
     assert [str(item.path) for item in planned] == names
     assert planned == output_files.plan_files(output, ["a", "A"], "csv")
+
+
+@pytest.mark.parametrize("output, names, reserved, paths", [
+    # A file of the format: that file for one rod, else its stem is the prefix ("out.csv_a.csv" before).
+    ("out/lamp.csv", ["a"], [], ["out/lamp.csv"]),
+    ("out/lamp.CSV", ["a", "b"], [], ["out/lamp_a.csv", "out/lamp_b.csv"]),
+    ("out/lamp.svg", ["a"], ["overview"], ["out/lamp_overview.svg", "out/lamp.svg"]),
+    ("out/lamp.svg", ["overview"], ["overview"], ["out/lamp_overview.svg", "out/lamp.svg"]),
+    ("out/.csv", ["a"], [], ["out/.csv_a.csv"]),  # no stem: a prefix as before
+    ("out/lamp.txt", ["a"], [], ["out/lamp.txt_a.csv"]),
+])
+def test_an_output_named_as_a_file_of_the_format_is_that_file(output, names, reserved, paths, tmp_path,
+                                                                monkeypatch):
+    from bendit.fabrication import output_files
+
+    monkeypatch.chdir(tmp_path)
+    extension = output.rsplit(".", 1)[-1].lower() if output.endswith((".csv", ".CSV", ".svg")) else "csv"
+    planned = output_files.plan_files(output, names, extension, reserved)
+    assert [str(item.path) for item in planned] == paths
+
+
+def test_export_of_one_rod_to_a_file_name_writes_that_file(tmp_path):
+    out = tmp_path / "made" / "program.csv"
+    assert main(["export", _result(tmp_path, "zig"), "--format", "lra", "-o", str(out), "--quiet"]) == 0
+    assert sorted(p.name for p in out.parent.iterdir()) == ["program.csv"]
+    assert out.read_text().startswith("length_mm,rotation_deg,angle_deg,command_deg,kind")

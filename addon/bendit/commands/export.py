@@ -1,8 +1,9 @@
 """``export RESULT --format lra|ybc|gcode|svg|diwire -o OUT``: bend programs and drawings.
 
 OUT is a directory (existing, or ending with a path separator) that receives one file per rod
-named after it, or a file prefix (``out/lamp`` gives ``out/lamp_<rod>.csv``; no ``_`` is
-added after a prefix ending in ``_``, ``-`` or ``.``). ``ybc`` files end in ``.ybc.csv`` so
+named after it, a file of the format (``out/lamp.csv``: that file for a one-rod result, else
+the prefix ``out/lamp``), or a file prefix (``out/lamp`` gives ``out/lamp_<rod>.csv``; no
+``_`` is added after a prefix ending in ``_``, ``-`` or ``.``). ``ybc`` files end in ``.ybc.csv`` so
 that they do not replace the ``lra`` files of the same rods. ``svg`` adds an
 overview sheet of all pieces (``overview.svg`` / ``<prefix>_overview.svg``) and draws each
 planar piece 1:1; ``diwire`` writes the original DIWire's binary stream. Names that clash get
@@ -39,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("export", help="bend program or 1:1 drawing per rod")
     parser.add_argument("result", help="result file (JSON) from simulate or design")
     parser.add_argument("--format", required=True, choices=sorted(FORMATS))
-    parser.add_argument("-o", "--output", required=True, help="directory or file prefix")
+    parser.add_argument("-o", "--output", required=True, help="directory, file of the format (one rod) or file prefix")
     parser.add_argument("--quiet", action="store_true", help="no summary on stderr")
     add_threads_argument(parser)
     parser.set_defaults(func=run)

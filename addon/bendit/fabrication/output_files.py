@@ -1,8 +1,9 @@
 """The files of one export: their names, and writing all of them or none.
 
-Names: OUT is a directory (it exists, or ends with a path separator) or a file prefix
-(``out/lamp`` gives ``out/lamp_<name>.<ext>``; no ``_`` after a prefix ending in ``_``, ``-``
-or ``.``). A name keeps ``A-Za-z0-9_.-`` and turns anything else into ``_``, so different rods
+Names: OUT is a directory (it exists, or ends with a path separator), a file of the format
+(``out/lamp.csv``: that file for a one-rod result, else the prefix ``out/lamp``) or a file
+prefix (``out/lamp`` gives ``out/lamp_<name>.<ext>``; no ``_`` after a prefix ending in ``_``,
+``-`` or ``.``). A name keeps ``A-Za-z0-9_.-`` and turns anything else into ``_``, so different rods
 can map to the same file (``leg 1`` and ``leg/1``). Such a clash is resolved in file order, so
 the same result always gives the same names: a reserved name (the overview sheet) keeps its
 own, and each later clash gets the first free suffix ``_2``, ``_3``, … Names are compared
@@ -48,10 +49,19 @@ class PlannedFile:
     renamed_from: Path | None = None  # the path the name would have had without a clash
 
 
-def _location(output: str) -> tuple[Path, str]:
-    """The directory the files go to, and the prefix of their names."""
+def _named_file(output: str, extension: str) -> bool:
+    """Whether OUT names a file of this format (``out/lamp.csv``) rather than a prefix."""
+    return (not output.endswith(("/", os.sep)) and not _is_dir(Path(output))
+            and Path(output).name.casefold().endswith(f".{extension}".casefold())
+            and len(Path(output).name) > len(extension) + 1)
+
+
+def _location(output: str, extension: str) -> tuple[Path, str]:
+    """The directory the files go to, and the prefix of their names (a named file's stem)."""
     if output.endswith(("/", os.sep)) or _is_dir(Path(output)):
         return Path(output), ""
+    if _named_file(output, extension):
+        output = output[:-len(extension) - 1]
     base = Path(output)
     separator = "" if output.endswith(("_", "-", ".")) else "_"
     return base.parent, f"{base.name}{separator}"
@@ -76,12 +86,14 @@ def _free_stem(stem: str, extension: str, taken: set[str]) -> str:
 def plan_files(output: str, names: Sequence[str], extension: str,
                reserved: Sequence[str] = ()) -> list[PlannedFile]:
     """Distinct paths for ``reserved`` names first (they keep theirs), then ``names`` in order;
-    returned in that order too."""
-    directory, prefix = _location(output)
+    returned in that order too. OUT naming a file of the format (``lamp.csv``) is that file
+    when there is one name, else the prefix ``lamp``."""
+    directory, prefix = _location(output, extension)
+    own = Path(output).name[:-len(extension) - 1] if _named_file(output, extension) and len(names) == 1 else None
     taken: set[str] = set()
     planned = []
-    for name in [*reserved, *names]:
-        stem = prefix + _safe_name(name)
+    for i, name in enumerate([*reserved, *names]):
+        stem = own if own is not None and i == len(reserved) else prefix + _safe_name(name)
         free = _free_stem(stem, extension, taken)
         taken.add(f"{free}.{extension}".casefold())
         clash = directory / f"{stem}.{extension}" if free != stem else None
