@@ -142,3 +142,15 @@ def test_version_names_the_package_and_the_spec_it_speaks(capsys):
         main(["--version"])
     assert done.value.code == 0
     assert capsys.readouterr().out == f"bendit {bendit.__version__} (spec v1: bendit_spec and bendit_result 1)\n"
+
+
+def test_quiet_and_threads_may_come_before_the_command(tmp_path, capsys):
+    # spec-v1 gives every command both; before the command they had been "unrecognized arguments".
+    out = tmp_path / "result.json"
+    assert main(["--quiet", "--threads", "1", "simulate", str(SPEC), "-o", str(out)]) == 0
+    assert capsys.readouterr().err == "" and json.loads(out.read_text())["poses"]
+    assert main(["--quiet", "validate", str(SPEC)]) == 0
+    assert capsys.readouterr() == ("", "")
+    with pytest.raises(SystemExit) as refused:
+        main(["--threads", "0", "validate", str(SPEC)])
+    assert refused.value.code == 2

@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     # Frames are solved in order, each from the previous one's equilibrium, and each is a
     # one-pose problem: the optimiser's pose parallelism has one pose to run.
-    parser.add_argument("--threads", type=positive_int, default=1,
+    parser.add_argument("--threads", type=positive_int, default=None,
                         help="threads for each frame's solve (default 1; a frame is one pose, "
                              "so more do not make it faster)")
     parser.set_defaults(func=run)
@@ -240,7 +240,7 @@ def run(args: argparse.Namespace) -> int:
                   "by more", file=sys.stderr)
     try:
         solutions = fit_frames(job.result, job.frames, progress=_printer(args.quiet),
-                               threads=args.threads)
+                               threads=args.threads or 1)
     except TrackingInputError as exc:
         print("\n".join(exc.problems), file=sys.stderr)
         return 2
