@@ -113,8 +113,10 @@ def test_every_unmakeable_bend_of_every_rod_is_one_line(tmp_path, capsys):
     result = result_with([{"name": "bad", "rest_points": short}, {"name": "worse", "rest_points": short}])
     assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "out")]) == 2
     lines = capsys.readouterr().err.splitlines()
-    assert [line.split(": ")[0:2] for line in lines] == [["rod 'bad'", "bend 2"], ["rod 'bad'", "bend 4"],
-                                                      ["rod 'worse'", "bend 2"], ["rod 'worse'", "bend 4"]], lines
+    # Each names the JSON path (spec-v1: a problem line names it), then the rod and the bend.
+    assert [line.split(": ")[0:3] for line in lines] == [
+        ["rods[0].rest_points", "rod 'bad'", "bend 2"], ["rods[0].rest_points", "rod 'bad'", "bend 4"],
+        ["rods[1].rest_points", "rod 'worse'", "bend 2"], ["rods[1].rest_points", "rod 'worse'", "bend 4"]], lines
     assert all("shorter than d_min" in line for line in lines)
 
 

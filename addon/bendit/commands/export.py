@@ -40,7 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("export", help="bend program or 1:1 drawing per rod")
     parser.add_argument("result", help="result file (JSON) from simulate or design")
     parser.add_argument("--format", required=True, choices=sorted(FORMATS))
-    parser.add_argument("-o", "--output", required=True, help="directory, file of the format (one rod) or file prefix")
+    parser.add_argument("-o", "--output", required=True,
+                        help="directory, file of the format (one rod) or file prefix")
     parser.add_argument("--quiet", action="store_true", help="no summary on stderr")
     add_threads_argument(parser)
     parser.set_defaults(func=run)

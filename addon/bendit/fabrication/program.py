@@ -98,9 +98,10 @@ def bend_program(rod: dict[str, Any], rod_index: int, machine: Machine) -> BendP
     """Program for ``rods[rod_index]`` of a result, from its ``rest_points`` and templates.
 
     Coils become chords, collinear points merge, corners sharper than alpha_max are rounded,
-    and the limits are checked (FabricationError names the rod and the bend).
+    and the limits are checked (FabricationError names the rod's JSON path, the rod and the bend).
     """
     name = str(rod.get("name", f"rod{rod_index}"))
+    where = f"rods[{rod_index}].rest_points: rod {name!r}"  # the JSON path, and the rod as the user knows it
     try:
         points = as_points(rod.get("rest_points"))
     except ValueError as exc:
@@ -114,10 +115,10 @@ def bend_program(rod: dict[str, Any], rod_index: int, machine: Machine) -> BendP
     try:
         points, outgoing = round_corners(points, machine.alpha_max, machine.d_min)
     except FabricationError as exc:
-        raise FabricationError(f"rod {name!r}: {exc}") from None
+        raise FabricationError(f"{where}: {exc}") from None
     problems = fabrication_problems(points, machine.alpha_max, machine.d_min, machine.pin_radius)
     if problems:  # one line each, as the CLI reports invalid input
-        raise FabricationError("\n".join(f"rod {name!r}: {message}" for _, message in problems))
+        raise FabricationError("\n".join(f"{where}: {message}" for _, message in problems))
     steps = _steps(points, is_planar(points))
     for coil, start in sorted(zip(coils, coil_starts, strict=True), key=lambda c: -c[1]):
         edge = outgoing[start]
