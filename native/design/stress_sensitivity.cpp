@@ -17,13 +17,14 @@ double ks_of(const Eigen::VectorXd& ratio, double rho) {
   return max + std::log((rho * (ratio.array() - max)).exp().sum()) / rho;
 }
 
-// The KS entries: one ratio per section load row (two per stencil), then one per clamp wall
-// (its extrapolated load).
+// The KS entries: one ratio per section load row (two per stencil, a junction's summed), then
+// one per clamp wall (its extrapolated load).
 Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::MatrixX4d& load) {
   const int ns = static_cast<int>(load.rows());
   const auto& walls = m.clamp_walls();
+  const Eigen::MatrixX4d summed = junction_sums(m, load);
   Eigen::VectorXd ratio(ns + static_cast<int>(walls.size()));
-  for (int k = 0; k < ns; ++k) ratio[k] = vm.ratio(load.row(k).transpose());
+  for (int k = 0; k < ns; ++k) ratio[k] = vm.ratio(summed.row(k).transpose());
   for (size_t i = 0; i < walls.size(); ++i)
     ratio[ns + static_cast<int>(i)] = vm.ratio(walls[i].load(load));
   return ratio;
@@ -41,13 +42,14 @@ Eigen::MatrixX4d stress_ks_load_gradient(const Model& m, const Eigen::MatrixX4d&
   const auto& walls = m.clamp_walls();
   const int ns = static_cast<int>(load.rows());
   Eigen::MatrixX4d entry(ns + static_cast<int>(walls.size()), 4);
-  entry.topRows(ns) = load;
+  entry.topRows(ns) = junction_sums(m, load);
   for (size_t i = 0; i < walls.size(); ++i) entry.row(ns + static_cast<int>(i)) = walls[i].load(load).transpose();
   const Eigen::VectorXd ratio = entry_ratios(m, vm, load);
   const Eigen::ArrayXd w = (rho * (ratio.array() - ratio.maxCoeff())).exp();
   const Eigen::ArrayXd share = w / w.sum();  // d KS / d ratio
   Eigen::MatrixX4d out(entry.rows(), 4);
   for (int e = 0; e < entry.rows(); ++e) out.row(e) = share[e] * vm.gradient(entry.row(e).transpose()).transpose();
+  out.topRows(ns) = junction_sums(m, out.topRows(ns));  // to the stencils' own rows
   return out;
 }
 

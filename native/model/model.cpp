@@ -1,5 +1,7 @@
 #include "model/model.hpp"
 
+#include <algorithm>
+#include <functional>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -80,16 +82,23 @@ void Model::build_topology(const ModelInput& input) {
     const int n = static_cast<int>(input.rods.at(end.rod).rows());
     return first_local[end.rod] + (end.at_end ? n - 1 : 0);
   };
-  // Ends already joined through other joints (a three-way junction written pairwise, a joint
-  // given twice) share their node already: such a joint adds nothing, not even a stencil.
-  std::vector<const JointInput*> joining;
   for (const auto& joint : input.joints) {
     if (local_of(joint.a) == local_of(joint.b)) throw std::invalid_argument("a joint connects an end to itself");
     const int a = find_root(parent, local_of(joint.a)), b = find_root(parent, local_of(joint.b));
-    if (a == b) continue;
     parent[std::max(a, b)] = std::min(a, b);
-    joining.push_back(&joint);
   }
+  // The ends at each joined node, in the order the joints name them: the junctions, in the
+  // order of their first joint (a two-end junction's stencil runs from its joint's a to b).
+  std::vector<std::vector<RodEnd>> ends_at(total);
+  std::vector<int> junction_roots;
+  for (const auto& joint : input.joints)
+    for (const RodEnd& end : {joint.a, joint.b}) {
+      const int root = find_root(parent, local_of(end));
+      auto& ends = ends_at[root];
+      if (ends.empty()) junction_roots.push_back(root);
+      const auto same = [&](const RodEnd& e) { return e.rod == end.rod && e.at_end == end.at_end; };
+      if (std::none_of(ends.begin(), ends.end(), same)) ends.push_back(end);
+    }
   std::vector<int> global(total, -1);
   std::vector<Vec3> positions;
   rod_nodes_.resize(input.rods.size());
@@ -118,12 +127,41 @@ void Model::build_topology(const ModelInput& input) {
       stencils_.push_back({{nodes[j - 1], nodes[j], nodes[j + 1]}, {e, 1}, {e + 1, 1}});
     }
   }
-  num_joints_ = joining.size();
-  for (const JointInput* joint : joining) {
-    const EndEdge in = end_edge(*this, joint->a, true);
-    const EndEdge out = end_edge(*this, joint->b, false);
-    const int shared = node_index(joint->a.rod, joint->a.at_end ? rod_nodes_[joint->a.rod].size() - 1 : 0);
-    stencils_.push_back({{in.other_node, shared, out.other_node}, in.use, out.use});
+  const size_t first_joint = stencils_.size();
+  stencil_junction_.assign(first_joint, -1);
+  for (const int root : junction_roots) add_junction(ends_at[root]);
+  num_joints_ = stencils_.size() - first_joint;
+}
+
+// A stencil for every pair of the ends joined at one node: a rigid hub, which a moment crosses
+// from one end to any other without turning a third (place_halves sizes the pairs' half edges
+// so that they stand for it). Two ends give one stencil, as any node of a rod.
+void Model::add_junction(const std::vector<RodEnd>& ends) {
+  const int junction = ends.size() > 2 ? static_cast<int>(junction_edges_.size()) : -1;
+  if (junction >= 0) junction_edges_.emplace_back();
+  const RodEnd& first = ends.front();
+  const int shared = node_index(first.rod, first.at_end ? static_cast<int>(rod_nodes_[first.rod].size()) - 1 : 0);
+  for (size_t i = 0; i < ends.size(); ++i) {
+    if (junction >= 0) junction_edges_.back().push_back(end_edge(*this, ends[i], true).use.edge);
+    for (size_t j = i + 1; j < ends.size(); ++j) {
+      const EndEdge in = end_edge(*this, ends[i], true);
+      const EndEdge out = end_edge(*this, ends[j], false);
+      stencils_.push_back({{in.other_node, shared, out.other_node}, in.use, out.use});
+      stencil_junction_.push_back(junction);
+    }
+  }
+  if (junction < 0) return;
+  // Each end edge's half as the junction's stencils read it (node_stress_ratio sums them).
+  for (const int edge : junction_edges_.back()) {
+    JunctionHalf half;
+    for (int k = static_cast<int>(stencils_.size()) - 1; k >= 0 && stencil_junction_[k] == junction; --k) {
+      const BendTwistStencil& st = stencils_[k];
+      if (st.e.edge != edge && st.f.edge != edge) continue;
+      half.rows.push_back(2 * k + (st.e.edge == edge ? 0 : 1));
+      half.sign.push_back(st.e.edge == edge ? st.e.sign : st.f.sign);
+    }
+    for (int& s : half.sign) s *= half.sign.front() < 0 ? -1 : 1;  // relative to the first
+    junction_halves_.push_back(std::move(half));
   }
 }
 
@@ -148,8 +186,12 @@ void Model::build_rest_quantities() {
   rest_twist_.resize(ns);
   voronoi_length_.resize(ns);
   halves_.assign(ns, StencilHalves());
+  frame_offset_.assign(ns, 0.0);
   for (int k = 0; k < ns; ++k) {
     rest.ref_twist[k] = reference_twist(*this, rest, k);
+    // A junction's rest frames come round its cycle of pairs: two ends' may disagree by up to
+    // half a turn, where the stencil's averaged material frame vanishes. Its f frame turns back.
+    if (stencil_junction_[k] >= 0) frame_offset_[k] = -rest.ref_twist[k];
     const StencilConfig c = stencil_config(*this, rest, k);
     Eigen::Vector2d kappa;
     double twist;
@@ -283,13 +325,33 @@ void Model::place_halves(const std::vector<int>& clamp_node_of_edge, const std::
       be = 0.5 * rest_edge_length_[st.e.edge];
       bf = 0.5 * rest_edge_length_[st.f.edge];
     }
-    const double te = be + (free_end[st.e.edge] ? 0.5 * rest_edge_length_[st.e.edge] : 0.0);
-    const double tf = bf + (free_end[st.f.edge] ? 0.5 * rest_edge_length_[st.f.edge] : 0.0);
+    double te = be + (free_end[st.e.edge] ? 0.5 * rest_edge_length_[st.e.edge] : 0.0);
+    double tf = bf + (free_end[st.f.edge] ? 0.5 * rest_edge_length_[st.f.edge] : 0.0);
+    if (stencil_junction_[k] >= 0) {
+      const double hub = hub_scale(junction_edges_[stencil_junction_[k]], share, be, bf);
+      be *= hub, bf *= hub, te *= hub, tf *= hub;
+    }
     halves_[k].len_e = Eigen::Vector3d(be, be, te);
     halves_[k].len_f = Eigen::Vector3d(bf, bf, tf);
     voronoi_length_[k] = be + bf;
     twist_length_[k] = te + tf;
   }
+}
+
+// A junction's pair (e, f) stands for two half edges meeting at a rigid hub that the other
+// ends' halves hold too: eliminating the hub's turn from the star of half edges (compliance c_m
+// each, in proportion to their lengths) leaves the complete graph of pairs with compliance
+// c_e c_f sum_m 1 / c_m, exact for a round wire's isotropic bending, and twist within its ratio
+// GJ / EI. Where a clamp holds the hub (a half of length 0), the pairs keep their own halves.
+double Model::hub_scale(const std::vector<int>& edges, const std::function<double(int)>& share, double be,
+                        double bf) {
+  double inverse = 0;
+  for (const int edge : edges) {
+    const double s = share(edge);
+    if (!(s > 0)) return 1.0;
+    inverse += 1 / s;
+  }
+  return be * bf * inverse / (be + bf);
 }
 
 // The wall of the clamp whose rigid edge `rigid` stencil `near` shares: with the near stencil's

@@ -7,6 +7,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <array>
+#include <functional>
 #include <vector>
 
 #include "model/model_input.hpp"
@@ -17,8 +18,9 @@ namespace bendit {
 // such as the template database, name it and rebuild). 2: clamp walls at the clamp node;
 // 3: curvatures measure the turning angle (bend_twist_stencil.cpp); 4: a free end twists to
 // its end (Model::place_free_ends); 5: a stencil's stiffness is its two half edges' in series,
-// each in its own frame (StencilHalves).
-inline constexpr int kMechanicsRevision = 5;
+// each in its own frame (StencilHalves); 6: three or more joined ends meet at a rigid hub
+// (Model::add_junction, hub_scale).
+inline constexpr int kMechanicsRevision = 6;
 
 // An edge as seen from a stencil: `sign` = -1 when the stencil traverses it backwards.
 struct EdgeUse {
@@ -69,6 +71,14 @@ struct StencilHalves {
   bool straight = true;  // collinear at rest, frames agreeing: G_e = G_f = I, S diagonal
   Eigen::Matrix3d ge = Eigen::Matrix3d::Identity(), gf = Eigen::Matrix3d::Identity();
   Eigen::Vector3d len_e = Eigen::Vector3d::Zero(), len_f = Eigen::Vector3d::Zero();  // bending, bending, twist
+};
+
+// One end edge's half at a junction of three or more ends, as the junction's stencils read it:
+// their section load rows (solve/stress.hpp: two per stencil) and each row's sense relative to
+// the first (-1 where its stencil runs the edge the other way: its M_2 reads flipped).
+struct JunctionHalf {
+  std::vector<int> rows;
+  std::vector<int> sign;
 };
 
 struct CablePoint {
@@ -130,8 +140,12 @@ class Model {
     return Eigen::Vector3d(voronoi_length_[k], voronoi_length_[k], twist_length_[k]);
   }
   const StencilHalves& stencil_halves(int k) const { return halves_[k]; }
+  // A constant turn of stencil k's f material frame (0 but at junctions of 3+ ends, where it
+  // lines the pair's rest frames up).
+  double frame_offset(int k) const { return frame_offset_[k]; }
   const std::vector<bool>& fixed_dofs() const { return fixed_; }
   const std::vector<ClampWall>& clamp_walls() const { return walls_; }
+  const std::vector<JunctionHalf>& junction_halves() const { return junction_halves_; }
 
   // Round-wire stiffness of every edge (method.md Eq. 1).
   Eigen::MatrixX4d default_stiffness() const;
@@ -146,6 +160,9 @@ class Model {
 
  private:
   void build_topology(const ModelInput& input);
+  void add_junction(const std::vector<RodEnd>& ends);
+  static double hub_scale(const std::vector<int>& edges, const std::function<double(int)>& share, double be,
+                          double bf);
   void build_rest_quantities();
   void build_rest_frames(State& rest) const;
   void build_supports(const ModelInput& input);
@@ -167,10 +184,14 @@ class Model {
   Eigen::VectorXd rest_twist_;
   Eigen::VectorXd voronoi_length_, twist_length_;
   std::vector<StencilHalves> halves_;
+  std::vector<double> frame_offset_;
   Eigen::MatrixX3d rest_d1_;
   std::vector<bool> fixed_;
   std::vector<ClampWall> walls_;
   size_t num_joints_ = 0;  // joint stencils are the last ones
+  std::vector<int> stencil_junction_;               // per stencil: its junction of 3+ ends, or -1
+  std::vector<std::vector<int>> junction_edges_;     // per such junction: its ends' edges
+  std::vector<JunctionHalf> junction_halves_;
 };
 
 }  // namespace bendit

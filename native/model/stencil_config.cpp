@@ -18,7 +18,7 @@ StencilConfig stencil_config(const Model& m, const State& s, int k) {
   stencil_frame(s, st.e, c.d1e, c.d2e);
   stencil_frame(s, st.f, c.d1f, c.d2f);
   c.theta_e = st.e.sign * s.q[m.theta_dof(st.e.edge)];
-  c.theta_f = st.f.sign * s.q[m.theta_dof(st.f.edge)];
+  c.theta_f = st.f.sign * s.q[m.theta_dof(st.f.edge)] + m.frame_offset(k);
   c.ref_twist = s.ref_twist[k];
   return c;
 }

@@ -69,15 +69,27 @@ Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams&
   return loads;
 }
 
+Eigen::MatrixX4d junction_sums(const Model& m, Eigen::MatrixX4d loads) {
+  for (const JunctionHalf& half : m.junction_halves()) {
+    const auto sensed = [&](size_t i, const Eigen::Vector3d& moment) {
+      return Eigen::Vector3d(moment[0], half.sign[i] * moment[1], moment[2]);
+    };
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (size_t i = 0; i < half.rows.size(); ++i) sum += sensed(i, loads.row(half.rows[i]).head<3>().transpose());
+    for (size_t i = 0; i < half.rows.size(); ++i) loads.row(half.rows[i]).head<3>() = sensed(i, sum).transpose();
+  }
+  return loads;
+}
+
 Eigen::VectorXd node_stress_ratio(const Model& m, const State& s, const PoseParams& p) {
   const VonMises vm(m.material());
-  const Eigen::MatrixX4d loads = section_loads(m, s, p);
+  const Eigen::MatrixX4d raw = section_loads(m, s, p), loads = junction_sums(m, raw);
   Eigen::VectorXd node = Eigen::VectorXd::Zero(m.num_nodes());
   for (int row = 0; row < loads.rows(); ++row) {
     const int n = m.stencils()[row / 2].nodes[1];
     node[n] = std::max(node[n], vm.ratio(loads.row(row).transpose()));
   }
-  for (const ClampWall& w : m.clamp_walls()) node[w.node] = std::max(node[w.node], vm.ratio(w.load(loads)));
+  for (const ClampWall& w : m.clamp_walls()) node[w.node] = std::max(node[w.node], vm.ratio(w.load(raw)));
   return node;
 }
 

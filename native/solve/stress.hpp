@@ -49,6 +49,12 @@ HalfLoads section_load(const Model& m, const State& s, const PoseParams& p, int 
 // Every stencil's, rows 2k (edge e) and 2k + 1 (edge f).
 Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams& p);
 
+// Stencils' section loads (section_loads' rows) with each junction half edge's moment the sum of
+// the junction's stencils' on it (Model::junction_halves): at a hub every pair of ends carries a
+// share, and an end carries them all. The map is symmetric: applied to d f / d summed rows it
+// gives d f / d rows.
+Eigen::MatrixX4d junction_sums(const Model& m, Eigen::MatrixX4d loads);
+
 // The largest ratio of a stencil's half edges at each node (0 where no stencil is centred); at
 // a clamp node, its wall's (model.hpp, ClampWall).
 Eigen::VectorXd node_stress_ratio(const Model& m, const State& s, const PoseParams& p);

@@ -32,7 +32,7 @@ struct Fixture {
   Model model;
   PoseParams params;
   State state;
-  Fixture() : model(testing::joined_rods_with_cable()) {
+  explicit Fixture(const ModelInput& input = testing::joined_rods_with_cable()) : model(input) {
     params = model.default_params();
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> u(0.3, 3.0);
@@ -121,6 +121,15 @@ TEST(EnergyDerivatives, BendTwistGradientAndHessianIncludingJoint) {
   });
   check_hessian(f, bend_twist_energy, of_kind(add_bend_twist_hessian, HessianKind::Exact));
   check_partition(f, static_cast<int>(f.model.stencils().size()), add_bend_twist_gradient);
+}
+
+TEST(EnergyDerivatives, BendTwistGradientAndHessianAtAJunctionOfThreeEnds) {
+  const Fixture f(testing::junction_of_three_rods());
+  ASSERT_EQ(f.model.junction_halves().size(), 3u);  // three ends, each read by two pairs
+  check_gradient(f, bend_twist_energy, [](const Model& m, const State& s, const PoseParams& p, Eigen::VectorXd& g) {
+    add_bend_twist_gradient(m, s, p, g);
+  });
+  check_hessian(f, bend_twist_energy, of_kind(add_bend_twist_hessian, HessianKind::Exact));
 }
 
 TEST(EnergyDerivatives, CableWithStandoffArmsGradientAndHessian) {

@@ -34,8 +34,11 @@ TEST(StressAggregate, ValueOnlyKsMatchesTheOneWithDerivatives) {
 
 // d KS / d q and d KS / d stiffness against central differences of the KS value, on a state
 // whose axial forces and moments both count (strains of ~0.1 % and bends of a few degrees).
-TEST(StressAggregate, DerivativesMatchFiniteDifferencesWithAxialForces) {
-  const Model m(testing::joined_rods_with_cable());
+class StressDerivatives : public ::testing::TestWithParam<bool> {};
+
+// With a junction of three ends (GetParam()), its half edges' loads are summed (junction_sums).
+TEST_P(StressDerivatives, MatchFiniteDifferencesWithAxialForces) {
+  const Model m(GetParam() ? testing::junction_of_three_rods() : testing::joined_rods_with_cable());
   PoseParams p = m.default_params();
   const State s = testing::perturbed(m, m.rest_state(), 0.002, 0.02, 5);
   const double rho = 2;  // every entry's share counts
@@ -62,6 +65,8 @@ TEST(StressAggregate, DerivativesMatchFiniteDifferencesWithAxialForces) {
     }
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(StressAggregate, StressDerivatives, ::testing::Bool());
 
 // A straight wire pulled along its axis: sigma_v = N / A.
 TEST(StressAggregate, PureTensionIsForceOverArea) {

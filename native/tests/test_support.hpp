@@ -64,4 +64,18 @@ inline ModelInput joined_rods_with_cable() {
   return in;
 }
 
+// joined_rods_with_cable with a third rod leaving the same joined node: a junction of three
+// ends, whose stencils pair every two of them (Model::add_junction).
+inline ModelInput junction_of_three_rods() {
+  ModelInput in = joined_rods_with_cable();
+  const Eigen::Vector3d end = in.rods[0].row(in.rods[0].rows() - 1).transpose();
+  Eigen::MatrixX3d c = wavy_polyline(6, 0.03, 3, Eigen::Vector3d::Zero());
+  c = (c * Eigen::AngleAxisd(-1.9, Eigen::Vector3d(0.1, 0.4, 1).normalized()).toRotationMatrix().transpose())
+          .rowwise() + end.transpose();
+  c.row(0) = end.transpose();
+  in.rods.push_back(c);
+  in.joints.push_back({{1, false}, {2, false}});
+  return in;
+}
+
 }  // namespace bendit::testing
