@@ -17,6 +17,8 @@ from bendit.spec import normalize_spec
 from design_cases import variant
 from random_wires import softened_targets
 
+DATA = Path(__file__).parent / "data"
+
 
 def test_evaluations_without_equilibrium_in_a_row_stop_the_optimiser():
     built = build_model(normalize_spec(variant()))
@@ -147,3 +149,21 @@ def test_a_stages_progress_counts_on_across_its_legs():
         counts = [r["iteration"] for r in reports if r["stage"] == stage]
         assert len(counts) >= 3 and counts == sorted(counts), (stage, counts)
         assert all(r["error_max"] > 0 for r in reports if r["stage"] == stage and r["iteration"] > 0)
+
+
+@pytest.mark.parametrize("stages", [[], ["material"]])
+def test_a_cable_whose_max_tension_is_zero_stays_slack_and_changes_nothing(stages):
+    # Its tension had no room (0 <= tau <= 0): the start divided by the empty range and every
+    # objective was nan, the result unwritable. Now the design is the one without that cable.
+    spec = json.loads((DATA / "minimal_finger.json").read_text())
+    spec["options"] = {"stages": stages, "max_iterations": 30}
+    spare = json.loads(json.dumps(spec))
+    spare["cables"].append({**spec["cables"][0], "name": "spare", "max_tension": 0.0})
+    for pose in spare["poses"]:
+        pose["tensions"]["spare"] = 0.0
+    alone, with_spare = design_spec(spec), design_spec(spare)
+    assert with_spare["status"] == alone["status"]
+    assert all(p["tensions"]["spare"] == 0.0 and p["converged"] for p in with_spare["poses"])
+    assert [s["error_max"] for s in with_spare["stages"]] == [s["error_max"] for s in alone["stages"]]
+    flexor = [[p["tensions"]["flexor"] for p in r["poses"]] for r in (with_spare, alone)]
+    assert flexor[0] == flexor[1]

@@ -197,9 +197,13 @@ Eigen::VectorXd DesignProblem::initial_point() const {
     for (int k = 0; k < 3; ++k)
       if (anchor_index_[c][k] >= 0) y[anchor_index_[c][k]] = poses_[0].base.anchors(c, k);
   y.tail(settings_.shape_lo.size()) = settings_.shape_initial;
-  Eigen::VectorXd z = (y - lower_).cwiseQuotient(upper_ - lower_);
-  for (Eigen::Index i = 0; i < z.size(); ++i)
-    if (log_scaled_[i]) z[i] = 1 - std::log(y[i] / upper_[i]) / std::log(lower_[i] / upper_[i]);
+  // A variable without room (a cable whose max_tension is 0) stays at its bound: z = 0.
+  Eigen::VectorXd z = Eigen::VectorXd::Zero(y.size());
+  for (Eigen::Index i = 0; i < z.size(); ++i) {
+    if (!(upper_[i] > lower_[i])) continue;
+    z[i] = log_scaled_[i] ? 1 - std::log(y[i] / upper_[i]) / std::log(lower_[i] / upper_[i])
+                          : (y[i] - lower_[i]) / (upper_[i] - lower_[i]);
+  }
   return z.cwiseMax(0.0).cwiseMin(1.0);
 }
 
