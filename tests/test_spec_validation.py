@@ -229,6 +229,9 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
      "must be > 2"),
     ("stress_limit", put("options", {"stress_limit": 0}), "options.stress_limit",
      "must be in (0, 1]"),
+    # Stage 1 softens to no less than 1e-3 of the round wire: a factor of 1 or more labels nothing
+    ("label_threshold", put("options", {"label_threshold": 1}), "options.label_threshold",
+     "must be in (0, 0.99]"),
     ("threads_zero", put("options", {"threads": 0}), "options.threads", "must be >= 1"),
     ("algorithm", put("options", {"algorithm": "newton"}), "options.algorithm",
      'must be one of "by_stage", "auto", "mma", "ccsaq", "slsqp"'),

@@ -305,7 +305,8 @@ OPTIONS = Object(
         "user_templates": optional(Array(TemplateDefinition()), []),
         # Stage 3: the retrieved matches, or also picks chosen in the wire (core/wire_choice.py)
         "template_choice": optional(String(TEMPLATE_CHOICES), "similarity"),
-        "label_threshold": optional(POSITIVE, 0.2),
+        # Stage 1's stiffness stays above 1e-3 of the round wire's: a factor near 1 labels nothing.
+        "label_threshold": optional(Number(gt=0, le=0.99), 0.2),
         # stop a stage after this many evaluations without a 1e-3 relative gain (0: never)
         "stall_evaluations": optional(Number(integer=True, ge=0), 40),
     }
