@@ -346,3 +346,42 @@ def test_a_pinned_slot_refined_from_its_initial_values_is_noted():
     assert _unplaced_pins(SimpleNamespace(slots=slots)) == [
         "rod 'arm': the slot at s = 0.00–0.20 is pinned to ZZ, but none of its database shapes could be "
         "placed there: it was refined from ZZ's initial values (no similarity score)"]
+
+
+def _cancelled_when(stage: str, iteration: int):
+    """A progress callback that sets the returned event once ``stage`` reports ``iteration``."""
+    cancel = threading.Event()
+
+    def progress(p: dict) -> None:
+        if p["stage"] == stage and p["iteration"] >= iteration:
+            cancel.set()
+    return cancel, progress
+
+
+def test_a_cancel_while_the_template_database_builds_stops_it_and_keeps_the_input_wire(tmp_path, monkeypatch):
+    # The build had gone on to its end (18 s) and the generic stage had run once after it.
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path))
+    cancel, progress = _cancelled_when("templates", 1)
+    start = time.perf_counter()
+    result = design_spec(json.loads((DATA / "finger.json").read_text()), progress=progress, cancel=cancel)
+    assert time.perf_counter() - start < 8.0  # the finger's build alone takes longer on two cores
+    assert result["status"] == "cancelled"
+    assert [s["name"] for s in result["stages"]] == ["input", "material"]
+    assert result["summary"]["stage"] == "input"  # Stage 1's softening is no wire
+    assert list(tmp_path.iterdir()) == []  # nothing cached
+
+
+def test_a_design_cancelled_early_in_a_stage_keeps_the_better_wire_before_it():
+    # Cancelled at its first evaluation, the generic stage's best point had been the result,
+    # 12 mm off and beyond yield while the input wire was within it.
+    cancel, progress = _cancelled_when("generic", 1)
+    result = design_spec(json.loads((DATA / "finger.json").read_text()), progress=progress, cancel=cancel)
+    stages = {s["name"]: s for s in result["stages"]}
+    assert result["status"] == "cancelled" and stages["generic"]["status"] == "cancelled"
+    wires = [s for s in (stages["input"], stages["generic"])]
+    best = min(wires, key=lambda s: (s["max_stress_ratio"] > 1.0, s["error_max"]))
+    assert result["summary"]["stage"] == best["name"]
+    assert result["summary"]["error_max"] == pytest.approx(best["error_max"], rel=1e-9)
+    if best["name"] == "input":
+        assert any(n.startswith("cancelled in the generic stage: the result is the input stage's wire")
+                   for n in result["notes"])

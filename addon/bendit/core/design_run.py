@@ -169,10 +169,10 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     kwargs = {"threads": threads, "progress": progress, "cancel": cancel}
     outcomes: list[StageOutcome] = [run_stage(built, "input", tensions=None, anchors=None, **kwargs)]
     final_built, shape, material, generic = built, None, None, None
-    database = functools.cache(lambda: _database(spec, notes, threads, progress))  # once for both template stages
+    database = functools.cache(lambda: _database(spec, notes, threads, progress, cancel))  # once for both stages
 
-    def go_on() -> bool:
-        return outcomes[-1].status != "cancelled"
+    def go_on() -> bool:  # a cancel between stages (the database build, say) starts no other
+        return outcomes[-1].status != "cancelled" and not (cancel is not None and cancel.is_set())
 
     # Stage 1 starts from the spec's tensions: started on the baseline's optimum, where the yield
     # constraint is active, MMA stalls before the stiffness can move. The template stages start
@@ -180,7 +180,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     if "material" in requested and go_on():
         material = run_stage(built, "material", tensions=None, anchors=None, **kwargs)
         outcomes.append(material)
-    if "generic" in requested and go_on():
+    if "generic" in requested and go_on() and (material is None or not material.regions or database() is not None):
         if material is None or not material.regions:
             notes.append(f"generic: {_no_regions(spec, material)}, so no templates were placed")
         else:
@@ -192,7 +192,8 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
             if shape is not None:
                 outcomes.append(shape.stage)
                 final_built = shape.built
-    if "fabricable" in requested and "generic" not in requested and go_on():
+    if "fabricable" in requested and "generic" not in requested and go_on() and (
+            material is None or not material.regions or database() is not None):
         if material is None or not material.regions:
             notes.append(f"fabricable: {_no_regions(spec, material)}, so no templates were placed")
         else:  # stages 1 + 3: retrieval from the generic samples that match Stage 1
@@ -209,6 +210,8 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
             outcomes.append(shape.stage)
             final_built = shape.built
     final = outcomes[-1]
+    if cancel is not None and cancel.is_set():
+        final, final_built, shape = _best_when_cancelled(spec, outcomes, built, generic, shape, notes)
     if "fabricable" in requested and go_on() and (shape is None or shape.stage.name != "fabricable"):
         # Nothing fabricable came of the template stages: the wire to make is the input's.
         notes.append("no fabricable templates were placed: the result is the input wire with the input "
@@ -229,6 +232,35 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     result = _result(spec, final_built, outcomes, material, shape, notes, final)
     result["design_state"] = _design_state(spec, generic)
     return result
+
+
+def _best_when_cancelled(spec: dict[str, Any], outcomes: list[StageOutcome], built: BuiltModel,
+                         generic: ShapeOutcome | None, shape: ShapeOutcome | None,
+                         notes: list[str]) -> tuple[StageOutcome, BuiltModel, ShapeOutcome | None]:
+    """A cancelled design ends at the best wire it has, marked cancelled: the last stage's best
+    point, or an earlier stage's where that is within the stress limit and the last is not, or
+    misses the targets by less (a stage cancelled after a few evaluations is often far off).
+    Stage 1's per-edge softening is no wire: it counts only where it is the stage cancelled."""
+    last = outcomes[-1]
+    wires: list[tuple[StageOutcome, BuiltModel, ShapeOutcome | None]] = [(outcomes[0], built, None)]
+    if last.name == "material" and last.status == "cancelled":
+        wires.append((last, built, None))
+    for found in (generic, shape):
+        if found is not None and found.stage in outcomes and all(found.stage is not w[0] for w in wires):
+            wires.append((found.stage, found.built, found))
+    limit = spec["options"]["stress_limit"]
+
+    def key(wire: tuple[StageOutcome, BuiltModel, ShapeOutcome | None]) -> tuple[bool, float, int]:
+        record = wire[0].record()
+        return record["max_stress_ratio"] > limit, record["error_max"], -outcomes.index(wire[0])
+
+    best = min(wires, key=key)
+    chosen = dataclasses.replace(best[0], status="cancelled")
+    if best[0] is not last:
+        notes.append(f"cancelled in the {last.name} stage: the result is the {best[0].name} stage's wire, the "
+                     f"best so far (max error {1e3 * key(best)[1]:.2f} mm, the {last.name} stage's best point "
+                     f"{1e3 * key((last, built, None))[1]:.2f} mm)")
+    return chosen, best[1], best[2]
 
 
 UNPLACED = "none of its database shapes could be placed there"
@@ -366,18 +398,24 @@ def _refine(result: dict[str, Any], spec: dict[str, Any], state: dict[str, Any],
     return refined
 
 
-def _database(spec: dict[str, Any], notes: list[str], threads: int, progress: Callable | None = None) -> Database:
+def _database(spec: dict[str, Any], notes: list[str], threads: int, progress: Callable | None = None,
+              cancel: threading.Event | None = None) -> Database | None:
     """The template database for the spec's wire and machine (built and cached if missing, on
     ``threads`` cores, the build's samples reported as stage "templates"; a note where it cannot
-    be cached, so the next design builds it again)."""
+    be cached, so the next design builds it again); None if the design is cancelled meanwhile."""
     from ..templates import load_database
+    from ..templates.database import BuildCancelled
 
     def report(done: int, total: int) -> None:
         if progress is not None:
             progress({"stage": "templates", "iteration": done, "total": total, "objective": 0.0,
                       "error_max": 0.0, "stress_ratio": 0.0})
 
-    db = load_database(spec["material"], template_machine(spec), progress=report, threads=threads)
+    try:
+        db = load_database(spec["material"], template_machine(spec), progress=report, threads=threads,
+                           cancel=cancel)
+    except BuildCancelled:
+        return None
     if db.cache_problem is not None:
         notes.append(f"the template database was built for this design only: it cannot be cached "
                      f"({db.cache_problem}); set BENDIT_CACHE_DIR to a writable directory")

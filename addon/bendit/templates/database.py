@@ -169,13 +169,17 @@ def fabricable_samples(machine: dict[str, Any], max_per_template: int, templates
 
 
 # ---- build ---------------------------------------------------------------------------------
+class BuildCancelled(RuntimeError):
+    """``cancel`` was set while the database was built: nothing was built or cached."""
+
+
 def build_database(material: dict[str, Any], machine: dict[str, Any], progress: Progress | None = None,
                    generic_levels: tuple[int, ...] | None = None,
                    max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None,
-                   templates: list[str] | None = None) -> Database:
-    """Simulate every sample (native solver on Python threads; it releases the GIL) and score.
-    The samples are checked at the material's wire radius, whoever asks (a design passes it in
-    the machine, `templates build` did not: its checks had used l / 40)."""
+                   templates: list[str] | None = None, cancel: threading.Event | None = None) -> Database:
+    """Simulate every sample (native solver on Python threads; it releases the GIL) and score,
+    at the material's wire radius. BuildCancelled once ``cancel`` is set (the samples in hand
+    finish; the others are skipped)."""
     start, cpu_start = time.perf_counter(), time.process_time()
     machine = {**machine, "wire_radius": float(material["radius"])}
     settings = database_settings(material, machine, generic_levels, max_per_template, templates)
@@ -223,6 +227,8 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
     lock = threading.Lock()
 
     def run(job: tuple[str, int, str]) -> None:
+        if cancel is not None and cancel.is_set():
+            return
         pts = polyline(job)
         response, failures = sim.end_response(pts, l, mat, job[2])
         solves = len(sim.PLANAR_SOLVED) if np.abs(pts[:, 2]).max() < 1e-12 else len(sim.LOAD_DIRECTIONS)
@@ -237,8 +243,12 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
 
     # Expensive jobs first, so the threads finish together.
     order = sorted(jobs, key=lambda j: -len(sim.rod_points(polyline(j), l)))
+    if progress:
+        progress(0, len(jobs))  # a build takes seconds before its first sample is in
     with ThreadPoolExecutor(max_workers=threads or os.cpu_count() or 2) as pool:
         list(pool.map(run, order))
+    if cancel is not None and cancel.is_set():
+        raise BuildCancelled("the template database build was cancelled")
 
     half = len(sim.LOAD_DIRECTIONS)
     g_b = np.full((len(gp), half, 3), np.nan)
@@ -352,11 +362,11 @@ def load_database(material: dict[str, Any], machine: dict[str, Any], progress: P
                   path: str | Path | None = None, force: bool = False,
                   generic_levels: tuple[int, ...] | None = None,
                   max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None,
-                  templates: list[str] | None = None) -> Database:
+                  templates: list[str] | None = None, cancel: threading.Event | None = None) -> Database:
     """The database for this material and machine: read from the cache, or built and cached when
     missing, damaged or built for other settings. ``generic_levels`` (w, h1, h2 levels) and
     ``max_per_template`` set the sample counts, ``templates`` the fabricable types (default: all
-    registered; small values for tests)."""
+    registered; small values for tests); ``cancel`` stops a build (BuildCancelled)."""
     path = Path(path) if path is not None else database_path(material, machine)
     wanted = database_settings(material, machine, generic_levels, max_per_template, templates)
     if not force and path.is_file():
@@ -367,7 +377,7 @@ def load_database(material: dict[str, Any], machine: dict[str, Any], progress: P
         if db is not None and json.dumps(db.settings, sort_keys=True) == json.dumps(wanted, sort_keys=True):
             return db
     problem = cache_problem(path)  # known before the build, not after its 30 s
-    db = build_database(material, machine, progress, generic_levels, max_per_template, threads, templates)
+    db = build_database(material, machine, progress, generic_levels, max_per_template, threads, templates, cancel)
     if problem is not None:
         db.cache_problem = problem
         return db
