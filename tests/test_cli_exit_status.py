@@ -154,3 +154,16 @@ def test_quiet_and_threads_may_come_before_the_command(tmp_path, capsys):
     with pytest.raises(SystemExit) as refused:
         main(["--threads", "0", "validate", str(SPEC)])
     assert refused.value.code == 2
+
+
+def test_a_reader_that_goes_away_gets_no_traceback(tmp_path):
+    # `templates info | head -3` had ended in a BrokenPipeError traceback.
+    import subprocess
+    import sys
+
+    job = subprocess.Popen([sys.executable, "-m", "bendit", "validate", str(SPEC)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert job.stdout is not None and job.stderr is not None
+    job.stdout.close()  # before the command prints its "ok"
+    err = job.stderr.read()
+    assert job.wait(timeout=60) == 141 and "Traceback" not in err, err

@@ -115,3 +115,26 @@ def test_a_fifo_is_written_through_not_replaced(tmp_path: Path) -> None:
         assert json.loads(os.read(reader, 1 << 16)) == {"a": 1}
     finally:
         os.close(reader)
+
+
+def test_sigterm_while_a_result_is_written_leaves_no_temporary_file(tmp_path):
+    # SIGTERM had killed the process in the write: a 4 MB piece of a 40 MB result stayed beside it.
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "result.json"
+    spec = Path(__file__).parent / "data" / "minimal_finger.json"
+    code = (
+        "import os, runpy, signal, sys\n"
+        "real = os.fsync\n"
+        "def fsync_then_term(fd):\n"
+        "    real(fd)\n"
+        "    os.kill(os.getpid(), signal.SIGTERM)\n"
+        "os.fsync = fsync_then_term\n"
+        f"sys.argv = ['bendit', 'simulate', {str(spec)!r}, '-o', {str(out)!r}, '--quiet']\n"
+        "runpy.run_module('bendit', run_name='__main__')\n")
+    job = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert job.returncode == 128 + signal.SIGTERM, job.stderr
+    assert job.stderr.strip().endswith("terminated") and "Traceback" not in job.stderr
+    assert list(tmp_path.iterdir()) == []

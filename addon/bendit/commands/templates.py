@@ -9,7 +9,7 @@ import time
 from typing import Any
 
 from ..spec import machine_defaults
-from .common import positive_int
+from .common import ProgressLine, positive_int
 
 SPRING_STEEL = {"youngs_modulus": 209e9, "shear_modulus": 80e9, "yield_strength": 1.6e9, "density": 7850.0}
 # Wire radii (mm) a desktop bender takes, with room; outside, the number is taken for a slip of
@@ -87,21 +87,24 @@ def run_build(args: argparse.Namespace) -> int:
         print(f"cannot cache the database: {problem} (set BENDIT_CACHE_DIR to a writable directory)",
               file=sys.stderr)
         return 1
-    last = [0.0]
+    last, line = [0.0], ProgressLine("simulating templates:")
 
     def progress(done: int, total: int) -> None:
         now = time.monotonic()
         if not args.quiet and (now - last[0] > 1 or done == total):
             last[0] = now
-            print(f"\rsimulating templates: {done}/{total}", end="" if done < total else "\n",
-                  file=sys.stderr, flush=True)
+            line(done, total)
 
     start = time.perf_counter()
     try:
         db = load_database(material, machine, progress=progress, force=args.force, threads=args.threads)
     except TemplateError as exc:  # a user template's box that is empty for this radius's machine
+        line.end()
         print(f"cannot build the database: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # "interrupted" on a line of its own
+        line.end()
+        raise
     took = time.perf_counter() - start
     print(f"{db.path}: {db.num_generic} generic, {db.num_fabricable} fabricable samples; "
           f"built in {db.build_seconds:.1f} s ({'cached' if took < 0.5 * db.build_seconds else 'new'})")
