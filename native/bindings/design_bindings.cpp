@@ -79,12 +79,10 @@ void register_design_bindings(py::module_& m) {
       .def_property_readonly("num_variables", &DesignProblem::num_variables)
       .def("initial_point", &DesignProblem::initial_point)
       .def("pose_params", &DesignProblem::pose_params)
-      .def("physical", &DesignProblem::physical)
       .def("set_warm_states", &DesignProblem::set_warm_states)
       .def("accept", &DesignProblem::accept)
       .def_property("objective_scale", &DesignProblem::objective_scale, &DesignProblem::set_objective_scale)
       .def("shape_values", &DesignProblem::shape_values)
-      .def_property_readonly("model", &DesignProblem::model, py::return_value_policy::copy)
       .def("evaluate", [](DesignProblem& p, const Eigen::VectorXd& z, int threads) {
         py::gil_scoped_release release;
         return p.evaluate(z, threads);

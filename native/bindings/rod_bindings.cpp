@@ -69,25 +69,16 @@ void register_rod_bindings(py::module_& m) {
       .def_property_readonly("num_nodes", &Model::num_nodes)
       .def_property_readonly("num_edges", &Model::num_edges)
       .def_property_readonly("num_dofs", &Model::num_dofs)
-      .def_property_readonly("num_cables", &Model::num_cables)
       .def("rod_nodes", &Model::rod_nodes)
       .def("rod_edges", &Model::rod_edges)
       .def_property_readonly("rest_positions", &Model::rest_positions)
       .def_property_readonly("rest_edge_length", &Model::rest_edge_length)
-      .def_property_readonly("edge_nodes", &Model::edge_nodes)
-      .def_property_readonly("fixed_dofs", &Model::fixed_dofs)
-      .def_property_readonly("stencil_nodes", [](const Model& mo) {
-        std::vector<std::array<int, 3>> n;
-        for (const auto& s : mo.stencils()) n.push_back(s.nodes);
-        return n;
-      })
       .def("default_stiffness", &Model::default_stiffness)
       .def("self_weight", &Model::self_weight)
       .def("default_params", &Model::default_params)
       .def("rest_state", &Model::rest_state)
       .def("moved_state", &Model::moved_state);
 
-  m.def("energy", &total_energy, "Total potential energy of a pose");
   m.def("gradient", &total_gradient, "Energy gradient over all dofs");
   m.def("node_stress_ratio", &node_stress_ratio, "Von Mises stress / yield per node");
   m.def("cable_lengths", &cable_lengths, "Route length per cable");

@@ -510,7 +510,7 @@ std::optional<State> DesignProblem::predicted_start(int t, const PoseParams& par
 
 DesignProblem::PoseResult DesignProblem::evaluate_pose(int t, const PoseParams& params, State state,
                                                        const StaticSolver* previous,
-                                                       const Eigen::VectorXd& shape) const {
+                                                       const Eigen::VectorXd& shape) {
   PoseResult r;
   StaticSolver& solver = *solvers_[t];
   if (previous != nullptr) {

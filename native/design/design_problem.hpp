@@ -1,7 +1,8 @@
-// The design problem of method.md §2 on a fixed rest shape (input baseline and Stage 1):
+// The design problem of method.md §2:
 //   min  1/2 sum_t |S x_t - x^_t|^2 + w_c/2 sum_t |tau_t|^2 + R(p)
 //   s.t. equilibrium in every pose, KS_rho(sigma_v / sigma_y) <= limit in every pose,
-// over per-pose edge stiffness (Stage 1), per-pose tensions and shared anchor positions.
+// over per-edge stiffness (Stage 1), per-pose tensions, shared anchor positions and the rest
+// shape's parameters (the template stages: shape_sensitivity differences the rest shape).
 // Gradients by the adjoint method: one extra solve per pose and per function with the
 // factorisation of that pose's equilibrium.
 #pragma once
@@ -94,7 +95,7 @@ class DesignProblem {
   void accept(const DesignEvaluation& e);
   // Warm starts for the next evaluation (one state per pose), e.g. a previous frame's equilibria.
   void set_warm_states(std::vector<State> states);
-  // Physical value of each variable, and which kind it is (0 stiffness, 1 tension, 2 anchor).
+  // Physical value of each variable (stiffness ratio, tension, anchor coordinate, shape parameter).
   // Stiffness ratios are log-scaled, u = beta^(1 - z): compliance spans three decades, and a
   // linear scale gives a step near u = 1 a thousandth of the effect of the same step near beta.
   Eigen::VectorXd physical(const Eigen::VectorXd& z) const;
@@ -116,8 +117,9 @@ class DesignProblem {
   struct PoseResult;
   void layout_variables();
   SolveOptions solve_options() const;  // settings_.solve, or its warm budget once warm_known_
+  // Solves pose t with its own solver (solvers_[t]: one thread each), so not const.
   PoseResult evaluate_pose(int t, const PoseParams& params, State state, const StaticSolver* previous,
-                           const Eigen::VectorXd& shape) const;
+                           const Eigen::VectorXd& shape);
   std::shared_ptr<const Model> model_with_shape(const Eigen::VectorXd& values) const;
   std::shared_ptr<const Model> model_with_rods(std::vector<Eigen::MatrixX3d> rods) const;
   // A model at a shape moved by +-h along one parameter, and whether it holds its supports where
@@ -170,7 +172,8 @@ class DesignProblem {
   DesignSettings settings_;
   Eigen::VectorXd lower_, upper_;
   Eigen::Array<bool, Eigen::Dynamic, 1> log_scaled_;  // stiffness variables
-  // Variable indices: stiffness_[t] (4 per edge), tension_[t] (per cable), anchor_ (3 per cable, -1 fixed).
+  // Variable indices: stiffness_begin_[t] (4 per edge), tension_begin_[t] (per cable), anchor_index_
+  // (3 per cable, -1 fixed).
   std::vector<int> stiffness_begin_, tension_begin_;
   std::vector<std::array<int, 3>> anchor_index_;
   Eigen::MatrixX4d reference_stiffness_;

@@ -53,10 +53,6 @@ Eigen::MatrixX4d stress_ks_load_gradient(const Model& m, const Eigen::MatrixX4d&
   return out;
 }
 
-double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho) {
-  return stress_ks_of_loads(m, section_loads(m, s, p), rho);
-}
-
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho) {
   const VonMises vm(m.material());
   const int ns = static_cast<int>(m.stencils().size());

@@ -19,8 +19,6 @@ struct StressAggregate {
 };
 
 StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParams& p, double rho);
-// The same KS value without derivatives (the shape stages' finite differences need only it).
-double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho);
 // Its pieces, for differences that recompute only some stencils' section loads (solve/stress.hpp):
 // the KS of given loads with m's walls.
 double stress_ks_of_loads(const Model& m, const Eigen::MatrixX4d& load, double rho);

@@ -198,7 +198,6 @@ void Model::build_rest_quantities() {
     stencil_strains(c, kappa, twist);
     rest_curvature_.row(k) = kappa.transpose();
     rest_twist_[k] = twist;
-    voronoi_length_[k] = 0.5 * (rest_edge_length_[stencils_[k].e.edge] + rest_edge_length_[stencils_[k].f.edge]);
     half_edge_maps(c, halves_[k]);
   }
   rest_d1_ = rest.ref_d1;

@@ -119,7 +119,6 @@ class Model {
   int num_cables() const { return static_cast<int>(cables_.size()); }
 
   int node_index(int rod, int local_node) const { return rod_nodes_[rod][local_node]; }
-  int edge_index(int rod, int local_edge) const { return rod_edges_[rod][local_edge]; }
   const std::vector<int>& rod_nodes(int rod) const { return rod_nodes_[rod]; }
   const std::vector<int>& rod_edges(int rod) const { return rod_edges_[rod]; }
 

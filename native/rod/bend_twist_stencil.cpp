@@ -99,7 +99,7 @@ void scatter_edge_angle(const Vec3& de, const Vec3& df, int col, Mat11& h) {
   h.row(col).head<9>() += v.head<9>().transpose();
 }
 
-// Hessian of one curvature component. `d_other` is m2~ for kappa1, m1~ for kappa2 with
+// Hessian of one curvature component. `dt` is m2~ for kappa1, m1~ for kappa2 with
 // sign s = +1 for kappa1, -1 for kappa2 (kappa1 = kb.m2~, kappa2 = -kb.m1~).
 Mat11 curvature_hessian(const Geometry& g, double kappa, const Vec3& tt, const Vec3& dt,
                         const Vec3& de_vec, const Vec3& df_vec, double s) {

@@ -21,7 +21,7 @@ namespace bendit {
 
 struct SolveOptions {
   int max_iterations = 100;  // per load step
-  double tolerance = 1e-9;   // on the scaled gradient norm (see residual_scale)
+  double tolerance = 1e-9;   // on the scaled gradient norm (see scaled_residual)
   int max_load_steps = 64;
   // Step halvings a line search may try before the Newton iteration fails (a step of 2^-40 of
   // Newton's barely moves the wire; a solve stuck there fails after many such iterations).

@@ -12,6 +12,11 @@
 namespace bendit {
 namespace {
 
+// The KS value alone, from the loads: the oracle the derivatives are differenced against.
+double stress_ks(const Model& m, const State& s, const PoseParams& p, double rho) {
+  return stress_ks_of_loads(m, section_loads(m, s, p), rho);
+}
+
 TEST(StressAggregate, ValueOnlyKsMatchesTheOneWithDerivatives) {
   const Model m(testing::joined_rods_with_cable());
   PoseParams p = m.default_params();
