@@ -81,6 +81,8 @@ def test_progress_before_the_first_evaluation_shows_no_error(tmp_path, capsys):
     assert main(["simulate", str(_spec_file(tmp_path)), "-o", str(out)]) == 0
     err = capsys.readouterr().err
     assert "[simulate] started" in err and "max error 0.00 mm" not in err
+    # each pose as it is solved: a large wire's take seconds each (19,808 edges: 17 s silent)
+    assert err.splitlines()[1:3] == ["[simulate] 1/2 poses solved", "[simulate] 2/2 poses solved"]
 
 
 def test_a_template_database_build_shows_its_progress(tmp_path, monkeypatch, capsys):

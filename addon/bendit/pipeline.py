@@ -32,10 +32,13 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
     threads = job_threads(spec, threads)
     built = build_model(spec)
     params = [built.pose_params(p) for p in spec["poses"]]
-    if progress:
-        progress({"stage": "simulate", "iteration": 0, "objective": 0.0, "error_max": 0.0,
-                  "stress_ratio": 0.0})
-    solutions = solve_poses(built, params, threads=threads)
+    def report(solved: int) -> None:
+        if progress:
+            progress({"stage": "simulate", "iteration": solved, "total": len(params), "objective": 0.0,
+                      "error_max": 0.0, "stress_ratio": 0.0})
+
+    report(0)
+    solutions = solve_poses(built, params, threads=threads, solved=report)
     poses = [pose_entry(built, p, s) for p, s in zip(spec["poses"], solutions, strict=True)]
     converged = all(p["converged"] for p in poses)
     result_spec = copy.deepcopy(spec)

@@ -67,6 +67,9 @@ def progress_printer(quiet: bool):
                 print(f"[templates] building the similarity database: {done}/{total} samples",
                       file=sys.stderr)
             return
+        if p["stage"] == "simulate" and p["iteration"] > 0:  # equilibria, not an optimisation
+            print(f"[simulate] {p['iteration']}/{p['total']} poses solved", file=sys.stderr)
+            return
         if p["iteration"] == 0:  # nothing evaluated yet: no error or stress to show
             print(f"[{p['stage']}] started", file=sys.stderr)
             return

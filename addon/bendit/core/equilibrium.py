@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -48,8 +50,20 @@ def solve_pose(built: BuiltModel, params: Any, state: Any | None = None,
                         stress_ratio=_native.node_stress_ratio(model, state, params))
 
 
-def solve_poses(built: BuiltModel, params: list[Any], threads: int = 2) -> list[PoseSolution]:
+def solve_poses(built: BuiltModel, params: list[Any], threads: int = 2,
+                solved: Callable[[int], None] | None = None) -> list[PoseSolution]:
+    """Every pose's equilibrium; ``solved(k)`` as the k-th is in (a large wire's take seconds)."""
+    count, lock = [0], threading.Lock()
+
+    def solve(p: Any) -> PoseSolution:
+        solution = solve_pose(built, p)
+        with lock:
+            count[0] += 1
+            if solved is not None:
+                solved(count[0])
+        return solution
+
     if threads <= 1 or len(params) <= 1:
-        return [solve_pose(built, p) for p in params]
+        return [solve(p) for p in params]
     with ThreadPoolExecutor(max_workers=threads) as pool:
-        return list(pool.map(lambda p: solve_pose(built, p), params))
+        return list(pool.map(solve, params))
