@@ -7,16 +7,15 @@ boxes, orderings). Neither raises on any input: garbage gives problems, not exce
 
 from __future__ import annotations
 
-import difflib
 import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from itertools import pairwise
 from typing import Any
 
 from ..polyline import point_at_fraction
 from .errors import ROOT, index_path, key_path
+from .json_values import is_finite, is_integer
 from .schema import (
     CORNER_ANGLE_DEG,
     MAX_WIRE_RADIUS_M,
@@ -27,19 +26,8 @@ from .schema import (
     SPEC,
     STAGES,
     TEMPLATE_TYPES,
-    Array,
-    Const,
-    Either,
-    Map,
-    Name,
-    Node,
-    Number,
-    Object,
-    Ref,
-    String,
-    TemplateDefinition,
-    Vector,
 )
+from .schema_walk import SchemaWalk
 
 # Edges over all rods after resampling (a 1 m wire at 0.01 mm): each costs every solve.
 # (20,000: a 10 m wire at 0.5 mm; a 25,000-edge solve had taken minutes.)
@@ -62,7 +50,7 @@ class JsonObject(dict[str, object]):
 
 def validate_spec(spec: object) -> list[str]:
     """All problems of ``spec``; an empty list means it is valid."""
-    walk = _SchemaWalk()
+    walk = SchemaWalk()
     walk.node(SPEC, spec, ROOT)
     walk.check_references()
     if isinstance(spec, dict):
@@ -72,148 +60,9 @@ def validate_spec(spec: object) -> list[str]:
 
 def validate_field(name: str, value: object, path: str) -> list[str]:
     """Problems of one top-level spec field on its own (e.g. a result's ``spec.machine``)."""
-    walk = _SchemaWalk()
+    walk = SchemaWalk()
     walk.node(SPEC.fields[name].node, value, path)
     return walk.problems
-
-
-@dataclass
-class _SchemaWalk:
-    problems: list[str] = field(default_factory=list)
-    names: dict[str, dict[str, str]] = field(default_factory=dict)  # kind -> name -> path
-    refs: list[tuple[str, str, object]] = field(default_factory=list)  # (path, kind, name)
-
-    def report(self, path: str, message: str) -> None:
-        self.problems.append(f"{path}: {message}")
-
-    def node(self, node: Node, value: object, path: str) -> None:
-        match node:
-            case Number():
-                self._number(node, value, path)
-            case Const():
-                if not _is_integer(value) or value != node.value:
-                    self.report(path, f"must be {node.value}")
-            case String() | Name() | Ref():
-                self._string(node, value, path)
-            case Vector():
-                self._vector(node, value, path)
-            case Array():
-                self._array(node, value, path)
-            case Map():
-                self._map(node, value, path)
-            case Object():
-                self._object(node, value, path)
-            case Either():
-                self._either(node, value, path)
-            case TemplateDefinition():
-                self._template(value, path)
-
-    def check_references(self) -> None:
-        for path, kind, name in self.refs:
-            if name not in self.names.get(kind, {}):
-                self.report(path, f"unknown {kind} {str(name)!r}")
-
-    def _number(self, node: Number, value: object, path: str) -> None:
-        kind = "an integer" if node.integer else "a number"
-        if not _is_number(value):
-            self.report(path, f"must be {kind}, got {_json_type(value)}")
-        elif not _is_finite(value):
-            got = value if isinstance(value, float) else "an integer beyond float range"
-            self.report(path, f"must be finite, got {got}")
-        elif node.integer and not isinstance(value, int):
-            self.report(path, f"must be an integer, got {value!r}")
-        elif not node.accepts(value):
-            self.report(path, f"must be {node.bounds_text()}")
-
-    def _string(self, node: String | Name | Ref, value: object, path: str) -> None:
-        if not isinstance(value, str):
-            self.report(path, f"must be a string, got {_json_type(value)}")
-        elif not value:
-            self.report(path, "must not be empty")
-        elif not _encodable(value):  # a lone surrogate (JSON "\ud800"): no file can hold it
-            self.report(path, "must be text UTF-8 can hold (it has a lone surrogate)")
-        elif isinstance(node, String) and node.choices and value not in node.choices:
-            self.report(path, "must be one of " + ", ".join(json.dumps(c) for c in node.choices))
-        elif isinstance(node, Name):
-            seen = self.names.setdefault(node.kind, {})
-            if value in seen:
-                self.report(path, f"duplicate {node.kind} name {value!r} (first at {seen[value]})")
-            else:
-                seen[value] = path
-        elif isinstance(node, Ref):
-            self.refs.append((path, node.kind, value))
-
-    def _vector(self, node: Vector, value: object, path: str) -> None:
-        if not isinstance(value, list):
-            self.report(path, f"must be an array of {node.length} numbers, got {_json_type(value)}")
-        elif len(value) != node.length:
-            self.report(path, f"must be {node.length} numbers, got {len(value)}")
-        else:
-            for i, item in enumerate(value):
-                self._number(Number(), item, index_path(path, i))
-                if node.limit is not None and _is_finite(item) and abs(item) > node.limit:
-                    self.report(index_path(path, i), f"must be within ±{node.limit:g} m of the origin, "
-                                                     f"got {item:g}")
-
-    def _array(self, node: Array, value: object, path: str) -> None:
-        if not isinstance(value, list):
-            self.report(path, f"must be an array, got {_json_type(value)}")
-            return
-        if node.max_items == node.min_items and len(value) != node.min_items:
-            self.report(path, f"needs exactly {node.min_items} {node.noun}")
-        elif len(value) < node.min_items:
-            self.report(path, f"needs at least {node.min_items} {node.noun}")
-        elif node.max_items is not None and len(value) > node.max_items:
-            self.report(path, f"needs at most {node.max_items} {node.noun}")
-        for i, item in enumerate(value):
-            self.node(node.item, item, index_path(path, i))
-
-    def _map(self, node: Map, value: object, path: str) -> None:
-        if not isinstance(value, dict):
-            self.report(path, f"must be an object, got {_json_type(value)}")
-            return
-        self._duplicates(value, path)
-        for key, item in value.items():
-            item_path = key_path(path, key)
-            self.refs.append((item_path, node.key_kind, key))
-            self.node(node.value, item, item_path)
-
-    def _duplicates(self, value: dict[str, object], path: str) -> None:
-        for key in getattr(value, "duplicate_keys", ()):
-            self.report(key_path(path, key), "duplicate key (JSON keeps only the last value)")
-
-    def _object(self, node: Object, value: object, path: str) -> None:
-        if not isinstance(value, dict):
-            self.report(path, f"must be an object, got {_json_type(value)}")
-            return
-        self._duplicates(value, path)
-        for key, member in node.fields.items():
-            if key in value:
-                self.node(member.node, value[key], key_path(path, key))
-            elif member.required:
-                self.report(key_path(path, key), "missing")
-        for key in value:
-            if key not in node.fields:
-                self.report(key_path(path, key), "unknown field" + _did_you_mean(key, node))
-
-    def _template(self, value: object, path: str) -> None:
-        from ..templates.definition import TemplateDef
-
-        if not isinstance(value, dict):
-            self.report(path, f"must be an object (a template definition), got {_json_type(value)}")
-            return
-        try:
-            TemplateDef(value)
-        except (ValueError, TypeError, KeyError, ArithmeticError) as exc:  # TemplateError is a ValueError
-            self.report(path, str(exc))
-
-    def _either(self, node: Either, value: object, path: str) -> None:
-        for alternative in node.alternatives:
-            if _node_json_type(alternative) == _json_type(value):
-                self.node(alternative, value, path)
-                return
-        wanted = " or ".join(_with_article(_node_json_type(a)) for a in node.alternatives)
-        self.report(path, f"must be {wanted}, got {_json_type(value)}")
 
 
 def _check_relations(spec: dict[str, object], report: Report) -> None:
@@ -252,7 +101,7 @@ def _check_rods(spec: dict[str, object], report: Report) -> dict[str, list[tuple
         half_length = sum(math.dist(a, b) for a, b in pairwise(usable)) / 2
         segment = rod.get("segment_length")
         # A rod of one edge has no interior node, so it can neither bend nor twist.
-        if _is_finite(segment) and segment > half_length:
+        if is_finite(segment) and segment > half_length:
             report(
                 key_path(path, "segment_length"),
                 f"must be <= half the rod length ({half_length:.6g} m) so the rod can bend",
@@ -270,7 +119,7 @@ def _check_coils(coils: object, path: str, report: Report) -> None:
         return
     spans = []
     for j, coil in enumerate(coils):
-        if not (isinstance(coil, dict) and _is_finite(coil.get("s_start")) and _is_finite(coil.get("s_end"))):
+        if not (isinstance(coil, dict) and is_finite(coil.get("s_start")) and is_finite(coil.get("s_end"))):
             continue
         if coil["s_start"] >= coil["s_end"]:  # type: ignore[operator]
             report(index_path(path, j), "s_start must be < s_end")
@@ -296,15 +145,15 @@ def _check_material(spec: dict[str, object], report: Report) -> None:
     if not isinstance(material, dict):
         return
     radius = material.get("radius")
-    if _is_finite(radius) and 0 < radius < MIN_WIRE_RADIUS_M:
+    if is_finite(radius) and 0 < radius < MIN_WIRE_RADIUS_M:
         report("material.radius", f"must be >= {MIN_WIRE_RADIUS_M:g} m (the machine defaults and the edges "
                                   "scale with it)")
-    elif _is_finite(radius) and radius > MAX_WIRE_RADIUS_M:
+    elif is_finite(radius) and radius > MAX_WIRE_RADIUS_M:
         report("material.radius", f"must be <= {MAX_WIRE_RADIUS_M:g} m (a wire; the machine defaults scale "
                                   "with it)")
     for key, (low, high) in MATERIAL_RANGES.items():
         value = material.get(key)
-        if _is_finite(value) and value > 0 and not low <= value <= high:
+        if is_finite(value) and value > 0 and not low <= value <= high:
             report(f"material.{key}", f"must be from {low:g} to {high:g} (a wire's material)")
 
 
@@ -313,10 +162,10 @@ def _template_length(spec: dict[str, object]) -> float | None:
     from .defaults import machine_defaults  # defaults validates with this module
 
     machine, material = spec.get("machine"), spec.get("material")
-    if isinstance(machine, dict) and _is_finite(machine.get("template_length")):
+    if isinstance(machine, dict) and is_finite(machine.get("template_length")):
         return float(machine["template_length"])
     radius = material.get("radius") if isinstance(material, dict) else None
-    if not (_is_finite(radius) and MIN_WIRE_RADIUS_M <= radius <= MAX_WIRE_RADIUS_M):
+    if not (is_finite(radius) and MIN_WIRE_RADIUS_M <= radius <= MAX_WIRE_RADIUS_M):
         return None
     return machine_defaults(float(radius))["template_length"]
 
@@ -337,7 +186,7 @@ def _check_edge_count(spec: dict[str, object], report: Report) -> None:
         if not given and length is not None and length > 0:
             segment = default_segment_length(points, length)
         corner = rod.get("corner_angle_deg", CORNER_ANGLE_DEG)
-        if _is_finite(segment) and segment > 0 and _is_finite(corner):
+        if is_finite(segment) and segment > 0 and is_finite(corner):
             counts.append((_resampled_edges(points, segment, corner), i, given))
     total = sum(edges for edges, _, _ in counts)
     if total <= MAX_EDGES * (1 + 1e-9):  # 0.1 / 5e-6 is 20000.000000000004
@@ -478,7 +327,7 @@ def _check_cable_routes(spec: dict[str, object], polylines: dict[str, list[tuple
 
 def _cable_point(point: object, polylines: dict[str, list[tuple[float, ...]]]) -> tuple[float, ...] | None:
     """Where a cable point (rod, s, offset) sits in the rest shape, or None if it is malformed."""
-    if not isinstance(point, dict) or not _is_finite(point.get("s")) or not isinstance(point.get("rod"), str):
+    if not isinstance(point, dict) or not is_finite(point.get("s")) or not isinstance(point.get("rod"), str):
         return None
     rod = polylines.get(point["rod"])
     offset = _vector(point.get("offset", [0.0, 0.0, 0.0]))
@@ -492,7 +341,7 @@ def _check_tension_limits(spec: dict[str, object], report: Report) -> None:
     limits = {
         cable["name"]: cable["max_tension"]
         for _, cable in _objects(spec, "cables")
-        if isinstance(cable.get("name"), str) and _is_finite(cable.get("max_tension"))
+        if isinstance(cable.get("name"), str) and is_finite(cable.get("max_tension"))
     }
     for i, pose in _objects(spec, "poses"):
         tensions = pose.get("tensions")
@@ -500,7 +349,7 @@ def _check_tension_limits(spec: dict[str, object], report: Report) -> None:
             continue
         for name, tension in tensions.items():
             limit = limits.get(name)
-            if limit is not None and _is_finite(tension) and tension > limit:
+            if limit is not None and is_finite(tension) and tension > limit:
                 report(
                     key_path(key_path(index_path("poses", i), "tensions"), name),
                     f"exceeds the cable's max_tension ({limit:g} N)",
@@ -516,11 +365,11 @@ def _check_servos(spec: dict[str, object], report: Report) -> None:
             continue
         path = key_path("servos", name)
         low, high, neutral = (_or_default(servo, k) for k in ("min_us", "max_us", "neutral_us"))
-        if not (_is_finite(low) and _is_finite(high)):
+        if not (is_finite(low) and is_finite(high)):
             continue
         if low >= high:
             report(key_path(path, "max_us"), f"must be > min_us ({low:g})")
-        elif _is_finite(neutral) and not low <= neutral <= high:
+        elif is_finite(neutral) and not low <= neutral <= high:
             report(
                 key_path(path, "neutral_us"), f"must be in [min_us, max_us] ([{low:g}, {high:g}])"
             )
@@ -567,7 +416,7 @@ def _check_options(spec: dict[str, object], report: Report) -> None:
                    "must be one of " + ", ".join(json.dumps(c) for c in (*TEMPLATE_TYPES, *user))
                    + " (the built-ins and options.user_templates)")
         rod, slot = pin.get("rod"), pin.get("slot")
-        if not (isinstance(rod, str) and _is_integer(slot)):
+        if not (isinstance(rod, str) and is_integer(slot)):
             continue
         if (rod, slot) in first_pin:
             report(
@@ -586,11 +435,11 @@ def _spec_machine(spec: dict[str, object]) -> dict[str, float] | None:
 
     material, given = spec.get("material"), spec.get("machine")
     radius = material.get("radius") if isinstance(material, dict) else None
-    if not (_is_finite(radius) and MIN_WIRE_RADIUS_M <= radius <= MAX_WIRE_RADIUS_M):
+    if not (is_finite(radius) and MIN_WIRE_RADIUS_M <= radius <= MAX_WIRE_RADIUS_M):
         return None
     machine = {**machine_defaults(float(radius)), **(given if isinstance(given, dict) else {})}
     fields = ("template_length", "h_max", "d_min", "alpha_max_deg")
-    if not all(_is_finite(machine.get(k)) and machine[k] > 0 for k in fields) or machine["alpha_max_deg"] > 180:
+    if not all(is_finite(machine.get(k)) and machine[k] > 0 for k in fields) or machine["alpha_max_deg"] > 180:
         return None
     return {**{k: float(machine[k]) for k in fields}, "wire_radius": float(radius)}
 
@@ -678,69 +527,8 @@ def _or_default(servo: dict[str, object], key: str) -> object:
 
 def _vector(value: object) -> tuple[float, ...] | None:
     """``value`` as three floats, or None if it is not a well-formed vector."""
-    if isinstance(value, list) and len(value) == 3 and all(_is_finite(x) for x in value):
+    if isinstance(value, list) and len(value) == 3 and all(is_finite(x) for x in value):
         return tuple(float(x) for x in value)
     return None
 
 
-def _encodable(text: str) -> bool:
-    try:
-        text.encode("utf-8")
-    except UnicodeEncodeError:
-        return False
-    return True
-
-
-def _is_number(value: object) -> bool:
-    # bool is an int subclass in Python, but true/false are not numbers in JSON.
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def _is_finite(value: object) -> bool:
-    if not _is_number(value):
-        return False
-    try:
-        return math.isfinite(value)
-    except OverflowError:  # an int too large for a float: nothing downstream could use it
-        return False
-
-
-def _is_integer(value: object) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def _json_type(value: object) -> str:
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "bool"
-    if _is_number(value):
-        return "number"
-    if isinstance(value, str):
-        return "string"
-    if isinstance(value, list):
-        return "array"
-    if isinstance(value, dict):
-        return "object"
-    return type(value).__name__
-
-
-def _node_json_type(node: Node) -> str:
-    match node:
-        case Number() | Const():
-            return "number"
-        case String() | Name() | Ref():
-            return "string"
-        case Vector() | Array():
-            return "array"
-        case _:
-            return "object"
-
-
-def _with_article(json_type: str) -> str:
-    return ("an " if json_type[0] in "aeio" else "a ") + json_type
-
-
-def _did_you_mean(key: object, node: Object) -> str:
-    close = difflib.get_close_matches(str(key), list(node.fields), n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
