@@ -1,4 +1,4 @@
-"""Joining two bends closer than d_min into one (polyline_bends.merge_close_bends)."""
+"""Joining two bends closer than d_min into one (close_bends.merge_close_bends)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from bendit.fabrication.close_bends import merge_close_bends
 from bendit.fabrication.errors import FabricationError
-from bendit.fabrication.polyline_bends import bend_angles, check_fabricable, merge_close_bends
+from bendit.fabrication.polyline_bends import bend_angles, check_fabricable
 
 D_MIN = 0.007
 

@@ -20,7 +20,7 @@ Three repairs keep the result buildable and its reported errors true:
   by their wire's start objective (wire_choice.py);
 - a refined template that loses what its pick had returns to its retrieved instance;
 - bends closer than d_min across a template's ends are straightened out, joined into one or
-  pushed d_min apart (polyline_bends).
+  pushed d_min apart (close_bends).
 After either of the last two, tensions and anchors are optimised again for the final shape.
 """
 from __future__ import annotations
@@ -423,9 +423,9 @@ def _join_close_bends(built0: BuiltModel, shape: TemplatedShape, stage: StageOut
                       threads: int, progress: Callable | None, cancel: threading.Event | None,
                       ) -> tuple[StageOutcome, BuiltModel]:
     """Where a template's end bend and the next bend (the wire's, or the next template's across
-    a bent junction) are closer than d_min, join them into one bend (polyline_bends); the
+    a bent junction) are closer than d_min, join them into one bend (close_bends); the
     tensions and anchors are then optimised again for that shape. Coils are left as they are."""
-    from ..fabrication.polyline_bends import merge_close_bends
+    from ..fabrication.close_bends import merge_close_bends
     from ..templates import get_template
 
     machine = built0.spec["machine"]

@@ -3,7 +3,7 @@
 A template runs along its slot's chord; on a curved rod the wire beyond the slot (or the next
 template's chord) meets that chord at a junction bend of angle φ. The template's end straight
 is then a straight of its own between two bends: shorter than d_min it is only buildable if
-the repair after refining (polyline_bends.merge_close_bends) can join the template's end bend
+the repair after refining (close_bends.merge_close_bends) can join the template's end bend
 with the junction, which it does only within α_max. So an end with φ > 0 needs its straight ≥
 d_min, or end bend + φ ≤ α_max (the joined 3D angle is at most the sum). On a 46° junction
 next to a 103° end bend this is what decides whether the design can be built at all.
