@@ -1,7 +1,7 @@
 """When the design's fabricable wire misses the targets by more than the input wire, in the mean
 and at the worst marker, the input wire is the result (design_run._worse_than_input); never
 with template pins, which are the user's choice. Where the fabricable templates lose most of what
-the generic ones reached, a note says so (design_run._lost_to_matches)."""
+the generic ones reached, a note says so (fabricable_tries.lost_to_matches)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from bendit.core.design_run import _lost_to_matches, _worse_than_input
+from bendit.core.design_run import _worse_than_input
+from bendit.core.fabricable_tries import lost_to_matches
 
 
 def _outcome(mean: float, worst: list[float]) -> SimpleNamespace:
@@ -55,7 +56,7 @@ def test_template_pins_keep_the_design():
 def test_a_fabricable_stage_far_behind_the_generic_one_gets_a_note(generic, fabricable, noted):
     slots = [SimpleNamespace(score=score) for score in (0.18, 0.33, None)]  # None: a pinned T0, say
     shape = SimpleNamespace(stage=_outcome(0.0, [fabricable]), slots=slots)
-    notes = _lost_to_matches(_outcome(0.0, [generic]), shape)
+    notes = lost_to_matches(_outcome(0.0, [generic]), shape)
     assert bool(notes) == noted
     if noted:
         assert "95.50 mm" in notes[0] and "10.20 mm" in notes[0] and "0.33" in notes[0]

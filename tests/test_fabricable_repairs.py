@@ -1,4 +1,4 @@
-"""Stage 3's resorts (core/fabricable_stage.py, core/design_run.py): a repaired shape is kept even
+"""Stage 3's resorts (core/fabricable_stage.py, core/fabricable_tries.py): a repaired shape is kept even
 when it misses the targets by more than the unrepaired one, which the machine cannot make; picks
 that never hold together under the generic stage's tensions are refined from slack cables; the
 best matches go first, and only a wire that cannot be made, or that loses most of what the
@@ -83,7 +83,7 @@ GENERIC = _shape(0.0, "generic", worst=0.003)
 ])
 def test_stage3_meets_the_junctions_up_front_only_where_the_repairs_could_not(monkeypatch, buildable,
                                                                              tries, seconds):
-    from bendit.core import design_run
+    from bendit.core import fabricable_tries
 
     calls = []
 
@@ -91,9 +91,9 @@ def test_stage3_meets_the_junctions_up_front_only_where_the_repairs_could_not(mo
         calls.append(junctions)
         return _shape(2.0, junctions)
 
-    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
-    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: built in buildable)
-    out = design_run._fabricable_stage(None, GENERIC, {"threads": 1, "progress": None, "cancel": None}, [])
+    monkeypatch.setattr(fabricable_tries, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(fabricable_tries, "result_fabricable", lambda built, *_: built in buildable)
+    out = fabricable_tries.run_tries(None, GENERIC, {"threads": 1, "progress": None, "cancel": None}, [])
     assert calls == tries and out.built == tries[-1] and out.stage.seconds == seconds
 
 
@@ -104,44 +104,45 @@ def test_stage3_meets_the_junctions_up_front_only_where_the_repairs_could_not(mo
     ((0.001, False), (0.03, True), True),  # the first unbuildable: the buildable second
 ])
 def test_a_lost_or_unbuildable_first_try_is_redone_and_the_better_kept(monkeypatch, first, second, kept):
-    from bendit.core import design_run
+    from bendit.core import fabricable_tries
 
     tries = {False: _shape(2.0, False, first[0]), True: _shape(3.0, True, second[0])}
     buildable = {False: first[1], True: second[1]}
-    monkeypatch.setattr(design_run, "run_fabricable", lambda built, generic, junctions, **_: tries[junctions])
-    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: buildable[built])
-    out = design_run._fabricable_stage(None, GENERIC, {"cancel": None}, [])
+    monkeypatch.setattr(fabricable_tries, "run_fabricable",
+                        lambda built, generic, junctions, **_: tries[junctions])
+    monkeypatch.setattr(fabricable_tries, "result_fabricable", lambda built, *_: buildable[built])
+    out = fabricable_tries.run_tries(None, GENERIC, {"cancel": None}, [])
     assert out.built is kept and out.stage.seconds == 5.0
 
 
 @pytest.mark.parametrize("raises", [False, True])
 def test_a_second_try_that_cannot_start_leaves_the_first(monkeypatch, raises):
-    from bendit.core import design_run
+    from bendit.core import fabricable_tries
 
     def run_fabricable(built, generic, junctions, **_):
         if junctions:
             raise RuntimeError(FAILED)
         return _shape(2.0, junctions)
 
-    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
-    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: False)
+    monkeypatch.setattr(fabricable_tries, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(fabricable_tries, "result_fabricable", lambda built, *_: False)
     notes: list[str] = []
-    out = design_run._fabricable_stage(None, GENERIC, {"cancel": None}, notes, raises=raises)
+    out = fabricable_tries.run_tries(None, GENERIC, {"cancel": None}, notes, raises=raises)
     assert out.built is False and notes == []
 
 
 def test_a_stage3_that_cannot_start_either_way_ends_at_the_stage_before(monkeypatch):
-    from bendit.core import design_run
+    from bendit.core import fabricable_tries
 
     def run_fabricable(*_, **__):
         raise RuntimeError(FAILED)
 
-    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(fabricable_tries, "run_fabricable", run_fabricable)
     notes: list[str] = []
-    assert design_run._fabricable_stage(None, GENERIC, {"cancel": None}, notes) is None
+    assert fabricable_tries.run_tries(None, GENERIC, {"cancel": None}, notes) is None
     assert notes == [f"{FAILED}; the result is the previous stage's"]
     with pytest.raises(RuntimeError):
-        design_run._fabricable_stage(None, None, {"cancel": None}, [], raises=True)
+        fabricable_tries.run_tries(None, None, {"cancel": None}, [], raises=True)
 
 
 @pytest.mark.parametrize(("third_buildable", "kept"), [(True, "third"), (False, False)])
@@ -151,7 +152,7 @@ def test_where_neither_try_can_be_bent_the_slots_at_the_bad_bends_are_made_strai
     (and noted) only if it can be bent; else the better of the first two stays."""
     from dataclasses import dataclass
 
-    from bendit.core import design_run
+    from bendit.core import fabricable_tries
 
     @dataclass
     class Built:
@@ -164,12 +165,13 @@ def test_where_neither_try_can_be_bent_the_slots_at_the_bad_bends_are_made_strai
         seen.append(built.spec["options"]["template_pins"])
         return _shape(1.0, "third" if len(seen) == 3 else junctions)
 
-    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
-    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: third_buildable and built == "third")
-    monkeypatch.setattr(design_run, "_pins_at_problems", lambda shape: pins)
+    monkeypatch.setattr(fabricable_tries, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(fabricable_tries, "result_fabricable",
+                        lambda built, *_: third_buildable and built == "third")
+    monkeypatch.setattr(fabricable_tries, "_pins_at_problems", lambda shape: pins)
     notes: list[str] = []
     built = Built({"options": {"template_pins": []}})
-    out = design_run._fabricable_stage(built, GENERIC, {"cancel": None}, notes)
+    out = fabricable_tries.run_tries(built, GENERIC, {"cancel": None}, notes)
     assert seen == [[], [], pins] and built.spec["options"]["template_pins"] == []  # the input is untouched
     assert out.built == kept and out.stage.seconds == 3.0
     assert (notes == ["fabricable: no picks could be bent at rod 'w' slot 1, which were made straight (T0)"]) \
@@ -179,7 +181,7 @@ def test_where_neither_try_can_be_bent_the_slots_at_the_bad_bends_are_made_strai
 def test_a_cancel_during_the_second_try_runs_no_third(monkeypatch):
     import threading
 
-    from bendit.core import design_run
+    from bendit.core import fabricable_tries
 
     stop, calls = threading.Event(), []
 
@@ -189,8 +191,9 @@ def test_a_cancel_during_the_second_try_runs_no_third(monkeypatch):
             stop.set()  # Esc while the second try runs
         return _shape(1.0, len(calls))
 
-    monkeypatch.setattr(design_run, "run_fabricable", run_fabricable)
-    monkeypatch.setattr(design_run, "_fabricable", lambda built, *_: False)
-    monkeypatch.setattr(design_run, "_pins_at_problems", lambda shape: [{"rod": "w", "slot": 1, "type": "T0"}])
-    out = design_run._fabricable_stage(None, GENERIC, {"cancel": stop}, [])
+    monkeypatch.setattr(fabricable_tries, "run_fabricable", run_fabricable)
+    monkeypatch.setattr(fabricable_tries, "result_fabricable", lambda built, *_: False)
+    monkeypatch.setattr(fabricable_tries, "_pins_at_problems",
+                        lambda shape: [{"rod": "w", "slot": 1, "type": "T0"}])
+    out = fabricable_tries.run_tries(None, GENERIC, {"cancel": stop}, [])
     assert calls == [False, True] and out.built in (1, 2)

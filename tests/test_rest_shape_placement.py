@@ -69,7 +69,7 @@ def test_instances_meeting_the_scaled_limits_stay_fabricable_once_placed(name):
 def test_final_check_judges_a_template_at_its_placing_scale():
     """A T7 taller than h_max before placing, h_max or less once placed at scale 0.9: the final
     check must pass it (and fail it on a straight stretch)."""
-    from bendit.core.design_run import template_problems
+    from bendit.core.design_result import template_problems
     from bendit.core.template_stages import SlotResult
 
     t7 = get_template("T7")

@@ -5,7 +5,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
-import math
 import threading
 from collections import Counter
 from collections.abc import Callable
@@ -13,14 +12,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import _native
-from .equilibrium import PoseSolution, solve_pose
-from .fabricable_stage import run_fabricable, unmatched_pins
+from .design_input import prepare_input
+from .design_result import assemble_result, design_state
+from .fabricable_stage import unmatched_pins
+from .fabricable_tries import lost_to_matches, run_tries
 from .model_build import BuiltModel, build_model
-from .rest_locations import keep_locations
-from .rest_shape import placed_limits
-from .result import pose_entry, rods_entry, summary, unstable_notes
-from .result_spec import designed_spec
 from .stages import StageOutcome, run_stage
 from .template_stages import (
     ShapeOutcome,
@@ -32,121 +28,6 @@ from .template_stages import (
 
 if TYPE_CHECKING:
     from ..templates.database import Database
-
-
-@dataclasses.dataclass
-class _Accepted:
-    """Report of an equilibrium the optimiser accepted (it keeps converged ones only), with
-    its stability as a solve from it finds."""
-
-    stable: bool = True
-    neutral: bool = False
-    turns: bool = False
-    converged: bool = True
-    iterations: int = 0
-    residual: float = 0.0
-    checked: bool = True  # the solve from it converged, so stable and neutral are known
-
-
-def _accepted(built: BuiltModel, state: Any, params: Any) -> _Accepted:
-    """The report of a pose the optimiser accepted: its equilibrium's stability, found by a
-    solve from it (the optimiser's own solves keep no report); its shape stays the accepted one.
-    Where that solve fails, nothing is known of it: not stable, and a note says why."""
-    report = solve_pose(built, params, state=state).report
-    return _Accepted(stable=bool(report.stable) and report.converged, neutral=bool(report.neutral),
-                     turns=bool(report.turns), iterations=int(report.iterations),
-                     residual=float(report.residual), checked=bool(report.converged))
-
-
-def _space_bends(points: np.ndarray, d_min: float) -> np.ndarray:
-    """Drop vertices closer than d_min (along the chord) to the last kept one, so a densely
-    sampled curve becomes bends a machine can make; the end points stay."""
-    kept = [0]
-    for i in range(1, len(points) - 1):
-        if (np.linalg.norm(points[i] - points[kept[-1]]) >= d_min - 1e-12
-                and np.linalg.norm(points[-1] - points[i]) >= d_min - 1e-12):
-            kept.append(i)
-    kept.append(len(points) - 1)
-    return points[kept]
-
-
-def _prepare_input(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
-    """The rest shape a bender can make (method.md §6): corners sharper than alpha_max become
-    chains of d_min segments, vertices of densely sampled curves are thinned to d_min apart, and
-    only those vertices bend. Markers, supports, loads and cable points keep their places."""
-    from ..fabrication.errors import FabricationError
-    from ..fabrication.polyline_bends import round_corners
-
-    machine = spec["machine"]
-    out = copy.deepcopy(spec)
-    for rod in out["rods"]:
-        before = pts = np.asarray(rod["points"], float)
-        try:
-            pts, _ = round_corners(pts, math.radians(machine["alpha_max_deg"]), machine["d_min"])
-        except FabricationError as exc:
-            notes.append(f"rod '{rod['name']}': corners left unrounded: {exc}")
-        after = _space_bends(np.asarray(pts, float), machine["d_min"])
-        rod["points"] = after.tolist()
-        keep_locations(out, rod["name"], before, after)  # a cut corner shortens the wire
-        # Bends only at these vertices: resampling keeps every one and subdivides the straights
-        # (cutting corners would put bends at every node, closer than d_min).
-        rod["corner_angle_deg"] = 0.0
-    return out
-
-
-def template_problems(spec: dict[str, Any], slots: list[SlotResult]) -> list[str]:
-    """Each template checked at its size before placing, against the limits its placing scale
-    divides (so the placed shape meets the machine's own)."""
-    from ..templates import get_template
-
-    machine = template_machine(spec)
-    return [f"rod '{slot.rod}' template {slot.template} at s={slot.s_start:.3f}: {p}" for slot in slots
-            for p in get_template(slot.template).check(
-                {k: v for k, v in slot.values.items() if k != "theta"}, placed_limits(machine, slot.scale))]
-
-
-def _fabricable(built: BuiltModel, shape: ShapeOutcome | None, final: StageOutcome, notes: list[str]) -> bool:
-    """Whether the final wire can be made: the fabricable stage's, or the input's as it is (a
-    material or generic result softens the wire in ways no bender makes)."""
-    unmade = {"material": "Stage 1's per-edge softening", "generic": "its generic templates"}
-    if final.name in unmade:
-        notes.append(f"summary.fabricable is false: the design ends at the {final.name} stage, and no "
-                     f"bender makes {unmade[final.name]}; add the fabricable stage for a wire that can be made")
-        return False
-    if final.name == "fabricable" and shape is None:
-        return False
-    return wire_fabricable(built, shape.slots if shape is not None else [], notes)
-
-
-def spec_coils(spec: dict[str, Any], rod: int) -> list[dict[str, Any]]:
-    """The hand-wound coils a spec lists on its rod (a design result's spec: rods[*].coils)."""
-    return list(spec["rods"][rod].get("coils", []))
-
-
-def wire_fabricable(built: BuiltModel, slots: list[SlotResult], notes: list[str]) -> bool:
-    """Whether a bender makes the model's rest wire with these templates in it (or, without
-    any, the coils its spec lists): every template's own checks, then every bend and straight
-    against the machine (a coil's stretch as its chord); each problem goes to ``notes``."""
-    from ..fabrication.coils import collapse_coils, rod_coils
-    from ..fabrication.errors import FabricationError
-    from ..fabrication.polyline_bends import check_fabricable, merge_collinear
-
-    machine = template_machine(built.spec)
-    problems = template_problems(built.spec, slots)
-    notes += problems
-    ok = not problems
-    for r, (name, pts) in enumerate(zip(built.rod_names, built.rod_points, strict=True)):
-        # The machine bends a coil's stretch as its straight chord; the helix is wound by hand.
-        listed = [_template_entry(built.spec, s) for s in slots if s.rod == name] or spec_coils(built.spec, r)
-        coils = rod_coils({"templates": listed}, r)
-        chords, _ = collapse_coils(np.asarray(pts, float), coils)
-        merged, _ = merge_collinear(chords)
-        try:
-            check_fabricable(merged, math.radians(machine["alpha_max_deg"]), machine["d_min"])
-        except FabricationError as exc:
-            notes.append(f"rod '{name}': {exc}")
-            ok = False
-    return ok
 
 
 def _no_regions(spec: dict[str, Any], material: StageOutcome | None) -> str:
@@ -163,7 +44,7 @@ def _no_regions(spec: dict[str, Any], material: StageOutcome | None) -> str:
 def run_design(spec: dict[str, Any], progress: Callable | None = None,
                cancel: threading.Event | None = None, threads: int = 2) -> dict[str, Any]:
     notes: list[str] = []
-    spec = _prepare_input(spec, notes)
+    spec = prepare_input(spec, notes)
     built = build_model(spec)
     requested = spec["options"]["stages"]
     kwargs = {"threads": threads, "progress": progress, "cancel": cancel}
@@ -203,7 +84,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     if "fabricable" in requested and go_on() and generic is not None:
         source = generic
         notes += unmatched_pins(spec, generic.slots)
-        fabricable = _fabricable_stage(built, source, {**kwargs, "database": database()}, notes,
+        fabricable = run_tries(built, source, {**kwargs, "database": database()}, notes,
                                        in_wire=spec["options"]["template_choice"] == "wire")
         if fabricable is not None:
             shape = fabricable
@@ -220,7 +101,7 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     elif final.name == "fabricable" and _worse_than_input(spec, final, outcomes[0], notes):
         final, final_built, shape = outcomes[0], built, None
     elif final.name == "fabricable" and generic is not None and generic.stage.evaluation is not None:
-        notes += _lost_to_matches(generic.stage, shape)
+        notes += lost_to_matches(generic.stage, shape)
     if final.name == "fabricable" and shape is not None:
         notes += _unplaced_pins(shape)
     if final.name == "material":
@@ -229,8 +110,8 @@ def run_design(spec: dict[str, Any], progress: Callable | None = None,
     # Why a stage failed (NLopt's SLSQP refused above 200 variables, say) is in stages[*].message;
     # the notes are what a user reads.
     notes += [f"{o.name}: failed: {o.message}" for o in outcomes if o.status == "failed" and o.message]
-    result = _result(spec, final_built, outcomes, material, shape, notes, final)
-    result["design_state"] = _design_state(spec, generic)
+    result = assemble_result(spec, final_built, outcomes, material, shape, notes, final)
+    result["design_state"] = design_state(spec, generic)
     return result
 
 
@@ -297,38 +178,6 @@ def _worse_than_input(spec: dict[str, Any], final: StageOutcome, baseline: Stage
     return True
 
 
-LOST_FACTOR = 2.0  # a fabricable stage this many times the generic stage's max error gets a note
-
-
-def _lost_to_matches(generic: StageOutcome, fabricable: ShapeOutcome) -> list[str]:
-    """A note where the fabricable templates lose most of what the generic ones reached (on
-    large motions their best matches, scoring 0.2-0.3, can behave unlike them), pointing to the
-    alternatives the result lists and the pins that choose them."""
-    reached = float(np.max(generic.evaluation.error_max, initial=0.0))
-    missed = float(np.max(fabricable.stage.evaluation.error_max, initial=0.0))
-    if missed <= LOST_FACTOR * reached or missed - reached < 1e-3:
-        return []
-    scores = [s.score for s in fabricable.slots if s.score is not None]
-    worst = f" (best-match scores up to {max(scores):.2f})" if scores else ""
-    return [f"the fabricable templates miss the targets by {1e3 * missed:.2f} mm where the generic ones reached "
-            f"{1e3 * reached:.2f} mm{worst}: each template lists its alternatives, and options.template_pins "
-            "can pin a slot to another type"]
-
-
-def _design_state(spec: dict[str, Any], generic: ShapeOutcome | None) -> dict[str, Any]:
-    """What refine_fabricable needs to redo Stage 3 alone: the spec of the wire before templates
-    (the result's own spec places everything on the designed wire) and the generic stage's
-    templates, tensions and anchors."""
-    state: dict[str, Any] = {"rods": copy.deepcopy(spec["rods"]), "spec": copy.deepcopy(spec)}
-    if generic is not None:
-        state["generic"] = {
-            "tensions": generic.stage.tensions, "anchors": generic.stage.anchors,
-            "slots": [{"rod": s.rod, "s_start": s.s_start, "s_end": s.s_end, "template": s.template,
-                       "values": s.values} for s in generic.slots],
-        }
-    return state
-
-
 def refine_fabricable(result: dict[str, Any], pins: list[dict[str, Any]], progress: Callable | None = None,
                       cancel: threading.Event | None = None, threads: int = 2) -> dict[str, Any]:
     """Stage 3 again from a design result, with slots pinned to chosen types (e.g. an alternative
@@ -381,12 +230,12 @@ def _refine(result: dict[str, Any], spec: dict[str, Any], state: dict[str, Any],
     notes = unmatched_pins(spec, generic.slots)
     options = {"threads": threads, "progress": progress, "cancel": cancel,
                "database": _database(spec, notes, threads, progress)}
-    shape = _fabricable_stage(built, generic, options, notes, raises=True,
+    shape = run_tries(built, generic, options, notes, raises=True,
                               in_wire=spec["options"]["template_choice"] == "wire")
     if shape is None:  # cancelled before the first try had a start: the result as it was
         return {**copy.deepcopy(result), "status": "cancelled"}
     notes += _unplaced_pins(shape)
-    refined = _result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
+    refined = assemble_result(spec, shape.built, [shape.stage], None, shape, notes, shape.stage)
     refined["spec"]["options"]["template_pins"] = copy.deepcopy(chosen)  # not the held ones
     refined["stages"] = [st for st in result["stages"] if st["name"] != "fabricable"] + refined["stages"]
     for new, old in zip(refined["rods"], result["rods"], strict=True):
@@ -431,191 +280,3 @@ def _shape_stage(run: Callable[[], ShapeOutcome], notes: list[str]) -> ShapeOutc
         return None
 
 
-def _fabricable_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], notes: list[str],
-                      raises: bool = False, in_wire: bool = False) -> ShapeOutcome | None:
-    """Stage 3 from the retrieved matches (_retrieved_stage); ``in_wire`` (options.template_choice
-    "wire") also from picks swept over every type in the wire (wire_choice.py), keeping the
-    better: fabricable first, then the lower worst error."""
-    retrieved = _retrieved_stage(built, generic, kwargs, notes, raises)
-    cancel = kwargs.get("cancel")
-    if not in_wire or retrieved is None or (cancel is not None and cancel.is_set()):
-        return retrieved
-    try:
-        wire = run_fabricable(built, generic, junctions=False, in_wire=True, **kwargs)
-    except RuntimeError:
-        return retrieved
-    better = min((retrieved, wire), key=lambda s: (not _buildable(s), _worst(s)))
-    better.stage.seconds = retrieved.stage.seconds + wire.stage.seconds
-    kept = "the picks chosen in the wire" if better is wire else "the retrieved picks"
-    notes.append(f"fabricable: {kept} were kept (max error {_worst(wire) * 1e3:.2f} mm chosen in the wire, "
-                 f"{_worst(retrieved) * 1e3:.2f} mm retrieved)")
-    return better
-
-
-def _retrieved_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], notes: list[str],
-                     raises: bool = False) -> ShapeOutcome | None:
-    """Stage 3 with the best matches in score order first; where that wire cannot be made, its
-    start fails, or it loses most of what the generic templates reached (_lost_to_matches),
-    again with the matches that meet their junction bends first (fabricable_stage), keeping
-    the better: fabricable first, then the lower worst error. The repairs build most tight
-    junctions the up-front rule turns away: on the 18 reachable wires the first try ends
-    fabricable on every one (seed 13 5.7 mm against 13.3 with the rule, seed 1 2.8 against 7.1);
-    one of 12 jointed chains needs the second try. Where the first is lost the second often
-    does better: bone chains 15, 28, 30, 32 end at 5.4, 1.9, 2.9, 1.2 mm instead of 15.3, 4.1,
-    5.0, 3.7 mm. A start that fails in both raises if ``raises``, else ends the design at the
-    stage before (a note)."""
-    try:
-        first: ShapeOutcome | None = run_fabricable(built, generic, junctions=False, **kwargs)
-    except RuntimeError:
-        first = None
-    cancel = kwargs.get("cancel")
-    if (first is not None and _buildable(first) and not _lost(generic, first)) or (
-            cancel is not None and cancel.is_set()):
-        return first
-    try:
-        second = run_fabricable(built, generic, junctions=True, **kwargs)
-    except RuntimeError as exc:
-        if first is None and raises:
-            raise
-        if first is None:
-            notes.append(f"{exc}; the result is the previous stage's")
-        return first
-    if first is None:
-        return second
-    better = min((first, second), key=lambda s: (not _buildable(s), _worst(s)))
-    better.stage.seconds = first.stage.seconds + second.stage.seconds
-    if _buildable(better) or (cancel is not None and cancel.is_set()):
-        return better
-    return _straightened(built, generic, better, kwargs, notes)
-
-
-def _straightened(built: BuiltModel, generic: ShapeOutcome, unbuildable: ShapeOutcome,
-                  kwargs: dict[str, Any], notes: list[str]) -> ShapeOutcome:
-    """Stage 3 once more with the templates at the bends the machine cannot make pinned to the
-    straight T0 (a junction the repairs could not space, next to a coil they leave as it is):
-    the buildable wire that gives, else ``unbuildable``. Random wire 13 had ended with a 3.5 mm
-    straight between a twin trapezoid's last bend and its junction with the next template."""
-    pins = _pins_at_problems(unbuildable)
-    if not pins:
-        return unbuildable
-    spec = copy.deepcopy(built.spec)
-    spec["options"]["template_pins"] = [*spec["options"]["template_pins"], *pins]
-    try:
-        third = run_fabricable(dataclasses.replace(built, spec=spec), generic, junctions=False, **kwargs)
-    except RuntimeError:
-        return unbuildable
-    if not _buildable(third):
-        unbuildable.stage.seconds += third.stage.seconds
-        return unbuildable
-    third.stage.seconds += unbuildable.stage.seconds
-    where = ", ".join(f"rod '{p['rod']}' slot {p['slot']}" for p in pins)
-    notes.append(f"fabricable: no picks could be bent at {where}, which were made straight (T0)")
-    return third
-
-
-def _pins_at_problems(shape: ShapeOutcome) -> list[dict[str, Any]]:
-    """T0 pins ({rod, slot, type}) for the slots within d_min of a bend that breaks a limit."""
-    from ..fabrication.coils import collapse_coils, rod_coils
-    from ..fabrication.polyline_bends import fabrication_problems, merge_collinear
-
-    built, machine = shape.built, template_machine(shape.built.spec)
-    pins = []
-    for r, (name, pts) in enumerate(zip(built.rod_names, built.rod_points, strict=True)):
-        slots = [s for s in shape.slots if s.rod == name]
-        coils = rod_coils({"templates": [_template_entry(built.spec, s) for s in slots]}, r)
-        merged, _ = merge_collinear(collapse_coils(np.asarray(pts, float), coils)[0])
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-        reach = machine["d_min"] / arc[-1]
-        where = [arc[int(np.argmin(np.linalg.norm(pts - merged[k], axis=1)))] / arc[-1]
-                 for vertices, _ in fabrication_problems(merged, math.radians(machine["alpha_max_deg"]),
-                                                         machine["d_min"]) for k in vertices]
-        for index, slot in enumerate(slots):
-            a, b = slot.rest_span or (slot.s_start, slot.s_end)
-            if slot.template != "T0" and any(a - reach <= s <= b + reach for s in where):
-                pins.append({"rod": name, "slot": index, "type": "T0"})
-    return pins
-
-
-def _buildable(shape: ShapeOutcome) -> bool:
-    return _fabricable(shape.built, shape, shape.stage, [])
-
-
-def _worst(shape: ShapeOutcome) -> float:
-    return float(np.max(shape.stage.evaluation.error_max, initial=0.0))
-
-
-def _lost(generic: ShapeOutcome, fabricable: ShapeOutcome) -> bool:
-    """Whether the fabricable templates lose most of what the generic ones reached (_lost_to_matches)."""
-    return generic.stage.evaluation is not None and bool(_lost_to_matches(generic.stage, fabricable))
-
-
-def _template_entry(spec: dict[str, Any], slot: SlotResult) -> dict[str, Any]:
-    """A result's template: its span as fractions of the final rest_points, and for a coil the
-    radius, turns and pitch the bend program's manual step needs (docs/fabrication.md), as
-    placed (a template on a curved stretch is scaled by chord / l, `scale`)."""
-    from ..templates import get_template
-
-    s_start, s_end = slot.rest_span or (slot.s_start, slot.s_end)
-    params = dict(slot.values)
-    coil = get_template(slot.template).coil(params, spec["machine"]["template_length"])
-    if coil is not None:
-        params.update(radius=coil["radius"] * slot.scale, turns=coil["turns"], pitch=coil["pitch"] * slot.scale)
-    return {"type": slot.template, "s_start": s_start, "s_end": s_end, "params": params,
-            "scale": slot.scale, "score": slot.score, "alternatives": slot.alternatives or []}
-
-
-def _over_stress_limit(spec: dict[str, Any], poses: list[dict[str, Any]], final: StageOutcome) -> list[str]:
-    """A note for each pose of the final design stressed beyond options.stress_limit (and the
-    yield strength beyond 1), with why the design ended there."""
-    limit = spec["options"]["stress_limit"]
-    why = {"cancelled": "the design was cancelled", "max_iterations": "its last stage ran out of iterations",
-           "failed": "its last stage failed"}.get(final.status, "no design within it was found")
-    return [f"pose '{p['name']}': max stress ratio {p['max_stress_ratio']:.3g} exceeds options.stress_limit "
-            f"{limit:g}" + (" and the yield strength: the wire would bend for good" if p["max_stress_ratio"] > 1
-                            else "") + f" ({why})"
-            for p in poses if p["max_stress_ratio"] > limit * (1 + 1e-9)]
-
-
-def _result(spec: dict[str, Any], built: BuiltModel, outcomes: list[StageOutcome],
-            material: StageOutcome | None, shape: ShapeOutcome | None, notes: list[str],
-            final: StageOutcome) -> dict[str, Any]:
-    ev = final.evaluation
-    poses, unchecked = [], []
-    for t, pose in enumerate(spec["poses"]):
-        state, params = ev.states[t], ev.params[t]
-        report = _accepted(built, state, params)
-        if not report.checked:
-            unchecked.append(pose["name"])
-        sol = PoseSolution(state=state, params=params, report=report,
-                           positions=state.positions(built.model.num_nodes),
-                           stress_ratio=_native.node_stress_ratio(built.model, state, params))
-        poses.append(pose_entry(built, pose, sol))
-    rods = rods_entry(built)
-    for rod in rods:
-        regions = material.regions if material else []
-        rod["regions"] = [{"s_start": r.s_start, "s_end": min(1.0, r.s_end), "templates": r.templates}
-                          for r in regions if r.rod == rod["name"]]
-        rod["labelled_edges"] = material.labelled.get(rod["name"], []) if material else []
-        rod["templates"] = [_template_entry(built.spec, s) for s in (shape.slots if shape else [])
-                            if s.rod == rod["name"]]
-    result_spec = designed_spec(spec, built, final.anchors, final.tensions,
-                                {rod["name"]: rod["templates"] for rod in rods})
-    notes += _over_stress_limit(spec, poses, final)
-    notes += [f"pose '{name}': its stability could not be checked (a solve from the design's equilibrium "
-              "did not converge); it is reported not stable" for name in unchecked]
-    notes += unstable_notes([p for p in poses if p["name"] not in unchecked])
-    notes += [f"pose '{p['name']}': the wire can move at no cost here (a neutral equilibrium, such as a turn "
-              "about the line through its pins): its markers are one equilibrium of many, which simulate "
-              "need not find; a clamp, or a pin off that line, holds it" for p in poses if p["neutral"]]
-    return {
-        "bendit_result": 1,
-        "status": final.status,
-        "rods": rods,
-        "poses": poses,
-        "anchors": final.anchors,
-        # stage: whose wire and poses these are (the input's where the templates gave way to it)
-        "summary": {**summary(poses), "fabricable": _fabricable(built, shape, final, notes), "stage": final.name},
-        "stages": [o.record() for o in outcomes],
-        "notes": notes,
-        "spec": result_spec,
-    }

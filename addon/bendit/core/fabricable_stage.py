@@ -4,7 +4,7 @@ Per slot, the candidates are the database's best matches for the generic templat
 instance passes its fabricability check (only the pinned type, if the spec pins the slot),
 with ``junctions``, those that can meet the slot's junction bends first (template_ends.py; the
 others after the straight T0; the search goes down the scores until one can), then in series
-those with strict ends; without, the junctions are left to the repairs (design_run tries that
+those with strict ends; without, the junctions are left to the repairs (fabricable_tries tries that
 first). The picks' tunable parameters are refined
 (fixed ones, w and θ held) inside boxes that keep what the pick had, from the generic stage's
 tensions and anchors (the retrieved shape behaves like the generic one).
