@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ..fabrication.geometry import arc_lengths
 from .design_result import result_fabricable, template_entry
 from .fabricable_stage import run_fabricable
 from .model_build import BuiltModel
@@ -128,7 +129,7 @@ def _pins_at_problems(shape: ShapeOutcome) -> list[dict[str, Any]]:
         slots = [s for s in shape.slots if s.rod == name]
         coils = rod_coils({"templates": [template_entry(built.spec, s) for s in slots]}, r)
         merged, _ = merge_collinear(collapse_coils(np.asarray(pts, float), coils)[0])
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        arc = arc_lengths(pts)
         reach = machine["d_min"] / arc[-1]
         where = [arc[int(np.argmin(np.linalg.norm(pts - merged[k], axis=1)))] / arc[-1]
                  for vertices, _ in fabrication_problems(merged, math.radians(machine["alpha_max_deg"]),

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..fabrication.geometry import arc_lengths
 from ..templates import similarity as sim
 from .model_build import BuiltModel
 from .rest_shape import plane_normal, reference_normal
@@ -47,7 +48,7 @@ def frame_angle(built: BuiltModel, rod: int, a: float, length: float) -> float:
     """Angle about the slot's chord u from the template's n0 (θ = 0) to the wire's rest m1 at
     the slot's middle edge."""
     pts = built.rod_points[rod]
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    arc = arc_lengths(pts)
     ends = [np.array([np.interp(x, arc, pts[:, k]) for k in range(3)]) for x in (a, a + length)]
     u = (ends[1] - ends[0]) / np.linalg.norm(ends[1] - ends[0])
     n0 = reference_normal(u, plane_normal(pts))

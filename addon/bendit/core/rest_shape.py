@@ -21,6 +21,7 @@ from itertools import pairwise
 
 import numpy as np
 
+from ..fabrication.geometry import arc_lengths
 from .regions import turns_deg
 
 TEMPLATE_EDGE_FACTOR = 2.0
@@ -72,7 +73,7 @@ def chord_scale(points: np.ndarray, a: float, length: float) -> float:
     """chord / length of the stretch [a, a + length] of a polyline: the factor a template placed
     there is scaled by."""
     points = np.asarray(points, float)
-    arcs = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    arcs = arc_lengths(points)
     return float(np.linalg.norm(point_at_arc(points, arcs, a + length) - point_at_arc(points, arcs, a))) / length
 
 
@@ -105,8 +106,7 @@ class TemplatedShape:
         straight between the wire's last bend and the template is at least that long."""
         self.clearance = clearance
         self.base = [np.asarray(r, float) for r in rods]
-        self.arc = [np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(r, axis=0), axis=1))])
-                    for r in self.base]
+        self.arc = [arc_lengths(r) for r in self.base]
         self.slots = sorted(slots, key=lambda s: (s.rod, s.a))
         self.offsets = np.cumsum([0] + [len(s.names) for s in self.slots])
         planes = [plane_normal(r) for r in self.base]

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import _native
+from ..fabrication.geometry import arc_lengths
 from .design_setup import design_poses, design_settings, optimizer_options
 from .generic_start import generic_starts
 from .model_build import BuiltModel, build_model
@@ -184,7 +185,7 @@ def slot_result(built: BuiltModel, shape: TemplatedShape, i: int, values: np.nda
     total = shape.arc[slot.rod][-1]
     first, last = shape.slot_nodes(i)
     pts = np.asarray(built.rod_points[slot.rod], float)
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    arc = arc_lengths(pts)
     return SlotResult(rod=built.rod_names[slot.rod], s_start=slot.a / total,
                       s_end=min(1.0, (slot.a + slot.length) / total), template=slot.template,
                       values=shape.values_of(i, values),

@@ -38,6 +38,11 @@ def edge_lengths(points: Points) -> NDArray[np.float64]:
     return np.linalg.norm(np.diff(points, axis=0), axis=1)
 
 
+def arc_lengths(points: Points) -> NDArray[np.float64]:
+    """Arc length from the first point to each point."""
+    return np.concatenate([[0.0], np.cumsum(edge_lengths(points))])
+
+
 def turning_angle(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
     """Angle between two directions, atan2 form: accurate near 0 and near pi."""
     return float(np.arctan2(np.linalg.norm(np.cross(u, v)), np.dot(u, v)))
@@ -45,13 +50,13 @@ def turning_angle(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
 
 def point_at_fraction(points: Points, s: float) -> NDArray[np.float64]:
     """The point at arc-length fraction ``s`` (0 first point, 1 last) of the polyline."""
-    cumulative = np.concatenate([[0.0], np.cumsum(edge_lengths(points))])
+    cumulative = arc_lengths(points)
     target = np.clip(s, 0.0, 1.0) * cumulative[-1]
     return np.array([np.interp(target, cumulative, points[:, k]) for k in range(3)])
 
 
 def arc_fractions(points: Points) -> NDArray[np.float64]:
-    cumulative = np.concatenate([[0.0], np.cumsum(edge_lengths(points))])
+    cumulative = arc_lengths(points)
     return cumulative / cumulative[-1]
 
 
