@@ -173,21 +173,38 @@ class BuildCancelled(RuntimeError):
     """``cancel`` was set while the database was built: nothing was built or cached."""
 
 
-def build_database(material: dict[str, Any], machine: dict[str, Any], progress: Progress | None = None,
-                   generic_levels: tuple[int, ...] | None = None,
-                   max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None,
-                   templates: list[str] | None = None, cancel: threading.Event | None = None) -> Database:
-    """Simulate every sample (native solver on Python threads; it releases the GIL) and score,
-    at the material's wire radius. BuildCancelled once ``cancel`` is set (the samples in hand
-    finish; the others are skipped)."""
-    start, cpu_start = time.perf_counter(), time.process_time()
-    machine = {**machine, "wire_radius": float(material["radius"])}
-    settings = database_settings(material, machine, generic_levels, max_per_template, templates)
+Job = tuple[str, int, str]  # ("G" generic | "F" fabricable | "T" rotated fabricable, index, end "B" | "A")
+
+
+@dataclass
+class _Plan:
+    """The samples a build simulates: the generic grid (only one of each mirror pair, the other
+    by symmetry), the fabricable shapes, and the rotations that are not 0 or π."""
+
+    length: float
+    generic: list[dict[str, float]]
+    gp: np.ndarray  # (nG, 3): w, h1, h2
+    canonical: list[int]
+    mirror: dict[str, list[int]]  # "R" (h -> -h) and "P" (the other end first) partner of each sample, -1 none
+    shapes: list[tuple[str, dict[str, float]]]
+    rotated: list[tuple[int, float]]  # (shape k, θ)
+    jobs: list[Job]
+
+    def polyline(self, job: Job) -> np.ndarray:
+        kind, i, _ = job
+        if kind == "G":
+            return get_template(GENERIC_NAME).simulation_polyline(self.generic[i], self.length)
+        if kind == "F":
+            name, values = self.shapes[i]
+            return get_template(name).simulation_polyline(values, self.length)
+        k, theta = self.rotated[i]
+        name, values = self.shapes[k]
+        return rotate_about_axis(get_template(name).simulation_polyline(values, self.length), theta)
+
+
+def _plan(machine: dict[str, Any], settings: dict[str, Any], max_per_template: int) -> _Plan:
     l = float(machine["template_length"])
-    mat = sim.rod_material(material)
-    tg = get_template(GENERIC_NAME)
-    levels = settings["generic_levels"]
-    generic = _grid(tg, machine, levels)
+    generic = _grid(get_template(GENERIC_NAME), machine, settings["generic_levels"])
     gp = np.array([[v["w"], v["h1"], v["h2"]] for v in generic])
     index = {_key(p): i for i, p in enumerate(gp)}
     span = 2 * 0.35 * l  # TG's two bases: the mirror of (w, h1, h2) is (l − 2b − w, h2, h1)
@@ -196,75 +213,82 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
         q = np.array([p[0], -p[1], -p[2]]) if kind == "R" else np.array([l - span - p[0], p[2], p[1]])
         return index.get(_key(q), -1)
 
-    canonical = [i for i, p in enumerate(gp) if p[1] > 0 or (p[1] == 0 and p[2] >= 0) or partner(p, "R") < 0]
+    mirror = {kind: [partner(p, kind) for p in gp] for kind in ("R", "P")}
+    canonical = [i for i, p in enumerate(gp) if p[1] > 0 or (p[1] == 0 and p[2] >= 0) or mirror["R"][i] < 0]
     shapes = fabricable_samples(machine, max_per_template, settings["templates"][1:])
     if not shapes:
         raise TemplateError(f"no shape of {', '.join(settings['templates'][1:])} passes its checks for "
                             f"this machine (l = {l:g} m): the database would have nothing to retrieve")
-    jobs: list[tuple[str, int, str]] = [("G", i, "B") for i in canonical]
-    jobs += [("G", i, "A") for i in range(len(gp)) if partner(gp[i], "P") < 0]
+    jobs: list[Job] = [("G", i, "B") for i in canonical]
+    jobs += [("G", i, "A") for i in range(len(gp)) if mirror["P"][i] < 0]
     jobs += [("F", k, e) for k in range(len(shapes)) for e in ("B", "A")]
-    thetas_needed = []  # (shape k, θ) that are not 0 or π: solved on the rotated polyline
+    rotated = []
     for k, (name, _) in enumerate(shapes):
         for theta in _thetas(get_template(name)):
             if not (_is_zero(theta) or _is_pi(theta)):
-                thetas_needed.append((k, theta))
-                jobs += [("T", len(thetas_needed) - 1, e) for e in ("B", "A")]
+                rotated.append((k, theta))
+                jobs += [("T", len(rotated) - 1, e) for e in ("B", "A")]
+    return _Plan(l, generic, gp, canonical, mirror, shapes, rotated, jobs)
 
-    def polyline(job: tuple[str, int, str]) -> np.ndarray:
-        kind, i, _ = job
-        if kind == "G":
-            return tg.simulation_polyline(generic[i], l)
-        if kind == "F":
-            name, values = shapes[i]
-            return get_template(name).simulation_polyline(values, l)
-        k, theta = thetas_needed[i]
-        name, values = shapes[k]
-        return rotate_about_axis(get_template(name).simulation_polyline(values, l), theta)
 
-    results: dict[tuple[str, int, str], np.ndarray] = {}
-    done = [0, 0, 0]  # jobs, solves, unconverged
-    lock = threading.Lock()
+@dataclass
+class _Simulated:
+    responses: dict[Job, np.ndarray] = field(default_factory=dict)
+    solves: int = 0
+    unconverged: int = 0
 
-    def run(job: tuple[str, int, str]) -> None:
+
+def _simulate(plan: _Plan, mat: Any, progress: Progress | None, threads: int | None,
+              cancel: threading.Event | None) -> _Simulated:
+    """Every job's end responses, on a pool of Python threads (the native solver releases the
+    GIL), the expensive ones first so that the threads finish together."""
+    out, lock = _Simulated(), threading.Lock()
+
+    def run(job: Job) -> None:
         if cancel is not None and cancel.is_set():
             return
-        pts = polyline(job)
-        response, failures = sim.end_response(pts, l, mat, job[2])
+        pts = plan.polyline(job)
+        response, failures = sim.end_response(pts, plan.length, mat, job[2])
         solves = len(sim.PLANAR_SOLVED) if np.abs(pts[:, 2]).max() < 1e-12 else len(sim.LOAD_DIRECTIONS)
         with lock:
-            results[job] = response
-            done[0] += 1
-            done[1] += solves
-            done[2] += failures
-            count = done[0]
+            out.responses[job] = response
+            out.solves += solves
+            out.unconverged += failures
+            count = len(out.responses)
         if progress:
-            progress(count, len(jobs))
+            progress(count, len(plan.jobs))
 
-    # Expensive jobs first, so the threads finish together.
-    order = sorted(jobs, key=lambda j: -len(sim.rod_points(polyline(j), l)))
+    order = sorted(plan.jobs, key=lambda j: -len(sim.rod_points(plan.polyline(j), plan.length)))
     if progress:
-        progress(0, len(jobs))  # a build takes seconds before its first sample is in
+        progress(0, len(plan.jobs))  # a build takes seconds before its first sample is in
     with ThreadPoolExecutor(max_workers=threads or os.cpu_count() or 2) as pool:
         list(pool.map(run, order))
     if cancel is not None and cancel.is_set():
         raise BuildCancelled("the template database build was cancelled")
+    return out
 
+
+def _generic_responses(plan: _Plan, results: dict[Job, np.ndarray]) -> np.ndarray:
+    """(nG, 20, 3): the simulated samples', and their mirror partners' by symmetry."""
     half = len(sim.LOAD_DIRECTIONS)
-    g_b = np.full((len(gp), half, 3), np.nan)
-    for i in canonical:
+    g_b = np.full((len(plan.gp), half, 3), np.nan)
+    for i in plan.canonical:
         g_b[i] = results[("G", i, "B")]
-    for i, p in enumerate(gp):
-        if i not in results and np.isnan(g_b[i]).all():
-            g_b[i] = sim.apply(sim.R_MAT, sim.PERM_R, g_b[partner(p, "R")])
+    for i in range(len(plan.gp)):
+        if np.isnan(g_b[i]).all():  # not simulated: its h -> -h mirror was
+            g_b[i] = sim.apply(sim.R_MAT, sim.PERM_R, g_b[plan.mirror["R"][i]])
     g_a = np.full_like(g_b, np.nan)
-    for i, p in enumerate(gp):
-        j = partner(p, "P")
+    for i in range(len(plan.gp)):
+        j = plan.mirror["P"][i]
         g_a[i] = results[("G", i, "A")] if j < 0 else sim.apply(sim.P_MAT, sim.PERM_P, g_b[j])
-    generic_response = np.concatenate([g_b, g_a], axis=1)
+    return np.concatenate([g_b, g_a], axis=1)
 
-    fab, fab_resp = [], []
-    for k, (name, values) in enumerate(shapes):
+
+def _fabricable_responses(plan: _Plan, results: dict[Job, np.ndarray],
+                          ) -> tuple[list[tuple[str, dict[str, float], float]], np.ndarray]:
+    """Each fabricable sample at each of its rotations (θ = π by symmetry), with its responses."""
+    fab, responses = [], []
+    for k, (name, values) in enumerate(plan.shapes):
         base = np.vstack([results[("F", k, "B")], results[("F", k, "A")]])
         for theta in _thetas(get_template(name)):
             if _is_zero(theta):
@@ -272,18 +296,34 @@ def build_database(material: dict[str, Any], machine: dict[str, Any], progress: 
             elif _is_pi(theta):
                 resp = sim.apply(sim.R_MAT, sim.PERM_R, base)
             else:
-                i = thetas_needed.index((k, theta))
+                i = plan.rotated.index((k, theta))
                 resp = np.vstack([results[("T", i, "B")], results[("T", i, "A")]])
             fab.append((name, values, float(theta)))
-            fab_resp.append(resp)
-    fabricable_response = np.array(fab_resp).reshape(-1, sim.NUM_LOADS, 3)
+            responses.append(resp)
+    return fab, np.array(responses).reshape(-1, sim.NUM_LOADS, 3)
+
+
+def build_database(material: dict[str, Any], machine: dict[str, Any], progress: Progress | None = None,
+                   generic_levels: tuple[int, ...] | None = None,
+                   max_per_template: int = DEFAULT_MAX_PER_TEMPLATE, threads: int | None = None,
+                   templates: list[str] | None = None, cancel: threading.Event | None = None) -> Database:
+    """Simulate every sample and score every pair, at the material's wire radius. BuildCancelled
+    once ``cancel`` is set (the samples in hand finish; the others are skipped)."""
+    start, cpu_start = time.perf_counter(), time.process_time()
+    machine = {**machine, "wire_radius": float(material["radius"])}
+    settings = database_settings(material, machine, generic_levels, max_per_template, templates)
+    plan = _plan(machine, settings, max_per_template)
+    simulated = _simulate(plan, sim.rod_material(material), progress, threads, cancel)
+    generic_response = _generic_responses(plan, simulated.responses)
+    fab, fabricable_response = _fabricable_responses(plan, simulated.responses)
     scores = sim.score_matrix(generic_response, fabricable_response)
-    return Database(settings=settings, generic_names=["w", "h1", "h2"], generic_params=gp,
+    return Database(settings=settings, generic_names=["w", "h1", "h2"], generic_params=plan.gp,
                     generic_response=generic_response.astype(np.float32), fabricable=fab,
                     fabricable_response=fabricable_response.astype(np.float32), scores=scores,
                     build_seconds=time.perf_counter() - start, created=time.strftime("%Y-%m-%dT%H:%M:%S"),
-                    solves=done[1], unconverged=done[2], cpu_seconds=time.process_time() - cpu_start,
-                    generic_bounds={n: b for n, b in tg.bounds(machine).items()})
+                    solves=simulated.solves, unconverged=simulated.unconverged,
+                    cpu_seconds=time.process_time() - cpu_start,
+                    generic_bounds={n: b for n, b in get_template(GENERIC_NAME).bounds(machine).items()})
 
 
 def rotate_about_axis(points: np.ndarray, theta: float) -> np.ndarray:
