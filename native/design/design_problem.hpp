@@ -117,6 +117,8 @@ class DesignProblem {
   struct PoseResult;
   void layout_variables();
   SolveOptions solve_options() const;  // settings_.solve, or its warm budget once warm_known_
+  // The difference step of shape parameter j: shape_step of its range.
+  double shape_step_size(int j) const { return settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]); }
   // Solves pose t with its own solver (solvers_[t]: one thread each), so not const.
   PoseResult evaluate_pose(int t, const PoseParams& params, State state, const StaticSolver* previous,
                            const Eigen::VectorXd& shape);
