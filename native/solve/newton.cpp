@@ -250,16 +250,25 @@ Eigen::MatrixXd StaticSolver::free_rows(const Eigen::MatrixXd& full) const {
   return out;
 }
 
+void StaticSolver::gather_free(const Eigen::VectorXd& full, Eigen::VectorXd& free) const {
+  const auto& index = assembler_.free_index();
+  for (size_t d = 0; d < index.size(); ++d)
+    if (index[d] >= 0) free[index[d]] = full[static_cast<Eigen::Index>(d)];
+}
+
+void StaticSolver::scatter_free(const Eigen::VectorXd& free, Eigen::VectorXd& full) const {
+  const auto& index = assembler_.free_index();
+  full.setZero();
+  for (size_t d = 0; d < index.size(); ++d)
+    if (index[d] >= 0) full[static_cast<Eigen::Index>(d)] = free[index[d]];
+}
+
 Eigen::VectorXd StaticSolver::solve_with_hessian(const Eigen::VectorXd& rhs) const {
   if (skipped_stability_) throw std::logic_error("solve_with_hessian: the last solve ran without check_stability");
-  const auto& index = assembler_.free_index();
   Eigen::VectorXd r(assembler_.num_free());
-  for (size_t d = 0; d < index.size(); ++d)
-    if (index[d] >= 0) r[index[d]] = rhs[static_cast<Eigen::Index>(d)];
-  const Eigen::VectorXd x = ldlt_.solve(r);
-  Eigen::VectorXd full = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(index.size()));
-  for (size_t d = 0; d < index.size(); ++d)
-    if (index[d] >= 0) full[static_cast<Eigen::Index>(d)] = x[index[d]];
+  gather_free(rhs, r);
+  Eigen::VectorXd full(model_.num_dofs());
+  scatter_free(ldlt_.solve(r), full);
   return full;
 }
 
@@ -282,8 +291,30 @@ bool StaticSolver::factorize_regularised(const State& state, const PoseParams& p
   return false;
 }
 
+bool StaticSolver::line_search(const PoseParams& p, const SolveOptions& o, const Eigen::VectorXd& step,
+                               double residual, State& state, Eigen::VectorXd& g, double& energy) const {
+  const double slope = g.dot(step);
+  double alpha = 1;
+  for (int ls = 0; ls < o.max_backtracks; ++ls, alpha *= 0.5) {
+    State trial = model_.moved_state(
+        state, o.turn_edges ? turned_step(model_, state.q, step, alpha) : Eigen::VectorXd(state.q + alpha * step));
+    const double e = total_energy(model_, trial, p);
+    if (!std::isfinite(e)) continue;
+    // Armijo, with room for round-off once the energy change is at machine precision.
+    const double allowance = 1e-13 * (std::abs(energy) + std::abs(e));
+    if (e <= energy + 1e-4 * alpha * slope + allowance) {
+      Eigen::VectorXd g_trial = total_gradient(model_, trial, p);
+      if (e > energy && scaled_residual(g_trial, p) > residual) continue;
+      state = std::move(trial);
+      g = std::move(g_trial);
+      energy = e;
+      return true;
+    }
+  }
+  return false;
+}
+
 bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions& o, SolveReport& report) {
-  const auto& index = assembler_.free_index();
   Eigen::VectorXd g = total_gradient(model_, state, p);
   double energy = total_energy(model_, state, p);
   double previous = std::numeric_limits<double>::infinity(), best = previous;
@@ -316,14 +347,11 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
       // A residual already within the round-off floor that only went on to halve it is converged.
       else if (!factorize_regularised(state, p, fallback)) return report.residual <= tolerance;
     }
-    for (size_t d = 0; d < index.size(); ++d)
-      if (index[d] >= 0) rhs_[index[d]] = -g[static_cast<Eigen::Index>(d)];
+    gather_free(g, rhs_);
+    rhs_ = -rhs_;
     step_free_ = ldlt_.solve(rhs_);
-    step_.setZero();
-    for (size_t d = 0; d < index.size(); ++d)
-      if (index[d] >= 0) step_[static_cast<Eigen::Index>(d)] = step_free_[index[d]];
+    scatter_free(step_free_, step_);
     const Eigen::VectorXd& step = step_;
-    const double slope = g.dot(step);
     // Round-off floor: the Newton step no longer moves the wire measurably. The residual that
     // round-off leaves grows with the edge count and the stretch-to-bend stiffness ratio: a
     // 1 m wire of r = 0.5 mm in 0.5 mm edges under its weight keeps 1e-6 while Newton's steps
@@ -334,24 +362,7 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
     best = std::min(best, report.residual);
     if (stalled >= kStalledSteps && report.residual < kNoiseResidual) return true;
 
-    double alpha = 1;
-    bool accepted = false;
-    for (int ls = 0; ls < o.max_backtracks && !accepted; ++ls, alpha *= 0.5) {
-      State trial = model_.moved_state(
-          state, o.turn_edges ? turned_step(model_, state.q, step, alpha) : Eigen::VectorXd(state.q + alpha * step));
-      const double e = total_energy(model_, trial, p);
-      if (!std::isfinite(e)) continue;
-      // Armijo, with room for round-off once the energy change is at machine precision.
-      const double allowance = 1e-13 * (std::abs(energy) + std::abs(e));
-      if (e <= energy + 1e-4 * alpha * slope + allowance) {
-        Eigen::VectorXd g_trial = total_gradient(model_, trial, p);
-        if (e > energy && scaled_residual(g_trial, p) > report.residual) continue;
-        state = std::move(trial);
-        g = std::move(g_trial);
-        energy = e;
-        accepted = true;
-      }
-    }
+    const bool accepted = line_search(p, o, step, report.residual, state, g, energy);
     ++report.iterations;
     if (!accepted) {
       report.residual = scaled_residual(g, p);
@@ -360,6 +371,38 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
   }
   report.residual = scaled_residual(g, p);
   return report.residual <= tolerance;
+}
+
+// Load stepping from the rest state (supports kept where `state` has them): the load fraction
+// grows after each converged step and halves after a failed one.
+bool StaticSolver::load_stepping(const PoseParams& params, const State& state, const SolveOptions& o, State& work,
+                                 SolveReport& report) {
+  const State rest = model_.rest_state();
+  Eigen::VectorXd q = rest.q;
+  for (int d = 0; d < model_.num_dofs(); ++d)
+    if (model_.fixed_dofs()[d]) q[d] = state.q[d];
+  work = model_.moved_state(rest, q);
+  double lambda = 0, step = 0.25;
+  report.load_steps = 0;
+  while (lambda < 1 && report.load_steps < o.max_load_steps && step > 1.0 / 4096) {
+    const double target = std::min(1.0, lambda + step);
+    State trial = work;
+    ++report.load_steps;
+    if (newton(scaled_loads(params, target), trial, o, report)) {
+      work = std::move(trial);
+      lambda = target;
+      step *= 1.5;
+    } else {
+      step *= 0.5;
+    }
+  }
+  return lambda >= 1;
+}
+
+void StaticSolver::set_stability(Stability found, SolveReport& report) {
+  report.stable = found == Stability::Stable;
+  report.neutral = found == Stability::Neutral;
+  report.turns = found == Stability::Turns;
 }
 
 SolveReport StaticSolver::solve(const PoseParams& params, State& state, const SolveOptions& o) {
@@ -372,31 +415,7 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   }
   report.load_steps = 1;
   State work = state;
-  bool ok = newton(params, work, o, report);
-  if (!ok) {
-    // Load stepping from the rest state (supports kept where the caller prescribed them):
-    // grow the load fraction, halve it on failure.
-    const State rest = model_.rest_state();
-    Eigen::VectorXd q = rest.q;
-    for (int d = 0; d < model_.num_dofs(); ++d)
-      if (model_.fixed_dofs()[d]) q[d] = state.q[d];
-    work = model_.moved_state(rest, q);
-    double lambda = 0, step = 0.25;
-    report.load_steps = 0;
-    while (lambda < 1 && report.load_steps < o.max_load_steps && step > 1.0 / 4096) {
-      const double target = std::min(1.0, lambda + step);
-      State trial = work;
-      ++report.load_steps;
-      if (newton(scaled_loads(params, target), trial, o, report)) {
-        work = std::move(trial);
-        lambda = target;
-        step *= 1.5;
-      } else {
-        step *= 0.5;
-      }
-    }
-    ok = lambda >= 1;
-  }
+  const bool ok = newton(params, work, o, report) || load_stepping(params, state, o, work, report);
   report.converged = ok;
   if (!ok) {
     char residual[32];
@@ -407,17 +426,13 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   state = std::move(work);
   if (!o.check_stability) return report;
   if (factorization_matches(state, params)) {
-    report.stable = cached_stability_ == Stability::Stable;  // only definite factorisations are remembered
-    report.neutral = cached_stability_ == Stability::Neutral;
-    report.turns = cached_stability_ == Stability::Turns;
+    set_stability(cached_stability_, report);  // only definite factorisations are remembered
     return report;
   }
   assemble(state, params);
   const bool definite = factorize(0);
   const Stability found = stability(state);
-  report.stable = found == Stability::Stable;
-  report.neutral = found == Stability::Neutral;
-  report.turns = found == Stability::Turns;
+  set_stability(found, report);
   if (definite) {
     remember_factorization(state, params);
     cached_stability_ = found;

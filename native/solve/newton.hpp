@@ -91,8 +91,18 @@ class StaticSolver {
 
  private:
   bool newton(const PoseParams& params, State& state, const SolveOptions& options, SolveReport& report);
+  // Backtracking from the full Newton `step` (Armijo; a trial that raises the energy must lower
+  // the residual): the accepted state, its gradient and energy; false if no trial is accepted.
+  bool line_search(const PoseParams& params, const SolveOptions& options, const Eigen::VectorXd& step,
+                   double residual, State& state, Eigen::VectorXd& gradient, double& energy) const;
+  bool load_stepping(const PoseParams& params, const State& state, const SolveOptions& options, State& work,
+                     SolveReport& report);
+  // A full vector's free dofs in the reduced system's order, and back (fixed dofs 0).
+  void gather_free(const Eigen::VectorXd& full, Eigen::VectorXd& free) const;
+  void scatter_free(const Eigen::VectorXd& free, Eigen::VectorXd& full) const;
   bool factorize(double shift);
   enum class Stability { Stable, Neutral, Unstable, Turns };
+  static void set_stability(Stability found, SolveReport& report);
   // What the exact Hessian assembled at `state` (and its factorisation) says of the equilibrium:
   // positive definite, semi-definite with motions at no energy (report.neutral), or indefinite.
   Stability stability(const State& state) const;
