@@ -176,7 +176,7 @@ std::vector<PoseParams> DesignProblem::pose_params(const Eigen::VectorXd& z) con
     if (settings_.optimize_stiffness)
       for (int e = 0; e < model_->num_edges(); ++e)
         for (int k = 0; k < 4; ++k)
-          p.edge_stiffness(e, k) = y[stiffness_begin_[t] + 4 * e + k] * reference_stiffness_(e, k);
+          p.edge_stiffness(e, k) = y[stiffness_variable(t, e, k)] * reference_stiffness_(e, k);
     for (int c = 0; c < model_->num_cables(); ++c) {
       p.tensions[c] = y[tension_begin_[t] + c];
       for (int k = 0; k < 3; ++k)
@@ -280,12 +280,12 @@ double DesignProblem::sparsity(const Eigen::VectorXd& z, Eigen::VectorXd& grad) 
   for (int e = 0; e < model_->num_edges(); ++e) {
     double sq = 0;
     for (int t = 0; t < num_poses(); ++t)
-      for (int k = 0; k < 4; ++k) sq += std::pow(1 - y[stiffness_begin_[t] + 4 * e + k], 2);
+      for (int k = 0; k < 4; ++k) sq += std::pow(1 - y[stiffness_variable(t, e, k)], 2);
     r += std::pow(sq + eps, inv_alpha) - std::pow(eps, inv_alpha);
     const double d_sq = settings_.sparsity_weight * inv_alpha * std::pow(sq + eps, inv_alpha - 1);
     for (int t = 0; t < num_poses(); ++t)
       for (int k = 0; k < 4; ++k) {
-        const int i = stiffness_begin_[t] + 4 * e + k;
+        const int i = stiffness_variable(t, e, k);
         grad[i] += d_sq * -2 * (1 - y[i]) * slope[i];
       }
   }
@@ -365,7 +365,7 @@ DesignEvaluation DesignProblem::evaluate(const Eigen::VectorXd& z, int threads) 
     if (settings_.optimize_stiffness)
       for (int e = 0; e < ne; ++e)
         for (int k = 0; k < 4; ++k) {
-          const int i = stiffness_begin_[t] + 4 * e + k;
+          const int i = stiffness_variable(t, e, k);
           out[i] += scale * local[4 * e + k] * reference_stiffness_(e, k) * slope[i];
         }
     for (int c = 0; c < nc; ++c) {

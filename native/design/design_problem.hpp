@@ -117,6 +117,7 @@ class DesignProblem {
   struct PoseResult;
   void layout_variables();
   SolveOptions solve_options() const;  // settings_.solve, or its warm budget once warm_known_
+  int stiffness_variable(int t, int e, int k) const { return stiffness_begin_[t] + 4 * e + k; }
   // The difference step of shape parameter j: shape_step of its range.
   double shape_step_size(int j) const { return settings_.shape_step * (settings_.shape_hi[j] - settings_.shape_lo[j]); }
   // Solves pose t with its own solver (solvers_[t]: one thread each), so not const.

@@ -121,9 +121,8 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
         for (size_t n = 0; n < change.stencils.size(); ++n) {
           const int k = change.stencils[n];
           if (!strains[k]) strains[k] = stencil_strain_gradient(*model_, state, k);
-          const Eigen::Vector3d rest(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
           // The moments from the state's strains, the axial forces at m's rest lengths.
-          const Eigen::Vector3d moment = stencil_weight(m, params, k) * (strains[k]->strain - rest);
+          const Eigen::Vector3d moment = stencil_weight(m, params, k) * (strains[k]->strain - m.rest_strain(k));
           const HalfLoads halves = half_loads(m, k, moment, stencil_axial(m, state, params, k).force);
           moved.middleRows<2>(2 * k) = halves;
           combined[n] += weight * moment;  // the stencils' gradient and KS terms at the end

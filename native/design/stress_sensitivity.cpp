@@ -68,8 +68,7 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
   Eigen::MatrixX3d strain(ns, 3);     // from rest
   for (int k = 0; k < ns; ++k) {
     kin[k] = stencil_kinematics(stencil_config(m, s, k), false);
-    strain.row(k) << kin[k].kappa[0] - m.rest_curvature()(k, 0), kin[k].kappa[1] - m.rest_curvature()(k, 1),
-        kin[k].twist - m.rest_twist()[k];
+    strain.row(k) = (Eigen::Vector3d(kin[k].kappa[0], kin[k].kappa[1], kin[k].twist) - m.rest_strain(k)).transpose();
     weight[k] = stencil_weight(m, p, k);
     axial[k] = stencil_axial(m, s, p, k);
     load.middleRows<2>(2 * k) = half_loads(m, k, weight[k] * strain.row(k).transpose(), axial[k].force);

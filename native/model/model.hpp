@@ -132,6 +132,10 @@ class Model {
   const Eigen::VectorXd& rest_edge_length() const { return rest_edge_length_; }
   const Eigen::Matrix<double, Eigen::Dynamic, 2>& rest_curvature() const { return rest_curvature_; }
   const Eigen::VectorXd& rest_twist() const { return rest_twist_; }
+  // Stencil k's strains at rest (kappa_1, kappa_2, twist).
+  Eigen::Vector3d rest_strain(int k) const {
+    return Eigen::Vector3d(rest_curvature_(k, 0), rest_curvature_(k, 1), rest_twist_[k]);
+  }
   const Eigen::VectorXd& voronoi_length() const { return voronoi_length_; }
   // Lengths stencil k's bending and twisting strains are spread over: (l, l, l_twist). At a
   // free end l_twist also counts the end edge's outer half (place_free_ends).

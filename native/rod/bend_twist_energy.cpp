@@ -6,10 +6,6 @@
 namespace bendit {
 namespace {
 
-Eigen::Vector3d stencil_rest(const Model& m, int k) {
-  return Eigen::Vector3d(m.rest_curvature()(k, 0), m.rest_curvature()(k, 1), m.rest_twist()[k]);
-}
-
 // A zero stiffness component is floored at this fraction of the stencil's largest, so the series
 // weight tends to its limit (that strain weighing nothing) instead of dividing by zero.
 constexpr double kStiffnessFloor = 1e-12;
@@ -62,7 +58,7 @@ double bend_twist_energy(const Model& m, const State& s, const PoseParams& p) {
     Eigen::Vector2d kappa;
     double twist;
     stencil_strains(stencil_config(m, s, k), kappa, twist);
-    const Eigen::Vector3d d = Eigen::Vector3d(kappa[0], kappa[1], twist) - stencil_rest(m, k);
+    const Eigen::Vector3d d = Eigen::Vector3d(kappa[0], kappa[1], twist) - m.rest_strain(k);
     energy += 0.5 * d.dot(stencil_weight(m, p, k) * d);
   }
   return energy;
@@ -75,7 +71,7 @@ void add_bend_twist_gradient(const Model& m, const State& s, const PoseParams& p
     const int k = only ? (*only)[i] : i;
     const BendTwistStencil& st = m.stencils()[k];
     Vec11 local;
-    stencil_energy_derivatives(stencil_config(m, s, k), stencil_weight(m, p, k), stencil_rest(m, k), &local, nullptr);
+    stencil_energy_derivatives(stencil_config(m, s, k), stencil_weight(m, p, k), m.rest_strain(k), &local, nullptr);
     if (st.e.sign != 1 || st.f.sign != 1) apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
     for (int a = 0; a < 11; ++a) g[dofs[a]] += local[a];
@@ -87,7 +83,7 @@ void add_bend_twist_hessian(const Model& m, const State& s, const PoseParams& p,
   Mat11 local;
   for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
     const BendTwistStencil& st = m.stencils()[k];
-    stencil_energy_derivatives(stencil_config(m, s, k), stencil_weight(m, p, k), stencil_rest(m, k), nullptr, &local,
+    stencil_energy_derivatives(stencil_config(m, s, k), stencil_weight(m, p, k), m.rest_strain(k), nullptr, &local,
                                kind == HessianKind::Convex);
     if (st.e.sign != 1 || st.f.sign != 1) apply_angle_signs(st, local);
     const auto dofs = stencil_dofs(m, st);
@@ -100,7 +96,7 @@ void add_bend_twist_stiffness_jacobian(const Model& m, const State& s, const Pos
   for (int k = 0; k < static_cast<int>(m.stencils().size()); ++k) {
     const BendTwistStencil& st = m.stencils()[k];
     const StencilKinematics kin = stencil_kinematics(stencil_config(m, s, k), false);
-    const Eigen::Vector3d d = Eigen::Vector3d(kin.kappa[0], kin.kappa[1], kin.twist) - stencil_rest(m, k);
+    const Eigen::Vector3d d = Eigen::Vector3d(kin.kappa[0], kin.kappa[1], kin.twist) - m.rest_strain(k);
     const Eigen::Matrix3d weight = stencil_weight(m, p, k);
     const auto dofs = stencil_dofs(m, st);
     for (int kind = 0; kind < 3; ++kind) {
@@ -127,7 +123,7 @@ Eigen::Vector3d stencil_moment(const Model& m, const State& s, const PoseParams&
   Eigen::Vector2d kappa;
   double twist;
   stencil_strains(stencil_config(m, s, k), kappa, twist);
-  return stencil_weight(m, p, k) * (Eigen::Vector3d(kappa[0], kappa[1], twist) - stencil_rest(m, k));
+  return stencil_weight(m, p, k) * (Eigen::Vector3d(kappa[0], kappa[1], twist) - m.rest_strain(k));
 }
 
 }  // namespace bendit
