@@ -8,7 +8,7 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from ..io_atomic import write_json_atomic, write_problem
@@ -56,7 +56,7 @@ def output_problem(path: str) -> str | None:
     return write_problem(path, directory_hint=" (give a file name)")
 
 
-def progress_printer(quiet: bool):
+def progress_printer(quiet: bool) -> Callable[[dict[str, Any]], None] | None:
     if quiet:
         return None
 

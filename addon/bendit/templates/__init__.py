@@ -3,6 +3,8 @@
     from bendit.templates import get_template, load_database, best_matches
 """
 
+from typing import Any
+
 from .definition import THETA_BOUNDS, TemplateDef, TemplateError, load_template_file
 from .expressions import Expression, ExpressionError
 from .library import (
@@ -22,7 +24,7 @@ __all__ = ["GENERIC_NAME", "THETA_BOUNDS", "Expression", "ExpressionError", "Mat
            "templates_registered", "unregister_template"]
 
 
-def __getattr__(name: str):  # the database pulls in the native module: import it lazily
+def __getattr__(name: str) -> Any:  # the database pulls in the native module: import it lazily
     if name in ("load_database", "Database", "build_database", "cache_dir", "database_path"):
         from . import database
         return getattr(database, name)
