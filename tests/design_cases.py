@@ -24,7 +24,8 @@ CANTILEVER: dict[str, Any] = {
 }
 
 
-def variant(*, gravity: bool = False, joint: bool = False, cables: bool = True) -> dict[str, Any]:
+def variant(*, gravity: bool = False, joint: bool = False, cables: bool = True,
+            junction: bool = False) -> dict[str, Any]:
     spec = copy.deepcopy(CANTILEVER)
     if gravity:
         spec["gravity"] = [0, 0, -9.81]
@@ -36,6 +37,12 @@ def variant(*, gravity: bool = False, joint: bool = False, cables: bool = True) 
         spec["joints"] = [{"a": {"rod": "beam", "end": "end"}, "b": {"rod": "tip", "end": "start"}}]
         spec["cables"][0]["attach"] = {"rod": "tip", "s": 1.0}
         spec["markers"] = [{"name": "tip", "rod": "tip", "s": 1.0}, {"name": "mid", "rod": "beam", "s": 0.9}]
+    if junction:  # a third rod from the joint: three ends at one node (a rigid hub)
+        spec["rods"].append({"name": "branch", "points": [[0.05, 0, 0], [0.065, -0.015, 0.004]],
+                             "segment_length": 0.005})
+        spec["joints"].append({"a": {"rod": "branch", "end": "start"}, "b": {"rod": "tip", "end": "start"}})
+        spec["masses"] = [*spec.get("masses", []), {"rod": "branch", "s": 1.0, "mass": 0.01}]
+        spec["gravity"] = [0, 0, -9.81]
     if not cables:
         spec["cables"] = []
         spec["loads"] = [{"rod": "beam", "s": 1.0, "force": [0, 0, -0.3]}]

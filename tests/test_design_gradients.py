@@ -32,6 +32,7 @@ CASES = [
     pytest.param(dict(), id="cable"),
     pytest.param(dict(gravity=True), id="cable+gravity"),
     pytest.param(dict(joint=True), id="cable+joint"),
+    pytest.param(dict(joint=True, junction=True), id="cable+junction"),
     pytest.param(dict(cables=False, gravity=True), id="no-cable+gravity"),
 ]
 
