@@ -38,8 +38,8 @@ void register_solver_bindings(py::module_& m) {
              py::gil_scoped_release release;
              return s.solve(p, state, o);
            },
-           py::arg("params"), py::arg("state"), py::arg("max_iterations") = 100,
-           py::arg("tolerance") = 1e-9, py::arg("max_load_steps") = SolveOptions{}.max_load_steps,
+           py::arg("params"), py::arg("state"), py::arg("max_iterations") = SolveOptions{}.max_iterations,
+           py::arg("tolerance") = SolveOptions{}.tolerance, py::arg("max_load_steps") = SolveOptions{}.max_load_steps,
            py::arg("convex_beyond_residual") = SolveOptions{}.convex_beyond_residual,
            py::arg("turn_edges") = SolveOptions{}.turn_edges,
            py::arg("round_off_factor") = SolveOptions{}.round_off_factor,
