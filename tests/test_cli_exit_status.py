@@ -169,3 +169,18 @@ def test_a_reader_that_goes_away_gets_no_traceback(tmp_path):
     job.stdout.close()  # before the command prints its "ok"
     err = job.stderr.read()
     assert job.wait(timeout=60) == 141 and "Traceback" not in err, err
+
+
+def test_a_stage_tried_again_says_so_when_it_starts(capsys):
+    # Stage 3's second try had printed "[fabricable] started" a second time, its count reset.
+    from bendit.commands.common import progress_printer
+    from bendit.core.fabricable_tries import _again
+
+    seen = []
+    why = "with the matches that meet their junction bends first"
+    wrapped = _again({"progress": seen.append, "threads": 1}, why)
+    wrapped["progress"]({"stage": "fabricable", "iteration": 0, "objective": 0.0, "error_max": 0.0,
+                         "stress_ratio": 0.0})
+    progress_printer(quiet=False)(seen[0])
+    assert capsys.readouterr().err == f"[fabricable] started again, {why}\n"
+    assert _again({"progress": None}, "why") == {"progress": None}

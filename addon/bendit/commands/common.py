@@ -71,7 +71,8 @@ def progress_printer(quiet: bool) -> Callable[[dict[str, Any]], None] | None:
             print(f"[simulate] {p['iteration']}/{p['total']} poses solved", file=sys.stderr)
             return
         if p["iteration"] == 0:  # nothing evaluated yet: no error or stress to show
-            print(f"[{p['stage']}] started", file=sys.stderr)
+            again = f" again, {p['again']}" if p.get("again") else ""  # another try of the stage
+            print(f"[{p['stage']}] started{again}", file=sys.stderr)
             return
         print(f"[{p['stage']}] iteration {p['iteration']}: best objective {p['objective']:.4g}, "
               f"max error {1000 * p['error_max']:.2f} mm, stress {p['stress_ratio']:.2f}",

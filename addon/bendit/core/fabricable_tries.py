@@ -37,7 +37,7 @@ def lost_to_matches(generic: StageOutcome, fabricable: ShapeOutcome) -> list[str
 
 
 def run_tries(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], notes: list[str],
-                      raises: bool = False, in_wire: bool = False) -> ShapeOutcome | None:
+              raises: bool = False, in_wire: bool = False) -> ShapeOutcome | None:
     """Stage 3 from the retrieved matches (_retrieved_stage); ``in_wire`` (options.template_choice
     "wire") also from picks swept over every type in the wire (wire_choice.py), keeping the
     better: fabricable first, then the lower worst error."""
@@ -46,7 +46,8 @@ def run_tries(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], 
     if not in_wire or retrieved is None or (cancel is not None and cancel.is_set()):
         return retrieved
     try:
-        wire = run_fabricable(built, generic, junctions=False, in_wire=True, **kwargs)
+        wire = run_fabricable(built, generic, junctions=False, in_wire=True,
+                              **_again(kwargs, "with the picks chosen in the wire"))
     except RuntimeError:
         return retrieved
     better = min((retrieved, wire), key=lambda s: (not _buildable(s), _worst(s)))
@@ -55,6 +56,14 @@ def run_tries(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], 
     notes.append(f"fabricable: {kept} were kept (max error {_worst(wire) * 1e3:.2f} mm chosen in the wire, "
                  f"{_worst(retrieved) * 1e3:.2f} mm retrieved)")
     return better
+
+
+def _again(kwargs: dict[str, Any], why: str) -> dict[str, Any]:
+    """The stage's arguments for another try, its progress saying so (its count starts anew)."""
+    progress = kwargs.get("progress")
+    if progress is None:
+        return kwargs
+    return {**kwargs, "progress": lambda p: progress({**p, "again": why})}
 
 
 def _retrieved_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str, Any], notes: list[str],
@@ -78,7 +87,8 @@ def _retrieved_stage(built: BuiltModel, generic: ShapeOutcome, kwargs: dict[str,
             cancel is not None and cancel.is_set()):
         return first
     try:
-        second = run_fabricable(built, generic, junctions=True, **kwargs)
+        second = run_fabricable(built, generic, junctions=True,
+                                **_again(kwargs, "with the matches that meet their junction bends first"))
     except RuntimeError as exc:
         if first is None and raises:
             raise
@@ -106,7 +116,8 @@ def _straightened(built: BuiltModel, generic: ShapeOutcome, unbuildable: ShapeOu
     spec = copy.deepcopy(built.spec)
     spec["options"]["template_pins"] = [*spec["options"]["template_pins"], *pins]
     try:
-        third = run_fabricable(dataclasses.replace(built, spec=spec), generic, junctions=False, **kwargs)
+        third = run_fabricable(dataclasses.replace(built, spec=spec), generic, junctions=False,
+                               **_again(kwargs, "with the slots at unbendable bends made straight"))
     except RuntimeError:
         return unbuildable
     if not _buildable(third):
