@@ -85,3 +85,38 @@ def test_an_arm_root_reads_its_whole_moment():
     junction = model.rod_nodes(0)[-1]
     assert ratio[junction] == pytest.approx(FORCE * ARM * RADIUS / INERTIA / YIELD, rel=0.02)
 
+
+
+def _y_stress(angles_deg, joints, reversed_arm=False, turn_deg=0.0):
+    """Body up the z axis, two 50 mm arms leaving its top at the given angles from +z in the xz
+    plane (all of it turned by ``turn_deg`` about z), arm 1's tip pushed across that plane: its
+    root carries F a, as statics says. Returns the junction's stress ratio over F a r / I / yield."""
+    c, s = math.cos(math.radians(turn_deg)), math.sin(math.radians(turn_deg))
+    turn = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    top = np.array([0, 0, BODY])
+    arms = [top + ARM * turn @ [math.sin(math.radians(a)), 0, math.cos(math.radians(a))] for a in angles_deg]
+    rods = [_line([0, 0, 0], top), _line(top, arms[0]), _line(top, arms[1])]
+    if reversed_arm:
+        rods[1] = rods[1][::-1].copy()
+    model = _native.Model(MATERIAL, rods, joints, [(0, 0, "clamp")], [])
+    params = model.default_params()
+    forces = np.zeros((model.num_nodes, 3))
+    forces[model.rod_nodes(1)[0 if reversed_arm else -1]] = 0.02 * turn @ [0, 1, 0]
+    params.node_forces = forces
+    state = model.rest_state()
+    assert _native.StaticSolver(model).solve(params, state, 100, 1e-10).converged
+    ratio = _native.node_stress_ratio(model, state, params)[model.rod_nodes(0)[-1]]
+    return ratio / (0.02 * ARM * RADIUS / INERTIA / YIELD)
+
+
+@pytest.mark.parametrize("angles", [(60, -60), (0, 150), (90, -90)], ids=["Y120", "through-and-branch", "T"])
+@pytest.mark.parametrize("joints", [[BODY_LEFT, BODY_RIGHT], [LEFT_RIGHT, BODY_LEFT],
+                                    [(2, False, 0, True), (1, False, 0, True)]], ids=["ab", "ba", "reversed"])
+@pytest.mark.parametrize("turn_deg", [0.0, 30.0])
+def test_an_arm_root_reads_its_whole_moment_however_the_wire_is_written(angles, joints, turn_deg):
+    # Pushed across its plane: the pairs' readings had been summed in their stencils' own f
+    # frames (turned by the frame offsets), and one sign had been dropped: 0.52-0.90 of it,
+    # depending on the joints' order, the rods' directions and the wire's turn about z.
+    assert _y_stress(angles, joints, turn_deg=turn_deg) == pytest.approx(1.0, rel=1e-3)
+    written_back = [(0, True, 1, True), BODY_RIGHT]  # arm 1 from its tip to the junction
+    assert _y_stress(angles, written_back, reversed_arm=True, turn_deg=turn_deg) == pytest.approx(1.0, rel=1e-3)

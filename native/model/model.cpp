@@ -160,7 +160,8 @@ void Model::add_junction(const std::vector<RodEnd>& ends) {
       half.rows.push_back(2 * k + (st.e.edge == edge ? 0 : 1));
       half.sign.push_back(st.e.edge == edge ? st.e.sign : st.f.sign);
     }
-    for (int& s : half.sign) s *= half.sign.front() < 0 ? -1 : 1;  // relative to the first
+    const int first = half.sign.front();
+    for (int& s : half.sign) s *= first;  // relative to the first
     junction_halves_.push_back(std::move(half));
   }
 }

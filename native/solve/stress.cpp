@@ -69,14 +69,29 @@ Eigen::MatrixX4d section_loads(const Model& m, const State& s, const PoseParams&
   return loads;
 }
 
+namespace {
+
+// A half edge's reading in its own material frame, and back: a stencil's f frame is turned by
+// its frame_offset (model.hpp), which turns the reading's bending components (w.m2, -w.m1).
+Eigen::Vector3d turned(const Eigen::Vector3d& moment, double angle) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  return Eigen::Vector3d(c * moment[0] + s * moment[1], -s * moment[0] + c * moment[1], moment[2]);
+}
+
+}  // namespace
+
 Eigen::MatrixX4d junction_sums(const Model& m, Eigen::MatrixX4d loads) {
   for (const JunctionHalf& half : m.junction_halves()) {
+    // Row i in the first row's sense, in the edge's own frame; the map back is its transpose.
+    const auto offset = [&](size_t i) { return half.rows[i] % 2 ? m.frame_offset(half.rows[i] / 2) : 0.0; };
     const auto sensed = [&](size_t i, const Eigen::Vector3d& moment) {
       return Eigen::Vector3d(moment[0], half.sign[i] * moment[1], moment[2]);
     };
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (size_t i = 0; i < half.rows.size(); ++i) sum += sensed(i, loads.row(half.rows[i]).head<3>().transpose());
-    for (size_t i = 0; i < half.rows.size(); ++i) loads.row(half.rows[i]).head<3>() = sensed(i, sum).transpose();
+    for (size_t i = 0; i < half.rows.size(); ++i)
+      sum += sensed(i, turned(loads.row(half.rows[i]).head<3>().transpose(), -offset(i)));
+    for (size_t i = 0; i < half.rows.size(); ++i)
+      loads.row(half.rows[i]).head<3>() = turned(sensed(i, sum), offset(i)).transpose();
   }
   return loads;
 }
