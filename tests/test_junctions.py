@@ -120,3 +120,23 @@ def test_an_arm_root_reads_its_whole_moment_however_the_wire_is_written(angles, 
     assert _y_stress(angles, joints, turn_deg=turn_deg) == pytest.approx(1.0, rel=1e-3)
     written_back = [(0, True, 1, True), BODY_RIGHT]  # arm 1 from its tip to the junction
     assert _y_stress(angles, written_back, reversed_arm=True, turn_deg=turn_deg) == pytest.approx(1.0, rel=1e-3)
+
+
+@pytest.mark.parametrize("clamp", [(0, EDGES, "clamp"), (2, 0, "clamp")], ids=["body-end", "arm-start"])
+def test_a_clamp_at_the_junction_holds_the_hub_and_each_arm_bends_from_it(clamp):
+    # The pairs between unclamped ends had stayed: they coupled the arms through the held hub
+    # (1.3 % too stiff at 2 mm edges, first order) and moved the unloaded arm.
+    top = np.array([0, 0, BODY])
+    rods = [_line([0, 0, 0], top), _line(top, top - [ARM, 0, 0]), _line(top, top + [0, ARM, 0])]
+    model = _native.Model(MATERIAL, rods, [BODY_LEFT, BODY_RIGHT], [clamp], [])
+    params = model.default_params()
+    forces = np.zeros((model.num_nodes, 3))
+    force = 0.1 * FORCE
+    forces[model.rod_nodes(1)[-1], 1] = force
+    params.node_forces = forces
+    state = model.rest_state()
+    assert _native.StaticSolver(model).solve(params, state, 100, 1e-10).converged
+    x, rest = state.positions(model.num_nodes), model.rest_positions
+    loaded, other = model.rod_nodes(1)[-1], model.rod_nodes(2)[-1]
+    assert x[loaded, 1] - rest[loaded, 1] == pytest.approx(force * ARM**3 / (3 * EI), rel=3e-3)
+    assert np.abs(x[other] - rest[other]).max() < 1e-6 * (x[loaded, 1] - rest[loaded, 1])

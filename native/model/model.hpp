@@ -163,7 +163,7 @@ class Model {
 
  private:
   void build_topology(const ModelInput& input);
-  void add_junction(const std::vector<RodEnd>& ends);
+  void add_junction(const std::vector<RodEnd>& ends, const std::vector<SupportInput>& supports);
   static double hub_scale(const std::vector<int>& edges, const std::function<double(int)>& share, double be,
                           double bf);
   void build_rest_quantities();
