@@ -141,6 +141,21 @@ def test_meeting_chains_become_joined_rods(scene):
                                                                 ("rig.twin", "clamp")}
 
 
+@pytest.mark.parametrize("stem_first", [True, False])
+def test_chains_wired_in_two_calls_join_where_they_meet(scene, stem_first):
+    # Wired stem first, the branches had been joined only to each other and clamped in mid-air
+    # at the stem's tail, the stem carrying nothing (branching-rigs audit).
+    rig = _branching_rig(scene)
+    calls = [["rig.0"], ["rig.1", "side"]]
+    for bones in calls if stem_first else calls[::-1]:
+        bb.wire_from_bones([rig], bones=bones)
+    spec = bb.scene_to_spec(scene, validate=False)
+    joints = {(j["a"]["rod"], j["a"]["end"], j["b"]["rod"], j["b"]["end"]) for j in spec["joints"]}
+    hub = {("rig.rig.0", "end"), ("rig.rig.1", "start"), ("rig.side", "start")}
+    assert len(joints) == 2 and all({(a, ea), (b, eb)} <= hub for a, ea, b, eb in joints)
+    assert {(s["rod"], s["type"]) for s in spec["supports"]} == {("rig.rig.0", "clamp")}
+
+
 def test_joined_rig_spec_simulates_under_gravity(scene, tmp_path):
     import json
     import subprocess

@@ -12,6 +12,7 @@ from mathutils import Vector
 
 from .. import polyline
 from . import cables, joints, selection, units
+from .evaluation import evaluated
 from .rest_frame import rest_frame
 
 # A child's head this close to its parent's tail (relative to the parent's length) is at it.
@@ -193,7 +194,9 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
         raise ValueError("bones is empty: name the bones to use, or pass None for every deforming bone")
     scene, objects, picked = selection.armatures(context_or_objects, scene)
     check_options(scene, segment_length_mm, support, markers)
-    with rest_frame(scene, objects):
+    earlier = [ob for ob in {r.armature for r in scene.bendit.rods if r.source == "BONES"}
+               if ob is not None and ob not in objects and evaluated(scene, ob)]
+    with rest_frame(scene, [*objects, *earlier]):
         planned, gone = _plan(scene.bendit, objects, picked, bones)
         return _wire_from_bones(scene, planned, gone, segment_length_mm, support, markers)
 
@@ -304,6 +307,7 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
                  (rod.name, "END", units.to_si(scene, points[-1]))]
         if p.branch:
             branches.add(rod.name)
+    ends += _earlier_ends(scene, names)
     follow_rig(settings, [p.armature for p in planned])
     _drop_unwired_markers(settings, [p.armature for p in planned])
     for p, rod_name in zip(planned, names, strict=True):
@@ -311,6 +315,20 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
             _ensure_marker(settings, settings.rods[rod_name], p.chain, bone)
     joints.connect(settings, ends, branches, set(gone))
     return names
+
+
+def _earlier_ends(scene: Any, names: list[str]) -> list[tuple[str, str, list[float]]]:
+    """The ends of the bone rods this call did not make (an earlier call's, another rig's), so
+    that a chain wired later joins one it meets and hangs there (joints.connect)."""
+    out = []
+    for rod in scene.bendit.rods:
+        if (rod.source != "BONES" or rod.name in names or rod.armature is None
+                or not evaluated(scene, rod.armature) or not _readable(rod.armature, rod)):
+            continue
+        points = rest_points(rod.armature, decode_chain(rod.bones), rod.bridge_from)
+        out += [(rod.name, "START", units.to_si(scene, points[0])),
+                (rod.name, "END", units.to_si(scene, points[-1]))]
+    return out
 
 
 def _new_rod(settings: Any, armature: bpy.types.Object, chain: Sequence[str]) -> Any:

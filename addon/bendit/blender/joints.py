@@ -17,6 +17,7 @@ def connect(settings: Any, ends: Ends, branches: set[str], gone: set[str]) -> No
     """Join the rod ends that meet (no twin of a joint already there), remove the joints a
     refresh undid, and take the support off the rods that hang on a joint (hung_rods)."""
     _drop_undone_joints(settings, ends, gone)
+    _drop_off_star(settings, ends)
     for hub, other in joints_between(ends):
         if _joined(settings, ends[hub][:2], ends[other][:2]):
             continue
@@ -63,6 +64,18 @@ def _drop_undone_joints(settings: Any, ends: Ends, gone: set[str]) -> None:
         a, b = where.get((joint.rod_a, joint.end_a)), where.get((joint.rod_b, joint.end_b))
         apart = a is not None and b is not None and math.dist(a, b) > JOINT_TOLERANCE_M
         if apart or {joint.rod_a, joint.rod_b} & gone:
+            settings.joints.remove(i)
+
+
+def _drop_off_star(settings: Any, ends: Ends) -> None:
+    """Ends that meet are joined as their star (joints_between): a joint an earlier call made
+    between two other ends of it (siblings wired before the chain they branch from) goes."""
+    star = {frozenset({ends[h][:2], ends[o][:2]}) for h, o in joints_between(ends)}
+    groups = [{ends[i][:2] for i in group} for group in _end_groups(ends)]
+    for i in reversed(range(len(settings.joints))):
+        joint = settings.joints[i]
+        pair = frozenset({(joint.rod_a, joint.end_a), (joint.rod_b, joint.end_b)})
+        if pair not in star and any(pair <= group for group in groups):
             settings.joints.remove(i)
 
 
