@@ -123,6 +123,21 @@ def test_chains_merged_by_removing_a_branch_leave_one_rod_and_no_stale_joint(sce
     assert settings.rods["rig.a"].support == "CLAMP"
 
 
+def test_a_cable_on_a_chain_a_refresh_splits_stays_where_it_was(scene):
+    # Bones a and b one rod with a cable on b's tip; a branch c off a's tail splits the chain.
+    # The cable had kept rod a at s = 1: its attachment had moved from b's tip to the hub.
+    rig = _branching(scene)
+    _remove_c(rig)
+    (rod,) = bb.wire_from_bones([rig])
+    name = bb.add_cable(scene, rod, 1.0, guides=[(rod, 0.25), (rod, 0.75)])
+    _edit(rig, lambda edit: _add_bone(edit, {"name": "c", "head": (0.03, 0, 0), "tail": (0.03, 0.03, 0),
+                                             "parent": "a"}))
+    assert bb.wire_from_bones([rig]) == ["rig.a", "rig.b", "rig.c"]
+    cable = scene.bendit.cables[name]
+    assert (cable.rod, cable.s) == ("rig.b", pytest.approx(1.0))
+    assert [(g.rod, g.s) for g in cable.guides] == [("rig.a", pytest.approx(0.5)), ("rig.b", pytest.approx(0.5))]
+
+
 def test_a_rod_with_a_cable_is_not_dropped_by_a_refresh(scene):
     rig = _branching(scene)
     bb.wire_from_bones([rig])

@@ -147,8 +147,8 @@ def test_chains_wired_in_two_calls_join_where_they_meet(scene, stem_first):
     # at the stem's tail, the stem carrying nothing (branching-rigs audit).
     rig = _branching_rig(scene)
     calls = [["rig.0"], ["rig.1", "side"]]
-    for bones in calls if stem_first else calls[::-1]:
-        bb.wire_from_bones([rig], bones=bones)
+    for chosen in calls if stem_first else calls[::-1]:
+        bb.wire_from_bones([rig], bones=chosen)
     spec = bb.scene_to_spec(scene, validate=False)
     joints = {(j["a"]["rod"], j["a"]["end"], j["b"]["rod"], j["b"]["end"]) for j in spec["joints"]}
     hub = {("rig.rig.0", "end"), ("rig.rig.1", "start"), ("rig.side", "start")}

@@ -184,8 +184,9 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
 
     Run again, it refreshes the rods it made (a chain grown, shortened or split since keeps
     the rod sharing its root, else most of its bones) and adds no twins: their markers, joints
-    and the cables on them stay, markers that follow a bone move to its tail on the new rest
-    wire (and go where no rod holds the bone any more), and joints whose ends no longer meet go.
+    and the cables on them stay (each point where it was on the wire, on whichever refreshed rod
+    runs through it), markers that follow a bone move to its tail on the new rest wire (and go
+    where no rod holds the bone any more), and joints whose ends no longer meet go.
     """
     if isinstance(bones, str):
         raise ValueError("bones must be a list of bone names, not one string")
@@ -289,6 +290,7 @@ def _orphan(marker: Any) -> bool:
 def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segment_length_mm: float,
                      support: str, markers: str) -> list[str]:
     settings = scene.bendit
+    cable_points = _cable_points_on(scene, [p.rod for p in planned if p.rod is not None])
     for rod in gone:
         settings.rods.remove(settings.rods.find(rod))
     for i in reversed(range(len(settings.markers))):
@@ -307,6 +309,7 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
                  (rod.name, "END", units.to_si(scene, points[-1]))]
         if p.branch:
             branches.add(rod.name)
+    _follow_cable_points(scene, cable_points, names)
     ends += _earlier_ends(scene, names)
     follow_rig(settings, [p.armature for p in planned])
     _drop_unwired_markers(settings, [p.armature for p in planned])
@@ -315,6 +318,43 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
             _ensure_marker(settings, settings.rods[rod_name], p.chain, bone)
     joints.connect(settings, ends, branches, set(gone))
     return names
+
+
+def _cable_points_on(scene: Any, rods: list[str]) -> list[tuple[Any, Vector]]:
+    """Each cable attachment and guide on these rods, with where it is on the rod's wire before
+    a refresh changes the rod's chain (a split moves part of the chain to another rod)."""
+    settings, out = scene.bendit, []
+    for name in rods:
+        rod = settings.rods[name]
+        if not _readable(rod.armature, rod):
+            continue
+        points = rest_points(rod.armature, decode_chain(rod.bones), rod.bridge_from)
+        for cable in settings.cables:
+            for point in (cable, *cable.guides):
+                if point.rod == name:
+                    out.append((point, _at_fraction(points, point.s)))
+    return out
+
+
+def _follow_cable_points(scene: Any, cable_points: list[tuple[Any, Vector]], names: list[str]) -> None:
+    """Each cable point back where it was, on whichever of the refreshed rods now runs through it
+    (as a marker follows its bone); one no rod runs through any more keeps its rod and s."""
+    wires = {name: rest_points(scene.bendit.rods[name].armature, decode_chain(scene.bendit.rods[name].bones),
+                               scene.bendit.rods[name].bridge_from) for name in names}
+    for point, place in cable_points:
+        found = [(polyline.nearest_fraction([list(p) for p in wire], list(place)), name)
+                 for name, wire in wires.items()]
+        (s, distance), name = min(found, key=lambda f: f[0][1])
+        if distance <= _SAME_POINT * _length(wires[name]):
+            point.rod, point.s = name, s
+
+
+def _at_fraction(points: list[Vector], s: float) -> Vector:
+    return Vector(polyline.point_at_fraction([list(p) for p in points], s))
+
+
+def _length(points: list[Vector]) -> float:
+    return sum((b - a).length for a, b in zip(points, points[1:], strict=False))
 
 
 def _earlier_ends(scene: Any, names: list[str]) -> list[tuple[str, str, list[float]]]:
