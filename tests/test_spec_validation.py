@@ -603,3 +603,20 @@ def test_the_edge_limit_counts_the_edges_the_native_resampler_makes():
         segment, corner = rng.uniform(0.0005, 0.02), float(rng.choice([0.0, 5.0, 15.0, 45.0]))
         made, _ = native.resample_polyline(points, segment, math.radians(corner))
         assert _resampled_edges([tuple(p) for p in points], segment, corner) == len(made) - 1, trial
+
+
+def test_two_ends_a_junction_sends_the_same_way_are_refused_even_unnamed_as_a_pair():
+    # A bridge run along a sibling's wire: the two were joined only through the hub, never to
+    # each other, and the spec had passed; simulate found no equilibrium (branching-rigs audit).
+    spec = {"bendit_spec": 1, "material": minimal_spec()["material"],
+            "rods": [{"name": "spine", "points": [[0, 0, 0], [0, 0, 0.03]]},
+                     {"name": "up", "points": [[0, 0, 0.03], [0, 0, 0.06]]},
+                     {"name": "arm", "points": [[0, 0, 0.03], [0.0001, 0, 0.05], [0.03, 0, 0.06]]}],
+            "joints": [{"a": {"rod": "spine", "end": "end"}, "b": {"rod": "up", "end": "start"}},
+                       {"a": {"rod": "spine", "end": "end"}, "b": {"rod": "arm", "end": "start"}}],
+            "supports": [{"rod": "spine", "s": 0.0, "type": "clamp"}], "poses": [{"name": "rest"}]}
+    said = "the wire turns back on itself there, or two wires lie on each other"
+    assert validate_spec(spec) == [f"joints[0]: rods 'up' and 'arm' leave the joint in the same direction "
+                                   f"(within 1°: {said})"]
+    spec["rods"][2]["points"][1] = [0.003, 0, 0.05]  # 8.5° apart: a narrow fork, allowed
+    assert validate_spec(spec) == []

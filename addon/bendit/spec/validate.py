@@ -7,6 +7,7 @@ boxes, orderings). Neither raises on any input: garbage gives problems, not exce
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from collections.abc import Callable
@@ -37,6 +38,7 @@ DUPLICATE_POINT_TOLERANCE_M = 1e-9
 ROUTE_POINT_TOLERANCE_M = 1e-6  # a micrometre: far below any pulley, far above round-off
 # Joined ends must meet: the joint transfers force and torque at one shared node.
 JOINT_TOLERANCE_M = 1e-6
+JOINT_APART_DEG = 1.0  # two ends at one joint leave it at least this far apart
 COLLINEAR_RAD = 1e-9  # native/rod/resample.cpp: a vertex turning less is on a straight
 
 Report = Callable[[str, str], None]
@@ -249,9 +251,43 @@ def _check_joints(
                 f"the {a[1]} of rod {a[0]!r} and the {b[1]} of rod {b[0]!r} are "
                 f"{gap:.3g} m apart (must coincide within {JOINT_TOLERANCE_M:g} m)",
             )
-        elif _folds_back(_leaving(polylines[a[0]], a[1]), _leaving(polylines[b[0]], b[1])):
-            report(path, f"rods {a[0]!r} and {b[0]!r} leave the joint in the same direction "
-                         "(the wire turns back on itself there)")
+    _check_joint_directions(spec, polylines, report)
+
+
+def _check_joint_directions(spec: dict[str, object], polylines: dict[str, list[tuple[float, ...]]],
+                            report: Report) -> None:
+    """Every two ends joined at one node (through any joints: the model pairs them all) must
+    leave it in directions JOINT_APART_DEG apart, else their wires lie on each other; said at
+    the joint that names them, or the first of their node's."""
+    first: dict[tuple[str, str], int] = {}
+    parent: dict[tuple[str, str], tuple[str, str]] = {}
+
+    def root(end: tuple[str, str]) -> tuple[str, str]:
+        while parent[end] != end:
+            end = parent[end]
+        return end
+
+    named: dict[frozenset[tuple[str, str]], int] = {}
+    for i, joint in _objects(spec, "joints"):
+        a, b = _rod_end(joint.get("a")), _rod_end(joint.get("b"))
+        if a is None or b is None or a == b or a[0] not in polylines or b[0] not in polylines:
+            continue
+        for end in (a, b):
+            first.setdefault(end, i)
+            parent.setdefault(end, end)
+        parent[root(a)] = root(b)
+        named.setdefault(frozenset((a, b)), i)
+    nodes: dict[tuple[str, str], list[tuple[str, str]]] = {}
+    for end in first:
+        nodes.setdefault(root(end), []).append(end)
+    for ends in nodes.values():
+        for a, b in itertools.combinations(ends, 2):
+            if _same_way(_leaving(polylines[a[0]], a[1]), _leaving(polylines[b[0]], b[1])):
+                where = named.get(frozenset((a, b)), min(first[a], first[b]))
+                report(index_path("joints", where),
+                       f"rods {a[0]!r} and {b[0]!r} leave the joint in the same direction (within "
+                       f"{JOINT_APART_DEG:g}°: the wire turns back on itself there, or two wires lie on "
+                       "each other)")
 
 
 def _check_held(spec: dict[str, object], report: Report) -> None:
@@ -518,6 +554,14 @@ def _folds_back(u: tuple[float, ...] | None, v: tuple[float, ...] | None) -> boo
     """Whether two directions leaving one point coincide: the wire turns by 180° there, where
     the model's rest frames cannot be carried across (as its check, to 1e-12)."""
     return u is not None and v is not None and sum(a * b for a, b in zip(u, v, strict=True)) > 1 - 1e-12
+
+
+def _same_way(u: tuple[float, ...] | None, v: tuple[float, ...] | None) -> bool:
+    """Whether two directions leaving one point are within JOINT_APART_DEG: a joint's pair of
+    them turns by nearly 180°, where the model's bending stencil breaks down (a load closing a
+    1° fork buckles it at 1 % of yield, and its Newton solve fails at 15 %)."""
+    return (u is not None and v is not None
+            and sum(a * b for a, b in zip(u, v, strict=True)) > math.cos(math.radians(JOINT_APART_DEG)))
 
 
 def _or_default(servo: dict[str, object], key: str) -> object:
