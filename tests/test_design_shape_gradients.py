@@ -4,6 +4,7 @@ finite differences of the full design functions (each side re-solves every equil
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from bendit import _native
 from bendit.core.design_setup import design_poses, design_settings
 from bendit.core.model_build import build_model
@@ -72,6 +73,34 @@ def test_shape_gradients_match_finite_differences():
     settings = shape_settings(built, [-0.01, -0.01], [0.01, 0.01], [0.002, -0.003])
     settings.shape_rods = bumped_rods(built.rod_points[0])
     assert_bump_gradients(_native.DesignProblem(built.model, design_poses(built), settings))
+
+
+@pytest.mark.parametrize("rod", [1, 2], ids=["the-tip", "the-branch"])
+def test_shape_gradients_at_a_junction_of_three_ends(rod):
+    # A bump on a rod that meets two others at one joint: the local difference of the changed
+    # stencils' strains had given 10 to 3,700 times the objective's slope (diff review).
+    built = build_model(normalize_spec(variant(joint=True, junction=True, gravity=True)))
+    points = [np.asarray(p, float) for p in built.rod_points]
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points[rod], axis=0), axis=1))]
+    s = arc / arc[-1]
+
+    def rods(values):
+        out = [p.copy() for p in points]
+        out[rod][:, 2] += values[0] * s * (1 - s)
+        out[rod][:, 1] += values[1] * s * (1 - s)
+        return out
+
+    settings = shape_settings(built, [-0.005, -0.005], [0.005, 0.005], [0.001, -0.001])
+    settings.shape_rods = rods
+    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    z = problem.initial_point()
+    base = problem.evaluate(z)
+    n = problem.num_variables
+    for i in (n - 2, n - 1):
+        fd, fd_c = central_difference(problem, z, i)
+        assert base.objective_gradient[i] == pytest.approx(fd, rel=1e-4)
+        np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
+                                   atol=1e-6 * np.abs(base.constraint_gradients).max())
 
 
 def generic_template_problem(spec: dict, starts: tuple[float, ...], initial: np.ndarray):
