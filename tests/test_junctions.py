@@ -122,13 +122,18 @@ def test_an_arm_root_reads_its_whole_moment_however_the_wire_is_written(angles, 
     assert _y_stress(angles, written_back, reversed_arm=True, turn_deg=turn_deg) == pytest.approx(1.0, rel=1e-3)
 
 
-@pytest.mark.parametrize("clamp", [(0, EDGES, "clamp"), (2, 0, "clamp")], ids=["body-end", "arm-start"])
-def test_a_clamp_at_the_junction_holds_the_hub_and_each_arm_bends_from_it(clamp):
+BODY_END_CLAMP, ARM_START_CLAMP = (0, EDGES, "clamp"), (2, 0, "clamp")
+
+
+@pytest.mark.parametrize("clamps", [[BODY_END_CLAMP], [ARM_START_CLAMP], [BODY_END_CLAMP, ARM_START_CLAMP]],
+                         ids=["body-end", "arm-start", "both"])
+def test_a_clamp_at_the_junction_holds_the_hub_and_each_arm_bends_from_it(clamps):
     # The pairs between unclamped ends had stayed: they coupled the arms through the held hub
-    # (1.3 % too stiff at 2 mm edges, first order) and moved the unloaded arm.
+    # (1.3 % too stiff at 2 mm edges, first order) and moved the unloaded arm; with two clamps
+    # there each free arm had paired with both, its half edge counted twice (3 % too stiff).
     top = np.array([0, 0, BODY])
     rods = [_line([0, 0, 0], top), _line(top, top - [ARM, 0, 0]), _line(top, top + [0, ARM, 0])]
-    model = _native.Model(MATERIAL, rods, [BODY_LEFT, BODY_RIGHT], [clamp], [])
+    model = _native.Model(MATERIAL, rods, [BODY_LEFT, BODY_RIGHT], clamps, [])
     params = model.default_params()
     forces = np.zeros((model.num_nodes, 3))
     force = 0.1 * FORCE

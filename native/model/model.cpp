@@ -136,7 +136,7 @@ void Model::build_topology(const ModelInput& input) {
 // A stencil for every pair of the ends joined at one node: a rigid hub, which a moment crosses
 // from one end to any other without turning a third (place_halves sizes the pairs' half edges
 // so that they stand for it). Two ends give one stencil, as any node of a rod. A clamp on an end
-// there holds the hub: each other end bends from it alone, so only pairs with a clamped end stay.
+// there holds the hub: each other end bends from it alone, so only the pairs with that end stay.
 void Model::add_junction(const std::vector<RodEnd>& ends, const std::vector<SupportInput>& supports) {
   const int junction = ends.size() > 2 ? static_cast<int>(junction_edges_.size()) : -1;
   if (junction >= 0) junction_edges_.emplace_back();
@@ -147,12 +147,16 @@ void Model::add_junction(const std::vector<RodEnd>& ends, const std::vector<Supp
   for (size_t i = 0; i < ends.size(); ++i)
     for (const auto& s : supports)
       clamped[i] = clamped[i] || (s.type == SupportType::Clamp && s.rod == ends[i].rod && s.node == node_of(ends[i]));
-  const bool held = ends.size() > 2 && std::find(clamped.begin(), clamped.end(), true) != clamped.end();
+  // The hub held: each end pairs with one clamped end only (a second would count its half twice).
+  const size_t holder = ends.size() > 2 ? static_cast<size_t>(std::find(clamped.begin(), clamped.end(), true) -
+                                                              clamped.begin())
+                                        : ends.size();
+  const bool held = holder < ends.size();
   const int shared = node_index(ends.front().rod, node_of(ends.front()));
   for (size_t i = 0; i < ends.size(); ++i) {
     if (junction >= 0) junction_edges_.back().push_back(end_edge(*this, ends[i], true).use.edge);
     for (size_t j = i + 1; j < ends.size(); ++j) {
-      if (held && !clamped[i] && !clamped[j]) continue;
+      if (held && i != holder && j != holder) continue;
       const EndEdge in = end_edge(*this, ends[i], true);
       const EndEdge out = end_edge(*this, ends[j], false);
       stencils_.push_back({{in.other_node, shared, out.other_node}, in.use, out.use});
