@@ -385,3 +385,15 @@ def test_a_design_cancelled_early_in_a_stage_keeps_the_better_wire_before_it():
     if best["name"] == "input":
         assert any(n.startswith("cancelled in the generic stage: the result is the input stage's wire")
                    for n in result["notes"])
+
+
+def test_an_exception_in_the_progress_loop_stops_the_optimiser_thread_first():
+    # SIGTERM raises SystemExit there: the process had ended under a running native optimiser
+    # and aborted ("terminate called without an active exception", exit 134) in 2 of 14 runs.
+    def progress(p: dict) -> None:
+        if p["stage"] == "material" and p["iteration"] > 0:
+            raise SystemExit(143)
+
+    with pytest.raises(SystemExit):
+        design_spec(json.loads((DATA / "finger.json").read_text()), progress=progress)
+    assert not [t for t in threading.enumerate() if t.name.startswith("bendit-") and t.is_alive()]

@@ -66,17 +66,22 @@ def _run_native(problem: Any, z0: np.ndarray, options: Any, progress: Callable |
     worker = threading.Thread(target=work, name=f"bendit-{options.stage}")
     worker.start()
     last = -1
-    while worker.is_alive():
-        worker.join(0.05)
-        if cancel is not None and cancel.is_set():
-            monitor.request_cancel()
-        snap = monitor.snapshot()
-        # A later leg's monitor reads zeros until its first evaluation: nothing to show yet.
-        if progress and snap.iteration != last and (snap.iteration > 0 or done == 0):
-            last = snap.iteration
-            progress({"stage": options.stage, "iteration": done + snap.iteration,
-                      "objective": snap.objective, "error_max": snap.error_max,
-                      "stress_ratio": snap.stress_ratio})
+    try:
+        while worker.is_alive():
+            worker.join(0.05)
+            if cancel is not None and cancel.is_set():
+                monitor.request_cancel()
+            snap = monitor.snapshot()
+            # A later leg's monitor reads zeros until its first evaluation: nothing to show yet.
+            if progress and snap.iteration != last and (snap.iteration > 0 or done == 0):
+                last = snap.iteration
+                progress({"stage": options.stage, "iteration": done + snap.iteration,
+                          "objective": snap.objective, "error_max": snap.error_max,
+                          "stress_ratio": snap.stress_ratio})
+    except BaseException:  # SIGTERM's SystemExit, say: the optimiser stops before the process does
+        monitor.request_cancel()  # (ended under a running native thread, it had aborted, exit 134)
+        worker.join()
+        raise
     return box["result"]
 
 
