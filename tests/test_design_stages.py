@@ -368,6 +368,9 @@ def test_a_cancel_while_the_template_database_builds_stops_it_and_keeps_the_inpu
     assert result["status"] == "cancelled"
     assert [s["name"] for s in result["stages"]] == ["input", "material"]
     assert result["summary"]["stage"] == "input"  # Stage 1's softening is no wire
+    assert any(n.startswith("cancelled after the material stage: the result is the input stage's wire")
+               for n in result["notes"])
+    assert not any(n.startswith("cancelled in the") for n in result["notes"])  # Stage 1 had finished
     assert list(tmp_path.iterdir()) == []  # nothing cached
 
 

@@ -137,9 +137,13 @@ def _best_when_cancelled(spec: dict[str, Any], outcomes: list[StageOutcome], bui
 
     best = min(wires, key=key)
     chosen = dataclasses.replace(best[0], status="cancelled")
-    if best[0] is not last:
+    error = f"max error {1e3 * key(best)[1]:.2f} mm"
+    if last.status != "cancelled":  # between stages: the template database's build, say
+        notes.append(f"cancelled after the {last.name} stage: the result is the {best[0].name} stage's wire "
+                     f"({error})")
+    elif best[0] is not last:
         notes.append(f"cancelled in the {last.name} stage: the result is the {best[0].name} stage's wire, the "
-                     f"best so far (max error {1e3 * key(best)[1]:.2f} mm, the {last.name} stage's best point "
+                     f"best so far ({error}, the {last.name} stage's best point "
                      f"{1e3 * key((last, built, None))[1]:.2f} mm)")
     return chosen, best[1], best[2]
 
