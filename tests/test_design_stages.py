@@ -400,3 +400,17 @@ def test_an_exception_in_the_progress_loop_stops_the_optimiser_thread_first():
     with pytest.raises(SystemExit):
         design_spec(json.loads((DATA / "finger.json").read_text()), progress=progress)
     assert not [t for t in threading.enumerate() if t.name.startswith("bendit-") and t.is_alive()]
+
+
+def test_use_alternative_cancelled_while_the_template_database_builds_returns_the_result_as_it_was(
+        tmp_path, monkeypatch):
+    # Its database build had ignored the cancel and run to its end (diff review).
+    result = design_spec(json.loads((DATA / "finger.json").read_text()))
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path))  # a refinement elsewhere: no database yet
+    cancel, progress = _cancelled_when("templates", 1)
+    start = time.perf_counter()
+    refined = refine_spec(result, [{"rod": result["rods"][0]["name"], "slot": 0, "type": "T9"}],
+                          progress=progress, cancel=cancel)
+    assert time.perf_counter() - start < 8.0  # the build alone takes longer on two cores
+    assert refined["status"] == "cancelled"
+    assert refined["rods"] == result["rods"] and list(tmp_path.iterdir()) == []

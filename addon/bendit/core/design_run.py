@@ -232,10 +232,12 @@ def _refine(result: dict[str, Any], spec: dict[str, Any], state: dict[str, Any],
         slots=[SlotResult(rod=s["rod"], s_start=s["s_start"], s_end=s["s_end"], template=s["template"],
                           values=s["values"]) for s in g["slots"]])
     notes = unmatched_pins(spec, generic.slots)
-    options = {"threads": threads, "progress": progress, "cancel": cancel,
-               "database": _database(spec, notes, threads, progress)}
+    database = _database(spec, notes, threads, progress, cancel)
+    if database is None:  # cancelled while the template database was built: the result as it was
+        return {**copy.deepcopy(result), "status": "cancelled"}
+    options = {"threads": threads, "progress": progress, "cancel": cancel, "database": database}
     shape = run_tries(built, generic, options, notes, raises=True,
-                              in_wire=spec["options"]["template_choice"] == "wire")
+                      in_wire=spec["options"]["template_choice"] == "wire")
     if shape is None:  # cancelled before the first try had a start: the result as it was
         return {**copy.deepcopy(result), "status": "cancelled"}
     notes += _unplaced_pins(shape)
