@@ -102,7 +102,7 @@ def run_build(args: argparse.Namespace) -> int:
         line.end()
         print(f"cannot build the database: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # "interrupted" on a line of its own
+    except (KeyboardInterrupt, SystemExit):  # "interrupted" or "terminated" on a line of its own
         line.end()
         raise
     took = time.perf_counter() - start

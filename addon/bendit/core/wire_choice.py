@@ -8,7 +8,7 @@ polygons end at 3.2 mm (before guides kept their place inside templates: coils i
 retrieved nowhere, 3.1 mm against 4.9). So each slot may also take
 the best-scoring instance of every other type, and a greedy sweep over the slots keeps, per
 slot, the type whose wire starts with the lowest design objective (the others held). The start
-objective predicts the refined one only roughly, so design_run keeps this try only where it
+objective predicts the refined one only roughly, so fabricable_tries keeps this try only where it
 ends better than the retrieved one.
 """
 
