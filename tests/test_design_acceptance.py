@@ -2,7 +2,8 @@
 default iterations): fabricable, within yield, every stage recorded, and the final max error at
 most a quarter of the input baseline's. The finger (47.0 -> 5.2 mm) and the lamp (7.9 -> 0.09 mm)
 meet it; the dinosaur leg does not (strict xfail: a pass is reported, so the marker must then
-go)."""
+go). A branching character (a body and two arms joined at its top: three ends at one joint,
+a cable and a hand weight on each arm) is held to the same (15.0 -> 0.86 mm)."""
 
 from __future__ import annotations
 
@@ -24,7 +25,10 @@ def designed(name: str) -> dict:
     return _results[name]
 
 
-@pytest.mark.parametrize("name", ["finger", "dino_leg", "lamp"])
+EXAMPLES = ["finger", "dino_leg", "lamp", "branching_character"]
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
 def test_all_stages_give_a_fabricable_wire_within_yield(name):
     result = designed(name)
     assert [s["name"] for s in result["stages"]] == STAGES
@@ -40,6 +44,7 @@ def test_all_stages_give_a_fabricable_wire_within_yield(name):
     pytest.param("dino_leg", marks=pytest.mark.xfail(
         strict=True, reason="7.2 -> 2.43 mm (bar 1.8); Stage 1 1.6, generic 2.39 (paper: 11.7 -> 3.9)")),
     "lamp",
+    "branching_character",
 ])
 def test_final_max_error_is_at_most_a_quarter_of_the_baseline(name):
     result = designed(name)
@@ -47,7 +52,7 @@ def test_final_max_error_is_at_most_a_quarter_of_the_baseline(name):
     assert final <= 0.25 * baseline, (baseline, final)
 
 
-@pytest.mark.parametrize("name", ["finger", "dino_leg", "lamp"])
+@pytest.mark.parametrize("name", EXAMPLES)
 def test_the_embedded_spec_simulates_to_the_designed_markers(name):
     """Joined pieces, cables guided across them, gravity and a bulb: the result's spec is the
     designed wire (tests/test_design_result_spec.py has the details)."""
