@@ -77,8 +77,9 @@ def test_shape_gradients_match_finite_differences():
 
 @pytest.mark.parametrize("rod", [1, 2], ids=["the-tip", "the-branch"])
 def test_shape_gradients_at_a_junction_of_three_ends(rod):
-    # A bump on a rod that meets two others at one joint: the local difference of the changed
-    # stencils' strains had given 10 to 3,700 times the objective's slope (diff review).
+    # A bump on a rod that meets two others at one joint moves the junction pairs' frame
+    # offsets, so their strains at the state are each model's own: differenced with model_'s
+    # alone, they had given 10 to 3,700 times the objective's slope (diff review).
     built = build_model(normalize_spec(variant(joint=True, junction=True, gravity=True)))
     points = [np.asarray(p, float) for p in built.rod_points]
     arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points[rod], axis=0), axis=1))]

@@ -143,11 +143,10 @@ class DesignProblem {
     std::vector<int> edges, stencils;
     bool whole = false;
     bool cable_arms = false;  // only the arms of cable points on the template move
-    // A changed stencil pairs two ends of a junction of three or more (model.hpp): the local
-    // difference of its strains missed most of the shape's effect there (the full one of each
-    // model's changed stencils is right), and where a pair's frame offset moves too, the KS
-    // is differenced by value (the sum of its ends' readings turns with it).
-    bool junction = false, frame_offsets = false;
+    // A junction pair's frame offset moves with the shape (model.hpp): its strains at the state
+    // are each model's own, so the changed stencils are differenced model by model (the local
+    // difference, with model_'s strains, had missed most of the shape's effect there).
+    bool frame_offsets = false;
   };
   static ShapeChange shape_change(const std::vector<ShapeModel>& models, const Model& base, const State& base_rest);
   static void add_support_changes(const std::vector<ShapeModel>& models, const Model& base, const State& base_rest,

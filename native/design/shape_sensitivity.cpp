@@ -99,7 +99,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     const auto& models = shape_models_[j];
     const ShapeChange& change = shape_changes_[j];
     const bool exact_lengths = models.size() == 2;  // build_shape_models: then local
-    bool local = !change.whole && !change.junction;
+    bool local = !change.whole && !change.frame_offsets;
     for (const ShapeModel& sm : models) local = local && sm.same_supports;
     dg.setZero();
     double dks = 0;
@@ -108,8 +108,7 @@ void DesignProblem::shape_sensitivity(const PoseParams& params, const State& sta
     // The KS's part goes through its moment gradient (below); a model whose clamps differ from
     // model_'s (a shape that moves a support to another node; never a local one, whose
     // supports are model_'s) has no slope for its walls.
-    // Where a junction pair's frame offset moves, so does the sum of its ends' readings.
-    bool by_value = change.frame_offsets;
+    bool by_value = false;
     for (const ShapeModel& sm : models)
       by_value = by_value || (!local && sm.model->clamp_walls().size() != model_->clamp_walls().size());
     const std::vector<int>& rows = local ? none : change.whole ? all_stencils : change.stencils;
@@ -217,17 +216,16 @@ DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeMo
     // A stencil's axial force is its edges' (stress.hpp): a changed rest length changes it.
     const BendTwistStencil& st = a.stencils()[k];
     bool changed = edge_changed[static_cast<size_t>(st.e.edge)] || edge_changed[static_cast<size_t>(st.f.edge)];
-    for (int i = 1; i < n && !changed; ++i) {
+    for (int i = 1; i < n; ++i) {  // a frame offset is compared even where an edge changed
       const Model& b = *models[i].model;
       const bool turned = differs(a.frame_offset(k), b.frame_offset(k), 1.0);
       c.frame_offsets = c.frame_offsets || turned;
-      changed = turned || differs(a.rest_curvature()(k, 0), b.rest_curvature()(k, 0), 1.0) ||
+      changed = changed || turned || differs(a.rest_curvature()(k, 0), b.rest_curvature()(k, 0), 1.0) ||
                 differs(a.rest_curvature()(k, 1), b.rest_curvature()(k, 1), 1.0) ||
                 differs(a.rest_twist()[k], b.rest_twist()[k], 1.0) ||
                 differs(a.voronoi_length()[k], b.voronoi_length()[k], a.voronoi_length()[k]);
     }
     if (changed) c.stencils.push_back(k);
-    c.junction = c.junction || (changed && a.at_junction(k));
   }
   for (int i = 1; i < n && !c.whole; ++i) {
     const Model& b = *models[i].model;
@@ -350,7 +348,8 @@ void DesignProblem::build_shape_models(std::shared_ptr<const Model> model, const
     std::vector<int> wide;
     for (int j = 0; j < n_shape; ++j) {
       changes[j] = shape_change(models[j], *model, rest);
-      if (!models[j][0].same_supports || !models[j][1].same_supports || changes[j].whole || changes[j].junction)
+      if (!models[j][0].same_supports || !models[j][1].same_supports || changes[j].whole ||
+          changes[j].frame_offsets)
         wide.push_back(j);
     }
     std::vector<std::array<ShapeModel, 2>> outer(wide.size());

@@ -146,8 +146,6 @@ class Model {
   // A constant turn of stencil k's f material frame (0 but at junctions of 3+ ends, where it
   // lines the pair's rest frames up).
   double frame_offset(int k) const { return frame_offset_[k]; }
-  // Whether stencil k pairs two ends of a junction of three or more.
-  bool at_junction(int k) const { return stencil_junction_[k] >= 0; }
   const std::vector<bool>& fixed_dofs() const { return fixed_; }
   const std::vector<ClampWall>& clamp_walls() const { return walls_; }
   const std::vector<JunctionHalf>& junction_halves() const { return junction_halves_; }
