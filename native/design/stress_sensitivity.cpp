@@ -17,16 +17,20 @@ double ks_of(const Eigen::VectorXd& ratio, double rho) {
   return max + std::log((rho * (ratio.array() - max)).exp().sum()) / rho;
 }
 
-// The KS entries: one ratio per section load row (two per stencil, a junction's summed), then
+// The KS entries' loads: one per section load row (two per stencil, a junction's summed), then
 // one per clamp wall (its extrapolated load).
-Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::MatrixX4d& load) {
+Eigen::MatrixX4d entry_loads(const Model& m, const Eigen::MatrixX4d& load) {
   const int ns = static_cast<int>(load.rows());
   const auto& walls = m.clamp_walls();
-  const Eigen::MatrixX4d summed = junction_sums(m, load);
-  Eigen::VectorXd ratio(ns + static_cast<int>(walls.size()));
-  for (int k = 0; k < ns; ++k) ratio[k] = vm.ratio(summed.row(k).transpose());
-  for (size_t i = 0; i < walls.size(); ++i)
-    ratio[ns + static_cast<int>(i)] = vm.ratio(walls[i].load(load));
+  Eigen::MatrixX4d entry(ns + static_cast<int>(walls.size()), 4);
+  entry.topRows(ns) = junction_sums(m, load);
+  for (size_t i = 0; i < walls.size(); ++i) entry.row(ns + static_cast<int>(i)) = walls[i].load(load).transpose();
+  return entry;
+}
+
+Eigen::VectorXd ratios_of(const VonMises& vm, const Eigen::MatrixX4d& entry) {
+  Eigen::VectorXd ratio(entry.rows());
+  for (int e = 0; e < entry.rows(); ++e) ratio[e] = vm.ratio(entry.row(e).transpose());
   return ratio;
 }
 
@@ -34,17 +38,14 @@ Eigen::VectorXd entry_ratios(const Model& m, const VonMises& vm, const Eigen::Ma
 
 double stress_ks_of_loads(const Model& m, const Eigen::MatrixX4d& load, double rho) {
   if (load.rows() == 0) return 0;
-  return ks_of(entry_ratios(m, VonMises(m.material()), load), rho);
+  return ks_of(ratios_of(VonMises(m.material()), entry_loads(m, load)), rho);
 }
 
 Eigen::MatrixX4d stress_ks_load_gradient(const Model& m, const Eigen::MatrixX4d& load, double rho) {
   const VonMises vm(m.material());
-  const auto& walls = m.clamp_walls();
   const int ns = static_cast<int>(load.rows());
-  Eigen::MatrixX4d entry(ns + static_cast<int>(walls.size()), 4);
-  entry.topRows(ns) = junction_sums(m, load);
-  for (size_t i = 0; i < walls.size(); ++i) entry.row(ns + static_cast<int>(i)) = walls[i].load(load).transpose();
-  const Eigen::VectorXd ratio = entry_ratios(m, vm, load);
+  const Eigen::MatrixX4d entry = entry_loads(m, load);
+  const Eigen::VectorXd ratio = ratios_of(vm, entry);
   const Eigen::ArrayXd w = (rho * (ratio.array() - ratio.maxCoeff())).exp();
   const Eigen::ArrayXd share = w / w.sum();  // d KS / d ratio
   Eigen::MatrixX4d out(entry.rows(), 4);
@@ -73,7 +74,7 @@ StressAggregate stress_aggregate(const Model& m, const State& s, const PoseParam
     axial[k] = stencil_axial(m, s, p, k);
     load.middleRows<2>(2 * k) = half_loads(m, k, weight[k] * strain.row(k).transpose(), axial[k].force);
   }
-  const Eigen::VectorXd ratio = entry_ratios(m, vm, load);
+  const Eigen::VectorXd ratio = ratios_of(vm, entry_loads(m, load));
   out.max_ratio = ratio.maxCoeff();
   out.ks = ks_of(ratio, rho);
   // d ks / d (stencil k's moment M, its halves' axial forces N_h) = (g, gn): a half edge's row
