@@ -320,7 +320,12 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
     return names
 
 
-def _cable_points_on(scene: Any, rods: list[str]) -> list[tuple[Any, Vector]]:
+def _wire(rod: Any) -> list[list[float]]:
+    """A bone rod's rest wire as it reads now (scene units)."""
+    return [list(p) for p in rest_points(rod.armature, decode_chain(rod.bones), rod.bridge_from)]
+
+
+def _cable_points_on(scene: Any, rods: list[str]) -> list[tuple[Any, list[float]]]:
     """Each cable attachment and guide on these rods, with where it is on the rod's wire before
     a refresh changes the rod's chain (a split moves part of the chain to another rod)."""
     settings, out = scene.bendit, []
@@ -328,33 +333,23 @@ def _cable_points_on(scene: Any, rods: list[str]) -> list[tuple[Any, Vector]]:
         rod = settings.rods[name]
         if not _readable(rod.armature, rod):
             continue
-        points = rest_points(rod.armature, decode_chain(rod.bones), rod.bridge_from)
+        wire = _wire(rod)
         for cable in settings.cables:
             for point in (cable, *cable.guides):
                 if point.rod == name:
-                    out.append((point, _at_fraction(points, point.s)))
+                    out.append((point, polyline.point_at_fraction(wire, point.s)))
     return out
 
 
-def _follow_cable_points(scene: Any, cable_points: list[tuple[Any, Vector]], names: list[str]) -> None:
+def _follow_cable_points(scene: Any, cable_points: list[tuple[Any, list[float]]], names: list[str]) -> None:
     """Each cable point back where it was, on whichever of the refreshed rods now runs through it
     (as a marker follows its bone); one no rod runs through any more keeps its rod and s."""
-    wires = {name: rest_points(scene.bendit.rods[name].armature, decode_chain(scene.bendit.rods[name].bones),
-                               scene.bendit.rods[name].bridge_from) for name in names}
+    wires = {name: _wire(scene.bendit.rods[name]) for name in names}
     for point, place in cable_points:
-        found = [(polyline.nearest_fraction([list(p) for p in wire], list(place)), name)
-                 for name, wire in wires.items()]
-        (s, distance), name = min(found, key=lambda f: f[0][1])
-        if distance <= _SAME_POINT * _length(wires[name]):
+        (s, distance), name = min(((polyline.nearest_fraction(wire, place), name) for name, wire in wires.items()),
+                                  key=lambda found: found[0][1])
+        if distance <= _SAME_POINT * polyline.cumulative_lengths(wires[name])[-1]:
             point.rod, point.s = name, s
-
-
-def _at_fraction(points: list[Vector], s: float) -> Vector:
-    return Vector(polyline.point_at_fraction([list(p) for p in points], s))
-
-
-def _length(points: list[Vector]) -> float:
-    return sum((b - a).length for a, b in zip(points, points[1:], strict=False))
 
 
 def _earlier_ends(scene: Any, names: list[str]) -> list[tuple[str, str, list[float]]]:
@@ -365,9 +360,8 @@ def _earlier_ends(scene: Any, names: list[str]) -> list[tuple[str, str, list[flo
         if (rod.source != "BONES" or rod.name in names or rod.armature is None
                 or not evaluated(scene, rod.armature) or not _readable(rod.armature, rod)):
             continue
-        points = rest_points(rod.armature, decode_chain(rod.bones), rod.bridge_from)
-        out += [(rod.name, "START", units.to_si(scene, points[0])),
-                (rod.name, "END", units.to_si(scene, points[-1]))]
+        wire = _wire(rod)
+        out += [(rod.name, "START", units.to_si(scene, wire[0])), (rod.name, "END", units.to_si(scene, wire[-1]))]
     return out
 
 
