@@ -4,7 +4,8 @@ Batch scripts call these functions directly; each operator is a thin wrapper ove
 
 - :func:`wire_from_bones`, :func:`wire_from_curves`: rods from bone chains or splines.
 - :func:`targets_from_keyframes`, :func:`targets_from_trajectory`: target poses.
-- :func:`add_marker`, :func:`add_cable`, :func:`remove_cable`, :func:`add_mass`: design inputs.
+- :func:`add_marker`, :func:`add_cable`, :func:`remove_cable`, :func:`add_mass`: design inputs;
+  :func:`remove_rod`, :func:`remove_marker`, :func:`remove_pose`, :func:`remove_guide` take them back.
 - :func:`scene_to_spec`: the spec-v1 dict (SI units, world space) of a scene.
 - :func:`design`, :func:`simulate`: synchronous calls into the core (scene untouched).
 - :func:`apply_result`: wires, pose shape keys, markers and templates into the scene.
@@ -19,7 +20,17 @@ Batch scripts call these functions directly; each operator is a thin wrapper ove
 
 import bpy
 
-from . import design_op, export_ops, hardware_ops, operators, panels, properties, ui_lists, user_presets
+from . import (
+    design_op,
+    export_ops,
+    hardware_ops,
+    operators,
+    panels,
+    properties,
+    removal_ops,
+    ui_lists,
+    user_presets,
+)
 from .bones import wire_from_bones
 from .cables import add_cable, remove_cable
 from .core import design, simulate
@@ -29,6 +40,7 @@ from .hardware_playback import PlaybackError, play_on_hardware
 from .hardware_playback import stop_all as stop_hardware
 from .markers import add_marker
 from .masses import add_mass
+from .removal import remove_guide, remove_marker, remove_pose, remove_rod
 from .results import apply_result
 from .scene_to_spec import SpecError, scene_to_spec
 from .targets import targets_from_keyframes, targets_from_trajectory
@@ -38,12 +50,13 @@ from .user_presets import load_user_preset, remove_user_preset, save_user_preset
 __all__ = [
     "PlaybackError", "SpecError", "add_cable", "add_marker", "add_mass", "apply_result",
     "choose_template_alternative", "design", "export_bend_program", "export_servo",
-    "load_user_preset", "play_on_hardware", "remove_cable", "remove_user_preset", "save_spec",
+    "load_user_preset", "play_on_hardware", "remove_cable", "remove_guide", "remove_marker",
+    "remove_pose", "remove_rod", "remove_user_preset", "save_spec",
     "save_user_preset", "scene_to_spec", "simulate", "stop_hardware", "targets_from_keyframes",
     "targets_from_trajectory", "unconverged_frames", "wire_from_bones", "wire_from_curves",
 ]
 
-_CLASSES = (*operators.CLASSES, *ui_lists.CLASSES, *user_presets.CLASSES, *panels.CLASSES)
+_CLASSES = (*operators.CLASSES, *removal_ops.CLASSES, *ui_lists.CLASSES, *user_presets.CLASSES, *panels.CLASSES)
 
 
 def register() -> None:

@@ -29,7 +29,9 @@ class BENDIT_PT_main(_Sidebar, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("bendit.wire_from_bones", icon="BONE_DATA")
         row.operator("bendit.wire_from_curves", icon="CURVE_DATA")
-        layout.template_list("BENDIT_UL_rods", "", settings, "rods", settings, "rod_index", rows=2)
+        row = layout.row()
+        row.template_list("BENDIT_UL_rods", "", settings, "rods", settings, "rod_index", rows=2)
+        row.column(align=True).operator("bendit.remove_rod", icon="REMOVE", text="")
         if 0 <= settings.rod_index < len(settings.rods):
             rod = settings.rods[settings.rod_index]
             row = layout.row(align=True)
@@ -67,14 +69,18 @@ class BENDIT_PT_poses(_Sidebar, bpy.types.Panel):
 
     def draw(self, context: Any) -> None:
         layout, settings = self.layout, context.scene.bendit
-        layout.template_list("BENDIT_UL_markers", "", settings, "markers", settings,
-                             "marker_index", rows=2)
-        layout.operator("bendit.add_marker", icon="ADD")
+        row = layout.row()
+        row.template_list("BENDIT_UL_markers", "", settings, "markers", settings,
+                          "marker_index", rows=2)
+        col = row.column(align=True)
+        col.operator("bendit.add_marker", icon="ADD", text="")
+        col.operator("bendit.remove_marker", icon="REMOVE", text="")
         row = layout.row(align=True)
         row.operator("bendit.targets_from_keyframes", icon="KEYFRAME")
         row.operator("bendit.targets_from_trajectory", icon="CURVE_PATH")
-        layout.template_list("BENDIT_UL_poses", "", settings, "poses", settings, "pose_index",
-                             rows=3)
+        row = layout.row()
+        row.template_list("BENDIT_UL_poses", "", settings, "poses", settings, "pose_index", rows=3)
+        row.column(align=True).operator("bendit.remove_pose", icon="REMOVE", text="")
 
 
 class BENDIT_PT_cables(_Sidebar, bpy.types.Panel):
@@ -97,9 +103,11 @@ class BENDIT_PT_cables(_Sidebar, bpy.types.Panel):
         layout.prop(cable, "offset")
         layout.prop(cable, "anchor")
         layout.prop(cable, "max_tension")
-        layout.template_list("BENDIT_UL_guides", "", cable, "guides", cable, "guide_index",
-                             rows=2)
-        layout.operator("bendit.add_guide", icon="ADD")
+        row = layout.row()
+        row.template_list("BENDIT_UL_guides", "", cable, "guides", cable, "guide_index", rows=2)
+        col = row.column(align=True)
+        col.operator("bendit.add_guide", icon="ADD", text="")
+        col.operator("bendit.remove_guide", icon="REMOVE", text="")
 
 
 def _draw_job(layout: Any) -> bool:

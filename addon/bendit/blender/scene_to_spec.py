@@ -8,6 +8,8 @@ from .. import polyline
 from . import bones, cables, curves, masses, selection, targets, units
 from .rest_frame import rest_frame
 
+_REMOVE = " (remove the wire: the button beside the wires list, or bendit.blender.remove_rod)"
+
 
 class SpecError(ValueError):
     """The scene cannot be turned into a valid spec; the message says what to fix."""
@@ -17,7 +19,7 @@ def rod_points(scene: Any, rod: Any) -> list[list[float]]:
     """SI world-space rest polyline of one rod."""
     if rod.source == "BONES":
         if rod.armature is None:
-            raise SpecError(f"Rod {rod.name}: its armature is gone")
+            raise SpecError(f"Rod {rod.name}: its armature is gone{_REMOVE}")
         if rod.armature.mode == "EDIT":  # its bones reach the armature data only when edit mode ends
             raise SpecError(f"Rod {rod.name}: {rod.armature.name} is in edit mode; leave edit mode first")
         chain = bones.decode_chain(rod.bones)
@@ -28,7 +30,7 @@ def rod_points(scene: Any, rod: Any) -> list[list[float]]:
         points = bones.rest_points(rod.armature, chain, rod.bridge_from)
     else:
         if rod.curve is None:
-            raise SpecError(f"Rod {rod.name}: its curve is gone")
+            raise SpecError(f"Rod {rod.name}: its curve is gone{_REMOVE}")
         points = curves.rod_spline_points(rod.curve, rod.spline_index, scene)
     return [units.to_si(scene, p) for p in points]
 

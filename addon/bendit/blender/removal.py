@@ -1,0 +1,77 @@
+"""Taking back what was added: a rod, a marker, a pose, a cable's guide (cables: remove_cable).
+
+Each checks its argument before the scene changes and removes what would dangle without the
+item (a rod's markers and joints, a marker's targets in every pose).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from . import arguments, selection
+from .cables import cables_on
+
+
+def remove_rod(scene: Any, name: str) -> None:
+    """Remove a rod with its markers (and their targets), its joints and its template pins. A
+    rod some cable is attached to or guided along is refused: remove or move the cable first."""
+    scene = selection.scene_or_context(scene)
+    settings = scene.bendit
+    index = settings.rods.find(arguments.name("name", name))
+    if index < 0:
+        raise ValueError(f"No rod named {name}")
+    users = cables_on(settings, name)
+    if users:
+        raise ValueError(f"Rod {name} carries cable {', '.join(users)}: remove the cable or move "
+                         "its points to another rod first")
+    for marker in [m.name for m in settings.markers if m.rod == name]:
+        remove_marker(scene, marker)
+    _remove_where(settings.joints, lambda j: name in (j.rod_a, j.rod_b))
+    _remove_where(settings.template_pins, lambda p: p.rod == name)
+    _remove_where(settings.templates, lambda t: t.rod == name)
+    settings.rods.remove(index)
+    settings.rod_index = min(settings.rod_index, len(settings.rods) - 1)
+
+
+def remove_marker(scene: Any, name: str) -> None:
+    """Remove a marker and its target in every pose."""
+    scene = selection.scene_or_context(scene)
+    settings = scene.bendit
+    index = settings.markers.find(arguments.name("name", name))
+    if index < 0:
+        raise ValueError(f"No marker named {name}")
+    settings.markers.remove(index)
+    settings.marker_index = min(settings.marker_index, len(settings.markers) - 1)
+    for pose in settings.poses:
+        if (i := pose.targets.find(name)) >= 0:
+            pose.targets.remove(i)
+
+
+def remove_pose(scene: Any, name: str) -> None:
+    """Remove a pose (its targets and tensions with it)."""
+    scene = selection.scene_or_context(scene)
+    settings = scene.bendit
+    index = settings.poses.find(arguments.name("name", name))
+    if index < 0:
+        raise ValueError(f"No pose named {name}")
+    settings.poses.remove(index)
+    settings.pose_index = min(settings.pose_index, len(settings.poses) - 1)
+
+
+def remove_guide(scene: Any, cable: str, index: int) -> None:
+    """Remove guide ``index`` (from the anchor side, from 0) of a cable."""
+    scene = selection.scene_or_context(scene)
+    settings = scene.bendit
+    if arguments.name("cable", cable) not in settings.cables:
+        raise ValueError(f"No cable named {cable}")
+    guides = settings.cables[cable].guides
+    if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(guides):
+        raise ValueError(f"index must be a guide of cable {cable}, from 0 to {len(guides) - 1}, got {index!r}")
+    guides.remove(index)
+    settings.cables[cable].guide_index = min(settings.cables[cable].guide_index, len(guides) - 1)
+
+
+def _remove_where(collection: Any, doomed: Any) -> None:
+    for i in reversed(range(len(collection))):
+        if doomed(collection[i]):
+            collection.remove(i)
