@@ -9,6 +9,7 @@ import example_scenes as ex
 import pytest
 from bendit import blender as bb
 from conftest import assert_close
+from mathutils import Matrix, Vector
 
 
 def _rest_pose(scene: bpy.types.Scene) -> None:
@@ -117,3 +118,27 @@ def test_a_result_without_its_spec_is_refused_by_apply_result(scene):
     with pytest.raises(ValueError, match='"spec" it came from'):
         bb.apply_result(scene, result)
     assert scene.bendit.result_json == ""
+
+
+def test_a_weight_on_a_bone_is_read_where_the_rest_bone_holds_it(scene):
+    # The wire is the rig's rest pose, but a mass parented to the foot bone was read where the
+    # start frame's pose held it (the dino walk starts posed): s = 0.927 instead of the tip.
+    rig = ex.chain_rig(scene, "leg", [(0, 0, 0.12), (0.02, 0, 0.06), (-0.01, 0, 0.01), (0.03, 0, 0.0)])
+    for frame, angles in ((1, (0.3, -0.4, 0.2)), (13, (-0.3, 0.5, -0.2))):
+        for i, angle in enumerate(angles):
+            ex.key_rotation(rig, f"leg.{i}", frame, (0, 1, 0), angle)
+    scene.frame_start, scene.frame_end = 1, 24
+    bb.wire_from_bones([rig], scene=scene)
+    weight = bb.add_mass(scene, (0.0, 0.0, 0.0), 0.02, name="weight")
+    weight.parent, weight.parent_type, weight.parent_bone = rig, "BONE", "leg.2"
+    rig.data.pose_position = "REST"  # placed at the foot's tip on the rest pose
+    scene.view_layers[0].update()
+    weight.matrix_world = Matrix.Translation((0.03, 0.0, 0.0))
+    rig.data.pose_position = "POSE"
+    scene.frame_set(5)
+    spec = bb.scene_to_spec(scene, validate=False)
+    (mass,) = spec["masses"]
+    assert mass["s"] == pytest.approx(1.0) and mass["mass"] == pytest.approx(0.02)
+    assert rig.data.pose_position == "POSE" and scene.frame_current == 5
+    scene.frame_set(1)
+    assert (weight.matrix_world.translation - Vector((0.03, 0, 0))).length > 0.01  # the pose moves it

@@ -88,3 +88,25 @@ def rest_frame(scene: Any, objects: Iterable[Any]) -> Iterator[None]:
         yield
     finally:
         scene.frame_set(start[0], subframe=start[1])
+
+
+@contextlib.contextmanager
+def rest_pose(scene: Any, rigs: Iterable[Any]) -> Iterator[None]:
+    """The wires' rigs in their rest position while what hangs from their bones (masses, anchors)
+    is read: a rig's wire is its rest pose, so a weight parented to the foot bone belongs where the
+    foot's rest bone holds it, not where the start frame's pose does. Restored after; a rig whose
+    armature cannot be changed (linked from a library) is read as posed."""
+    changed = []
+    for data in {rig.data.name: rig.data for rig in rigs if rig is not None}.values():
+        if data.pose_position != "REST" and not data.is_editmode and data.library is None:
+            data.pose_position = "REST"
+            changed.append(data)
+    if changed:
+        refresh(scene)
+    try:
+        yield
+    finally:
+        for data in changed:
+            data.pose_position = "POSE"
+        if changed:
+            refresh(scene)

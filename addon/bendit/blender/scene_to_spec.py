@@ -6,7 +6,7 @@ from typing import Any
 
 from .. import polyline
 from . import bones, cables, curves, masses, selection, targets, units
-from .rest_frame import rest_frame
+from .rest_frame import rest_frame, rest_pose
 
 _REMOVE = " (remove the wire: the button beside the wires list, or bendit.blender.remove_rod)"
 
@@ -113,7 +113,8 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     readers = [*(r.armature if r.source == "BONES" else r.curve for r in settings.rods),
                *mass_objects, *(c.anchor for c in settings.cables)]
     try:
-        with rest_frame(scene, readers):  # masses and anchors too: they may hang from the rig
+        rigs = [r.armature for r in settings.rods if r.source == "BONES"]
+        with rest_frame(scene, readers), rest_pose(scene, rigs):  # masses, anchors: on the rig too
             rods = [{"name": r.name, "points": rod_points(scene, r),
                      "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
             markers = [bones.marker_spec(settings, m) for m in settings.markers]  # on the rig as it is now
