@@ -203,3 +203,31 @@ def test_a_result_that_fails_to_apply_leaves_the_previous_one(scene, breaks):
     with pytest.raises(ValueError):  # what a caller catches: never a bare KeyError
         bb.apply_result(scene, broken)
     assert _state(scene) == before
+
+
+def test_two_rigs_keyed_on_the_same_frames_each_show_their_own_pose(scene):
+    # Poses a.* target ra's tip, b.* rb's, on the same frames. Each wire showed the first pose of
+    # the frame (b10: ra's pose a10, where rb's cable is slack), while its achieved empty showed
+    # the last: wire and marker disagreed.
+    scene.bendit.rods.add().name, scene.bendit.rods.add().name = "ra", "rb"
+    for rod, prefix in (("ra", "a"), ("rb", "b")):
+        _setup(scene, rod, {f"{prefix}1": 1, f"{prefix}10": 10})
+    order = ["a1", "a10", "b1", "b10"]
+    rest = [[0.01 * i, 0.0, 0.0] for i in range(4)]
+    bend = {name: 0.001 * (i + 1) for i, name in enumerate(order)}  # each pose its own shape
+    result = {"bendit_result": 1, "status": "converged",
+              "poses": [{"name": p, "converged": True,
+                         "points": {r: [[x, y, bend[p]] for x, y, _ in rest] for r in ("ra", "rb")},
+                         "markers": {f"{r}.tip": [0.03, 0.0, bend[p]] for r in ("ra", "rb")}} for p in order],
+              "rods": [{"name": r, "rest_points": rest, "templates": []} for r in ("ra", "rb")],
+              "spec": {"bendit_spec": 1, "rods": [{"name": r, "points": rest} for r in ("ra", "rb")],
+                       "markers": [{"name": f"{r}.tip", "rod": r, "s": 1.0} for r in ("ra", "rb")],
+                       "poses": [{"name": p, "targets": {f"r{p[0]}.tip": [0.03, 0, 0]}} for p in order]}}
+    wires = bb.apply_result(scene, result)
+    for frame in (1, 10):
+        scene.frame_set(frame)
+        for rod, prefix in (("ra", "a"), ("rb", "b")):
+            own = f"{prefix}{frame}"
+            keys = wires[rod].data.shape_keys.key_blocks
+            assert [k.name for k in keys[1:] if k.value == 1.0] == [own]
+            assert scene.objects[f"{rod}.tip.achieved"].matrix_world.translation.z == pytest.approx(bend[own])

@@ -162,21 +162,44 @@ def _wire(scene: Any, staged: _Staged, rod: dict[str, Any], radius_m: float) -> 
     return ob
 
 
+def _shown(keyed: Sequence[tuple[str, int]], about: Callable[[str], bool]) -> dict[int, int]:
+    """Per frame, the index in ``keyed`` ((pose name, frame) pairs) of the pose shown there: the
+    first one ``about`` what is shown (it targets a marker of that wire, or that marker), else
+    the first. Two rigs keyed on the same frames give two poses a frame, one each."""
+    shown: dict[int, int] = {}
+    for i, (name, frame) in enumerate(keyed):
+        if frame not in shown or (about(name) and not about(keyed[shown[frame]][0])):
+            shown[frame] = i
+    return shown
+
+
+def _targeted(result: dict[str, Any]) -> dict[str, set[str]]:
+    """Per pose of a result, the markers it has targets for."""
+    return {p["name"]: set(p.get("targets", {})) for p in result["spec"].get("poses", [])}
+
+
+def _about_wire(targeted: dict[str, set[str]], rod_of: dict[str, str], rod: str) -> Callable[[str], bool]:
+    return lambda pose: any(rod_of.get(m) == rod for m in targeted.get(pose, ()))
+
+
+def _about_marker(targeted: dict[str, set[str]], marker: str) -> Callable[[str], bool]:
+    return lambda pose: marker in targeted.get(pose, ())
+
+
 def _pose_keys(scene: Any, wire: Any, rod: str, poses: Sequence[dict[str, Any]],
-               frames: dict[str, int]) -> None:
+               frames: dict[str, int], about: Callable[[str], bool]) -> None:
     """One shape key per pose, keyed to 1 at its frame and 0 at the other poses' frames.
 
-    Where poses share a frame, only the first listed is shown there: two keys at 1 would add
-    their deformations into a shape no pose has. Keys are found by position, not by name: a
-    pose's name may have been cut or numbered to make a key name.
+    Where poses share a frame, one is shown there (_shown): two keys at 1 would add their
+    deformations into a shape no pose has. Keys are found by position, not by name: a pose's
+    name may have been cut or numbered to make a key name.
     """
     wire.shape_key_add(name=BASIS)
     keyed = [(p, frames[p["name"]]) for p in poses
              if rod in p.get("points", {}) and p["name"] in frames]
-    shown: dict[int, int] = {}
+    shown = _shown([(pose["name"], frame) for pose, frame in keyed], about)
     names = _key_names([pose["name"] for pose, _ in keyed])
-    for i, ((pose, frame), name) in enumerate(zip(keyed, names, strict=True)):
-        shown.setdefault(frame, i)
+    for (pose, _), name in zip(keyed, names, strict=True):
         key = wire.shape_key_add(name=name, from_mix=False)
         for item, p in zip(key.data, pose["points"][rod], strict=True):
             item.co = units.from_si(scene, p)
@@ -187,8 +210,9 @@ def _pose_keys(scene: Any, wire: Any, rod: str, poses: Sequence[dict[str, Any]],
 
 
 def _marker_empties(scene: Any, staged: _Staged, poses: Sequence[dict[str, Any]],
-                    frames: dict[str, int]) -> None:
-    """Per marker a target (axes) and an achieved (sphere) empty, keyed at each pose frame."""
+                    frames: dict[str, int], targeted: dict[str, set[str]]) -> None:
+    """Per marker a target (axes) and an achieved (sphere) empty, keyed at each pose frame (where
+    poses share a frame, at the one _shown picks, as the wires are)."""
     settings = scene.bendit
     for marker in settings.markers:
         for kind, shape in (("target", "PLAIN_AXES"), ("achieved", "SPHERE")):
@@ -196,6 +220,7 @@ def _marker_empties(scene: Any, staged: _Staged, poses: Sequence[dict[str, Any]]
             ob = staged.add(bpy.data.objects.new(name, None), marker.rod, name)
             ob.empty_display_type = shape
             ob.empty_display_size = 2.0 * settings.radius_mm * 1e-3 / units.metres_per_unit(scene)
+            found = []
             for pose in poses:
                 stored = settings.poses.get(pose["name"])
                 if kind == "target":
@@ -203,8 +228,11 @@ def _marker_empties(scene: Any, staged: _Staged, poses: Sequence[dict[str, Any]]
                 else:
                     where = pose.get("markers", {}).get(marker.name)
                 if where is not None and pose["name"] in frames:
-                    ob.location = units.from_si(scene, where)
-                    ob.keyframe_insert("location", frame=frames[pose["name"]])
+                    found.append((pose["name"], frames[pose["name"]], where))
+            about = _about_marker(targeted, marker.name)
+            for i in _shown([(pose, frame) for pose, frame, _ in found], about).values():
+                ob.location = units.from_si(scene, found[i][2])
+                ob.keyframe_insert("location", frame=found[i][1])
 
 
 def _build(scene: Any, staged: _Staged, result: dict[str, Any]) -> dict[str, bpy.types.Object]:
@@ -213,11 +241,14 @@ def _build(scene: Any, staged: _Staged, result: dict[str, Any]) -> dict[str, bpy
     frames = {p.name: p.frame for p in settings.poses}
     radius = result["spec"].get("material", {}).get("radius", settings.radius_mm * 1e-3)
     poses = result.get("poses", [])
+    targeted = _targeted(result)
+    rod_of = {m["name"]: m["rod"] for m in result["spec"].get("markers", [])}
     wires = {}
     for rod in result.get("rods", []):
         wires[rod["name"]] = _wire(scene, staged, rod, radius)
-        _pose_keys(scene, wires[rod["name"]], rod["name"], poses, frames)
-    _marker_empties(scene, staged, poses, frames)
+        about = _about_wire(targeted, rod_of, rod["name"])
+        _pose_keys(scene, wires[rod["name"]], rod["name"], poses, frames, about)
+    _marker_empties(scene, staged, poses, frames, targeted)
     return wires
 
 
