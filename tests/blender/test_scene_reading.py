@@ -89,6 +89,16 @@ def test_a_rig_scaled_flat_is_refused_before_the_scene_changes(scene):
     assert len(scene.bendit.rods) == 0 and len(scene.bendit.markers) == 0
 
 
+def test_a_bone_scaled_to_no_length_is_refused_by_name_before_the_scene_changes(scene):
+    # One bone along y of a rig scaled (1, 0, 1) was accepted; the spec then failed with
+    # "rods[0].points[2]: duplicate of point 1", naming neither the bone nor the rig.
+    rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0.03, 0, 0), (0.03, 0.02, 0), (0.06, 0.02, 0)])
+    rig.scale = (1, 0, 1)
+    with pytest.raises(ValueError, match="rig: bone rig.1 has no length in the scene"):
+        bb.wire_from_bones([rig])
+    assert len(scene.bendit.rods) == 0 and len(scene.bendit.markers) == 0
+
+
 def test_arguments_of_the_wrong_kind_are_named(scene):
     rig = ex.chain_rig(scene, "rig", [(0, 0, 0), (0, 0, 0.03)])
     bb.wire_from_bones([rig])

@@ -11,6 +11,7 @@ import bpy
 from mathutils import Vector
 
 from .. import polyline
+from ..spec.validate import DUPLICATE_POINT_TOLERANCE_M
 from . import cables, joints, selection, units
 from .evaluation import evaluated
 from .rest_frame import rest_frame
@@ -217,6 +218,7 @@ def _plan(settings: Any, objects: list[Any], picked: dict[str, list[str]],
           bones: list[str] | None) -> tuple[list[_Planned], list[str]]:
     """The chains with the rods they refresh, and the rods a refresh leaves with no chain of
     their own (their bones now in another rod); raises before the scene changes."""
+    metres_per_unit = units.metres_per_unit(settings.id_data)
     planned: list[_Planned] = []
     gone: list[str] = []
     for armature in objects:
@@ -229,6 +231,7 @@ def _plan(settings: Any, objects: list[Any], picked: dict[str, list[str]],
         heads = [rest_points(armature, chain)[:2] for chain in found]
         for chain, rod, (head, second) in zip(found, matched, heads, strict=True):
             rest_tail_fraction(armature, chain, chain[-1])  # refuses a chain of no length
+            _check_bone_lengths(armature, chain, metres_per_unit)
             parent = armature.data.bones[chain[0]].parent
             branch = parent is not None and parent.name in chosen
             # Siblings meeting at their heads stay joined there (a bridge would strand the others).
@@ -239,6 +242,17 @@ def _plan(settings: Any, objects: list[Any], picked: dict[str, list[str]],
         gone += leftover
     _check_gone(settings, gone, planned)
     return planned, gone
+
+
+def _check_bone_lengths(armature: bpy.types.Object, chain: Sequence[str], metres_per_unit: float) -> None:
+    """Refuse a bone that the object's transform makes shorter than the spec's shortest segment
+    (a scale of 0 along it), naming it: its wire would repeat a point."""
+    mw = armature.matrix_world
+    for name in chain:
+        bone = armature.data.bones[name]
+        if (mw @ bone.tail_local - mw @ bone.head_local).length * metres_per_unit <= DUPLICATE_POINT_TOLERANCE_M:
+            raise ValueError(f"{armature.name}: bone {name} has no length in the scene (an object scale "
+                             "of 0 along it?)")
 
 
 def _likeness(old: Sequence[str], new: Sequence[str]) -> tuple[bool, bool, int]:
