@@ -231,3 +231,16 @@ def test_two_rigs_keyed_on_the_same_frames_each_show_their_own_pose(scene):
             keys = wires[rod].data.shape_keys.key_blocks
             assert [k.name for k in keys[1:] if k.value == 1.0] == [own]
             assert scene.objects[f"{rod}.tip.achieved"].matrix_world.translation.z == pytest.approx(bend[own])
+
+
+@pytest.mark.parametrize("breaks, message", [
+    (_bad_points, "pose q has 3 points of rod ra, its rest shape 4"),
+    (lambda r: r["rods"][0].update(rest_points=[[0.0, 0.0, 0.0]]), "rod ra has 1 rest point"),
+], ids=["pose points", "one rest point"])
+def test_a_result_of_the_wrong_shape_is_named(scene, breaks, message):
+    # Both had read "zip() argument 2 is shorter than argument 1".
+    _setup(scene, "ra", {"p": 1, "q": 10})
+    broken = _result("ra", ["p", "q"])
+    breaks(broken)
+    with pytest.raises(ValueError, match=f"Not a usable Bend-It result: {message}"):
+        bb.apply_result(scene, broken)

@@ -331,6 +331,20 @@ def _settings_writer(settings: Any, result: dict[str, Any]) -> Callable[[], None
     return write
 
 
+def _check_shapes(result: dict[str, Any]) -> None:
+    """Refuse a wire of fewer than two points, or a pose with another count of a rod's points
+    than its rest shape (a hand-edited or truncated result)."""
+    for rod in result["rods"]:
+        name, count = rod["name"], len(rod["rest_points"])
+        if count < 2:
+            raise ValueError(f"Not a usable Bend-It result: rod {name} has {count} rest point(s)")
+        for pose in result.get("poses", []):
+            points = pose.get("points", {}).get(name)
+            if points is not None and len(points) != count:
+                raise ValueError(f"Not a usable Bend-It result: pose {pose.get('name')} has {len(points)} "
+                                 f"points of rod {name}, its rest shape {count}")
+
+
 def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Object]:
     """Replace earlier results with this one; return the wire object of each rod by rod name.
 
@@ -346,6 +360,7 @@ def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Obje
                          '"spec" it came from')
     staged = _Staged()
     try:
+        _check_shapes(result)
         wires = _build(scene, staged, result)
         write = _settings_writer(scene.bendit, result)
     except KeyError as exc:  # a field the result needs is missing (a hand-edited or truncated file)
