@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -312,3 +313,58 @@ class AlarmAtEndGrbl(GrblEmulator):
             self.reply(b"ALARM:1\r\n")
             return
         super().on_bytes(data, t)
+
+
+PAUSED = """G91
+G1 X20 F1200
+M0 ; turn the wire +90.00 deg by hand, then resume
+G1 X5 F1200
+M2
+"""
+
+
+def test_a_program_pause_tells_the_operator_and_resumes_when_asked():
+    # An M0 had held GRBL for good: nothing said what to do, and nothing could send the cycle start.
+    device = GrblEmulator()
+    told: list[tuple[int, str]] = []
+    asked = []
+
+    def resume() -> bool:
+        asked.append(device.held)
+        return len(asked) >= 3  # the operator takes a moment
+
+    streamer = _run(device, PAUSED, on_pause=lambda line: told.append((line.number, line.note)), resume=resume)
+    assert told == [(3, "turn the wire +90.00 deg by hand, then resume")]
+    assert device.cycle_starts == 1 and not device.held and all(asked)
+    assert device.lines == ["G91", "G1 X20 F1200", "M0", "G1 X5 F1200", "M2"]
+    assert streamer.last_status.startswith("<Idle")
+
+
+def test_the_machines_own_cycle_start_resumes_a_pause_too():
+    device = GrblEmulator()
+    told = []
+
+    def press(line) -> None:
+        told.append(line.number)
+        threading.Timer(0.2, device.press_cycle_start).start()
+
+    _run(device, PAUSED, on_pause=press, resume=lambda: False)
+    assert told == [3] and device.cycle_starts == 0 and device.lines[-1] == "M2"
+
+
+def test_send_gcode_prints_the_pause_and_takes_enter_on_stdin(tmp_path, capfd, monkeypatch):
+    program = tmp_path / "piece.gcode"
+    program.write_text(PAUSED)
+    read, write = os.pipe()
+    os.write(write, b"\n")
+    monkeypatch.setattr("sys.stdin", os.fdopen(read))
+    device = GrblEmulator(banner_delay_s=0.3).start()
+    try:
+        assert main(["send-gcode", str(program), "--port", device.path, "--quiet"]) == 0
+    finally:
+        device.stop()
+        os.close(write)
+    assert device.cycle_starts == 1 and device.lines[-1] == "M2"
+    err = capfd.readouterr().err
+    assert ("line 3: paused (M0): turn the wire +90.00 deg by hand, then resume; press Enter here or "
+            "the machine's cycle start to go on") in err

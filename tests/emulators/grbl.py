@@ -1,7 +1,9 @@
 """Emulated GRBL 1.1: banner, ``ok`` per line, ``error:N`` for a chosen bad line, ``?``
 status (``Run`` for a few polls after each motion line, then ``Idle``), optional vanishing
 after a number of lines, or silence; a reset (banner again, nothing acknowledged) on a chosen
-line, or a lost ``ok`` for one."""
+line, or a lost ``ok`` for one. ``M0`` holds (``Hold:0``) until a cycle start ``~`` (the
+``press_cycle_start`` method is the machine's own button), and is acknowledged only then, as
+GRBL 1.1 does."""
 
 from __future__ import annotations
 
@@ -32,6 +34,8 @@ class GrblEmulator(PtyDevice):
         self.soft_resets = 0
         self._busy = 0
         self._pending = b""
+        self.held = False
+        self.cycle_starts = 0
 
     def start(self) -> GrblEmulator:
         super().start()
@@ -46,9 +50,12 @@ class GrblEmulator(PtyDevice):
         for byte in data:
             if byte == ord("?"):
                 self.status_queries += 1
-                state = "Run" if self._busy > 0 else "Idle"
+                state = "Hold:0" if self.held else "Run" if self._busy > 0 else "Idle"
                 self._busy = max(0, self._busy - 1)
                 self.reply(f"<{state}|MPos:0.000,0.000,0.000|FS:0,0>\r\n".encode())
+            elif byte == ord("~"):
+                self.cycle_starts += 1
+                self.press_cycle_start()
             elif byte == 0x18:
                 self.soft_resets += 1
                 self.reply(BANNER)
@@ -74,6 +81,15 @@ class GrblEmulator(PtyDevice):
         if line == self.bad_line:
             self.reply(f"error:{self.error_code}\r\n".encode())
             return
+        if line == "M0":
+            self.held = True
+            return
         if line.startswith("G1"):
             self._busy = self.busy_polls
         self.reply(b"ok\r\n")
+
+    def press_cycle_start(self) -> None:
+        """Resume a program pause: its ``ok`` comes now."""
+        if self.held:
+            self.held = False
+            self.reply(b"ok\r\n")

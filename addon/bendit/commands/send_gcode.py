@@ -3,18 +3,23 @@
 The file is read as UTF-8 (comments may name rods in any script; commands must be ASCII).
 Ctrl-C while the port is open sends GRBL a feed hold and then a soft reset (grbl.py ``halt``)
 before exiting 130, so the machine does not finish its queued moves on its own.
+At a program pause (``M0``, where the wire is turned by hand) the line's instruction is printed
+(also with ``--quiet``: it asks for the operator's hands) and Enter on stdin sends the cycle
+start ``~``; so does the machine's own button. Stdin at its end (``< /dev/null``) leaves the
+button.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import select
 import sys
 
 import serial
 
 from ..hardware.errors import HardwareError
-from ..hardware.grbl import GrblRejected, GrblStreamer, program_lines
+from ..hardware.grbl import GrblRejected, GrblStreamer, ProgramLine, program_lines
 from .common import ProgressLine, positive_int
 
 
@@ -58,8 +63,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"{args.port}: cannot open ({exc})", file=sys.stderr)
         return 1
     progress = ProgressLine("line")
+    operator = _Operator(progress)
     with port:
-        streamer = GrblStreamer(port, timeout_s=args.timeout)
+        streamer = GrblStreamer(port, timeout_s=args.timeout, on_pause=operator.announce,
+                                resume=operator.resume)
         try:
             banner = streamer.connect()
             if not args.quiet:
@@ -79,6 +86,36 @@ def run(args: argparse.Namespace) -> int:
             _halt(streamer, args.port, "interrupted")
             return 130
     return 0
+
+
+class _Operator:
+    """The person at the bender, for program pauses: told on stderr, answering on stdin."""
+
+    def __init__(self, progress: ProgressLine) -> None:
+        self.progress = progress
+        self.stdin_open = sys.stdin is not None and not sys.stdin.closed
+
+    def announce(self, line: ProgramLine) -> None:
+        self.progress.end()
+        what = line.note or "program pause"
+        how = ("press Enter here or the machine's cycle start" if self.stdin_open
+               else "press the machine's cycle start")
+        print(f"line {line.number}: paused (M0): {what}; {how} to go on", file=sys.stderr, flush=True)
+
+    def resume(self) -> bool:
+        """Whether a line came on stdin (without waiting); its end stops the asking."""
+        if not self.stdin_open:
+            return False
+        try:
+            ready, _, _ = select.select([sys.stdin], [], [], 0)
+            if not ready:
+                return False
+            if sys.stdin.readline():
+                return True
+        except (OSError, ValueError):  # no selectable stdin (a test's capture, a closed file)
+            pass
+        self.stdin_open = False
+        return False
 
 
 def _reason(exc: OSError | UnicodeDecodeError) -> str:

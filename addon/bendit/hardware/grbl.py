@@ -16,6 +16,11 @@ A serial exception or end of file (device unplugged) becomes a HardwareError. Li
 real-time command character (``?``, ``!``, ``~``, ``0x18``) or another control character are
 refused before anything is sent: GRBL would act on it mid-line.
 
+A program pause ``M0`` (the exporter's "turn the wire by hand") holds GRBL (``Hold:0``) until a
+cycle start ``~``, its ``ok`` only after that: when the status first reads ``Hold:0`` after an
+``M0`` was sent, ``on_pause`` is told (with the line's comment, the instruction), and while it
+holds ``resume`` is asked whether to send ``~``; the machine's own cycle-start button works too.
+
 ``halt`` stops a job that is cut short (Ctrl-C): ``ok`` only means a line is queued, so GRBL
 would go on through its planner queue. It sends feed hold ``!`` (a controlled stop that keeps
 the position), waits until the status reads ``Hold:0`` (hold complete) or ``Idle``, then sends
@@ -39,6 +44,7 @@ MAX_LINE = 80  # GRBL rejects longer lines with error:11
 BANNER_SETTLE_S = 0.5  # after a banner, a second one may follow (a slow boot crossing our reset)
 SOFT_RESET = b"\x18"
 FEED_HOLD = b"!"
+CYCLE_START = b"~"
 STATUS_QUERY = b"?"
 _STOPPED = ("<Hold:0", "<Idle", "<Alarm")
 ERROR_MEANINGS = {
@@ -48,6 +54,7 @@ ERROR_MEANINGS = {
     33: "invalid motion target",
 }
 _COMMENT = re.compile(r"\([^)]*\)|;.*")
+_PAUSE = re.compile(r"(?<![A-Z0-9.])M0*0(?![0-9.])", re.IGNORECASE)  # M0, M00: program pause
 # GRBL ends a line at CR or LF only; str.splitlines would also split a comment at VT, FF,
 # NEL or U+2028 and send the rest of it as a command.
 _LINE_END = re.compile(r"\r\n|\r|\n")
@@ -65,6 +72,11 @@ class GrblRejected(HardwareError):
 class ProgramLine:
     number: int  # 1-based line number in the program file
     text: str  # stripped of comments and whitespace
+    note: str = ""  # its comments' text (an M0's instruction to the operator)
+
+    @property
+    def pauses(self) -> bool:
+        return _PAUSE.search(self.text) is not None
 
 
 def program_lines(text: str) -> list[ProgramLine]:
@@ -84,7 +96,8 @@ def program_lines(text: str) -> list[ProgramLine]:
         if odd := _REAL_TIME.search(stripped):
             raise HardwareError(f"line {number}: character {odd.group()!r} in a command is a GRBL real-time "
                                 "command or a control character (only comments may have it)")
-        lines.append(ProgramLine(number, stripped))
+        note = " ".join(c.strip("();").strip() for c in _COMMENT.findall(raw)).strip()
+        lines.append(ProgramLine(number, stripped, note))
     return lines
 
 
@@ -104,8 +117,13 @@ def _alarm_message(reply: str, where: str) -> str:
 
 class GrblStreamer:
     def __init__(self, port: serial.Serial, timeout_s: float = 5.0, poll_interval_s: float = 0.2,
-                 banner_timeout_s: float = 3.0) -> None:
+                 banner_timeout_s: float = 3.0, on_pause: Callable[[ProgramLine], None] | None = None,
+                 resume: Callable[[], bool] | None = None) -> None:
         self.port = port
+        self.on_pause = on_pause
+        self.resume = resume
+        self._pause: ProgramLine | None = None  # the M0 sent and not yet resumed
+        self._announced = False
         self.port.timeout = 0.05  # short reads, so every wait checks its own deadline
         self.timeout_s = timeout_s
         self.poll_interval_s = poll_interval_s
@@ -188,9 +206,27 @@ class GrblStreamer:
             if reply.startswith("<"):
                 self.last_status = reply
                 idle_since = (idle_since or time.monotonic()) if reply.startswith("<Idle") else None
+                self._held(reply, during)
             self._check_reply(reply, where, "the job to finish" if line is None else where)
             if until(reply):
                 return reply
+
+    def _held(self, status: str, during: str) -> None:
+        """At an M0's hold: tell the operator once, then send ``~`` when ``resume`` says so. A
+        status that moves on means the machine's own cycle start resumed it."""
+        if self._pause is None:
+            return
+        if not status.startswith("<Hold:0"):
+            if self._announced:
+                self._pause, self._announced = None, False
+            return
+        if not self._announced:
+            self._announced = True
+            if self.on_pause is not None:
+                self.on_pause(self._pause)
+        if self.resume is not None and self.resume():
+            self._write(CYCLE_START, during)
+            self._pause, self._announced = None, False
 
     def _check_reply(self, reply: str, where: str, waiting_for: str) -> None:
         """Raise for a reply that ends the job: GRBL's banner again (a reset), an error, an
@@ -210,6 +246,8 @@ class GrblStreamer:
         """Send every line, waiting for its ``ok``; then wait for ``Idle``."""
         for index, line in enumerate(lines, start=1):
             self._write(line.text.encode("ascii") + b"\n", f"sending line {line.number}")
+            if line.pauses:
+                self._pause, self._announced = line, False
             self._await(lambda reply: reply == "ok", f"waiting for line {line.number}", line)
             if progress is not None:
                 progress(index, len(lines))
