@@ -132,6 +132,43 @@ def test_player_times_frames_from_the_first_so_lateness_does_not_accumulate():
     assert all(d == pytest.approx(1 / FPS) for _, _, d in clock.sent)
 
 
+def test_a_host_stall_skips_the_frames_it_made_stale_and_sends_the_one_due():
+    # After a stall every overdue frame had gone out back to back: 50 stale SSC-32 moves within
+    # a millisecond, a second of wire time at 9600 baud behind the frame that mattered.
+    clock = _FakeClock()
+    clock.late_once = 3.5 / FPS  # the third wait overshoots into the sixth frame's time
+
+    class Recorder:
+        def send_frame(self, targets, duration_s):
+            clock.sent.append((clock.now, dict(targets), duration_s))
+
+    skipped = play(player_frames(_samples(8, lambda k: [1000.0 + 10 * k])), Recorder(), clock=clock.clock,
+                   sleep=clock.sleep)
+    assert skipped == 3
+    assert [targets[0] for _, targets, _ in clock.sent] == [1000.0, 1010.0, 1050.0, 1060.0, 1070.0]
+
+
+def test_a_check_between_frames_stops_the_stream_when_it_raises():
+    clock = _FakeClock()
+    clock.late_once = 0.0
+    checks = []
+
+    class Recorder:
+        def send_frame(self, targets, duration_s):
+            clock.sent.append((clock.now, dict(targets), duration_s))
+
+    def check() -> None:
+        checks.append(clock.now)
+        if len(checks) == 2:
+            raise HardwareError("servo error")
+
+    with pytest.raises(HardwareError, match="servo error"):
+        play(player_frames(_samples(48, lambda k: [1500.0])), Recorder(), clock=clock.clock,
+             sleep=clock.sleep, check=check)
+    assert 0.5 <= checks[1] - checks[0] < 0.5 + 2 / FPS  # about every half second
+    assert len(clock.sent) < 48 // 2 + 2  # stopped after about a second of 2
+
+
 def test_stream_command_plays_a_trajectory_file(tmp_path):
     from bendit.cli import main
     from bendit.servo.trajectory_csv import trajectory_csv_text
@@ -196,12 +233,12 @@ def test_ctrl_c_mid_stream_says_interrupted_on_its_own_line(tmp_path, capsys, mo
     assert capsys.readouterr().err.endswith("frame 3/24\ninterrupted\n")
 
 
-def _stream_maestro(tmp_path, device, *extra):
+def _stream_maestro(tmp_path, device, *extra, frames: int = 12):
     from bendit.cli import main
     from bendit.servo.trajectory_csv import trajectory_csv_text
 
     path = tmp_path / "traj.csv"
-    path.write_text(trajectory_csv_text(_samples(12, lambda k: [1500.0 + 10 * k])))
+    path.write_text(trajectory_csv_text(_samples(frames, lambda k: [1500.0 + k])))
     device.start()
     try:
         return main(["stream", str(path), "--port", device.path, "--protocol", "maestro", "--quiet", *extra])
@@ -218,6 +255,15 @@ def test_an_error_the_maestro_reports_during_the_stream_exits_1_naming_it(tmp_pa
     assert capsys.readouterr().err.splitlines()[-1] == (
         f"Maestro on {device.path}: serial protocol error during the stream; on each error the "
         "Maestro sent its servos to their home positions")
+
+
+def test_an_error_during_a_long_stream_stops_it_within_a_second(tmp_path, capsys):
+    # It had been found only after the whole trajectory played, servos home since frame 5.
+    device = MaestroEmulator(error_after=(5, 1 << 4))
+    start = time.monotonic()
+    assert _stream_maestro(tmp_path, device, frames=240) == 1  # 10 s at 24 fps
+    assert time.monotonic() - start < 2.0 and len(device.targets) < 30
+    assert "serial protocol error during the stream" in capsys.readouterr().err
 
 
 def test_errors_from_before_the_stream_are_said_and_cleared(tmp_path, capsys):

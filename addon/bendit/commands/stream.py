@@ -5,8 +5,9 @@ column, or the cable without a pulse because the spec gave it no servo), every r
 against the controller's range (exit 2, naming the frame and cable), and the link's byte rate
 against the frame rate (SSC-32: exit 2 with a hint to raise --baud; Maestro: a warning, since
 its USB command port is not limited by the baud rate). A Maestro's error register is read
-before the stream (errors left from before are said and cleared) and after it: an error during
-the stream sent the servos home, so it exits 1 naming them.
+before the stream (errors left from before are said and cleared), every half second during it
+where a frame's wait leaves room, and after it: an error sent the servos home, so the stream
+stops and exits 1 naming it.
 """
 
 from __future__ import annotations
@@ -114,20 +115,26 @@ def _note_speed_rounding(args: argparse.Namespace) -> None:
 
 
 def _play(args: argparse.Namespace, port: serial.Serial, frames: list[PlayerFrame],
-          progress: ProgressLine | None) -> None:
+          progress: ProgressLine | None) -> int:
+    """Stream the frames; the number skipped after the host fell behind."""
     if args.protocol == "ssc32":
-        play(frames, Ssc32Link(port), progress=progress)
-        return
+        return play(frames, Ssc32Link(port), progress=progress)
     link = MaestroLink(port, multi_target=args.multi_target)
     before = link.detect_baud() if args.detect_baud else link.read_errors()
     answers = _said_and_cleared(before, args.port)
     channels = sorted({ch for frame in frames for ch in frame.targets})
     link.set_limits(channels, args.speed_us_s, args.accel)
-    play(frames, link, progress=progress)
-    errors = link.read_errors() if answers else None
-    if errors:  # each sent the servos home: the motion was not what was streamed
-        raise HardwareError(f"Maestro on {args.port}: {', '.join(maestro.error_names(errors))} during the "
-                            "stream; on each error the Maestro sent its servos to their home positions")
+
+    def check() -> None:
+        errors = link.read_errors()
+        if errors:  # each sent the servos home: the motion is no longer what is streamed
+            raise HardwareError(f"Maestro on {args.port}: {', '.join(maestro.error_names(errors))} during the "
+                                "stream; on each error the Maestro sent its servos to their home positions")
+
+    skipped = play(frames, link, progress=progress, check=check if answers else None)
+    if answers:
+        check()
+    return skipped
 
 
 def _said_and_cleared(errors: int | None, port: str) -> bool:
@@ -173,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
     progress = ProgressLine("frame")
     with port:
         try:
-            _play(args, port, frames, None if args.quiet else progress)
+            skipped = _play(args, port, frames, None if args.quiet else progress)
         except HardwareError as exc:
             progress.end()
             print(exc, file=sys.stderr)
@@ -181,4 +188,7 @@ def run(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             progress.end()  # cli.main says "interrupted" on a line of its own
             raise
+    if skipped:
+        print(f"warning: {skipped} of {len(frames)} frames were skipped: the host fell behind (each came "
+              "due after the next one), so their moves were left out", file=sys.stderr)
     return 0

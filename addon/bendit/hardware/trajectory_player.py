@@ -1,7 +1,11 @@
 """Plays a servo trajectory (servo/trajectory_csv.py) in real time over a servo controller.
 
 Frame k is sent when ``time_s`` of frame k has elapsed since the first frame (so the playback
-runs at the file's own fps, and a late frame is sent at once rather than shifting the rest).
+runs at the file's own fps, and a late frame is sent at once rather than shifting the rest). A
+frame whose successor is already due when its turn comes (the host stalled) is skipped, not
+sent: a burst of stale frames would only queue on the link behind the one that matters. The
+last frame is always sent. Between frames, where the wait allows, ``check`` runs now and then
+(a controller's error register), so a fault stops the stream when it happens.
 Each pulse is clamped to its row's [min_us, max_us] before it is sent, whatever the file says.
 
 Before anything is sent, the whole trajectory is checked against the controller
@@ -126,19 +130,35 @@ def link_problem(frames: list[PlayerFrame], encode: Callable[[PlayerFrame, float
     return None
 
 
+CHECK_EVERY_S = 0.5  # how often ``check`` runs, at most
+CHECK_ROOM_S = 0.03  # the wait before the next frame that a check may take
+
+
 def play(frames: list[PlayerFrame], link: FrameLink,
          progress: Callable[[int, int], None] | None = None,
          clock: Callable[[], float] = time.monotonic,
-         sleep: Callable[[float], None] = time.sleep) -> None:
-    """Send every frame at its time; each move lasts until the next frame is due."""
+         sleep: Callable[[float], None] = time.sleep,
+         check: Callable[[], None] | None = None) -> int:
+    """Send every frame at its time; each move lasts until the next frame is due. Returns the
+    number of frames skipped because the next one was already due."""
     if not frames:
-        return
+        return 0
     start = clock()
+    due = [start + frame.time_s - frames[0].time_s for frame in frames]
+    skipped, checked = 0, start
     for index, (frame, duration) in enumerate(zip(frames, move_durations(frames), strict=True)):
-        due = start + frame.time_s - frames[0].time_s
-        wait = due - clock()
+        wait = due[index] - clock()
         if wait > 0:
-            sleep(wait)
-        link.send_frame(frame.targets, duration)
+            if check is not None and wait >= CHECK_ROOM_S and clock() - checked >= CHECK_EVERY_S:
+                check()
+                checked = clock()
+                wait = due[index] - checked
+            if wait > 0:
+                sleep(wait)
+        if index + 1 < len(frames) and clock() >= due[index + 1]:
+            skipped += 1
+        else:
+            link.send_frame(frame.targets, duration)
         if progress is not None:
             progress(index + 1, len(frames))
+    return skipped
