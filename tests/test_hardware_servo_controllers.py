@@ -169,13 +169,15 @@ def test_a_check_between_frames_stops_the_stream_when_it_raises():
     assert len(clock.sent) < 48 // 2 + 2  # stopped after about a second of 2
 
 
-def test_stream_command_plays_a_trajectory_file(tmp_path):
+@pytest.mark.parametrize("silent", [False, True])
+def test_stream_command_plays_a_trajectory_file(tmp_path, capsys, silent):
+    # A board that was not there, or at another baud rate, had been streamed to without a word.
     from bendit.cli import main
     from bendit.servo.trajectory_csv import trajectory_csv_text
 
     path = tmp_path / "traj.csv"
     path.write_text(trajectory_csv_text(_samples(6, lambda k: [1500.0 + 5 * k])))
-    device = Ssc32Emulator().start()
+    device = Ssc32Emulator(silent=silent).start()
     try:
         assert main(["stream", str(path), "--port", device.path, "--protocol", "ssc32",
                      "--quiet"]) == 0
@@ -183,6 +185,9 @@ def test_stream_command_plays_a_trajectory_file(tmp_path):
     finally:
         device.stop()
     assert [r.pulse_us for r in device.targets] == [1500.0 + 5 * k for k in range(6)]
+    assert device.queries == 1
+    note = f"note: the SSC-32 on {device.path} did not answer Q"
+    assert (note in capsys.readouterr().err) == silent
 
 
 def test_a_device_gone_mid_stream_is_reported_on_its_own_line(tmp_path, capsys, monkeypatch):

@@ -83,11 +83,13 @@ class MaestroEmulator(PtyDevice):
 
 
 class Ssc32Emulator(PtyDevice):
-    """Decodes ``#<ch>P<pw>...T<ms>\\r`` group moves."""
+    """Decodes ``#<ch>P<pw>...T<ms>\\r`` group moves; answers ``Q\\r`` with ``.`` unless ``silent``."""
 
-    def __init__(self) -> None:
+    def __init__(self, silent: bool = False) -> None:
         super().__init__()
         self.targets: list[Received] = []
+        self.silent = silent
+        self.queries = 0
         self._pending = b""
 
     def on_bytes(self, data: bytes, t: float) -> None:
@@ -95,6 +97,11 @@ class Ssc32Emulator(PtyDevice):
         while b"\r" in self._pending:
             command, self._pending = self._pending.split(b"\r", 1)
             text = command.decode("ascii")
+            if text == "Q":
+                self.queries += 1
+                if not self.silent:
+                    self.reply(b".")
+                continue
             match = re.fullmatch(r"((?:#\d+P\d+)+)(?:T(\d+))?", text)
             if match is None:
                 raise AssertionError(f"SSC-32 emulator: bad command {text!r}")

@@ -7,7 +7,8 @@ against the frame rate (SSC-32: exit 2 with a hint to raise --baud; Maestro: a w
 its USB command port is not limited by the baud rate). A Maestro's error register is read
 before the stream (errors left from before are said and cleared), every half second during it
 where a frame's wait leaves room, and after it: an error sent the servos home, so the stream
-stops and exits 1 naming it.
+stops and exits 1 naming it. An SSC-32 is asked ``Q`` first: one that does not answer is
+streamed to with a note (its TX may not be wired back).
 """
 
 from __future__ import annotations
@@ -118,7 +119,11 @@ def _play(args: argparse.Namespace, port: serial.Serial, frames: list[PlayerFram
           progress: ProgressLine | None) -> int:
     """Stream the frames; the number skipped after the host fell behind."""
     if args.protocol == "ssc32":
-        return play(frames, Ssc32Link(port), progress=progress)
+        link = Ssc32Link(port)
+        if not link.answers():
+            print(f"note: the SSC-32 on {args.port} did not answer Q (its TX not wired back, or --baud not "
+                  "its rate: 9600, 38400 or 115200 by its button?); streaming to it anyway", file=sys.stderr)
+        return play(frames, link, progress=progress)
     link = MaestroLink(port, multi_target=args.multi_target)
     before = link.detect_baud() if args.detect_baud else link.read_errors()
     answers = _said_and_cleared(before, args.port)

@@ -2,7 +2,8 @@
 
 ``#<ch>P<pw>#<ch>P<pw>...T<ms>\\r``: channels 0–31, pulse widths 500–2500 µs, and one time
 for the whole group (at most 65535 ms): all servos start and arrive together when the
-carriage return arrives.
+carriage return arrives. ``Q\r`` (query movement status) is answered ``.`` (done) or ``+``
+(moving): whether a board is there, at this baud rate.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from .limits import ControllerLimits
 
 MIN_US, MAX_US = 500, 2500
 MAX_TIME_MS = 65535
+QUERY_STATUS = b"Q\r"
+ANSWER_TIMEOUT_S = 0.25
 LIMITS = ControllerLimits("SSC-32", channel_count=32, min_us=MIN_US, max_us=MAX_US,
                           pulse_step_us=1.0, max_move_ms=MAX_TIME_MS)
 
@@ -51,3 +54,18 @@ class Ssc32Link:
             self.port.flush()
         except SERIAL_FAILURES as exc:
             raise HardwareError(f"SSC-32 on {self.port.port}: write failed ({exc})") from None
+
+    def answers(self) -> bool:
+        """Whether the board answers a movement-status query (``.`` or ``+``) in time."""
+        try:
+            self.port.reset_input_buffer()
+            self.port.write(QUERY_STATUS)
+            self.port.flush()
+            timeout, self.port.timeout = self.port.timeout, ANSWER_TIMEOUT_S
+            try:
+                reply = self.port.read(1)
+            finally:
+                self.port.timeout = timeout
+        except SERIAL_FAILURES as exc:
+            raise HardwareError(f"SSC-32 on {self.port.port}: querying it failed ({exc})") from None
+        return reply in (b".", b"+")
