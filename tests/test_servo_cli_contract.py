@@ -167,3 +167,22 @@ def test_a_target_coordinate_beyond_float_range_is_named(tmp_path, capsys, fits)
     assert "1" + "0" * 400 in text
     lines = _refused(tmp_path, capsys, _args(tmp_path, {"flexor": SERVO}, text))
     assert any("targets.tip: must be [x, y, z], three finite numbers (m)" in line for line in lines), lines
+
+
+def test_how_far_the_frames_miss_and_which_pulses_were_held_are_said(tmp_path, capsys, monkeypatch):
+    # Frames 5 m off their targets had gone out with exit 0 and no word; a servo held at its
+    # limit in 9 of 12 frames was a "(flags: clamped_max)" at the end, and nothing with --quiet.
+    def fit_frames(result, frames, **kwargs):
+        return [Solution(f["frame"], {"flexor": 1.0}, {"flexor": 0.1 - 0.01 * i}, error_max=0.001 * (i + 1),
+                         errors={"tip": 0.001 * (i + 1)}) for i, f in enumerate(frames)]
+
+    monkeypatch.setitem(sys.modules, "bendit.tracking", types.SimpleNamespace(fit_frames=fit_frames))
+    servo = {**SERVO, "min_us": 1000}  # the second frame's cable 10 mm shorter: 1500 - 795 us
+    args = _args(tmp_path, {"flexor": servo})
+    assert main(args) == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "warning: cable flexor: 1 of 2 frames ask a pulse too low and are held at min_us 1000 (frame 2): "
+        "the servo cannot follow the cable there"]
+    assert main([a for a in args if a != "--quiet"]) == 0
+    assert capsys.readouterr().err.splitlines()[-1] == (
+        "targets missed by 2.00 mm at most (frame 2, marker tip), 1.50 mm on average")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass
@@ -12,3 +12,4 @@ class Solution:
     cable_lengths: dict[str, float]
     converged: bool = True
     error_max: float = 0.0
+    errors: dict[str, float] = field(default_factory=dict)

@@ -18,14 +18,17 @@ import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..io_atomic import write_text_atomic
-from ..servo.mapping import ServoConfig, ServoConfigError, map_frames, servos_from_spec
+from ..servo.mapping import ServoConfig, ServoConfigError, ServoSample, map_frames, servos_from_spec
 from ..servo.trajectory_csv import trajectory_csv_text
 from ..spec import SpecError, json_object, normalize_spec
 from ..spec.errors import ROOT, index_path, key_path
 from .common import output_problem, positive_int
+
+if TYPE_CHECKING:
+    from ..core.frame_tracking import FrameSolution
 
 FRAMES_KEYS = ("fps", "frames")
 FPS_RANGE = (1e-3, 1e4)  # time_s is written to the microsecond
@@ -251,7 +254,39 @@ def run(args: argparse.Namespace) -> int:
         print(f"{args.output}: cannot write the trajectory ({exc.strerror or exc})", file=sys.stderr)
         return 2
     flagged = sorted({flag for sample in samples for flag in sample.flags})
+    for warning in clamp_warnings(samples):  # the motion is not the fitted one: said even --quiet
+        print(warning, file=sys.stderr)
     if not args.quiet:
         print(f"{len(solutions)} frames x {len(job.servos)} cables -> {args.output}"
               + (f" (flags: {', '.join(flagged)})" if flagged else ""), file=sys.stderr)
+        print(accuracy_line(solutions), file=sys.stderr)
     return 0 if all(solution.converged for solution in solutions) else 1
+
+
+def clamp_warnings(samples: list[ServoSample]) -> list[str]:
+    """Per cable whose pulse was clamped: in how many frames, at which limit, first and last."""
+    warnings = []
+    for cable in dict.fromkeys(s.cable for s in samples):
+        rows = [s for s in samples if s.cable == cable]
+        for flag, limit, side in (("clamped_min", "min_us", "low"), ("clamped_max", "max_us", "high")):
+            hit = [s for s in rows if flag in s.flags]
+            if hit:
+                value = getattr(hit[0], limit)
+                span = (f"frame {hit[0].frame}" if len(hit) == 1
+                        else f"frames {hit[0].frame} to {hit[-1].frame}")
+                warnings.append(f"warning: cable {cable}: {len(hit)} of {len(rows)} frames ask a pulse "
+                                f"too {side} and are held at {limit} {value:g} ({span}): the servo cannot "
+                                "follow the cable there")
+    return warnings
+
+
+def accuracy_line(solutions: list[FrameSolution]) -> str:
+    """How far the fitted frames miss their targets: the largest miss and where, and the mean."""
+    scored = [s for s in solutions if s.errors]
+    if not scored:
+        return "no frame has targets: the tensions are the least that hold the wire"
+    worst = max(scored, key=lambda s: s.error_max)
+    marker = max(worst.errors, key=lambda m: worst.errors[m])
+    mean = sum(e for s in scored for e in s.errors.values()) / sum(len(s.errors) for s in scored)
+    return (f"targets missed by {worst.error_max * 1e3:.2f} mm at most (frame {worst.frame}, marker "
+            f"{marker}), {mean * 1e3:.2f} mm on average")
