@@ -368,3 +368,19 @@ def test_send_gcode_prints_the_pause_and_takes_enter_on_stdin(tmp_path, capfd, m
     err = capfd.readouterr().err
     assert ("line 3: paused (M0): turn the wire +90.00 deg by hand, then resume; press Enter here or "
             "the machine's cycle start to go on") in err
+
+
+def test_a_grbl_locked_in_alarm_is_told_to_home_not_that_its_position_was_kept(tmp_path, capsys):
+    # After error:9 at an alarm boot it had been sent a hold and a reset, "position kept": a
+    # machine never homed has no position to keep.
+    program = tmp_path / "piece.gcode"
+    program.write_text(PROGRAM)
+    device = GrblEmulator(bad_line="G21", error_code=9, banner_delay_s=0.3).start()
+    try:
+        assert main(["send-gcode", str(program), "--port", device.path, "--quiet"]) == 1
+    finally:
+        device.stop()
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1] == (f"nothing was run: GRBL on {device.path} is locked in alarm; home it ($H) or unlock it "
+                       "($X), then send the program again")
+    assert device.soft_resets == 0 and device.lines == ["G21"]

@@ -19,7 +19,7 @@ import sys
 import serial
 
 from ..hardware.errors import HardwareError
-from ..hardware.grbl import GrblRejected, GrblStreamer, ProgramLine, program_lines
+from ..hardware.grbl import LOCKED_OUT, GrblRejected, GrblStreamer, ProgramLine, program_lines
 from .common import ProgressLine, positive_int
 
 
@@ -75,7 +75,11 @@ def run(args: argparse.Namespace) -> int:
         except GrblRejected as exc:  # the moves queued before the rejected line would run on
             progress.end()
             print(exc, file=sys.stderr)
-            _halt(streamer, args.port, "stopped")
+            if exc.code == LOCKED_OUT:  # in alarm every motion line is refused: nothing to halt
+                print(f"nothing was run: GRBL on {args.port} is locked in alarm; home it ($H) or unlock "
+                      "it ($X), then send the program again", file=sys.stderr)
+            else:
+                _halt(streamer, args.port, "stopped")
             return 1
         except HardwareError as exc:
             progress.end()

@@ -62,10 +62,15 @@ _REAL_TIME = re.compile(r"[?!~\x00-\x08\x0a-\x1f\x7f]")  # real-time commands, c
 _DWELL = re.compile(r"G0*4(?![0-9.]).*?P(\d+(?:\.\d*)?|\.\d+)", re.IGNORECASE)
 # Alarms after which GRBL takes only a soft reset (limits: the position is lost, home again).
 RESET_ALARMS = {1: "hard limit", 2: "soft limit", 3: "reset while in motion"}
+LOCKED_OUT = 9  # error:9: G-code refused in alarm (or jog) state, so nothing of the job moved
 
 
 class GrblRejected(HardwareError):
     """GRBL answered ``error:N``: the lines queued before it still run (halt stops them)."""
+
+    def __init__(self, message: str, code: int) -> None:
+        super().__init__(message)
+        self.code = code
 
 
 @dataclass(frozen=True)
@@ -237,7 +242,7 @@ class GrblStreamer:
         if reply.startswith("error:"):
             code = int(reply.split(":", 1)[1]) if reply[6:].isdigit() else -1
             meaning = ERROR_MEANINGS.get(code, "see the GRBL error codes")
-            raise GrblRejected(f"GRBL rejected {where}: {reply} ({meaning})")
+            raise GrblRejected(f"GRBL rejected {where}: {reply} ({meaning})", code)
         if reply.startswith("ALARM:"):
             raise HardwareError(_alarm_message(reply, where))
 
