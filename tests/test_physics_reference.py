@@ -623,7 +623,7 @@ def test_helical_coil_axial_stiffness(pitch_deg):
     wire_length = edge * (len(helix) - 1) - edge
     reference = open_coil_stiffness(coil_radius, alpha, wire_length)
     error = abs((w / delta) / reference - 1)
-    assert error < 3e-2, f"pitch {pitch_deg} deg: stiffness error {error:.2e}"
+    assert error < 5e-3, f"pitch {pitch_deg} deg: stiffness error {error:.2e}"  # 0.11-0.12 %
 
 
 # ---------------------------------------------------------------------------------------

@@ -14,7 +14,7 @@ from itertools import pairwise
 from typing import Any
 
 from .errors import SpecError
-from .schema import NO_DEFAULT, SPEC, Array, Map, Node, Object
+from .schema import CORNER_ANGLE_DEG, NO_DEFAULT, SPEC, Array, Map, Node, Object
 from .validate import validate_spec
 
 # The paper's values for a DI Wire Pro bending spring steel (method.md §5), in metres:
@@ -30,6 +30,12 @@ ALPHA_MAX_DEG = 120.0
 # -0.26 % with thirty).
 SEGMENTS_PER_TEMPLATE = 10
 SEGMENTS_PER_ROD = 30
+# A curved stretch (a coil drawn as points) gets edges that turn at most this much: its chords
+# stiffen it by about the square of the turn (a 3 mm coil radius at 2 mm edges, 38 degrees an
+# edge, was 4.4 % too stiff; 10 degrees, about 0.3 %), but never below 1/8 of the rule above,
+# so that jitter in a drawn curve cannot multiply the edges.
+MAX_EDGE_TURN_RAD = math.radians(10.0)
+MAX_CURVATURE_REFINEMENT = 8.0
 
 
 def machine_defaults(radius_m: float) -> dict[str, float]:
@@ -56,10 +62,51 @@ def machine_defaults(radius_m: float) -> dict[str, float]:
     return {**lengths, "alpha_max_deg": ALPHA_MAX_DEG}
 
 
-def default_segment_length(points: list[list[float]], template_length: float) -> float:
-    """min(l / 10, rod length / 30): ten edges per template and at least thirty per rod."""
+def default_segment_length(points: list[list[float]], template_length: float,
+                           corner_angle_deg: float = CORNER_ANGLE_DEG) -> float:
+    """min(l / 10, rod length / 30): ten edges per template and at least thirty per rod; shorter
+    where the curve turns more than MAX_EDGE_TURN_RAD within such an edge (corners, which stay
+    nodes, not counted), by at most MAX_CURVATURE_REFINEMENT."""
     rod_length = sum(math.dist(a, b) for a, b in pairwise(points))
-    return min(template_length / SEGMENTS_PER_TEMPLATE, rod_length / SEGMENTS_PER_ROD)
+    segment = min(template_length / SEGMENTS_PER_TEMPLATE, rod_length / SEGMENTS_PER_ROD)
+    turn = _largest_turn_within(points, segment, math.radians(corner_angle_deg))
+    return segment / min(max(turn / MAX_EDGE_TURN_RAD, 1.0), MAX_CURVATURE_REFINEMENT)
+
+
+def _largest_turn_within(points: list[list[float]], window: float, corner: float) -> float:
+    """The most the polyline turns (vertices below the corner angle) over any stretch of arc
+    length ``window``, half of each vertex's turn spread over each of its half edges."""
+    lengths = [math.dist(a, b) for a, b in pairwise(points)]
+    turns = [_turn(a, b, c) for a, b, c in zip(points, points[1:], points[2:], strict=False)]
+    turns = [t if t < corner else 0.0 for t in turns]  # corners stay nodes: nothing to resolve
+    knots, turned = [0.0], [0.0]  # at vertices and edge midpoints: arc length, turning so far
+    for i, length in enumerate(lengths):
+        before = turns[i - 1] / 2 if i > 0 else 0.0  # vertex i's second half
+        after = turns[i] / 2 if i < len(turns) else 0.0  # vertex i + 1's first half
+        arc, so_far = knots[-1], turned[-1]
+        knots += [arc + length / 2, arc + length]
+        turned += [so_far + before, so_far + before + after]
+    # The turning is linear between knots, so the largest gain over a window has an end at one.
+    return max(max(_at(knots, turned, k + window) - _at(knots, turned, k),
+                   _at(knots, turned, k) - _at(knots, turned, k - window)) for k in knots)
+
+
+def _turn(a: list[float], b: list[float], c: list[float]) -> float:
+    u = [q - p for p, q in zip(a, b, strict=True)]
+    v = [q - p for p, q in zip(b, c, strict=True)]
+    cross = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    return math.atan2(math.hypot(*cross), sum(x * y for x, y in zip(u, v, strict=True)))
+
+
+def _at(knots: list[float], values: list[float], s: float) -> float:
+    """``values`` interpolated linearly at arc length ``s`` (held beyond the ends)."""
+    if s <= knots[0]:
+        return values[0]
+    if s >= knots[-1]:
+        return values[-1]
+    j = bisect_right(knots, s)
+    a, b = knots[j - 1], knots[j]
+    return values[j - 1] + (values[j] - values[j - 1]) * (s - a) / (b - a) if b > a else values[j]
 
 
 def normalize_spec(spec: dict[str, Any]) -> dict[str, Any]:
@@ -74,7 +121,8 @@ def normalize_spec(spec: dict[str, Any]) -> dict[str, Any]:
     }
     template_length = result["machine"]["template_length"]
     for rod in result["rods"]:
-        rod.setdefault("segment_length", default_segment_length(rod["points"], template_length))
+        rod.setdefault("segment_length", default_segment_length(rod["points"], template_length,
+                                                                rod["corner_angle_deg"]))
     # simulate needs a tension for every cable in every pose; an unlisted cable is slack.
     for pose in result["poses"]:
         for cable in result["cables"]:

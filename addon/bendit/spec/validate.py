@@ -185,9 +185,9 @@ def _check_edge_count(spec: dict[str, object], report: Report) -> None:
         if len(points) < 2 or any(p is None for p in points):
             continue
         segment, given = rod.get("segment_length"), "segment_length" in rod
-        if not given and length is not None and length > 0:
-            segment = default_segment_length(points, length)
         corner = rod.get("corner_angle_deg", CORNER_ANGLE_DEG)
+        if not given and length is not None and length > 0 and is_finite(corner):
+            segment = default_segment_length(points, length, corner)
         if is_finite(segment) and segment > 0 and is_finite(corner):
             counts.append((_resampled_edges(points, segment, corner), i, given))
     total = sum(edges for edges, _, _ in counts)
