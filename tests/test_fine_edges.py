@@ -38,7 +38,10 @@ def test_a_cantilever_in_ten_thousand_edges_deflects_as_beam_theory(edges):
     length, force = 0.1, 1e-3
     pose, moved = _tip([[0, 0, 0], [length, 0, 0]], length / edges, [0, 0, -force])
     assert pose["converged"]
-    assert -moved[2] == pytest.approx(force * length**3 / (3 * EI), rel=5e-4)
+    # At the floor the answer carries round-off: from 7,000 to 12,000 edges it scatters by 1e-4
+    # to 8e-3 around beam theory, edge count to edge count, whatever the wall's shares (5e-4 had
+    # passed here by luck: 9,000 edges read -1.2e-3 and 11,000 -8.3e-3 under mechanics revision 6).
+    assert -moved[2] == pytest.approx(force * length**3 / (3 * EI), rel=5e-4 if edges <= 5000 else 1e-2)
 
 
 @pytest.mark.parametrize("edges", [3000, 5000])

@@ -245,11 +245,14 @@ def out_of_plane_frame_error(psi_deg: float, segment: float) -> float:
 def test_a_sharp_corner_loaded_across_its_plane_converges_at_second_order(psi_deg):
     """A relative turn of the arms about one arm's axis is twist on that arm's side of the corner
     and bending on the other's: the corner's stencil takes its two half edges in series, each in
-    its own frame (StencilHalves). Measured -5.2e-4 (90 degrees) and -1.7e-4 (120) at 2 mm edges,
-    a quarter of that at 1 mm. Taken as twist plus a turn of the curvature vector it had been
-    1 % and 2 % too stiff, halving with the edges."""
-    coarse, fine = out_of_plane_frame_error(psi_deg, 0.002), out_of_plane_frame_error(psi_deg, 0.001)
-    assert abs(coarse) < 1e-3 and abs(fine) < 0.3 * abs(coarse), (coarse, fine)
+    its own frame (StencilHalves). Measured +8.5e-5 (90 degrees) and +2.4e-4 (120) at 2 mm edges,
+    a quarter of that at 1 mm (-5.2e-4 and -1.7e-4 before the clamp's wall shares). Taken as
+    twist plus a turn of the curvature vector it had been 1 % and 2 % too stiff, halving with
+    the edges."""
+    # Within 1.5 (h / 0.1 m)^2 at 2 and 1 mm edges: 60 degrees 4e-6 and 3e-6, 150 degrees 5.1e-4
+    # and 1.3e-4 (a first-order error would break the bound at 1 mm).
+    errors = [out_of_plane_frame_error(psi_deg, h) for h in (0.002, 0.001)]
+    assert all(abs(e) < 1.5 * (h / 0.1) ** 2 for e, h in zip(errors, (0.002, 0.001), strict=True)), errors
 
 
 def out_of_plane_frame_stress(psi_deg: float, first_arm: float) -> tuple[np.ndarray, float, float]:
@@ -438,18 +441,21 @@ def doubly_clamped_model(n_edges: int, free_length: float = LENGTH):
 
 def end_stencil_shares(n_edges: int) -> np.ndarray:
     """Each interior node's Voronoi length over h on a rod clamped at both ends: the nodes
-    beside the rigid clamp edges count those whole (1.5), the others half of each edge (1)."""
+    beside the rigid clamp edges count those whole and most of the next edge (1 + s), the next
+    nodes the rest of it and half the edge after (1.5 - s), the others half of each edge (1);
+    s = _native.NEAR_WALL_SHARE (Model::place_halves)."""
+    share = _native.NEAR_WALL_SHARE
     shares = np.ones(n_edges - 1)
-    shares[[0, -1]] = 1.5
+    shares[[0, -1]] = 1 + share
+    shares[[1, -2]] = 1.5 - share
     return shares
 
 
 def pure_moment(n_edges: int, phi: float):
     """A rod clamped at both ends, its end clamp turned by phi in the xy plane and moved to
     where a uniform moment puts it: a polygon of equal edges h whose discrete curvature
-    2 tan(psi_k / 2) / l_k is the same at every interior node k (l_k = h, and 1.5 h beside the
-    rigid clamp edges). Returns the model, the solved state, its params, the node positions
-    and that polygon."""
+    2 tan(psi_k / 2) / l_k is the same at every interior node k (l_k of end_stencil_shares).
+    Returns the model, the solved state, its params, the node positions and that polygon."""
     model, h = doubly_clamped_model(n_edges)
     n = model.num_nodes
     shares = end_stencil_shares(n_edges)
@@ -496,8 +502,11 @@ def test_pure_end_moment_gives_circular_arc(phi):
     # to second order in h: the stencils beside the rigid clamp edges differ from the others
     # (measured 6e-10 L at phi = 0.3, 8e-7 L at phi = 3)
     assert np.allclose(x, arc, rtol=0, atol=1e-5 * LENGTH)
-    # the bent nodes on a circle: circumcentre of the first, middle and last of them (the
-    # rigid clamp edges run along its tangents)
+    # the bent nodes on a circle to second order (the two beside each wall turn by their own
+    # lengths, 1.9 h and 0.6 h: off it by about (s - 1/2) h^2 / R, 4e-4 R at phi = 3):
+    # circumcentre of the first, middle and last of them (the rigid clamp edges run along its
+    # tangents)
+    h, radius = LENGTH / 100, LENGTH / phi
     x = x[1:-1]
     a, b, c = x[0, :2], x[len(x) // 2, :2], x[-1, :2]
     d = 2 * (a[0] * (b[1] - c[1]) + b[0] * (c[1] - a[1]) + c[0] * (a[1] - b[1]))
@@ -507,7 +516,7 @@ def test_pure_end_moment_gives_circular_arc(phi):
     ])
     radii = np.linalg.norm(x[:, :2] - centre, axis=1)
     assert np.max(np.abs(x[:, 2])) < 1e-12
-    assert np.max(np.abs(radii / radii.mean() - 1)) < 1e-5
+    assert np.max(np.abs(radii / radii.mean() - 1)) < (_native.NEAR_WALL_SHARE - 0.5) * (h / radius) ** 2
     assert abs(radii.mean() / (LENGTH / phi) - 1) < 1e-3
 
     # reactions: moment EI phi / L at both clamps, no net force to second order in h (measured

@@ -13,6 +13,7 @@
 namespace bendit {
 namespace {
 
+
 int find_root(std::vector<int>& parent, int i) {
   while (parent[i] != i) i = parent[i] = parent[parent[i]];
   return i;
@@ -324,14 +325,32 @@ void Model::place_free_ends(const std::vector<int>& clamp_node_of_edge) {
 // Its bending is left alone: a free end's moment vanishes under forces, and an arc bent by an
 // end moment keeps its nodes on the circle. A clamped end edge, or one a joint's stencil
 // continues, is not free.
+//
+//
+// With the wall at the clamp node the error is O(h²), but its constant is large: the wire next
+// to the rigid edge is too stiff, a cantilever's tip 235 %/n² low with n edges, a beam clamped
+// at both ends 1,600 %/n² (1.6 % at thirty edges). So the first free edge after the rigid one
+// gives kNearWallShare of itself to the stencil at the rigid edge (which counts it whole) and
+// the rest to the next stencil; on an interior clamp's other side (its node's own stencil
+// counts the rigid edge not at all) the first free edge gives kClampNodeShare to the clamp
+// node's stencil. The two stencils' lengths sum as before, so a torque still twists the wire
+// by exactly T L / GJ. Small-deflection beams at 30, 60, 120 edges (wall_shares): a cantilever's
+// tip -0.02, -0.007, -0.004 % under a tip load (was -0.28, -0.07, -0.02 %), -0.05, -0.009,
+// -0.002 % under its weight (was -0.53, -0.14, -0.03 %); clamped-clamped +0.10, +0.06, +0.02 %
+// under a central load (was -1.6, -0.43, -0.11 %), -0.57, -0.07, -0.01 % under its weight (was
+// -3.1, -0.84, -0.22 %); clamp and pin +0.11, +0.03, 0.00 % (was -0.92, -0.25, -0.08 %); an
+// interior clamp's arms -0.11 and -0.04 % at 30 (were -1.1 and +0.22 %). The price: a uniform
+// moment no longer bends the nodes beside a wall onto the circle (O(h²) off it).
 void Model::place_halves(const std::vector<int>& clamp_node_of_edge, const std::vector<bool>& free_end) {
   twist_length_.resize(voronoi_length_.size());
+  const std::vector<WallShare> walls = wall_shares(clamp_node_of_edge);
   for (size_t k = 0; k < stencils_.size(); ++k) {
     const auto& st = stencils_[k];
     const auto share = [&](int edge) {
       const int clamp = clamp_node_of_edge[edge];
-      if (clamp < 0) return 0.5 * rest_edge_length_[edge];
-      return clamp == st.nodes[1] ? 0.0 : rest_edge_length_[edge];
+      if (clamp >= 0) return clamp == st.nodes[1] ? 0.0 : rest_edge_length_[edge];
+      const WallShare& w = walls[edge];
+      return (w.stencil == static_cast<int>(k) ? w.share : 1 - w.share) * rest_edge_length_[edge];
     };
     double be = share(st.e.edge), bf = share(st.f.edge);
     if (be + bf <= 0) {  // between two rigid edges nothing bends
@@ -349,6 +368,34 @@ void Model::place_halves(const std::vector<int>& clamp_node_of_edge, const std::
     voronoi_length_[k] = be + bf;
     twist_length_[k] = te + tf;
   }
+}
+
+// Per edge, the stencil at a clamp that the edge is the first free one after, with the share of
+// the edge that stencil takes (the other stencil holding the edge takes the rest): at the far
+// node of the rigid edge kNearWallShare, at the clamp node itself (an interior clamp's other
+// side, a ring's joint at its clamp) kClampNodeShare. Only in a plain chain: two stencils hold
+// the edge, neither at a junction, and no other clamp claims it; elsewhere {-1, 0.5}.
+std::vector<WallShare> Model::wall_shares(const std::vector<int>& clamp_node_of_edge) const {
+  std::vector<WallShare> shares(num_edges());
+  std::vector<int> uses(num_edges(), 0), claims(num_edges(), 0);
+  std::vector<bool> at_junction(num_edges(), false);
+  for (size_t k = 0; k < stencils_.size(); ++k)
+    for (const int edge : {stencils_[k].e.edge, stencils_[k].f.edge}) {
+      ++uses[edge];
+      at_junction[edge] = at_junction[edge] || stencil_junction_[k] >= 0;
+    }
+  for (size_t k = 0; k < stencils_.size(); ++k) {
+    const auto& st = stencils_[k];
+    const int ce = clamp_node_of_edge[st.e.edge], cf = clamp_node_of_edge[st.f.edge];
+    if ((ce < 0) == (cf < 0)) continue;  // no rigid edge, or two
+    const int free_edge = ce >= 0 ? st.f.edge : st.e.edge;
+    const bool at_clamp_node = (ce >= 0 ? ce : cf) == st.nodes[1];
+    shares[free_edge] = {static_cast<int>(k), at_clamp_node ? kClampNodeShare : kNearWallShare};
+    ++claims[free_edge];
+  }
+  for (int edge = 0; edge < num_edges(); ++edge)
+    if (claims[edge] != 1 || uses[edge] != 2 || at_junction[edge]) shares[edge] = WallShare{};
+  return shares;
 }
 
 // A junction's pair (e, f) stands for two half edges meeting at a rigid hub that the other

@@ -19,8 +19,15 @@ namespace bendit {
 // 3: curvatures measure the turning angle (bend_twist_stencil.cpp); 4: a free end twists to
 // its end (Model::place_free_ends); 5: a stencil's stiffness is its two half edges' in series,
 // each in its own frame (StencilHalves); 6: three or more joined ends meet at a rigid hub
-// (Model::add_junction, hub_scale).
-inline constexpr int kMechanicsRevision = 6;
+// (Model::add_junction, hub_scale); 7: the first free edge after a clamp's rigid one gives
+// most of itself to the stencil at the rigid edge (Model::place_halves, kNearWallShare).
+inline constexpr int kMechanicsRevision = 7;
+
+// The share of the first free edge after a clamp's rigid edge that goes to the stencil at the
+// rigid edge's far node, and on the clamp node's other side to the clamp node's own stencil
+// (Model::place_halves says why and what they measure).
+inline constexpr double kNearWallShare = 0.9;
+inline constexpr double kClampNodeShare = 0.4;
 
 // An edge as seen from a stencil: `sign` = -1 when the stencil traverses it backwards.
 struct EdgeUse {
@@ -31,6 +38,12 @@ struct EdgeUse {
 struct BendTwistStencil {
   std::array<int, 3> nodes{};  // x0 -> x1 -> x2 along the stencil
   EdgeUse e, f;                // e: x0->x1, f: x1->x2
+};
+
+// The share of an edge next to a clamp that one of its two stencils takes (Model::place_halves).
+struct WallShare {
+  int stencil = -1;
+  double share = 0.5;
 };
 
 // A clamp's wall: the section load there, extrapolated linearly from the two stencils nearest to it.
@@ -173,6 +186,7 @@ class Model {
   ClampWall clamp_wall(int near, int rigid, const std::vector<int>& clamp_node_of_edge) const;
   void place_free_ends(const std::vector<int>& clamp_node_of_edge);
   void place_halves(const std::vector<int>& clamp_node_of_edge, const std::vector<bool>& free_end);
+  std::vector<WallShare> wall_shares(const std::vector<int>& clamp_node_of_edge) const;
   void build_cables(const ModelInput& input);
 
   ModelInput input_;

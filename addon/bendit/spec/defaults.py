@@ -26,8 +26,8 @@ _MACHINE_TABLE: tuple[tuple[float, dict[str, float]], ...] = (
 )
 ALPHA_MAX_DEG = 120.0
 # At least this many edges per template length and per rod, so templates and bends resolve:
-# a cantilever's tip deflection errs by about 235 % / n^2 with n edges (-2.35 % with ten,
-# -0.26 % with thirty).
+# a cantilever's tip deflection errs by -0.31 % with ten edges and -0.02 % with thirty; a beam
+# clamped at both ends by up to -0.57 % with thirty (Model::place_halves).
 SEGMENTS_PER_TEMPLATE = 10
 SEGMENTS_PER_ROD = 30
 # A curved stretch (a coil drawn as points) gets edges that turn at most this much: its chords
