@@ -176,6 +176,42 @@ def test_self_weight_cantilever():
     assert error < 5e-3, f"self-weight tip deflection error {error:.2e}"
 
 
+# Small-deflection beams of 60 mm at 30 edges through simulate (Roark, Formulas for Stress and
+# Strain, table 8.1): supports, load at s (None: the wire's weight), marker s, deflection over
+# P L^3/EI (q L^4/EI), measured error, bound. Before the wall's shares (mechanics revision 7)
+# they read -0.28, -0.53, -1.6, -3.1, -0.92, -1.1 and +0.22 %.
+BEAMS = [
+    ([(0.0, "clamp")], 1.0, 1.0, 1 / 3, "cantilever, tip load -0.022 %", 1e-3),
+    ([(0.0, "clamp")], None, 1.0, 1 / 8, "cantilever, its weight -0.052 %", 1e-3),
+    ([(0.0, "clamp"), (1.0, "clamp")], 0.5, 0.5, 1 / 192, "clamped-clamped, central load +0.10 %", 2e-3),
+    ([(0.0, "clamp"), (1.0, "clamp")], None, 0.5, 1 / 384, "clamped-clamped, its weight -0.57 %", 7e-3),
+    ([(0.0, "clamp"), (1.0, "pin")], 0.5, 0.5, 7 / 768, "clamp and pin, central load +0.11 %", 2e-3),
+    ([(0.5, "clamp")], 1.0, 1.0, 1 / 24, "interior clamp, the arm beyond -0.11 %", 2e-3),
+    ([(0.5, "clamp")], 0.0, 0.0, 1 / 24, "interior clamp, the clamp node's arm -0.036 %", 1e-3),
+]
+
+
+@pytest.mark.parametrize(("supports", "load_s", "marker_s", "coefficient", "case", "bound"), BEAMS,
+                         ids=[b[4] for b in BEAMS])
+def test_beams_held_by_clamps_and_pins_match_roark_at_thirty_edges(supports, load_s, marker_s, coefficient,
+                                                                   case, bound):
+    from bendit.pipeline import simulate_spec
+
+    length, force = 0.06, 0.05
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "b", "points": [[0, 0, 0], [length, 0, 0]], "segment_length": length / 30}],
+            "supports": [{"rod": "b", "s": s, "type": kind} for s, kind in supports],
+            "markers": [{"name": "m", "rod": "b", "s": marker_s}], "poses": [{"name": "p"}]}
+    if load_s is None:
+        spec["gravity"] = [0, 0, -9.81]
+        reference = coefficient * DENSITY * AREA * 9.81 * length**4 / EI
+    else:
+        spec["loads"] = [{"rod": "b", "s": load_s, "force": [0, 0, -force]}]
+        reference = coefficient * force * length**3 / EI
+    moved = -simulate_spec(spec)["poses"][0]["markers"]["m"][2]
+    assert abs(moved / reference - 1) < bound, (case, moved / reference - 1)
+
+
 def frame_tip_displacement(a: float, b: float, psi: float, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A planar frame clamped at the origin: an arm a along +x, a sharp corner, an arm b turned
     by psi; a small in-plane tip force. Castigliano's theorem with bending and axial energy:
