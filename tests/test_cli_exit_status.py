@@ -184,3 +184,21 @@ def test_a_stage_tried_again_says_so_when_it_starts(capsys):
     progress_printer(quiet=False)(seen[0])
     assert capsys.readouterr().err == f"[fabricable] started again, {why}\n"
     assert _again({"progress": None}, "why") == {"progress": None}
+
+
+def test_simulate_says_where_a_pose_passes_yield_and_when_nothing_has_a_target(tmp_path, capsys):
+    # A 1e9 N tip load had come back "converged" with a stress 8e5 times yield and no word, and a
+    # spec without targets was summed up as "max error 0.00 mm".
+    poses = [{"name": "easy", "tensions": {"flexor": 1.0}},
+             {"name": "crushed", "tensions": {"flexor": 0.0},
+              "loads": [{"rod": "finger", "s": 1.0, "force": [0, 0, -30.0]}]}]
+    out = tmp_path / "r.json"
+    main(["simulate", str(_spec_file(tmp_path, poses=poses)), "-o", str(out)])
+    err = capsys.readouterr().err
+    result = json.loads(out.read_text())
+    ratio = result["poses"][1]["max_stress_ratio"]
+    assert ratio > 1 and result["poses"][0]["max_stress_ratio"] < 1
+    assert (f"note: pose 'crushed': the stress reaches {ratio:.3g} times the yield strength (on rod 'finger'): "
+            "the wire would bend for good there") in err
+    assert "'easy'" not in err
+    assert ": no targets, max stress ratio" in err

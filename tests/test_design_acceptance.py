@@ -1,8 +1,8 @@
 """Issue 4's acceptance on the three example specs, run with their own options (all stages,
 default iterations): fabricable, within yield, every stage recorded, and the final max error at
-most a quarter of the input baseline's. The finger (46.8 -> 4.6 mm) and the lamp (7.8 -> 0.12 mm)
-meet it (mechanics revision 7); the dinosaur leg does not (strict xfail: a pass is reported, so the marker must then
-go). A branching character (a body and two arms joined at its top: three ends at one joint,
+most a quarter of the input baseline's. The finger (46.8 -> 4.6 mm) and the lamp (7.8 -> 0.12
+mm) meet it (mechanics revision 7); the dinosaur leg does not (strict xfail: a pass is reported,
+so the marker must then go). A branching character (a body and two arms joined at its top: three ends at one joint,
 a cable and a hand weight on each arm) is held to the same (15.1 -> 1.38 mm)."""
 
 from __future__ import annotations

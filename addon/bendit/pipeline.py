@@ -45,6 +45,7 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
     notes = unstable_notes([p for p in poses if p["converged"]])
     notes += [f"pose '{p['name']}': no equilibrium found ({s.report.message}); its markers and stresses "
               "are those of the last iterate" for p, s in zip(poses, solutions, strict=True) if not p["converged"]]
+    notes += yield_notes(poses)
     from .core.design_result import wire_fabricable
 
     fabricable = wire_fabricable(built, [], notes)  # the rest wire as given, corners and all
@@ -62,6 +63,20 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
         "notes": notes,
         "spec": result_spec,
     }
+
+
+def yield_notes(poses: list[dict[str, Any]]) -> list[str]:
+    """A note per pose whose stress passes the yield strength: the wire would keep a bend there,
+    and the elastic model's answer no longer holds."""
+    notes = []
+    for pose in poses:
+        ratio = pose["max_stress_ratio"]
+        if ratio > 1:
+            rod = max(pose["stress_ratio"], key=lambda name: max(pose["stress_ratio"][name], default=0.0))
+            notes.append(f"pose '{pose['name']}': the stress reaches {ratio:.3g} times the yield strength "
+                         f"(on rod '{rod}'): the wire would bend for good there, and this elastic answer "
+                         "no longer holds")
+    return notes
 
 
 def design_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: Any = None,

@@ -94,8 +94,10 @@ def write_result(result: dict[str, Any], path: str, quiet: bool) -> int:
         for note in result.get("notes", []):
             print(f"note: {note}", file=sys.stderr)
         s = result["summary"]
-        print(f"{result['status']}: max error {1000 * s['error_max']:.2f} mm, "
-              f"max stress ratio {s['max_stress_ratio']:.3f} -> {path}", file=sys.stderr)
+        targeted = any(p.get("error") for p in result.get("poses", []))
+        error = f"max error {1000 * s['error_max']:.2f} mm" if targeted else "no targets"
+        print(f"{result['status']}: {error}, max stress ratio {s['max_stress_ratio']:.3f} -> {path}",
+              file=sys.stderr)
     return 0 if result["status"] == "converged" else 1  # spec-v1: 1 on a failure to converge
 
 
