@@ -43,9 +43,13 @@ def test_locations_are_fractions_of_the_designed_wire(designed):
     cable = spec["cables"][0]
     for where in [*spec["supports"], *spec["masses"], cable["attach"], *cable["guides"], *spec["markers"]]:
         assert np.min(np.abs(fractions - where["s"])) < 1e-12  # at a node of the final shape
-    chords = [m for m in spec["markers"] if "chord" in m]
-    assert [m["name"] for m in chords] == ["mid"]  # inside the first template
-    assert 0 < chords[0]["chord"]["weight"] < 1 and chords[0]["chord"]["s"] > chords[0]["s"]
+    # Which markers fall inside templates is the design's to decide ("late" is inside one since
+    # locations became nodes, mechanics revision 7); "mid" always is, the tip never (a template
+    # ends before the rod does).
+    chords = {m["name"]: m for m in spec["markers"] if "chord" in m}
+    assert "mid" in chords and "tip" not in chords
+    for marker in chords.values():
+        assert 0 < marker["chord"]["weight"] < 1 and marker["chord"]["s"] > marker["s"]
 
 
 def test_servo_tracking_of_the_design_poses_finds_the_designed_tensions(designed):

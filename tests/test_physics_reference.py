@@ -212,6 +212,26 @@ def test_beams_held_by_clamps_and_pins_match_roark_at_thirty_edges(supports, loa
     assert abs(moved / reference - 1) < bound, (case, moved / reference - 1)
 
 
+@pytest.mark.parametrize("at", [0.37, 0.613])
+def test_a_load_and_a_marker_between_default_nodes_act_where_the_spec_puts_them(at):
+    # The default 2 mm edges of a 100 mm cantilever have no node at s = 0.37: the load and the
+    # marker went to the nearest one, 1 mm off, and the tip read 5 % off P a^2 (3L - a) / 6EI.
+    from bendit.pipeline import simulate_spec
+
+    force = 0.01
+    spec = {"bendit_spec": 1, "material": MATERIAL,
+            "rods": [{"name": "b", "points": [[0, 0, 0], [LENGTH, 0, 0]]}],
+            "supports": [{"rod": "b", "s": 0.0, "type": "clamp"}],
+            "loads": [{"rod": "b", "s": at, "force": [0, 0, -force]}],
+            "markers": [{"name": "tip", "rod": "b", "s": 1.0}, {"name": "there", "rod": "b", "s": at}],
+            "poses": [{"name": "p"}]}
+    markers = simulate_spec(spec)["poses"][0]["markers"]
+    a = at * LENGTH
+    assert -markers["tip"][2] == pytest.approx(force * a**2 * (3 * LENGTH - a) / (6 * EI), rel=1e-3)
+    assert markers["there"][0] == pytest.approx(a, abs=1e-6 * LENGTH)  # less its bending's shortening
+    assert -markers["there"][2] == pytest.approx(force * a**3 / (3 * EI), rel=1e-3)
+
+
 def frame_tip_displacement(a: float, b: float, psi: float, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A planar frame clamped at the origin: an arm a along +x, a sharp corner, an arm b turned
     by psi; a small in-plane tip force. Castigliano's theorem with bending and axial energy:

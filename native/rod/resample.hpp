@@ -11,10 +11,14 @@ struct ResampledPolyline {
 };
 
 // Vertices turning by at least corner_angle (rad) are kept exactly, and so is any bend between
-// two edges of at least segment_length (drawn, not a sampled curve's); each stretch between
-// kept vertices is divided into equal arc-length segments no longer than about
-// segment_length (at least one segment per stretch).
+// two edges of at least segment_length (drawn, not a sampled curve's); so are the points at the
+// arc-length fractions `locations` (where loads, supports, markers and cables sit), each unless
+// it is within kLocationSnap segments of a point kept before it. Each stretch between kept
+// points is divided into equal arc-length segments no longer than about segment_length (at
+// least one segment per stretch).
 ResampledPolyline resample_polyline(const Eigen::MatrixX3d& points, double segment_length,
-                                    double corner_angle);
+                                    double corner_angle, const Eigen::VectorXd& locations = {});
+
+inline constexpr double kLocationSnap = 1.0 / 3.0;  // shorter edges would stiffen the solve
 
 }  // namespace bendit
