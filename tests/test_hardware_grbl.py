@@ -352,22 +352,52 @@ def test_the_machines_own_cycle_start_resumes_a_pause_too():
     assert told == [3] and device.cycle_starts == 0 and device.lines[-1] == "M2"
 
 
-def test_send_gcode_prints_the_pause_and_takes_enter_on_stdin(tmp_path, capfd, monkeypatch):
+def _send_paused(tmp_path, monkeypatch, typed_ahead: bytes, after_prompt: bytes, device: GrblEmulator) -> int:
+    """send-gcode of PAUSED with stdin a pipe: ``typed_ahead`` written before the run,
+    ``after_prompt`` once the pause is announced."""
+    from bendit.commands import send_gcode
+
     program = tmp_path / "piece.gcode"
     program.write_text(PAUSED)
     read, write = os.pipe()
-    os.write(write, b"\n")
+    os.write(write, typed_ahead)
     monkeypatch.setattr("sys.stdin", os.fdopen(read))
-    device = GrblEmulator(banner_delay_s=0.3).start()
+    announce = send_gcode._Operator.announce
+
+    def announce_then_answer(self, line) -> None:
+        announce(self, line)
+        os.write(write, after_prompt)
+
+    monkeypatch.setattr(send_gcode._Operator, "announce", announce_then_answer)
+    device.start()
     try:
-        assert main(["send-gcode", str(program), "--port", device.path, "--quiet"]) == 0
+        return main(["send-gcode", str(program), "--port", device.path, "--quiet"])
     finally:
         device.stop()
         os.close(write)
+
+
+def test_send_gcode_prints_the_pause_and_takes_enter_on_stdin(tmp_path, capfd, monkeypatch):
+    device = GrblEmulator(banner_delay_s=0.3)
+    assert _send_paused(tmp_path, monkeypatch, b"", b"\n", device) == 0
     assert device.cycle_starts == 1 and device.lines[-1] == "M2"
     err = capfd.readouterr().err
     assert ("line 3: paused (M0): turn the wire +90.00 deg by hand, then resume; press Enter here or "
             "the machine's cycle start to go on") in err
+
+
+def test_an_enter_typed_before_the_pause_does_not_resume_it(tmp_path, monkeypatch):
+    # It had: the machine moved the moment the pause was announced, the operator's hands on the wire.
+    device = GrblEmulator(banner_delay_s=0.3)
+    threading.Timer(1.5, device.press_cycle_start).start()  # the machine's own button, later
+    start = time.monotonic()
+    assert _send_paused(tmp_path, monkeypatch, b"\n\n", b"", device) == 0
+    assert device.cycle_starts == 0 and time.monotonic() - start > 1.4 and device.lines[-1] == "M2"
+
+
+def test_a_pause_written_without_spaces_is_one():
+    assert [line.pauses for line in program_lines("G1X5M0\nM00\nM01\nM30\nG1 X1 (M0 in a comment)")] == [
+        True, True, False, False, False]
 
 
 def test_a_grbl_locked_in_alarm_is_told_to_home_not_that_its_position_was_kept(tmp_path, capsys):
@@ -384,3 +414,15 @@ def test_a_grbl_locked_in_alarm_is_told_to_home_not_that_its_position_was_kept(t
     assert err[-1] == (f"nothing was run: GRBL on {device.path} is locked in alarm; home it ($H) or unlock it "
                        "($X), then send the program again")
     assert device.soft_resets == 0 and device.lines == ["G21"]
+
+
+def test_a_lock_after_lines_ran_halts_them_as_any_rejected_line(tmp_path, capsys):
+    program = tmp_path / "piece.gcode"
+    program.write_text(PROGRAM)
+    device = GrblEmulator(bad_line="G1 X20 F1200", error_code=9, banner_delay_s=0.3).start()
+    try:
+        assert main(["send-gcode", str(program), "--port", device.path, "--quiet"]) == 1
+    finally:
+        device.stop()
+    err = capsys.readouterr().err
+    assert "nothing was run" not in err and "a feed hold (!) and a soft reset (0x18)" in err

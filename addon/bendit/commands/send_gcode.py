@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import select
 import sys
 
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         except GrblRejected as exc:  # the moves queued before the rejected line would run on
             progress.end()
             print(exc, file=sys.stderr)
-            if exc.code == LOCKED_OUT:  # in alarm every motion line is refused: nothing to halt
+            if exc.code == LOCKED_OUT and streamer.acknowledged == 0:  # locked from the start: nothing ran
                 print(f"nothing was run: GRBL on {args.port} is locked in alarm; home it ($H) or unlock "
                       "it ($X), then send the program again", file=sys.stderr)
             else:
@@ -93,33 +94,53 @@ def run(args: argparse.Namespace) -> int:
 
 
 class _Operator:
-    """The person at the bender, for program pauses: told on stderr, answering on stdin."""
+    """The person at the bender, for program pauses: told on stderr, answering Enter on stdin.
+    What was typed before a prompt does not answer it (an Enter typed ahead would have moved the
+    machine while the operator's hands turn the wire)."""
 
     def __init__(self, progress: ProgressLine) -> None:
         self.progress = progress
-        self.stdin_open = sys.stdin is not None and not sys.stdin.closed
+        self.fd = _stdin_fd()
 
     def announce(self, line: ProgramLine) -> None:
         self.progress.end()
+        self._pending()  # typed ahead: dropped
         what = line.note or "program pause"
-        how = ("press Enter here or the machine's cycle start" if self.stdin_open
+        how = ("press Enter here or the machine's cycle start" if self.fd is not None
                else "press the machine's cycle start")
         print(f"line {line.number}: paused (M0): {what}; {how} to go on", file=sys.stderr, flush=True)
 
     def resume(self) -> bool:
-        """Whether a line came on stdin (without waiting); its end stops the asking."""
-        if not self.stdin_open:
-            return False
+        """Whether Enter came on stdin since the prompt (without waiting)."""
+        return b"\n" in self._pending()
+
+    def _pending(self) -> bytes:
+        """What stdin holds now, read without waiting from its file descriptor (Python's own
+        buffer would hide further lines from select); at its end stdin is given up."""
+        data = b""
         try:
-            ready, _, _ = select.select([sys.stdin], [], [], 0)
-            if not ready:
-                return False
-            if sys.stdin.readline():
-                return True
-        except (OSError, ValueError):  # no selectable stdin (a test's capture, a closed file)
-            pass
-        self.stdin_open = False
-        return False
+            while self.fd is not None and len(data) < PENDING_LIMIT and select.select([self.fd], [], [], 0)[0]:
+                chunk = os.read(self.fd, 4096)
+                if not chunk:
+                    self.fd = None
+                data += chunk
+        except OSError:
+            self.fd = None
+        return data
+
+
+PENDING_LIMIT = 1 << 16  # bytes read at once: a pipe that never ends (yes '') still returns
+
+
+def _stdin_fd() -> int | None:
+    """Stdin's file descriptor if it has one that select can wait on (not a test's capture)."""
+    try:
+        fd = sys.stdin.fileno() if sys.stdin is not None else None
+        if fd is not None:
+            select.select([fd], [], [], 0)
+        return fd
+    except (AttributeError, OSError, ValueError):
+        return None
 
 
 def _reason(exc: OSError | UnicodeDecodeError) -> str:

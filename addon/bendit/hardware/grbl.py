@@ -54,7 +54,7 @@ ERROR_MEANINGS = {
     33: "invalid motion target",
 }
 _COMMENT = re.compile(r"\([^)]*\)|;.*")
-_PAUSE = re.compile(r"(?<![A-Z0-9.])M0*0(?![0-9.])", re.IGNORECASE)  # M0, M00: program pause
+_PAUSE = re.compile(r"(?<![A-Z])M0*0(?![0-9.])", re.IGNORECASE)  # M0, M00 (G1X5M0 too): program pause
 # GRBL ends a line at CR or LF only; str.splitlines would also split a comment at VT, FF,
 # NEL or U+2028 and send the rest of it as a command.
 _LINE_END = re.compile(r"\r\n|\r|\n")
@@ -129,6 +129,7 @@ class GrblStreamer:
         self.resume = resume
         self._pause: ProgramLine | None = None  # the M0 sent and not yet resumed
         self._announced = False
+        self.acknowledged = 0  # program lines GRBL has said ok to
         self.port.timeout = 0.05  # short reads, so every wait checks its own deadline
         self.timeout_s = timeout_s
         self.poll_interval_s = poll_interval_s
@@ -254,6 +255,9 @@ class GrblStreamer:
             if line.pauses:
                 self._pause, self._announced = line, False
             self._await(lambda reply: reply == "ok", f"waiting for line {line.number}", line)
+            self.acknowledged += 1
+            if line.pauses:  # GRBL acknowledges an M0 once resumed: nothing left to prompt for
+                self._pause, self._announced = None, False
             if progress is not None:
                 progress(index, len(lines))
         self.last_status = ""
