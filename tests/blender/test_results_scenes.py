@@ -212,7 +212,7 @@ def test_two_rigs_keyed_on_the_same_frames_each_show_their_own_pose(scene):
     scene.bendit.rods.add().name, scene.bendit.rods.add().name = "ra", "rb"
     for rod, prefix in (("ra", "a"), ("rb", "b")):
         _setup(scene, rod, {f"{prefix}1": 1, f"{prefix}10": 10})
-    order = ["a1", "a10", "b1", "b10"]
+    order = ["b1", "b10", "a1", "a10"]  # the other rig's poses first: each frame's first is not ra's
     rest = [[0.01 * i, 0.0, 0.0] for i in range(4)]
     bend = {name: 0.001 * (i + 1) for i, name in enumerate(order)}  # each pose its own shape
     result = {"bendit_result": 1, "status": "converged",
@@ -223,6 +223,11 @@ def test_two_rigs_keyed_on_the_same_frames_each_show_their_own_pose(scene):
               "spec": {"bendit_spec": 1, "rods": [{"name": r, "points": rest} for r in ("ra", "rb")],
                        "markers": [{"name": f"{r}.tip", "rod": r, "s": 1.0} for r in ("ra", "rb")],
                        "poses": [{"name": p, "targets": {f"r{p[0]}.tip": [0.03, 0, 0]}} for p in order]}}
+    mid = scene.bendit.markers.add()  # a marker no pose targets follows its wire too (review)
+    mid.name, mid.rod = "ra.mid", "ra"
+    result["spec"]["markers"].append({"name": "ra.mid", "rod": "ra", "s": 0.5})
+    for pose in result["poses"]:
+        pose["markers"]["ra.mid"] = [0.015, 0.0, bend[pose["name"]]]
     wires = bb.apply_result(scene, result)
     for frame in (1, 10):
         scene.frame_set(frame)
@@ -231,6 +236,7 @@ def test_two_rigs_keyed_on_the_same_frames_each_show_their_own_pose(scene):
             keys = wires[rod].data.shape_keys.key_blocks
             assert [k.name for k in keys[1:] if k.value == 1.0] == [own]
             assert scene.objects[f"{rod}.tip.achieved"].matrix_world.translation.z == pytest.approx(bend[own])
+        assert scene.objects["ra.mid.achieved"].matrix_world.translation.z == pytest.approx(bend[f"a{frame}"])
 
 
 @pytest.mark.parametrize("breaks, message", [

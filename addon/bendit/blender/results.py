@@ -182,13 +182,10 @@ def _about_wire(targeted: dict[str, set[str]], rod_of: dict[str, str], rod: str)
     return lambda pose: any(rod_of.get(m) == rod for m in targeted.get(pose, ()))
 
 
-def _about_marker(targeted: dict[str, set[str]], marker: str) -> Callable[[str], bool]:
-    return lambda pose: marker in targeted.get(pose, ())
-
-
 def _pose_keys(scene: Any, wire: Any, rod: str, poses: Sequence[dict[str, Any]],
-               frames: dict[str, int], about: Callable[[str], bool]) -> None:
-    """One shape key per pose, keyed to 1 at its frame and 0 at the other poses' frames.
+               frames: dict[str, int], about: Callable[[str], bool]) -> dict[int, str]:
+    """One shape key per pose, keyed to 1 at its frame and 0 at the other poses' frames; returns
+    the pose shown at each frame.
 
     Where poses share a frame, one is shown there (_shown): two keys at 1 would add their
     deformations into a shape no pose has. Keys are found by position, not by name: a pose's
@@ -207,12 +204,14 @@ def _pose_keys(scene: Any, wire: Any, rod: str, poses: Sequence[dict[str, Any]],
         for frame, first in shown.items():
             key.value = 1.0 if first == i else 0.0
             key.keyframe_insert("value", frame=frame)
+    return {frame: keyed[i][0]["name"] for frame, i in shown.items()}
 
 
 def _marker_empties(scene: Any, staged: _Staged, poses: Sequence[dict[str, Any]],
-                    frames: dict[str, int], targeted: dict[str, set[str]]) -> None:
-    """Per marker a target (axes) and an achieved (sphere) empty, keyed at each pose frame (where
-    poses share a frame, at the one _shown picks, as the wires are)."""
+                    frames: dict[str, int], shown: dict[str, dict[int, str]]) -> None:
+    """Per marker a target (axes) and an achieved (sphere) empty, keyed at each pose frame; where
+    poses share a frame, at the pose its wire shows there (``shown``: per rod, frame -> pose),
+    else the first that has the marker there."""
     settings = scene.bendit
     for marker in settings.markers:
         for kind, shape in (("target", "PLAIN_AXES"), ("achieved", "SPHERE")):
@@ -229,8 +228,8 @@ def _marker_empties(scene: Any, staged: _Staged, poses: Sequence[dict[str, Any]]
                     where = pose.get("markers", {}).get(marker.name)
                 if where is not None and pose["name"] in frames:
                     found.append((pose["name"], frames[pose["name"]], where))
-            about = _about_marker(targeted, marker.name)
-            for i in _shown([(pose, frame) for pose, frame, _ in found], about).values():
+            on_wire = set(shown.get(marker.rod, {}).values())  # a pose has one frame: shown at it
+            for i in _shown([(pose, frame) for pose, frame, _ in found], on_wire.__contains__).values():
                 ob.location = units.from_si(scene, found[i][2])
                 ob.keyframe_insert("location", frame=found[i][1])
 
@@ -243,12 +242,12 @@ def _build(scene: Any, staged: _Staged, result: dict[str, Any]) -> dict[str, bpy
     poses = result.get("poses", [])
     targeted = _targeted(result)
     rod_of = {m["name"]: m["rod"] for m in result["spec"].get("markers", [])}
-    wires = {}
+    wires, shown = {}, {}
     for rod in result.get("rods", []):
         wires[rod["name"]] = _wire(scene, staged, rod, radius)
         about = _about_wire(targeted, rod_of, rod["name"])
-        _pose_keys(scene, wires[rod["name"]], rod["name"], poses, frames, about)
-    _marker_empties(scene, staged, poses, frames, targeted)
+        shown[rod["name"]] = _pose_keys(scene, wires[rod["name"]], rod["name"], poses, frames, about)
+    _marker_empties(scene, staged, poses, frames, shown)
     return wires
 
 
