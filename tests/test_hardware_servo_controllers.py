@@ -169,6 +169,29 @@ def test_a_check_between_frames_stops_the_stream_when_it_raises():
     assert len(clock.sent) < 48 // 2 + 2  # stopped after about a second of 2
 
 
+def test_at_sixty_frames_a_second_the_check_still_runs():
+    # No frame's wait leaves 30 ms at 40 fps or more: the errors had been read only at the end.
+    clock = _FakeClock()
+    clock.late_once = 0.0
+    checks = []
+
+    class Recorder:
+        def send_frame(self, targets, duration_s):
+            clock.now += 1e-3  # a write takes a millisecond
+
+    samples = [ServoSample(k, k / 60, "c", 1.0, 0.1, 1500.0, 0, 1000.0, 2000.0) for k in range(600)]
+    play(player_frames(samples), Recorder(), clock=clock.clock, sleep=clock.sleep,
+         check=lambda: checks.append(clock.now))
+    assert 5 <= len(checks) <= 8  # 10 s at one every 1.5 s
+
+
+def test_two_frames_at_one_time_are_refused():
+    times = ((1, 0.0), (2, 0.5), (3, 0.5))
+    samples = [ServoSample(k, t, "c", 1.0, 0.1, 1500.0, 0, 1000.0, 2000.0) for k, t in times]
+    with pytest.raises(HardwareError, match="frames 2 and 3 are both at 0.5 s"):
+        player_frames(samples)
+
+
 @pytest.mark.parametrize("silent", [False, True])
 def test_stream_command_plays_a_trajectory_file(tmp_path, capsys, silent):
     # A board that was not there, or at another baud rate, had been streamed to without a word.

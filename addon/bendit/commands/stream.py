@@ -194,6 +194,6 @@ def run(args: argparse.Namespace) -> int:
             progress.end()  # cli.main says "interrupted" on a line of its own
             raise
     if skipped:
-        print(f"warning: {skipped} of {len(frames)} frames were skipped: the host fell behind (each came "
-              "due after the next one), so their moves were left out", file=sys.stderr)
+        print(f"warning: {skipped} of {len(frames)} frames were skipped: the host fell behind, and when "
+              "each one's turn came the next was already due", file=sys.stderr)
     return 0

@@ -4,8 +4,10 @@ Frame k is sent when ``time_s`` of frame k has elapsed since the first frame (so
 runs at the file's own fps, and a late frame is sent at once rather than shifting the rest). A
 frame whose successor is already due when its turn comes (the host stalled) is skipped, not
 sent: a burst of stale frames would only queue on the link behind the one that matters. The
-last frame is always sent. Between frames, where the wait allows, ``check`` runs now and then
-(a controller's error register), so a fault stops the stream when it happens.
+last frame is always sent. Between frames ``check`` runs now and then (a controller's error
+register), so a fault stops the stream when it happens: every half second where a frame's wait
+leaves it room, and after a second and a half regardless (at 40 fps and more no wait does; the
+frame after it may then be late).
 Each pulse is clamped to its row's [min_us, max_us] before it is sent, whatever the file says.
 
 Before anything is sent, the whole trajectory is checked against the controller
@@ -26,6 +28,9 @@ from .errors import HardwareError
 from .limits import ControllerLimits
 
 BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
+CHECK_EVERY_S = 0.5  # how often ``check`` runs where a frame's wait leaves it room
+CHECK_ROOM_S = 0.03  # the wait before a frame that a check may take
+CHECK_AT_LATEST_S = 1.5  # beyond this a check runs anyway (at high fps no wait leaves room)
 # Slack left on the link, so that a frame the host's scheduler sent late is caught up.
 LINK_USE_LIMIT = 0.9
 
@@ -49,7 +54,8 @@ def clamped_pulse(sample: ServoSample) -> float:
 
 def player_frames(samples: list[ServoSample]) -> list[PlayerFrame]:
     """Group rows by frame and clamp each pulse to its limits; two rows of a frame on one
-    channel, rows of a frame at different times and limits the wrong way round are errors."""
+    channel, rows of a frame at different times, two frames at one time and limits the wrong
+    way round are errors."""
     grouped: dict[int, PlayerFrame] = {}
     owners: dict[tuple[int, int], str] = {}
     for sample in samples:
@@ -69,7 +75,11 @@ def player_frames(samples: list[ServoSample]) -> list[PlayerFrame]:
                                 f"channel {sample.channel} (give each cable its own servo)")
         owners[(sample.frame, sample.channel)] = sample.cable
         frame.targets[sample.channel] = clamped_pulse(sample)
-    return sorted(grouped.values(), key=lambda f: f.time_s)
+    frames = sorted(grouped.values(), key=lambda f: f.time_s)
+    for before, after in zip(frames, frames[1:], strict=False):
+        if after.time_s == before.time_s:  # the player would always skip the first of them
+            raise HardwareError(f"frames {before.frame} and {after.frame} are both at {after.time_s:g} s")
+    return frames
 
 
 def move_durations(frames: list[PlayerFrame]) -> list[float]:
@@ -130,10 +140,6 @@ def link_problem(frames: list[PlayerFrame], encode: Callable[[PlayerFrame, float
     return None
 
 
-CHECK_EVERY_S = 0.5  # how often ``check`` runs, at most
-CHECK_ROOM_S = 0.03  # the wait before the next frame that a check may take
-
-
 def play(frames: list[PlayerFrame], link: FrameLink,
          progress: Callable[[int, int], None] | None = None,
          clock: Callable[[], float] = time.monotonic,
@@ -147,14 +153,13 @@ def play(frames: list[PlayerFrame], link: FrameLink,
     due = [start + frame.time_s - frames[0].time_s for frame in frames]
     skipped, checked = 0, start
     for index, (frame, duration) in enumerate(zip(frames, move_durations(frames), strict=True)):
-        wait = due[index] - clock()
+        wait, since = due[index] - clock(), clock() - checked
+        if check is not None and (since >= CHECK_AT_LATEST_S or (wait >= CHECK_ROOM_S and since >= CHECK_EVERY_S)):
+            check()
+            checked = clock()
+            wait = due[index] - checked
         if wait > 0:
-            if check is not None and wait >= CHECK_ROOM_S and clock() - checked >= CHECK_EVERY_S:
-                check()
-                checked = clock()
-                wait = due[index] - checked
-            if wait > 0:
-                sleep(wait)
+            sleep(wait)
         if index + 1 < len(frames) and clock() >= due[index + 1]:
             skipped += 1
         else:
