@@ -68,3 +68,15 @@ def test_a_helical_spring_at_the_default_edges_is_as_stiff_as_the_open_coil_form
     compliance = coil_radius**2 * wire * (math.cos(alpha) ** 2 / gj + math.sin(alpha) ** 2 / ei)
     compliance += wire * math.sin(alpha) ** 2 / (E * area)
     assert (0.1 / (slack - pulled)) * compliance == pytest.approx(1.0, abs=6e-3)
+
+
+def test_a_long_coil_valid_under_the_template_rule_stays_valid():
+    # 800 turns of 2 mm radius: the template rule's 5,039 edges are valid; refined for curvature
+    # they had become 28,709 and the spec was refused (review).
+    from bendit.spec import validate_spec
+
+    points = helix(2e-3, 1e-3, 800, 40000)
+    spec = {"bendit_spec": 1, "material": MATERIAL, "rods": [{"name": "coil", "points": points.tolist()}],
+            "supports": [{"rod": "coil", "s": 0.0, "type": "clamp"}], "poses": [{"name": "rest"}]}
+    assert validate_spec(spec) == []
+    assert default_segment_length(points.tolist(), 0.02) == pytest.approx(0.002)  # 5,039 edges, as before

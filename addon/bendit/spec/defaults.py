@@ -36,6 +36,9 @@ SEGMENTS_PER_ROD = 30
 # so that jitter in a drawn curve cannot multiply the edges.
 MAX_EDGE_TURN_RAD = math.radians(10.0)
 MAX_CURVATURE_REFINEMENT = 8.0
+# ... nor into more edges than this on one rod (a quarter of validate's MAX_EDGES): a long coil
+# that the rule above gives a valid edge count stays valid.
+MAX_REFINED_EDGES = 5000
 
 
 def machine_defaults(radius_m: float) -> dict[str, float]:
@@ -66,11 +69,12 @@ def default_segment_length(points: list[list[float]], template_length: float,
                            corner_angle_deg: float = CORNER_ANGLE_DEG) -> float:
     """min(l / 10, rod length / 30): ten edges per template and at least thirty per rod; shorter
     where the curve turns more than MAX_EDGE_TURN_RAD within such an edge (corners, which stay
-    nodes, not counted), by at most MAX_CURVATURE_REFINEMENT."""
+    nodes, not counted), by at most MAX_CURVATURE_REFINEMENT and into at most MAX_REFINED_EDGES."""
     rod_length = sum(math.dist(a, b) for a, b in pairwise(points))
     segment = min(template_length / SEGMENTS_PER_TEMPLATE, rod_length / SEGMENTS_PER_ROD)
     turn = _largest_turn_within(points, segment, math.radians(corner_angle_deg))
-    return segment / min(max(turn / MAX_EDGE_TURN_RAD, 1.0), MAX_CURVATURE_REFINEMENT)
+    refined = segment / min(max(turn / MAX_EDGE_TURN_RAD, 1.0), MAX_CURVATURE_REFINEMENT)
+    return max(refined, min(segment, rod_length / MAX_REFINED_EDGES))
 
 
 def _largest_turn_within(points: list[list[float]], window: float, corner: float) -> float:
