@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import bpy
 import example_scenes as ex
 import pytest
@@ -39,7 +41,10 @@ def test_removing_a_wire_takes_its_markers_targets_and_joints_and_refuses_one_wi
     bb.add_marker(finger, other, 1.0, name="tail_tip")
     for pose in settings.poses:
         pose.targets.add().name = "tail_tip"
+    settings.result_json = json.dumps({"bendit_result": 1, "rods": [{"name": rod}, {"name": other}]})
+    settings.templates.add().rod = other
     bb.remove_rod(finger, other)
+    assert settings.result_json == "" and len(settings.templates) == 0  # the stale result goes too
     assert [r.name for r in settings.rods] == [rod]
     assert "tail_tip" not in settings.markers and len(settings.joints) == 0
     assert all("tail_tip" not in p.targets and len(p.targets) == 1 for p in settings.poses)

@@ -6,6 +6,8 @@ item (a rod's markers and joints, a marker's targets in every pose).
 
 from __future__ import annotations
 
+import json
+from collections.abc import Callable
 from typing import Any
 
 from . import arguments, selection
@@ -13,8 +15,10 @@ from .cables import cables_on
 
 
 def remove_rod(scene: Any, name: str) -> None:
-    """Remove a rod with its markers (and their targets), its joints and its template pins. A
-    rod some cable is attached to or guided along is refused: remove or move the cable first."""
+    """Remove a rod with its markers (and their targets), its joints and its template pins, and
+    the stored design result if it has the rod (exports and Use Alternative would read it; the
+    result's objects stay in the scene until the next Design). A rod some cable is attached to or
+    guided along is refused: remove or move the cable first."""
     scene = selection.scene_or_context(scene)
     settings = scene.bendit
     index = settings.rods.find(arguments.name("name", name))
@@ -28,7 +32,10 @@ def remove_rod(scene: Any, name: str) -> None:
         remove_marker(scene, marker)
     _remove_where(settings.joints, lambda j: name in (j.rod_a, j.rod_b))
     _remove_where(settings.template_pins, lambda p: p.rod == name)
-    _remove_where(settings.templates, lambda t: t.rod == name)
+    if name in _result_rods(settings.result_json):  # exports and Use Alternative read it: it is stale
+        settings.result_json = ""
+        settings.templates.clear()
+    settings.template_index = max(0, min(settings.template_index, len(settings.templates) - 1))
     settings.rods.remove(index)
     settings.rod_index = min(settings.rod_index, len(settings.rods) - 1)
 
@@ -71,7 +78,14 @@ def remove_guide(scene: Any, cable: str, index: int) -> None:
     settings.cables[cable].guide_index = min(settings.cables[cable].guide_index, len(guides) - 1)
 
 
-def _remove_where(collection: Any, doomed: Any) -> None:
+def _result_rods(result_json: str) -> set[str]:
+    try:
+        return {rod["name"] for rod in json.loads(result_json)["rods"]} if result_json else set()
+    except (ValueError, KeyError, TypeError):
+        return set()
+
+
+def _remove_where(collection: Any, doomed: Callable[[Any], bool]) -> None:
     for i in reversed(range(len(collection))):
         if doomed(collection[i]):
             collection.remove(i)
