@@ -305,10 +305,11 @@ def test_a_sharp_corner_loaded_across_its_plane_converges_at_second_order(psi_de
     a quarter of that at 1 mm (-5.2e-4 and -1.7e-4 before the clamp's wall shares). Taken as
     twist plus a turn of the curvature vector it had been 1 % and 2 % too stiff, halving with
     the edges."""
-    # Within 1.5 (h / 0.1 m)^2 at 2 and 1 mm edges: 60 degrees 4e-6 and 3e-6, 150 degrees 5.1e-4
-    # and 1.3e-4 (a first-order error would break the bound at 1 mm).
-    errors = [out_of_plane_frame_error(psi_deg, h) for h in (0.002, 0.001)]
-    assert all(abs(e) < 1.5 * (h / 0.1) ** 2 for e, h in zip(errors, (0.002, 0.001), strict=True)), errors
+    coarse, fine = out_of_plane_frame_error(psi_deg, 0.002), out_of_plane_frame_error(psi_deg, 0.001)
+    if psi_deg == 60:  # 3.6e-6 and 3.2e-6: the h^2 term nearly cancels, below what halves cleanly
+        assert abs(coarse) < 1e-5 and abs(fine) < 1e-5, (coarse, fine)
+    else:
+        assert abs(coarse) < 1e-3 and abs(fine) < 0.3 * abs(coarse), (coarse, fine)
 
 
 def out_of_plane_frame_stress(psi_deg: float, first_arm: float) -> tuple[np.ndarray, float, float]:

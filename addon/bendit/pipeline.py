@@ -45,7 +45,7 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
     notes = unstable_notes([p for p in poses if p["converged"]])
     notes += [f"pose '{p['name']}': no equilibrium found ({s.report.message}); its markers and stresses "
               "are those of the last iterate" for p, s in zip(poses, solutions, strict=True) if not p["converged"]]
-    notes += yield_notes(poses)
+    notes += yield_notes([p for p in poses if p["converged"]])  # the others have their own note
     from .core.design_result import wire_fabricable
 
     fabricable = wire_fabricable(built, [], notes)  # the rest wire as given, corners and all

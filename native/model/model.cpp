@@ -13,7 +13,6 @@
 namespace bendit {
 namespace {
 
-
 int find_root(std::vector<int>& parent, int i) {
   while (parent[i] != i) i = parent[i] = parent[parent[i]];
   return i;
@@ -326,21 +325,15 @@ void Model::place_free_ends(const std::vector<int>& clamp_node_of_edge) {
 // end moment keeps its nodes on the circle. A clamped end edge, or one a joint's stencil
 // continues, is not free.
 //
-//
-// With the wall at the clamp node the error is O(h²), but its constant is large: the wire next
-// to the rigid edge is too stiff, a cantilever's tip 235 %/n² low with n edges, a beam clamped
-// at both ends 1,600 %/n² (1.6 % at thirty edges). So the first free edge after the rigid one
-// gives kNearWallShare of itself to the stencil at the rigid edge (which counts it whole) and
-// the rest to the next stencil; on an interior clamp's other side (its node's own stencil
-// counts the rigid edge not at all) the first free edge gives kClampNodeShare to the clamp
-// node's stencil. The two stencils' lengths sum as before, so a torque still twists the wire
-// by exactly T L / GJ. Small-deflection beams at 30, 60, 120 edges (wall_shares): a cantilever's
-// tip -0.02, -0.007, -0.004 % under a tip load (was -0.28, -0.07, -0.02 %), -0.05, -0.009,
-// -0.002 % under its weight (was -0.53, -0.14, -0.03 %); clamped-clamped +0.10, +0.06, +0.02 %
-// under a central load (was -1.6, -0.43, -0.11 %), -0.57, -0.07, -0.01 % under its weight (was
-// -3.1, -0.84, -0.22 %); clamp and pin +0.11, +0.03, 0.00 % (was -0.92, -0.25, -0.08 %); an
-// interior clamp's arms -0.11 and -0.04 % at 30 (were -1.1 and +0.22 %). The price: a uniform
-// moment no longer bends the nodes beside a wall onto the circle (O(h²) off it).
+// With the wall at the clamp node the error is O(h²), but its constant is large (a beam clamped
+// at both ends 1.6 % too stiff at thirty edges): the wire next to the rigid edge bends too
+// little. So the first free edge after the rigid one gives kNearWallShare of itself to the
+// stencil at the rigid edge (which counts it whole) and the rest to the next stencil; on an
+// interior clamp's other side (its node's own stencil counts the rigid edge not at all) it
+// gives kClampNodeShare to the clamp node's stencil. The two lengths sum as before, so a torque
+// still twists the wire by exactly T L / GJ; the errors' constants fall 5 to 15 times
+// (docs/measurements.md, "The clamp's wall shares"). The price: a uniform moment no longer
+// bends the nodes beside a wall onto its circle (O(h²) off it).
 void Model::place_halves(const std::vector<int>& clamp_node_of_edge, const std::vector<bool>& free_end) {
   twist_length_.resize(voronoi_length_.size());
   const std::vector<WallShare> walls = wall_shares(clamp_node_of_edge);

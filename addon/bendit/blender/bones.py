@@ -245,8 +245,8 @@ def _plan(settings: Any, objects: list[Any], picked: dict[str, list[str]],
 
 
 def _check_bone_lengths(armature: bpy.types.Object, chain: Sequence[str], metres_per_unit: float) -> None:
-    """Refuse a bone that the object's transform makes shorter than the spec's shortest segment
-    (a scale of 0 along it), naming it: its wire would repeat a point."""
+    """Refuse a bone the object's transform leaves of no length (within the spec's duplicate-point
+    tolerance: a scale of 0 along it), naming it: its wire would repeat a point."""
     mw = armature.matrix_world
     for name in chain:
         bone = armature.data.bones[name]

@@ -90,6 +90,23 @@ def rest_frame(scene: Any, objects: Iterable[Any]) -> Iterator[None]:
         scene.frame_set(start[0], subframe=start[1])
 
 
+def hung_from_bones(objects: Iterable[Any]) -> set[str]:
+    """Names of the armatures whose bones these objects hang from (through parents and
+    constraints, at any depth)."""
+    found: set[str] = set()
+    todo, seen = [ob for ob in objects if ob is not None], set()
+    while todo:
+        ob = todo.pop()
+        if ob.name in seen:
+            continue
+        seen.add(ob.name)
+        for other, bone in _hangs_from(ob):
+            if bone and other.type == "ARMATURE":
+                found.add(other.name)
+            todo.append(other)
+    return found
+
+
 @contextlib.contextmanager
 def rest_pose(scene: Any, rigs: Iterable[Any]) -> Iterator[None]:
     """The wires' rigs in their rest position while what hangs from their bones (masses, anchors)

@@ -6,7 +6,7 @@ from typing import Any
 
 from .. import polyline
 from . import bones, cables, curves, masses, selection, targets, units
-from .rest_frame import rest_frame, rest_pose
+from .rest_frame import hung_from_bones, rest_frame, rest_pose
 
 _REMOVE = " (remove the wire: the button beside the wires list, or bendit.blender.remove_rod)"
 
@@ -113,7 +113,9 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     readers = [*(r.armature if r.source == "BONES" else r.curve for r in settings.rods),
                *mass_objects, *(c.anchor for c in settings.cables)]
     try:
+        hung = hung_from_bones([*mass_objects, *(c.anchor for c in settings.cables)])
         rigs = [r.armature for r in settings.rods if r.source == "BONES"]
+        rigs = [rig for rig in rigs if rig is not None and rig.name in hung]  # others need no change
         with rest_frame(scene, readers), rest_pose(scene, rigs):  # masses, anchors: on the rig too
             rods = [{"name": r.name, "points": rod_points(scene, r),
                      "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
