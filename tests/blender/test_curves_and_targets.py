@@ -565,3 +565,16 @@ def test_a_trajectory_pose_count_that_is_not_a_whole_number_is_named(scene, n):
     with pytest.raises(ValueError, match=r"n \(the trajectory's poses\)"):
         bb.targets_from_trajectory(path, marker, n, scene=scene)
     assert len(scene.bendit.poses) == 0
+
+
+def test_a_coil_drawn_as_a_curve_gets_edges_that_turn_at_most_ten_degrees(scene):
+    # Wire from Curves' 2 mm Segment had reached the spec as is: a 3 mm coil's chords turned 38°
+    # and made it 4.4 % too stiff, where a JSON spec's default refines them (review).
+    scene.unit_settings.scale_length = 1.0
+    t = np.linspace(0.0, 2 * np.pi * 3, 600)
+    coil = ex.poly_curve(scene, "coil", np.c_[3e-3 * np.cos(t), 3e-3 * np.sin(t), 5e-4 * t].tolist())
+    straight = ex.poly_curve(scene, "stem", [(0.0, 0.02, 0.0), (0.05, 0.02, 0.0)])
+    bb.wire_from_curves([coil, straight], scene=scene)
+    segments = {r["name"]: r["segment_length"] for r in bb.scene_to_spec(scene, validate=False)["rods"]}
+    assert segments["stem"] == pytest.approx(0.002)
+    assert 0.5e-3 < segments["coil"] < 0.55e-3  # 10° of a 3 mm radius

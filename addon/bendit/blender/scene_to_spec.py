@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from .. import polyline
+from ..spec.defaults import refined_for_curvature
 from . import bones, cables, curves, masses, selection, targets, units
 from .rest_frame import hung_from_bones, rest_frame, rest_pose
 
@@ -99,6 +100,16 @@ def _user_templates(path: str) -> list[dict[str, Any]]:
         raise SpecError(f"User templates: {where}: {exc}") from None
 
 
+def _rod(scene: Any, rod: Any) -> dict[str, Any]:
+    """A rod's spec entry. A curve's Segment (mm) is its longest edge: along a tight curve (a coil
+    drawn as a spline) edges turn at most 10° (the spec's default rule), else its chords stiffen it."""
+    points = rod_points(scene, rod)
+    segment = rod.segment_length_mm * 1e-3
+    if rod.source == "CURVE":
+        segment = refined_for_curvature(points, segment)
+    return {"name": rod.name, "points": points, "segment_length": segment}
+
+
 def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
     """The design spec of ``scene``; raises :class:`SpecError` naming what is missing or wrong.
 
@@ -117,8 +128,7 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
         rigs = [r.armature for r in settings.rods if r.source == "BONES"]
         rigs = [rig for rig in rigs if rig is not None and rig.name in hung]  # others need no change
         with rest_frame(scene, readers), rest_pose(scene, rigs):  # masses, anchors: on the rig too
-            rods = [{"name": r.name, "points": rod_points(scene, r),
-                     "segment_length": r.segment_length_mm * 1e-3} for r in settings.rods]
+            rods = [_rod(scene, r) for r in settings.rods]
             markers = [bones.marker_spec(settings, m) for m in settings.markers]  # on the rig as it is now
             found_masses = _masses(scene, mass_objects, rods)
             found_cables = [cables.cable_spec(scene, c) for c in settings.cables]

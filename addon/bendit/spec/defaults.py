@@ -72,6 +72,14 @@ def default_segment_length(points: list[list[float]], template_length: float,
     nodes, not counted), by at most MAX_CURVATURE_REFINEMENT and into at most MAX_REFINED_EDGES."""
     rod_length = sum(math.dist(a, b) for a, b in pairwise(points))
     segment = min(template_length / SEGMENTS_PER_TEMPLATE, rod_length / SEGMENTS_PER_ROD)
+    return refined_for_curvature(points, segment, corner_angle_deg)
+
+
+def refined_for_curvature(points: list[list[float]], segment: float,
+                          corner_angle_deg: float = CORNER_ANGLE_DEG) -> float:
+    """``segment``, shorter where the curve turns more than MAX_EDGE_TURN_RAD within one (by at
+    most MAX_CURVATURE_REFINEMENT, into at most MAX_REFINED_EDGES)."""
+    rod_length = sum(math.dist(a, b) for a, b in pairwise(points))
     turn = _largest_turn_within(points, segment, math.radians(corner_angle_deg))
     refined = segment / min(max(turn / MAX_EDGE_TURN_RAD, 1.0), MAX_CURVATURE_REFINEMENT)
     return max(refined, min(segment, rod_length / MAX_REFINED_EDGES))
