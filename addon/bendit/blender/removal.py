@@ -42,13 +42,7 @@ def remove_rod(scene: Any, name: str) -> None:
 
 def remove_marker(scene: Any, name: str) -> None:
     """Remove a marker and its target in every pose."""
-    scene = selection.scene_or_context(scene)
-    settings = scene.bendit
-    index = settings.markers.find(arguments.name("name", name))
-    if index < 0:
-        raise ValueError(f"No marker named {name}")
-    settings.markers.remove(index)
-    settings.marker_index = min(settings.marker_index, len(settings.markers) - 1)
+    settings = _remove_named(scene, "markers", "marker_index", "marker", name)
     for pose in settings.poses:
         if (i := pose.targets.find(name)) >= 0:
             pose.targets.remove(i)
@@ -56,13 +50,20 @@ def remove_marker(scene: Any, name: str) -> None:
 
 def remove_pose(scene: Any, name: str) -> None:
     """Remove a pose (its targets and tensions with it)."""
-    scene = selection.scene_or_context(scene)
-    settings = scene.bendit
-    index = settings.poses.find(arguments.name("name", name))
-    if index < 0:
-        raise ValueError(f"No pose named {name}")
-    settings.poses.remove(index)
-    settings.pose_index = min(settings.pose_index, len(settings.poses) - 1)
+    _remove_named(scene, "poses", "pose_index", "pose", name)
+
+
+def _remove_named(scene: Any, items: str, index: str, what: str, name: str) -> Any:
+    """Remove item ``name`` of ``settings.<items>``, keeping ``settings.<index>`` in range;
+    returns the settings."""
+    settings = selection.scene_or_context(scene).bendit
+    collection = getattr(settings, items)
+    found = collection.find(arguments.name("name", name))
+    if found < 0:
+        raise ValueError(f"No {what} named {name}")
+    collection.remove(found)
+    setattr(settings, index, min(getattr(settings, index), len(collection) - 1))
+    return settings
 
 
 def remove_guide(scene: Any, cable: str, index: int) -> None:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 import bpy
 
@@ -16,52 +17,49 @@ def _active(collection: Any, index: int, what: str) -> Any:
     return collection[index]
 
 
-class BENDIT_OT_remove_rod(bpy.types.Operator):
+class _RemoveActive:
+    """Removes the active item of ``settings.<items>`` (its index ``settings.<index>``)."""
+
+    bl_options: ClassVar[set[str]] = {"REGISTER", "UNDO"}
+    items: ClassVar[str] = ""
+    index: ClassVar[str] = ""
+    what: ClassVar[str] = ""
+    remover: ClassVar[Callable[[Any, str], None]]
+
+    def execute(self, context: Any) -> set[str]:
+        def work() -> str:
+            settings = context.scene.bendit
+            name = _active(getattr(settings, self.items), getattr(settings, self.index), self.what).name
+            type(self).remover(context.scene, name)
+            return f"Removed {name}"
+        return guarded(self, work)
+
+
+class BENDIT_OT_remove_rod(_RemoveActive, bpy.types.Operator):
     """Remove the active wire with its markers and joints (not the rig or curve it was read from)"""
 
     bl_idname = "bendit.remove_rod"
     bl_label = "Remove Wire"
-    bl_options = {"REGISTER", "UNDO"}
-
-    def execute(self, context: Any) -> set[str]:
-        def work() -> str:
-            settings = context.scene.bendit
-            name = _active(settings.rods, settings.rod_index, "wire").name
-            removal.remove_rod(context.scene, name)
-            return f"Removed {name}"
-        return guarded(self, work)
+    items, index, what = "rods", "rod_index", "wire"
+    remover = staticmethod(removal.remove_rod)
 
 
-class BENDIT_OT_remove_marker(bpy.types.Operator):
+class BENDIT_OT_remove_marker(_RemoveActive, bpy.types.Operator):
     """Remove the active marker and its targets"""
 
     bl_idname = "bendit.remove_marker"
     bl_label = "Remove Marker"
-    bl_options = {"REGISTER", "UNDO"}
-
-    def execute(self, context: Any) -> set[str]:
-        def work() -> str:
-            settings = context.scene.bendit
-            name = _active(settings.markers, settings.marker_index, "marker").name
-            removal.remove_marker(context.scene, name)
-            return f"Removed {name}"
-        return guarded(self, work)
+    items, index, what = "markers", "marker_index", "marker"
+    remover = staticmethod(removal.remove_marker)
 
 
-class BENDIT_OT_remove_pose(bpy.types.Operator):
+class BENDIT_OT_remove_pose(_RemoveActive, bpy.types.Operator):
     """Remove the active pose"""
 
     bl_idname = "bendit.remove_pose"
     bl_label = "Remove Pose"
-    bl_options = {"REGISTER", "UNDO"}
-
-    def execute(self, context: Any) -> set[str]:
-        def work() -> str:
-            settings = context.scene.bendit
-            name = _active(settings.poses, settings.pose_index, "pose").name
-            removal.remove_pose(context.scene, name)
-            return f"Removed {name}"
-        return guarded(self, work)
+    items, index, what = "poses", "pose_index", "pose"
+    remover = staticmethod(removal.remove_pose)
 
 
 class BENDIT_OT_remove_guide(bpy.types.Operator):

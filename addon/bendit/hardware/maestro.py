@@ -23,6 +23,7 @@ import serial
 
 from .errors import SERIAL_FAILURES, HardwareError
 from .limits import ControllerLimits
+from .replies import query
 
 SET_TARGET = 0x84
 SET_SPEED = 0x87
@@ -141,13 +142,7 @@ class MaestroLink:
     def _query(self, command: bytes) -> int | None:
         """A Get Errors reply (two bytes, low first) to ``command``; stale input dropped first."""
         try:
-            self.port.reset_input_buffer()
-            self._write(command)
-            timeout, self.port.timeout = self.port.timeout, ANSWER_TIMEOUT_S
-            try:
-                reply = self.port.read(2)
-            finally:
-                self.port.timeout = timeout
+            reply = query(self.port, command, 2, ANSWER_TIMEOUT_S)
         except SERIAL_FAILURES as exc:
             raise HardwareError(f"Maestro on {self.port.port}: reading its errors failed ({exc})") from None
         return reply[0] | reply[1] << 8 if len(reply) == 2 else None

@@ -12,6 +12,7 @@ import serial
 
 from .errors import SERIAL_FAILURES, HardwareError
 from .limits import ControllerLimits
+from .replies import query
 
 MIN_US, MAX_US = 500, 2500
 MAX_TIME_MS = 65535
@@ -58,14 +59,7 @@ class Ssc32Link:
     def answers(self) -> bool:
         """Whether the board answers a movement-status query (``.`` or ``+``) in time."""
         try:
-            self.port.reset_input_buffer()
-            self.port.write(QUERY_STATUS)
-            self.port.flush()
-            timeout, self.port.timeout = self.port.timeout, ANSWER_TIMEOUT_S
-            try:
-                reply = self.port.read(1)
-            finally:
-                self.port.timeout = timeout
+            reply = query(self.port, QUERY_STATUS, 1, ANSWER_TIMEOUT_S)
         except SERIAL_FAILURES as exc:
             raise HardwareError(f"SSC-32 on {self.port.port}: querying it failed ({exc})") from None
         return reply in (b".", b"+")
