@@ -274,6 +274,24 @@ def test_the_stop_button_reports_a_maestro_error(timeline, device):
     assert session.device_errors is not None and not session.port.is_open
 
 
+@pytest.mark.parametrize("device", [_error_on_the_fifth_target], indirect=True)
+def test_a_maestro_error_ends_a_long_playback_when_it_happens(timeline, device, monkeypatch):
+    # Its errors had been read only when playback ended, however long after the servos went home.
+    from bendit.blender import hardware_stream
+
+    monkeypatch.setattr(hardware_stream, "CHECK_EVERY_S", 0.2)
+    session = bb.play_on_hardware(timeline, device.path, "maestro", samples())
+    for frame in (2, 3, 4):  # two targets a frame: the error comes with the fifth, at frame 4
+        timeline.frame_set(frame)
+        assert session.wait_sent()
+        time.sleep(0.25)
+    timeline.frame_set(5)  # sent, then the check finds the error and ends the stream
+    assert session.wait_sent() and session.error is not None
+    with pytest.raises(bb.PlaybackError, match="serial protocol error during playback"):
+        session.step(6)
+    assert not session.port.is_open and len(device.targets) <= 10
+
+
 @pytest.mark.parametrize("device", [_no_answer], indirect=True)
 def test_a_maestro_that_does_not_answer_is_played_to_with_a_note(timeline, device):
     session = bb.play_on_hardware(timeline, device.path, "maestro", samples())

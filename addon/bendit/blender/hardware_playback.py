@@ -9,9 +9,10 @@ duration (``T`` = 1000 / fps ms), or Maestro set-target commands (one ``0x84`` p
 or one ``0x9F`` with ``multi_target``). The serial writes run on a worker thread fed by a
 queue (:class:`~.hardware_stream.FrameStreamer`); only the main thread touches bpy, and the
 session never writes to the scene. A Maestro's error register is read (Get Errors, which
-clears it) before the first frame and when the session stops, as ``bendit stream`` does:
-errors from before are in ``notes``, errors during playback in ``device_errors`` (each sent
-the servos home, so the motion was not what was played).
+clears it) before the first frame, every second while frames go out (an error ends the
+playback as a failed write does, with its names in ``error``) and when the session stops, as
+``bendit stream`` does: errors from before are in ``notes``, errors at the end in
+``device_errors`` (each sent the servos home, so the motion was not what was played).
 
 A failed write (the device vanished) ends the worker and sets ``error``; the next frame
 change (or the operator's timer) stops the session and closes the port, and
@@ -129,11 +130,13 @@ class HardwarePlayback:
         else:
             link = ssc32.Ssc32Link(serial_port)
         self.link = link
-        self.streamer = FrameStreamer(link, name=f"bendit-{protocol}")
+        check = self._errors_during if protocol == "maestro" and self._answers else None
+        self.streamer = FrameStreamer(link, name=f"bendit-{protocol}", check=check)
 
     def _errors_before(self, link: Any) -> None:
         """Get Errors before playing (which clears them), as ``bendit stream`` does: a Maestro
-        sends its servos home on every error, so errors during playback are read at its end."""
+        sends its servos home on every error, so errors during playback are read while it plays
+        and at its end."""
         errors = link.read_errors()
         self._answers = errors is not None
         if errors is None:
@@ -143,6 +146,16 @@ class HardwarePlayback:
             self.notes.append(f"The Maestro on {self.port_name} had {', '.join(self._error_names(errors))} "
                               "from before this playback (now cleared)")
 
+    def _errors_during(self) -> str | None:
+        """On the worker thread, now and then: the Maestro's errors as the message that ends the
+        playback (each sent its servos home), or None."""
+        errors = self.link.read_errors()
+        return self._errors_message(errors) if errors else None
+
+    def _errors_message(self, errors: int) -> str:
+        return (f"Maestro on {self.port_name}: {', '.join(self._error_names(errors))} during playback; on "
+                "each error the Maestro sent its servos to their home positions")
+
     def _errors_after(self) -> None:
         if not self._answers or self.error is not None:
             return
@@ -151,9 +164,7 @@ class HardwarePlayback:
         except self._hardware_error:  # the port failing now: the motion was sent; stopping must not raise
             return
         if errors:
-            self.device_errors = (f"Maestro on {self.port_name}: {', '.join(self._error_names(errors))} "
-                                  "during playback; on each error the Maestro sent its servos to their home "
-                                  "positions")
+            self.device_errors = self._errors_message(errors)
 
     @property
     def error(self) -> str | None:

@@ -20,7 +20,7 @@ import bisect
 import queue
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -30,6 +30,7 @@ if TYPE_CHECKING:  # bendit.hardware needs pyserial, which Blender's Python may 
 
 PROTOCOLS = ("maestro", "ssc32")
 MAX_BACKLOG = 8
+CHECK_EVERY_S = 1.0  # a Maestro's error register is read this often while playing (one reply, ~1 ms)
 NO_PYSERIAL = ("pyserial is not installed in Blender's Python: install it there "
                "(e.g. `<blender python> -m pip install pyserial`)")
 
@@ -120,8 +121,11 @@ def frame_time_ms(duration_s: float) -> int:
 class FrameStreamer:
     """Sends ``(targets, duration_s)`` items through ``link`` on a worker thread."""
 
-    def __init__(self, link: FrameLink, name: str = "bendit-hardware") -> None:
+    def __init__(self, link: FrameLink, name: str = "bendit-hardware",
+                 check: Callable[[], str | None] | None = None) -> None:
         self.link = link
+        self._check = check  # run after a send, at most every CHECK_EVERY_S: a message ends the stream
+        self._checked = time.monotonic()
         self._failures = (hardware()[2].HardwareError, ValueError)
         self.error: str | None = None
         self.sent = 0
@@ -154,6 +158,11 @@ class FrameStreamer:
                 continue
             try:
                 self.link.send_frame(*item)
+                if self._check is not None and time.monotonic() - self._checked >= CHECK_EVERY_S:
+                    self._checked = time.monotonic()
+                    if (problem := self._check()) is not None:
+                        self.error = problem
+                        return
             except self._failures as exc:
                 self.error = str(exc)
                 return
