@@ -14,13 +14,12 @@ constexpr double kCollinear = 1e-9;  // rad: a vertex on a straight is no bend
 
 namespace {
 
-// Arc lengths of the points kept exactly: the kept vertices' and the locations', sorted.
+// Arc lengths of the points kept exactly, sorted: the kept vertices', then each location's,
+// in the order given, unless it is within kLocationSnap segments of a point kept before it.
 std::vector<double> kept_arcs(const std::vector<double>& vertex_arcs, const Eigen::VectorXd& locations,
                               double total, double segment_length) {
   std::vector<double> kept = vertex_arcs;
-  std::vector<double> wanted(locations.data(), locations.data() + locations.size());
-  std::sort(wanted.begin(), wanted.end());
-  for (const double fraction : wanted) {
+  for (const double fraction : locations) {  // in the caller's order of priority
     const double a = std::clamp(fraction, 0.0, 1.0) * total;
     const auto next = std::lower_bound(kept.begin(), kept.end(), a);
     const double gap = std::min(next == kept.end() ? INFINITY : *next - a,

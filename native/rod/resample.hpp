@@ -12,8 +12,9 @@ struct ResampledPolyline {
 
 // Vertices turning by at least corner_angle (rad) are kept exactly, and so is any bend between
 // two edges of at least segment_length (drawn, not a sampled curve's); so are the points at the
-// arc-length fractions `locations` (where loads, supports, markers and cables sit), each unless
-// it is within kLocationSnap segments of a point kept before it. Each stretch between kept
+// arc-length fractions `locations` (where loads, supports, markers and cables sit), taken in
+// the order given (the caller's priority), each unless it is within kLocationSnap segments of
+// a point kept before it. Each stretch between kept
 // points is divided into equal arc-length segments no longer than about segment_length (at
 // least one segment per stretch).
 ResampledPolyline resample_polyline(const Eigen::MatrixX3d& points, double segment_length,

@@ -2,9 +2,8 @@
 
 Locations given as an arc-length fraction ``s`` map to the resampled node whose own
 fraction along the input polyline is nearest (ties go to the lower node). Resampling puts a
-node at each of them (spec_locations), unless it is within a third of a segment of a corner
-or of another location: a load half an edge off had moved a cantilever's load point by up to
-h/2 (5 % of its deflection at s = 0.37 of 50 edges).
+node at each of them (spec/locations.py says which, in what order): a load half an edge off
+had moved a cantilever's load point by up to h/2 (5 % of its deflection at s = 0.37 of 50 edges).
 """
 
 from __future__ import annotations
@@ -17,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from .. import _native
+from ..spec.locations import rod_locations
 from ..spec.schema import CORNER_ANGLE_DEG
 
 # Maps (rod index, arc-length fraction) to a local node of that rod.
@@ -92,15 +92,6 @@ class BuiltModel:
                 for i, name in enumerate(self.rod_names)}
 
 
-def spec_locations(spec: dict[str, Any], rod: str) -> list[float]:
-    """The arc-length fractions on ``rod`` where the spec puts something: supports, loads (also
-    a pose's), masses, markers, cable attachments and guides. Resampling makes them nodes."""
-    points = [*spec["supports"], *spec["loads"], *spec["masses"], *spec["markers"],
-              *(load for pose in spec["poses"] for load in pose.get("loads", [])),
-              *(point for cable in spec["cables"] for point in (cable["attach"], *cable.get("guides", [])))]
-    return [float(point["s"]) for point in points if point["rod"] == rod]
-
-
 def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
                 locate: Locate | None = None, chord: Chord | None = None) -> BuiltModel:
     """``spec`` must be normalised (bendit.spec.normalize_spec).
@@ -120,8 +111,10 @@ def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
             s = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
         else:
             corner = math.radians(rod.get("corner_angle_deg", CORNER_ANGLE_DEG))
-            p, s = _native.resample_polyline(np.asarray(rod["points"], float), rod["segment_length"],
-                                             corner, np.asarray(spec_locations(spec, rod["name"]), float))
+            given = np.asarray(rod["points"], float)
+            length = float(np.linalg.norm(np.diff(given, axis=0), axis=1).sum())
+            locations = rod_locations(spec, rod["name"], length, rod["segment_length"])
+            p, s = _native.resample_polyline(given, rod["segment_length"], corner, np.asarray(locations, float))
         points.append(p)
         fractions.append(s)
 

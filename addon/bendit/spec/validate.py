@@ -189,15 +189,27 @@ def _check_edge_count(spec: dict[str, object], report: Report) -> None:
         if not given and length is not None and length > 0 and is_finite(corner):
             segment = default_segment_length(points, length, corner)
         if is_finite(segment) and segment > 0 and is_finite(corner):
-            counts.append((_resampled_edges(points, segment, corner), i, given))
+            extra = _located_on(spec, rod.get("name"))  # each location kept splits a piece: one edge more at most
+            counts.append((_resampled_edges(points, segment, corner) + extra, i, given))
     total = sum(edges for edges, _, _ in counts)
     if total <= MAX_EDGES * (1 + 1e-9):  # 0.1 / 5e-6 is 20000.000000000004
         return
     _, i, given = max(counts, key=lambda c: c[0])  # the first of the longest
     where = key_path(index_path("rods", i), "segment_length") if given else index_path("rods", i)
     what = "its segment_length" if given else "the default segment length (from the machine's template_length)"
-    report(where, f"{what} gives {total:.3g} edges over all rods; at most {MAX_EDGES} (choose a longer "
-                  "segment_length, or a larger corner_angle_deg where every vertex is kept)")
+    report(where, f"{what} gives {total:.3g} edges over all rods; at most {MAX_EDGES} (a node at each "
+                  "location counted; choose a longer segment_length, or a larger corner_angle_deg where "
+                  "every vertex is kept, or fewer markers and cable points)")
+
+
+def _located_on(spec: dict[str, object], rod: object) -> int:
+    """How many locations (supports, loads, masses, cable points, markers) lie inside ``rod``."""
+    cables = [c for _, c in _objects(spec, "cables")]
+    places = [p for key in ("supports", "loads", "masses", "markers") for _, p in _objects(spec, key)]
+    places += [p for _, pose in _objects(spec, "poses") for _, p in _objects(pose, "loads")]
+    places += [p for cable in cables for _, p in _objects(cable, "guides")] + [c.get("attach") for c in cables]
+    return sum(isinstance(p, dict) and p.get("rod") == rod and is_finite(s := p.get("s")) and 0 < s < 1
+               for p in places)  # the ends are nodes already
 
 
 def _resampled_edges(points: list[tuple[float, ...]], segment: float, corner_deg: float) -> int:
