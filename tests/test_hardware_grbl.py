@@ -400,29 +400,27 @@ def test_a_pause_written_without_spaces_is_one():
         True, True, False, False, False]
 
 
-def test_a_grbl_locked_in_alarm_is_told_to_home_not_that_its_position_was_kept(tmp_path, capsys):
-    # After error:9 at an alarm boot it had been sent a hold and a reset, "position kept": a
-    # machine never homed has no position to keep.
+def _locked_at(tmp_path, capsys, line: str) -> tuple[GrblEmulator, str]:
+    """send-gcode of PROGRAM to a GRBL answering error:9 to ``line``; the device and stderr."""
     program = tmp_path / "piece.gcode"
     program.write_text(PROGRAM)
-    device = GrblEmulator(bad_line="G21", error_code=9, banner_delay_s=0.3).start()
+    device = GrblEmulator(bad_line=line, error_code=9, banner_delay_s=0.3).start()
     try:
         assert main(["send-gcode", str(program), "--port", device.path, "--quiet"]) == 1
     finally:
         device.stop()
-    err = capsys.readouterr().err.splitlines()
-    assert err[-1] == (f"nothing was run: GRBL on {device.path} is locked in alarm; home it ($H) or unlock it "
-                       "($X), then send the program again")
+    return device, capsys.readouterr().err
+
+
+def test_a_grbl_locked_in_alarm_is_told_to_home_not_that_its_position_was_kept(tmp_path, capsys):
+    # After error:9 at an alarm boot it had been sent a hold and a reset, "position kept": a
+    # machine never homed has no position to keep.
+    device, err = _locked_at(tmp_path, capsys, "G21")
+    assert err.splitlines()[-1] == (f"nothing was run: GRBL on {device.path} is locked in alarm; home it ($H) "
+                                    "or unlock it ($X), then send the program again")
     assert device.soft_resets == 0 and device.lines == ["G21"]
 
 
 def test_a_lock_after_lines_ran_halts_them_as_any_rejected_line(tmp_path, capsys):
-    program = tmp_path / "piece.gcode"
-    program.write_text(PROGRAM)
-    device = GrblEmulator(bad_line="G1 X20 F1200", error_code=9, banner_delay_s=0.3).start()
-    try:
-        assert main(["send-gcode", str(program), "--port", device.path, "--quiet"]) == 1
-    finally:
-        device.stop()
-    err = capsys.readouterr().err
+    _, err = _locked_at(tmp_path, capsys, "G1 X20 F1200")
     assert "nothing was run" not in err and "a feed hold (!) and a soft reset (0x18)" in err

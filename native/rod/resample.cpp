@@ -10,10 +10,6 @@ namespace {
 
 constexpr double kCollinear = 1e-9;  // rad: a vertex on a straight is no bend
 
-}  // namespace
-
-namespace {
-
 // Arc lengths of the points kept exactly, sorted: the kept vertices', then each location's,
 // in the order given, unless it is within kLocationSnap segments of a point kept before it.
 std::vector<double> kept_arcs(const std::vector<double>& vertex_arcs, const Eigen::VectorXd& locations,
