@@ -13,6 +13,18 @@ def _dist(a: Point, b: Point) -> float:
     return math.dist(a, b)
 
 
+def turning_angle(a: Point, b: Point, c: Point) -> float:
+    """The angle (rad) the polyline a -> b -> c turns by at b, from the unit edge directions as
+    native/rod/resample.cpp computes it; 0 beside an edge of no length."""
+    ab, bc = _dist(a, b), _dist(b, c)
+    if not (ab > 0 and bc > 0):
+        return 0.0
+    u = [(q - p) / ab for p, q in zip(a, b, strict=True)]
+    v = [(q - p) / bc for p, q in zip(b, c, strict=True)]
+    cross = math.hypot(u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    return math.atan2(cross, sum(x * y for x, y in zip(u, v, strict=True)))
+
+
 def cumulative_lengths(points: Sequence[Point]) -> list[float]:
     lengths = [0.0]
     for a, b in zip(points, points[1:], strict=False):

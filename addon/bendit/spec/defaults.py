@@ -13,6 +13,7 @@ from bisect import bisect_right
 from itertools import pairwise
 from typing import Any
 
+from ..polyline import turning_angle
 from .errors import SpecError
 from .schema import CORNER_ANGLE_DEG, NO_DEFAULT, SPEC, Array, Map, Node, Object
 from .validate import validate_spec
@@ -89,7 +90,7 @@ def _largest_turn_within(points: list[list[float]], window: float, corner: float
     """The most the polyline turns (vertices below the corner angle) over any stretch of arc
     length ``window``, half of each vertex's turn spread over each of its half edges."""
     lengths = [math.dist(a, b) for a, b in pairwise(points)]
-    turns = [_turn(a, b, c) for a, b, c in zip(points, points[1:], points[2:], strict=False)]
+    turns = [turning_angle(a, b, c) for a, b, c in zip(points, points[1:], points[2:], strict=False)]
     turns = [t if t < corner else 0.0 for t in turns]  # corners stay nodes: nothing to resolve
     knots, turned = [0.0], [0.0]  # at vertices and edge midpoints: arc length, turning so far
     for i, length in enumerate(lengths):
@@ -101,13 +102,6 @@ def _largest_turn_within(points: list[list[float]], window: float, corner: float
     # The turning is linear between knots, so the largest gain over a window has an end at one.
     return max(max(_at(knots, turned, k + window) - _at(knots, turned, k),
                    _at(knots, turned, k) - _at(knots, turned, k - window)) for k in knots)
-
-
-def _turn(a: list[float], b: list[float], c: list[float]) -> float:
-    u = [q - p for p, q in zip(a, b, strict=True)]
-    v = [q - p for p, q in zip(b, c, strict=True)]
-    cross = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-    return math.atan2(math.hypot(*cross), sum(x * y for x, y in zip(u, v, strict=True)))
 
 
 def _at(knots: list[float], values: list[float], s: float) -> float:

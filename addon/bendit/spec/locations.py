@@ -15,18 +15,31 @@ from __future__ import annotations
 from typing import Any
 
 CLAMP_CLEARANCE = 2.0  # segments either side of a clamp where the edges stay even
+SUPPORT, PLACED, MARKER = 0, 1, 2  # the priorities
+
+
+def located(spec: Any) -> list[tuple[int, dict[str, Any]]]:
+    """(priority, location) of every location of a spec, normalised or raw (what is not an
+    object is skipped: validation reports it): supports, then loads (also a pose's), masses and
+    cable attachments and guides, then markers."""
+    cables = _objects(spec, "cables")
+    placed = [*_objects(spec, "loads"),
+              *(load for pose in _objects(spec, "poses") for load in _objects(pose, "loads")),
+              *_objects(spec, "masses"),
+              *(p for c in cables for p in (c.get("attach"), *_objects(c, "guides")) if isinstance(p, dict))]
+    return ([(SUPPORT, p) for p in _objects(spec, "supports")] + [(PLACED, p) for p in placed]
+            + [(MARKER, p) for p in _objects(spec, "markers")])
 
 
 def rod_locations(spec: dict[str, Any], rod: str, rod_length: float, segment: float) -> list[float]:
     """The arc-length fractions of a normalised spec's locations on ``rod``, by priority."""
-    def on_rod(points: list[dict[str, Any]]) -> list[float]:
-        return [float(p["s"]) for p in points if p["rod"] == rod]
-
-    supports = on_rod(spec["supports"])
-    clamps = on_rod([s for s in spec["supports"] if s["type"] == "clamp"])
-    others = on_rod([*spec["loads"], *(load for pose in spec["poses"] for load in pose.get("loads", [])),
-                     *spec["masses"],
-                     *(point for cable in spec["cables"] for point in (cable["attach"], *cable.get("guides", []))),
-                     *spec["markers"]])
+    on_rod = [(priority, p) for priority, p in located(spec) if p["rod"] == rod]
+    clamps = [float(p["s"]) for priority, p in on_rod if priority == SUPPORT and p["type"] == "clamp"]
     clear = CLAMP_CLEARANCE * segment / rod_length
-    return supports + [s for s in others if all(abs(s - c) >= clear for c in clamps)]
+    return [float(p["s"]) for priority, p in on_rod
+            if priority == SUPPORT or all(abs(float(p["s"]) - c) >= clear for c in clamps)]
+
+
+def _objects(container: Any, key: str) -> list[dict[str, Any]]:
+    items = container.get(key) if isinstance(container, dict) else None
+    return [item for item in items if isinstance(item, dict)] if isinstance(items, list) else []

@@ -14,9 +14,10 @@ from collections.abc import Callable
 from itertools import pairwise
 from typing import Any
 
-from ..polyline import point_at_fraction
+from ..polyline import point_at_fraction, turning_angle
 from .errors import ROOT, index_path, key_path
 from .json_values import is_finite, is_integer
+from .locations import located
 from .schema import (
     CORNER_ANGLE_DEG,
     MAX_WIRE_RADIUS_M,
@@ -203,13 +204,8 @@ def _check_edge_count(spec: dict[str, object], report: Report) -> None:
 
 
 def _located_on(spec: dict[str, object], rod: object) -> int:
-    """How many locations (supports, loads, masses, cable points, markers) lie inside ``rod``."""
-    cables = [c for _, c in _objects(spec, "cables")]
-    places = [p for key in ("supports", "loads", "masses", "markers") for _, p in _objects(spec, key)]
-    places += [p for _, pose in _objects(spec, "poses") for _, p in _objects(pose, "loads")]
-    places += [p for cable in cables for _, p in _objects(cable, "guides")] + [c.get("attach") for c in cables]
-    return sum(isinstance(p, dict) and p.get("rod") == rod and is_finite(s := p.get("s")) and 0 < s < 1
-               for p in places)  # the ends are nodes already
+    """How many locations lie inside ``rod`` (the ends are nodes already)."""
+    return sum(p.get("rod") == rod and is_finite(s := p.get("s")) and 0 < s < 1 for _, p in located(spec))
 
 
 def _resampled_edges(points: list[tuple[float, ...]], segment: float, corner_deg: float) -> int:
@@ -235,11 +231,7 @@ def _kept(three: list[tuple[float, ...]], lengths: list[float], segment: float, 
     a bend (beyond 1e-9 rad) between two edges of a segment or more."""
     if min(lengths) <= 0:  # a zero-length segment: refused on its own (_check_rods)
         return False
-    a, b, c = three
-    u = [(q - p) / lengths[0] for p, q in zip(a, b, strict=True)]
-    v = [(q - p) / lengths[1] for p, q in zip(b, c, strict=True)]
-    cross = math.hypot(u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-    turn = math.atan2(cross, sum(x * y for x, y in zip(u, v, strict=True)))
+    turn = turning_angle(*three)
     return turn >= corner or (turn > COLLINEAR_RAD and min(lengths) >= segment)
 
 
