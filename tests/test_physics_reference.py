@@ -1062,3 +1062,17 @@ def test_a_tendon_through_guides_listed_from_the_anchor_side_bends_the_wire_even
     pose = simulate_spec(spec)["poses"][0]
     assert -pose["markers"]["tip"][2] == pytest.approx(tension * d * LENGTH**2 / (2 * EI), rel=0.01)
     assert pose["cable_lengths"]["c"] == pytest.approx(LENGTH, rel=1e-3)
+
+
+@pytest.mark.parametrize("tilt_deg, edges", [(0.5, 50), (2.0, 200), (10.0, 100), (10.0, 200)])
+def test_a_wire_on_one_pin_hangs_along_gravity(tilt_deg, edges):
+    """A straight wire along the gravity it hangs in carries no moment: exact at any edge count.
+    Newton had stopped at its round-off rule on a step whose residual had grown while it swung
+    the wire on: 10 degrees read 10.07 at 100 edges and 10.10 at 200 (now 10.01 and 10.04). A
+    smaller tilt in finer edges meets round-off (README, Known limits)."""
+    g = 9.81 * np.array([math.cos(math.radians(tilt_deg)), 0.0, -math.sin(math.radians(tilt_deg))])
+    pose = _simulated_pose([("w", [[0, 0, 0], [LENGTH, 0, 0]])], [("w", 0.0, "pin")], gravity=list(g),
+                           segment=LENGTH / edges)
+    x = np.asarray(pose["points"]["w"])
+    hangs = math.degrees(math.atan2(-(x[-1, 2] - x[0, 2]), x[-1, 0] - x[0, 0]))
+    assert hangs == pytest.approx(tilt_deg, rel=5e-3)

@@ -103,6 +103,8 @@ namespace {
 constexpr double kStepFloor = 1e-14, kFloorResidual = 1e-6;
 constexpr double kNoiseStep = 1e-12, kNoiseResidual = 1e-5;
 constexpr int kStalledSteps = 5;
+// A step moving no node by more than this of the wire length is no progress on a stalled residual.
+constexpr double kStallStep = 1e-9;
 // A round-off floor (StaticSolver::residual_floor) up to this is trusted as the noise level.
 constexpr double kTrustedFloor = 1e-6;
 // Pivots (each against its own diagonal entry) above this leave no doubt: positive definite.
@@ -319,6 +321,7 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
   double energy = total_energy(model_, state, p);
   double previous = std::numeric_limits<double>::infinity(), best = previous;
   int stalled = 0;  // Newton steps in a row below the noise floor that did not halve the residual
+  double last_moved = 0;  // the last Newton step's largest node move, of the wire length
   rhs_.resize(assembler_.num_free());
   step_free_.resize(assembler_.num_free());
   step_.resize(model_.num_dofs());
@@ -334,8 +337,10 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
     // longer halves the residual (a 0.1 m cantilever in 10^4 edges had stopped 4 % short).
     if (report.residual <= round_off && (round_off <= kTrustedFloor || report.residual > 0.5 * previous))
       return true;
-    // Round-off floor: a Newton step no longer reduces a residual that is already tiny.
-    if (report.residual < 1e-7 && report.residual > 0.9 * previous) return true;
+    // Round-off floor: a Newton step that barely moved the wire no longer reduces a residual
+    // that is already tiny. A step that moved it is progress even where the residual grew: a
+    // pinned wire swinging to hang along gravity had stopped after one step, 95 % short.
+    if (report.residual < 1e-7 && report.residual > 0.9 * previous && last_moved < kStallStep) return true;
     previous = report.residual;
     // A warm start at the previous solution: its final factorisation is this Hessian's.
     if (!factorization_matches(state, p)) {
@@ -358,6 +363,7 @@ bool StaticSolver::newton(const PoseParams& p, State& state, const SolveOptions&
     // move its nodes by 1e-13 m, pure noise, and no longer reduce it.
     const double moved = step.head(3 * model_.num_nodes()).cwiseAbs().maxCoeff() / wire_length_;
     if (moved < kStepFloor && report.residual < kFloorResidual) return true;
+    last_moved = moved;
     stalled = moved < kNoiseStep && report.residual > 0.5 * best ? stalled + 1 : 0;
     best = std::min(best, report.residual);
     if (stalled >= kStalledSteps && report.residual < kNoiseResidual) return true;
