@@ -1,13 +1,18 @@
 """Resampling keeps a node at every location (spec/locations.py): by priority, so a marker never
-moves a support or a load, and never next to a clamp, whose wall shares want even edges there."""
+moves a support or a load, and never next to a clamp, whose wall shares want even edges there;
+what acts close to a clamp gets even fine edges from the clamp to it."""
 
 from __future__ import annotations
 
 import copy
+import math
 
+import numpy as np
 import pytest
+from bendit import _native
 from bendit.pipeline import simulate_spec
 from bendit.spec import validate_spec
+from bendit.spec.locations import ZONE_EDGES
 
 MATERIAL = {"youngs_modulus": 209e9, "shear_modulus": 80e9, "yield_strength": 1.6e9, "density": 7850.0,
             "radius": 0.5e-3}
@@ -62,5 +67,57 @@ def test_the_edge_limit_counts_a_node_for_each_location():
     spec["rods"][0]["points"] = [[0, 0, 0], [1.0, 0, 0]]  # exactly the 20,000 edges allowed
     assert validate_spec(spec) == []
     spec["markers"] += [{"name": f"m{i}", "rod": "b", "s": (i + 0.5) / 10} for i in range(10)]
+    problems = validate_spec(spec)
+    assert any("a node at each location counted" in p for p in problems), problems
+
+
+EI = MATERIAL["youngs_modulus"] * math.pi * MATERIAL["radius"] ** 4 / 4
+
+
+@pytest.mark.parametrize("gap", [0.5, 1.5, 3.0, 7.0])
+def test_a_load_close_to_a_clamp_acts_where_the_spec_puts_it(gap):
+    """2 mm edges: a load 1.5 of them from the clamp had gone to the clamp's rigid edge and
+    vanished with its stress (or, at 1.5 exactly, to the next node: +66 % at the tip); at 3 it
+    read the deflection under it 9 % low (36 %/m^2 with m edges to the wall)."""
+    force, a = 0.5, gap * 0.002  # small deflection
+    spec = _rod([(0.0, "clamp")], [], 0.002)
+    spec["material"] = {**MATERIAL, "density": 0.0}
+    spec["loads"] = [{"rod": "b", "s": a / 0.1, "force": [0, 0, -force]}]
+    spec["markers"].append({"name": "under", "rod": "b", "s": a / 0.1})
+    (pose,) = simulate_spec(spec)["poses"]
+    bound = 6e-3 if gap < 1 else 2.5e-3  # 8 edges of a sixteenth of a segment, else 12
+    assert -pose["markers"]["tip"][2] == pytest.approx(force * a**2 * (0.3 - a) / (6 * EI), rel=bound)
+    assert -pose["markers"]["under"][2] == pytest.approx(force * a**3 / (3 * EI), rel=bound)
+    stress = force * a * MATERIAL["radius"] / (EI / MATERIAL["youngs_modulus"]) / MATERIAL["yield_strength"]
+    assert pose["max_stress_ratio"] == pytest.approx(stress, rel=1e-3)
+
+
+def test_a_mass_beside_a_clamp_weighs_on_its_wall():
+    # 1 kg 3 mm from the clamp on 2 mm edges had hung from the rigid edge: stress ratio 0.
+    spec = _rod([(0.0, "clamp")], [], 0.002)
+    spec["material"] = {**MATERIAL, "density": 0.0}
+    spec["loads"], spec["gravity"] = [], [0, 0, -9.81]
+    spec["masses"] = [{"rod": "b", "s": 0.03, "mass": 1.0}]
+    (pose,) = simulate_spec(spec)["poses"]
+    moment = 9.81 * 0.003
+    expected = moment * MATERIAL["radius"] / (EI / MATERIAL["youngs_modulus"]) / MATERIAL["yield_strength"]
+    assert pose["max_stress_ratio"] == pytest.approx(expected, rel=1e-3)
+
+
+def test_a_zone_divides_the_stretch_to_the_clamp_evenly_and_leaves_the_rest():
+    points = np.array([[0, 0, 0], [0.1, 0, 0]], float)
+    zone = np.array([[0.0, 0.03, 0.003 / ZONE_EDGES]])
+    x, s = _native.resample_polyline(points, 0.002, math.pi, np.array([0.0, 0.03]), zone)
+    edges = np.diff(x[:, 0])
+    inside = s[1:] <= 0.03 + 1e-12
+    assert inside.sum() == ZONE_EDGES and np.allclose(edges[inside], 0.003 / ZONE_EDGES)
+    assert np.allclose(edges[~inside], 0.097 / math.floor(0.097 / 0.002 + 0.5))
+
+
+def test_the_edge_limit_counts_a_zones_edges():
+    spec = _rod([(0.0, "clamp")], [], 5e-5)
+    spec["rods"][0]["points"] = [[0, 0, 0], [1.0, 0, 0]]  # exactly the 20,000 edges allowed
+    spec["markers"] = []
+    spec["loads"] = [{"rod": "b", "s": 1e-4, "force": [0, 0, -0.01]}]  # two segments from the clamp
     problems = validate_spec(spec)
     assert any("a node at each location counted" in p for p in problems), problems

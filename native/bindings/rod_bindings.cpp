@@ -83,12 +83,13 @@ void register_rod_bindings(py::module_& m) {
   m.def("node_stress_ratio", &node_stress_ratio, "Von Mises stress / yield per node");
   m.def("cable_lengths", &cable_lengths, "Route length per cable");
   m.def("resample_polyline",
-        [](const Eigen::MatrixX3d& pts, double seg, double corner, const Eigen::VectorXd& locations) {
-          const ResampledPolyline r = resample_polyline(pts, seg, corner, locations);
+        [](const Eigen::MatrixX3d& pts, double seg, double corner, const Eigen::VectorXd& locations,
+           const Eigen::MatrixX3d& zones) {
+          const ResampledPolyline r = resample_polyline(pts, seg, corner, locations, zones);
           return std::make_pair(r.points, r.s);
         },
         py::arg("points"), py::arg("segment_length"), py::arg("corner_angle"),
-        py::arg("locations") = Eigen::VectorXd());
+        py::arg("locations") = Eigen::VectorXd(), py::arg("zones") = Eigen::MatrixX3d(0, 3));
 }
 
 }  // namespace bendit

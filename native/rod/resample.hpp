@@ -16,10 +16,12 @@ struct ResampledPolyline {
 // the order given (the caller's priority), each unless it is within kLocationSnap segments of
 // a point kept before it. Each stretch between kept
 // points is divided into equal arc-length segments no longer than about segment_length (at
-// least one segment per stretch).
+// least one segment per stretch), or than the finest of the `zones` its middle lies in: rows
+// (s from, s to, segment length in m) of fine edges, between a clamp and a load close to it.
 ResampledPolyline resample_polyline(const Eigen::MatrixX3d& points, double segment_length,
-                                    double corner_angle, const Eigen::VectorXd& locations = {});
+                                    double corner_angle, const Eigen::VectorXd& locations = {},
+                                    const Eigen::MatrixX3d& zones = Eigen::MatrixX3d(0, 3));
 
-inline constexpr double kLocationSnap = 1.0 / 3.0;  // shorter edges would stiffen the solve
+inline constexpr double kLocationSnap = 1.0 / 3.0;  // of the local segment: shorter edges would stiffen the solve
 
 }  // namespace bendit

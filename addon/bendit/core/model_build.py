@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .. import _native
-from ..spec.locations import rod_locations
+from ..spec.locations import rod_locations, rod_zones
 from ..spec.schema import CORNER_ANGLE_DEG
 
 # Maps (rod index, arc-length fraction) to a local node of that rod.
@@ -113,8 +113,10 @@ def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
             corner = math.radians(rod.get("corner_angle_deg", CORNER_ANGLE_DEG))
             given = np.asarray(rod["points"], float)
             length = float(np.linalg.norm(np.diff(given, axis=0), axis=1).sum())
-            locations = rod_locations(spec, rod["name"], length, rod["segment_length"])
-            p, s = _native.resample_polyline(given, rod["segment_length"], corner, np.asarray(locations, float))
+            zones = rod_zones(spec, rod["name"], length, rod["segment_length"])
+            locations = rod_locations(spec, rod["name"], length, rod["segment_length"], zones)
+            p, s = _native.resample_polyline(given, rod["segment_length"], corner, np.asarray(locations, float),
+                                             np.asarray(zones, float).reshape(-1, 3))
         points.append(p)
         fractions.append(s)
 

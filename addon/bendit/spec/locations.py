@@ -1,20 +1,33 @@
-"""Where a spec puts things on a rod, in the order resampling makes them nodes.
+"""Where a spec puts things on a rod, in the order resampling makes them nodes, and the fine
+edges between a clamp and what acts close to it.
 
 Resampling (native/rod/resample.cpp) keeps a node at each location unless it is within a third
-of a segment of a point kept before it, so the order is a priority: supports first (a marker at
-s = 0.363 had moved a clamp at 0.37 by 0.7 mm), then loads, masses and cable points, markers
-last, since they only read a position. Next to a clamp the edges stay even: the clamp's wall
-shares (native/model/model.cpp place_halves) are tuned for equal edges there, and a node 0.7 mm
-from a clamp on 2 mm edges had made a cantilever's tip 0.1 % too soft where it had been 0.007 %
-off. So no location but the clamp's own is kept within CLAMP_CLEARANCE segments of a clamp; such
-a location goes to the nearest node (spec-v1).
+of a (local) segment of a point kept before it, so the order is a priority: supports first (a
+marker at s = 0.363 had moved a clamp at 0.37 by 0.7 mm), then loads, masses and cable points,
+markers last, since they only read a position.
+
+Next to a clamp the edges stay even: the clamp's wall shares (native/model/model.cpp
+place_halves) are tuned for equal edges there, and a node 0.7 mm from a clamp on 2 mm edges had
+made a cantilever's tip 0.1 % too soft where it had been 0.007 % off. So no location but the
+clamp's own is kept within CLAMP_CLEARANCE local segments of a clamp; such a location goes to
+the nearest node (spec-v1).
+
+A load, mass, cable point or support within ZONE_REACH segments of a clamp gets a zone of
+ZONE_EDGES even edges from the clamp to it. On the rod's own edges a load 1.5 segments from a
+clamp had gone to the clamp's rigid edge and vanished (its stress too), and one a few segments
+off read the deflection under it 36 %/m^2 low with m edges between it and the wall (9 % at
+m = 2; 0.19 % now). Closer than ZONE_NEAREST segments it acts at the wall.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-CLAMP_CLEARANCE = 2.0  # segments either side of a clamp where the edges stay even
+CLAMP_CLEARANCE = 2.0  # local segments either side of a clamp where the edges stay even
+ZONE_EDGES = 12  # even edges from a clamp to a location close to it
+ZONE_REACH = 12.0  # segments: beyond, the rod's own edges are at least as fine
+ZONE_NEAREST = 0.25  # segments: closer, the location acts at the clamp
+ZONE_FINEST = 1.0 / 16.0  # of the segment: finer edges would stiffen the solve
 SUPPORT, PLACED, MARKER = 0, 1, 2  # the priorities
 
 
@@ -31,13 +44,38 @@ def located(spec: Any) -> list[tuple[int, dict[str, Any]]]:
             + [(MARKER, p) for p in _objects(spec, "markers")])
 
 
-def rod_locations(spec: dict[str, Any], rod: str, rod_length: float, segment: float) -> list[float]:
+def rod_zones(spec: Any, rod: Any, rod_length: float, segment: float) -> list[tuple[float, float, float]]:
+    """(s of the clamp, s of the location, edge length in m) of each zone of fine edges on
+    ``rod``; safe on raw specs (validation counts their edges)."""
+    on_rod = [(priority, p) for priority, p in located(spec) if p.get("rod") == rod and _fraction(p) is not None]
+    clamps = [_fraction(p) for priority, p in on_rod if priority == SUPPORT and p.get("type") == "clamp"]
+    zones = []
+    for priority, p in on_rod:
+        s = _fraction(p)
+        for c in clamps if priority != MARKER else []:
+            gap = abs(s - c) * rod_length / segment  # type: ignore[operator]
+            if ZONE_NEAREST <= gap < ZONE_REACH:
+                zones.append((c, s, segment * max(gap / ZONE_EDGES, ZONE_FINEST)))
+    return zones  # type: ignore[return-value]
+
+
+def rod_locations(spec: dict[str, Any], rod: str, rod_length: float, segment: float,
+                  zones: list[tuple[float, float, float]]) -> list[float]:
     """The arc-length fractions of a normalised spec's locations on ``rod``, by priority."""
     on_rod = [(priority, p) for priority, p in located(spec) if p["rod"] == rod]
     clamps = [float(p["s"]) for priority, p in on_rod if priority == SUPPORT and p["type"] == "clamp"]
-    clear = CLAMP_CLEARANCE * segment / rod_length
-    return [float(p["s"]) for priority, p in on_rod
-            if priority == SUPPORT or all(abs(float(p["s"]) - c) >= clear for c in clamps)]
+
+    def clear(s: float) -> bool:
+        local = min([fine for a, b, fine in zones if min(a, b) <= s <= max(a, b)], default=segment)
+        return all(abs(s - c) * rod_length >= CLAMP_CLEARANCE * local for c in clamps)
+
+    return [float(p["s"]) for priority, p in on_rod if priority == SUPPORT or clear(float(p["s"]))]
+
+
+def _fraction(p: dict[str, Any]) -> float | None:
+    s = p.get("s")
+    ok = isinstance(s, (int, float)) and not isinstance(s, bool) and 0 <= s <= 1
+    return float(s) if ok else None
 
 
 def _objects(container: Any, key: str) -> list[dict[str, Any]]:

@@ -17,7 +17,7 @@ from typing import Any
 from ..polyline import point_at_fraction, turning_angle
 from .errors import ROOT, index_path, key_path
 from .json_values import is_finite, is_integer
-from .locations import located
+from .locations import ZONE_EDGES, located, rod_zones
 from .schema import (
     CORNER_ANGLE_DEG,
     MAX_WIRE_RADIUS_M,
@@ -190,7 +190,10 @@ def _check_edge_count(spec: dict[str, object], report: Report) -> None:
         if not given and length is not None and length > 0 and is_finite(corner):
             segment = default_segment_length(points, length, corner)
         if is_finite(segment) and segment > 0 and is_finite(corner):
-            extra = _located_on(spec, rod.get("name"))  # each location kept splits a piece: one edge more at most
+            # Each location kept splits a piece: one edge more at most; a zone by a clamp: its own.
+            rod_length = sum(math.dist(a, b) for a, b in pairwise(points))
+            zones = rod_zones(spec, rod.get("name"), rod_length, segment)
+            extra = _located_on(spec, rod.get("name")) + ZONE_EDGES * len(zones)
             counts.append((_resampled_edges(points, segment, corner) + extra, i, given))
     total = sum(edges for edges, _, _ in counts)
     if total <= MAX_EDGES * (1 + 1e-9):  # 0.1 / 5e-6 is 20000.000000000004
