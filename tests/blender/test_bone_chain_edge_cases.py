@@ -174,6 +174,23 @@ def test_a_child_off_to_the_side_of_its_parents_tail_is_bridged_in_one_rod(scene
     assert_close(_spec(scene)["rods"][0]["points"], [[0, 0, 0], [0.03, 0, 0], [0.03, 0.002, 0], list(tail)], 1e-7)
 
 
+@pytest.mark.parametrize("z", [0.0999, 0.09], ids=["a hair below", "10 mm below"])
+def test_arms_whose_shoulders_sit_below_the_chests_tail_hang_on_it(scene, z):
+    # The straight from the chest's tail turns more than 90° from the chest: each arm had been
+    # left a rod of its own, clamped in mid-air, though nothing folds back along it.
+    rig = _rig(scene, "rig", [{"name": "chest", "head": (0, 0, 0), "tail": (0, 0, 0.1)},
+                              {"name": "L", "head": (0.01, 0, z), "tail": (0.05, 0, z), "parent": "chest"},
+                              {"name": "R", "head": (-0.01, 0, z), "tail": (-0.05, 0, z), "parent": "chest"}])
+    bb.wire_from_bones([rig])
+    spec = _spec(scene)
+    assert validate_spec(spec) == []
+    rods = {r["name"]: r["points"] for r in spec["rods"]}
+    assert_close([rods["rig.L"][0], rods["rig.R"][0]], [[0, 0, 0.1], [0, 0, 0.1]], 1e-7)
+    assert sorted((j["a"]["rod"], j["b"]["rod"]) for j in spec["joints"]) == [("rig.chest", "rig.L"),
+                                                                               ("rig.chest", "rig.R")]
+    assert [s["rod"] for s in spec["supports"]] == ["rig.chest"]
+
+
 def test_a_branch_with_a_gap_starts_at_its_parents_tail_and_hangs_on_its_joint(scene):
     rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0, 0, 0.03)},
                               {"name": "b", "head": (0, 0, 0.03), "tail": (0.02, 0, 0.05), "parent": "a"},

@@ -374,6 +374,31 @@ def test_servo_frames_are_evaluated_in_the_given_scene(scene):
     assert_close([frames[1], frames[25]], [_rigid_tip(rig, 0.0), _rigid_tip(rig, 1.0)], 1e-6)
 
 
+def test_servo_frames_carry_curve_markers_targets_along_with_the_rigs(scene):
+    # With a marker on a bone, every frame had only the rig's markers: the trajectory of the
+    # tail's marker was dropped, and the servo file let its cable go.
+    from bendit.blender import exports
+
+    rig = ex.chain_rig(scene, "f", [(0, 0, 0), (0.04, 0, 0)])
+    ex.key_rotation(rig, "f.0", 1, (0, 1, 0), 0.0)
+    ex.key_rotation(rig, "f.0", 9, (0, 1, 0), 0.5)
+    scene.frame_start, scene.frame_end = 1, 12
+    bb.wire_from_bones([rig], scene=scene)
+    bb.targets_from_keyframes(rig, scene=scene)
+    (tail,) = bb.wire_from_curves([ex.poly_curve(scene, "tail", [(0, 0.1, 0), (0.06, 0.1, 0)])], scene=scene)
+    tip = bb.add_marker(scene, tail, 1.0, name="tailtip")
+    path = ex.poly_curve(scene, "path", [(0.06, 0.1, 0), (0.06, 0.1, 0.02)])
+    for name, frame in zip(bb.targets_from_trajectory(path, tip, 3, scene=scene), (3, 7, 10), strict=True):
+        scene.bendit.poses[name].frame = frame  # spread over the rig's animation
+    track = sorted((p.frame, list(p.targets[tip].position)) for p in scene.bendit.poses if tip in p.targets)
+    frames = {f["frame"]: f["targets"] for f in exports.servo_frames(scene)["frames"]}
+    assert sorted(frames) == list(range(1, 13)) and all({"f.0", tip} <= set(t) for t in frames.values())
+    (_, p3), (_, p7), (_, p10) = track
+    assert_close([frames[3][tip], frames[7][tip], frames[10][tip]], [p3, p7, p10], 1e-9)
+    assert_close(frames[5][tip], np.add(p3, p7) / 2, 1e-9)  # between its poses, on the way
+    assert_close([frames[1][tip], frames[12][tip]], [p3, p10], 1e-9)  # held before and after them
+
+
 def _rig_on_two_nla_tracks(scene: bpy.types.Scene) -> tuple[bpy.types.Object, list]:
     """Keys at 1, 3, 10 played by a strip from frame 20 on one track and from 50 on another."""
     rig = ex.chain_rig(scene, "nla", [(0, 0, 0), (0.01, 0, 0)])
@@ -503,6 +528,44 @@ def test_splines_that_cannot_be_told_apart_after_a_deletion_are_refused(scene):
     with pytest.raises(ValueError, match="cannot be told apart"):
         bb.wire_from_curves([ob])
     assert [r.name for r in scene.bendit.rods] == rods
+
+
+def _replace_first_spline(ob: bpy.types.Object) -> None:
+    """Spline 0 deleted and a new one drawn: the spline count is as before, the numbers shift."""
+    ob.data.splines.remove(ob.data.splines[0])
+    spline = ob.data.splines.new("POLY")
+    spline.points.add(1)
+    for p, co in zip(spline.points, [(0.3, 0, 0, 1), (0.35, 0, 0, 1)], strict=True):
+        p.co = co
+
+
+def test_a_spline_deleted_and_another_drawn_leaves_cables_and_markers_on_their_splines(scene):
+    # Only a lower spline count had made the rods look for their splines: the rods, with the
+    # cable and the marker on the last one, had silently moved onto the next spline.
+    ob = _curve_of_three(scene)
+    first, middle, last = bb.wire_from_curves([ob])
+    bb.add_cable(scene, last, 1.0, anchor_location=(0, 0.2, -0.01), name="c")
+    bb.add_marker(scene, last, 1.0, name="tip")
+    _replace_first_spline(ob)
+    rods = bb.wire_from_curves([ob])
+    assert rods[:2] == [middle, last] and first not in rods
+    spec = bb.scene_to_spec(scene, validate=False)
+    points = {r["name"]: r["points"][0] for r in spec["rods"]}
+    assert_close([points[middle], points[last], points[rods[2]]], [[0, 0.1, 0], [0, 0.2, 0], [0.3, 0, 0]], 1e-7)
+    assert spec["cables"][0]["attach"]["rod"] == last and spec["markers"][0]["rod"] == last
+
+
+def test_a_spec_is_refused_until_wire_from_curves_sees_a_spline_deleted_and_another_drawn(scene):
+    ob = _curve_of_three(scene)
+    first, _, last = bb.wire_from_curves([ob])
+    ob.data.splines[0].points[0].co = (0, 0, 0.01, 1)  # an edit in place keeps its rod
+    assert_close(bb.scene_to_spec(scene, validate=False)["rods"][0]["points"][0], [0, 0, 0.01], 1e-7)
+    _replace_first_spline(ob)
+    with pytest.raises(bb.SpecError, match=f"Rod {first}: .* deleted .* run Wire from Curves on three again"):
+        bb.scene_to_spec(scene, validate=False)
+    ob.data.splines.remove(ob.data.splines[2])
+    with pytest.raises(bb.SpecError, match=f"Rod {first}: .* run Wire from Curves on three again"):
+        bb.scene_to_spec(scene, validate=False)
 
 
 def test_splines_that_meet_are_joined_and_held_once(scene):

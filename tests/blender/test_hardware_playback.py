@@ -303,9 +303,11 @@ def test_a_maestro_that_does_not_answer_is_played_to_with_a_note(timeline, devic
     assert device.error_queries == 1 and session.device_errors is None  # not asked again
 
 
-def test_design_result_is_needed_without_a_csv(timeline):
+@pytest.mark.parametrize("trajectory", [None, ""], ids=["none", "an empty path"])
+def test_design_result_is_needed_without_a_csv(timeline, trajectory):
+    # An empty path had been read as a file name: the result of the design, as None, is meant.
     with pytest.raises(bb.PlaybackError, match="No design result yet"):
-        bb.play_on_hardware(timeline, "/dev/null", "maestro")
+        bb.play_on_hardware(timeline, "/dev/null", "maestro", trajectory)
 
 
 def test_pulses_the_ssc32_cannot_take_are_refused_before_opening(timeline):

@@ -76,6 +76,50 @@ def test_blender_cancelling_the_operator_stops_its_job(running_job):
     assert not running_job._thread.is_alive() and probe.applied == []
 
 
+class _DesignProbe(_Probe):
+    """The Design operator's end path: its own ``_apply`` writes the result."""
+
+    _apply = design_op.BENDIT_OT_design._apply
+
+
+def _window_context(scene: bpy.types.Scene) -> Any:
+    """A context as the modal operator sees one, its timer and handler calls doing nothing."""
+    wm = types.SimpleNamespace(event_timer_add=lambda *_a, **_k: None, modal_handler_add=lambda _op: None)
+    return types.SimpleNamespace(scene=scene, window=None, window_manager=wm, workspace=None, screen=None)
+
+
+def _finished_design(scene: bpy.types.Scene) -> _DesignProbe:
+    """A Design started on ``scene`` whose job has finished (its end path not run yet)."""
+    result = _simulated(scene)
+    job = design_job.DesignJob({"options": {}}, lambda *_a, **_k: result)
+    probe = _DesignProbe(job)
+    probe._launch(_window_context(scene), job)
+    job._thread.join(5)
+    assert job.poll()
+    return probe
+
+
+def test_a_design_lands_on_the_scene_it_started_on_not_the_one_showing():
+    scene = ex.finger()
+    probe = _finished_design(scene)
+    other = bpy.data.scenes.new("other")  # the user switched to it while the design ran
+    assert probe._ended(_window_context(other), probe._job) == {"FINISHED"}
+    assert json.loads(scene.bendit.result_json)["status"] == "converged"
+    assert other.bendit.result_json == "" and len(other.objects) == 0
+
+
+def test_a_design_whose_scene_was_deleted_meanwhile_is_dropped_with_a_warning():
+    scene = ex.finger()
+    probe = _finished_design(scene)
+    other = bpy.data.scenes.new("other")
+    name = scene.name
+    bpy.data.scenes.remove(scene)
+    assert probe._ended(_window_context(other), probe._job) == {"CANCELLED"}
+    assert probe.reports == [({"WARNING"}, f"Scene {name} was deleted while the design ran; "
+                                           "its result is dropped")]
+    assert other.bendit.result_json == "" and len(other.objects) == 0 and design_job.ACTIVE == []
+
+
 # ---- Use Alternative after a full design: refinement first, the scene changed only after it.
 
 def _result(spec: dict, template: str, alternative: str, lift: float) -> dict:
@@ -185,6 +229,66 @@ def test_the_refinement_runs_as_a_job_and_the_scene_changes_only_when_applied(de
     assert json.loads(designed.bendit.result_json)["rods"][0]["templates"][0]["type"] == "T7"
     assert [(p.rod, p.slot, p.type) for p in designed.bendit.template_pins] == \
         [("finger.finger.0", 0, "T7")]
+
+
+@pytest.fixture
+def repeated_types():
+    """The finger designed with template T3 whose alternatives are itself (the core lists the
+    pick's own instance too), two T7s and another T3."""
+    scene = ex.finger()
+    result = _result(bb.scene_to_spec(scene), "T3", "T7", 0.001)
+    result["rods"][0]["templates"][0]["alternatives"] = [
+        {"type": "T3", "params": {"a": 1}, "score": 0.01}, {"type": "T7", "params": {"w": 0.002}, "score": 0.02},
+        {"type": "T7", "params": {"w": 0.004}, "score": 0.03}, {"type": "T3", "params": {"a": 0.5}, "score": 0.04}]
+    bb.apply_result(scene, result)
+    return scene
+
+
+def test_alternatives_show_their_parameters_and_leave_out_the_template_itself(repeated_types):
+    item = repeated_types.bendit.templates[0]
+    assert [templates.is_itself(item, a) for a in item.alternatives] == [True, False, False, False]
+    assert [templates.params_text(a.params_json) for a in item.alternatives] == \
+        ["a 57.3°", "w 2 mm", "w 4 mm", "a 28.6°"]
+
+
+@pytest.mark.parametrize("alternative, message", [
+    (0, "Alternative 0 of template .* is the template itself: pick another"),
+    (3, "Template .* is a T3 already, and Use Alternative re-runs Stage 3 with the slot pinned to a type, "
+        "not to one T3's parameters: pick another type")])
+def test_a_pick_the_refinement_cannot_honour_is_refused_and_changes_nothing(repeated_types, alternative, message):
+    # The refinement pins a type, not parameters: these picks had silently given back the same template.
+    before = _state(repeated_types)
+    with pytest.raises(ValueError, match=message):
+        bb.choose_template_alternative(repeated_types, 0, alternative)
+    assert _state(repeated_types) == before
+
+
+def test_a_pick_whose_type_another_alternative_has_says_they_refine_alike(repeated_types):
+    choice = templates.plan_choice(repeated_types, 0, 2)
+    assert choice.type == "T7"
+    assert choice.note == ("Stage 3 fitted the best T7 it could: alternatives 1, 2 are all T7, and give the "
+                           "same refinement")
+
+
+class _AlternativeProbe(_Probe):
+    """Use Alternative's end path: its own ``_apply`` writes the refined pick."""
+
+    _apply = design_op.BENDIT_OT_choose_template_alternative._apply
+
+
+def test_a_refined_alternative_lands_on_the_scene_it_was_picked_on(designed, monkeypatch):
+    _fake_pipeline(monkeypatch, lambda result, _pins, **_kw: _result(copy.deepcopy(result["spec"]), "T7",
+                                                                     "T3", 0.002))
+    probe = _AlternativeProbe(None)  # type: ignore[arg-type]
+    probe._choice = templates.plan_choice(designed, 0, 0)
+    job = design_op.refine_job(probe._choice)
+    probe._launch(_window_context(designed), job)
+    job._thread.join(5)
+    assert job.poll()
+    other = bpy.data.scenes.new("other")
+    assert probe._ended(_window_context(other), job) == {"FINISHED"}
+    assert [t.type for t in designed.bendit.templates] == ["T7"]
+    assert len(other.bendit.templates) == 0 and len(other.bendit.template_pins) == 0
 
 
 # ---- Results written into the scene.

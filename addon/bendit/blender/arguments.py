@@ -32,6 +32,13 @@ def count(where: str, value: Any, least: int = 1) -> int:
     return int(value)
 
 
+def index(where: str, value: Any) -> int:
+    """An index into a list: an int from 0 (not a bool, not text)."""
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
+        raise ValueError(f"{where}: must be an index (a whole number from 0), got {value!r}")
+    return int(value)
+
+
 def vector3(where: str, value: Any, units: str = "") -> tuple[float, float, float]:
     """Three finite real numbers (a Vector, a tuple, an array; not text)."""
     items = [] if isinstance(value, str) or not hasattr(value, "__iter__") else list(value)

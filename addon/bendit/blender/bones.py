@@ -14,6 +14,7 @@ from .. import polyline
 from ..spec.validate import DUPLICATE_POINT_TOLERANCE_M
 from . import cables, joints, selection, units
 from .evaluation import evaluated
+from .markers import drop_marker
 from .rest_frame import rest_frame
 
 # A child's head this close to its parent's tail (relative to the parent's length) is at it.
@@ -26,6 +27,16 @@ def _bridgeable(parent: Vector, gap: Vector, child: Vector) -> bool:
     the wire back on itself."""
     return (gap.dot(parent) >= -_SAME_POINT * gap.length * parent.length
             and child.dot(gap) >= -_SAME_POINT * gap.length * child.length)
+
+
+def _hangs_by_straight(parent: Vector, gap: Vector, child: Vector) -> bool:
+    """Whether a branch can start with a straight across ``gap`` from its parent's tail: the
+    straight may turn any way from the parent (a joint holds it there, not a bend) unless it runs
+    straight back along the parent's wire, and it must not fold back along the branch (a turn
+    into the branch of 90° at most, a hair of round-off allowed)."""
+    scale = gap.length * parent.length
+    back = gap.dot(parent) < 0 and gap.cross(parent).length <= _SAME_POINT * scale
+    return not back and child.dot(gap) >= -_SAME_POINT * gap.length * child.length
 
 
 def _gap(armature: bpy.types.Object, parent: Any, child: Any) -> tuple[Vector, Vector, Vector] | None:
@@ -52,11 +63,11 @@ def bridge_from(armature: bpy.types.Object, chain: Sequence[str]) -> str:
     """The parent bone whose tail a branch's wire starts from, "" for none: a branch (a chain
     that starts off its parent's chain, _continues) whose head is off the parent's tail starts
     with a straight of wire from that tail, so it hangs on the parent's wire by a joint instead
-    of floating, unless that straight would fold the wire back (_bridgeable)."""
+    of floating, unless that straight would fold back (_hangs_by_straight)."""
     first = armature.data.bones[chain[0]]
     parent = first.parent
     found = None if parent is None else _gap(armature, parent, first)
-    return parent.name if found is not None and _bridgeable(*found) else ""
+    return parent.name if found is not None and _hangs_by_straight(*found) else ""
 
 
 def deform_bones(armature: bpy.types.Object) -> list[str]:
@@ -309,7 +320,7 @@ def _wire_from_bones(scene: Any, planned: list[_Planned], gone: list[str], segme
         settings.rods.remove(settings.rods.find(rod))
     for i in reversed(range(len(settings.markers))):
         if settings.markers[i].rod in gone and _orphan(settings.markers[i]):
-            settings.markers.remove(i)
+            drop_marker(settings, i)
     names: list[str] = []
     ends: list[tuple[str, str, list[float]]] = []
     branches: set[str] = set()
@@ -445,4 +456,4 @@ def _drop_unwired_markers(settings: Any, armatures: Iterable[bpy.types.Object]) 
         own = settings.rods.get(marker.rod)
         on_rig = own is None or (own.source == "BONES" and own.armature == marker.armature)
         if on_rig and _home(settings, marker) is None:
-            settings.markers.remove(i)
+            drop_marker(settings, i)

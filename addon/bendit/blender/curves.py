@@ -87,14 +87,15 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
     """
     scene, objects = selection.curves(context_or_objects, scene)
     selection.check_rod_options(scene, segment_length_mm, support)
-    with rest_frame(scene, objects):
+    rods = scene.bendit.rods
+    with rest_frame(scene, objects):  # keys as scene_to_spec sees them: a spline's points may be keyed
         for ob in objects:
             if not ob.data.splines:
                 raise ValueError(f"{ob.name} has no splines: draw one to make a wire of it")
             for index in range(len(ob.data.splines)):
                 rod_spline_points(ob, index, scene)
-    rods = scene.bendit.rods
-    follow = {name: index for ob in objects for name, index in _follow_splines(rods, ob).items()}
+        follow = {name: index for ob in objects for name, index in _follow_splines(rods, ob).items()}
+        keys = {ob.name: [spline_key(ob, i) for i in range(len(ob.data.splines))] for ob in objects}
     gone = [name for name, index in follow.items() if index is None]
     _check_gone(scene.bendit, gone)
     for name in gone:
@@ -112,7 +113,7 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
                 rod.name = selection.unique_name(base, rods)
                 rod.source, rod.curve, rod.spline_index = "CURVE", ob, index
             rod.segment_length_mm, rod.support = segment_length_mm, support
-            rod.spline_key, rod.spline_count = spline_key(ob, index), len(ob.data.splines)
+            rod.spline_key, rod.spline_count = keys[ob.name][index], len(ob.data.splines)
             names.append(rod.name)
     curve_rods = [r for r in rods if r.source == "CURVE" and r.curve is not None and evaluated(scene, r.curve)]
     with rest_frame(scene, {r.curve.name: r.curve for r in curve_rods}.values()):
@@ -144,21 +145,44 @@ def spline_key(curve: bpy.types.Object, index: int) -> str:
 
 
 def _follow_splines(rods: Any, curve: bpy.types.Object) -> dict[str, int | None]:
-    """The spline index of each of the curve's rods now (None: its spline is gone). Blender
-    renumbers the splines after a deleted one, so where splines were deleted since the last run
-    each rod finds its spline by what it saw of it; edits with no deletion keep the numbering.
-    Raises ValueError where that cannot tell the splines apart."""
+    """The spline index of each of the curve's rods now (None: its spline is gone).
+
+    Blender renumbers the splines after a deleted one, and a spline drawn since can take a gone
+    one's number, so a rod whose spline no longer looks as it last saw it (type, point count,
+    first point: :func:`spline_key`) takes the one other spline that does. A rod found nowhere
+    was edited in place if no spline was deleted since and no other rod holds its number; else
+    its spline is gone. Raises ValueError where that cannot tell the splines apart.
+    """
     n = len(curve.data.splines)
-    mine = [r for r in rods if r.source == "CURVE" and r.curve == curve]
-    if not any(r.spline_count > n for r in mine):
-        return {r.name: (r.spline_index if r.spline_index < n else None) for r in mine}
     keys = [spline_key(curve, i) for i in range(n)]
-    found = {r.name: [i for i, key in enumerate(keys) if key == r.spline_key] for r in mine}
+    mine = [r for r in rods if r.source == "CURVE" and r.curve == curve]
+    out: dict[str, int | None] = {r.name: r.spline_index for r in mine
+                                  if r.spline_index < n and keys[r.spline_index] == r.spline_key}
+    lost = [r for r in mine if r.name not in out]
+    held = set(out.values())
+    found = {r.name: [i for i, key in enumerate(keys) if key == r.spline_key and i not in held] for r in lost}
     picked = [hits[0] for hits in found.values() if hits]
-    if any(len(hits) > 1 for hits in found.values()) or len(picked) != len(set(picked)):
-        raise ValueError(f"{curve.name} lost splines since Wire from Curves, and its rods cannot be told "
-                         "apart from what is left: remove the rods of the deleted splines first")
-    return {name: (hits[0] if hits else None) for name, hits in found.items()}
+    alike = bool(lost) and any(keys.count(r.spline_key) > 1 for r in mine)  # which one moved cannot be known
+    if alike or len(picked) != len(set(picked)):
+        raise ValueError(f"{curve.name}'s splines changed since Wire from Curves, and its rods cannot be "
+                         "told apart from what is left: remove the rods of the deleted splines first")
+    out.update({name: hits[0] for name, hits in found.items() if hits})
+    held = set(out.values())
+    for r in lost:
+        if r.name not in out:
+            edited = r.spline_index < n and r.spline_index not in held and n >= r.spline_count
+            out[r.name] = r.spline_index if edited else None
+    return out
+
+
+def curve_rod_points(scene: Any, rod: Any) -> list[Vector]:
+    """:func:`rod_spline_points` of a curve rod's spline, found as :func:`_follow_splines` does
+    (its ``spline_index`` is stale after a deletion until Wire from Curves runs again)."""
+    index = _follow_splines(scene.bendit.rods, rod.curve)[rod.name]
+    if index is None:
+        raise ValueError(f"Rod {rod.name}: its spline of {rod.curve.name} was deleted since Wire from Curves: "
+                         f"run Wire from Curves on {rod.curve.name} again, or remove the wire")
+    return rod_spline_points(rod.curve, index, scene)
 
 
 def _check_gone(settings: Any, gone: list[str]) -> None:

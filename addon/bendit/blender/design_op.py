@@ -20,17 +20,22 @@ from .reporting import USER_ERRORS, guarded, redraw_3d
 class JobModal:
     """Runs a :class:`~.design_job.DesignJob` under a window: a timer polls it, Esc cancels.
 
-    Subclasses start it with :meth:`_launch` and write a good result with ``_apply``.
+    Subclasses start it with :meth:`_launch` and write a good result with ``_apply`` into the
+    scene it was started on (the user may switch scenes while it runs).
     """
 
     _timer: Any = None
     _job: design_job.DesignJob | None = None
+    # The scene the job was started on, by pointer: a Python reference to a deleted scene is unsafe.
+    _scene_pointer: int = 0
+    _scene_name: str = ""
 
-    def _apply(self, context: Any, result: dict[str, Any]) -> str:
+    def _apply(self, scene: Any, result: dict[str, Any]) -> str:
         raise NotImplementedError
 
     def _launch(self, context: Any, job: design_job.DesignJob) -> set[str]:
         self._job = job
+        self._scene_pointer, self._scene_name = context.scene.as_pointer(), context.scene.name
         design_job.ACTIVE.append(job)
         job.start()
         wm = context.window_manager
@@ -64,13 +69,22 @@ class JobModal:
         if job.error is not None or job.result is None:
             self.report({"ERROR"}, job.error or "The core returned nothing")
             return {"CANCELLED"}
+        scene = self._started_scene()
+        if scene is None:
+            self.report({"WARNING"}, f"Scene {self._scene_name} was deleted while the {job.label.lower()} "
+                                     "ran; its result is dropped")
+            return {"CANCELLED"}
         try:
-            message = self._apply(context, job.result)
+            message = self._apply(scene, job.result)
         except USER_ERRORS as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         self.report({"INFO"}, message)
         return {"FINISHED"}
+
+    def _started_scene(self) -> Any:
+        """The scene the job was started on, or None if it was deleted since."""
+        return next((s for s in bpy.data.scenes if s.as_pointer() == self._scene_pointer), None)
 
     def _cancelled(self, context: Any, job: design_job.DesignJob) -> set[str]:
         self._finish(context)
@@ -130,8 +144,8 @@ class BENDIT_OT_design(JobModal, bpy.types.Operator):
             return {"CANCELLED"}
         return self._launch(context, design_job.DesignJob(spec, run))
 
-    def _apply(self, context: Any, result: dict[str, Any]) -> str:
-        results.apply_result(context.scene, result)
+    def _apply(self, scene: Any, result: dict[str, Any]) -> str:
+        results.apply_result(scene, result)
         return design_message(result)
 
 
@@ -180,7 +194,7 @@ class BENDIT_OT_choose_template_alternative(JobModal, bpy.types.Operator):
         def run() -> str:
             choice = self._plan(context)
             refined = templates.refine(choice) if choice.refine_from is not None else None
-            return "Template " + templates.apply_choice(context.scene, choice, refined)
+            return _chosen_message(templates.apply_choice(context.scene, choice, refined), choice)
 
         return guarded(self, run)
 
@@ -200,9 +214,13 @@ class BENDIT_OT_choose_template_alternative(JobModal, bpy.types.Operator):
             return self.execute(context)
         return self._launch(context, refine_job(self._choice))
 
-    def _apply(self, context: Any, result: dict[str, Any]) -> str:
+    def _apply(self, scene: Any, result: dict[str, Any]) -> str:
         assert self._choice is not None
-        return "Template " + templates.apply_choice(context.scene, self._choice, result) + " (refined)"
+        return _chosen_message(templates.apply_choice(scene, self._choice, result) + " (refined)", self._choice)
+
+
+def _chosen_message(chosen: str, choice: templates.Choice) -> str:
+    return f"Template {chosen}" + (f"; {choice.note}" if choice.note else "")
 
 
 CLASSES = (BENDIT_OT_design, BENDIT_OT_choose_template_alternative)

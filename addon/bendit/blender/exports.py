@@ -6,8 +6,11 @@ in-process, so the add-on needs nothing of the exporters but their documented in
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
+import sys
 import tempfile
 from typing import Any
 
@@ -23,7 +26,9 @@ def save_spec(scene: Any, filepath: str) -> str:
     """Write the scene's design spec as JSON; return the path."""
     if not filepath or os.path.basename(filepath) in ("", ".", ".."):
         raise ValueError(f"Choose a file name for the spec (got {filepath!r})")
-    write_json_atomic(filepath, scene_to_spec(scene), indent=1)  # an old spec survives a failed write
+    spec = scene_to_spec(scene)
+    os.makedirs(os.path.dirname(os.path.abspath(filepath)), exist_ok=True)  # as the other exports do
+    write_json_atomic(filepath, spec, indent=1)  # an old spec survives a failed write
     return filepath
 
 
@@ -41,15 +46,21 @@ def stored_result(scene: Any) -> dict[str, Any]:
 
 
 def _run_cli(args: list[str], written_on: tuple[int, ...] = (0,)) -> None:
-    """Run a command; RuntimeError unless its status is one of ``written_on`` (output written)."""
+    """Run a command; RuntimeError with what it said unless its status is one of ``written_on``
+    (output written). What it says still reaches the console (notes of a run that went well)."""
     from ..cli import main
 
+    said = io.StringIO()
     try:
-        status = main(args)
+        with contextlib.redirect_stderr(said):
+            status = main(args)
     except SystemExit as exc:  # argparse exits on bad arguments
         status = exc.code if isinstance(exc.code, int) else 2
+    finally:
+        sys.stderr.write(said.getvalue())
     if status not in written_on:
-        raise RuntimeError(f"bendit {args[0]} failed with status {status} (see the console)")
+        message = said.getvalue().strip() or "see the console"
+        raise RuntimeError(f"bendit {args[0]} failed with status {status}: {message}")
 
 
 def export_bend_program(scene: Any, directory: str, format: str = "lra") -> list[str]:
@@ -73,18 +84,58 @@ def _stamps(directory: str) -> dict[str, int]:
 
 
 def servo_frames(scene: Any) -> dict[str, Any]:
-    """FRAMES.json content: every frame of the scene range for rigs, else the pose frames."""
-    rigs = {m.armature for m in scene.bendit.markers if m.armature is not None and m.bone}
-    frames = list(range(scene.frame_start, scene.frame_end + 1))
-    per_frame: dict[int, dict[str, list[float]]] = {}
-    for rig in rigs:
-        for frame, found in targets.sample_bone_markers(scene, rig, frames).items():
-            per_frame.setdefault(frame, {}).update(found)
-    if not rigs:
-        for pose in scene.bendit.poses:
-            per_frame[pose.frame] = targets.pose_targets(scene, pose)
+    """FRAMES.json content: every frame of the scene range where markers follow bones
+    (:func:`_every_frame`), else the pose frames."""
+    settings = scene.bendit
+    rigs = {m.armature for m in settings.markers if m.armature is not None and m.bone}
+    if rigs:
+        per_frame = _every_frame(scene, rigs)
+    else:
+        per_frame = {pose.frame: targets.pose_targets(scene, pose) for pose in settings.poses}
     return {"fps": scene.render.fps / scene.render.fps_base,
             "frames": [{"frame": f, "targets": t} for f, t in sorted(per_frame.items())]}
+
+
+def _every_frame(scene: Any, rigs: set[Any]) -> dict[int, dict[str, list[float]]]:
+    """Each frame's targets: the markers that follow bones at their bone's tail there, the others
+    (on curves, walking trajectories) where their poses put them (_along)."""
+    frames = list(range(scene.frame_start, scene.frame_end + 1))
+    per_frame: dict[int, dict[str, list[float]]] = {frame: {} for frame in frames}
+    for rig in rigs:
+        for frame, found in targets.sample_bone_markers(scene, rig, frames).items():
+            per_frame[frame].update(found)
+    for marker, track in _pose_tracks(scene).items():
+        for frame in frames:
+            per_frame[frame][marker] = _along(track, frame)
+    return per_frame
+
+
+Track = list[tuple[int, list[float]]]
+
+
+def _pose_tracks(scene: Any) -> dict[str, Track]:
+    """``(frame, target)`` by frame for each marker that follows no bone and has a target in some pose."""
+    free = {m.name for m in scene.bendit.markers if m.armature is None or not m.bone}
+    tracks: dict[str, Track] = {}
+    for pose in scene.bendit.poses:
+        for marker, target in targets.pose_targets(scene, pose).items():
+            if marker in free:
+                tracks.setdefault(marker, []).append((pose.frame, target))
+    return {marker: sorted(track, key=lambda item: item[0]) for marker, track in tracks.items()}
+
+
+def _along(track: Track, frame: int) -> list[float]:
+    """A marker's target at ``frame``: linear between its poses' frames, held before the first
+    and after the last (so its cable does not let go between poses)."""
+    before = [item for item in track if item[0] <= frame]
+    after = [item for item in track if item[0] >= frame]
+    if not after:
+        return before[-1][1]
+    if not before:
+        return after[0][1]
+    (f0, p0), (f1, p1) = before[-1], after[0]
+    t = (frame - f0) / (f1 - f0) if f1 != f0 else 0.0
+    return [a + (b - a) * t for a, b in zip(p0, p1, strict=True)]
 
 
 def export_servo(scene: Any, filepath: str) -> str:

@@ -62,8 +62,9 @@ def scene_fps(scene: Any) -> float:
 def load_trajectory(scene: Any, trajectory: str | os.PathLike | Sequence[ServoSample] | None
                     ) -> list[ServoSample]:
     """Servo rows: ``None`` runs the scene's stored design result through the same path as
-    :func:`~.exports.export_servo`; a path reads that CSV; rows are taken as they are."""
-    if trajectory is None:
+    :func:`~.exports.export_servo` (so does an empty path: the panel's field left blank); a
+    path reads that CSV; rows are taken as they are."""
+    if trajectory is None or (isinstance(trajectory, str) and not trajectory.strip()):
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "servo.csv")
             try:

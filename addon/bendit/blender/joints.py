@@ -23,9 +23,14 @@ def connect(settings: Any, ends: Ends, branches: set[str], gone: set[str]) -> No
             continue
         joint = settings.joints.add()
         (joint.rod_a, joint.end_a, _), (joint.rod_b, joint.end_b, _) = ends[hub], ends[other]
-        joint.name = f"{joint.rod_a}.{joint.end_a.lower()}–{joint.rod_b}.{joint.end_b.lower()}"
+        joint.name = label(joint)
     for rod in hung_rods(ends, branches):
         settings.rods[rod].support = "NONE"
+
+
+def label(joint: Any) -> str:
+    """A joint's name: the two rod ends it joins."""
+    return f"{joint.rod_a}.{joint.end_a.lower()}–{joint.rod_b}.{joint.end_b.lower()}"
 
 
 def _end_groups(ends: Ends) -> list[list[int]]:

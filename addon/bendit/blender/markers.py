@@ -31,3 +31,12 @@ def add_marker(scene: Any, rod: str, s: float = 1.0, name: str | None = None,
     marker.rod, marker.s, marker.bone = rod, s, bone
     marker.armature = armature
     return marker.name
+
+
+def drop_marker(settings: Any, index: int) -> None:
+    """Remove marker ``index`` with its target in every pose (scene_to_spec refuses a target of no marker)."""
+    name = settings.markers[index].name
+    for pose in settings.poses:
+        if (i := pose.targets.find(name)) >= 0:
+            pose.targets.remove(i)
+    settings.markers.remove(index)

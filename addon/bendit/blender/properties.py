@@ -18,7 +18,7 @@ from bpy.props import (
 )
 from bpy.types import Object, PropertyGroup
 
-from . import compat, presets
+from . import compat, presets, renaming
 from .hardware_props import BenditHardwareSettings
 
 
@@ -38,6 +38,22 @@ def _apply_preset(self: "BenditSettings", _context: bpy.types.Context) -> None:
     presets.apply_preset(self, self.preset)
 
 
+def _rod_renamed(self: "BenditRod", _context: bpy.types.Context) -> None:
+    renaming.renamed(self, "rods", renaming.follow_rod)
+
+
+def _marker_renamed(self: "BenditMarker", _context: bpy.types.Context) -> None:
+    renaming.renamed(self, "markers", renaming.follow_marker)
+
+
+def _cable_renamed(self: "BenditCable", _context: bpy.types.Context) -> None:
+    renaming.renamed(self, "cables", renaming.follow_cable)
+
+
+# What a renamed item was called: its references are renamed from it (renaming.renamed).
+_PREVIOUS_NAME = StringProperty(options={"HIDDEN"})
+
+
 class BenditGuide(PropertyGroup):
     rod: StringProperty(name="Rod", description="Rod the eyelet or pulley sits on")
     s: FloatProperty(name="s", description="Arc-length fraction along the rod", min=0.0, max=1.0)
@@ -48,6 +64,8 @@ class BenditGuide(PropertyGroup):
 
 
 class BenditCable(PropertyGroup):
+    name: StringProperty(name="Name", update=_cable_renamed)
+    previous_name: _PREVIOUS_NAME
     rod: StringProperty(name="Rod", description="Rod the cable is attached to")
     s: FloatProperty(name="s", default=1.0, min=0.0, max=1.0,
                      description="Attachment point as arc-length fraction")
@@ -66,6 +84,8 @@ class BenditCable(PropertyGroup):
 
 
 class BenditRod(PropertyGroup):
+    name: StringProperty(name="Name", update=_rod_renamed)
+    previous_name: _PREVIOUS_NAME
     source: EnumProperty(items=[("BONES", "Bones", "A bone chain"), ("CURVE", "Curve", "A curve")])
     armature: PointerProperty(type=Object, poll=_is_armature)
     bones: StringProperty(name="Bones", description="Chain from root to tip, comma separated")
@@ -98,6 +118,8 @@ class BenditJoint(PropertyGroup):
 
 
 class BenditMarker(PropertyGroup):
+    name: StringProperty(name="Name", update=_marker_renamed)
+    previous_name: _PREVIOUS_NAME
     rod: StringProperty(name="Rod")
     s: FloatProperty(name="s", default=1.0, min=0.0, max=1.0)
     armature: PointerProperty(type=Object, poll=_is_armature,

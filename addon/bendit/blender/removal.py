@@ -12,6 +12,7 @@ from typing import Any
 
 from . import arguments, selection
 from .cables import cables_on
+from .markers import drop_marker
 
 
 def remove_rod(scene: Any, name: str) -> None:
@@ -42,10 +43,7 @@ def remove_rod(scene: Any, name: str) -> None:
 
 def remove_marker(scene: Any, name: str) -> None:
     """Remove a marker and its target in every pose."""
-    settings = _remove_named(scene, "markers", "marker_index", "marker", name)
-    for pose in settings.poses:
-        if (i := pose.targets.find(name)) >= 0:
-            pose.targets.remove(i)
+    _remove_named(scene, "markers", "marker_index", "marker", name, drop_marker)
 
 
 def remove_pose(scene: Any, name: str) -> None:
@@ -53,17 +51,20 @@ def remove_pose(scene: Any, name: str) -> None:
     _remove_named(scene, "poses", "pose_index", "pose", name)
 
 
-def _remove_named(scene: Any, items: str, index: str, what: str, name: str) -> Any:
-    """Remove item ``name`` of ``settings.<items>``, keeping ``settings.<index>`` in range;
-    returns the settings."""
+def _remove_named(scene: Any, items: str, index: str, what: str, name: str,
+                  remove: Callable[[Any, int], None] | None = None) -> None:
+    """Remove item ``name`` of ``settings.<items>`` (by ``remove(settings, i)`` if given, to take
+    what refers to it too), keeping ``settings.<index>`` in range."""
     settings = selection.scene_or_context(scene).bendit
     collection = getattr(settings, items)
     found = collection.find(arguments.name("name", name))
     if found < 0:
         raise ValueError(f"No {what} named {name}")
-    collection.remove(found)
+    if remove is None:
+        collection.remove(found)
+    else:
+        remove(settings, found)
     setattr(settings, index, min(getattr(settings, index), len(collection) - 1))
-    return settings
 
 
 def remove_guide(scene: Any, cable: str, index: int) -> None:

@@ -333,7 +333,9 @@ def _settings_writer(settings: Any, result: dict[str, Any]) -> Callable[[], None
 def _check_shapes(result: dict[str, Any]) -> None:
     """Refuse a wire of fewer than two points, or a pose with another count of a rod's points
     than its rest shape (a hand-edited or truncated result)."""
-    for rod in result["rods"]:
+    for i, rod in enumerate(result["rods"]):
+        if not isinstance(rod, dict):
+            raise ValueError(f"Not a usable Bend-It result: rods[{i}] is {rod!r}, not a rod object")
         name, count = rod["name"], len(rod["rest_points"])
         if count < 2:
             raise ValueError(f"Not a usable Bend-It result: rod {name} has {count} rest point(s)")
@@ -365,6 +367,9 @@ def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Obje
     except KeyError as exc:  # a field the result needs is missing (a hand-edited or truncated file)
         staged.discard()
         raise ValueError(f"Not a usable Bend-It result: it has no {exc} field") from exc
+    except (TypeError, AttributeError, IndexError) as exc:  # a field of the wrong kind (text for a list...)
+        staged.discard()
+        raise ValueError(f"Not a usable Bend-It result: a field holds the wrong kind of value ({exc})") from exc
     except Exception:
         staged.discard()
         raise

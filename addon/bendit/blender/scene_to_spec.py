@@ -32,7 +32,7 @@ def rod_points(scene: Any, rod: Any) -> list[list[float]]:
     else:
         if rod.curve is None:
             raise SpecError(f"Rod {rod.name}: its curve is gone{_REMOVE}")
-        points = curves.rod_spline_points(rod.curve, rod.spline_index, scene)
+        points = curves.curve_rod_points(scene, rod)
     return [units.to_si(scene, p) for p in points]
 
 
@@ -59,14 +59,32 @@ def _masses(scene: Any, objects: list[Any], rods: list[dict[str, Any]]) -> list[
     return out
 
 
+def _dangling(what: str, kind: str, name: str, known: Any, remedy: str) -> None:
+    """Refuse a reference to no item (one renamed in a file from before renames followed, see
+    renaming) rather than leave it out of the spec."""
+    if name not in known:
+        raise SpecError(f"{what} names {name}, but no {kind} is named so (renamed? name the {kind} {name} "
+                        f"again, or {remedy})")
+
+
 def _poses(scene: Any) -> list[dict[str, Any]]:
     settings = scene.bendit
-    markers = {m.name for m in settings.markers}
-    cable_names = {c.name for c in settings.cables}
-    return [{"name": p.name,
-             "targets": {k: v for k, v in targets.pose_targets(scene, p).items() if k in markers},
-             "tensions": {t.name: t.value for t in p.tensions if t.name in cable_names}}
-            for p in settings.poses]
+    for pose in settings.poses:
+        retake = "take the pose's targets again"
+        for target in pose.targets:
+            _dangling(f"Pose {pose.name}", "marker", target.name, settings.markers, retake)
+        for tension in pose.tensions:
+            _dangling(f"Pose {pose.name}", "cable", tension.name, settings.cables, retake)
+    return [{"name": p.name, "targets": targets.pose_targets(scene, p),
+             "tensions": {t.name: t.value for t in p.tensions}} for p in settings.poses]
+
+
+def _joints(settings: Any) -> list[dict[str, Any]]:
+    for joint in settings.joints:
+        for rod in (joint.rod_a, joint.rod_b):
+            _dangling(f"Joint {joint.name}", "rod", rod, settings.rods, "remove the other rod of the joint")
+    return [{"a": {"rod": j.rod_a, "end": j.end_a.lower()}, "b": {"rod": j.rod_b, "end": j.end_b.lower()}}
+            for j in settings.joints]
 
 
 def _options(settings: Any) -> dict[str, Any]:
@@ -141,9 +159,7 @@ def scene_to_spec(scene: Any, validate: bool = True) -> dict[str, Any]:
         "material": _material(settings),
         "machine": _machine(settings),
         "rods": rods,
-        "joints": [{"a": {"rod": j.rod_a, "end": j.end_a.lower()},
-                    "b": {"rod": j.rod_b, "end": j.end_b.lower()}} for j in settings.joints
-                   if j.rod_a in settings.rods and j.rod_b in settings.rods],
+        "joints": _joints(settings),
         "supports": [{"rod": r.name, "s": 0.0, "type": r.support.lower()}
                      for r in settings.rods if r.support != "NONE"],
         "masses": found_masses,

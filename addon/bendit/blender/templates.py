@@ -9,10 +9,11 @@ scene as it was.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from typing import Any
 
-from . import core, exports, results
+from . import arguments, core, exports, results, selection
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,37 @@ class Choice:
     refine_from: dict[str, Any] | None
     # The stored result (JSON) with the two types swapped, for a pick that is not refined.
     swapped: str | None
+    # What the user should know about the pick ("" for nothing).
+    note: str = ""
+
+
+# Parameters in radians (shown in degrees); the others are lengths in metres, but for a count.
+_ANGLES = {"a", "phi", "theta", "alpha"}
+_COUNTS = {"turns"}
+
+
+def params_text(params_json: str) -> str:
+    """A template's parameters as the list rows show them: "a 60° s 7 mm w 4.8 mm"."""
+    try:
+        params = json.loads(params_json) if params_json else {}
+    except json.JSONDecodeError:
+        return ""
+    if not isinstance(params, dict):
+        return ""
+    return " ".join(f"{key} {_shown(key, value)}" for key, value in params.items()
+                    if isinstance(value, int | float) and not isinstance(value, bool))
+
+
+def _shown(key: str, value: float) -> str:
+    if key in _ANGLES:
+        return f"{math.degrees(value):.3g}°"
+    return f"{value:.3g}" if key in _COUNTS else f"{value * 1e3:.3g} mm"
+
+
+def is_itself(item: Any, alternative: Any) -> bool:
+    """Whether an alternative is the template's own retrieved instance (the core lists it too):
+    its type and similarity score, which the template keeps while its parameters are refined."""
+    return alternative.type == item.type and alternative.score == item.score
 
 
 def plan_choice(scene: Any, template: int, alternative: int) -> Choice:
@@ -40,7 +72,10 @@ def plan_choice(scene: Any, template: int, alternative: int) -> Choice:
     item = settings.templates[template]
     if not 0 <= alternative < len(item.alternatives):
         raise ValueError(f"Template {item.name} has no alternative {alternative}")
-    chosen = item.alternatives[alternative].type
+    picked = item.alternatives[alternative]
+    if is_itself(item, picked):
+        raise ValueError(f"Alternative {alternative} of template {item.name} is the template itself: pick another")
+    chosen = picked.type
     slot = sum(1 for t in settings.templates[:template] if t.rod == item.rod)
     pins = [{"rod": p.rod, "slot": p.slot, "type": p.type} for p in settings.template_pins
             if (p.rod, p.slot) != (item.rod, slot)]
@@ -49,7 +84,24 @@ def plan_choice(scene: Any, template: int, alternative: int) -> Choice:
     state = result.get("design_state") if result else None
     refine_from = result if isinstance(state, dict) and "generic" in state else None
     swapped = _swapped(result, item.rod, slot, alternative) if result else None
-    return Choice(template, alternative, item.rod, slot, chosen, pins, refine_from, swapped)
+    note = _refined_type_note(item, alternative) if refine_from is not None else ""
+    return Choice(template, alternative, item.rod, slot, chosen, pins, refine_from, swapped, note)
+
+
+def _refined_type_note(item: Any, alternative: int) -> str:
+    """A refinement pins the slot's type only (spec ``template_pins``: no parameters), so Stage 3
+    fits the best template of that type again: a pick of the template's own type changes nothing
+    (refused), and alternatives of one type give the same refinement (said)."""
+    chosen = item.alternatives[alternative].type
+    if chosen == item.type:
+        raise ValueError(f"Template {item.name} is a {chosen} already, and Use Alternative re-runs Stage 3 "
+                         f"with the slot pinned to a type, not to one {chosen}'s parameters: pick another type")
+    others = [i for i, a in enumerate(item.alternatives) if a.type == chosen and i != alternative]
+    if not others:
+        return ""
+    same = ", ".join(map(str, sorted([alternative, *others])))
+    return (f"Stage 3 fitted the best {chosen} it could: alternatives {same} are all {chosen}, "
+            "and give the same refinement")
 
 
 def _swapped(result: dict[str, Any], rod_name: str, slot: int, alternative: int) -> str:
@@ -118,6 +170,7 @@ def choose_template_alternative(scene: Any, template: int, alternative: int) -> 
     the pins (synchronous, a few seconds) and the refined wire is written back to the scene;
     if the refinement fails (CoreMissing, RuntimeError, ValueError) the scene is unchanged.
     """
-    choice = plan_choice(scene, template, alternative)
+    scene = selection.scene_or_context(scene)
+    choice = plan_choice(scene, arguments.index("template", template), arguments.index("alternative", alternative))
     refined = refine(choice) if choice.refine_from is not None else None
     return apply_choice(scene, choice, refined)

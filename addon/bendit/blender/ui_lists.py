@@ -6,6 +6,8 @@ from typing import Any
 
 import bpy
 
+from . import templates
+
 
 class _Row:
     """Blender checks ``draw_item``'s arity, so the full signature is spelt out once here."""
@@ -58,13 +60,21 @@ def _score(score: float) -> str:
 class BENDIT_UL_templates(_Row, bpy.types.UIList):
     def draw_row(self, layout: Any, item: Any) -> None:
         layout.label(text=item.name, icon="MOD_CURVE")
-        layout.label(text=f"{_score(item.score)} (+{len(item.alternatives)})")
+        others = sum(not templates.is_itself(item, a) for a in item.alternatives)
+        layout.label(text=f"{_score(item.score)} (+{others})")
 
 
 class BENDIT_UL_alternatives(_Row, bpy.types.UIList):
+    """A template's alternatives with the parameters that tell one of a type from another; the
+    template's own instance, which the core lists among them, is left out."""
+
     def draw_row(self, layout: Any, item: Any) -> None:
-        layout.label(text=item.type)
+        layout.label(text=f"{item.type}  {templates.params_text(item.params_json)}")
         layout.label(text=_score(item.score))
+
+    def filter_items(self, _context: Any, data: Any, propname: str) -> tuple[list[int], list[int]]:
+        shown = self.bitflag_filter_item
+        return [0 if templates.is_itself(data, a) else shown for a in getattr(data, propname)], []
 
 
 CLASSES = (BENDIT_UL_rods, BENDIT_UL_markers, BENDIT_UL_cables, BENDIT_UL_guides,
