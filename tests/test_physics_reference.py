@@ -1076,3 +1076,30 @@ def test_a_wire_on_one_pin_hangs_along_gravity(tilt_deg, edges):
     x = np.asarray(pose["points"]["w"])
     hangs = math.degrees(math.atan2(-(x[-1, 2] - x[0, 2]), x[-1, 0] - x[0, 0]))
     assert hangs == pytest.approx(tilt_deg, rel=5e-3)
+
+
+@pytest.mark.parametrize("edges", [30, 60])
+def test_a_standoff_arm_inside_the_wire_turns_as_its_node_does(edges):
+    """Two tip cables on 5 mm standoffs to anchors 10 m off bend a cantilever by a uniform
+    moment M; two slack probe cables on standoffs at mid-span read their arm's turn, M (L/2)/EI.
+    The arm had turned with the next edge's frame: h/L too far (3.3 % at 30 edges)."""
+    from bendit.pipeline import simulate_spec
+
+    d, far, moment = 0.005, 10.0, 1e-3 * EI / LENGTH
+    half, pull = LENGTH / 2, moment / (2 * d)
+
+    def cable(name, s, offset, anchor):
+        return {"name": name, "attach": {"rod": "w", "s": s, "offset": offset}, "anchor": anchor}
+
+    spec = {"bendit_spec": 1, "material": {**MATERIAL, "density": 0.0},
+            "rods": [{"name": "w", "points": [[0, 0, 0], [LENGTH, 0, 0]], "segment_length": LENGTH / edges}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "cables": [cable("up", 1.0, [0, 0, d], [LENGTH + far, 0, d]),
+                       cable("down", 1.0, [0, 0, -d], [LENGTH - far, 0, -d]),
+                       cable("probe_up", 0.5, [0, 0, d], [half + far, 0, d]),
+                       cable("probe_down", 0.5, [0, 0, -d], [half + far, 0, -d])],
+            "poses": [{"name": "rest"}, {"name": "bent", "tensions": {"up": pull, "down": pull}}]}
+    rest, bent = (pose["cable_lengths"] for pose in simulate_spec(spec)["poses"])
+    # The upper arms lean towards +x, where the probes' anchors are: the upper probe shortens.
+    turn = ((rest["probe_up"] - bent["probe_up"]) - (rest["probe_down"] - bent["probe_down"])) / (2 * d)
+    assert turn == pytest.approx(moment * half / EI, rel=1e-3)

@@ -234,8 +234,11 @@ DesignProblem::ShapeChange DesignProblem::shape_change(const std::vector<ShapeMo
       const auto& pb = b.cables()[cable].points;
       c.whole = pa.size() != pb.size();
       for (size_t k = 0; k < pa.size() && !c.whole; ++k) {
-        c.whole = pa[k].node != pb[k].node || pa[k].frame_edge != pb[k].frame_edge;
-        c.cable_arms = c.cable_arms || (pa[k].arm - pb[k].arm).norm() > tol * (pa[k].arm.norm() + 1e-300);
+        c.whole = pa[k].node != pb[k].node || !pa[k].same_arm(pb[k]);
+        for (int f = 0; f < pa[k].num_frames && !c.whole; ++f) {
+          const Eigen::Vector3d& arm = pa[k].frames[f].arm;
+          c.cable_arms = c.cable_arms || (arm - pb[k].frames[f].arm).norm() > tol * (arm.norm() + 1e-300);
+        }
       }
     }
   }

@@ -456,17 +456,26 @@ void Model::build_cables(const ModelInput& input) {
       CablePoint cp;
       cp.node = nodes[p.node];
       if (p.offset.norm() > 0) {
-        cp.frame_edge = rod_edges_[p.rod][p.node < n - 1 ? p.node : n - 2];
-        const auto& en = edge_nodes_[cp.frame_edge];
-        const Vec3 t = (rest_positions_.row(en[1]) - rest_positions_.row(en[0])).normalized();
-        const Vec3 m1 = rest_d1_.row(cp.frame_edge).transpose();
-        cp.arm = Vec3(p.offset.dot(t), p.offset.dot(m1), p.offset.dot(t.cross(m1)));
-        theta_used[cp.frame_edge] = true;
+        for (const auto& [local_edge, weight] : arm_frames(p.rod, p.node)) {
+          ArmFrame& f = cp.frames[cp.num_frames++];
+          f.edge = rod_edges_[p.rod][local_edge];
+          f.weight = weight;
+          const auto& en = edge_nodes_[f.edge];
+          const Vec3 t = (rest_positions_.row(en[1]) - rest_positions_.row(en[0])).normalized();
+          const Vec3 m1 = rest_d1_.row(f.edge).transpose();
+          f.arm = Vec3(p.offset.dot(t), p.offset.dot(m1), p.offset.dot(t.cross(m1)));
+          theta_used[f.edge] = true;
+        }
       }
       // Two locations can meet at one node (guides moved to a template's end): the cable passes
       // that point once, as a zero-length segment has no direction to differentiate.
+      const auto same_offset = [&](const CablePoint& a) {
+        for (int k = 0; k < cp.num_frames; ++k)
+          if (a.frames[k].arm != cp.frames[k].arm) return false;
+        return true;
+      };
       const bool repeats = !cable.points.empty() && cable.points.back().node == cp.node &&
-                           cable.points.back().frame_edge == cp.frame_edge && cable.points.back().arm == cp.arm;
+                           cable.points.back().same_arm(cp) && same_offset(cable.points.back());
       if (!repeats) cable.points.push_back(cp);
     }
     cables_.push_back(cable);
@@ -474,6 +483,27 @@ void Model::build_cables(const ModelInput& input) {
   // An angle no energy depends on has no stiffness: hold it.
   for (int e = 0; e < num_edges(); ++e)
     if (!theta_used[e]) fixed_[theta_dof(e)] = true;
+}
+
+// The edges a standoff arm at local node `node` of `rod` turns with, and their shares: inside a
+// rod the rotation at a node interpolated between its two edges' (each turns as its midpoint
+// does; one edge's frame alone had turned an arm at mid-span h/L too far under a uniform
+// moment). A rod's end node turns with its end edge (a free end's edge twists as its end does;
+// its bend lags by half an edge, h/(2L); extrapolating from the last two edges overshot both),
+// and a clamp's node with its rigid edge; the far node of that edge blends it with the next.
+std::vector<std::pair<int, double>> Model::arm_frames(int rod, int node) const {
+  const auto& edges = rod_edges_[rod];
+  const int ne = static_cast<int>(edges.size());
+  const auto len = [&](int local) { return rest_edge_length_[edges[local]]; };
+  const bool clamped = std::any_of(input_.supports.begin(), input_.supports.end(), [&](const SupportInput& s) {
+    return s.type == SupportType::Clamp && s.rod == rod && s.node == node;
+  });
+  if (clamped || ne == 1) return {{node < ne ? node : ne - 1, 1.0}};  // its rigid edge (build_supports)
+  if (node > 0 && node < ne) {
+    const double a = len(node - 1), b = len(node);
+    return {{node - 1, b / (a + b)}, {node, a / (a + b)}};
+  }
+  return {{node == 0 ? 0 : ne - 1, 1.0}};
 }
 
 Eigen::MatrixX4d Model::default_stiffness() const {

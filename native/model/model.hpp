@@ -94,10 +94,25 @@ struct JunctionHalf {
   std::vector<int> sign;
 };
 
+// An edge whose material frame a standoff arm turns with, and its share of the arm's turn.
+struct ArmFrame {
+  int edge = -1;
+  double weight = 0;                              // the shares of a point sum to 1
+  Eigen::Vector3d arm = Eigen::Vector3d::Zero();  // the arm's components in (t, m1, m2) at rest
+};
+
 struct CablePoint {
   int node = 0;
-  int frame_edge = -1;                                  // -1: on the centreline
-  Eigen::Vector3d arm = Eigen::Vector3d::Zero();        // components in (t, m1, m2) at rest
+  // The arm turns with a blend of its node's two edges' frames (Model::arm_frames); none: the
+  // point is on the centreline.
+  int num_frames = 0;
+  std::array<ArmFrame, 2> frames{};
+  bool same_arm(const CablePoint& o) const {
+    if (num_frames != o.num_frames) return false;
+    for (int k = 0; k < num_frames; ++k)
+      if (frames[k].edge != o.frames[k].edge || frames[k].weight != o.frames[k].weight) return false;
+    return true;
+  }
 };
 
 struct Cable {
@@ -188,6 +203,7 @@ class Model {
   void place_halves(const std::vector<int>& clamp_node_of_edge, const std::vector<bool>& free_end);
   std::vector<WallShare> wall_shares(const std::vector<int>& clamp_node_of_edge) const;
   void build_cables(const ModelInput& input);
+  std::vector<std::pair<int, double>> arm_frames(int rod, int node) const;
 
   ModelInput input_;
   Material material_;

@@ -9,67 +9,87 @@
 namespace bendit {
 namespace {
 
-// Standoff point x_node + R(t, m1, m2) arm, as a function of (x_a, x_b, theta) of its edge.
+// One edge's part of a standoff arm: R(t, m1, m2) arm, as a function of (x_a, x_b, theta) of
+// that edge, with its Jacobian and (if asked) its Hessian per coordinate.
+struct ArmPart {
+  Vec3 arm;
+  Eigen::Matrix<double, 3, 7> jacobian;
+  std::array<Eigen::Matrix<double, 7, 7>, 3> hessian;
+};
+
 // Position and Jacobian only, in closed form at the chart origin: dt/de = (I - t t^T)/|e|,
 // dm_i/de = -t m_i^T / |e| (parallel transport), dm1/dtheta = m2, dm2/dtheta = -m1.
-RoutePoint arm_point_first_order(const Model& m, const State& s, const CablePoint& cp) {
-  const auto& en = m.edge_nodes()[cp.frame_edge];
-  const int theta = m.theta_dof(cp.frame_edge);
-  RoutePoint rp;
-  rp.dofs = {3 * en[0], 3 * en[0] + 1, 3 * en[0] + 2, 3 * en[1], 3 * en[1] + 1, 3 * en[1] + 2, theta};
+ArmPart arm_part_first_order(const Model& m, const State& s, const ArmFrame& f) {
+  const auto& en = m.edge_nodes()[f.edge];
   const Vec3 xa = s.q.segment<3>(3 * en[0]), xb = s.q.segment<3>(3 * en[1]);
   const double len = (xb - xa).norm();
-  const Vec3 t = s.tangent.row(cp.frame_edge).transpose();
-  const Vec3 d1 = s.ref_d1.row(cp.frame_edge).transpose();
+  const Vec3 t = s.tangent.row(f.edge).transpose();
+  const Vec3 d1 = s.ref_d1.row(f.edge).transpose();
   Vec3 m1, m2;
-  material_frame(d1, Vec3(t.cross(d1)), s.q[theta], m1, m2);
-  rp.position = (cp.node == en[0] ? xa : xb) + cp.arm[0] * t + cp.arm[1] * m1 + cp.arm[2] * m2;
-  const Mat3 d_de = (cp.arm[0] * (Mat3::Identity() - t * t.transpose()) - cp.arm[1] * t * m1.transpose() -
-                     cp.arm[2] * t * m2.transpose()) / len;
-  rp.jacobian.resize(3, 7);
-  rp.jacobian.block<3, 3>(0, 0) = -d_de;
-  rp.jacobian.block<3, 3>(0, 3) = d_de;
-  rp.jacobian.block<3, 3>(0, cp.node == en[0] ? 0 : 3) += Mat3::Identity();
-  rp.jacobian.col(6) = cp.arm[1] * m2 - cp.arm[2] * m1;
-  return rp;
+  material_frame(d1, Vec3(t.cross(d1)), s.q[m.theta_dof(f.edge)], m1, m2);
+  ArmPart part;
+  part.arm = f.arm[0] * t + f.arm[1] * m1 + f.arm[2] * m2;
+  const Mat3 d_de = (f.arm[0] * (Mat3::Identity() - t * t.transpose()) - f.arm[1] * t * m1.transpose() -
+                     f.arm[2] * t * m2.transpose()) / len;
+  part.jacobian << -d_de, d_de, f.arm[1] * m2 - f.arm[2] * m1;
+  return part;
 }
 
-// The arm x_node + R(t, m1, m2) arm with its exact Hessian. The arm R depends on the edge
-// vector e = x_b - x_a and theta only, so its dual numbers run over those 4 inputs (a third of
-// the cost over all 7) and the Hessian maps to (x_a, x_b, theta) by d e = d x_b - d x_a.
-RoutePoint arm_point(const Model& m, const State& s, const CablePoint& cp, bool with_hessian) {
-  if (!with_hessian) return arm_point_first_order(m, s, cp);
+// The same with its exact Hessian. The arm depends on the edge vector e = x_b - x_a and theta
+// only, so its dual numbers run over those 4 inputs (a third of the cost over all 7) and the
+// Hessian maps to (x_a, x_b, theta) by d e = d x_b - d x_a.
+ArmPart arm_part(const Model& m, const State& s, const ArmFrame& f) {
   using D4 = Dual2<4>;
-  const auto& en = m.edge_nodes()[cp.frame_edge];
-  const int theta = m.theta_dof(cp.frame_edge);
-  RoutePoint rp;
-  rp.dofs = {3 * en[0], 3 * en[0] + 1, 3 * en[0] + 2, 3 * en[1], 3 * en[1] + 1, 3 * en[1] + 2, theta};
+  const auto& en = m.edge_nodes()[f.edge];
   const Vec3 xa = s.q.segment<3>(3 * en[0]), xb = s.q.segment<3>(3 * en[1]);
   Vec3T<D4> d;
   for (int c = 0; c < 3; ++c) d[c] = D4::variable(xb[c] - xa[c], c);
-  const D4 th = D4::variable(s.q[theta], 3);
+  const D4 th = D4::variable(s.q[m.theta_dof(f.edge)], 3);
   const Vec3T<D4> t = d / sqrt(d.dot(d));
-  const Vec3T<D4> t0 = s.tangent.row(cp.frame_edge).transpose().cast<D4>();
-  const Vec3T<D4> d1 = parallel_transport(Vec3T<D4>(s.ref_d1.row(cp.frame_edge).transpose().cast<D4>()), t0, t);
+  const Vec3T<D4> t0 = s.tangent.row(f.edge).transpose().cast<D4>();
+  const Vec3T<D4> d1 = parallel_transport(Vec3T<D4>(s.ref_d1.row(f.edge).transpose().cast<D4>()), t0, t);
   const Vec3T<D4> d2 = t.cross(d1);
   Vec3T<D4> m1, m2;
   material_frame(d1, d2, th, m1, m2);
-  const Vec3T<D4> arm = D4(cp.arm[0]) * t + D4(cp.arm[1]) * m1 + D4(cp.arm[2]) * m2;
-  const int base = cp.node == en[0] ? 0 : 3;
-  rp.jacobian = Eigen::Matrix<double, 3, 7>::Zero();
+  const Vec3T<D4> arm = D4(f.arm[0]) * t + D4(f.arm[1]) * m1 + D4(f.arm[2]) * m2;
+  ArmPart part;
   for (int c = 0; c < 3; ++c) {
-    rp.position[c] = (base == 0 ? xa : xb)[c] + arm[c].v;
+    part.arm[c] = arm[c].v;
     const Eigen::Vector4d& g = arm[c].g;
-    rp.jacobian.block<1, 3>(c, 0) = -g.head<3>().transpose();
-    rp.jacobian.block<1, 3>(c, 3) = g.head<3>().transpose();
-    rp.jacobian(c, 6) = g[3];
-    rp.jacobian(c, base + c) += 1;
+    part.jacobian.block<1, 3>(c, 0) = -g.head<3>().transpose();
+    part.jacobian.block<1, 3>(c, 3) = g.head<3>().transpose();
+    part.jacobian(c, 6) = g[3];
     const Eigen::Matrix4d& h = arm[c].h;
-    Eigen::MatrixXd& out = rp.hessian[c];
-    out.resize(7, 7);
     const Mat3 hee = h.topLeftCorner<3, 3>();
     const Vec3 het = h.topRightCorner<3, 1>();
-    out << hee, -hee, -het, -hee, hee, het, -het.transpose(), het.transpose(), h(3, 3);
+    part.hessian[c] << hee, -hee, -het, -hee, hee, het, -het.transpose(), het.transpose(), h(3, 3);
+  }
+  return part;
+}
+
+// x_node + sum_k w_k R_k arm_k over the point's frames. Dofs: the node's, then each frame's
+// (x_a, x_b, theta); a dof may repeat (the node is an end of each edge): its entries add up.
+RoutePoint arm_point(const Model& m, const State& s, const CablePoint& cp, bool with_hessian) {
+  const int n = 3 + 7 * cp.num_frames;
+  RoutePoint rp;
+  rp.dofs = {3 * cp.node, 3 * cp.node + 1, 3 * cp.node + 2};
+  rp.position = s.q.segment<3>(3 * cp.node);
+  rp.jacobian = Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, n);
+  rp.jacobian.leftCols<3>().setIdentity();
+  if (with_hessian)
+    for (auto& h : rp.hessian) h = Eigen::MatrixXd::Zero(n, n);
+  for (int k = 0; k < cp.num_frames; ++k) {
+    const ArmFrame& f = cp.frames[k];
+    const auto& en = m.edge_nodes()[f.edge];
+    for (const int node : en)
+      for (int c = 0; c < 3; ++c) rp.dofs.push_back(3 * node + c);
+    rp.dofs.push_back(m.theta_dof(f.edge));
+    const ArmPart part = with_hessian ? arm_part(m, s, f) : arm_part_first_order(m, s, f);
+    const int at = 3 + 7 * k;
+    rp.position += f.weight * part.arm;
+    rp.jacobian.middleCols<7>(at) = f.weight * part.jacobian;
+    if (with_hessian)
+      for (int c = 0; c < 3; ++c) rp.hessian[c].block<7, 7>(at, at) = f.weight * part.hessian[c];
   }
   return rp;
 }
@@ -119,7 +139,7 @@ void add_length_gradient(const Route& r, double scale, Eigen::VectorXd& g) {
 }  // namespace
 
 RoutePoint route_point(const Model& m, const State& s, const CablePoint& cp, bool with_hessian) {
-  if (cp.frame_edge >= 0) return arm_point(m, s, cp, with_hessian);
+  if (cp.num_frames > 0) return arm_point(m, s, cp, with_hessian);
   RoutePoint rp;
   rp.position = s.q.segment<3>(3 * cp.node);
   rp.dofs = {3 * cp.node, 3 * cp.node + 1, 3 * cp.node + 2};
@@ -156,13 +176,15 @@ void add_cable_hessian(const Model& m, const State& s, const PoseParams& p, Hess
     const int np = static_cast<int>(r.points.size());
     // One block per segment k -> k+1 (k + 1 == np: the anchor), holding point k's arm
     // curvature too: the Hessian couples neighbouring route points only.
-    // At most two points of 7 dofs each: the blocks live on the stack (this runs every Newton step).
-    using Local = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 14, 14>;
-    using Block = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 7, 7>;
+    // At most two points of kPointDofs each (11 distinct): the blocks live on the stack (this
+    // runs every Newton step).
+    constexpr int kPointDofs = 17, kDistinct = 22;
+    using Local = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kDistinct, kDistinct>;
+    using Block = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kPointDofs, kPointDofs>;
     for (int k = 0; k < np; ++k) {
       const int last = std::min(k + 1, np - 1);
-      std::array<int, 14> dofs{};
-      std::array<std::array<int, 7>, 2> where{};  // local index of each point's dofs
+      std::array<int, 2 * kPointDofs> dofs{};
+      std::array<std::array<int, kPointDofs>, 2> where{};  // local index of each point's dofs
       int n = 0;
       for (int j = k; j <= last; ++j)
         for (size_t a = 0; a < r.points[j].dofs.size(); ++a) {

@@ -1,6 +1,7 @@
 // Cables as the potential tau * (route length): attachment -> guides -> anchor (method.md §2).
-// A route point may sit on a rigid standoff arm that turns with its edge's material frame;
-// its exact Hessian in the time-parallel chart comes from second-order dual numbers.
+// A route point may sit on a rigid standoff arm that turns with its node's edges' material
+// frames (blended, Model::arm_frames); its exact Hessian in the time-parallel chart comes from
+// second-order dual numbers.
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Sparse>
@@ -15,7 +16,7 @@ namespace bendit {
 
 struct RoutePoint {
   Vec3 position;
-  std::vector<int> dofs;                 // 3 (centreline) or 7 (arm: x_a, x_b, theta)
+  std::vector<int> dofs;                 // 3: the node's; on an arm also 7 per frame (x_a, x_b, theta)
   Eigen::Matrix<double, 3, Eigen::Dynamic> jacobian;
   std::array<Eigen::MatrixXd, 3> hessian;  // per coordinate, dofs x dofs (empty on centreline)
 };

@@ -55,12 +55,11 @@ Eigen::SparseMatrix<double> topology_pattern(const Model& m, const std::vector<i
     couple(dofs);
   }
   const auto add_point = [&](const CablePoint& cp) {
-    if (cp.frame_edge < 0) {
-      add_node(cp.node);
-    } else {
-      add_node(m.edge_nodes()[cp.frame_edge][0]);
-      add_node(m.edge_nodes()[cp.frame_edge][1]);
-      dofs.push_back(m.theta_dof(cp.frame_edge));
+    add_node(cp.node);
+    for (int k = 0; k < cp.num_frames; ++k) {
+      add_node(m.edge_nodes()[cp.frames[k].edge][0]);
+      add_node(m.edge_nodes()[cp.frames[k].edge][1]);
+      dofs.push_back(m.theta_dof(cp.frames[k].edge));
     }
   };
   for (const auto& cable : m.cables())
