@@ -113,7 +113,7 @@ def build_model(spec: dict[str, Any], polylines: list[np.ndarray] | None = None,
             corner = math.radians(rod.get("corner_angle_deg", CORNER_ANGLE_DEG))
             given = np.asarray(rod["points"], float)
             length = float(np.linalg.norm(np.diff(given, axis=0), axis=1).sum())
-            zones = rod_zones(spec, rod["name"], length, rod["segment_length"])
+            zones = rod_zones(spec, rod["name"], rod["points"], rod["segment_length"])
             locations = rod_locations(spec, rod["name"], length, rod["segment_length"], zones)
             p, s = _native.resample_polyline(given, rod["segment_length"], corner, np.asarray(locations, float),
                                              np.asarray(zones, float).reshape(-1, 3))

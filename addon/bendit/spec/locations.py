@@ -21,6 +21,9 @@ m = 2; 0.19 % now). Closer than ZONE_NEAREST segments it acts at the wall.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+from itertools import pairwise
 from typing import Any
 
 CLAMP_CLEARANCE = 2.0  # local segments either side of a clamp where the edges stay even
@@ -44,9 +47,18 @@ def located(spec: Any) -> list[tuple[int, dict[str, Any]]]:
             + [(MARKER, p) for p in _objects(spec, "markers")])
 
 
-def rod_zones(spec: Any, rod: Any, rod_length: float, segment: float) -> list[tuple[float, float, float]]:
+Zone = tuple[float, float, float]  # s of the clamp, s of the location, edge length (m)
+
+
+def rod_zones(spec: Any, rod: Any, points: Sequence[Sequence[float]], segment: float) -> list[Zone]:
     """(s of the clamp, s of the location, edge length in m) of each zone of fine edges on
-    ``rod``; safe on raw specs (validation counts their edges)."""
+    ``rod`` drawn through ``points``; safe on raw specs (validation counts their edges). A rod
+    whose segment is at least its longest edge is taken as drawn (a design result's, whose
+    nodes are the designed wire's: simulated again it must reproduce them), and gets none."""
+    edges = [math.dist(a, b) for a, b in pairwise(points)]
+    if not edges or segment >= max(edges):
+        return []
+    rod_length = sum(edges)
     on_rod = [(priority, p) for priority, p in located(spec) if p.get("rod") == rod and _fraction(p) is not None]
     clamps = [_fraction(p) for priority, p in on_rod if priority == SUPPORT and p.get("type") == "clamp"]
     zones = []
@@ -60,7 +72,7 @@ def rod_zones(spec: Any, rod: Any, rod_length: float, segment: float) -> list[tu
 
 
 def rod_locations(spec: dict[str, Any], rod: str, rod_length: float, segment: float,
-                  zones: list[tuple[float, float, float]]) -> list[float]:
+                  zones: list[Zone]) -> list[float]:
     """The arc-length fractions of a normalised spec's locations on ``rod``, by priority."""
     on_rod = [(priority, p) for priority, p in located(spec) if p["rod"] == rod]
     clamps = [float(p["s"]) for priority, p in on_rod if priority == SUPPORT and p["type"] == "clamp"]

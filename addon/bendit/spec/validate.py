@@ -191,8 +191,7 @@ def _check_edge_count(spec: dict[str, object], report: Report) -> None:
             segment = default_segment_length(points, length, corner)
         if is_finite(segment) and segment > 0 and is_finite(corner):
             # Each location kept splits a piece: one edge more at most; a zone by a clamp: its own.
-            rod_length = sum(math.dist(a, b) for a, b in pairwise(points))
-            zones = rod_zones(spec, rod.get("name"), rod_length, segment)
+            zones = rod_zones(spec, rod.get("name"), points, segment)
             extra = _located_on(spec, rod.get("name")) + ZONE_EDGES * len(zones)
             counts.append((_resampled_edges(points, segment, corner) + extra, i, given))
     total = sum(edges for edges, _, _ in counts)
