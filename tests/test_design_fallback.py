@@ -1,7 +1,8 @@
 """When the design's fabricable wire misses the targets by more than the input wire, in the mean
 and at the worst marker, the input wire is the result (design_run._worse_than_input); never
-with template pins, which are the user's choice. Where the fabricable templates lose most of what
-the generic ones reached, a note says so (fabricable_tries.lost_to_matches)."""
+with template pins, which are the user's choice: a note says so instead. Where the fabricable
+templates lose most of what the generic ones reached, a note says so
+(fabricable_tries.lost_to_matches)."""
 
 from __future__ import annotations
 
@@ -41,10 +42,21 @@ def test_the_input_wire_wins_only_when_the_design_is_worse_in_both(final, expect
         assert note in only
 
 
-def test_template_pins_keep_the_design():
+def test_template_pins_keep_the_design_with_a_note_when_it_is_worse_in_both():
+    # It had been kept silently, though worse than the input wire on both counts.
     notes: list[str] = []
     pins = [{"rod": "w", "slot": 0, "type": "T3"}]
     assert not _worse_than_input(_spec(pins), _outcome(0.02, [0.05]), _outcome(0.004, [0.008]), notes)
+    (only,) = notes
+    assert "pinned fabricable design misses the targets by more than the input wire" in only
+    assert "max 50.00 mm against 8.00 mm, mean 20.00 mm against 4.00 mm" in only
+    assert "options.template_pins" in only
+
+
+def test_template_pins_better_than_the_input_wire_get_no_note():
+    notes: list[str] = []
+    pins = [{"rod": "w", "slot": 0, "type": "T3"}]
+    assert not _worse_than_input(_spec(pins), _outcome(0.002, [0.004]), _outcome(0.004, [0.008]), notes)
     assert notes == []
 
 

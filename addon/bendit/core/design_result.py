@@ -77,10 +77,10 @@ def spec_coils(spec: dict[str, Any], rod: int) -> list[dict[str, Any]]:
 def wire_fabricable(built: BuiltModel, slots: list[SlotResult], notes: list[str]) -> bool:
     """Whether a bender makes the model's rest wire with these templates in it (or, without
     any, the coils its spec lists): every template's own checks, then every bend and straight
-    against the machine (a coil's stretch as its chord); each problem goes to ``notes``."""
+    against the machine (a coil's stretch as its chord), and no two stretches closer than the
+    wire's diameter; each problem goes to ``notes``."""
     from ..fabrication.coils import collapse_coils, rod_coils
-    from ..fabrication.errors import FabricationError
-    from ..fabrication.polyline_bends import check_fabricable, merge_collinear
+    from ..fabrication.polyline_bends import fabrication_problems, merge_collinear
 
     machine = template_machine(built.spec)
     problems = template_problems(built.spec, slots)
@@ -92,11 +92,10 @@ def wire_fabricable(built: BuiltModel, slots: list[SlotResult], notes: list[str]
         coils = rod_coils({"templates": listed}, r)
         chords, _ = collapse_coils(np.asarray(pts, float), coils)
         merged, _ = merge_collinear(chords)
-        try:
-            check_fabricable(merged, math.radians(machine["alpha_max_deg"]), machine["d_min"])
-        except FabricationError as exc:
-            notes.append(f"rod '{name}': {exc}")
-            ok = False
+        found = fabrication_problems(merged, math.radians(machine["alpha_max_deg"]), machine["d_min"],
+                                     clearance=2 * built.spec["material"]["radius"])
+        notes += [f"rod '{name}': {message}" for _, message in found]
+        ok = ok and not found
     return ok
 
 

@@ -163,9 +163,8 @@ def _worse_than_input(spec: dict[str, Any], final: StageOutcome, baseline: Stage
                       notes: list[str]) -> bool:
     """Whether the fabricable wire misses the targets by more than the input wire does, in the
     mean and at the worst marker (a repair that found an equilibrium only with slack cables,
-    say), so that the input wire is the better one to make; never with template pins."""
-    if spec["options"]["template_pins"]:
-        return False
+    say), so that the input wire is the better one to make; never with template pins (the
+    user's choice, kept with a note)."""
     worst = [float(np.max(s.evaluation.error_max, initial=0.0)) for s in (final, baseline)]
     means = [float(s.evaluation.error_mean) for s in (final, baseline)]
     worse_max, worse_mean = worst[0] > worst[1], means[0] > means[1]
@@ -175,6 +174,11 @@ def _worse_than_input(spec: dict[str, Any], final: StageOutcome, baseline: Stage
             notes.append(f"the fabricable design's {kind} error ({1e3 * ours:.2f} mm) is above the input "
                          f"wire's ({1e3 * theirs:.2f} mm); it is kept for its lower {other} error")
     if not (worse_max and worse_mean):
+        return False
+    if spec["options"]["template_pins"]:  # no fall-back: the pins are the user's choice
+        notes.append(f"the pinned fabricable design misses the targets by more than the input wire (max "
+                     f"{1e3 * worst[0]:.2f} mm against {1e3 * worst[1]:.2f} mm, mean {1e3 * means[0]:.2f} "
+                     f"mm against {1e3 * means[1]:.2f} mm); it is kept, as options.template_pins asks")
         return False
     notes.append(f"the fabricable templates miss the targets by more than the input wire (max "
                  f"{1e3 * worst[0]:.2f} mm against {1e3 * worst[1]:.2f} mm): the result is the input wire "

@@ -130,7 +130,8 @@ def _straightened(built: BuiltModel, generic: ShapeOutcome, unbuildable: ShapeOu
 
 
 def _pins_at_problems(shape: ShapeOutcome) -> list[dict[str, Any]]:
-    """T0 pins ({rod, slot, type}) for the slots within d_min of a bend that breaks a limit."""
+    """T0 pins ({rod, slot, type}) for the slots within d_min of a bend that breaks a limit (or of
+    a stretch the wire passes too close to)."""
     from ..fabrication.coils import collapse_coils, rod_coils
     from ..fabrication.polyline_bends import fabrication_problems, merge_collinear
 
@@ -142,9 +143,10 @@ def _pins_at_problems(shape: ShapeOutcome) -> list[dict[str, Any]]:
         merged, _ = merge_collinear(collapse_coils(np.asarray(pts, float), coils)[0])
         arc = arc_lengths(pts)
         reach = machine["d_min"] / arc[-1]
+        problems = fabrication_problems(merged, math.radians(machine["alpha_max_deg"]), machine["d_min"],
+                                        clearance=2 * built.spec["material"]["radius"])
         where = [arc[int(np.argmin(np.linalg.norm(pts - merged[k], axis=1)))] / arc[-1]
-                 for vertices, _ in fabrication_problems(merged, math.radians(machine["alpha_max_deg"]),
-                                                         machine["d_min"]) for k in vertices]
+                 for vertices, _ in problems for k in vertices]
         for index, slot in enumerate(slots):
             a, b = slot.rest_span or (slot.s_start, slot.s_end)
             if slot.template != "T0" and any(a - reach <= s <= b + reach for s in where):

@@ -67,23 +67,26 @@ def rod_coils(rod: dict[str, Any], rod_index: int) -> list[Coil]:
     return coils
 
 
+# Order of entries at one s: a kept original vertex, then a coil's end, then the next coil's
+# start, so back-to-back coils each keep their own chord and a start is found by its rank.
+_ORIGINAL, _COIL_END, _COIL_START = 0, 1, 2
+
+
 def collapse_coils(points: Points, coils: list[Coil]) -> tuple[Points, list[int]]:
     """Replace each coil's stretch of the polyline by its chord.
 
     Returns the new points and, per coil, the index of the chord's first vertex.
     """
     fractions = arc_fractions(points)
-    entries: list[tuple[float, int, np.ndarray]] = []  # (s, 0 = original / 1 = coil, point)
+    entries: list[tuple[float, int, np.ndarray]] = []  # (s, rank, point)
     for s, point in zip(fractions, points, strict=True):
         if not any(coil.s_start < s < coil.s_end for coil in coils):
-            entries.append((float(s), 0, point))
-    starts = []
+            entries.append((float(s), _ORIGINAL, point))
     for coil in coils:
-        entries.append((coil.s_start, 1, point_at_fraction(points, coil.s_start)))
-        entries.append((coil.s_end, 1, point_at_fraction(points, coil.s_end)))
+        entries.append((coil.s_start, _COIL_START, point_at_fraction(points, coil.s_start)))
+        entries.append((coil.s_end, _COIL_END, point_at_fraction(points, coil.s_end)))
     entries.sort(key=lambda entry: (entry[0], entry[1]))
     collapsed = np.array([entry[2] for entry in entries])
-    for coil in coils:
-        starts.append(next(i for i, entry in enumerate(entries)
-                           if entry[1] == 1 and entry[0] == coil.s_start))
+    starts = [next(i for i, (s, rank, _) in enumerate(entries) if rank == _COIL_START and s == coil.s_start)
+              for coil in coils]
     return collapsed, starts

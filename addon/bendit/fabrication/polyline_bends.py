@@ -13,6 +13,7 @@ from collections.abc import Collection
 
 import numpy as np
 
+from .clearance import close_passes
 from .errors import FabricationError
 from .geometry import Points, edge_lengths, turning_angle
 from .pin_radius import setback
@@ -166,23 +167,25 @@ def bend_numbers(angles: list[float]) -> list[int | None]:
 
 
 def check_fabricable(
-    points: Points, alpha_max: float, d_min: float, pin_radius: float = 0.0
+    points: Points, alpha_max: float, d_min: float, pin_radius: float = 0.0, clearance: float = 0.0
 ) -> None:
     """Raise FabricationError naming the first bend that breaks a limit (fabrication_problems)."""
-    problems = fabrication_problems(points, alpha_max, d_min, pin_radius)
+    problems = fabrication_problems(points, alpha_max, d_min, pin_radius, clearance)
     if problems:
         raise FabricationError(problems[0][1])
 
 
 def fabrication_problems(
-    points: Points, alpha_max: float, d_min: float, pin_radius: float = 0.0
+    points: Points, alpha_max: float, d_min: float, pin_radius: float = 0.0, clearance: float = 0.0
 ) -> list[tuple[list[int], str]]:
     """Every broken limit: the vertices of the bends involved and a message naming the bend.
 
     Every bend ≤ α_max; every straight between two bends ≥ d_min (the sharp-corner length, as
     the optimiser constrains it; straight vertices such as a coil's ends are not bends); the
     end straights are not limited. With a pin radius R the straight left between the two arcs,
-    ℓ − R·tan(θ₁/2) − R·tan(θ₂/2), must stay ≥ 0.
+    ℓ − R·tan(θ₁/2) − R·tan(θ₂/2), must stay ≥ 0. With a ``clearance`` (the wire's diameter)
+    no two stretches may pass closer than it (clearance.close_passes): one problem naming the
+    closest pass, with the vertices of every close one.
     """
     angles = bend_angles(points)
     numbers = bend_numbers(angles)
@@ -203,4 +206,15 @@ def fabrication_problems(
             problems.append(([first, second], f"bend {number}: the straight before it is {length * 1e3:.2f} mm, "
                                               f"too short for the arcs of pin radius {pin_radius * 1e3:.2f} mm "
                                               f"({(length - arcs) * 1e3:.2f} mm left)"))
-    return problems
+    return problems + _crossing_problems(points, clearance)
+
+
+def _crossing_problems(points: Points, clearance: float) -> list[tuple[list[int], str]]:
+    passes = close_passes(points, clearance)
+    if not passes:
+        return []
+    i, j, distance, at_i, at_j = min(passes, key=lambda p: p[2])
+    vertices = sorted({v for i, j, *_ in passes for v in (i, i + 1, j, j + 1)})
+    more = f" (and {len(passes) - 1} more close pairs of edges)" if len(passes) > 1 else ""
+    return [(vertices, f"the wire passes {distance * 1e3:.2f} mm from itself, {at_i * 1e3:.1f} and "
+                       f"{at_j * 1e3:.1f} mm along it, closer than its diameter {clearance * 1e3:.2f} mm{more}")]

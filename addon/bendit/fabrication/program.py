@@ -116,7 +116,8 @@ def bend_program(rod: dict[str, Any], rod_index: int, machine: Machine) -> BendP
         points, outgoing = round_corners(points, machine.alpha_max, machine.d_min)
     except FabricationError as exc:
         raise FabricationError(f"{where}: {exc}") from None
-    problems = fabrication_problems(points, machine.alpha_max, machine.d_min, machine.pin_radius)
+    problems = fabrication_problems(points, machine.alpha_max, machine.d_min, machine.pin_radius,
+                                    2 * machine.wire_radius)
     if problems:  # one line each, as the CLI reports invalid input
         raise FabricationError("\n".join(f"{where}: {message}" for _, message in problems))
     steps = _steps(points, is_planar(points))
