@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import json
+import re
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -78,9 +79,10 @@ def _finger_both_ways(algorithm: str) -> tuple[dict, dict]:
 
 @pytest.fixture(scope="module")
 def finger_both_ways() -> tuple[dict, dict]:
-    # The default by_stage: the case where the wire's picks are measured to win under mechanics
-    # revision 5 (coils T9 and T10, 3.98 mm against the retrieved 5.23 mm). Which case wins moves
-    # with the optimiser's path: under revision 4 only MMA's did, and MMA's now ties (5.24 mm).
+    # The default by_stage. Which try wins moves with the optimiser's path: the wire's picks won
+    # under mechanics revision 5 (coils T9 and T10, 3.98 mm against the retrieved 5.23 mm), MMA's
+    # tied, and since standoff arms turn with their node the retrieved picks win (4.87 mm against
+    # 5.18). So this checks what the option promises, not who wins.
     return _finger_both_ways("by_stage")
 
 
@@ -91,13 +93,13 @@ def test_the_wire_choice_is_kept_only_where_it_ends_better():
     assert kept == (wire["summary"]["error_max"] < retrieved["summary"]["error_max"]), wire["notes"]
 
 
-def test_on_the_finger_the_wire_choice_ends_better_and_says_so(finger_both_ways):
+def test_on_the_finger_the_wire_choice_reports_both_tries_and_keeps_the_better(finger_both_ways):
     retrieved, wire = finger_both_ways
     assert wire["summary"]["fabricable"] and wire["summary"]["max_stress_ratio"] <= 1
-    # Kept only where better: it ends below the retrieved design (3.98 against 5.23 mm; under
-    # revision 4, with MMA, 2.49 against 2.56 mm).
-    assert wire["summary"]["error_max"] < retrieved["summary"]["error_max"]
-    assert any("picks chosen in the wire were kept" in n for n in wire["notes"]), wire["notes"]
-    types = [t["type"] for t in wire["rods"][0]["templates"]]
-    assert types != [t["type"] for t in retrieved["rods"][0]["templates"]]
+    (note,) = [n for n in wire["notes"] if "chosen in the wire" in n]
+    found = re.search(r"max error ([0-9.]+) mm chosen in the wire, ([0-9.]+) mm retrieved", note)
+    assert found, note
+    in_wire, by_retrieval = float(found[1]), float(found[2])
+    assert by_retrieval == pytest.approx(retrieved["summary"]["error_max"] * 1e3, abs=0.006)
+    assert wire["summary"]["error_max"] * 1e3 == pytest.approx(min(in_wire, by_retrieval), abs=0.006)
     assert np.isclose(wire["stages"][-1]["error_max"], wire["summary"]["error_max"])
