@@ -1,9 +1,9 @@
 """Issue 4's acceptance on the three example specs, run with their own options (all stages,
 default iterations): fabricable, within yield, every stage recorded, and the final max error at
-most a quarter of the input baseline's. The finger (46.5 -> 4.4 mm) and the lamp (7.6 -> 1.2
-mm) meet it (mechanics revision 7); the dinosaur leg does not (strict xfail: a pass is reported,
+most a quarter of the input baseline's. The finger (46.5 -> 4.9 mm) and the lamp (7.5 -> 1.1
+mm) meet it (mechanics revision 8); the dinosaur leg does not (strict xfail: a pass is reported,
 so the marker must then go). A branching character (a body and two arms joined at its top: three ends at one joint,
-a cable and a hand weight on each arm) is held to the same (15.1 -> 0.93 mm)."""
+a cable and a hand weight on each arm) is held to the same (15.0 -> 1.00 mm)."""
 
 from __future__ import annotations
 
@@ -42,7 +42,7 @@ def test_all_stages_give_a_fabricable_wire_within_yield(name):
 @pytest.mark.parametrize("name", [
     "finger",
     pytest.param("dino_leg", marks=pytest.mark.xfail(
-        strict=True, reason="7.0 -> 2.00 mm (bar 1.76); Stage 1 1.3, generic 2.26 (paper: 11.7 -> 3.9)")),
+        strict=True, reason="7.1 -> 3.13 mm (bar 1.78); Stage 1 2.8, generic 3.3 (paper: 11.7 -> 3.9)")),
     "lamp",
     "branching_character",
 ])
