@@ -52,6 +52,14 @@ def test_svg_export_draws_planar_pieces_and_the_overview(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["overview.svg", "zig.svg"]
 
 
+def test_svg_named_as_a_file_is_the_prefix_of_several_rods_even_where_one_is_drawn(tmp_path):
+    # Only the planar "zig" gets a drawing; "lamp.svg" had been taken as its own file name,
+    # where lra made lamp_zig.csv and lamp_<other>.csv (audit).
+    assert main(["export", _write(tmp_path, _two_rods()), "--format", "svg", "-o", str(tmp_path / "lamp.svg"),
+                 "--quiet"]) == 0
+    assert sorted(p.name for p in tmp_path.glob("lamp*")) == ["lamp_overview.svg", "lamp_zig.svg"]
+
+
 def test_gcode_and_diwire_exports(tmp_path):
     path = _write(tmp_path, _two_rods())
     assert main(["export", path, "--format", "gcode", "-o", str(tmp_path / "g"), "--quiet"]) == 0

@@ -168,6 +168,17 @@ def test_an_output_named_as_a_file_of_the_format_is_that_file(output, names, res
     assert [str(item.path) for item in planned] == paths
 
 
+def test_a_file_of_the_format_is_a_prefix_for_several_rods_even_if_one_gets_a_drawing(tmp_path, monkeypatch):
+    # rods a (planar) and b (spatial): -o out/lamp.svg had written lamp.svg for a, as for a one-rod result.
+    from bendit.fabrication import output_files
+
+    monkeypatch.chdir(tmp_path)
+    planned = output_files.plan_files("out/lamp.svg", ["a"], "svg", ["overview"], rods=2)
+    assert [str(item.path) for item in planned] == ["out/lamp_overview.svg", "out/lamp_a.svg"]
+    one = output_files.plan_files("out/lamp.svg", ["a"], "svg", ["overview"], rods=1)
+    assert [str(item.path) for item in one] == ["out/lamp_overview.svg", "out/lamp.svg"]
+
+
 def test_export_of_one_rod_to_a_file_name_writes_that_file(tmp_path):
     out = tmp_path / "made" / "program.csv"
     assert main(["export", _result(tmp_path, "zig"), "--format", "lra", "-o", str(out), "--quiet"]) == 0

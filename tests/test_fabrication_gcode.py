@@ -97,7 +97,7 @@ def test_a_line_break_in_the_rod_name_stays_inside_the_header_comment(breaker):
     rows, _ = _gcode(ZIGZAG)
     machine = Machine(d_min=0.007, alpha_max=math.radians(120), wire_radius=0.0005)
     text = gcode_program(f"zig{breaker}G1 X500 F9000", rows, machine)
-    assert text.splitlines()[:3] == ["; Bend-It bend program, rod zig G1 X500 F9000", "G21", "G91"]
+    assert text.splitlines()[:3] == ["; Bend-It bend program, rod zig_G1 X500 F9000", "G21", "G91"]
     assert [line.text for line in program_lines(text)][:2] == ["G21", "G91"]
 
 
@@ -106,13 +106,26 @@ def test_every_line_fits_grbls_80_byte_buffer_with_a_long_multibyte_name():
     machine = Machine(d_min=0.007, alpha_max=math.radians(120), wire_radius=0.0005)
     text = gcode_program("é" * 70, rows, machine)
     assert max(len(line.encode()) for line in text.splitlines()) <= 79  # was 132 bytes
-    assert text.splitlines()[0].startswith("; Bend-It bend program, rod éé")
+    assert text.splitlines()[0].startswith("; Bend-It bend program, rod __")
+
+
+@pytest.mark.parametrize("name", ["stop!", "why?", "go~", "Fingér", "a\u0084b", "\u00a0lamp"])
+def test_a_rod_name_puts_no_grbl_real_time_command_into_the_header_comment(name):
+    # '!' in a comment held the machine mid-program; UTF-8 bytes >= 0x80 are GRBL's extended
+    # real-time commands (0x84 safety door, 0xA0 flood coolant: the pin solenoid).
+    rows, _ = _gcode(ZIGZAG)
+    machine = Machine(d_min=0.007, alpha_max=math.radians(120), wire_radius=0.0005)
+    header = gcode_program(name, rows, machine).encode().split(b"\n", 1)[0]
+    assert all(0x20 <= byte < 0x7F and byte not in b"!~?" for byte in header), header
+    assert header.startswith(b"; Bend-It bend program, rod ") and len(header) == 28 + len(name)
 
 
 @pytest.mark.parametrize(("gcode", "message"), [
     ({"pin_down": "M9\nG1 X500 F9999"}, r"spec\.machine\.gcode\.pin_down: must be one line"),
     ({"pin_up": "M8\r"}, r"spec\.machine\.gcode\.pin_up: must be one line"),
     ({"pin_up": "M8 ; " + "x" * 80}, r"spec\.machine\.gcode\.pin_up: 85 bytes; GRBL takes at most 79"),
+    ({"pin_up": "M8 ; up!"}, r"spec\.machine\.gcode\.pin_up: holds '!'; only printable ASCII without ! ~ \?"),
+    ({"pin_down": "M9 ; bas à gauche"}, r"spec\.machine\.gcode\.pin_down: holds 'à'"),
     ({"units_per_mm": 1e60}, r"rod 'p': \d+ G-code line\(s\) longer than GRBL's 79 bytes, the first 1\d\d bytes"),
     # the bend moves carry comments: the command itself had been cut to 79 bytes, F and all
     ({"units_per_deg": 1e35}, r"rod 'p': \d+ G-code line\(s\) longer than GRBL's 79 bytes"),

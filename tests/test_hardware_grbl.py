@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -25,13 +28,17 @@ M2
 
 
 def _run(device: GrblEmulator, program: str = PROGRAM, timeout_s: float = 1.0, **kwargs):
+    """Stream ``program``; the device vanishes after 20 s, so a wait that never ends fails the test."""
     port = device.open_serial()
     device.start()
+    watchdog = threading.Timer(20.0, device.vanish)
+    watchdog.start()
     streamer = GrblStreamer(port, timeout_s=timeout_s, poll_interval_s=0.05, **kwargs)
     try:
         streamer.connect()
         streamer.stream(program_lines(program))
     finally:
+        watchdog.cancel()
         port.close()
         device.stop()
     return streamer
@@ -424,3 +431,103 @@ def test_a_grbl_locked_in_alarm_is_told_to_home_not_that_its_position_was_kept(t
 def test_a_lock_after_lines_ran_halts_them_as_any_rejected_line(tmp_path, capsys):
     _, err = _locked_at(tmp_path, capsys, "G1 X20 F1200")
     assert "nothing was run" not in err and "a feed hold (!) and a soft reset (0x18)" in err
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_and_sighup_halt_grbl_like_ctrl_c(tmp_path, signum):
+    # SIGTERM had ended send-gcode at once (exit 143) with GRBL running on through its queue.
+    program = tmp_path / "piece.gcode"
+    program.write_text(PROGRAM)
+    device = HoldingGrbl(lose_ok_on_line="G1 Z62.5 F5400", banner_delay_s=0.3).start()
+    job = subprocess.Popen([sys.executable, "-m", "bendit", "send-gcode", str(program), "--port", device.path,
+                            "--timeout", "30"], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 10.0
+        while "G1 Z62.5 F5400" not in device.lines and time.monotonic() < deadline:
+            time.sleep(0.02)
+        job.send_signal(signum)
+        _, err = job.communicate(timeout=10.0)
+        time.sleep(0.1)
+    finally:
+        job.kill()
+        device.stop()
+    assert job.returncode == 128 + signum, err
+    after_line = device.received.split(b"G1 Z62.5 F5400\n", 1)[1]
+    assert after_line.lstrip(b"?").startswith(b"!") and after_line.endswith(b"\x18")
+    assert "terminated: sent GRBL" in err and "position kept" in err
+
+
+@pytest.mark.parametrize("program, state", [("$C\nG21\nG91\nG1 X5 F600\nM2\n", "<Check"),
+                                            ("G21\nG1 X5 F600\n$SLP\n", "<Sleep")])
+def test_check_mode_and_sleep_end_the_job_as_idle_does(program, state):
+    # With $C the status never reads Idle: send-gcode had polled '?' for ever.
+    start = time.monotonic()
+    streamer = _run(GrblEmulator(), program, timeout_s=5.0)
+    assert streamer.last_status.startswith(state) and time.monotonic() - start < 2.0
+
+
+def test_a_lost_ok_in_check_mode_is_an_error_not_an_endless_wait():
+    with pytest.raises(HardwareError, match=r"stands idle but has not acknowledged line 3 \('G1 X5 F600'\)"):
+        _run(GrblEmulator(lose_ok_on_line="G1 X5 F600"), "$C\nG21\nG1 X5 F600\nM2\n", timeout_s=0.3)
+
+
+class StuckGrbl(GrblEmulator):
+    """After the last line its status stays in a state that neither moves nor ends the job."""
+
+    def _line(self, line: str) -> None:
+        super()._line(line)
+        if line == "M2":
+            self.state = "Jog"
+
+
+def test_the_wait_for_the_jobs_end_is_bounded_when_nothing_moves():
+    start = time.monotonic()
+    with pytest.raises(HardwareError, match=r"has read 'Jog' for 0.5 s after line 9 \('M2'\) was acknowledged, "
+                                            r"neither moving nor ending the job"):
+        _run(StuckGrbl(), timeout_s=0.5)
+    assert time.monotonic() - start < 2.0
+
+
+def test_a_long_move_and_a_hold_at_the_end_are_waited_for():
+    device = GrblEmulator(busy_polls=30)  # 1.5 s of Run, the position changing, with a 0.5 s bound
+    threading.Timer(0.3, setattr, [device, "held", True]).start()  # the machine's feed hold button
+    threading.Timer(1.5, device.press_cycle_start).start()
+    start = time.monotonic()
+    streamer = _run(device, "G1 X100 F600\n", timeout_s=0.5)
+    assert streamer.last_status.startswith("<Idle") and time.monotonic() - start > 1.5
+
+
+def test_homing_gets_its_own_timeout_while_grbl_answers_nothing():
+    # GRBL serves no '?' while homing: a $H line had timed out as "silent" after --timeout.
+    device = GrblEmulator(homing_s=1.0)
+    streamer = _run(device, "$H\nG21\nG1 X5 F600\nM2\n", timeout_s=0.3, homing_timeout_s=3.0)
+    assert device.lines == ["$H", "G21", "G1 X5 F600", "M2"] and streamer.last_status.startswith("<Idle")
+    start = time.monotonic()
+    with pytest.raises(HardwareError, match=r"silent for 0.5 s waiting for line 1 while homing; a longer "
+                                            r"homing cycle needs a longer --homing-timeout"):
+        _run(GrblEmulator(homing_s=3.0), "$h\nM2\n", timeout_s=0.2, homing_timeout_s=0.5)
+    assert time.monotonic() - start < 2.0
+
+
+def test_send_gcode_takes_a_homing_timeout(tmp_path):
+    program = tmp_path / "piece.gcode"
+    program.write_text("$H\nG21\nM2\n")
+    device = GrblEmulator(homing_s=1.0, banner_delay_s=0.3).start()
+    try:
+        assert main(["send-gcode", str(program), "--port", device.path, "--quiet", "--timeout", "0.3",
+                     "--homing-timeout", "5"]) == 0
+    finally:
+        device.stop()
+    assert device.lines == ["$H", "G21", "M2"]
+
+
+def test_send_gcode_reads_a_file_with_a_byte_order_mark(tmp_path):
+    # It had been refused: the mark stayed on 'G21' as a non-ASCII character in a command.
+    program = tmp_path / "piece.gcode"
+    program.write_bytes(b"\xef\xbb\xbfG21\nG91\nG1 X5 F600\nM2\n")
+    device = GrblEmulator(banner_delay_s=0.3).start()
+    try:
+        assert main(["send-gcode", str(program), "--port", device.path, "--quiet"]) == 0
+    finally:
+        device.stop()
+    assert device.lines == ["G21", "G91", "G1 X5 F600", "M2"]

@@ -317,3 +317,29 @@ def test_a_maestro_that_does_not_answer_is_streamed_to_with_a_note(tmp_path, cap
     assert _stream_maestro(tmp_path, device) == 0
     assert "did not answer Get Errors" in capsys.readouterr().err
     assert device.error_queries == 1 and len(device.targets) == 12
+
+
+def test_sigterm_mid_stream_ends_the_progress_line_and_closes_the_port(tmp_path):
+    import re
+    import signal
+    import subprocess
+    import sys
+
+    from bendit.servo.trajectory_csv import trajectory_csv_text
+
+    path = tmp_path / "traj.csv"
+    path.write_text(trajectory_csv_text(_samples(240, lambda k: [1500.0 + k])))
+    device = Ssc32Emulator().start()
+    job = subprocess.Popen([sys.executable, "-m", "bendit", "stream", str(path), "--port", device.path,
+                            "--protocol", "ssc32"], stderr=subprocess.PIPE)  # bytes: text mode turns \r into \n
+    try:
+        deadline = time.monotonic() + 10.0
+        while len(device.targets) < 3 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        job.send_signal(signal.SIGTERM)
+        err = job.communicate(timeout=10.0)[1].decode()
+    finally:
+        job.kill()
+        device.stop()
+    assert job.returncode == 128 + signal.SIGTERM, err
+    assert re.search(r"\rframe \d+/240\nterminated\n$", err), err  # not glued onto the progress line

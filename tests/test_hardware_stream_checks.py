@@ -107,6 +107,14 @@ def test_an_unreadable_trajectory_file_is_one_line_and_exit_2(tmp_path, capsys, 
     assert message in err and err.count("\n") == 1
 
 
+@pytest.mark.parametrize("protocol", ["ssc32", "maestro"])
+def test_a_trajectory_of_a_header_alone_is_refused(tmp_path, capsys, no_port, protocol):
+    # It had opened the port, streamed nothing and exited 0 without a word.
+    path = _file(tmp_path, [])
+    assert main(["stream", path, "--port", "loop://", "--protocol", protocol]) == 2
+    assert capsys.readouterr().err == f"{path}: no frames to play (the file has no rows after its header)\n"
+
+
 @pytest.mark.parametrize("option, value, message", [
     ("--accel", "300", "argument --accel: '300': must be a whole number 0..255 (0: unlimited)"),
     ("--accel", "-1", "argument --accel"),

@@ -5,8 +5,9 @@ import sys
 
 
 class _Terminated(SystemExit):
-    """SIGTERM: the command ends at once, as on a second Ctrl-C, but through Python, so a file
-    being written goes, its temporary file with it, and the target is left as it was."""
+    """SIGTERM or SIGHUP (the terminal closed): the command ends at once, as on a second Ctrl-C,
+    but through Python, so a file being written goes, its temporary file with it, and the target
+    is left as it was, and a machine being streamed to is halted (send-gcode)."""
 
 
 def _terminated(signum: int, _frame: object) -> None:
@@ -14,6 +15,9 @@ def _terminated(signum: int, _frame: object) -> None:
 
 
 signal.signal(signal.SIGTERM, _terminated)
+# Not on Windows, and not under nohup, which ignores SIGHUP so that the command runs on.
+if hasattr(signal, "SIGHUP") and signal.getsignal(signal.SIGHUP) is not signal.SIG_IGN:
+    signal.signal(signal.SIGHUP, _terminated)
 try:
     from .cli import main
 

@@ -156,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
     # The sheets keep their documented names: a rod called "overview" gets the suffix.
     planned = plan_files(args.output, [name for name, _ in rods], FORMATS[args.format],
-                         reserved=[name for name, _ in sheets])
+                         reserved=[name for name, _ in sheets], rods=len(result["rods"]))
     return _write(planned, [data for _, data in sheets + rods], args.quiet)
 
 

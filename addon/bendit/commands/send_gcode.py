@@ -1,8 +1,10 @@
 """``send-gcode PROGRAM --port PORT``: stream a G-code bend program to a GRBL bender.
 
-The file is read as UTF-8 (comments may name rods in any script; commands must be ASCII).
+The file is read as UTF-8, a byte-order mark allowed (comments may name rods in any script;
+commands must be ASCII).
 Ctrl-C while the port is open sends GRBL a feed hold and then a soft reset (grbl.py ``halt``)
-before exiting 130, so the machine does not finish its queued moves on its own.
+before exiting 130, so the machine does not finish its queued moves on its own; SIGTERM and
+SIGHUP (``__main__`` raises them as SystemExit) halt it the same way before exiting 128 + N.
 At a program pause (``M0``, where the wire is turned by hand) the line's instruction is printed
 (also with ``--quiet``: it asks for the operator's hands) and Enter on stdin sends the cycle
 start ``~``; so does the machine's own button. Stdin at its end (``< /dev/null``) leaves the
@@ -20,7 +22,14 @@ import sys
 import serial
 
 from ..hardware.errors import HardwareError
-from ..hardware.grbl import LOCKED_OUT, GrblRejected, GrblStreamer, ProgramLine, program_lines
+from ..hardware.grbl import (
+    HOMING_TIMEOUT_S,
+    LOCKED_OUT,
+    GrblRejected,
+    GrblStreamer,
+    ProgramLine,
+    program_lines,
+)
 from .common import ProgressLine, positive_int
 
 
@@ -43,13 +52,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--timeout", type=_seconds, default=5.0,
                         help="seconds of device silence, or of standing idle without acknowledging "
                              "a line, before giving up (default 5)")
+    parser.add_argument("--homing-timeout", type=_seconds, default=HOMING_TIMEOUT_S,
+                        help="seconds a $H line may take, GRBL silent meanwhile "
+                             f"(default {HOMING_TIMEOUT_S:g})")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     try:
-        with open(args.program, encoding="utf-8") as handle:
+        with open(args.program, encoding="utf-8-sig") as handle:  # a byte-order mark, as editors on Windows write
             lines = program_lines(handle.read())
     except (OSError, UnicodeDecodeError) as exc:
         print(f"{args.program}: cannot read ({_reason(exc)})", file=sys.stderr)
@@ -67,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     operator = _Operator(progress)
     with port:
         streamer = GrblStreamer(port, timeout_s=args.timeout, on_pause=operator.announce,
-                                resume=operator.resume)
+                                resume=operator.resume, homing_timeout_s=args.homing_timeout)
         try:
             banner = streamer.connect()
             if not args.quiet:
@@ -90,6 +102,10 @@ def run(args: argparse.Namespace) -> int:
             progress.end()
             _halt(streamer, args.port, "interrupted")
             return 130
+        except SystemExit:  # SIGTERM, SIGHUP: the queued moves must not run on after we exit
+            progress.end()
+            _halt(streamer, args.port, "terminated")
+            raise
     return 0
 
 
@@ -150,13 +166,13 @@ def _reason(exc: OSError | UnicodeDecodeError) -> str:
 
 
 def _halt(streamer: GrblStreamer, port: str, why: str) -> None:
-    """Stop GRBL (after Ctrl-C or a rejected line) and say in what state it was left."""
+    """Stop GRBL (after Ctrl-C, SIGTERM or a rejected line) and say in what state it was left."""
     try:
         kept = streamer.halt()
     except HardwareError as exc:
         print(f"{why}; could not stop GRBL: {exc}", file=sys.stderr)
         return
-    except KeyboardInterrupt:  # a second Ctrl-C: halt has sent the reset on its way out
+    except (KeyboardInterrupt, SystemExit):  # a second signal: halt has sent the reset on its way out
         kept = False
     state = ("position kept" if kept else
              "the hold was not confirmed, so the position may be lost: home ($H) before the next job")

@@ -1,10 +1,10 @@
 """``stream TRAJ.csv --port PORT --protocol maestro|ssc32``: play a servo trajectory live.
 
 Everything is checked before the port is opened: the file (exit 2, naming the line and
-column, or the cable without a pulse because the spec gave it no servo), every row and move
-against the controller's range (exit 2, naming the frame and cable), and the link's byte rate
-against the frame rate (SSC-32: exit 2 with a hint to raise --baud; Maestro: a warning, since
-its USB command port is not limited by the baud rate). A Maestro's error register is read
+column, the cable without a pulse because the spec gave it no servo, or a file without rows),
+every row and move against the controller's range (exit 2, naming the frame and cable), and the
+link's byte rate against the frame rate (SSC-32: exit 2 with a hint to raise --baud; Maestro: a
+warning, since its USB command port is not limited by the baud rate). A Maestro's error register is read
 before the stream (errors left from before are said and cleared), every half second during it
 where a frame's wait leaves room, and after it: an error sent the servos home, so the stream
 stops and exits 1 naming it. An SSC-32 is asked ``Q`` first: one that does not answer is
@@ -91,6 +91,9 @@ def _checked_frames(args: argparse.Namespace, baud: int) -> list[PlayerFrame] | 
         frames = player_frames(samples)
     except (TrajectoryCsvError, HardwareError) as exc:
         print(exc, file=sys.stderr)
+        return None
+    if not frames:  # a header alone had streamed nothing and exited 0
+        print(f"{args.trajectory}: no frames to play (the file has no rows after its header)", file=sys.stderr)
         return None
     problem = playback_problem(samples, frames, LIMITS[args.protocol])
     if problem is not None:
@@ -190,8 +193,8 @@ def run(args: argparse.Namespace) -> int:
             progress.end()
             print(exc, file=sys.stderr)
             return 1
-        except KeyboardInterrupt:
-            progress.end()  # cli.main says "interrupted" on a line of its own
+        except (KeyboardInterrupt, SystemExit):  # Ctrl-C, SIGTERM, SIGHUP: the servos stay where they are
+            progress.end()  # "interrupted" or "terminated" comes on a line of its own; the port closes
             raise
     if skipped:
         print(f"warning: {skipped} of {len(frames)} frames were skipped: the host fell behind, and when "

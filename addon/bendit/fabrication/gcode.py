@@ -15,12 +15,14 @@ by ``pin_cross_deg``, raise it, bend with the opposite sign) and any other rotat
 ``machine.bend_speed_deg_s``.
 Lines stay within GRBL's 80-byte line buffer (79 bytes of UTF-8); comments start with ``;``.
 Names from the spec go into comments only through ``comment_text``, so a rod name with a line
-break cannot start a line that a streamer would send as a command.
+break cannot start a line that a streamer would send as a command, nor hold a byte GRBL acts on
+at once wherever it comes (``!``, ``~``, ``?``, and every byte >= 0x80 in GRBL 1.1).
 """
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,6 +33,9 @@ from .machine import Machine
 GCODE_KEYS = ("feed_axis", "bend_axis", "rotate_axis", "units_per_mm", "units_per_deg",
               "pin_up", "pin_down", "pin_cross_deg")
 MAX_LINE_BYTES = 79  # GRBL's line buffer is 80 bytes with the terminator
+# Outside printable ASCII, or a real-time command: GRBL takes these from the stream even inside a
+# comment (a UTF-8 byte >= 0x80 is an extended real-time command: 0x84 safety door, 0xA0 coolant).
+_UNSAFE_IN_COMMENT = re.compile(r"[^ -~]|[!~?]")
 
 
 def _clip(line: str) -> str:
@@ -68,18 +73,22 @@ class AxisMapping:
 
 def _check_raw_line(where: str, line: str) -> None:
     """A raw line from the spec goes out as it is: one line, within GRBL's buffer."""
-    if comment_text(line) != line:
+    if not line.isprintable():
         raise FabricationError(f"{where}: must be one line (it holds a line break or a control "
                                f"character): {line!r}")
+    if (odd := _UNSAFE_IN_COMMENT.search(line)) is not None:
+        raise FabricationError(f"{where}: holds {odd.group()!r}; only printable ASCII without ! ~ ? (GRBL "
+                               f"takes those and every byte >= 0x80 as real-time commands, in comments too): "
+                               f"{line!r}")
     if len(line.encode()) > MAX_LINE_BYTES:
         raise FabricationError(f"{where}: {len(line.encode())} bytes; GRBL takes at most {MAX_LINE_BYTES}")
 
 
 def comment_text(text: str) -> str:
-    """``text`` safe inside a ``;`` comment: every character that is not printable, which
-    includes every line break ``str.splitlines`` knows (CR, LF, VT, FF, NEL, U+2028/9), becomes
-    a space."""
-    return "".join(ch if ch.isprintable() else " " for ch in text)
+    """``text`` safe inside a ``;`` comment: every character outside printable ASCII (so every
+    line break ``str.splitlines`` knows: CR, LF, VT, FF, NEL, U+2028/9) and every real-time
+    command ``!``, ``~``, ``?`` becomes ``_``."""
+    return _UNSAFE_IN_COMMENT.sub("_", text)
 
 
 def _number(value: float) -> str:

@@ -84,12 +84,14 @@ def _free_stem(stem: str, extension: str, taken: set[str]) -> str:
 
 
 def plan_files(output: str, names: Sequence[str], extension: str,
-               reserved: Sequence[str] = ()) -> list[PlannedFile]:
+               reserved: Sequence[str] = (), rods: int | None = None) -> list[PlannedFile]:
     """Distinct paths for ``reserved`` names first (they keep theirs), then ``names`` in order;
     returned in that order too. OUT naming a file of the format (``lamp.csv``) is that file
-    when there is one name, else the prefix ``lamp``."""
+    for a result of one rod, else the prefix ``lamp``. ``rods``: the result's number of rods
+    where not every one has a file (svg draws no spatial piece); by default one per name."""
+    one_rod = (len(names) if rods is None else rods) == 1 and len(names) == 1
     directory, prefix = _location(output, extension)
-    own = Path(output).name[:-len(extension) - 1] if _named_file(output, extension) and len(names) == 1 else None
+    own = Path(output).name[:-len(extension) - 1] if _named_file(output, extension) and one_rod else None
     taken: set[str] = set()
     planned = []
     for i, name in enumerate([*reserved, *names]):

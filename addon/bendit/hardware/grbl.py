@@ -5,13 +5,20 @@ Open the port (which resets an Arduino), wait for the ``Grbl 1.1x ['$' for help]
 ``ok`` replies could be taken for a program line's), then send one line at a time
 and wait for its ``ok`` or ``error:N``. While waiting, ``?`` is polled at most 5 times a
 second and the ``<...>`` status kept; after the last ``ok`` the job is done when the status
-reads ``Idle``. An ``error:N`` or ``ALARM:N`` stops the stream and names the program line (after
-an ``error:N`` the lines queued before it would still run: the caller halts them).
+reads ``Idle``, ``Check`` (check mode ``$C``: nothing moves) or ``Sleep`` (``$SLP``). That final
+wait is bounded too: a status that stays in another state without the position changing for
+``timeout_s`` (nothing moves, yet the job does not end) is an error, except a hold (``Hold``,
+``Door``), where the machine waits for its operator. An ``error:N`` or ``ALARM:N`` stops the
+stream and names the program line (after an ``error:N`` the lines queued before it would still
+run: the caller halts them).
 Every wait has a silence timeout: a live GRBL answers ``?`` within milliseconds even while it
-moves or holds at ``M0``, so only a device that says nothing for ``timeout_s`` times out. A
-GRBL that answers but stands ``Idle`` for ``timeout_s`` (plus a ``G4`` line's dwell) without
-acknowledging the line it was sent has lost that ``ok``: an error, not an endless wait. Its
-banner coming again means it was reset (power, reset button), its queue gone: the job is lost.
+moves or holds at ``M0``, so only a device that says nothing for ``timeout_s`` times out. Homing
+(``$H``) is the exception: GRBL answers nothing until it is done, so a pending ``$H`` waits up to
+``homing_timeout_s`` (GRBL ends a homing that finds no switch itself, with ``ALARM:9``). A
+GRBL that answers but stands ``Idle`` (or ``Check``, ``Sleep``) for ``timeout_s`` (plus a
+``G4`` line's dwell) without acknowledging the line it was sent has lost that ``ok``: an error,
+not an endless wait. Its banner coming again means it was reset (power, reset button), its
+queue gone: the job is lost.
 A serial exception or end of file (device unplugged) becomes a HardwareError. Lines holding a
 real-time command character (``?``, ``!``, ``~``, ``0x18``) or another control character are
 refused before anything is sent: GRBL would act on it mid-line.
@@ -21,12 +28,13 @@ cycle start ``~``, its ``ok`` only after that: when the status first reads ``Hol
 ``M0`` was sent, ``on_pause`` is told (with the line's comment, the instruction), and while it
 holds ``resume`` is asked whether to send ``~``; the machine's own cycle-start button works too.
 
-``halt`` stops a job that is cut short (Ctrl-C): ``ok`` only means a line is queued, so GRBL
-would go on through its planner queue. It sends feed hold ``!`` (a controlled stop that keeps
-the position), waits until the status reads ``Hold:0`` (hold complete) or ``Idle``, then sends
-a soft reset ``0x18``, which empties the queue so that a later cycle start ``~`` cannot resume
-a half-sent program. A reset while still moving loses the position (GRBL then wants ``$H``);
-that only happens if the hold is not confirmed within ``hold_timeout_s``.
+``halt`` stops a job that is cut short (Ctrl-C, SIGTERM): ``ok`` only means a line is queued,
+so GRBL would go on through its planner queue. It sends feed hold ``!`` (a controlled stop that
+keeps the position), waits until the status reads ``Hold:0`` (hold complete) or a standstill
+(``Idle``, ``Check``, ``Sleep``), then sends a soft reset ``0x18``, which empties the queue so
+that a later cycle start ``~`` cannot resume a half-sent program. A reset while still moving
+loses the position (GRBL then wants ``$H``); that only happens if the hold is not confirmed
+within ``hold_timeout_s``.
 """
 
 from __future__ import annotations
@@ -41,12 +49,15 @@ import serial
 from .errors import SERIAL_FAILURES, HardwareError
 
 MAX_LINE = 80  # GRBL rejects longer lines with error:11
+HOMING_TIMEOUT_S = 60.0  # a homing cycle's search runs 1.5 x max travel at the seek rate
 BANNER_SETTLE_S = 0.5  # after a banner, a second one may follow (a slow boot crossing our reset)
 SOFT_RESET = b"\x18"
 FEED_HOLD = b"!"
 CYCLE_START = b"~"
 STATUS_QUERY = b"?"
-_STOPPED = ("<Hold:0", "<Idle", "<Alarm")
+_STANDING = ("<Idle", "<Check", "<Sleep")  # nothing moves, nothing is queued to move: a job's end
+_STOPPED = ("<Hold:0", "<Alarm", *_STANDING)
+_OPERATOR_HOLDS = ("<Hold", "<Door")  # the machine waits for a person: no bound on the wait
 ERROR_MEANINGS = {
     1: "expected a command letter", 2: "bad number format", 3: "invalid $ statement",
     9: "G-code locked out during alarm or jog (send $X or $H)", 11: "line too long",
@@ -82,6 +93,11 @@ class ProgramLine:
     @property
     def pauses(self) -> bool:
         return _PAUSE.search(self.text) is not None
+
+    @property
+    def homes(self) -> bool:
+        """``$H`` (or one axis, ``$HX``): GRBL upper-cases a line before it reads it."""
+        return self.text.upper().startswith("$H")
 
 
 def program_lines(text: str) -> list[ProgramLine]:
@@ -120,11 +136,37 @@ def _alarm_message(reply: str, where: str) -> str:
     return f"GRBL raised {reply} while {where} was the last line sent; send $X or $H to unlock"
 
 
+def _state_and_position(status: str) -> tuple[str, str]:
+    """``<Run|MPos:1.000,0.000,0.000|FS:600,0>``: ("Run", "MPos:1.000,0.000,0.000")."""
+    fields = status.strip("<>").split("|")
+    return fields[0], next((f for f in fields[1:] if f.startswith(("MPos:", "WPos:"))), "")
+
+
+class _Stall:
+    """How long the status has read one state at one position, a hold excepted (the operator's)."""
+
+    def __init__(self, limit_s: float) -> None:
+        self.limit_s = limit_s
+        self.state = ""
+        self._report: tuple[str, str] | None = None
+        self._since: float | None = None
+
+    def see(self, status: str, now: float) -> None:
+        if status.startswith(_OPERATOR_HOLDS):
+            self._report = self._since = None
+        elif (report := _state_and_position(status)) != self._report:
+            self._report, self._since, self.state = report, now, report[0]
+
+    def over(self, now: float) -> bool:
+        return self._since is not None and now - self._since >= self.limit_s
+
+
 class GrblStreamer:
     def __init__(self, port: serial.Serial, timeout_s: float = 5.0, poll_interval_s: float = 0.2,
                  banner_timeout_s: float = 3.0, on_pause: Callable[[ProgramLine], None] | None = None,
-                 resume: Callable[[], bool] | None = None) -> None:
+                 resume: Callable[[], bool] | None = None, homing_timeout_s: float = HOMING_TIMEOUT_S) -> None:
         self.port = port
+        self.homing_timeout_s = homing_timeout_s
         self.on_pause = on_pause
         self.resume = resume
         self._pause: ProgramLine | None = None  # the M0 sent and not yet resumed
@@ -188,30 +230,39 @@ class GrblStreamer:
                last: ProgramLine | None = None) -> str:
         """Poll status and read until ``until(reply)``; errors and alarms raise. ``line``: the
         line whose ``ok`` is awaited (None: the job's end, ``last`` the line sent last)."""
-        silence_deadline = time.monotonic() + self.timeout_s
+        homing = line is not None and line.homes
+        silence_s = self.homing_timeout_s if homing else self.timeout_s
+        silence_deadline = time.monotonic() + silence_s
         next_poll = time.monotonic() + self.poll_interval_s
         idle_limit = self.timeout_s + _dwell_s(line)
         idle_since: float | None = None
+        stall = _Stall(self.timeout_s) if line is None else None  # the job's end: bounded as well
         sent = line or last
         where = f"line {sent.number} ({sent.text!r})" if sent else "no line"
         while True:
             now = time.monotonic()
             if now >= silence_deadline:
-                raise HardwareError(f"GRBL on {self._name()} silent for {self.timeout_s:g} s "
-                                    f"{during}")
+                raise HardwareError(f"GRBL on {self._name()} silent for {silence_s:g} s {during}" + (
+                    " while homing; a longer homing cycle needs a longer --homing-timeout" if homing else ""))
             if line is not None and idle_since is not None and now - idle_since >= idle_limit:
                 raise HardwareError(f"GRBL on {self._name()} stands idle but has not acknowledged {where} "
                                     f"for {idle_limit:g} s: its reply was lost; check the wiring and start again")
+            if stall is not None and stall.over(now):
+                raise HardwareError(f"GRBL on {self._name()} has read {stall.state!r} for {self.timeout_s:g} s "
+                                    f"after {where} was acknowledged, neither moving nor ending the job (Idle); "
+                                    "check the machine")
             if now >= next_poll:
                 self._write(STATUS_QUERY, during)
                 next_poll = now + self.poll_interval_s
             reply = self._read_line(min(next_poll, silence_deadline), during)
             if reply is None:
                 continue
-            silence_deadline = time.monotonic() + self.timeout_s
+            silence_deadline = time.monotonic() + silence_s
             if reply.startswith("<"):
                 self.last_status = reply
-                idle_since = (idle_since or time.monotonic()) if reply.startswith("<Idle") else None
+                idle_since = (idle_since or time.monotonic()) if reply.startswith(_STANDING) else None
+                if stall is not None:
+                    stall.see(reply, time.monotonic())
                 self._held(reply, during)
             self._check_reply(reply, where, "the job to finish" if line is None else where)
             if until(reply):
@@ -249,7 +300,7 @@ class GrblStreamer:
 
     def stream(self, lines: list[ProgramLine],
                progress: Callable[[int, int], None] | None = None) -> None:
-        """Send every line, waiting for its ``ok``; then wait for ``Idle``."""
+        """Send every line, waiting for its ``ok``; then wait for ``Idle`` (or ``Check``, ``Sleep``)."""
         for index, line in enumerate(lines, start=1):
             self._write(line.text.encode("ascii") + b"\n", f"sending line {line.number}")
             if line.pauses:
@@ -261,7 +312,7 @@ class GrblStreamer:
             if progress is not None:
                 progress(index, len(lines))
         self.last_status = ""
-        self._await(lambda reply: reply.startswith("<Idle"), "waiting for the job to finish",
+        self._await(lambda reply: reply.startswith(_STANDING), "waiting for the job to finish",
                     None, lines[-1] if lines else None)
 
     def _wait_until_stopped(self, timeout_s: float) -> bool:
