@@ -11,6 +11,8 @@ import os
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from .core.equilibrium import solve_poses
 from .core.model_build import build_model
 from .core.result import pose_entry, rods_entry, summary, unstable_notes
@@ -89,13 +91,41 @@ def design_spec(spec: dict[str, Any], progress: Progress | None = None, cancel: 
     spec = normalize_spec(spec)
     with templates_registered(spec["options"]["user_templates"]):
         try:
-            return run_design(spec, progress=progress, cancel=cancel, threads=job_threads(spec, threads))
+            result = run_design(spec, progress=progress, cancel=cancel, threads=job_threads(spec, threads))
+            result["notes"] += unreproduced_notes(result, threads)
+            return result
         except NoEquilibrium as exc:  # spec-v1: a failed result, still written and marked
             result = simulate_spec(spec, threads=threads)
             result["status"] = "failed"
             result["notes"].append(f"design: {exc}: no stage ran; the poses are the input wire's at the "
                                    "spec's tensions")
             return result
+
+
+# Markers of a pose simulated again from rest this far from the design's are another equilibrium.
+REPRODUCED_M = 1e-6
+
+
+def unreproduced_notes(result: dict[str, Any], threads: int | None = None) -> list[str]:
+    """A note per pose that ``simulate`` on the result's spec, solving from rest, does not find
+    where the design left it: the design's solves are warm-started along its path and can follow
+    a branch a cold solve misses (a pinned arch the design held above its pins, unstable, fell
+    through them). A Stage-1 result's spec is the input wire (docs/spec.md): not checked."""
+    if result.get("status") == "cancelled" or result["summary"].get("stage") in (None, "input", "material"):
+        return []
+    again = simulate_spec(result["spec"], threads=threads)["poses"]
+    notes = []
+    for pose, redo in zip(result["poses"], again, strict=True):
+        moved = max((float(np.linalg.norm(np.subtract(redo["markers"][m], x)))
+                     for m, x in pose["markers"].items()), default=0.0)
+        if not redo["converged"]:
+            notes.append(f"pose '{pose['name']}': simulated again from rest (`simulate` on the result's spec), "
+                         "the designed wire finds no equilibrium")
+        elif moved > REPRODUCED_M:
+            notes.append(f"pose '{pose['name']}': simulated again from rest (`simulate` on the result's spec), "
+                         f"the designed wire settles {moved * 1e3:.2f} mm from the design's equilibrium "
+                         "(another equilibrium of the same wire)")
+    return notes
 
 
 def refine_spec(result: dict[str, Any], pins: list[dict[str, Any]], progress: Progress | None = None,
