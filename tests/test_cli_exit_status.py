@@ -202,3 +202,22 @@ def test_simulate_says_where_a_pose_passes_yield_and_when_nothing_has_a_target(t
             "the wire would bend for good there") in err
     assert "'easy'" not in err
     assert ": no targets, max stress ratio" in err
+
+
+@pytest.mark.parametrize("option", ["max_iterations", "stall_evaluations", "threads"])
+def test_a_count_beyond_the_native_core_is_invalid_input_naming_it(tmp_path, capsys, option):
+    # 2^31 had passed validate and crashed design with a TypeError from the native options.
+    path = _spec_file(tmp_path, options={option: 2**31})
+    assert main(["validate", str(path)]) == 2
+    assert main(["design", str(path), "-o", str(tmp_path / "r.json"), "--quiet"]) == 2
+    assert f"options.{option}: must be in" in capsys.readouterr().err
+    assert not (tmp_path / "r.json").exists()
+
+
+@pytest.mark.parametrize("command", ["design", "servo"])
+def test_threads_beyond_any_machine_are_a_usage_error(command, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        frames = ["--frames", "f.json"] if command == "servo" else []
+        main([command, "x.json", "-o", "y.json", "--threads", str(2**31), *frames])
+    assert exit_info.value.code == 2
+    assert "more than 1024 threads" in capsys.readouterr().err

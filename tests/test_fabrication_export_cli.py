@@ -17,6 +17,9 @@ def _write(tmp_path, result):
     return str(path)
 
 
+LINE = [[0, 0, 0], [0.1, 0, 0]]
+
+
 def _two_rods():
     return result_with([{"name": "zig", "rest_points": sampled(ZIGZAG), "templates": []},
                         {"name": "twist", "rest_points": sampled(SPATIAL), "templates": []}])
@@ -58,6 +61,40 @@ def test_svg_named_as_a_file_is_the_prefix_of_several_rods_even_where_one_is_dra
     assert main(["export", _write(tmp_path, _two_rods()), "--format", "svg", "-o", str(tmp_path / "lamp.svg"),
                  "--quiet"]) == 0
     assert sorted(p.name for p in tmp_path.glob("lamp*")) == ["lamp_overview.svg", "lamp_zig.svg"]
+
+
+@pytest.mark.parametrize(("rods", "problem"), [
+    ([{"name": "a", "rest_points": LINE, "templates": None}], "rods[0].templates: not a list"),
+    ([{"name": "a", "rest_points": LINE, "templates": [7]}], "rods[0].templates[0]: not an object"),
+    ([{"name": "a", "rest_points": LINE, "templates": [{"type": "T9", "s_start": "a", "s_end": 0.5}]}],
+     "rods[0].templates[0].s_start: not a number"),
+], ids=["templates", "template", "s_start"])
+def test_a_malformed_result_is_invalid_input_naming_the_path(tmp_path, capsys, rods, problem):
+    # Each had crashed export with a traceback and exit 1 (audit).
+    path = _write(tmp_path, result_with(rods))
+    assert main(["export", path, "--format", "lra", "-o", str(tmp_path / "o")]) == 2
+    assert problem in capsys.readouterr().err
+
+
+def test_a_rod_that_is_not_an_object_is_invalid_input(tmp_path, capsys):
+    result = result_with([{"name": "a", "rest_points": LINE}])
+    result["rods"] = [3]
+    assert main(["export", _write(tmp_path, result), "--format", "lra", "-o", str(tmp_path / "o")]) == 2
+    assert "rods[0]: not an object" in capsys.readouterr().err
+
+
+def test_a_result_with_a_byte_order_mark_is_read_as_servo_and_validate_read_it(tmp_path):
+    path = tmp_path / "result.json"
+    path.write_bytes(b"\xef\xbb\xbf" + json.dumps(_two_rods()).encode())
+    assert main(["export", str(path), "--format", "lra", "-o", str(tmp_path / "o"), "--quiet"]) == 0
+
+
+@pytest.mark.parametrize("content", [b"\x80", b"[" * 100_000], ids=["not utf-8", "deep"])
+def test_an_unreadable_result_file_is_invalid_input(tmp_path, capsys, content):
+    path = tmp_path / "result.json"
+    path.write_bytes(content)
+    assert main(["export", str(path), "--format", "lra", "-o", str(tmp_path / "o")]) == 2
+    assert "result.json: not" in capsys.readouterr().err
 
 
 def test_gcode_and_diwire_exports(tmp_path):

@@ -221,7 +221,7 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
     ("stage_unknown", put("options", {"stages": ["material", "magic"]}), "options.stages[1]",
      "must be one of"),
     ("max_iterations_zero", put("options", {"max_iterations": 0}), "options.max_iterations",
-     "must be > 0"),
+     "must be in (0, 2147483647]"),
     ("max_iterations_float", put("options", {"max_iterations": 10.5}), "options.max_iterations",
      "must be an integer"),
     ("tolerance_zero", put("options", {"tolerance": 0}), "options.tolerance", "must be > 0"),
@@ -232,7 +232,7 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
     # Stage 1 softens to no less than 1e-3 of the round wire: a factor of 1 or more labels nothing
     ("label_threshold", put("options", {"label_threshold": 1}), "options.label_threshold",
      "must be in (0, 0.99]"),
-    ("threads_zero", put("options", {"threads": 0}), "options.threads", "must be >= 1"),
+    ("threads_zero", put("options", {"threads": 0}), "options.threads", "must be in [1, 1024]"),
     ("algorithm", put("options", {"algorithm": "newton"}), "options.algorithm",
      'must be one of "by_stage", "auto", "mma", "ccsaq", "slsqp"'),
     ("pin_type", put("options", {"template_pins": [{"rod": "finger", "slot": 0, "type": "T12"}]}),

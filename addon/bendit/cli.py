@@ -17,14 +17,14 @@ COMMANDS = ("simulate", "design", "validate", "export", "servo", "stream", "send
 
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
-    from .commands.common import positive_int
+    from .commands.common import thread_count
 
     parser = argparse.ArgumentParser(prog="python -m bendit", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version",
                         version=f"bendit {__version__} (spec v1: bendit_spec and bendit_result 1)")
     # Also before the command (spec-v1 gives every command both): the command's own take precedence.
     parser.add_argument("--quiet", action="store_true", dest="quiet_before", help="no progress on stderr")
-    parser.add_argument("--threads", type=positive_int, default=None, dest="threads_before",
+    parser.add_argument("--threads", type=thread_count, default=None, dest="threads_before",
                         help="parallel poses and models")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:

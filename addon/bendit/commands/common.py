@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import signal
 import sys
@@ -12,21 +13,22 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from ..io_atomic import write_json_atomic, write_problem
-from ..spec import SpecError, load_spec
+from ..spec import SpecError, json_object, load_spec
+from ..spec.schema import MAX_THREADS
 
 
 def add_job_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("spec", help="design spec (JSON)")
     parser.add_argument("-o", "--output", required=True, help="result file (JSON)")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    parser.add_argument("--threads", type=positive_int, default=None,
+    parser.add_argument("--threads", type=thread_count, default=None,
                         help="parallel poses and models (default: the spec's options.threads, else all cores)")
 
 
 def add_threads_argument(parser: argparse.ArgumentParser) -> None:
     """``--threads`` on a command that does its work on one thread: spec-v1 gives every command
     the option, so a script may pass it to each."""
-    parser.add_argument("--threads", type=positive_int, default=None,
+    parser.add_argument("--threads", type=thread_count, default=None,
                         help="accepted for a uniform command line; this command needs one thread")
 
 
@@ -39,6 +41,30 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} is not >= 1")
     return value
+
+
+def thread_count(text: str) -> int:
+    """argparse type: a number of threads, 1 to MAX_THREADS (2^31 had crashed the native core)."""
+    value = positive_int(text)
+    if value > MAX_THREADS:
+        raise argparse.ArgumentTypeError(f"{value} is more than {MAX_THREADS} threads")
+    return value
+
+
+def read_json(path: str) -> Any:
+    """The document at ``path``, a BOM tolerated as load_spec does; its objects record repeated
+    keys (bendit.spec's reader). ValueError naming the file for anything it cannot read."""
+    try:
+        with open(path, encoding="utf-8-sig") as handle:
+            return json.loads(handle.read(), object_pairs_hook=json_object)
+    except OSError as exc:
+        raise ValueError(f"{path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (byte {exc.object[exc.start]:#04x})") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
+    except (ValueError, RecursionError) as exc:  # a number too long to parse; absurd nesting
+        raise ValueError(f"{path}: not JSON ({exc})") from None
 
 
 def load_or_report(path: str) -> dict[str, Any] | None:

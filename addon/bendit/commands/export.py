@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import json
 import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -30,7 +29,8 @@ from ..fabrication.springback import machine_springback
 from ..fabrication.summary import piece_summary
 from ..fabrication.svg_drawing import overview_svg, piece_svg
 from ..hardware.diwire import encode_program
-from .common import add_threads_argument, output_problem
+from ..spec.json_values import is_finite
+from .common import add_threads_argument, output_problem, read_json
 
 FORMATS = {"lra": "csv", "ybc": "ybc.csv", "gcode": "gcode", "svg": "svg", "diwire": "diwire"}
 OVERVIEW = "overview"
@@ -49,15 +49,34 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _load(path: str) -> dict[str, Any]:
     try:
-        with open(path, encoding="utf-8") as handle:
-            result = json.load(handle)
-    except OSError as exc:
-        raise FabricationError(f"{path}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise FabricationError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
+        result = read_json(path)
+    except ValueError as exc:
+        raise FabricationError(str(exc)) from None
     if not isinstance(result, dict) or not isinstance(result.get("rods"), list):
         raise FabricationError("rods: the result has no list of rods")
+    problems = [problem for i, rod in enumerate(result["rods"]) for problem in _rod_problems(rod, f"rods[{i}]")]
+    if problems:  # one line each, as for a spec
+        raise FabricationError("\n".join(problems))
     return result
+
+
+def _rod_problems(rod: Any, where: str) -> list[str]:
+    """What of a result's rod export reads is not of its type (the values are checked where used)."""
+    if not isinstance(rod, dict):
+        return [f"{where}: not an object"]
+    problems = [] if isinstance(rod.get("name", ""), str) else [f"{where}.name: not a string"]
+    templates = rod.get("templates", [])
+    if not isinstance(templates, list):
+        return [*problems, f"{where}.templates: not a list"]
+    for j, template in enumerate(templates):
+        if not isinstance(template, dict):
+            problems.append(f"{where}.templates[{j}]: not an object")
+            continue
+        numbers = [key for key in ("s_start", "s_end") if key in template and not is_finite(template[key])]
+        problems += [f"{where}.templates[{j}].{key}: not a number" for key in numbers]
+        if not isinstance(template.get("params", {}), dict):
+            problems.append(f"{where}.templates[{j}].params: not an object")
+    return problems
 
 
 def _render(fmt: str, program: BendProgram, rows: list[ProgramRow], machine: Machine) -> bytes:

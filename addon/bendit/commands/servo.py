@@ -23,9 +23,9 @@ from typing import TYPE_CHECKING, Any
 from ..io_atomic import write_text_atomic
 from ..servo.mapping import ServoConfig, ServoConfigError, ServoSample, map_frames, servos_from_spec
 from ..servo.trajectory_csv import trajectory_csv_text
-from ..spec import SpecError, json_object, normalize_spec
+from ..spec import SpecError, normalize_spec
 from ..spec.errors import ROOT, index_path, key_path
-from .common import output_problem, positive_int
+from .common import output_problem, read_json, thread_count
 
 if TYPE_CHECKING:
     from ..core.frame_tracking import FrameSolution
@@ -42,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     # Frames are solved in order, each from the previous one's equilibrium, and each is a
     # one-pose problem: the optimiser's pose parallelism has one pose to run.
-    parser.add_argument("--threads", type=positive_int, default=None,
+    parser.add_argument("--threads", type=thread_count, default=None,
                         help="threads for each frame's solve (default 1; a frame is one pose, "
                              "so more do not make it faster)")
     parser.set_defaults(func=run)
@@ -54,21 +54,6 @@ class _Job:
     fps: float
     frames: list[Any]
     servos: dict[str, ServoConfig | None]
-
-
-def _load_json(path: str) -> Any:
-    """The document at ``path``; its objects record repeated keys (bendit.spec's reader)."""
-    try:
-        with open(path, encoding="utf-8-sig") as handle:  # -sig: as load_spec, tolerate a BOM
-            return json.loads(handle.read(), object_pairs_hook=json_object)
-    except OSError as exc:
-        raise ValueError(f"{path}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{path}: not UTF-8 text (byte {exc.object[exc.start]:#04x})") from None
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
-    except (ValueError, RecursionError) as exc:  # a number too long to parse; absurd nesting
-        raise ValueError(f"{path}: not JSON ({exc})") from None
 
 
 def _duplicate_keys(value: Any, path: str) -> list[str]:
@@ -179,7 +164,7 @@ def _frame_problems(frames: list[Any], markers: list[str]) -> list[str]:
 def _job(args: argparse.Namespace) -> tuple[_Job | None, list[str]]:
     """What to track, or every problem of the two input files."""
     try:
-        result, document = _load_json(args.result), _load_json(args.frames)
+        result, document = read_json(args.result), read_json(args.frames)
     except ValueError as exc:
         return None, [str(exc)]
     spec, problems = _embedded_spec(result, args.result)

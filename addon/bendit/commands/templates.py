@@ -9,7 +9,7 @@ import time
 from typing import Any
 
 from ..spec import machine_defaults
-from .common import ProgressLine, positive_int
+from .common import ProgressLine, thread_count
 
 SPRING_STEEL = {"youngs_modulus": 209e9, "shear_modulus": 80e9, "yield_strength": 1.6e9, "density": 7850.0}
 # Wire radii (mm) a desktop bender takes, with room; outside, the number is taken for a slip of
@@ -42,7 +42,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         p.add_argument("--templates", metavar="JSON", action="append", default=[],
                        help="also load user templates from this file (repeatable)")
     build.add_argument("--force", action="store_true", help="rebuild even if a valid database is cached")
-    build.add_argument("--threads", type=positive_int, default=None, help="solver threads (default: all cores)")
+    build.add_argument("--threads", type=thread_count, default=None, help="solver threads (default: all cores)")
     build.add_argument("--quiet", action="store_true", help="no progress on stderr")
     info.add_argument("--json", action="store_true", help="print the information as JSON")
     build.set_defaults(func=run_build)

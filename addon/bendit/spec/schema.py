@@ -30,12 +30,12 @@ class Number:
         low = self.gt if self.gt is not None else self.ge
         opening = "(" if self.gt is not None else "["
         if low is not None and self.le is not None:
-            return f"in {opening}{low:g}, {self.le:g}]"
+            return f"in {opening}{_bound(low)}, {_bound(self.le)}]"
         if self.gt is not None:
-            return f"> {self.gt:g}"
+            return f"> {_bound(self.gt)}"
         if self.ge is not None:
-            return f">= {self.ge:g}"
-        return f"<= {self.le:g}" if self.le is not None else ""
+            return f">= {_bound(self.ge)}"
+        return f"<= {_bound(self.le)}" if self.le is not None else ""
 
     def accepts(self, value: float) -> bool:
         if self.one_of:
@@ -45,6 +45,11 @@ class Number:
             or (self.ge is not None and value < self.ge)
             or (self.le is not None and value > self.le)
         )
+
+
+def _bound(value: float) -> str:
+    """A bound as written: whole numbers in full (2147483647, not 2.14748e+09)."""
+    return str(int(value)) if float(value).is_integer() else f"{value:g}"
 
 
 @dataclass(frozen=True)
@@ -285,9 +290,13 @@ TEMPLATE_PIN = Object(
     }
 )
 
+# Counts the native core keeps in a C int; threads beyond any machine's cores.
+MAX_COUNT = 2**31 - 1
+MAX_THREADS = 1024
+
 OPTIONS = Object(
     {
-        "max_iterations": optional(Number(integer=True, gt=0), 500),
+        "max_iterations": optional(Number(integer=True, gt=0, le=MAX_COUNT), 500),
         "tolerance": optional(POSITIVE, 1e-6),
         "cable_weight": optional(NON_NEGATIVE, 1e-6),
         "stages": optional(Array(String(STAGES)), list(STAGES)),
@@ -296,7 +305,7 @@ OPTIONS = Object(
         # Stage 1: one stiffness per edge for all poses, or one per pose (the paper's)
         "stage1_stiffness": optional(String(STAGE1_STIFFNESS), "shared"),
         "stress_limit": optional(Number(gt=0, le=1), 1.0),  # fraction of the yield strength
-        "threads": optional(Number(integer=True, ge=1)),  # absent: the CLI --threads or all cores
+        "threads": optional(Number(integer=True, ge=1, le=MAX_THREADS)),  # absent: the CLI --threads or all cores
         # auto: SLSQP for stages of up to 200 variables, MMA above (native/design/optimizer.cpp);
         # by_stage: MMA, then SLSQP on the template stages (core/template_stages.py _two_legs)
         "algorithm": optional(String(ALGORITHMS), "by_stage"),
@@ -308,7 +317,7 @@ OPTIONS = Object(
         # Stage 1's stiffness stays above 1e-3 of the round wire's: a factor near 1 labels nothing.
         "label_threshold": optional(Number(gt=0, le=0.99), 0.2),
         # stop a stage after this many evaluations without a 1e-3 relative gain (0: never)
-        "stall_evaluations": optional(Number(integer=True, ge=0), 40),
+        "stall_evaluations": optional(Number(integer=True, ge=0, le=MAX_COUNT), 40),
     }
 )
 
