@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -82,3 +83,34 @@ def test_the_embedded_spec_lists_the_coils_so_simulate_judges_the_wire_as_the_de
     without = copy.deepcopy(coiled["spec"])
     del without["rods"][0]["coils"]
     assert simulate_spec(without)["summary"]["fabricable"] is False  # the helix is no machine's bends
+
+
+def _turned_about_the_wire(spec: dict, angle: float) -> dict:
+    """The minimal finger with its cable and targets turned about the wire's axis (x)."""
+    c, s = math.cos(angle), math.sin(angle)
+
+    def turn(v: list[float]) -> list[float]:
+        return [v[0], c * v[1] - s * v[2], s * v[1] + c * v[2]]
+
+    spec = copy.deepcopy(spec)
+    spec["gravity"] = [0, 0, 0]
+    for pose in spec["poses"]:
+        pose["targets"] = {k: turn(v) for k, v in pose["targets"].items()}
+    for cable in spec["cables"]:
+        cable["anchor"] = turn(cable["anchor"])
+        cable.pop("anchor_box", None)
+        for point in [cable["attach"], *cable.get("guides", [])]:
+            point["offset"] = turn(point["offset"])
+    return spec
+
+
+def test_each_alternative_carries_the_rotation_it_would_be_placed_at():
+    # The alternatives had listed their database sample's rotation alone (0 or pi), where the
+    # pick is placed at it plus the generic template's optimised rotation (method.md §5; audit).
+    result = design_spec(_turned_about_the_wire(SPEC, math.radians(50)))
+    generic = [slot["values"]["theta"] for slot in result["design_state"]["generic"]["slots"]]
+    templates = result["rods"][0]["templates"]
+    assert len(generic) == len(templates) and any(abs(math.sin(t)) > 0.1 for t in generic)
+    for theta, template in zip(generic, templates, strict=True):
+        for alternative in template["alternatives"]:
+            assert math.sin(alternative["theta"] - theta) == pytest.approx(0, abs=1e-9), (theta, alternative)

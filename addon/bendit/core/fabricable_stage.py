@@ -390,8 +390,10 @@ def _refine(built0: BuiltModel, generic: ShapeOutcome, choices: list[_Choice], t
         r = slot_result(built, shape, i, values)
         r.score = float(c.pick.score) if c.pick else None
         r.pinned = c.pinned is not None
-        r.alternatives = [{"type": m.type, "params": dict(m.values), "theta": float(m.theta),
-                           "score": float(m.score)} for m in c.matches]
+        # Each as it would be placed: its sample's rotation on the generic template's (method.md §5).
+        r.alternatives = [{"type": m.type, "params": dict(m.values),
+                           "theta": float(c.generic.values["theta"] + m.theta), "score": float(m.score)}
+                          for m in c.matches]
         results.append(r)
     return ShapeOutcome(stage, built, shape, results)
 
