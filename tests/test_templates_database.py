@@ -1,7 +1,9 @@
 """Template database: build, round trip, cache, rebuild on damage or changed settings; retrieval."""
 
+import hashlib
 import json
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -73,6 +75,32 @@ def test_damaged_file_fails_its_checksum_and_is_rebuilt(db):
     with pytest.raises(database.DatabaseError):
         database.read_database(db.path)
     database.load_database(MATERIAL, MACHINE, **SMALL)  # the cache valid again for the tests after
+
+
+def _rewritten(db, tmp_path, change) -> str:
+    """A copy of the database file with ``change`` applied to its header, checksum made good."""
+    data = db.path.read_bytes()[:-32]
+    _, head_len = struct.unpack("<II", data[8:16])
+    header = json.loads(data[16:16 + head_len])
+    change(header)
+    head = json.dumps(header).encode()
+    body = data[:8] + struct.pack("<II", database.FORMAT_VERSION, len(head)) + head + data[16 + head_len:]
+    path = tmp_path / "edited.bdb"
+    path.write_bytes(body + hashlib.sha256(body).digest())
+    return str(path)
+
+
+@pytest.mark.parametrize("change", [
+    lambda h: h["settings"].pop("max_per_template"),
+    lambda h: h.update(settings=[1, 2]),
+    lambda h: h["settings"].pop("machine"),
+    lambda h: h["fabricable"][0].__setitem__(1, [1, 2]),
+    lambda h: h["generic"]["params"][0].__setitem__(0, float("nan")),
+], ids=["no max_per_template", "settings a list", "no machine", "values a list", "nan parameter"])
+def test_a_good_checksum_over_a_header_of_another_layout_is_a_damaged_file(db, tmp_path, change):
+    # Each had raised KeyError, TypeError or AttributeError out of templates info and design (audit).
+    with pytest.raises(database.DatabaseError, match="edited.bdb"):
+        database.read_database(_rewritten(db, tmp_path, change))
 
 
 def test_another_wire_gets_its_own_file_and_changed_settings_rebuild(db, tmp_path):

@@ -144,6 +144,16 @@ def run_info(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
+    try:
+        _print_info(info)
+    except (KeyError, TypeError) as exc:  # settings of another version's layout
+        print(f"{path}: its settings are not this version's ({exc}) (run: python -m bendit templates build "
+              "--force)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_info(info: dict[str, Any]) -> None:
     s = info["settings"]
     print(f"path: {info['path']} ({info['bytes'] / 1e6:.2f} MB)")
     print(f"wire radius {s['material']['radius'] * 1e3:g} mm, E {s['material']['youngs_modulus'] / 1e9:g} GPa, "
@@ -158,4 +168,3 @@ def run_info(args: argparse.Namespace) -> int:
           f"{info['solves']} solves, "
           f"{info['unconverged']} unconverged")
     print("settings: " + ("current" if info["current"] else "outdated (build will rebuild)"))
-    return 0

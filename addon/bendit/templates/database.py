@@ -379,15 +379,34 @@ def read_database(path: str | Path) -> Database:
     version, head_len = struct.unpack("<II", body[8:16])
     if version != FORMAT_VERSION:
         raise DatabaseError(f"{path}: format version {version}, expected {FORMAT_VERSION}")
-    header = json.loads(body[16:16 + head_len])
+    try:  # a file whose checksum holds but whose header is not this format's (written by hand)
+        return _parsed(json.loads(body[16:16 + head_len]), body, head_len, Path(path))
+    except (KeyError, TypeError, AttributeError, ValueError, IndexError) as exc:
+        if isinstance(exc, DatabaseError):
+            raise
+        raise DatabaseError(f"{path}: its header does not parse ({type(exc).__name__}: {exc})") from None
+
+
+# What `templates info` and the settings comparison read of a header's settings, and their types.
+_SETTINGS = {"material": dict, "machine": dict, "loads": dict, "max_per_template": int}
+
+
+def _parsed(header: dict[str, Any], body: bytes, head_len: int, path: Path) -> Database:
+    settings = header["settings"]
+    wrong = [k for k, kind in _SETTINGS.items() if not isinstance(settings.get(k), kind)]
+    if wrong:
+        raise DatabaseError(f"{path}: its settings lack {', '.join(wrong)} or have another type")
     ng, ni = len(header["generic"]["params"]), len(header["fabricable"])
     arrays = np.frombuffer(body, dtype="<f4", offset=16 + head_len)
     sizes = [ng * sim.NUM_LOADS * 3, ni * sim.NUM_LOADS * 3, ng * ni]
     if arrays.size != sum(sizes):
         raise DatabaseError(f"{path}: array sizes do not match the header")
+    params = np.array(header["generic"]["params"], float).reshape(-1, 3)
+    if not (np.isfinite(arrays).all() and np.isfinite(params).all()):
+        raise DatabaseError(f"{path}: responses, scores or sample parameters that are not finite numbers")
     g, f, s = np.split(arrays, np.cumsum(sizes)[:-1])
-    return Database(settings=header["settings"], generic_names=header["generic"]["names"],
-                    generic_params=np.array(header["generic"]["params"], float).reshape(-1, 3),
+    return Database(settings=settings, generic_names=header["generic"]["names"],
+                    generic_params=params,
                     generic_response=g.reshape(ng, sim.NUM_LOADS, 3).astype(np.float32),
                     fabricable=[(t, {k: float(x) for k, x in v.items()}, float(th))
                                 for t, v, th in header["fabricable"]],
@@ -412,7 +431,7 @@ def load_database(material: dict[str, Any], machine: dict[str, Any], progress: P
     if not force and path.is_file():
         try:
             db = read_database(path)
-        except (DatabaseError, ValueError, KeyError, TypeError, OSError):
+        except (DatabaseError, OSError):  # read_database names any header it cannot parse
             db = None
         if db is not None and json.dumps(db.settings, sort_keys=True) == json.dumps(wanted, sort_keys=True):
             return db
