@@ -242,3 +242,29 @@ def test_template_gradients_where_the_axial_force_is_a_large_part_of_the_stress(
         _, fd_c = central_difference(problem, z, i)
         np.testing.assert_allclose(fd_c, base.constraint_gradients[:, i], rtol=1e-4,
                                    atol=1e-6 * np.abs(base.constraint_gradients).max())
+
+
+def test_a_rest_shape_with_no_value_there_is_a_rejected_step_and_other_errors_propagate():
+    # A user template's sqrt of a negative inside its box had ended Stage 3 as "nlopt failure".
+    built = build_model(normalize_spec(variant(gravity=True)))
+    settings = shape_settings(built, [-0.01, -0.01], [0.01, 0.01], [0.002, -0.003], exact=False)
+    bumped = bumped_rods(built.rod_points[0])
+
+    def rods(values):
+        if values[0] > 0.005:
+            raise ValueError("template U1: its vertices have no value at h = 0.006")
+        return bumped(values)
+
+    settings.shape_rods = rods
+    problem = _native.DesignProblem(built.model, design_poses(built), settings)
+    at = problem.initial_point()
+    assert problem.evaluate(at, 1).ok
+    at[-2] = 0.9  # the first shape parameter (the last two of z), 0.008
+    assert not problem.evaluate(at, 1).ok
+
+    def broken(values):
+        raise RuntimeError("a bug, not a shape")
+
+    settings.shape_rods = broken
+    with pytest.raises(RuntimeError, match="a bug"):
+        _native.DesignProblem(built.model, design_poses(built), settings).evaluate(at, 1)

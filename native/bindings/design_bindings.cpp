@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include <memory>
+#include <stdexcept>
 
 #include "bindings/bindings.hpp"
 #include "design/optimizer.hpp"
@@ -11,6 +12,26 @@
 namespace py = pybind11;
 
 namespace bendit {
+namespace {
+
+// A Python ValueError from a rest-shape callback (a user template whose expressions have no
+// value at this point of its box) is a shape the model cannot hold: DesignProblem::evaluate
+// rejects that step, as it does a zero-length edge. It had ended Stage 3 as "nlopt failure".
+template <class Result>
+std::function<Result(const Eigen::VectorXd&)> rejecting_value_errors(std::function<Result(const Eigen::VectorXd&)> f) {
+  if (!f) return f;
+  return [f = std::move(f)](const Eigen::VectorXd& values) -> Result {
+    try {
+      return f(values);
+    } catch (py::error_already_set& e) {
+      const py::gil_scoped_acquire gil;  // the optimiser runs without it
+      if (!e.matches(PyExc_ValueError)) throw;
+      throw std::invalid_argument(e.what());
+    }
+  };
+}
+
+}  // namespace
 
 void register_design_bindings(py::module_& m) {
   py::class_<DesignPose>(m, "DesignPose")
@@ -39,8 +60,16 @@ void register_design_bindings(py::module_& m) {
       .def_readwrite("shape_initial", &DesignSettings::shape_initial)
       .def_readwrite("shape_step", &DesignSettings::shape_step)
       .def_readwrite("gravity", &DesignSettings::gravity)
-      .def_readwrite("shape_rods", &DesignSettings::shape_rods)
-      .def_readwrite("shape_jacobian", &DesignSettings::shape_jacobian)
+      .def_property(
+          "shape_rods", [](const DesignSettings& s) { return s.shape_rods; },
+          [](DesignSettings& s, std::function<std::vector<Eigen::MatrixX3d>(const Eigen::VectorXd&)> f) {
+            s.shape_rods = rejecting_value_errors(std::move(f));
+          })
+      .def_property(
+          "shape_jacobian", [](const DesignSettings& s) { return s.shape_jacobian; },
+          [](DesignSettings& s, std::function<std::vector<Eigen::MatrixXd>(const Eigen::VectorXd&)> f) {
+            s.shape_jacobian = rejecting_value_errors(std::move(f));
+          })
       .def(
           "set_solver",
           [](DesignSettings& s, int max_iterations, double tolerance, int max_load_steps,

@@ -215,8 +215,15 @@ class TemplateDef:
         return env
 
     def vertices(self, values: dict[str, float], l: float) -> np.ndarray:
-        """(k, 2) planar rest polyline from (0, 0) to (l, 0); k is fixed for the template."""
-        return np.array(self._vertices(self._env(values, l)), dtype=float).reshape(-1, 2)
+        """(k, 2) planar rest polyline from (0, 0) to (l, 0); k is fixed for the template.
+        TemplateError naming the template and the values where an expression has no value (a
+        user's sqrt of a negative inside the box its grid checks passed)."""
+        env = self._env(values, l)
+        try:
+            return np.array(self._vertices(env), dtype=float).reshape(-1, 2)
+        except (ArithmeticError, ValueError) as exc:
+            at = ", ".join(f"{p.name} = {env[p.name]:.6g}" for p in self.params)
+            raise TemplateError(f"template {self.name}: its vertices have no value at {at} ({exc})") from None
 
     def coil(self, values: dict[str, float], l: float) -> dict[str, float] | None:
         """Coil data or None: the helix is wound on vertex segment ``segment`` (its chord)."""
