@@ -99,9 +99,22 @@ def test_the_user_database_has_its_own_file(small_database):
     ({"user_templates": ["U_bump"]}, "options.user_templates[0]", "must be an object"),
     ({"user_templates": [{**BUMP, "name": "T3"}]}, "options.user_templates[0].name", "a built-in"),
     ({"user_templates": [BUMP, BUMP]}, "options.user_templates[1].name", "duplicate user template name"),
+    # validate had passed it; design refused it with no JSON path (audit)
+    ({"user_templates": [{**BUMP, "generic": True}]}, "options.user_templates[0].generic", "only the built-in TG"),
     ({"template_pins": [{"rod": "finger", "slot": 0, "type": "U_bump"}]}, "options.template_pins[0].type",
      "the built-ins and options.user_templates"),
 ])
 def test_a_spec_with_an_unusable_user_template_names_the_field(change, path, message):
     problems = validate_spec(_with(**change))
     assert any(p.startswith(f"{path}: ") and message in p for p in problems), problems
+
+
+def test_vertices_without_a_value_name_the_template_and_where():
+    from bendit.templates import TemplateError
+    from bendit.templates.definition import TemplateDef
+
+    holed = TemplateDef({**BUMP, "vertices": [["0", "0"], ["0.3*l", "0"], ["0.3*l", "h + 0*sqrt(h - 0.02)"],
+                                              ["0.65*l", "h"], ["0.65*l", "0"], ["l", "0"]]})
+    assert holed.vertices({"h": 0.03}, 0.02).shape == (6, 2)
+    with pytest.raises(TemplateError, match=r"template U_bump: its vertices have no value at h = 0\.01 \("):
+        holed.vertices({"h": 0.01}, 0.02)

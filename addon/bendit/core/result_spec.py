@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..fabrication.coils import COIL_TYPES
+from ..fabrication.coils import is_coil_entry
 from .model_build import BuiltModel
 
 
@@ -23,11 +23,12 @@ def designed_spec(spec: dict[str, Any], built: BuiltModel, anchors: dict[str, li
                   tensions: list[dict[str, float]],
                   templates: dict[str, list[dict[str, Any]]] | None = None) -> dict[str, Any]:
     """The spec of the designed wire; ``templates``: the result's per rod, whose coils it lists
-    (rods[*].coils), so that simulate and export see them as the bender makes them."""
+    (rods[*].coils), so that simulate and export see them as the bender makes them: the built-in
+    coils and the user templates with a coil alike (is_coil_entry)."""
     out = copy.deepcopy(spec)
     for rod, pts in zip(out["rods"], built.rod_points, strict=True):
         rod["points"] = np.asarray(pts, float).tolist()
-        coils = [_coil(t) for t in (templates or {}).get(rod["name"], []) if t["type"] in COIL_TYPES]
+        coils = [_coil(t) for t in (templates or {}).get(rod["name"], []) if is_coil_entry(t)]
         if coils:
             rod["coils"] = coils
         else:

@@ -1,4 +1,5 @@
-"""Helical-spring templates (T9–T11): coiled by hand after bending (method.md §5).
+"""Helical-spring templates (T9–T11, and user templates with a ``coil``): coiled by hand after
+bending (method.md §5).
 
 The machine leaves the coil's stretch of wire straight: its chord (the template's end points,
 s_start to s_end on the rest polyline: the straight leads and the helix's axial run) plus the
@@ -14,13 +15,29 @@ from typing import Any
 
 import numpy as np
 
-from ..spec.schema import COIL_TYPES, MAX_COORDINATE_M
+from ..spec.schema import COIL_TYPES, MAX_COORDINATE_M, TEMPLATE_TYPES
 from .errors import FabricationError
 from .geometry import Points, arc_fractions, point_at_fraction
 
 COIL_PARAMS = ("radius", "turns", "pitch")  # m, count, m per turn
 # Beyond these a coil's wire overflows (a 1e300 radius had left a coil row of no extra wire).
 COIL_LIMITS = {"radius": MAX_COORDINATE_M, "turns": 1e6, "pitch": MAX_COORDINATE_M}
+_BUILTIN_TYPES = frozenset((*TEMPLATE_TYPES, "TG"))
+
+
+def is_coil_entry(template: dict[str, Any]) -> bool:
+    """Whether a result's template entry (rods[*].templates[*], or a spec's rods[*].coils[*])
+    is a coil: a built-in coil (T9–T11), or a user template's (no built-in name) whose params
+    carry radius, turns and pitch. Export reads the result alone, with no user template
+    registered, so the entry's own fields are what tell: every coil's entry carries them
+    (template_entry, rods[*].coils), and validation refuses a user template without a coil whose
+    parameters are named so (docs/templates.md)."""
+    kind = template.get("type")
+    if kind in COIL_TYPES:
+        return True  # its params are checked in rod_coils: a T10 without them is an error, not a bend
+    params = template.get("params")
+    return (isinstance(kind, str) and kind not in _BUILTIN_TYPES and isinstance(params, dict)
+            and all(name in params for name in COIL_PARAMS))
 
 
 @dataclass(frozen=True)
@@ -45,7 +62,7 @@ def rod_coils(rod: dict[str, Any], rod_index: int) -> list[Coil]:
     """The coil templates of ``rods[rod_index]`` of a result, ordered along the rod."""
     coils = []
     for j, template in enumerate(rod.get("templates", [])):
-        if template.get("type") not in COIL_TYPES:
+        if not is_coil_entry(template):
             continue
         path = f"rods[{rod_index}].templates[{j}]"
         params = template.get("params", {})

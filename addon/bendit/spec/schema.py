@@ -215,12 +215,14 @@ MACHINE = Object(
 )
 
 # No numeric default for segment_length: it depends on the rod and the machine (defaults.py).
-COIL_TYPES = ("T9", "T10", "T11")
+COIL_TYPES = ("T9", "T10", "T11")  # the built-in coils
 # A helix of the rest polyline wound by hand after bending: the bender makes its stretch as the
-# chord (docs/fabrication.md). A design's result spec lists its coil templates so.
+# chord (docs/fabrication.md). A design's result spec lists its coil templates so. Its type is a
+# built-in coil or a user template with a coil of the spec's own options.user_templates, which
+# only the spec as a whole tells: validate.py checks it.
 COIL = Object(
     {
-        "type": required(String(COIL_TYPES)),
+        "type": required(String()),
         "s_start": required(ARC_FRACTION),
         "s_end": required(ARC_FRACTION),
         "params": required(Object({"radius": required(POSITIVE), "turns": required(POSITIVE),

@@ -19,6 +19,7 @@ from .errors import ROOT, index_path, key_path
 from .json_values import is_finite, is_integer
 from .locations import ZONE_EDGES, located, rod_zones
 from .schema import (
+    COIL_TYPES,
     CORNER_ANGLE_DEG,
     MAX_WIRE_RADIUS_M,
     MIN_WIRE_RADIUS_M,
@@ -84,6 +85,7 @@ def _check_relations(spec: dict[str, object], report: Report) -> None:
 def _check_rods(spec: dict[str, object], report: Report) -> dict[str, list[tuple[float, ...]]]:
     """Zero-length edges and segment lengths; returns the well-formed rest polylines by name."""
     polylines: dict[str, list[tuple[float, ...]]] = {}
+    coil_types = _coil_types(spec)
     for i, rod in _objects(spec, "rods"):
         raw = rod.get("points")
         points = [_vector(p) for p in raw] if isinstance(raw, list) and len(raw) >= 2 else []
@@ -109,19 +111,32 @@ def _check_rods(spec: dict[str, object], report: Report) -> dict[str, list[tuple
                 key_path(path, "segment_length"),
                 f"must be <= half the rod length ({half_length:.6g} m) so the rod can bend",
             )
-        _check_coils(rod.get("coils"), key_path(path, "coils"), report)
+        _check_coils(rod.get("coils"), key_path(path, "coils"), coil_types, report)
         name = rod.get("name")
         if isinstance(name, str):
             polylines.setdefault(name, usable)
     return polylines
 
 
-def _check_coils(coils: object, path: str, report: Report) -> None:
-    """Each coil a stretch s_start < s_end, and no two overlapping."""
+def _coil_types(spec: dict[str, object]) -> tuple[str, ...]:
+    """The types a coil of rods[*].coils may have: the built-in coils and the spec's own user
+    templates with a coil (a design result's spec lists those it placed)."""
+    options = spec.get("options")
+    users = [d.get("name") for _, d in _objects(options, "user_templates") if d.get("coil") is not None]
+    return (*COIL_TYPES, *(name for name in users if isinstance(name, str) and name not in TEMPLATE_TYPES))
+
+
+def _check_coils(coils: object, path: str, coil_types: tuple[str, ...], report: Report) -> None:
+    """Each coil of a coil template's type, a stretch s_start < s_end, and no two overlapping."""
     if not isinstance(coils, list):
         return
     spans = []
     for j, coil in enumerate(coils):
+        kind = coil.get("type") if isinstance(coil, dict) else None
+        if isinstance(kind, str) and kind and kind not in coil_types:  # not a string: the schema says so
+            known = ", ".join(map(json.dumps, coil_types))
+            report(key_path(index_path(path, j), "type"),
+                   f"must be one of {known} (the built-in coils and options.user_templates with a coil)")
         if not (isinstance(coil, dict) and is_finite(coil.get("s_start")) and is_finite(coil.get("s_end"))):
             continue
         if coil["s_start"] >= coil["s_end"]:  # type: ignore[operator]
@@ -434,6 +449,18 @@ def _check_user_template_names(options: dict[str, object], report: Report) -> li
     return names
 
 
+def _check_coil_lookalikes(options: dict[str, object], report: Report) -> None:
+    """A user template without a coil may not name its parameters radius, turns and pitch all:
+    its result entry would carry them, which is how export tells a user coil (fabrication/coils.py)."""
+    for i, definition in _objects(options, "user_templates"):
+        params = definition.get("params")
+        names = {p.get("name") for p in params if isinstance(p, dict)} if isinstance(params, list) else set()
+        if definition.get("coil") is None and {"radius", "turns", "pitch"} <= names:
+            report(key_path(index_path("options.user_templates", i), "params"),
+                   "parameters named radius, turns and pitch are a coil's (its result entry would read as "
+                   "one); rename one, or give the template a coil")
+
+
 def _check_options(spec: dict[str, object], report: Report) -> None:
     options = spec.get("options")
     if not isinstance(options, dict):
@@ -450,6 +477,7 @@ def _check_options(spec: dict[str, object], report: Report) -> None:
             report("options.stages", f"{known[0]} needs {STAGES[0]} before it (its templates go where "
                    "Stage 1 softens the wire)")
     user = _check_user_template_names(options, report)
+    _check_coil_lookalikes(options, report)
     first_pin: dict[tuple[str, int], int] = {}
     for i, pin in _objects(options, "template_pins"):
         kind = pin.get("type")
@@ -520,7 +548,9 @@ def _check_template_boxes(spec: dict[str, object], options: dict[str, object], r
             template = TemplateDef(definition)
         except TemplateError:
             continue  # reported where the definition is checked
-        if (empty := _empty_box(machine, template)) is not None:
+        if template.generic:  # registering it would refuse it only once a design starts
+            report(key_path(index_path("options.user_templates", i), "generic"), "only the built-in TG is generic")
+        elif (empty := _empty_box(machine, template)) is not None:
             report(index_path("options.user_templates", i), f"has no shapes on this machine: {empty}")
 
 

@@ -150,7 +150,7 @@ class TemplateDef:
         self.bounds(machine)  # a swapped pair of bounds is refused at load, not at a build
         initial = self.initial_values(machine)
         try:
-            v = self.vertices(initial, 1.0)
+            v = self._polyline(self._env(initial, 1.0))
         except ExpressionError:  # name the coordinate that fails, not the whole vertex list
             env = self._env(initial, 1.0)
             for i, xy in enumerate(self.vertex_exprs):
@@ -220,10 +220,13 @@ class TemplateDef:
         user's sqrt of a negative inside the box its grid checks passed)."""
         env = self._env(values, l)
         try:
-            return np.array(self._vertices(env), dtype=float).reshape(-1, 2)
+            return self._polyline(env)
         except (ArithmeticError, ValueError) as exc:
             at = ", ".join(f"{p.name} = {env[p.name]:.6g}" for p in self.params)
             raise TemplateError(f"template {self.name}: its vertices have no value at {at} ({exc})") from None
+
+    def _polyline(self, env: dict[str, float]) -> np.ndarray:
+        return np.array(self._vertices(env), dtype=float).reshape(-1, 2)
 
     def coil(self, values: dict[str, float], l: float) -> dict[str, float] | None:
         """Coil data or None: the helix is wound on vertex segment ``segment`` (its chord)."""
