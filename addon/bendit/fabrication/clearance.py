@@ -26,7 +26,7 @@ def close_passes(points: Points, clearance: float) -> list[tuple[int, int, float
         rest = slice(i + 2, len(steps))
         s, t, distance = _closest(starts[i], steps[i], starts[rest], steps[rest])
         at_i = arcs[i] + s * (arcs[i + 1] - arcs[i])
-        at_j = arcs[rest][:] + t * np.diff(arcs)[rest]
+        at_j = arcs[rest] + t * np.diff(arcs)[rest]
         close = (distance < clearance) & (at_j - at_i > NEIGHBOURHOOD * clearance)
         found += [(i, i + 2 + int(k), float(distance[k]), float(at_i[k]), float(at_j[k]))
                   for k in np.flatnonzero(close)]

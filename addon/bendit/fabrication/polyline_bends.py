@@ -213,7 +213,7 @@ def _crossing_problems(points: Points, clearance: float) -> list[tuple[list[int]
     passes = close_passes(points, clearance)
     if not passes:
         return []
-    i, j, distance, at_i, at_j = min(passes, key=lambda p: p[2])
+    _, _, distance, at_i, at_j = min(passes, key=lambda p: p[2])
     vertices = sorted({v for i, j, *_ in passes for v in (i, i + 1, j, j + 1)})
     more = f" (and {len(passes) - 1} more close pairs of edges)" if len(passes) > 1 else ""
     return [(vertices, f"the wire passes {distance * 1e3:.2f} mm from itself, {at_i * 1e3:.1f} and "
