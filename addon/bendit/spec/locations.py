@@ -26,6 +26,8 @@ from collections.abc import Sequence
 from itertools import pairwise
 from typing import Any
 
+from .json_values import is_finite
+
 CLAMP_CLEARANCE = 2.0  # local segments either side of a clamp where the edges stay even
 ZONE_EDGES = 12  # even edges from a clamp to a location close to it
 ZONE_REACH = 12.0  # segments: beyond, the rod's own edges are at least as fine
@@ -59,16 +61,16 @@ def rod_zones(spec: Any, rod: Any, points: Sequence[Sequence[float]], segment: f
     if not edges or segment >= max(edges):
         return []
     rod_length = sum(edges)
-    on_rod = [(priority, p) for priority, p in located(spec) if p.get("rod") == rod and _fraction(p) is not None]
-    clamps = [_fraction(p) for priority, p in on_rod if priority == SUPPORT and p.get("type") == "clamp"]
+    on_rod = [(priority, float(p["s"]), p) for priority, p in located(spec)
+              if p.get("rod") == rod and is_finite(p.get("s")) and 0 <= p["s"] <= 1]
+    clamps = [s for priority, s, p in on_rod if priority == SUPPORT and p.get("type") == "clamp"]
     zones = []
-    for priority, p in on_rod:
-        s = _fraction(p)
+    for priority, s, _ in on_rod:
         for c in clamps if priority != MARKER else []:
-            gap = abs(s - c) * rod_length / segment  # type: ignore[operator]
+            gap = abs(s - c) * rod_length / segment
             if ZONE_NEAREST <= gap < ZONE_REACH:
                 zones.append((c, s, segment * max(gap / ZONE_EDGES, ZONE_FINEST)))
-    return zones  # type: ignore[return-value]
+    return zones
 
 
 def rod_locations(spec: dict[str, Any], rod: str, rod_length: float, segment: float,
@@ -82,12 +84,6 @@ def rod_locations(spec: dict[str, Any], rod: str, rod_length: float, segment: fl
         return all(abs(s - c) * rod_length >= CLAMP_CLEARANCE * local for c in clamps)
 
     return [float(p["s"]) for priority, p in on_rod if priority == SUPPORT or clear(float(p["s"]))]
-
-
-def _fraction(p: dict[str, Any]) -> float | None:
-    s = p.get("s")
-    ok = isinstance(s, (int, float)) and not isinstance(s, bool) and 0 <= s <= 1
-    return float(s) if ok else None
 
 
 def _objects(container: Any, key: str) -> list[dict[str, Any]]:
