@@ -48,7 +48,7 @@ def designed(name: str) -> dict:
     return _designs[name]
 
 
-@pytest.mark.parametrize("name", EXAMPLES)
+@pytest.mark.parametrize("name", [*EXAMPLES, "dino_leg_rigid"])
 def test_example_validates(name):
     assert validate_spec(load(name)) == []
     run = subprocess.run([sys.executable, "-m", "bendit", "validate", str(DATA / f"{name}.json")],
@@ -57,7 +57,7 @@ def test_example_validates(name):
     assert run.stdout.strip() == "ok"
 
 
-@pytest.mark.parametrize("name", EXAMPLES)
+@pytest.mark.parametrize("name", [*EXAMPLES, "dino_leg_rigid"])
 def test_example_simulates_with_every_pose_converged(name):
     spec = load(name)
     result = simulate_spec(spec)
@@ -75,6 +75,9 @@ def spec_pose(spec: dict, name: str) -> dict:
 
 def test_dino_leg_and_lamp_are_the_cases_they_claim_to_be():
     leg = load("dino_leg")
+    rigid = load("dino_leg_rigid")
+    assert {k: v for k, v in rigid.items() if k != "poses"} == {k: v for k, v in leg.items() if k != "poses"}
+    assert [p["tensions"] for p in rigid["poses"]] == [p["tensions"] for p in leg["poses"]]
     edges = sum(round(_length(r["points"]) / r["segment_length"]) for r in leg["rods"])
     assert 40 <= edges <= 60
     assert 0.1 <= sum(_length(r["points"]) for r in leg["rods"]) <= 0.15
@@ -95,7 +98,8 @@ def test_dino_leg_and_lamp_are_the_cases_they_claim_to_be():
 
 
 def test_leg_and_lamp_are_what_their_generator_writes_and_the_lamp_is_within_reach():
-    """The lamp's targets sit on the line between a reference (softened) arm's slack and taut
+    """The finger's and the leg's targets are a reference (softened) wire's equilibria, which
+    --check recomputes. The lamp's sit on the line between a reference arm's slack and taut
     bulb positions; that arm's bulb path must pass close to every target, or the bar of
     test_design_acceptance would ask for more than any design can do."""
     script = ADDON.parent / "scripts" / "make_design_specs"
@@ -108,10 +112,11 @@ def test_leg_and_lamp_are_what_their_generator_writes_and_the_lamp_is_within_rea
     assert 0.0 < gap_mm <= 3.0
 
 
-def test_dino_leg_keyframes_turn_each_joint_only_the_way_some_cable_turns_it():
+@pytest.mark.parametrize("name", ["dino_leg", "dino_leg_rigid"])
+def test_dino_leg_keyframes_turn_each_joint_only_the_way_some_cable_turns_it(name):
     """Cables only pull: a keyframe that turns a joint the way no cable's moment does is out of
     reach of any design (the bar of test_design_acceptance would then test nothing)."""
-    leg = load("dino_leg")
+    leg = load(name)
     ends = [np.asarray(r["points"], float) for r in leg["rods"]]
     arms = _joint_moment_arms(leg, ends)  # (joints, cables), CCW in the x-z plane positive
     rest = [_direction(e[1] - e[0]) for e in ends]
