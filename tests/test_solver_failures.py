@@ -64,3 +64,42 @@ def test_a_line_search_without_backtracks_left_fails_the_solve():
     report = _native.StaticSolver(model).solve(params, starved, 100, 1e-9, max_load_steps=2, max_backtracks=0)
     assert not report.converged
     assert np.abs(np.subtract(starved.q, model.rest_state().q)).max() == 0  # left as it was
+
+
+def test_a_pose_that_gives_way_partway_says_how_far_its_loads_got():
+    # A 4 mm standoff cable curling a 10 cm wire at 100 N winds it past itself: the load steps
+    # find equilibria up to part of the tension, then none. The note had said the markers were
+    # "the last iterate"; a failed solve keeps its start, the rest shape.
+    from bendit.pipeline import simulate_spec
+
+    palmar = [0, 0, -0.004]
+    spec = {"bendit_spec": 1,
+            "material": {"youngs_modulus": 2.09e11, "shear_modulus": 8e10, "yield_strength": 1.6e9,
+                         "radius": 0.0005, "density": 7850},
+            "rods": [{"name": "w", "points": [[0, 0, 0], [0.1, 0, 0]], "segment_length": 0.005}],
+            "supports": [{"rod": "w", "s": 0.0, "type": "clamp"}],
+            "cables": [{"name": "c", "attach": {"rod": "w", "s": 1.0, "offset": palmar},
+                        "guides": [{"rod": "w", "s": 0.5, "offset": palmar}], "anchor": [-0.01, 0, -0.004]}],
+            "markers": [{"name": "tip", "rod": "w", "s": 1.0}],
+            "poses": [{"name": "gentle", "tensions": {"c": 5.0}}, {"name": "hard", "tensions": {"c": 100.0}}]}
+    gentle, hard = simulate_spec(spec, threads=1)["poses"]
+    assert gentle["converged"] and gentle["load_reached"] == 1.0
+    assert not hard["converged"] and 0.0 < hard["load_reached"] < 1.0
+    assert np.allclose(hard["markers"]["tip"], [0.1, 0, 0], atol=1e-12)
+    note = next(n for n in simulate_spec(spec, threads=1)["notes"] if "'hard'" in n)
+    assert f"up to {100 * hard['load_reached']:.3g} % of its loads" in note and "rest shape's" in note
+
+
+def test_load_reached_is_what_the_load_steps_reached():
+    model, params = tip_loaded_cantilever(0.5)
+    converged = _native.StaticSolver(model).solve(params, model.rest_state(), 100, 1e-9, max_load_steps=8)
+    assert converged.converged and converged.load_reached == 1.0
+    # Five Newton iterations a step and six steps: the first step, a quarter of the load, fails,
+    # and smaller ones succeed; the state is left as it was given.
+    state = model.rest_state()
+    starved = _native.StaticSolver(model).solve(params, state, 5, 1e-9, max_load_steps=6)
+    assert not starved.converged and 0.0 < starved.load_reached < 0.25
+    assert np.abs(np.subtract(state.q, model.rest_state().q)).max() == 0
+    # Loads beyond double range never start: nothing reached.
+    params.node_forces = np.full((model.num_nodes, 3), np.inf)
+    assert _native.StaticSolver(model).solve(params, model.rest_state(), 5, 1e-9).load_reached == 0.0

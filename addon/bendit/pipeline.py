@@ -45,8 +45,8 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
     converged = all(p["converged"] for p in poses)
     result_spec = copy.deepcopy(spec)
     notes = unstable_notes([p for p in poses if p["converged"]])
-    notes += [f"pose '{p['name']}': no equilibrium found ({s.report.message}); its markers and stresses "
-              "are those of the last iterate" for p, s in zip(poses, solutions, strict=True) if not p["converged"]]
+    notes += [failed_pose_note(p["name"], s.report) for p, s in zip(poses, solutions, strict=True)
+              if not p["converged"]]
     notes += yield_notes([p for p in poses if p["converged"]])  # the others have their own note
     from .core.design_result import wire_fabricable
 
@@ -65,6 +65,17 @@ def simulate_spec(spec: dict[str, Any], progress: Progress | None = None, cancel
         "notes": notes,
         "spec": result_spec,
     }
+
+
+def failed_pose_note(name: str, report: Any) -> str:
+    """What a pose without an equilibrium shows (the rest shape: a failed solve keeps its start)
+    and how far the load steps got, which tells a wire that gives way partway (buckling, a
+    cable pulling it through itself) from one that cannot start."""
+    reached = report.load_reached
+    how_far = (f"equilibria were found up to {100 * reached:.3g} % of its loads" if reached > 0
+               else "none was found at any fraction of its loads")
+    return (f"pose '{name}': no equilibrium found ({report.message}); {how_far}; its markers and stresses "
+            "are the rest shape's, under the full loads")
 
 
 def yield_notes(poses: list[dict[str, Any]]) -> list[str]:

@@ -17,6 +17,7 @@ void register_solver_bindings(py::module_& m) {
       .def_readonly("turns", &SolveReport::turns)
       .def_readonly("iterations", &SolveReport::iterations)
       .def_readonly("load_steps", &SolveReport::load_steps)
+      .def_readonly("load_reached", &SolveReport::load_reached)
       .def_readonly("residual", &SolveReport::residual)
       .def_readonly("message", &SolveReport::message);
 

@@ -401,6 +401,7 @@ bool StaticSolver::load_stepping(const PoseParams& params, const State& state, c
       step *= 0.5;
     }
   }
+  report.load_reached = lambda;
   return lambda >= 1;
 }
 
@@ -422,6 +423,7 @@ SolveReport StaticSolver::solve(const PoseParams& params, State& state, const So
   State work = state;
   const bool ok = newton(params, work, o, report) || load_stepping(params, state, o, work, report);
   report.converged = ok;
+  if (ok) report.load_reached = 1;
   if (!ok) {
     char residual[32];
     std::snprintf(residual, sizeof residual, "%.3g", report.residual);  // to_string printed 1e-9 as 0.000000

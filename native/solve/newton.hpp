@@ -58,6 +58,9 @@ struct SolveReport {
   bool turns = false;
   int iterations = 0;
   int load_steps = 0;
+  // The largest fraction of the loads with an equilibrium found (1 when converged). A failed
+  // solve leaves the state as it was given, so this is what says how far it got.
+  double load_reached = 0;
   double residual = 0;
   std::string message;
 };

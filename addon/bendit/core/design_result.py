@@ -29,6 +29,7 @@ class _Accepted:
     neutral: bool = False
     turns: bool = False
     converged: bool = True
+    load_reached: float = 1.0  # an accepted equilibrium carries the full loads
     iterations: int = 0
     residual: float = 0.0
     checked: bool = True  # the solve from it converged, so stable and neutral are known

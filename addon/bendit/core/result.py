@@ -26,6 +26,7 @@ def pose_entry(built: BuiltModel, pose: dict[str, Any], sol: PoseSolution) -> di
     return {
         "name": pose["name"],
         "converged": bool(sol.report.converged),
+        "load_reached": float(sol.report.load_reached),
         # A zero-energy motion (a spin about the line through two pins) is no instability.
         "stable": bool(sol.report.stable or sol.report.neutral),
         "neutral": bool(sol.report.neutral),
