@@ -62,6 +62,26 @@ def test_hairpin_with_short_legs_cannot_be_rounded_and_says_so():
         round_corners(_hairpin(175.0, leg=0.02), ALPHA_MAX, D_MIN)
 
 
+def test_a_rounding_that_uses_a_whole_straight_is_refused_by_its_own_bend(recwarn):
+    # A 150° corner after a 60° one, the straight between them exactly as long as the rounding
+    # cuts: the chain had ended on the 60° corner's vertex, a zero-length edge that read as a
+    # phantom 150° bend and a 0.00 mm straight (and a NaN in the clearance check).
+    from bendit.fabrication.polyline_bends import _corner_chain
+
+    first = np.array([0.02, 0.0, 0.0])
+    along = np.array([math.cos(math.radians(60)), math.sin(math.radians(60)), 0.0])
+    out = np.array([math.cos(math.radians(210)), math.sin(math.radians(210)), 0.0])
+    _, cut = _corner_chain(first, first + along, first + along + out, ALPHA_MAX, D_MIN)
+    corner = first + cut * along
+    points = np.array([[0, 0, 0], first, corner, corner + 0.03 * out])
+    with pytest.raises(FabricationError, match=r"^bend 2: rounding needs all [\d.]+ mm of the straight beside it"):
+        round_corners(points, ALPHA_MAX, D_MIN)
+    longer = first + (cut + 1e-4) * along
+    rounded, _ = round_corners(np.array([[0, 0, 0], first, longer, longer + 0.03 * out]), ALPHA_MAX, D_MIN)
+    assert edge_lengths(rounded).min() == pytest.approx(1e-4, rel=1e-6)
+    assert not recwarn.list
+
+
 def test_short_straight_names_the_bend_and_its_length():
     points = np.array([[0, 0, 0], [0.02, 0, 0], [0.025, 0.003, 0], [0.05, 0.003, 0]])
     with pytest.raises(FabricationError, match=r"bend 2: the straight before it is 5\.83 mm"):

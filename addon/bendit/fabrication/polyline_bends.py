@@ -133,12 +133,14 @@ def round_corners(
     lengths = edge_lengths(points)
     for e, length in enumerate(lengths):
         used = chains.get(e, ([], 0.0))[1] + chains.get(e + 1, ([], 0.0))[1]
-        if used > length + LENGTH_SLACK:
+        # A chain that ends within round-off of the edge's other end leaves no straight there: a
+        # zero-length edge, whose bends read as phantoms (the merged corner) and whose clearance is NaN.
+        if used > length - LENGTH_SLACK and used > 0:
             corner = e if e in chains else e + 1
-            raise FabricationError(
-                f"bend {numbers[corner]}: rounding needs {used * 1e3:.2f} mm of a straight "
-                f"that is only {length * 1e3:.2f} mm long"
-            )
+            need = (f"{used * 1e3:.2f} mm of a straight that is only {length * 1e3:.2f} mm long"
+                    if used > length + LENGTH_SLACK else
+                    f"all {length * 1e3:.2f} mm of the straight beside it, leaving none before the next vertex")
+            raise FabricationError(f"bend {numbers[corner]}: rounding needs {need}")
     rounded: list[np.ndarray] = []
     outgoing: list[int] = []
     for i, point in enumerate(points):
