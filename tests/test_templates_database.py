@@ -4,6 +4,7 @@ import hashlib
 import json
 import math
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -162,6 +163,39 @@ def test_cli_info_reports_the_cached_database_and_a_missing_one(tmp_path, monkey
     assert info["path"] == str(db.path) and info["generic_samples"] == 27
     assert info["fabricable_by_type"] == db.counts_by_type()
     assert info["current"] is False  # built with test sample counts, not the defaults
+
+
+def test_cli_spec_names_the_database_a_design_of_that_spec_reads(tmp_path, monkeypatch, capsys):
+    """--spec takes the material, the machine and options.user_templates from a spec (SI), so a
+    database for a brass wire on another machine with a user template can be built before its
+    design; --radius alone only knows spring steel and the paper's machine."""
+    from bendit.cli import main
+    from bendit.core.template_stages import template_machine
+    from bendit.spec import normalize_spec
+    from bendit.templates.library import template_names, templates_registered
+
+    monkeypatch.setenv("BENDIT_CACHE_DIR", str(tmp_path / "cache"))
+    spec = json.loads((Path(__file__).parent / "data" / "finger.json").read_text())
+    spec["material"] = {**spec["material"], "youngs_modulus": 100e9, "shear_modulus": 37e9}
+    spec["machine"] = MACHINE
+    spec["options"]["user_templates"] = [{"name": "UX", "params": [
+        {"name": "h", "lower": "d_min", "upper": "h_max", "initial": "d_min"}],
+        "vertices": [["0", "0"], ["0.4*l", "h"], ["l", "0"]]}]
+    path = tmp_path / "brass.json"
+    path.write_text(json.dumps(spec))
+    normal = normalize_spec(spec)
+    with templates_registered(normal["options"]["user_templates"]):  # as a design reads it
+        db = database.load_database(normal["material"], template_machine(normal), **SMALL)
+    assert "UX" not in template_names()  # registered for that block only
+    assert main(["templates", "info", "--spec", str(path), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["path"] == str(db.path) and info["settings"]["material"]["youngs_modulus"] == 100e9
+    assert "UX" not in template_names()
+    assert main(["templates", "info", "--radius", "0.5"]) == 1  # spring steel: another file
+    assert "no database yet" in capsys.readouterr().err
+    path.write_text(json.dumps({**spec, "rods": []}))
+    assert main(["templates", "build", "--spec", str(path), "--quiet"]) == 2
+    assert "rods" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(("content", "message"), [

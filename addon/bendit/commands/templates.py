@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
+from collections.abc import Iterator
 from typing import Any
 
 from ..spec import machine_defaults
-from .common import ProgressLine, thread_count
+from .common import ProgressLine, load_or_report, thread_count
 
 SPRING_STEEL = {"youngs_modulus": 209e9, "shear_modulus": 80e9, "yield_strength": 1.6e9, "density": 7850.0}
 # Wire radii (mm) a desktop bender takes, with room; outside, the number is taken for a slip of
@@ -38,7 +40,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     build = sub.add_parser("build", help="build the database (skipped if a valid one is cached)")
     info = sub.add_parser("info", help="print the cached database's path, settings, counts and build time")
     for p in (build, info):
-        p.add_argument("--radius", type=radius_mm, default=0.5, help="wire radius in mm (default 0.5)")
+        wire = p.add_mutually_exclusive_group()
+        wire.add_argument("--radius", type=radius_mm, default=0.5, help="wire radius in mm (default 0.5)")
+        wire.add_argument("--spec", metavar="SPEC.json",
+                          help="the database a design of this spec uses: its material, machine and "
+                               "options.user_templates (SI, as in the spec)")
         p.add_argument("--templates", metavar="JSON", action="append", default=[],
                        help="also load user templates from this file (repeatable)")
     build.add_argument("--force", action="store_true", help="rebuild even if a valid database is cached")
@@ -52,6 +58,24 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 def settings_for(radius_mm: float) -> tuple[dict[str, Any], dict[str, float]]:
     radius = radius_mm / 1000
     return {**SPRING_STEEL, "radius": radius}, machine_defaults(radius)
+
+
+@contextlib.contextmanager
+def _settings(args: argparse.Namespace) -> Iterator[tuple[dict[str, Any], dict[str, Any]] | None]:
+    """The material and machine asked for, with a spec's user templates registered inside the
+    block (as a design registers them); None (its problems printed) for a spec that is not valid."""
+    from ..core.template_stages import template_machine
+    from ..templates.library import templates_registered
+
+    if args.spec is None:
+        yield settings_for(args.radius)
+        return
+    spec = load_or_report(args.spec)
+    if spec is None:
+        yield None
+        return
+    with templates_registered(spec["options"]["user_templates"]):
+        yield spec["material"], template_machine(spec)
 
 
 def _load_user(paths: list[str]) -> bool:
@@ -76,12 +100,17 @@ def _load_user(paths: list[str]) -> bool:
 
 
 def run_build(args: argparse.Namespace) -> int:
-    from ..templates.database import cache_problem, database_path, load_database
-    from ..templates.definition import TemplateError
 
     if not _load_user(args.templates):
         return 2
-    material, machine = settings_for(args.radius)
+    with _settings(args) as settings:
+        return 2 if settings is None else _build(args, *settings)
+
+
+def _build(args: argparse.Namespace, material: dict[str, Any], machine: dict[str, Any]) -> int:
+    from ..templates.database import cache_problem, database_path, load_database
+    from ..templates.definition import TemplateError
+
     problem = cache_problem(database_path(material, machine))
     if problem is not None:  # said before the build, not after it
         print(f"cannot cache the database: {problem} (set BENDIT_CACHE_DIR to a writable directory)",
@@ -117,15 +146,20 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from ..templates.database import DatabaseError, database_path, database_settings, file_info
 
     if not _load_user(args.templates):
         return 2
-    material, machine = settings_for(args.radius)
+    with _settings(args) as settings:
+        return 2 if settings is None else _info(args, *settings)
+
+
+def _info(args: argparse.Namespace, material: dict[str, Any], machine: dict[str, Any]) -> int:
+    from ..templates.database import DatabaseError, database_path, database_settings, file_info
+
     path = database_path(material, machine)
     if not path.exists():
-        print(f"{path}: no database yet (run: python -m bendit templates build --radius {args.radius})",
-              file=sys.stderr)
+        wire = f"--spec {args.spec}" if args.spec else f"--radius {args.radius}"
+        print(f"{path}: no database yet (run: python -m bendit templates build {wire})", file=sys.stderr)
         return 1
     try:
         info = file_info(path)
