@@ -1064,6 +1064,22 @@ def test_a_tendon_through_guides_listed_from_the_anchor_side_bends_the_wire_even
     assert pose["cable_lengths"]["c"] == pytest.approx(LENGTH, rel=1e-3)
 
 
+@pytest.mark.parametrize("turn_deg", [30.0, 60.0, 90.0, 135.0])
+def test_an_arch_between_two_pins_swings_far_to_hang_along_gravity(turn_deg):
+    """A semicircle between two pins with gravity turned about the line through them hangs
+    along it: its crown's direction from that line is gravity's. Newton's turned edges had
+    rebuilt the wire from its first pin, far off the second, on a large swing: 60 and 90
+    degrees found no equilibrium (the CLI audit), 30 took 96 iterations."""
+    turn = math.radians(turn_deg)
+    g = 9.81 * np.array([0.0, math.cos(turn), math.sin(turn)])
+    pose = _simulated_pose([("a", _arc(math.pi))], [("a", 0, "pin"), ("a", 1, "pin")], gravity=list(g),
+                           segment=0.0025)
+    assert pose["converged"] and pose["stable"]
+    x = np.asarray(pose["points"]["a"])
+    crown = x[np.argmax(np.hypot(x[:, 1], x[:, 2]))]
+    assert math.degrees(math.atan2(crown[2], crown[1])) == pytest.approx(turn_deg, abs=1e-3)
+
+
 @pytest.mark.parametrize("tilt_deg, edges", [(0.5, 50), (2.0, 200), (10.0, 100), (10.0, 200)])
 def test_a_wire_on_one_pin_hangs_along_gravity(tilt_deg, edges):
     """A straight wire along the gravity it hangs in carries no moment: exact at any edge count.

@@ -295,10 +295,18 @@ bool StaticSolver::factorize_regularised(const State& state, const PoseParams& p
 bool StaticSolver::line_search(const PoseParams& p, const SolveOptions& o, const Eigen::VectorXd& step,
                                double residual, State& state, Eigen::VectorXd& g, double& energy) const {
   const double slope = g.dot(step);
+  // With turned edges, the step's part along the free rigid motions is made as a finite motion:
+  // turned edges alone rebuild a wire from its first node, so a wire between two pins swinging
+  // 60 degrees about them came back far off its second pin, and no step was accepted.
+  const bool rigid = o.turn_edges && rigid_.count() > 0;
+  const Eigen::VectorXd part = rigid ? rigid_.part_of(model_, state, step) : Eigen::VectorXd();
+  const Eigen::VectorXd elastic = rigid ? Eigen::VectorXd(step - rigid_.fields(model_, state) * part) : step;
   double alpha = 1;
   for (int ls = 0; ls < o.max_backtracks; ++ls, alpha *= 0.5) {
-    State trial = model_.moved_state(
-        state, o.turn_edges ? turned_step(model_, state.q, step, alpha) : Eigen::VectorXd(state.q + alpha * step));
+    Eigen::VectorXd q = o.turn_edges ? turned_step(model_, state.q, elastic, alpha)
+                                     : Eigen::VectorXd(state.q + alpha * step);
+    if (rigid) q = rigid_.moved(model_, state, q, part, alpha);
+    State trial = model_.moved_state(state, q);
     const double e = total_energy(model_, trial, p);
     if (!std::isfinite(e)) continue;
     // Armijo, with room for round-off once the energy change is at machine precision.

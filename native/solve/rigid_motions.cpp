@@ -1,5 +1,7 @@
 #include "solve/rigid_motions.hpp"
 
+#include "rod/frames.hpp"
+
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/QR>
@@ -95,6 +97,57 @@ Eigen::MatrixXd FreeRigidMotions::fields(const Model& model, const State& state)
     }
     column += static_cast<int>(piece.basis.cols());
   }
+  return out;
+}
+
+Eigen::VectorXd FreeRigidMotions::part_of(const Model& model, const State& state, const Eigen::VectorXd& step) const {
+  const Eigen::MatrixXd positions = fields(model, state).topRows(3 * model.num_nodes());
+  return positions.colPivHouseholderQr().solve(step.head(3 * model.num_nodes()));
+}
+
+namespace {
+
+// exp of the twist (v, w) about the origin: x -> R x + V v (V from the SE(3) exponential).
+struct Screw {
+  Mat3 rotation, v_map;
+};
+
+Screw screw(const Vec3& w) {
+  const double angle = w.norm();
+  const Mat3 k = cross_matrix(w), k2 = k * k;
+  if (angle < 1e-8) return {Mat3::Identity() + k + 0.5 * k2, Mat3::Identity() + 0.5 * k + k2 / 6};
+  const double a2 = angle * angle;
+  return {Mat3::Identity() + std::sin(angle) / angle * k + (1 - std::cos(angle)) / a2 * k2,
+          Mat3::Identity() + (1 - std::cos(angle)) / a2 * k + (angle - std::sin(angle)) / (a2 * angle) * k2};
+}
+
+Vec3 edge_tangent(const Model& model, const Eigen::VectorXd& q, int e) {
+  const auto [a, b] = model.edge_nodes()[e];
+  return (q.segment<3>(3 * b) - q.segment<3>(3 * a)).normalized();
+}
+
+}  // namespace
+
+Eigen::VectorXd FreeRigidMotions::moved(const Model& model, const State& from, const Eigen::VectorXd& q,
+                                        const Eigen::VectorXd& coefficients, double alpha) const {
+  Eigen::VectorXd out = q;
+  int column = 0;
+  for (const Piece& piece : pieces_) {
+    const Eigen::Matrix<double, 6, 1> twist = alpha * piece.basis * coefficients.segment(column, piece.basis.cols());
+    column += static_cast<int>(piece.basis.cols());
+    const Screw m = screw(twist.tail<3>() / length_);
+    const Vec3 shift = m.v_map * twist.head<3>();
+    for (const int i : piece.nodes)
+      out.segment<3>(3 * i) = piece.centre + m.rotation * (q.segment<3>(3 * i) - piece.centre) + shift;
+    for (const int e : piece.edges) {
+      const Vec3 d1 = from.ref_d1.row(e).transpose(), t_from = from.tangent.row(e).transpose();
+      const Vec3 t_q = edge_tangent(model, q, e), t_out = edge_tangent(model, out, e);
+      const Vec3 turned = m.rotation * parallel_transport(d1, t_from, t_q);
+      out[model.theta_dof(e)] += signed_angle(parallel_transport(d1, t_from, t_out), turned, t_out);
+    }
+  }
+  for (int d = 0; d < model.num_dofs(); ++d)
+    if (model.fixed_dofs()[d]) out[d] = q[d];  // on the axis to round-off: kept exactly
   return out;
 }
 
