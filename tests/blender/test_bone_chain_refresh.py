@@ -86,6 +86,31 @@ def test_a_marker_on_a_curve_wire_keeps_the_s_it_was_given(scene):
     assert bones.marker_spec(scene.bendit, scene.bendit.markers[marker])["s"] == pytest.approx(0.3)
 
 
+def test_a_marker_on_a_bone_rod_must_follow_one_of_its_bones(scene):
+    # A control bone off the chain had been taken, its targets off the wire, and the next Wire
+    # from Bones deleted the marker and its targets without a word.
+    rig = _two_bones(scene)
+    _edit(rig, lambda edit: _add_bone(edit, {"name": "ctl", "head": (0.1, 0.05, 0), "tail": (0.1, 0.07, 0)}))
+    rig.data.bones["ctl"].use_deform = False
+    [rod] = bb.wire_from_bones([rig])
+    before = [m.name for m in scene.bendit.markers]
+    with pytest.raises(ValueError, match="Bone ctl of rig is on no wire .* on rod rig.a follows one of its "
+                                         "bones a, b"):
+        bb.add_marker(scene, rod, 0.5, name="hand", armature=rig, bone="ctl")
+    assert [m.name for m in scene.bendit.markers] == before
+
+
+def test_a_marker_on_a_bone_rod_is_refused_a_bone_of_another_rod_of_the_rig(scene):
+    # It had been moved silently to the rod holding the bone.
+    rig = _branching(scene)
+    assert bb.wire_from_bones([rig]) == ["rig.a", "rig.b", "rig.c"]
+    with pytest.raises(ValueError, match="Bone c of rig is on rod rig.c, not rig.b: add its marker to rod rig.c"):
+        bb.add_marker(scene, "rig.b", 0.5, name="m", armature=rig, bone="c")
+    assert "m" not in scene.bendit.markers
+    marker = bb.add_marker(scene, "rig.c", 0.5, name="m", armature=rig, bone="c")
+    assert scene.bendit.markers[marker].rod == "rig.c"
+
+
 def test_a_lengthened_chain_refreshes_its_rod_instead_of_adding_a_twin(scene):
     rig = _rig(scene, "rig", [{"name": "a", "head": (0, 0, 0), "tail": (0.05, 0, 0)}])
     bb.wire_from_bones([rig])

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -240,8 +240,9 @@ def test_two_rigs_keyed_on_the_same_frames_each_show_their_own_pose(scene):
 
 
 @pytest.mark.parametrize("breaks, message", [
-    (_bad_points, "pose q has 3 points of rod ra, its rest shape 4"),
-    (lambda r: r["rods"][0].update(rest_points=[[0.0, 0.0, 0.0]]), "rod ra has 1 rest point"),
+    (_bad_points, r'poses\[1\]\.points\["ra"\]: pose q has 3 points of rod ra, its rest shape 4'),
+    (lambda r: r["rods"][0].update(rest_points=[[0.0, 0.0, 0.0]]),
+     r"rods\[0\]\.rest_points: rod ra has 1 rest point\(s\), a wire 2 or more"),
 ], ids=["pose points", "one rest point"])
 def test_a_result_of_the_wrong_shape_is_named(scene, breaks, message):
     # Both had read "zip() argument 2 is shorter than argument 1".
@@ -250,3 +251,81 @@ def test_a_result_of_the_wrong_shape_is_named(scene, breaks, message):
     breaks(broken)
     with pytest.raises(ValueError, match=f"Not a usable Bend-It result: {message}"):
         bb.apply_result(scene, broken)
+
+
+def _set(path: str, value: Any) -> Callable[[dict[str, Any]], None]:
+    """A change of the result: ``value`` at ``path`` (keys and indices, dot-separated)."""
+    *parents, last = [int(k) if k.isdigit() else k for k in path.split(".")]
+
+    def change(result: dict[str, Any]) -> None:
+        for key in parents:
+            result = result[key]
+        result[last] = value
+    return change
+
+
+def _twin_rod(result: dict[str, Any]) -> None:
+    result["rods"].append(dict(result["rods"][0]))
+
+
+# Each had failed half-way (an orphan object and curve left in the file, a SystemError) or
+# been taken (two wires of one name, a NaN in the wire, "no" stored as converged).
+@pytest.mark.parametrize("breaks, message", [
+    (_set("rods.0.name", 5), r"rods\[0\]\.name is 5, not a name"),
+    (_set("poses.0.name", None), r"poses\[0\]\.name is None, not a name"),
+    (_twin_rod, r"rods\[1\]\.name is 'ra', as rods\[0\]'s is: rod names must differ"),
+    (_set("rods.0.rest_points.2", [float("nan"), 0.0, 0.0]),
+     r"rods\[0\]\.rest_points\[2\] is \[nan, 0\.0, 0\.0\], not 3 finite numbers"),
+    (_set("poses.0.converged", "no"), r"poses\[0\]\.converged is 'no', not true or false"),
+    (_set("poses.1.error", {"ra.tip": "x"}), r'poses\[1\]\.error\["ra.tip"\] is \'x\', not a number'),
+    (_set("spec.material", {"radius": -1}), r"spec\.material\.radius is -1, not a finite number > 0"),
+    (_set("rods.0.templates", [{"type": "T3", "s_start": 0.2, "s_end": 0.4, "alternatives": [{}]}]),
+     r"rods\[0\]\.templates\[0\]\.alternatives\[0\] has no 'type' field"),
+], ids=["rod name", "pose name", "twin rods", "nan rest point", "converged", "error", "radius", "alternative"])
+def test_a_result_with_a_bad_field_is_refused_by_its_path_and_changes_nothing(scene, breaks, message):
+    _setup(scene, "ra", {"p": 1, "q": 10})
+    bb.apply_result(scene, _result("ra", ["p", "q"]))
+    before = _state(scene)
+    broken = _result("ra", ["p", "q"])
+    breaks(broken)
+    with pytest.raises(ValueError, match=f"^Not a usable Bend-It result: {message}"):
+        bb.apply_result(scene, broken)
+    assert _state(scene) == before
+
+
+def test_a_result_failing_while_its_objects_are_made_leaves_nothing(scene, monkeypatch):
+    # A field the checks let through and Blender refuses (a rod name of 5, were it not checked)
+    # failed between making the wire and recording it: its object and curve stayed in the file.
+    monkeypatch.setattr(results, "check_result", lambda _result: None, raising=False)
+    _setup(scene, "ra", {"p": 1, "q": 10})
+    bb.apply_result(scene, _result("ra", ["p", "q"]))
+    before = _state(scene)
+    broken = _result("ra", ["p", "q"])
+    broken["rods"][0]["name"] = 5
+    with pytest.raises(ValueError, match="wrong kind of value"):
+        bb.apply_result(scene, broken)
+    assert _state(scene) == before
+
+
+def test_reapplying_a_result_keeps_the_names_of_its_actions_and_shape_keys(scene):
+    # They had drifted ("ra.wireAction" -> "ra.wire.001Action", "Key" -> "Key.001"): made while
+    # the previous result still held the names, and only the objects were renamed back.
+    _setup(scene, "ra", {"p": 1, "q": 10})
+    result = _result("ra", ["p", "q"])
+    result["rods"].append({**result["rods"][0], "name": "rb"})  # two wires: two shape-key sets
+    for pose in result["poses"]:
+        pose["points"]["rb"] = pose["points"]["ra"]
+
+    def names() -> list[list[str]]:
+        slots = [f"{a.name}/{s.identifier}" for a in bpy.data.actions for s in getattr(a, "slots", ())]
+        return [sorted(bpy.data.actions.keys()), sorted(bpy.data.shape_keys.keys()), sorted(slots)]
+
+    bb.apply_result(scene, result)
+    applied = names()
+    assert applied[:2] == [["ra.tip.achievedAction", "ra.tip.targetAction", "ra.wireAction", "rb.wireAction"],
+                           ["Key", "Key.001"]]
+    bb.apply_result(scene, result)
+    bb.apply_result(scene, result)
+    assert names() == applied
+    scene.frame_set(10)  # the renamed actions still play
+    assert [k.value for k in bpy.data.objects["rb.wire"].data.shape_keys.key_blocks] == [1.0, 0.0, 1.0]

@@ -435,6 +435,31 @@ def marker_spec(settings: Any, marker: Any) -> dict[str, Any]:
             "s": rest_tail_fraction(rod.armature, chain, marker.bone, rod.bridge_from)}
 
 
+def _holding(settings: Any, armature: bpy.types.Object, bone: str) -> str | None:
+    """The bone rod of ``armature`` whose chain holds ``bone``, if any."""
+    return next((r.name for r in settings.rods if r.source == "BONES" and r.armature == armature
+                 and bone in decode_chain(r.bones)), None)
+
+
+def check_marker_bone(settings: Any, rod_name: str, armature: bpy.types.Object | None, bone: str) -> None:
+    """Refuse a marker on a bone rod of ``armature`` following a bone that rod's chain does not
+    hold: the next refresh would move it to the rod holding the bone (follow_rig) or, where no rod
+    does (a control bone), delete it with its targets (_drop_unwired_markers). On other rods (a
+    curve's, another rig's) a marker may follow any bone: its ``s`` is the user's."""
+    rod = settings.rods[rod_name]
+    if not bone or armature is None or rod.source != "BONES" or rod.armature != armature:
+        return
+    chain = decode_chain(rod.bones)
+    if bone in chain:
+        return
+    holder = _holding(settings, armature, bone)
+    if holder is not None:
+        raise ValueError(f"Bone {bone} of {armature.name} is on rod {holder}, not {rod_name}: "
+                         f"add its marker to rod {holder}")
+    raise ValueError(f"Bone {bone} of {armature.name} is on no wire (a control bone?): a marker on rod "
+                     f"{rod_name} follows one of its bones {', '.join(chain)}")
+
+
 def follow_rig(settings: Any, armatures: Iterable[bpy.types.Object]) -> None:
     """Move the markers following bones of ``armatures`` to their bones' tails (marker_spec)."""
     names = {ob.name for ob in armatures}

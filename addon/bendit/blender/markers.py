@@ -13,8 +13,11 @@ def add_marker(scene: Any, rod: str, s: float = 1.0, name: str | None = None,
                armature: bpy.types.Object | None = None, bone: str = "") -> str:
     """Add a marker at ``s`` on ``rod``; with ``armature`` and ``bone`` it follows the bone's tail.
 
+    On a bone rod of ``armature`` the bone must be one of the rod's chain (bones.check_marker_bone).
     Returns the marker's name (``name`` made unique, or ``<rod>.marker``).
     """
+    from . import bones  # not at the top: bones imports drop_marker from here
+
     scene = selection.scene_or_context(scene)
     settings = scene.bendit
     if rod not in settings.rods:
@@ -26,6 +29,7 @@ def add_marker(scene: Any, rod: str, s: float = 1.0, name: str | None = None,
         selection.require_object(armature, "ARMATURE", "armature")
     if bone and (armature is None or bone not in armature.data.bones):
         raise ValueError(f"No bone {bone} in {getattr(armature, 'name', 'no armature')}")
+    bones.check_marker_bone(settings, rod, armature, bone)
     marker = settings.markers.add()
     marker.name = selection.unique_name(name or f"{rod}.marker", settings.markers)
     marker.rod, marker.s, marker.bone = rod, s, bone

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -10,6 +11,7 @@ from typing import Any
 import bpy
 
 from . import selection, targets, units
+from .result_check import check_result, refusal
 
 # Files from before results were kept per scene hold one collection of this name, shared by
 # every scene that applied a result; each scene's own is now "Bend-It Results (<scene>)".
@@ -20,22 +22,31 @@ RESULTS_KEY = "bendit_results"
 BASIS = "rest"
 # Shape-key names hold 63 bytes of UTF-8 (object names, 255 since Blender 5.0, are longer).
 KEY_NAME_BYTES = 63
+# The number Blender appends to a name that is taken (".001").
+_NUMBERED = re.compile(r"\.\d{3,}$")
 
 
 @dataclass
 class _Staged:
     """Objects built for a result but not yet in any scene, with the names they are meant to
-    have once the previous result (which may hold those names) is gone."""
+    have once the previous result (which may hold those names) is gone. Each is recorded as
+    soon as it exists, so that whatever fails after, discard() removes it."""
 
     objects: list[tuple[Any, str]] = field(default_factory=list)
+    curves: list[Any] = field(default_factory=list)
+
+    def curve(self, name: str) -> Any:
+        curve = bpy.data.curves.new(name, "CURVE")
+        self.curves.append(curve)
+        return curve
 
     def add(self, ob: Any, rod: str, name: str) -> Any:
-        ob.bendit.result_of = rod
         self.objects.append((ob, name))
+        ob.bendit.result_of = rod
         return ob
 
     def discard(self) -> None:
-        _remove_objects([ob for ob, _ in self.objects])
+        _remove_objects([ob for ob, _ in self.objects], self.curves)
 
 
 def _actions_of(ob: Any) -> list[Any]:
@@ -45,17 +56,18 @@ def _actions_of(ob: Any) -> list[Any]:
             if o is not None and o.animation_data is not None and o.animation_data.action]
 
 
-def _remove_objects(objects: Sequence[Any]) -> None:
-    """Remove result objects with their curves and actions (no 0-user leftovers piling up in
-    the file on every re-apply)."""
-    actions: list[Any] = []
+def _remove_objects(objects: Sequence[Any], curves: Sequence[Any] = ()) -> None:
+    """Remove result objects with their curves and actions, and ``curves`` (staged, perhaps
+    for no object yet) where nothing else uses them: no 0-user leftovers piling up in the
+    file on every re-apply."""
+    actions = [a for ob in objects for a in _actions_of(ob)]
+    data = [ob.data for ob in objects if ob.data is not None] + list(curves)
     for ob in objects:
-        data = ob.data
-        actions += _actions_of(ob)
         bpy.data.objects.remove(ob)
-        if data is not None and data.users == 0:
-            bpy.data.curves.remove(data)
-    for action in {a.name: a for a in actions}.values():
+    for curve in {c.as_pointer(): c for c in data}.values():
+        if curve.users == 0:
+            bpy.data.curves.remove(curve)
+    for action in {a.as_pointer(): a for a in actions}.values():
         if action.users == 0:
             bpy.data.actions.remove(action)
 
@@ -120,9 +132,41 @@ def _commit(scene: Any, staged: _Staged) -> None:
     _clear_previous(scene, own)
     for ob, name in staged.objects:
         own.objects.link(ob)
-        ob.name = name
-        if ob.data is not None:
-            ob.data.name = name
+        _rename(ob, name)
+
+
+def _unnumbered(name: str) -> str:
+    return _NUMBERED.sub("", name)
+
+
+def _rename(ob: Any, name: str) -> None:
+    """Give a staged object its name, and its curve, shape keys and actions the names they
+    would have had if made under it, as on a first apply: they were made while the previous
+    result held the names, so Blender numbered them ("wire.001Action", "Key.001")."""
+    staged = ob.name
+    ob.name = name
+    if ob.data is not None:
+        ob.data.name = name
+    _rename_animation(ob, staged, ob.name, staged)
+    key = getattr(ob.data, "shape_keys", None)
+    if key is not None:
+        was = key.name
+        key.name = _unnumbered(was)  # Blender numbers it again where another key has the name
+        _rename_animation(key, staged, ob.name, was)
+
+
+def _rename_animation(owner: Any, staged: str, name: str, was: str) -> None:
+    """Rename the action of ``owner`` (the object or its shape keys) as its object went from
+    ``staged`` to ``name``: Blender names an action after the object keyed, for its shape keys
+    too; and, on 4.4+, its slot after the owner (``was`` when made)."""
+    anim = owner.animation_data
+    if anim is None or anim.action is None:
+        return
+    action = _unnumbered(anim.action.name)
+    anim.action.name = name + action[len(staged):] if action.startswith(staged) else action
+    slot = getattr(anim, "action_slot", None)
+    if slot is not None and slot.name_display == was:
+        slot.name_display = owner.name
 
 
 def _fit(text: str, suffix: str = "") -> str:
@@ -150,7 +194,7 @@ def _key_names(poses: Sequence[str]) -> list[str]:
 
 def _wire(scene: Any, staged: _Staged, rod: dict[str, Any], radius_m: float) -> bpy.types.Object:
     name = f"{rod['name']}.wire"
-    curve = bpy.data.curves.new(name, "CURVE")
+    curve = staged.curve(name)
     ob = staged.add(bpy.data.objects.new(name, curve), rod["name"], name)
     curve.dimensions = "3D"
     curve.bevel_depth = radius_m / units.metres_per_unit(scene)
@@ -330,27 +374,12 @@ def _settings_writer(settings: Any, result: dict[str, Any]) -> Callable[[], None
     return write
 
 
-def _check_shapes(result: dict[str, Any]) -> None:
-    """Refuse a wire of fewer than two points, or a pose with another count of a rod's points
-    than its rest shape (a hand-edited or truncated result)."""
-    for i, rod in enumerate(result["rods"]):
-        if not isinstance(rod, dict):
-            raise ValueError(f"Not a usable Bend-It result: rods[{i}] is {rod!r}, not a rod object")
-        name, count = rod["name"], len(rod["rest_points"])
-        if count < 2:
-            raise ValueError(f"Not a usable Bend-It result: rod {name} has {count} rest point(s)")
-        for pose in result.get("poses", []):
-            points = pose.get("points", {}).get(name)
-            if points is not None and len(points) != count:
-                raise ValueError(f"Not a usable Bend-It result: pose {pose.get('name')} has {len(points)} "
-                                 f"points of rod {name}, its rest shape {count}")
-
-
 def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Object]:
     """Replace earlier results with this one; return the wire object of each rod by rod name.
 
-    All or nothing: everything is built (outside the scene) and checked before the previous
-    result is removed; on any error what was built is removed and the scene is as it was.
+    All or nothing: the fields it reads are checked first (result_check, a ValueError naming
+    the bad one), then everything is built outside the scene before the previous result is
+    removed; on any error what was built is removed and the scene is as it was.
     The result is also kept as JSON in ``scene.bendit.result_json`` for the exports, which
     need the spec it embeds.
     """
@@ -359,18 +388,18 @@ def apply_result(scene: Any, result: dict[str, Any]) -> dict[str, bpy.types.Obje
     if not (is_result and isinstance(result.get("rods"), list) and isinstance(result.get("spec"), dict)):
         raise ValueError('Not a Bend-It result: it needs "bendit_result": 1, a "rods" list and the '
                          '"spec" it came from')
+    check_result(result)
     staged = _Staged()
-    try:
-        _check_shapes(result)
+    try:  # check_result covers what is read: these are a backstop; on any failure, Ctrl+C too, nothing stays
         wires = _build(scene, staged, result)
         write = _settings_writer(scene.bendit, result)
-    except KeyError as exc:  # a field the result needs is missing (a hand-edited or truncated file)
+    except KeyError as exc:
         staged.discard()
-        raise ValueError(f"Not a usable Bend-It result: it has no {exc} field") from exc
-    except (TypeError, AttributeError, IndexError) as exc:  # a field of the wrong kind (text for a list...)
+        raise refusal(f"it has no {exc} field") from exc
+    except (TypeError, AttributeError, IndexError) as exc:
         staged.discard()
-        raise ValueError(f"Not a usable Bend-It result: a field holds the wrong kind of value ({exc})") from exc
-    except Exception:
+        raise refusal(f"a field holds the wrong kind of value ({exc})") from exc
+    except BaseException:
         staged.discard()
         raise
     _commit(scene, staged)

@@ -68,10 +68,12 @@ def plan_choice(scene: Any, template: int, alternative: int) -> Choice:
     """The pick, checked (ValueError naming what is wrong); the scene is not changed."""
     settings = scene.bendit
     if not 0 <= template < len(settings.templates):
-        raise ValueError("Pick a template first")
+        raise ValueError(f"No template {template}: {_valid('templates', len(settings.templates))}"
+                         + ("" if settings.templates else " (run Design first)"))
     item = settings.templates[template]
     if not 0 <= alternative < len(item.alternatives):
-        raise ValueError(f"Template {item.name} has no alternative {alternative}")
+        raise ValueError(f"Template {item.name} has no alternative {alternative}: "
+                         f"{_valid('alternatives', len(item.alternatives))}")
     picked = item.alternatives[alternative]
     if is_itself(item, picked):
         raise ValueError(f"Alternative {alternative} of template {item.name} is the template itself: pick another")
@@ -86,6 +88,11 @@ def plan_choice(scene: Any, template: int, alternative: int) -> Choice:
     swapped = _swapped(result, item.rod, slot, alternative) if result else None
     note = _refined_type_note(item, alternative) if refine_from is not None else ""
     return Choice(template, alternative, item.rod, slot, chosen, pins, refine_from, swapped, note)
+
+
+def _valid(what: str, count: int) -> str:
+    """The indices a list of ``count`` takes, for a message naming one out of range."""
+    return f"{what} are 0 to {count - 1}" if count else f"there are no {what}"
 
 
 def _refined_type_note(item: Any, alternative: int) -> str:
