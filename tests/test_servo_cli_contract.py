@@ -186,3 +186,22 @@ def test_how_far_the_frames_miss_and_which_pulses_were_held_are_said(tmp_path, c
     assert main([a for a in args if a != "--quiet"]) == 0
     assert capsys.readouterr().err.splitlines()[-1] == (
         "targets missed by 2.00 mm at most (frame 2, marker tip), 1.50 mm on average")
+
+
+def test_a_design_budget_of_a_few_iterations_still_fits_the_slack_frame(tmp_path):
+    """A frame's fit gets at least FRAME_ITERATIONS evaluations: with the spec's
+    options.max_iterations of 10 (a quick design's budget a stage) the finger's rest frame, whose
+    tension creeps to 0, had been flagged not_converged and servo had exited 1."""
+    spec = json.loads(Path(__file__).with_name("data").joinpath("finger.json").read_text())
+    spec["options"]["max_iterations"] = 10
+    # Its curls start the frame (the nearest targets); a pose without targets gives the rest shape.
+    spec["poses"].append({"name": "slack", "tensions": {"flexor": 0.0}})
+    (tmp_path / "s.json").write_text(json.dumps(spec))
+    result = tmp_path / "r.json"
+    assert main(["simulate", str(tmp_path / "s.json"), "-o", str(result), "--quiet"]) == 0
+    rest = json.loads(result.read_text())["poses"][-1]["markers"]
+    (tmp_path / "f.json").write_text(json.dumps({"fps": 24, "frames": [{"frame": 1, "targets": rest}]}))
+    out = tmp_path / "t.csv"
+    assert main(["servo", str(result), "--frames", str(tmp_path / "f.json"), "-o", str(out), "--quiet"]) == 0
+    row = out.read_text().splitlines()[1].split(",")
+    assert float(row[3]) < 1e-6 and "not_converged" not in row[-1]

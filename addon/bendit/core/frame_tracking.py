@@ -49,6 +49,10 @@ WINDOW_MARGIN = 0.05
 STATIONARY_STEP = 0.01
 STATIONARY_GAIN = 1e-3
 ACTIVE_CONSTRAINT = -5e-3
+# A frame's fit has at least this many evaluations, whatever options.max_iterations (a design
+# stage's budget) says: a result designed at 10 iterations a stage had left its slack rest frame
+# unconverged, its tension 5e-8 N still creeping to 0 (the Blender audit).
+FRAME_ITERATIONS = 100
 
 
 class TrackingInputError(ValueError):
@@ -168,6 +172,7 @@ class FrameTracker:
         self.settings = design_settings(built, optimize_stiffness=False)
         self.options = optimizer_options(built, "servo", max(1, threads))
         self.options.algorithm = algorithm
+        self.options.max_iterations = max(self.options.max_iterations, FRAME_ITERATIONS)
         self.tensions: dict[str, float] | None = None
         self.state: Any | None = None  # previous frame's equilibrium
         self.previous: FrameSolution | None = None
