@@ -167,3 +167,48 @@ def test_a_cable_whose_max_tension_is_zero_stays_slack_and_changes_nothing(stage
     assert [s["error_max"] for s in with_spare["stages"]] == [s["error_max"] for s in alone["stages"]]
     flexor = [[p["tensions"]["flexor"] for p in r["poses"]] for r in (with_spare, alone)]
     assert flexor[0] == flexor[1]
+
+
+class _Leg:
+    """An optimiser run's result as _two_legs reads it."""
+
+    def __init__(self, status: str, iterations: int, message: str = "", algorithm: str = "") -> None:
+        self.status, self.iterations, self.message, self.algorithm = status, iterations, message, algorithm
+        self.z = np.array([0.5])
+        self.best = type("Best", (), {"states": []})()
+
+
+def test_by_stage_goes_on_with_mma_where_slsqp_gives_up_on_its_own(monkeypatch):
+    """NLopt's SLSQP can stop with "bug: more than iter SQP iterations" at a good point: the
+    stage, and the whole design, had ended "failed" (exit 1) where MMA alone converged."""
+    from bendit.core import template_stages
+
+    legs = iter([_Leg("converged", 10, algorithm="mma"),
+                 _Leg("failed", 40, "bug: more than iter SQP iterations", "slsqp"),
+                 _Leg("converged", 30, "stopped: the best point stopped improving", "mma")])
+    starts = []
+
+    def run(problem, z0, options, progress, cancel, done=0):
+        starts.append((options.algorithm, options.max_iterations, done))
+        return next(legs)
+
+    monkeypatch.setattr(template_stages, "_run_native", run)
+    problem = type("Problem", (), {"num_variables": 8, "initial_point": lambda self: np.zeros(8),
+                                   "set_warm_states": lambda self, states: None})()
+    options = type("Options", (), {"max_iterations": 100, "algorithm": "mma"})()
+    result, used, algorithm, message = template_stages._two_legs(problem, options, "by_stage", None, None)
+    assert starts == [("mma", 10, 0), ("slsqp", 90, 10), ("mma", 50, 50)]
+    assert result.status == "converged" and used == 80
+    assert algorithm == "mma, then slsqp, then mma"
+    assert message.startswith("SLSQP stopped (bug: more than iter SQP iterations); MMA went on")
+
+
+def test_a_design_where_slsqp_gives_up_converges():
+    """Two legs joined to a body at one node, gravity and feet: its template stages' SLSQP legs
+    gave up after 58 and 41 of 500 evaluations (the design audit)."""
+    result = design_spec(json.loads((Path(__file__).parent / "data" / "two_legs_by_stage.json").read_text()),
+                         threads=1)
+    assert result["status"] == "converged", [(s["name"], s["status"], s.get("message")) for s in result["stages"]]
+    assert all(s["status"] != "failed" for s in result["stages"])
+    assert result["summary"]["fabricable"]
+    assert result["summary"]["error_max"] < result["stages"][0]["error_max"]

@@ -140,7 +140,8 @@ def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndar
     options = optimizer_options(built, name, threads)
     if max_iterations is not None:
         options.max_iterations = max(1, max_iterations)
-    result, used, algorithm = _two_legs(problem, options, built.spec["options"]["algorithm"], progress, cancel)
+    result, used, algorithm, message = _two_legs(problem, options, built.spec["options"]["algorithm"], progress,
+                                                 cancel)
     if not result.z.size:
         raise RuntimeError(f"stage {name}: {result.message or 'equilibrium failed'}")
     values = np.asarray(problem.shape_values(result.z))
@@ -151,33 +152,46 @@ def run_shape(built0: BuiltModel, name: str, slots: list[Slot], initial: np.ndar
         iterations=used, evaluation=result.best,
         tensions=[dict(zip(built.cable_names, map(float, p.tensions), strict=True)) for p in params],
         anchors={c: list(map(float, params[0].anchors[i])) for i, c in enumerate(built.cable_names)},
-        regions=[], labelled={}, message=result.message, algorithm=algorithm)
+        regions=[], labelled={}, message=message, algorithm=algorithm)
     return out, final, shape, values
 
 
 def _two_legs(problem: Any, options: Any, algorithm: str, progress: Callable | None,
-              cancel: threading.Event | None) -> tuple[Any, int, str]:
-    """The stage's run: its result, evaluations and the algorithms that ran. ``by_stage`` runs
+              cancel: threading.Event | None) -> tuple[Any, int, str, str]:
+    """The stage's run: its result, evaluations, the algorithms that ran and why it stopped. ``by_stage`` runs
     MMA for MMA_SHARE of the budget, then SLSQP from its best point for the rest (MMA throughout
     above SLSQP's 200 variables). SLSQP's quasi-Newton steps converge in a fraction of MMA's
     evaluations (the finger's generic stage: 116 against 500, still improving), but from a flat
     start its first steps can leave for another basin (2.5 mm from a known answer that MMA, and
-    SLSQP after 30 MMA steps, reach: tests/test_generic_stage_known_answer.py)."""
+    SLSQP after 30 MMA steps, reach: tests/test_generic_stage_known_answer.py). Where SLSQP fails
+    on its own, MMA finishes the budget from SLSQP's best point."""
     if algorithm != "by_stage" or problem.num_variables > SLSQP_MAX_VARIABLES:
         first = _run_native(problem, problem.initial_point(), options, progress, cancel)
-        return first, first.iterations, first.algorithm
+        return first, first.iterations, first.algorithm, first.message
     total = options.max_iterations
     options.algorithm, options.max_iterations = "mma", max(1, round(MMA_SHARE * total))
     first = _run_native(problem, problem.initial_point(), options, progress, cancel)
     left = total - first.iterations
     if first.status in ("cancelled", "failed") or not first.z.size or left < 1:
-        return first, first.iterations, first.algorithm
+        return first, first.iterations, first.algorithm, first.message
     problem.set_warm_states(list(first.best.states))
     options.algorithm, options.max_iterations = "slsqp", left
     second = _run_native(problem, first.z, options, progress, cancel, done=first.iterations)
     if not second.z.size:
-        return first, first.iterations, first.algorithm
-    return second, first.iterations + second.iterations, f"{first.algorithm}, then {second.algorithm}"
+        return first, first.iterations, first.algorithm, first.message
+    used, algorithm = first.iterations + second.iterations, f"{first.algorithm}, then {second.algorithm}"
+    if second.status != "failed" or total - used < 1:
+        return second, used, algorithm, second.message
+    # NLopt's SLSQP can give up on its own ("bug: more than iter SQP iterations") at a good point:
+    # MMA goes on from it, where the stage, and the design, had ended "failed" (design audit).
+    problem.set_warm_states(list(second.best.states))
+    options.algorithm, options.max_iterations = "mma", total - used
+    third = _run_native(problem, second.z, options, progress, cancel, done=used)
+    if not third.z.size:
+        return second, used, algorithm, second.message
+    why = f"SLSQP stopped ({second.message}); MMA went on from its best point"
+    return third, used + third.iterations, f"{algorithm}, then {third.algorithm}", (
+        f"{why}: {third.message}" if third.message else why)
 
 
 def slot_result(built: BuiltModel, shape: TemplatedShape, i: int, values: np.ndarray) -> SlotResult:
