@@ -197,3 +197,17 @@ def test_a_cancel_during_the_second_try_runs_no_third(monkeypatch):
                         lambda shape: [{"rod": "w", "slot": 1, "type": "T0"}])
     out = fabricable_tries.run_tries(None, GENERIC, {"cancel": stop}, [])
     assert calls == [False, True] and out.built in (1, 2)
+
+
+@pytest.mark.parametrize(("stage", "before"),
+                         [("generic", "the generic ones"), ("material", "Stage 1's softened wire")])
+def test_the_lost_note_names_the_stage_the_templates_stand_for(stage, before):
+    """With stages material and fabricable no generic stage runs: the note had said "the generic
+    ones reached" Stage 1's error (the design audit)."""
+    from bendit.core.fabricable_tries import lost_to_matches
+
+    reached = SimpleNamespace(name=stage, evaluation=SimpleNamespace(error_max=np.array([0.2e-3, 0.23e-3])))
+    missed = SimpleNamespace(stage=SimpleNamespace(evaluation=SimpleNamespace(error_max=np.array([1.59e-3]))),
+                             slots=[SimpleNamespace(score=0.21)])
+    (note,) = lost_to_matches(reached, missed)
+    assert f"miss the targets by 1.59 mm where {before} reached 0.23 mm (best-match scores up to 0.21)" in note

@@ -31,7 +31,9 @@ def lost_to_matches(generic: StageOutcome, fabricable: ShapeOutcome) -> list[str
         return []
     scores = [s.score for s in fabricable.slots if s.score is not None]
     worst = f" (best-match scores up to {max(scores):.2f})" if scores else ""
-    return [f"the fabricable templates miss the targets by {1e3 * missed:.2f} mm where the generic ones reached "
+    # Without a generic stage (stages material, fabricable) the templates stand for Stage 1's wire.
+    before = "the generic ones" if generic.name == "generic" else "Stage 1's softened wire"
+    return [f"the fabricable templates miss the targets by {1e3 * missed:.2f} mm where {before} reached "
             f"{1e3 * reached:.2f} mm{worst}: each template lists its alternatives, and options.template_pins "
             "can pin a slot to another type"]
 
