@@ -43,3 +43,30 @@ def test_a_coil_tighter_than_the_wire_touches_itself_and_one_apart_does_not():
         return np.c_[0.003 * np.cos(turn), 0.003 * np.sin(turn), pitch * turn / (2 * math.pi)]
     assert close_passes(helix(0.0008), DIAMETER)
     assert close_passes(helix(0.0012), DIAMETER) == []
+
+
+def _spiral_spec(pitch: float) -> dict:
+    """A flat spiral from 10 mm radius out, 80 points a quarter radian apart, of r = 0.5 mm wire."""
+    angles = 0.25 * np.arange(80)
+    radius = 0.010 + pitch / (2 * np.pi) * angles
+    points = np.c_[radius * np.cos(angles), radius * np.sin(angles), np.zeros(80)]
+    return {"bendit_spec": 1, "material": {"youngs_modulus": 2.09e11, "shear_modulus": 8e10,
+                                           "yield_strength": 1.6e9, "density": 7850, "radius": 0.0005},
+            "rods": [{"name": "sp", "points": points.tolist()}],
+            "supports": [{"rod": "sp", "s": 0.0, "type": "clamp"}], "poses": [{"name": "p"}]}
+
+
+def test_the_design_input_is_not_thinned_into_a_wire_through_itself():
+    """A spiral whose turns are 1.8 mm apart, thinned to bends d_min (7 mm) apart, had chords
+    that cut across the next turn: every stage optimised a wire through itself (design audit).
+    Its vertices are kept as drawn, with a note; a spiral with room between its turns is thinned."""
+    from bendit.core.design_input import prepare_input
+    from bendit.spec import normalize_spec
+
+    tight, notes = normalize_spec(_spiral_spec(0.0018)), []
+    prepared = prepare_input(tight, notes)
+    assert np.allclose(prepared["rods"][0]["points"], tight["rods"][0]["points"])
+    assert not close_passes(np.asarray(prepared["rods"][0]["points"]), 0.001)
+    assert any("kept as drawn" in n and "would pass" in n for n in notes), notes
+    loose, notes = normalize_spec(_spiral_spec(0.012)), []
+    assert len(prepare_input(loose, notes)["rods"][0]["points"]) < 70 and not notes  # of 80 drawn

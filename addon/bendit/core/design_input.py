@@ -23,10 +23,28 @@ def _space_bends(points: np.ndarray, d_min: float) -> np.ndarray:
     return points[kept]
 
 
+def _thinned(name: str, points: np.ndarray, d_min: float, clearance: float, notes: list[str]) -> np.ndarray:
+    """``points`` thinned to bends d_min apart, unless that makes a wire clear of itself pass
+    closer than ``clearance`` to itself (a spiral whose turns are closer than d_min: its chords
+    cut across the next turn), which would have every stage optimise a wire through itself."""
+    from ..fabrication.clearance import close_passes
+
+    thinned = _space_bends(points, d_min)
+    crossing = close_passes(thinned, clearance)
+    if not crossing or close_passes(points, clearance):
+        return thinned
+    closest = min(distance for _, _, distance, _, _ in crossing)
+    notes.append(f"rod '{name}': its vertices were kept as drawn: thinned to bends d_min {d_min * 1e3:.2f} mm "
+                 f"apart it would pass {closest * 1e3:.2f} mm from itself (the wire's diameter is "
+                 f"{clearance * 1e3:.2f} mm); its bends closer than d_min cannot be made")
+    return points
+
+
 def prepare_input(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
     """The rest shape a bender can make (method.md §6): corners sharper than alpha_max become
-    chains of d_min segments, vertices of densely sampled curves are thinned to d_min apart, and
-    only those vertices bend. Markers, supports, loads and cable points keep their places."""
+    chains of d_min segments, vertices of densely sampled curves are thinned to d_min apart
+    (unless that makes the wire pass through itself: _thinned), and only those vertices bend.
+    Markers, supports, loads and cable points keep their places."""
     from ..fabrication.errors import FabricationError
     from ..fabrication.polyline_bends import round_corners
 
@@ -38,7 +56,8 @@ def prepare_input(spec: dict[str, Any], notes: list[str]) -> dict[str, Any]:
             pts, _ = round_corners(pts, math.radians(machine["alpha_max_deg"]), machine["d_min"])
         except FabricationError as exc:
             notes.append(f"rod '{rod['name']}': corners left unrounded: {exc}")
-        after = _space_bends(np.asarray(pts, float), machine["d_min"])
+        after = _thinned(rod["name"], np.asarray(pts, float), machine["d_min"], 2 * spec["material"]["radius"],
+                         notes)
         rod["points"] = after.tolist()
         keep_locations(out, rod["name"], before, after)  # a cut corner shortens the wire
         # Bends only at these vertices: resampling keeps every one and subdivides the straights
