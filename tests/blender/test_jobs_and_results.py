@@ -120,6 +120,24 @@ def test_a_design_whose_scene_was_deleted_meanwhile_is_dropped_with_a_warning():
     assert other.bendit.result_json == "" and len(other.objects) == 0 and design_job.ACTIVE == []
 
 
+def test_a_design_whose_scene_was_deleted_and_a_new_one_took_its_address_is_dropped():
+    """Blender can give a scene made after one was deleted its address: the result had been
+    applied to the new scene (the UI audit; a pointer alone named the scene the job started on)."""
+    scene = ex.finger()
+    probe = _finished_design(scene)
+    bpy.data.scenes.new("other")  # a file keeps one scene at least
+    name = scene.name
+    bpy.data.scenes.remove(scene)
+    newcomer = bpy.data.scenes.new("newcomer")
+    # The audit saw the newcomer at the deleted scene's address (bpy 5.0 and Blender 3.4); the
+    # allocator does not always do so here, so the job is told the address it would have seen.
+    probe._scene_pointer = newcomer.as_pointer()
+    assert probe._ended(_window_context(newcomer), probe._job) == {"CANCELLED"}
+    assert probe.reports == [({"WARNING"}, f"Scene {name} was deleted while the design ran; "
+                                           "its result is dropped")]
+    assert all(s.bendit.result_json == "" for s in bpy.data.scenes)
+
+
 # ---- Use Alternative after a full design: refinement first, the scene changed only after it.
 
 def _result(spec: dict, template: str, alternative: str, lift: float) -> dict:

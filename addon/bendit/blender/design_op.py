@@ -27,7 +27,10 @@ class JobModal:
     _timer: Any = None
     _job: design_job.DesignJob | None = None
     # The scene the job was started on, by pointer: a Python reference to a deleted scene is unsafe.
+    # A scene made after it was deleted can take its address: its session_uid (Blender 4.x+) or,
+    # without one, its name tells them apart.
     _scene_pointer: int = 0
+    _scene_uid: int | None = None
     _scene_name: str = ""
 
     def _apply(self, scene: Any, result: dict[str, Any]) -> str:
@@ -35,7 +38,9 @@ class JobModal:
 
     def _launch(self, context: Any, job: design_job.DesignJob) -> set[str]:
         self._job = job
-        self._scene_pointer, self._scene_name = context.scene.as_pointer(), context.scene.name
+        scene = context.scene
+        self._scene_pointer, self._scene_name = scene.as_pointer(), scene.name
+        self._scene_uid = getattr(scene, "session_uid", None)
         design_job.ACTIVE.append(job)
         job.start()
         wm = context.window_manager
@@ -83,8 +88,15 @@ class JobModal:
         return {"FINISHED"}
 
     def _started_scene(self) -> Any:
-        """The scene the job was started on, or None if it was deleted since."""
-        return next((s for s in bpy.data.scenes if s.as_pointer() == self._scene_pointer), None)
+        """The scene the job was started on, or None if it was deleted since (a new scene at its
+        address is another scene: the audit's result had landed in one)."""
+        def same(s: Any) -> bool:
+            if s.as_pointer() != self._scene_pointer:
+                return False
+            uid = getattr(s, "session_uid", None)
+            return uid == self._scene_uid if uid is not None else s.name == self._scene_name
+
+        return next((s for s in bpy.data.scenes if same(s)), None)
 
     def _cancelled(self, context: Any, job: design_job.DesignJob) -> set[str]:
         self._finish(context)
