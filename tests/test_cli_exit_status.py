@@ -4,6 +4,7 @@ result still written and marked, 2 on invalid input with nothing written."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -221,3 +222,21 @@ def test_threads_beyond_any_machine_are_a_usage_error(command, capsys):
         main([command, "x.json", "-o", "y.json", "--threads", str(2**31), *frames])
     assert exit_info.value.code == 2
     assert "more than 1024 threads" in capsys.readouterr().err
+
+
+def test_without_pyserial_the_other_commands_run_and_the_serial_ones_say_what_they_need(
+        tmp_path, monkeypatch, capsys):
+    """Blender's Python may lack pyserial: main() imported every command, stream's `import
+    serial` raised, and the add-on's bend-program and servo exports failed with a traceback
+    (the UI audit)."""
+    monkeypatch.setitem(sys.modules, "serial", None)  # `import serial` raises ModuleNotFoundError
+    for name in [m for m in sys.modules if m.startswith(("bendit.commands.", "bendit.hardware"))]:
+        monkeypatch.delitem(sys.modules, name)
+    out = tmp_path / "r.json"
+    assert main(["simulate", str(_spec_file(tmp_path)), "-o", str(out), "--quiet"]) == 0
+    assert main(["export", str(out), "--format", "svg", "-o", str(tmp_path / "w.svg")]) == 0
+    capsys.readouterr()
+    assert main(["stream", "t.csv", "--port", "/dev/null"]) == 1
+    assert capsys.readouterr().err.strip() == (
+        "python -m bendit stream: needs the Python package pyserial (pip install pyserial)")
+    assert main(["send-gcode", "x.gcode"]) == 1

@@ -13,6 +13,9 @@ import sys
 
 COMMANDS = ("simulate", "design", "validate", "export", "servo", "stream", "send_gcode",
             "templates", "ports")
+# Packages only some commands need, by module: without one those commands say so and the others
+# still run (Blender's exports call main() in a Python that may lack pyserial).
+OPTIONAL = {"serial": "pyserial"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,11 +35,27 @@ def build_parser() -> argparse.ArgumentParser:
             # Relative: installed as a Blender extension the package is bl_ext.<repo>.bendit.
             module = importlib.import_module(f".commands.{name}", __package__)
         except ModuleNotFoundError as exc:
-            if exc.name != f"{__package__}.commands.{name}":
+            if exc.name == f"{__package__}.commands.{name}":
+                continue
+            if (exc.name or "").split(".")[0] not in OPTIONAL:
                 raise
+            _unavailable(sub, name, OPTIONAL[exc.name.split(".")[0]])
             continue
         module.register(sub)
     return parser
+
+
+def _unavailable(sub: argparse._SubParsersAction, name: str, package: str) -> None:
+    """A command whose module needs a package that is not installed: it says which."""
+    parser = sub.add_parser(name.replace("_", "-"), help=f"(needs the Python package {package})", add_help=False)
+    parser.add_argument("rest", nargs=argparse.REMAINDER)
+
+    def run(_args: argparse.Namespace) -> int:
+        print(f"python -m bendit {name.replace('_', '-')}: needs the Python package {package} "
+              f"(pip install {package})", file=sys.stderr)
+        return 1
+
+    parser.set_defaults(func=run)
 
 
 def main(argv: list[str] | None = None) -> int:
