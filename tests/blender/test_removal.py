@@ -28,6 +28,29 @@ def test_a_wire_whose_rig_was_deleted_can_be_removed_and_made_again(scene):
     assert [m["rod"] for m in spec["markers"]] == [new]  # the old rod's tip marker went with it
 
 
+def test_a_wire_made_after_the_last_was_removed_is_the_one_picked(scene):
+    """Removing the only wire leaves the list pointing at none (-1): a new Wire from Bones or
+    from Curves left it there, and Add Cable, Guide and Marker asked to pick a wire (UI audit)."""
+    rig = ex.chain_rig(scene, "arm", [(0, 0, 0), (40 * MM, 0, 0), (70 * MM, 0, 0)])
+    (first,) = bb.wire_from_bones([rig], scene=scene)
+    bb.remove_rod(scene, first)
+    assert scene.bendit.rod_index == -1
+    (again,) = bb.wire_from_bones([rig], scene=scene)
+    assert scene.bendit.rods[scene.bendit.rod_index].name == again
+    curve = bpy.data.curves.new("path", "CURVE")
+    spline = curve.splines.new("POLY")
+    spline.points.add(1)
+    spline.points[1].co = (0.05, 0.0, 0.0, 1.0)
+    ob = bpy.data.objects.new("path", curve)
+    scene.collection.objects.link(ob)
+    (wire,) = bb.wire_from_curves([ob], scene=scene)
+    assert scene.bendit.rods[scene.bendit.rod_index].name == again  # a picked wire stays picked
+    bb.remove_rod(scene, again)
+    bb.remove_rod(scene, wire)
+    (wire,) = bb.wire_from_curves([ob], scene=scene)
+    assert scene.bendit.rods[scene.bendit.rod_index].name == wire
+
+
 def test_removing_a_wire_takes_its_markers_targets_and_joints_and_refuses_one_with_a_cable():
     finger = ex.finger()
     settings = finger.bendit

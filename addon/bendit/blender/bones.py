@@ -211,7 +211,8 @@ def wire_from_bones(context_or_objects: Any, bones: Iterable[str] | None = None,
                if ob is not None and ob not in objects and evaluated(scene, ob)]
     with rest_frame(scene, [*objects, *earlier]):
         planned, gone = _plan(scene.bendit, objects, picked, bones)
-        return _wire_from_bones(scene, planned, gone, segment_length_mm, support, markers)
+        return selection.pick_rod_if_none(
+            scene.bendit, _wire_from_bones(scene, planned, gone, segment_length_mm, support, markers))
 
 
 @dataclass

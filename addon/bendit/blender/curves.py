@@ -120,7 +120,7 @@ def wire_from_curves(context_or_objects: Any, segment_length_mm: float = 2.0,
         ends = _ends(scene, curve_rods)
     # Every curve rod's ends, not only this call's: one hanging on a curve outside it stays hung.
     joints.connect(scene.bendit, ends, {r.name for r in curve_rods}, set(gone))  # any spline may hang
-    return names
+    return selection.pick_rod_if_none(scene.bendit, names)
 
 
 def _ends(scene: Any, rods: list[Any]) -> list[tuple[str, str, list[float]]]:

@@ -100,6 +100,15 @@ def curves(context_or_objects: Any, scene: Any = None) -> tuple[Any, list[Any]]:
     return scene, found
 
 
+def pick_rod_if_none(settings: Any, names: list[str]) -> list[str]:
+    """Point the wires list at the first of ``names`` where it points at none (the last wire
+    removed leaves it at -1, and Add Cable, Guide and Marker then asked to pick a wire though the
+    list held one); ``names`` back."""
+    if names and not 0 <= settings.rod_index < len(settings.rods):
+        settings.rod_index = settings.rods.find(names[0])
+    return names
+
+
 def unique_name(base: str, taken: Iterable[Any]) -> str:
     """``base``, or ``base.001``… like Blender does, avoiding names already in ``taken``."""
     names = {item.name for item in taken}
