@@ -14,8 +14,8 @@ from bendit.core.design_run import _worse_than_input
 from bendit.core.fabricable_tries import lost_to_matches
 
 
-def _outcome(mean: float, worst: list[float]) -> SimpleNamespace:
-    return SimpleNamespace(evaluation=SimpleNamespace(error_mean=mean, error_max=np.array(worst)))
+def _outcome(mean: float, worst: list[float], name: str = "generic") -> SimpleNamespace:
+    return SimpleNamespace(name=name, evaluation=SimpleNamespace(error_mean=mean, error_max=np.array(worst)))
 
 
 def _spec(pins: list | None = None) -> dict:

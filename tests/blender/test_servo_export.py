@@ -9,7 +9,7 @@ from conftest import needs_core
 
 
 @needs_core
-def test_frames_that_do_not_converge_are_written_flagged_not_refused(scene, tmp_path):
+def test_frames_that_do_not_converge_are_written_flagged_not_refused(scene, tmp_path, monkeypatch):
     scene.unit_settings.scale_length = 0.001  # a rig drawn in millimetres
     rig = ex.chain_rig(scene, "arm", [(0, 0, 0), (40, 0, 0), (70, 0, 0), (95, 0, 0)])
     (rod,) = bb.wire_from_bones([rig], scene=scene)
@@ -24,6 +24,10 @@ def test_frames_that_do_not_converge_are_written_flagged_not_refused(scene, tmp_
     bb.targets_from_keyframes(rig, scene=scene)
     scene.bendit.max_iterations = 5
     bb.apply_result(scene, bb.design(scene))
+    # A frame's fit gets at least FRAME_ITERATIONS whatever the design's budget: one, so some end short.
+    from bendit.core import frame_tracking
+
+    monkeypatch.setattr(frame_tracking, "FRAME_ITERATIONS", 1)
     path = str(tmp_path / "servo.csv")
     assert bb.export_servo(scene, path) == path
     rows = open(path, encoding="utf-8").read().splitlines()
