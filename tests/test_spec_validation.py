@@ -204,6 +204,10 @@ BAD_CASES: list[tuple[str, Mutation, str, str]] = [
      "servos.flexor.direction", "must be one of -1, 1"),
     ("servo_channel", chain(with_servo, put("servos.flexor.channel", 1.5)),
      "servos.flexor.channel", "must be an integer"),
+    ("servo_shared_channel",  # servo had refused it; validate let it pass
+     chain(put("cables", [minimal_spec()["cables"][0], {**minimal_spec()["cables"][0], "name": "extensor"}]),
+           put("servos", {"flexor": SERVO, "extensor": SERVO})),
+     "servos.extensor.channel", "channel 0 is already used by servos.flexor"),
     ("servo_spool", chain(with_servo, put("servos.flexor.spool_radius", 0)),
      "servos.flexor.spool_radius", "must be > 0"),
     ("servo_missing_channel", chain(with_servo, drop("servos.flexor.channel")),

@@ -417,6 +417,7 @@ def _check_servos(spec: dict[str, object], report: Report) -> None:
     servos = spec.get("servos")
     if not isinstance(servos, dict):
         return
+    _check_servo_channels(servos, report)
     for name, servo in servos.items():
         if not isinstance(servo, dict):
             continue
@@ -430,6 +431,20 @@ def _check_servos(spec: dict[str, object], report: Report) -> None:
             report(
                 key_path(path, "neutral_us"), f"must be in [min_us, max_us] ([{low:g}, {high:g}])"
             )
+
+
+def _check_servo_channels(servos: dict[str, object], report: Report) -> None:
+    """One controller output drives one servo: a second servo on a channel is named (``servo``
+    had refused it, and ``validate`` let it pass)."""
+    owner: dict[int, str] = {}
+    for name, servo in servos.items():
+        channel = servo.get("channel") if isinstance(servo, dict) else None
+        if not isinstance(channel, int) or isinstance(channel, bool):
+            continue
+        first = owner.setdefault(channel, name)
+        if first != name:
+            report(key_path(key_path("servos", name), "channel"),
+                   f"channel {channel} is already used by {key_path('servos', first)}")
 
 
 def _check_user_template_names(options: dict[str, object], report: Report) -> list[str]:
