@@ -37,21 +37,22 @@ def build_parser() -> argparse.ArgumentParser:
         except ModuleNotFoundError as exc:
             if exc.name == f"{__package__}.commands.{name}":
                 continue
-            if (exc.name or "").split(".")[0] not in OPTIONAL:
+            missing = (exc.name or "").split(".")[0]
+            if missing not in OPTIONAL:
                 raise
-            _unavailable(sub, name, OPTIONAL[exc.name.split(".")[0]])
+            _unavailable(sub, name.replace("_", "-"), OPTIONAL[missing])
             continue
         module.register(sub)
     return parser
 
 
-def _unavailable(sub: argparse._SubParsersAction, name: str, package: str) -> None:
+def _unavailable(sub: argparse._SubParsersAction, command: str, package: str) -> None:
     """A command whose module needs a package that is not installed: it says which."""
-    parser = sub.add_parser(name.replace("_", "-"), help=f"(needs the Python package {package})", add_help=False)
+    parser = sub.add_parser(command, help=f"(needs the Python package {package})", add_help=False)
     parser.add_argument("rest", nargs=argparse.REMAINDER)
 
     def run(_args: argparse.Namespace) -> int:
-        print(f"python -m bendit {name.replace('_', '-')}: needs the Python package {package} "
+        print(f"python -m bendit {command}: needs the Python package {package} "
               f"(pip install {package})", file=sys.stderr)
         return 1
 

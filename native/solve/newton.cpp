@@ -299,8 +299,9 @@ bool StaticSolver::line_search(const PoseParams& p, const SolveOptions& o, const
   // turned edges alone rebuild a wire from its first node, so a wire between two pins swinging
   // 60 degrees about them came back far off its second pin, and no step was accepted.
   const bool rigid = o.turn_edges && rigid_.count() > 0;
-  const Eigen::VectorXd part = rigid ? rigid_.part_of(model_, state, step) : Eigen::VectorXd();
-  const Eigen::VectorXd elastic = rigid ? Eigen::VectorXd(step - rigid_.fields(model_, state) * part) : step;
+  const Eigen::MatrixXd fields = rigid ? rigid_.fields(model_, state) : Eigen::MatrixXd();
+  const Eigen::VectorXd part = rigid ? FreeRigidMotions::part_of(model_, fields, step) : Eigen::VectorXd();
+  const Eigen::VectorXd elastic = rigid ? Eigen::VectorXd(step - fields * part) : step;
   double alpha = 1;
   for (int ls = 0; ls < o.max_backtracks; ++ls, alpha *= 0.5) {
     Eigen::VectorXd q = o.turn_edges ? turned_step(model_, state.q, elastic, alpha)

@@ -100,9 +100,10 @@ Eigen::MatrixXd FreeRigidMotions::fields(const Model& model, const State& state)
   return out;
 }
 
-Eigen::VectorXd FreeRigidMotions::part_of(const Model& model, const State& state, const Eigen::VectorXd& step) const {
-  const Eigen::MatrixXd positions = fields(model, state).topRows(3 * model.num_nodes());
-  return positions.colPivHouseholderQr().solve(step.head(3 * model.num_nodes()));
+Eigen::VectorXd FreeRigidMotions::part_of(const Model& model, const Eigen::MatrixXd& fields,
+                                          const Eigen::VectorXd& step) {
+  const int rows = 3 * model.num_nodes();
+  return fields.topRows(rows).colPivHouseholderQr().solve(step.head(rows));
 }
 
 namespace {

@@ -21,9 +21,9 @@ class FreeRigidMotions {
   // v + w x (x - c), an edge's material frame spins by w . t about it.
   Eigen::MatrixXd fields(const Model& model, const State& state) const;
 
-  // The coefficients of `step`'s part along the free motions (least squares over the node
-  // positions), as `fields(model, state)` spans them.
-  Eigen::VectorXd part_of(const Model& model, const State& state, const Eigen::VectorXd& step) const;
+  // The coefficients of `step`'s part along the free motions `fields` (fields(model, state)),
+  // by least squares over the node positions.
+  static Eigen::VectorXd part_of(const Model& model, const Eigen::MatrixXd& fields, const Eigen::VectorXd& step);
   // `q` (dofs reached from `from`) moved by `alpha` times that part exactly, as a finite screw
   // motion of each piece: its points on the motion's axis (the pins) stay, its edges neither
   // stretch nor twist, and each edge angle is changed so its material frame turns with it

@@ -34,7 +34,7 @@ TEST(FreeRigidMotions, AFarSwingAboutTwoPinsKeepsThePinsTheShapeAndTheEnergy) {
   const State s = bent(m, 11);
   const PoseParams p = m.default_params();
   const Eigen::VectorXd field = rigid.fields(m, s).col(0);
-  const Eigen::VectorXd part = rigid.part_of(m, s, field);
+  const Eigen::VectorXd part = FreeRigidMotions::part_of(m, rigid.fields(m, s), field);
   ASSERT_NEAR(part[0], 1.0, 1e-12);
   // alpha scales the field to a swing of about 2 radians.
   const Eigen::Vector3d axis = s.q.segment<3>(60) - s.q.head<3>();
@@ -58,7 +58,7 @@ TEST(FreeRigidMotions, ASmallSwingIsTheLinearFieldToSecondOrder) {
   const FreeRigidMotions rigid(m);
   const State s = bent(m, 12);
   const Eigen::VectorXd field = rigid.fields(m, s).col(0);
-  const Eigen::VectorXd part = rigid.part_of(m, s, field);
+  const Eigen::VectorXd part = FreeRigidMotions::part_of(m, rigid.fields(m, s), field);
   const auto gap = [&](double alpha) { return (rigid.moved(m, s, s.q, part, alpha) - (s.q + alpha * field)).norm(); };
   EXPECT_GT(gap(1e-2), 0.0);
   EXPECT_NEAR(gap(1e-3) / gap(1e-2), 1e-2, 2e-3);
